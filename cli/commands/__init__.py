@@ -1,0 +1,19 @@
+"""One module per command (or command group); each defines ``register(app)``.
+
+``robconf_cli.main`` registers every module listed in :data:`COMMANDS`, in that order
+(the order of ``robconf --help``).
+"""
+
+COMMANDS = [
+    "simulate",
+    "inspect",
+    "calibrate",
+    "orientation",
+    "reactions",
+    "spec",
+    "score",
+    "roles",
+    "io_formats",
+    "batch",
+    "demo",
+]

@@ -1,0 +1,77 @@
+"""``robconf inspect`` and ``robconf validate``."""
+
+from __future__ import annotations
+
+import typer
+
+from ..options import JsonOpt, LogArg, QuietOpt
+from ..output import emit
+
+
+def inspect(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
+    """Show what is in a log: streams (rate, duration, signals), result groups, provenance.
+
+    Example: robconf inspect sample_logs/anbot-blasting-normal.h5
+    """
+    from robconf.describe import describe_log
+    from robconf.io import open_log
+
+    with open_log(log) as reader:
+        desc = describe_log(reader)
+    emit(desc, lambda c: _render(c, desc), json_out=json_out, quiet=quiet)
+
+
+def _render(console, desc) -> None:
+    from rich.tree import Tree
+
+    tree = Tree(f"[bold]{desc['file']}[/] ({desc['format']} v{desc['format_version']})")
+    if desc["meta"]:
+        meta = tree.add("meta")
+        for key, value in desc["meta"].items():
+            text = str(value)
+            meta.add(f"{key}: {text if len(text) < 70 else text[:67] + '...'}")
+    streams = tree.add("streams")
+    for name, s in desc["streams"].items():
+        rate = f"{s['rate_hz']:.4g} Hz" if s["rate_hz"] else "1 sample"
+        node = streams.add(f"[bold]{name}[/]: {s['samples']} samples, {rate}, {s['duration_s']:.3f} s")
+        for sig, info in s["signals"].items():
+            unit = f" [{info['unit']}]" if info["unit"] else ""
+            node.add(f"{sig}: {tuple(info['shape'])} {info['dtype']}{unit}")
+    for path, group in desc["groups"].items():
+        label = path
+        prov = group.get("provenance")
+        if prov:
+            label += f"  (robconf {prov.get('robconf_version')}, {prov.get('created')})"
+        node = tree.add(label)
+        if "table_columns" in group:
+            node.add("table: " + ", ".join(group["table_columns"]))
+        for name, info in group["datasets"].items():
+            if "table_columns" not in group:
+                node.add(f"{name}: {tuple(info['shape'])} {info['dtype']}")
+    console.print(tree)
+
+
+def validate(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
+    """Check that a log is a well-formed robconf log; exit 3 naming the first problem if not.
+
+    Example: robconf validate run.h5 && echo ok
+    """
+    from robconf.describe import validate_log
+    from robconf.io import open_log
+
+    with open_log(log) as reader:
+        report = validate_log(reader)
+    emit(
+        report,
+        lambda c: c.print(
+            f"{report['file']}: valid robconf log ({report['streams']} streams, "
+            f"{report['result_groups']} result groups, {report['tables']} tables)"
+        ),
+        json_out=json_out,
+        quiet=quiet,
+    )
+
+
+def register(app: typer.Typer) -> None:
+    app.command("inspect")(inspect)
+    app.command("validate")(validate)

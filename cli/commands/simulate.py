@@ -1,0 +1,72 @@
+"""``robconf simulate``: synthetic logs with ground truth."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import JsonOpt, QuietOpt, RequiredOutputOpt, SeedOpt
+from ..output import emit, parse_key_values
+
+
+def simulate(
+    scenario: Annotated[str, typer.Argument(help="Scenario name (robconf simulate --list shows them).")] = "",
+    output: Annotated[Optional[str], typer.Option("--output", "-o", help="Output log; '-' writes to stdout.")] = None,
+    seed: SeedOpt = 0,
+    duration: Annotated[Optional[float], typer.Option(help="Length of the recording in seconds.")] = None,
+    subjects: Annotated[Optional[int], typer.Option(help="Number of subjects (grasp-orientation).")] = None,
+    operator: Annotated[Optional[str], typer.Option(help="normal or poor (case studies, role-change).")] = None,
+    param: Annotated[Optional[list[str]], typer.Option("--set", help="Other scenario option, KEY=VALUE (repeatable).")] = None,
+    list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Write a realistic synthetic log of SCENARIO, with ground truth under /truth.
+
+    Example: robconf simulate grasp-reaction -o reaction.h5 --seed 3 --duration 60
+    """
+    import yaml
+
+    from robconf.exceptions import UsageError
+    from robconf.io import Provenance, check_output_path, write_log
+    from robconf.simulate import SCENARIOS, scenario_options
+    from robconf.simulate import simulate as run
+
+    if list_:
+        listing = {name: scenario_options(name) for name in SCENARIOS}
+        emit(listing, lambda c: [c.print(f"{n}: " + ", ".join(f"{k}={v!r}" for k, v in o.items())) for n, o in listing.items()],
+             json_out=json_out, quiet=quiet)
+        return
+    if not scenario:
+        raise UsageError("missing SCENARIO", "robconf simulate", "one of: " + ", ".join(SCENARIOS))
+    if output is None:
+        raise UsageError("missing output file", "robconf simulate", "give -o FILE")
+    check_output_path(output)
+    options = {k: yaml.safe_load(v) for k, v in parse_key_values(param or [], "--set").items()}
+    for key, value in (("duration", duration), ("subjects", subjects), ("operator", operator)):
+        if value is not None:
+            options[key] = value
+    log = run(scenario, seed=seed, **options)
+    write_log(output, log, provenance=Provenance(parameters={"scenario": scenario, "seed": seed, **options}),
+              compression="gzip")
+    summary = {
+        "scenario": scenario,
+        "seed": seed,
+        "output": output,
+        "streams": {
+            name: {"samples": int(len(s.time)), "duration_s": float(s.time[-1] - s.time[0]), "signals": sorted(s.signals)}
+            for name, s in log.streams.items()
+        },
+    }
+
+    def render(console):
+        console.print(f"wrote {output}: scenario {scenario}, seed {seed}")
+        for name, info in summary["streams"].items():
+            console.print(f"  {name}: {info['samples']} samples, {info['duration_s']:.1f} s, {', '.join(info['signals'])}")
+
+    emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("simulate")(simulate)

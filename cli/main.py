@@ -1,0 +1,101 @@
+"""The ``robconf`` Typer app: command discovery and the one place errors become exit codes."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import sys
+import traceback
+
+import typer
+from typer.core import TyperGroup
+
+from robconf.exceptions import RobconfError
+
+from . import commands as _commands
+
+EPILOG = (
+    "Example: robconf simulate anbot-blasting -o run.h5 --seed 1 && "
+    "robconf score run.h5 -o scored.h5 && robconf roles scored.h5 -o roles.h5 --plot roles.png"
+)
+
+
+def _fail(message: str, code: int) -> None:
+    typer.echo(f"error: {' '.join(str(message).split())}", err=True)
+    raise typer.Exit(code)
+
+
+class RobconfGroup(TyperGroup):
+    """Turns every error raised below the top-level group into SPEC §8's one-line form."""
+
+    def invoke(self, ctx: typer.Context):
+        debug = bool(ctx.params.get("debug"))
+        try:
+            return super().invoke(ctx)
+        except (typer.Exit, typer.Abort, SystemExit):
+            raise
+        except RobconfError as exc:
+            if debug:
+                traceback.print_exc()
+            _fail(str(exc), exc.exit_code)
+        except typer.TyperException as exc:  # option parsing: bad usage
+            where = getattr(getattr(exc, "ctx", None), "command_path", None) or "robconf"
+            message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+            _fail(f"{message} ({where}; see --help)", getattr(exc, "exit_code", 2))
+        except BrokenPipeError:
+            raise typer.Exit(0)
+        except KeyboardInterrupt:
+            _fail("interrupted", 130)
+        except Exception as exc:  # an internal error: a bug in robconf, reported as such
+            if debug:
+                traceback.print_exc()
+            _fail(f"internal error: {type(exc).__name__}: {exc} (a robconf bug; run with --debug for the traceback)", 1)
+
+
+app = typer.Typer(
+    name="robconf",
+    cls=RobconfGroup,
+    help="Robot confidence and role change for physical human-robot collaboration.",
+    epilog=EPILOG,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    rich_markup_mode=None,
+)
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show the traceback of an error."),
+    version: bool = typer.Option(False, "--version", help="Print the version and exit."),
+) -> None:
+    """Robot confidence and role change for physical human-robot collaboration."""
+    if version:
+        from robconf import __version__
+
+        typer.echo(__version__)
+        raise typer.Exit(0)
+
+
+def _register_commands() -> None:
+    found = {m.name for m in pkgutil.iter_modules(_commands.__path__)}
+    order = [name for name in _commands.COMMANDS if name in found]
+    order += sorted(found - set(order))
+    for name in order:
+        importlib.import_module(f"{_commands.__name__}.{name}").register(app)
+
+
+_register_commands()
+
+
+def main() -> None:
+    """Console-script entry point."""
+    try:
+        app(prog_name="robconf", standalone_mode=True)
+    except RobconfError as exc:  # raised while parsing top-level options
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(exc.exit_code)
+
+
+if __name__ == "__main__":
+    main()

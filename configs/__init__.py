@@ -1,0 +1,1 @@
+"""Task specs of the case studies, bundled with robconf (read with importlib.resources)."""

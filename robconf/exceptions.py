@@ -1,0 +1,64 @@
+"""The errors robconf raises, in one place.
+
+Every error a user can cause is a :class:`RobconfError` whose message reads
+``what (where; hint)``; the command line prints it on one line as ``error: ...`` and
+exits with :attr:`RobconfError.exit_code` (SPEC §8: 2 bad usage or spec, 3 bad data).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "RobconfError",
+    "UsageError",
+    "SpecError",
+    "DataError",
+    "ModelError",
+]
+
+
+class RobconfError(Exception):
+    """Base class of robconf's own errors.
+
+    Parameters
+    ----------
+    what : str
+        What is wrong, e.g. ``"time is not strictly increasing"``.
+    where : str, optional
+        Where it is, e.g. ``"log.h5:/streams/grip/time[41]"``.
+    hint : str, optional
+        What the user can do about it.
+    """
+
+    exit_code = 1
+
+    def __init__(self, what: str, where: str | None = None, hint: str | None = None):
+        self.what = str(what)
+        self.where = where
+        self.hint = hint
+        super().__init__(self.__str__())
+
+    def __str__(self) -> str:
+        extra = "; ".join(part for part in (self.where, self.hint) if part)
+        text = f"{self.what} ({extra})" if extra else self.what
+        # One line, whatever the parts contain.
+        return " ".join(text.split())
+
+
+class UsageError(RobconfError):
+    """Bad usage or option values (exit code 2)."""
+
+    exit_code = 2
+
+
+class SpecError(UsageError):
+    """An invalid task spec (exit code 2); ``where`` is the place in the spec."""
+
+
+class DataError(RobconfError):
+    """Bad input data: not HDF5, truncated, missing or mis-shaped dataset ... (exit code 3)."""
+
+    exit_code = 3
+
+
+class ModelError(DataError):
+    """A model or calibration file that cannot be used (exit code 3)."""

@@ -1,0 +1,920 @@
+"""Reading and writing robconf logs (format version 1, SPEC §1).
+
+This is the only module that imports h5py. Reading validates the layout and raises one
+:class:`~robconf.exceptions.DataError` per problem, naming the file and dataset. Writing is
+atomic: a result is written to a temporary file beside the destination and renamed over it
+only when complete, so an interrupted run leaves the old file or the new one, never half.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import hashlib
+import json
+import os
+import re
+import shutil
+import stat
+import sys
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from ._version import __version__
+from .exceptions import DataError, ModelError, UsageError
+from .logdata import LogData, Stream, Table
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "SignalInfo",
+    "GroupData",
+    "Provenance",
+    "LogReader",
+    "ResultWriter",
+    "open_log",
+    "write_result",
+    "write_log",
+    "check_output_path",
+    "open_hdf5_file",
+    "write_tree_file",
+    "read_tree_file",
+]
+
+FORMAT_NAME = "robconf-log"
+FORMAT_VERSION = 1
+
+#: Bytes of a signal read per chunk when streaming (frames are grouped to about this size).
+CHUNK_BYTES = 32 * 1024 * 1024
+#: Time values checked per block while validating (keeps memory flat on huge logs).
+_TIME_BLOCK = 1 << 20
+_ADDRESS = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
+_NUMERIC_KINDS = "iufb"
+
+
+# --------------------------------------------------------------------------- data classes
+@dataclass(frozen=True)
+class SignalInfo:
+    """Where a signal lives and what it looks like.
+
+    ``index`` is the element selected by an address such as ``robot/F_H[2]`` (applied to
+    the axes after time), or ``()`` for the whole signal.
+    """
+
+    address: str
+    time_path: str
+    data_path: str
+    shape: tuple[int, ...]
+    dtype: np.dtype
+    unit: str | None
+    index: tuple[int, ...] = ()
+
+    @property
+    def length(self) -> int:
+        return self.shape[0]
+
+    @property
+    def element_shape(self) -> tuple[int, ...]:
+        """Shape of one sample after the index is applied."""
+        return self.shape[1 + len(self.index):]
+
+
+@dataclass
+class GroupData:
+    """The datasets directly inside a group (strings decoded) and its attributes."""
+
+    datasets: dict[str, np.ndarray]
+    attrs: dict[str, Any]
+
+
+@dataclass
+class Provenance:
+    """What a step records about how a group was made (SPEC §1)."""
+
+    command: list[str] = field(default_factory=lambda: list(sys.argv))
+    parameters: dict[str, Any] = field(default_factory=dict)
+    task_spec: str | None = None
+
+    def attrs(self, inputs: list[dict[str, Any]]) -> dict[str, Any]:
+        out = {
+            "robconf_version": __version__,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "command": json.dumps(list(self.command)),
+            "parameters": json.dumps(self.parameters, default=_json_default, sort_keys=True),
+            "inputs": json.dumps(inputs),
+        }
+        if self.task_spec is not None:
+            out["task_spec"] = self.task_spec
+        return out
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+# --------------------------------------------------------------------------- helpers
+def _decode(value: Any) -> Any:
+    """HDF5 attribute or dataset value as plain Python / numpy (strings decoded)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", errors="replace")
+    if isinstance(value, np.ndarray) and value.dtype.kind in "SO":
+        return np.array([_decode(v) for v in value.ravel()], dtype=object).reshape(value.shape)
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _attrs_dict(obj: h5py.HLObject) -> dict[str, Any]:
+    out = {}
+    for key in obj.attrs:
+        try:
+            out[key] = _decode(obj.attrs[key])
+        except (OSError, TypeError, ValueError):
+            out[key] = None  # an attribute of a type h5py cannot read: reported as missing
+    return out
+
+
+def _to_attr(value: Any) -> Any:
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        return np.array(value, dtype=h5py.string_dtype("utf-8"))
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(value, default=_json_default)
+    if value is None:
+        return ""
+    return value
+
+
+def _string_array(values: Any) -> np.ndarray:
+    return np.array(["" if v is None else str(v) for v in values], dtype=h5py.string_dtype("utf-8"))
+
+
+def _as_dataset_value(values: Any) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.dtype.kind in "UO":
+        return _string_array(arr.ravel()).reshape(arr.shape)
+    return arr
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_output_path(dest: str | os.PathLike, inputs: list[str | os.PathLike] = (), in_place: bool = False) -> None:
+    """Refuse an output path that cannot be written safely (SPEC §8: bad usage, exit 2).
+
+    Raises
+    ------
+    UsageError
+        The folder does not exist, the path is a folder, or it is one of the inputs
+        (without ``in_place``).
+    """
+    if str(dest) == "-":
+        return
+    path = Path(dest)
+    if path.is_dir():
+        raise UsageError("output path is a directory", str(path), "give a file name with -o")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError("output folder does not exist", str(parent), "create it first; robconf does not")
+    if not os.access(parent, os.W_OK):
+        raise UsageError("output folder is not writable", str(parent))
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UsageError("output file is not writable", str(path))
+    if not in_place:
+        for src in inputs:
+            if str(src) != "-" and _same_file(Path(src), path):
+                raise UsageError("output is the input file", str(path), "use --in-place to update it, or another -o")
+
+
+# --------------------------------------------------------------------------- opening files
+_STDIN_SPOOLS: list[str] = []
+
+
+def _spool_stdin() -> Path:
+    """Copy stdin to a temporary file so HDF5 can seek in it."""
+    fd, name = tempfile.mkstemp(prefix="robconf-stdin-", suffix=".h5")
+    with os.fdopen(fd, "wb") as fh:
+        shutil.copyfileobj(sys.stdin.buffer, fh, 1 << 20)
+    _STDIN_SPOOLS.append(name)
+    return Path(name)
+
+
+def _cleanup_spools() -> None:
+    while _STDIN_SPOOLS:
+        with contextlib.suppress(OSError):
+            os.unlink(_STDIN_SPOOLS.pop())
+
+
+import atexit  # noqa: E402  (registered next to the spool it cleans)
+
+atexit.register(_cleanup_spools)
+
+
+def open_hdf5_file(path: str | os.PathLike, what: str = "file") -> h5py.File:
+    """Open an HDF5 file read-only, turning every failure into one clear error.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    what : str
+        What the file is for the message ("log", "model file", "calibration file").
+    """
+    path = Path(path)
+    if not path.exists():
+        raise UsageError(f"{what} does not exist", str(path))
+    if path.is_dir():
+        raise UsageError(f"{what} is a directory", str(path))
+    if path.stat().st_size == 0:
+        raise DataError(f"{what} is empty", str(path), "expected an HDF5 file")
+    try:
+        if not h5py.is_hdf5(path):
+            raise DataError(f"{what} is not an HDF5 file", str(path), "expected a robconf HDF5 file")
+        return h5py.File(path, "r", locking="best-effort")
+    except DataError:
+        raise
+    except BlockingIOError as exc:
+        raise DataError(f"{what} is locked by another process", str(path), "wait for it to finish") from exc
+    except (OSError, ValueError, RuntimeError) as exc:
+        msg = str(exc).lower()
+        if "lock" in msg:
+            raise DataError(f"{what} is locked by another process", str(path), "wait for it to finish") from exc
+        raise DataError(f"{what} cannot be read as HDF5 (truncated or corrupt)", str(path)) from exc
+
+
+class LogReader:
+    """An open robconf log, validated on opening.
+
+    Use :func:`open_log` rather than the constructor. Every dataset read through the reader
+    is hashed as it is read, so :meth:`inputs_record` can say exactly what a result came from.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, validate: bool = True):
+        self.display_name = str(path)
+        self.path = _spool_stdin() if str(path) == "-" else Path(path)
+        self._file = open_hdf5_file(self.path, "log")
+        self._hash = hashlib.sha256()
+        self._hashed: list[str] = []
+        self.streams: list[str] = []
+        self._times: dict[str, np.ndarray] = {}
+        try:
+            if validate:
+                self._validate()
+        except BaseException:
+            self.close()
+            raise
+
+    # -- context manager
+    def __enter__(self) -> LogReader:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._file.close()
+
+    # -- validation
+    def _where(self, path: str) -> str:
+        return f"{self.display_name}:{path}"
+
+    def _guard(self, path: str, read):
+        """Run ``read`` and turn HDF5 read failures (truncated data) into DataError."""
+        try:
+            return read()
+        except (OSError, RuntimeError, KeyError) as exc:
+            raise DataError("dataset cannot be read (truncated or corrupt file)", self._where(path)) from exc
+
+    def _validate(self) -> None:
+        f = self._file
+        fmt = _decode(f.attrs.get("robconf_format", None))
+        if fmt != FORMAT_NAME:
+            raise DataError(
+                "not a robconf log",
+                self._where("/"),
+                f"root attr robconf_format should be {FORMAT_NAME!r}, got {fmt!r}; use robconf import",
+            )
+        version = _decode(f.attrs.get("robconf_format_version", None))
+        if version != FORMAT_VERSION:
+            raise DataError(
+                f"unsupported robconf log format version {version!r}",
+                self._where("/"),
+                f"this robconf reads version {FORMAT_VERSION}",
+            )
+        streams = self._guard("/streams", lambda: f.get("streams"))
+        if not isinstance(streams, h5py.Group):
+            raise DataError("missing /streams group", self._where("/streams"), "a log needs at least one stream")
+        names = self._guard("/streams", lambda: list(streams.keys()))
+        if not names:
+            raise DataError("/streams holds no stream", self._where("/streams"))
+        for name in names:
+            self._validate_stream(name, streams[name] if name in streams else None)
+            self.streams.append(name)
+
+    def _validate_stream(self, name: str, group: Any) -> None:
+        base = f"/streams/{name}"
+        if not isinstance(group, h5py.Group):
+            raise DataError("stream is not a group", self._where(base))
+        time = self._guard(base + "/time", lambda: group.get("time"))
+        if not isinstance(time, h5py.Dataset):
+            raise DataError("stream has no time dataset", self._where(base + "/time"))
+        if time.ndim != 1:
+            raise DataError(f"time must be 1-D, got shape {time.shape}", self._where(base + "/time"))
+        if time.dtype.kind not in "fiu":
+            raise DataError(f"time must be numeric seconds, got dtype {time.dtype}", self._where(base + "/time"))
+        if time.shape[0] == 0:
+            raise DataError("stream has no samples (zero-length time)", self._where(base + "/time"))
+        n = time.shape[0]
+        for key in self._guard(base, lambda: list(group.keys())):
+            if key == "time":
+                continue
+            ds = self._guard(f"{base}/{key}", lambda: group[key])
+            if not isinstance(ds, h5py.Dataset):
+                raise DataError("signal is not a dataset", self._where(f"{base}/{key}"))
+            if ds.dtype.kind not in _NUMERIC_KINDS:
+                raise DataError(
+                    f"signal must be numeric, got dtype {ds.dtype}", self._where(f"{base}/{key}")
+                )
+            if ds.ndim == 0 or ds.shape[0] != n:
+                raise DataError(
+                    f"signal has {ds.shape[0] if ds.ndim else 0} samples but its stream time has {n}",
+                    self._where(f"{base}/{key}"),
+                )
+        self._check_time(base + "/time", time)
+
+    def _check_time(self, path: str, time: h5py.Dataset) -> None:
+        """Strictly increasing and finite, checked block by block (flat memory)."""
+        digest_owner = hashlib.sha256()
+        prev = -np.inf
+        n = time.shape[0]
+        blocks = []
+        for start in range(0, n, _TIME_BLOCK):
+            block = self._guard(path, lambda: np.asarray(time[start:start + _TIME_BLOCK], dtype=np.float64))
+            bad = ~np.isfinite(block)
+            if bad.any():
+                i = start + int(np.argmax(bad))
+                raise DataError(f"time is not finite ({block[i - start]})", self._where(f"{path}[{i}]"))
+            steps = np.diff(np.concatenate(([prev], block)))
+            if (steps <= 0).any():
+                i = start + int(np.argmax(steps <= 0))
+                raise DataError(
+                    "time is not strictly increasing",
+                    self._where(f"{path}[{i}]"),
+                    "duplicate or backwards timestamps",
+                )
+            prev = block[-1]
+            digest_owner.update(block.tobytes())
+            blocks.append(block)
+        self._record_hash(path, digest_owner.digest())
+        self._times[path] = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
+
+    # -- hashing of what was read
+    def _record_hash(self, path: str, digest: bytes) -> None:
+        if path in self._hashed:
+            return
+        self._hashed.append(path)
+        self._hash.update(path.encode())
+        self._hash.update(digest)
+
+    def inputs_record(self) -> dict[str, Any]:
+        """Size, modification time and SHA-256 of the datasets read so far (SPEC §1)."""
+        st = self.path.stat()
+        return {
+            "file": self.display_name,
+            "size": st.st_size,
+            "mtime": _dt.datetime.fromtimestamp(st.st_mtime, _dt.timezone.utc).isoformat(timespec="seconds"),
+            "sha256": self._hash.hexdigest(),
+            "datasets": list(self._hashed),
+        }
+
+    # -- simple accessors
+    @property
+    def meta(self) -> dict[str, Any]:
+        group = self._file.get("meta")
+        return _attrs_dict(group) if isinstance(group, h5py.Group) else {}
+
+    @property
+    def root_attrs(self) -> dict[str, Any]:
+        return _attrs_dict(self._file)
+
+    def has(self, path: str) -> bool:
+        return path.strip("/") in self._file if path.strip("/") else True
+
+    def group_attrs(self, path: str) -> dict[str, Any]:
+        obj = self._require(path)
+        return _attrs_dict(obj)
+
+    def stream_attrs(self, stream: str) -> dict[str, Any]:
+        return self.group_attrs(f"/streams/{stream}")
+
+    def stream_time(self, stream: str) -> np.ndarray:
+        if stream not in self.streams:
+            raise DataError(f"no stream {stream!r}", self._where("/streams"), f"streams: {', '.join(self.streams)}")
+        return self._times[f"/streams/{stream}/time"]
+
+    def list_signals(self, stream: str) -> list[str]:
+        group = self._require(f"/streams/{stream}")
+        return [k for k in group.keys() if k != "time"]
+
+    def _require(self, path: str) -> Any:
+        key = "/" + path.strip("/")
+        if key.strip("/") not in self._file and key != "/":
+            raise DataError(f"missing {key}", self._where(key))
+        return self._guard(key, lambda: self._file[key])
+
+    # -- signals
+    def signal_info(self, address: str) -> SignalInfo:
+        """Resolve ``stream/signal``, ``stream/signal[i]`` or ``/group/.../dataset``.
+
+        An absolute path reads a dataset of a result group; its time is the ``time`` dataset
+        of the same group.
+        """
+        m = _ADDRESS.match(address.strip())
+        if not m:
+            raise UsageError(f"bad signal address {address!r}", hint="use stream/signal or stream/signal[i]")
+        path, index_text = m.group("path").strip(), m.group("index")
+        index = tuple(int(i) for i in index_text.split(",")) if index_text else ()
+        if path.startswith("/"):
+            data_path = path
+            time_path = path.rsplit("/", 1)[0] + "/time"
+        else:
+            parts = path.split("/")
+            if len(parts) != 2 or not all(parts):
+                raise UsageError(f"bad signal address {address!r}", hint="use stream/signal, e.g. robot/F_H")
+            stream, sig = parts
+            if stream not in self.streams:
+                raise DataError(
+                    f"no stream {stream!r} for signal {address!r}",
+                    self._where("/streams"),
+                    f"streams: {', '.join(self.streams)}",
+                )
+            data_path = f"/streams/{stream}/{sig}"
+            time_path = f"/streams/{stream}/time"
+        if data_path.strip("/") not in self._file:
+            group = data_path.rsplit("/", 1)[0]
+            have = ""
+            if group.strip("/") in self._file and isinstance(self._file[group], h5py.Group):
+                have = "signals: " + ", ".join(k for k in self._file[group].keys() if k != "time")
+            raise DataError(f"missing signal {address!r}", self._where(data_path), have or None)
+        ds = self._file[data_path]
+        if not isinstance(ds, h5py.Dataset):
+            raise DataError("signal is not a dataset", self._where(data_path))
+        if ds.dtype.kind not in _NUMERIC_KINDS:
+            raise DataError(f"signal must be numeric, got dtype {ds.dtype}", self._where(data_path))
+        if time_path.strip("/") not in self._file:
+            raise DataError("no time dataset beside signal", self._where(time_path))
+        if ds.ndim == 0:
+            raise DataError("signal is a scalar, expected samples along time", self._where(data_path))
+        if index:
+            if len(index) > ds.ndim - 1:
+                raise DataError(
+                    f"index {list(index)} needs a signal with {len(index) + 1} axes, got shape {ds.shape}",
+                    self._where(data_path),
+                )
+            for axis, (i, size) in enumerate(zip(index, ds.shape[1:])):
+                if i >= size:
+                    raise DataError(f"index {i} out of range for axis {axis + 1} of size {size}", self._where(data_path))
+        unit = _decode(ds.attrs.get("unit", None))
+        return SignalInfo(address, time_path, data_path, tuple(ds.shape), ds.dtype, unit, index)
+
+    def time_of(self, info: SignalInfo) -> np.ndarray:
+        """The validated time vector of a signal, checked against its length."""
+        if info.time_path not in self._times:
+            ds = self._require(info.time_path)
+            if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
+                raise DataError("time must be a 1-D dataset", self._where(info.time_path))
+            self._check_time(info.time_path, ds)
+        time = self._times[info.time_path]
+        if len(time) != info.length:
+            raise DataError(
+                f"signal has {info.length} samples but its time has {len(time)}", self._where(info.data_path)
+            )
+        return time
+
+    def read_signal(self, address: str, dtype: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Read a whole signal: ``(time, values)``, values indexed as the address says."""
+        info = self.signal_info(address)
+        time = self.time_of(info)
+        ds = self._file[info.data_path]
+        values = self._guard(info.data_path, lambda: ds[...])
+        self._record_hash(info.data_path, hashlib.sha256(np.ascontiguousarray(values).tobytes()).digest())
+        if info.index:
+            values = values[(slice(None),) + info.index]
+        if dtype is not None:
+            values = values.astype(dtype, copy=False)
+        return time, values
+
+    def iter_signal(self, address: str, chunk: int | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Stream a signal along time in chunks: yields ``(time_chunk, values_chunk)``.
+
+        Memory stays at one chunk whatever the log's length; the hash of the dataset is built
+        as the chunks are read.
+        """
+        info = self.signal_info(address)
+        time = self.time_of(info)
+        ds = self._file[info.data_path]
+        if chunk is None:
+            row_bytes = max(1, int(np.prod(info.shape[1:], dtype=np.int64)) * ds.dtype.itemsize)
+            chunk = max(1, CHUNK_BYTES // row_bytes)
+            if ds.chunks:  # whole HDF5 chunks per read
+                chunk = max(ds.chunks[0], chunk // ds.chunks[0] * ds.chunks[0])
+        digest = hashlib.sha256()
+        for start in range(0, info.length, chunk):
+            stop = min(start + chunk, info.length)
+            values = self._guard(info.data_path, lambda: ds[start:stop])
+            digest.update(np.ascontiguousarray(values).tobytes())
+            if info.index:
+                values = values[(slice(None),) + info.index]
+            yield time[start:stop], values
+        self._record_hash(info.data_path, digest.digest())
+
+    # -- groups and tables
+    def read_group(self, path: str) -> GroupData:
+        """All datasets directly in a group (strings decoded) and its attributes."""
+        group = self._require(path)
+        if not isinstance(group, h5py.Group):
+            raise DataError("expected a group", self._where(path))
+        data = {}
+        for key, ds in group.items():
+            if isinstance(ds, h5py.Dataset):
+                full = f"{group.name}/{key}"
+                raw = self._guard(full, lambda: ds[...])
+                if ds.dtype.kind in "SO":
+                    raw = np.array(ds.asstr()[...], dtype=object) if ds.shape else ds.asstr()[()]
+                    self._record_hash(full, hashlib.sha256(repr(raw.tolist() if hasattr(raw, "tolist") else raw).encode()).digest())
+                else:
+                    self._record_hash(full, hashlib.sha256(np.ascontiguousarray(raw).tobytes()).digest())
+                data[key] = raw
+        return GroupData(data, _attrs_dict(group))
+
+    def read_table(self, path: str) -> dict[str, np.ndarray]:
+        """A table's columns in the order of its ``columns`` attribute."""
+        gd = self.read_group(path)
+        order = gd.attrs.get("columns")
+        if order is None:
+            raise DataError("table has no columns attribute", self._where(path))
+        order = [str(c) for c in np.atleast_1d(order)]
+        missing = [c for c in order if c not in gd.datasets]
+        if missing:
+            raise DataError(f"table column {missing[0]!r} is missing", self._where(path))
+        lengths = {len(gd.datasets[c]) for c in order}
+        if len(lengths) > 1:
+            raise DataError("table columns differ in length", self._where(path))
+        return {c: gd.datasets[c] for c in order}
+
+    def walk(self) -> Iterator[tuple[str, str, dict[str, Any]]]:
+        """Every object below the root: ``(path, kind, info)`` with kind group or dataset."""
+        items: list[tuple[str, str, dict[str, Any]]] = []
+
+        def visit(name: str, obj: Any) -> None:
+            if isinstance(obj, h5py.Dataset):
+                items.append((
+                    "/" + name,
+                    "dataset",
+                    {"shape": tuple(obj.shape), "dtype": str(obj.dtype), "unit": _decode(obj.attrs.get("unit", None))},
+                ))
+            else:
+                items.append(("/" + name, "group", _attrs_dict(obj)))
+
+        self._file.visititems(visit)
+        yield from items
+
+
+def open_log(path: str | os.PathLike, *, validate: bool = True) -> LogReader:
+    """Open and validate a robconf log (``"-"`` reads it from stdin).
+
+    Raises
+    ------
+    UsageError
+        The path does not exist or is a folder.
+    DataError
+        Not HDF5, truncated, not a robconf log, missing ``/streams``, time not strictly
+        increasing or not finite, a signal whose length differs from its time, ...
+    """
+    return LogReader(path, validate=validate)
+
+
+# --------------------------------------------------------------------------- writing
+class _Appender:
+    """A dataset grown chunk by chunk along its first axis."""
+
+    def __init__(self, ds: h5py.Dataset):
+        self._ds = ds
+        self.length = 0
+
+    def append(self, values: np.ndarray) -> None:
+        values = np.asarray(values)
+        n = len(values)
+        self._ds.resize(self.length + n, axis=0)
+        self._ds[self.length:self.length + n] = values
+        self.length += n
+
+
+class ResultWriter:
+    """The open temporary output of :func:`write_result`; see there."""
+
+    def __init__(self, h5: h5py.File, provenance: Provenance, readers: list[LogReader]):
+        self._h5 = h5
+        self._prov = provenance
+        self._readers = readers
+        self._written: list[str] = []
+
+    def _new_group(self, path: str) -> h5py.Group:
+        key = "/" + path.strip("/")
+        if key.strip("/") in self._h5:
+            del self._h5[key]
+        group = self._h5.require_group(key)
+        self._written.append(key)
+        return group
+
+    def write_group(
+        self,
+        path: str,
+        datasets: Mapping[str, Any],
+        attrs: Mapping[str, Any] | None = None,
+        units: Mapping[str, str] | None = None,
+    ) -> None:
+        """Write a result group of datasets (replacing a group of the same path)."""
+        group = self._new_group(path)
+        for key, value in datasets.items():
+            if isinstance(value, Table):
+                self._fill_table(group.create_group(key), value.columns, value.attrs)
+                continue
+            arr = _as_dataset_value(value)
+            kwargs = {"chunks": True} if arr.ndim and arr.size > 4096 else {}
+            ds = group.create_dataset(key, data=arr, **kwargs)
+            if units and key in units:
+                ds.attrs["unit"] = units[key]
+        for key, value in (attrs or {}).items():
+            group.attrs[key] = _to_attr(value)
+
+    def write_table(self, path: str, columns: Mapping[str, Any], attrs: Mapping[str, Any] | None = None) -> None:
+        """Write a table: one 1-D dataset per column and the ``columns`` attribute."""
+        lengths = {len(np.atleast_1d(v)) if np.ndim(v) else 1 for v in columns.values()}
+        if len(lengths) > 1:
+            raise ValueError(f"table {path}: columns differ in length {sorted(lengths)}")
+        self._fill_table(self._new_group(path), columns, attrs)
+
+    @staticmethod
+    def _fill_table(group: h5py.Group, columns: Mapping[str, Any], attrs: Mapping[str, Any] | None) -> None:
+        for key, value in columns.items():
+            group.create_dataset(key, data=_as_dataset_value(np.atleast_1d(value)))
+        group.attrs["columns"] = np.array(list(columns), dtype=h5py.string_dtype("utf-8"))
+        for key, value in (attrs or {}).items():
+            group.attrs[key] = _to_attr(value)
+
+    def set_attrs(self, path: str, attrs: Mapping[str, Any]) -> None:
+        """Set attributes on a group written in this output."""
+        group = self._h5.require_group("/" + path.strip("/"))
+        for key, value in attrs.items():
+            group.attrs[key] = _to_attr(value)
+
+    def appender(
+        self,
+        path: str,
+        dtype: Any,
+        inner_shape: tuple[int, ...] = (),
+        unit: str | None = None,
+        chunk_rows: int | None = None,
+        compression: str | None = None,
+    ) -> _Appender:
+        """A dataset to fill chunk by chunk (streaming writes); its group must exist.
+
+        The group is created (and its provenance recorded) by the first call for it.
+        """
+        group_path, name = ("/" + path.strip("/")).rsplit("/", 1)
+        if group_path not in self._written and not any(group_path.startswith(w + "/") for w in self._written):
+            self._new_group(group_path)
+        group = self._h5[group_path or "/"]
+        row_bytes = max(1, int(np.prod(inner_shape, dtype=np.int64)) * np.dtype(dtype).itemsize)
+        rows = chunk_rows or max(1, min(65536, (1 << 20) // row_bytes))
+        ds = group.create_dataset(
+            name,
+            shape=(0, *inner_shape),
+            maxshape=(None, *inner_shape),
+            dtype=dtype,
+            chunks=(rows, *inner_shape),
+            compression=compression,
+        )
+        if unit:
+            ds.attrs["unit"] = unit
+        return _Appender(ds)
+
+    def _finish(self) -> None:
+        inputs = [r.inputs_record() for r in self._readers]
+        prov = self._prov.attrs(inputs)
+        for path in self._written:
+            group = self._h5[path]
+            for key, value in prov.items():
+                group.attrs[key] = value
+
+
+def _copy_except(src: h5py.Group, dst: h5py.Group, skip: set[str]) -> None:
+    """Copy ``src`` into ``dst`` except the objects whose absolute path is in ``skip``."""
+    for key, value in src.attrs.items():
+        dst.attrs[key] = value
+    for name in src:
+        path = f"{src.name.rstrip('/')}/{name}"
+        if path in skip:
+            continue
+        if any(s.startswith(path + "/") for s in skip) and isinstance(src[name], h5py.Group):
+            _copy_except(src[name], dst.require_group(name), skip)
+        else:
+            src.copy(src[name], dst, name=name)
+
+
+@contextlib.contextmanager
+def write_result(
+    source: LogReader | list[LogReader] | None,
+    dest: str | os.PathLike,
+    *,
+    provenance: Provenance | None = None,
+    in_place: bool = False,
+    replace: list[str] = (),
+) -> Iterator[ResultWriter]:
+    """Write an output log atomically: the input's content plus the groups written.
+
+    Parameters
+    ----------
+    source : LogReader or list of LogReader or None
+        The log whose content is copied (the first one) and whose reads are recorded as
+        provenance (all of them). ``None`` starts a new, empty log.
+    dest : path-like or ``"-"``
+        Destination; ``"-"`` writes the file to stdout once complete.
+    provenance : Provenance
+        Command, parameters and task spec recorded on every group written.
+    in_place : bool
+        Allow ``dest`` to be the input (it is still replaced atomically).
+    replace : list of str
+        Group paths dropped from the copy because this step writes them anew.
+    """
+    readers = [] if source is None else (list(source) if isinstance(source, (list, tuple)) else [source])
+    check_output_path(dest, [r.path for r in readers], in_place)
+    to_stdout = str(dest) == "-"
+    target_dir = Path(tempfile.gettempdir()) if to_stdout else (Path(dest).parent if str(Path(dest).parent) else Path("."))
+    name = "stdout" if to_stdout else Path(dest).name
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".robconf-tmp", dir=target_dir)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        with h5py.File(tmp, "w", locking="best-effort") as h5:
+            if readers:
+                _copy_except(readers[0]._file, h5, {"/" + p.strip("/") for p in replace})
+            else:
+                h5.attrs["robconf_format"] = FORMAT_NAME
+                h5.attrs["robconf_format_version"] = FORMAT_VERSION
+            writer = ResultWriter(h5, provenance or Provenance(), readers)
+            yield writer
+            writer._finish()
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        if to_stdout:
+            with open(tmp, "rb") as fh:
+                shutil.copyfileobj(fh, sys.stdout.buffer, 1 << 20)
+            sys.stdout.buffer.flush()
+            tmp.unlink()
+        else:
+            final = Path(dest)
+            mode = stat.S_IMODE(final.stat().st_mode) if final.exists() else 0o644
+            os.chmod(tmp, mode)
+            os.replace(tmp, final)
+            with contextlib.suppress(OSError):
+                dir_fd = os.open(final.parent if str(final.parent) else ".", os.O_RDONLY)
+                os.fsync(dir_fd)
+                os.close(dir_fd)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def _write_tree(group: h5py.Group, tree: Mapping[str, Any]) -> None:
+    for key, value in tree.items():
+        if isinstance(value, Table):
+            ResultWriter._fill_table(group.create_group(key), value.columns, value.attrs)
+        elif isinstance(value, Mapping):
+            _write_tree(group.create_group(key), value)
+        elif isinstance(value, np.ndarray):
+            group.create_dataset(key, data=_as_dataset_value(value), **({"chunks": True} if value.size > 4096 else {}))
+        else:
+            group.attrs[key] = _to_attr(value)
+
+
+def write_log(
+    dest: str | os.PathLike,
+    log: LogData,
+    *,
+    provenance: Provenance | None = None,
+    compression: str | None = None,
+) -> None:
+    """Write a new robconf log from :class:`~robconf.logdata.LogData`, atomically.
+
+    Parameters
+    ----------
+    compression : str, optional
+        HDF5 filter for signals (``"gzip"`` keeps sample logs small).
+    """
+    with write_result(None, dest, provenance=provenance) as out:
+        h5 = out._h5
+        meta = h5.create_group("meta")
+        for key, value in log.meta.items():
+            meta.attrs[key] = _to_attr(value)
+        streams = h5.create_group("streams")
+        for name, stream in log.streams.items():
+            _write_stream(streams.create_group(name), name, stream, compression)
+        if log.truth:
+            _write_tree(h5.create_group("truth"), log.truth)
+        out._written.append("/streams")
+
+
+def _write_stream(group: h5py.Group, name: str, stream: Stream, compression: str | None) -> None:
+    time = np.asarray(stream.time, dtype=np.float64)
+    group.create_dataset("time", data=time).attrs["unit"] = "s"
+    for sig, values in stream.signals.items():
+        values = np.asarray(values)
+        if len(values) != len(time):
+            raise ValueError(f"stream {name}: signal {sig} has {len(values)} samples, time has {len(time)}")
+        opts: dict[str, Any] = {}
+        if values.size > 4096:
+            opts["chunks"] = True
+            if compression:
+                opts.update(compression=compression, shuffle=True)
+        ds = group.create_dataset(sig, data=values, **opts)
+        if sig in stream.units:
+            ds.attrs["unit"] = stream.units[sig]
+    for key, value in stream.attrs.items():
+        group.attrs[key] = _to_attr(value)
+
+
+# --------------------------------------------------------------------------- other HDF5 files
+def write_tree_file(
+    dest: str | os.PathLike,
+    root: str,
+    tree: Mapping[str, Any],
+    *,
+    provenance: Provenance | None = None,
+    readers: list[LogReader] = (),
+) -> None:
+    """Write an HDF5 file that is not a log (model, calibration) atomically.
+
+    ``tree`` is written under group ``root``: an ndarray becomes a dataset, a dict a
+    subgroup, a :class:`~robconf.logdata.Table` a table, anything else an attribute.
+    Provenance attributes are set on ``root``.
+    """
+    readers = list(readers)
+    with write_result(None, dest, provenance=provenance) as out:
+        h5 = out._h5
+        for key in ("robconf_format", "robconf_format_version"):
+            del h5.attrs[key]
+        h5.attrs["robconf_file"] = root.strip("/")
+        _write_tree(out._new_group(root), tree)
+        out._readers = readers
+
+
+def read_tree_file(path: str | os.PathLike, root: str, what: str) -> dict[str, Any]:
+    """Read back a file written by :func:`write_tree_file`: nested dict of arrays and attrs.
+
+    Raises
+    ------
+    ModelError
+        The file is HDF5 but has no group ``root`` (it is not a ``what``).
+    """
+    with open_hdf5_file(path, what) as h5:
+        group = h5.get(root.strip("/"))
+        if not isinstance(group, h5py.Group):
+            raise ModelError(f"not a robconf {what}", f"{path}:/{root.strip('/')}", f"expected group /{root.strip('/')}")
+        try:
+            return _read_tree(group)
+        except (OSError, RuntimeError) as exc:
+            raise ModelError(f"{what} cannot be read (truncated or corrupt)", str(path)) from exc
+
+
+def _read_tree(group: h5py.Group) -> dict[str, Any]:
+    out: dict[str, Any] = _attrs_dict(group)
+    for key, obj in group.items():
+        if isinstance(obj, h5py.Group):
+            out[key] = _read_tree(obj)
+        elif isinstance(obj, h5py.Dataset):
+            if obj.dtype.kind in "SO":
+                out[key] = np.array(obj.asstr()[...], dtype=object)
+            elif obj.dtype.kind not in _NUMERIC_KINDS:
+                raise ModelError(f"dataset of unsupported type {obj.dtype}", obj.name)
+            else:
+                out[key] = obj[...]
+    return out

@@ -1,0 +1,60 @@
+"""In-memory pieces of a robconf log, used to build new logs (simulate, import).
+
+A log on disk is read through :mod:`robconf.io`; these small containers describe what a
+new log holds before :func:`robconf.io.write_log` writes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Stream", "Table", "LogData"]
+
+
+@dataclass
+class Stream:
+    """Signals recorded by one device at one clock.
+
+    Parameters
+    ----------
+    time : ndarray, shape (T,)
+        Sample times in seconds, strictly increasing.
+    signals : dict of str to ndarray
+        Each array has ``T`` rows.
+    units : dict of str to str
+        Unit of each signal (``unit`` attribute); missing means SI / dimensionless.
+    attrs : dict
+        Group attributes of the stream (e.g. ``cell_max``, ``wrap_axis``, ``classes``).
+    """
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+    attrs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Table:
+    """A table: equal-length 1-D columns, written as a group with a ``columns`` attribute."""
+
+    columns: dict[str, np.ndarray]
+    attrs: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+
+@dataclass
+class LogData:
+    """A whole log before it is written.
+
+    ``truth`` is a nested mapping written under ``/truth``: an ndarray becomes a dataset, a
+    dict a subgroup, a :class:`Table` a table, and a scalar, string or list an attribute.
+    """
+
+    streams: dict[str, Stream]
+    meta: dict[str, Any] = field(default_factory=dict)
+    truth: dict[str, Any] = field(default_factory=dict)

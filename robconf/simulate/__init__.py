@@ -1,0 +1,86 @@
+"""Realistic synthetic logs for every scenario of SPEC §7, with ground truth in ``/truth``.
+
+Each scenario is a function ``fn(seed: int, **options) -> LogData`` in one module of this
+package; :data:`SCENARIOS` maps the scenario name to ``"module:function"`` so a module is
+imported only when its scenario is asked for. Same seed, same options: same log.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from typing import Any
+
+from ..exceptions import UsageError
+from ..logdata import LogData
+
+__all__ = ["SCENARIOS", "simulate", "scenario_options"]
+
+#: scenario name -> "module:function" (modules relative to this package)
+SCENARIOS: dict[str, str] = {
+    "grasp-orientation": "grasp_orientation:simulate_grasp_orientation",
+    "sensor-zero": "sensor_recordings:simulate_sensor_zero",
+    "sensor-equilibration": "sensor_recordings:simulate_sensor_equilibration",
+    "sensor-load": "sensor_recordings:simulate_sensor_load",
+    "grasp-reaction": "grasp_reaction:simulate_grasp_reaction",
+    "anbot-blasting": "case_studies:simulate_anbot_blasting",
+    "smart-hoist": "case_studies:simulate_smart_hoist",
+    "teleop": "case_studies:simulate_teleop",
+    "role-change": "role_change:simulate_role_change",
+}
+
+
+def _resolve(name: str):
+    if name not in SCENARIOS:
+        raise UsageError(f"unknown scenario {name!r}", "robconf simulate", "one of: " + ", ".join(SCENARIOS))
+    module_name, func_name = SCENARIOS[name].split(":")
+    try:
+        module = importlib.import_module(f".{module_name}", __name__)
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{module_name}":
+            raise
+        raise UsageError(f"scenario {name!r} is not available in this build", "robconf simulate") from exc
+    return getattr(module, func_name)
+
+
+def scenario_options(name: str) -> dict[str, Any]:
+    """The options a scenario takes, with their defaults."""
+    fn = _resolve(name)
+    return {
+        p.name: p.default
+        for p in inspect.signature(fn).parameters.values()
+        if p.name != "seed" and p.kind is p.KEYWORD_ONLY
+    }
+
+
+def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
+    """Simulate one scenario.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SCENARIOS`.
+    seed : int
+        Random seed; the same seed and options give the same log.
+    **options
+        Scenario options (``duration``, ``subjects``, ``operator`` ...); see
+        :func:`scenario_options`.
+
+    Raises
+    ------
+    UsageError
+        Unknown scenario or option, or an option value out of range.
+    """
+    fn = _resolve(name)
+    allowed = scenario_options(name)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise UsageError(
+            f"scenario {name!r} has no option {unknown[0]!r}",
+            "robconf simulate",
+            "options: " + (", ".join(f"{k} (default {v!r})" for k, v in allowed.items()) or "none"),
+        )
+    log = fn(seed=seed, **options)
+    log.meta.setdefault("scenario", name)
+    log.meta.setdefault("seed", int(seed))
+    return log

@@ -1,0 +1,78 @@
+"""Shared fixtures: small logs, the CLI runners, and the real data in ../shared."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+EXTERNAL = SHARED / "data" / "external"
+
+
+@pytest.fixture
+def external_data() -> Path:
+    """The real recordings of ../shared/data/external (skipped when absent)."""
+    if not EXTERNAL.is_dir():
+        pytest.skip(f"real recordings not found at {EXTERNAL} (../shared is not beside this checkout)")
+    return EXTERNAL
+
+
+def run_cli(*args: str, input: bytes | None = None, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run ``robconf ARGS`` in a subprocess, as a user would; returns the completed process."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1", COLUMNS="200")
+    return subprocess.run(
+        [sys.executable, "-m", "robconf_cli.main", *map(str, args)],
+        input=input,
+        capture_output=True,
+        cwd=cwd,
+        env=env,
+        timeout=timeout,
+    )
+
+
+@pytest.fixture
+def cli():
+    """``cli(*args)`` -> typer CliRunner result, in-process (fast)."""
+    from typer.testing import CliRunner
+
+    from robconf_cli.main import app
+
+    runner = CliRunner()
+
+    def invoke(*args: str, input: str | bytes | None = None):
+        return runner.invoke(app, [str(a) for a in args], input=input)
+
+    return invoke
+
+
+def make_simple_log(path: Path, duration: float = 10.0, seed: int = 0) -> Path:
+    """A small two-stream log: robot at 250 Hz (F_H (T,3), speed), grip at 100 Hz (32x32 counts)."""
+    from robconf.io import write_log
+    from robconf.logdata import LogData, Stream
+
+    rng = np.random.default_rng(seed)
+    t_robot = np.arange(0, duration, 1 / 250)
+    t_grip = 0.002 + np.arange(0, duration, 1 / 100)
+    robot = Stream(
+        time=t_robot,
+        signals={"F_H": rng.normal(0, 1, (len(t_robot), 3)), "speed": np.abs(rng.normal(0.2, 0.05, len(t_robot)))},
+        units={"F_H": "N", "speed": "m/s"},
+    )
+    grip = Stream(
+        time=t_grip,
+        signals={"pressure": rng.integers(0, 128, (len(t_grip), 8, 16)).astype(np.uint8)},
+        attrs={"cell_max": 127, "wrap_axis": 2},
+    )
+    write_log(path, LogData(streams={"robot": robot, "grip": grip}, meta={"subject": "S1", "scenario": "test"}))
+    return path
+
+
+@pytest.fixture
+def simple_log(tmp_path: Path) -> Path:
+    return make_simple_log(tmp_path / "simple.h5")
