@@ -252,7 +252,7 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file") -> h5py.File:
         raise DataError(f"{what} is locked by another process", str(path), "wait for it to finish") from exc
     except (OSError, ValueError, RuntimeError) as exc:
         msg = str(exc).lower()
-        if "lock" in msg:
+        if "unable to lock" in msg or "file locking" in msg:
             raise DataError(f"{what} is locked by another process", str(path), "wait for it to finish") from exc
         raise DataError(f"{what} cannot be read as HDF5 (truncated or corrupt)", str(path)) from exc
 
