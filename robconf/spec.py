@@ -1,0 +1,670 @@
+"""Task specs: YAML loaded safely and validated into typed objects (SPEC §4.1, §5).
+
+A spec is read with ``yaml.safe_load`` after a guard against YAML bombs (too many aliases,
+very deep nesting, very large text) and duplicate keys, then validated by pydantic models
+that forbid unknown keys. Every problem becomes ONE :class:`~robconf.exceptions.SpecError`
+whose ``where`` is the dotted place in the spec (``components.force.penalties[0].full``)
+and whose ``what`` says what is wrong (``must be a number``). The whole spec, ``roles:``
+included, is validated before any computation.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
+
+from .conditions import Condition, parse_condition
+from .exceptions import SpecError
+
+__all__ = [
+    "OPS",
+    "SHAPES",
+    "SHAPE_PARAMS",
+    "RISK_PRESETS",
+    "ObservationSpec",
+    "ArcSpec",
+    "ComponentSpec",
+    "ConfidenceSection",
+    "SensitivitySection",
+    "RolesSection",
+    "TaskSpec",
+    "load_spec",
+    "parse_yaml",
+    "spec_error_from_validation",
+]
+
+OPS = ("value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean", "moving_std")
+#: each shape's parameters: (required, optional)
+SHAPE_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "linear": (("zero", "full"), ()),
+    "step": (("at",), ("above",)),
+    "exponential": (("zero", "full"), ()),
+    "sigmoid": (("mid", "width"), ()),
+    "gaussian": (("center", "sigma"), ()),
+    "band": (("low", "high", "margin"), ()),
+    "table": (("x", "y"), ()),
+    "constant": ((), ()),
+}
+SHAPES = tuple(SHAPE_PARAMS)
+#: the parameters each op takes beyond ``signal``, ``op`` and ``resample``: (required, optional)
+OP_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "value": ((), ()),
+    "abs": ((), ()),
+    "norm": ((), ()),
+    "delta": ((), ()),
+    "rate": ((), ()),
+    "deviation": (("expected",), ()),
+    "distance_to_path": (("path",), ()),
+    "moving_mean": (("window",), ()),
+    "moving_std": (("window",), ()),
+}
+#: c_thresh of each risk preset (thesis Table 5.1 guidelines, SPEC §5)
+RISK_PRESETS = {"low": 0.2, "moderate": 0.4, "high": 0.6, "severe": 0.8}
+
+#: YAML bomb guard
+MAX_SPEC_BYTES = 1 << 20
+MAX_ALIASES = 64
+MAX_DEPTH = 32
+
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_COMPONENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+_SIGNAL = re.compile(r"^(?:[^/\[\]\s]+/[^/\[\]\s]+|/[^\[\]\s]+)(?:\[\s*\d+(?:\s*,\s*\d+)*\s*\])?$")
+
+Number = float  # strict mode: int and float accepted, strings and booleans are not
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=False)
+
+
+# --------------------------------------------------------------------------- sections
+class ObservationSpec(_Model):
+    """One observation: a signal, an op and its parameters (SPEC §4.1)."""
+
+    signal: str
+    op: Literal["value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean", "moving_std"] = "value"
+    resample: Literal["latest", "mean"] = "latest"
+    expected: Optional[Number] = None
+    path: Optional[Union[str, list[list[Number]]]] = None
+    window: Optional[Annotated[Number, Field(gt=0)]] = None
+
+
+class ArcSpec(_Model):
+    """A reward or penalty arc: the observation it reads, its shape, its gate ``when``."""
+
+    observe: str
+    shape: Literal["linear", "step", "exponential", "sigmoid", "gaussian", "band", "table", "constant"]
+    max: Optional[Annotated[Number, Field(ge=0)]] = None
+    when: Optional[str] = None
+    zero: Optional[Number] = None
+    full: Optional[Number] = None
+    at: Optional[Number] = None
+    above: Optional[bool] = None
+    mid: Optional[Number] = None
+    width: Optional[Number] = None
+    center: Optional[Number] = None
+    sigma: Optional[Number] = None
+    low: Optional[Number] = None
+    high: Optional[Number] = None
+    margin: Optional[Number] = None
+    x: Optional[list[Number]] = None
+    y: Optional[list[Number]] = None
+
+    _when: Optional[Condition] = PrivateAttr(default=None)
+
+    @property
+    def condition(self) -> Optional[Condition]:
+        """The parsed ``when`` (None: always open)."""
+        return self._when
+
+    def params(self) -> dict[str, Any]:
+        """The shape's parameters, defaults filled in."""
+        required, optional = SHAPE_PARAMS[self.shape]
+        out = {k: getattr(self, k) for k in required + optional}
+        if self.shape == "step" and out["above"] is None:
+            out["above"] = True
+        return out
+
+
+class ComponentSpec(_Model):
+    """A task component: a fluid place φ with its reward and penalty arcs (SPEC §4.2)."""
+
+    critical: bool = False
+    initial: Annotated[Number, Field(ge=0, le=1)] = 1.0
+    weight: Annotated[Number, Field(ge=0)] = 1.0
+    enabled_when: Optional[str] = None
+    penalties: list[ArcSpec] = Field(default_factory=list)
+    rewards: list[ArcSpec] = Field(default_factory=list)
+
+    _enabled: Optional[Condition] = PrivateAttr(default=None)
+
+    @property
+    def enabled(self) -> Optional[Condition]:
+        """The parsed ``enabled_when`` (None: always enabled)."""
+        return self._enabled
+
+    def arcs(self) -> list[tuple[str, int, ArcSpec]]:
+        """``(kind, index, arc)`` for every penalty then every reward."""
+        return [("penalties", i, a) for i, a in enumerate(self.penalties)] + [
+            ("rewards", i, a) for i, a in enumerate(self.rewards)
+        ]
+
+
+class ConfidenceSection(_Model):
+    """SPEC §4.3 parameters."""
+
+    c_min: Annotated[Number, Field(ge=0, le=1)] = 0.0
+
+
+class SensitivitySection(_Model):
+    """λ_Ċ (``rate``, 1/s) and λ_C̈ (``accel``, 1/s²) of SPEC §5."""
+
+    rate: Annotated[Number, Field(gt=0)] = 0.15
+    accel: Annotated[Number, Field(gt=0)] = 3.0
+
+
+class RolesSection(_Model):
+    """The ``roles:`` section (SPEC §5); ``t_horizon >= 3·t_step`` is checked by :class:`TaskSpec`.
+
+    ``risk`` is a preset for ``c_thresh`` (low 0.2, moderate 0.4, high 0.6, severe 0.8);
+    giving both is an error. After validation ``c_thresh`` holds the value in force.
+    """
+
+    t_horizon: Annotated[Number, Field(gt=0)] = 2.0
+    c_thresh: Annotated[Number, Field(gt=0, lt=1)] = 0.5
+    risk: Optional[Literal["low", "moderate", "high", "severe"]] = None
+    omega_max: Annotated[list[Annotated[Number, Field(gt=0)]], Field(min_length=3, max_length=3)] = Field(
+        default_factory=lambda: [100.0, 100.0, 100.0]
+    )
+    sensitivity: SensitivitySection = Field(default_factory=SensitivitySection)
+    hysteresis: Annotated[Number, Field(ge=0)] = 0.0
+    min_dwell: Annotated[Number, Field(ge=0)] = 0.0
+
+    @model_validator(mode="after")
+    def _risk_preset(self) -> "RolesSection":
+        if self.risk is not None:
+            if "c_thresh" in self.model_fields_set:
+                raise SpecError("give either risk or c_thresh, not both", "roles.risk",
+                                f"risk {self.risk!r} means c_thresh {RISK_PRESETS[self.risk]}")
+            self.c_thresh = RISK_PRESETS[self.risk]
+        return self
+
+    def check_horizon(self, t_step: float, where: str = "roles.t_horizon") -> None:
+        """Raise SpecError unless ``t_horizon >= 3·t_step`` (the window needs 3 values for C̈)."""
+        if self.t_horizon < 3 * t_step - 1e-12:
+            raise SpecError(f"must be at least 3·t_step = {3 * t_step:g} s, got {self.t_horizon:g}", where,
+                            "the window needs three confidence values for the second derivative")
+
+    def with_overrides(self, t_step: float, **overrides: Any) -> "RolesSection":
+        """A copy with some values replaced, validated again with the same messages.
+
+        Parameters
+        ----------
+        t_step : float
+            The spec's t_step, for the ``t_horizon`` check.
+        **overrides
+            Field values (``c_thresh=0.4``, ``risk="high"``, ``omega_max=[..]``,
+            ``sensitivity={"rate": ..}``) or ``sensitivity_rate`` / ``sensitivity_accel``;
+            None values are ignored. ``risk`` replaces a ``c_thresh`` of the spec and
+            ``c_thresh`` replaces a ``risk`` of the spec.
+
+        Raises
+        ------
+        SpecError
+            ``where`` is ``roles.<field>``.
+        """
+        given = {k: v for k, v in overrides.items() if v is not None}
+        data: dict[str, Any] = {}
+        for key in self.model_fields_set:
+            value = getattr(self, key)
+            data[key] = value.model_dump() if isinstance(value, BaseModel) else value
+        if "c_thresh" not in self.model_fields_set:
+            data.pop("c_thresh", None)
+        sens = dict(data.get("sensitivity", {}))
+        for short in ("rate", "accel"):
+            if f"sensitivity_{short}" in given:
+                sens[short] = given.pop(f"sensitivity_{short}")
+        if "sensitivity" in given:
+            sens.update(given.pop("sensitivity"))
+        if sens:
+            data["sensitivity"] = sens
+        if "risk" in given:
+            data.pop("c_thresh", None)
+        if "c_thresh" in given:
+            data.pop("risk", None)
+        unknown = sorted(set(given) - set(type(self).model_fields))
+        if unknown:
+            raise SpecError("unknown key", f"roles.{unknown[0]}", "keys: " + ", ".join(type(self).model_fields))
+        data.update(given)
+        if isinstance(data.get("omega_max"), tuple):
+            data["omega_max"] = list(data["omega_max"])
+        for key in ("t_horizon", "c_thresh", "hysteresis", "min_dwell"):
+            if isinstance(data.get(key), int) and not isinstance(data.get(key), bool):
+                data[key] = float(data[key])
+        try:
+            out = RolesSection.model_validate(data)
+        except ValidationError as exc:
+            raise spec_error_from_validation(exc, prefix=("roles",)) from None
+        out.check_horizon(t_step)
+        return out
+
+
+class TaskSpec(_Model):
+    """A whole task spec (SPEC §4.1)."""
+
+    task: str
+    t_step: Annotated[Number, Field(gt=0)]
+    tau: Annotated[Number, Field(gt=0)]
+    observations: dict[str, ObservationSpec]
+    components: Annotated[dict[str, ComponentSpec], Field(min_length=1)]
+    confidence: ConfidenceSection = Field(default_factory=ConfidenceSection)
+    roles: RolesSection = Field(default_factory=RolesSection)
+    description: Optional[str] = None
+
+    _text: Optional[str] = PrivateAttr(default=None)
+    _source: Optional[str] = PrivateAttr(default=None)
+
+    @property
+    def text(self) -> Optional[str]:
+        """The YAML text the spec was loaded from (recorded as provenance)."""
+        return self._text
+
+    @property
+    def source(self) -> Optional[str]:
+        """Where the spec came from (a path, ``<log>``, ``configs/x.yaml``)."""
+        return self._source
+
+    @property
+    def component_names(self) -> list[str]:
+        return list(self.components)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> "TaskSpec":
+        if not self.task.strip():
+            raise SpecError("must not be empty", "task")
+        if not self.observations:
+            raise SpecError("at least one observation is required", "observations")
+        for name, obs in self.observations.items():
+            _check_observation(name, obs)
+        for name, comp in self.components.items():
+            if not _COMPONENT.match(name):
+                raise SpecError("component name must be letters, digits, '_' or '-'", f"components.{name}")
+            base = f"components.{name}"
+            if comp.enabled_when is not None:
+                comp._enabled = self._condition(comp.enabled_when, f"{base}.enabled_when")
+            for kind, i, arc in comp.arcs():
+                where = f"{base}.{kind}[{i}]"
+                if arc.observe not in self.observations:
+                    raise SpecError(f"unknown observation {arc.observe!r}", f"{where}.observe",
+                                    _suggest(arc.observe, self.observations))
+                _check_shape(arc, where)
+                if arc.when is not None:
+                    arc._when = self._condition(arc.when, f"{where}.when")
+        noncritical = [c for c in self.components.values() if not c.critical]
+        if noncritical and sum(c.weight for c in noncritical) <= 0:
+            raise SpecError("weights of the non-critical components sum to zero", "components",
+                            "give at least one non-critical component a positive weight")
+        self.roles.check_horizon(self.t_step)
+        return self
+
+    def _condition(self, text: str, where: str) -> Condition:
+        cond = parse_condition(text, where)
+        for n in cond.names:
+            if n not in self.observations:
+                raise SpecError(f"unknown observation {n!r} in condition {text!r}", where,
+                                _suggest(n, self.observations))
+        return cond
+
+    def arc_max(self, arc: ArcSpec) -> float:
+        """The arc's maximum amount m (its ``max``, default τ)."""
+        return self.tau if arc.max is None else arc.max
+
+
+def _suggest(name: str, choices) -> str:
+    close = difflib.get_close_matches(name, list(choices), n=1)
+    if close:
+        return f"did you mean {close[0]!r}?"
+    return "observations: " + ", ".join(choices) if choices else "define it under observations:"
+
+
+def _check_observation(name: str, obs: ObservationSpec) -> None:
+    base = f"observations.{name}"
+    if not _IDENT.match(name) or name in ("and", "or", "not"):
+        raise SpecError("observation name must be an identifier (letters, digits, '_'; not and/or/not)", base,
+                        "conditions refer to observations by name")
+    if not _SIGNAL.match(obs.signal.strip()):
+        raise SpecError(f"bad signal address {obs.signal!r}", f"{base}.signal",
+                        "use stream/signal, stream/signal[i] or /group/dataset")
+    required, optional = OP_PARAMS[obs.op]
+    for key in ("expected", "path", "window"):
+        value = getattr(obs, key)
+        if key in required and value is None:
+            raise SpecError(f"is required by op {obs.op}", f"{base}.{key}")
+        if key not in required + optional and value is not None:
+            raise SpecError(f"unknown key for op {obs.op}", f"{base}.{key}",
+                            f"{obs.op} takes " + (", ".join(required + optional) or "no parameters"))
+    if obs.op == "deviation" and not math.isfinite(obs.expected):
+        raise SpecError("must be a finite number", f"{base}.expected")
+    if obs.op == "distance_to_path":
+        path = obs.path
+        if isinstance(path, str):
+            if not _SIGNAL.match(path.strip()):
+                raise SpecError(f"bad signal address {path!r}", f"{base}.path",
+                                "give a list of points [[x, y], ...] or a signal whose rows are the vertices")
+        else:
+            if len(path) < 2:
+                raise SpecError("a path needs at least 2 points", f"{base}.path")
+            dims = {len(p) for p in path}
+            if len(dims) != 1 or dims.pop() < 1:
+                raise SpecError("every point of the path must have the same number of coordinates", f"{base}.path")
+            for i, p in enumerate(path):
+                if not all(math.isfinite(v) for v in p):
+                    raise SpecError("must be finite numbers", f"{base}.path[{i}]")
+    if obs.window is not None and not math.isfinite(obs.window):
+        raise SpecError("must be a finite number", f"{base}.window")
+
+
+def _check_shape(arc: ArcSpec, where: str) -> None:
+    required, optional = SHAPE_PARAMS[arc.shape]
+    for key in ("zero", "full", "at", "above", "mid", "width", "center", "sigma", "low", "high", "margin", "x", "y"):
+        value = getattr(arc, key)
+        if key in required and value is None:
+            raise SpecError(f"is required by shape {arc.shape}", f"{where}.{key}")
+        if key not in required + optional and value is not None:
+            raise SpecError(f"unknown key for shape {arc.shape}", f"{where}.{key}",
+                            f"{arc.shape} takes " + (", ".join(required + optional) or "no parameters"))
+        if isinstance(value, float) and not math.isfinite(value):
+            raise SpecError("must be a finite number", f"{where}.{key}")
+    if arc.max is not None and not math.isfinite(arc.max):
+        raise SpecError("must be a finite number", f"{where}.max")
+    s = arc.shape
+    if s in ("linear", "exponential") and arc.zero == arc.full:
+        raise SpecError(f"must differ from zero ({arc.zero:g})", f"{where}.full", "zero == full leaves no ramp")
+    if s == "sigmoid" and arc.width == 0:
+        raise SpecError("must not be 0", f"{where}.width")
+    if s == "gaussian" and arc.sigma == 0:
+        raise SpecError("must not be 0", f"{where}.sigma")
+    if s == "band":
+        if not arc.margin > 0:
+            raise SpecError("must be > 0", f"{where}.margin")
+        if arc.high < arc.low:
+            raise SpecError(f"must be >= low ({arc.low:g})", f"{where}.high")
+    if s == "table":
+        if len(arc.x) < 2:
+            raise SpecError("a table needs at least 2 points", f"{where}.x")
+        if len(arc.y) != len(arc.x):
+            raise SpecError(f"must have as many values as x ({len(arc.x)}), got {len(arc.y)}", f"{where}.y")
+        for i in range(len(arc.x)):
+            if not math.isfinite(arc.x[i]):
+                raise SpecError("must be a finite number", f"{where}.x[{i}]")
+            if i and not arc.x[i] > arc.x[i - 1]:
+                raise SpecError("x must be strictly increasing", f"{where}.x[{i}]",
+                                f"{arc.x[i]:g} follows {arc.x[i - 1]:g}")
+            if not 0 <= arc.y[i] <= 1:
+                raise SpecError("must be in [0, 1] (the shape is scaled by max)", f"{where}.y[{i}]")
+
+
+# --------------------------------------------------------------------------- errors
+def _loc_text(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _message(err: dict) -> str:
+    kind = err.get("type", "")
+    ctx = err.get("ctx") or {}
+    if kind in ("float_type", "float_parsing", "int_type", "int_parsing", "finite_number"):
+        return "must be a number"
+    if kind == "missing":
+        return "is required"
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind in ("string_type",):
+        return "must be a string"
+    if kind in ("bool_type", "bool_parsing"):
+        return "must be true or false"
+    if kind in ("list_type", "tuple_type"):
+        return "must be a list"
+    if kind in ("dict_type", "model_type", "model_attributes_type"):
+        return "must be a mapping"
+    if kind == "literal_error":
+        return f"must be one of {ctx.get('expected', '')}".replace("'", "")
+    bounds = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
+              "less_than": ("<", "lt"), "less_than_equal": ("<=", "le")}
+    if kind in bounds:
+        sign, key = bounds[kind]
+        bound = ctx.get(key)
+        return f"must be {sign} {bound:g}" if isinstance(bound, (int, float)) else f"must be {sign} {bound}"
+    if kind in ("too_short", "too_long") and err.get("loc", ())[-1:] == ("omega_max",):
+        return "must have exactly 3 values [ω1, ω2, ω3]"
+    if kind == "too_short":
+        return f"must have at least {ctx.get('min_length')} entries"
+    if kind == "too_long":
+        return f"must have at most {ctx.get('max_length')} entries"
+    msg = str(err.get("msg", "invalid value"))
+    return msg.removeprefix("Value error, ")
+
+
+def _model_of(annotation: Any) -> Any:
+    import typing
+
+    origin = typing.get_origin(annotation)
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    args = typing.get_args(annotation)
+    if origin is dict and len(args) == 2:
+        inner = _model_of(args[1])
+        return _DictOf(inner) if inner is not None else None
+    for arg in args:
+        inner = _model_of(arg)
+        if inner is not None:
+            return inner
+    return None
+
+
+class _DictOf:
+    def __init__(self, inner):
+        self.inner = inner
+
+
+def _resolve_keys(loc: tuple, root: type[BaseModel]) -> list[str] | None:
+    model: Any = root
+    parts = list(loc[:-1])
+    i = 0
+    while i < len(parts):
+        part = parts[i]
+        if isinstance(model, _DictOf):
+            model = model.inner  # the dict key is this part
+        elif isinstance(part, int):
+            pass
+        elif isinstance(model, type) and issubclass(model, BaseModel):
+            field = model.model_fields.get(part)
+            if field is None:
+                return None
+            model = _model_of(field.annotation)
+        else:
+            return None
+        i += 1
+    if isinstance(model, type) and issubclass(model, BaseModel):
+        return list(model.model_fields)
+    return None
+
+
+def spec_error_from_validation(exc: ValidationError, prefix: tuple = (), root: type[BaseModel] | None = None) -> SpecError:
+    """ONE SpecError from pydantic's errors: the first, with its dotted place.
+
+    Parameters
+    ----------
+    exc : ValidationError
+    prefix : tuple
+        Path parts to put before pydantic's locations (``("roles",)``).
+    root : pydantic model class, optional
+        The model validated, for listing the allowed keys of an unknown one.
+    """
+    errors = exc.errors(include_url=False)
+    # a missing/unknown key is more useful than the union noise pydantic produces for it
+    err = errors[0]
+    loc = tuple(p for p in err.get("loc", ()) if not (isinstance(p, str) and p in ("str", "list[list[float]]")))
+    where = _loc_text(prefix + loc) or "spec"
+    what = _message(err)
+    hint = None
+    if err.get("type") == "extra_forbidden":
+        root = root or (RolesSection if prefix == ("roles",) else TaskSpec)
+        keys = _resolve_keys(loc, root)
+        if keys:
+            close = difflib.get_close_matches(str(loc[-1]), keys, n=1)
+            hint = (f"did you mean {close[0]!r}? " if close else "") + "keys: " + ", ".join(keys)
+    if len(errors) > 1:
+        hint = (hint + "; " if hint else "") + f"{len(errors) - 1} more problem(s) after this one"
+    return SpecError(what, where, hint)
+
+
+# --------------------------------------------------------------------------- loading
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses duplicate mapping keys (safe_load keeps the last silently)."""
+
+
+def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
+    loader.flatten_mapping(node)
+    seen: dict[Any, Any] = {}
+    for key_node, _value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            raise SpecError("mapping key must be a plain value", f"line {key_node.start_mark.line + 1}") from None
+        if key in seen:
+            raise SpecError(f"duplicate key {key!r}", f"line {key_node.start_mark.line + 1}",
+                            f"first given on line {seen[key]}")
+        seen[key] = key_node.start_mark.line + 1
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, lambda l, n: _construct_mapping(l, n, True))
+
+
+def _guard_yaml(text: str, name: str) -> None:
+    """Refuse YAML bombs before building any object: many aliases, deep nesting, huge text."""
+    if len(text.encode("utf-8", errors="replace")) > MAX_SPEC_BYTES:
+        raise SpecError(f"spec is larger than {MAX_SPEC_BYTES // 1024} KiB", name)
+    aliases = 0
+    depth = 0
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, yaml.AliasEvent):
+                aliases += 1
+                if aliases > MAX_ALIASES:
+                    raise SpecError(f"too many YAML aliases (more than {MAX_ALIASES})", name,
+                                    "a task spec does not need anchors; write the values out")
+            elif isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise SpecError(f"YAML nested more than {MAX_DEPTH} levels deep", name,
+                                    f"line {event.start_mark.line + 1}")
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+    except yaml.YAMLError as exc:
+        raise _yaml_error(exc, name) from None
+
+
+def _yaml_error(exc: yaml.YAMLError, name: str) -> SpecError:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    where = f"{name} line {mark.line + 1} column {mark.column + 1}" if mark is not None else name
+    return SpecError(f"invalid YAML: {problem}", where)
+
+
+def parse_yaml(text: str, name: str = "spec") -> dict:
+    """YAML text to a mapping, safely (no Python objects, bomb guard, no duplicate keys).
+
+    Raises
+    ------
+    SpecError
+        Invalid YAML, a bomb, duplicate keys, or a document that is not a mapping.
+    """
+    if not isinstance(text, str):
+        raise SpecError("spec text must be a string", name)
+    _guard_yaml(text, name)
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except SpecError as exc:
+        raise SpecError(exc.what, f"{name} {exc.where}", exc.hint) from None
+    except yaml.YAMLError as exc:
+        raise _yaml_error(exc, name) from None
+    if not isinstance(data, dict):
+        got = "empty" if data is None else f"a {type(data).__name__}"
+        raise SpecError(f"a task spec must be a YAML mapping, got {got}", name,
+                        "start with task:, t_step:, tau:, observations:, components:")
+    bad = [k for k in data if not isinstance(k, str)]
+    if bad:
+        raise SpecError(f"key {bad[0]!r} must be a string", name)
+    return data
+
+
+def load_spec(text_or_path: Union[str, os.PathLike], *, source: Optional[str] = None) -> TaskSpec:
+    """Load and validate a task spec.
+
+    Parameters
+    ----------
+    text_or_path : str or path-like
+        YAML text, or the path of a YAML file (a ``Path``, or a string without a newline that
+        names an existing file or ends in ``.yaml``/``.yml``).
+    source : str, optional
+        Name for messages and provenance (default: the path, or ``spec``).
+
+    Returns
+    -------
+    TaskSpec
+        With :attr:`TaskSpec.text` the YAML text.
+
+    Raises
+    ------
+    SpecError
+        Anything wrong with the spec, naming its place.
+    UsageError
+        The file does not exist.
+    """
+    from .exceptions import UsageError
+
+    text: str
+    if isinstance(text_or_path, os.PathLike) or (
+        isinstance(text_or_path, str) and "\n" not in text_or_path and ":" not in text_or_path.split("/")[-1]
+        and (text_or_path.endswith((".yaml", ".yml")) or Path(text_or_path).is_file())
+    ):
+        path = Path(text_or_path)
+        if not path.is_file():
+            raise UsageError("task spec does not exist", str(path))
+        try:
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise UsageError(f"task spec cannot be read: {exc.strerror}", str(path)) from None
+        if len(raw) > MAX_SPEC_BYTES:
+            raise SpecError(f"spec is larger than {MAX_SPEC_BYTES // 1024} KiB", str(path))
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise SpecError("task spec is not UTF-8 text", str(path)) from None
+        name = source or str(path)
+    else:
+        text = str(text_or_path)
+        name = source or "spec"
+    data = parse_yaml(text, name)
+    try:
+        spec = TaskSpec.model_validate(data)
+    except ValidationError as exc:
+        raise spec_error_from_validation(exc) from None
+    spec._text = text
+    spec._source = name
+    return spec
