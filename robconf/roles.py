@@ -1,0 +1,530 @@
+"""Confidence-based role change (SPEC §5, thesis ch. 5).
+
+The robot watches the window means of its confidence in the human, of the confidence's
+rate and of its acceleration over the horizon t_H, turns them into three terms ω1 (from
+the acceleration), ω2 (from the rate) and ω3 (from the level), and sums them into the
+control value Ω. It takes control while the human leads and Ω < −h, and gives it back
+while it leads and Ω > +h.
+
+Every formula lives in exactly one function, written so that the same code serves the
+offline analysis of a whole log and an online controller fed one step at a time:
+
+- :func:`window_means` works on a confidence series of any length (an online caller keeps
+  the last n_C values and reads the last element);
+- :func:`omega_terms` is elementwise on arrays of any shape (scalars included);
+- :func:`switch_wanted` and :func:`dwell_elapsed` are the two parts of the leader rule,
+  used by :func:`leader_update` (one step, carried :class:`LeaderState`) and by the fast
+  offline :func:`decide_leader`, which only visits the candidate switch indices.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .exceptions import UsageError
+
+__all__ = [
+    "LN3",
+    "RoleParams",
+    "LeaderState",
+    "RoleResult",
+    "horizon_steps",
+    "window_means",
+    "omega_terms",
+    "switch_wanted",
+    "dwell_elapsed",
+    "leader_update",
+    "decide_leader",
+    "changes_from_leader",
+    "compute_roles",
+    "dominant_terms",
+    "robot_time",
+    "parse_sweep",
+    "sweep",
+    "SWEEP_PARAMETERS",
+]
+
+LN3 = math.log(3.0)
+#: Relative tolerance when comparing elapsed time with min_dwell on a float time grid
+#: (0.3 − 0.1 is 0.19999999999999998; a dwell of 0.2 s must still allow that switch).
+_DWELL_TOL = 1e-9
+
+HUMAN = 0
+ROBOT = 1
+
+
+@dataclass(frozen=True)
+class RoleParams:
+    """The parameters of the role-change method, already validated.
+
+    Build it from the task spec with :meth:`from_section` (the spec's ``roles:`` section is
+    the one place parameters are validated); the constructor itself does not check values
+    so that tests and online callers can build one cheaply.
+
+    Parameters
+    ----------
+    t_step : float
+        Period of the confidence update, s.
+    t_horizon : float
+        Window length t_H, s; ``n_c = round(t_H / t_step)`` values.
+    c_thresh : float
+        C̄_thresh: ω3 is negative below it.
+    omega_max : tuple of 3 floats
+        ω1,max, ω2,max, ω3,max (that order).
+    sensitivity_rate : float
+        λ_Ċ, 1/s: the mean rate at which ω2 reaches half its maximum.
+    sensitivity_accel : float
+        λ_C̈, 1/s²: the mean acceleration at which ω1 reaches half its maximum.
+    hysteresis : float
+        h ≥ 0: the robot takes control while Ω < −h, gives it back while Ω > +h.
+    min_dwell : float
+        s ≥ 0: no switch sooner than this after the last switch.
+    """
+
+    t_step: float = 0.1
+    t_horizon: float = 2.0
+    c_thresh: float = 0.5
+    omega_max: tuple[float, float, float] = (100.0, 100.0, 100.0)
+    sensitivity_rate: float = 0.15
+    sensitivity_accel: float = 3.0
+    hysteresis: float = 0.0
+    min_dwell: float = 0.0
+
+    @property
+    def n_c(self) -> int:
+        """Number of confidence values in the window."""
+        return horizon_steps(self.t_horizon, self.t_step)
+
+    @property
+    def beta(self) -> float:
+        """β = −ln 3 / λ_Ċ (thesis Fig 5.2)."""
+        return -LN3 / self.sensitivity_rate
+
+    @property
+    def alpha(self) -> float:
+        """α = −ln 3 / λ_C̈ (thesis Fig 5.3)."""
+        return -LN3 / self.sensitivity_accel
+
+    def as_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["omega_max"] = list(self.omega_max)
+        out["n_c"] = self.n_c
+        out["beta"] = self.beta
+        out["alpha"] = self.alpha
+        return out
+
+    @classmethod
+    def from_section(cls, section: Any, t_step: float) -> RoleParams:
+        """Parameters from a validated ``roles:`` section (:class:`robconf.spec.RolesSection`)."""
+        sens = section.sensitivity
+        rate = sens["rate"] if isinstance(sens, Mapping) else sens.rate
+        accel = sens["accel"] if isinstance(sens, Mapping) else sens.accel
+        c_thresh = getattr(section, "effective_c_thresh", None)
+        if c_thresh is None:
+            c_thresh = section.c_thresh
+        return cls(
+            t_step=float(t_step),
+            t_horizon=float(section.t_horizon),
+            c_thresh=float(c_thresh),
+            omega_max=tuple(float(v) for v in section.omega_max),
+            sensitivity_rate=float(rate),
+            sensitivity_accel=float(accel),
+            hysteresis=float(section.hysteresis),
+            min_dwell=float(section.min_dwell),
+        )
+
+
+def horizon_steps(t_horizon: float, t_step: float) -> int:
+    """n_C = round(t_H / t_step), halves rounded up (2.0 / 0.1 = 19.999… gives 20)."""
+    return int(math.floor(t_horizon / t_step + 0.5))
+
+
+# --------------------------------------------------------------------------- windows
+def window_means(C: np.ndarray, n_c: int, t_step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Window means of confidence, its rate and its acceleration (SPEC §5).
+
+    At step k the window holds C_{k−n_C+1..k}; Ċ_i = (C_i − C_{i−1})/t_step has n_C − 1
+    values in it and C̈_i = (Ċ_i − Ċ_{i−1})/t_step has n_C − 2. Both sums telescope, so
+
+        C̄̇_k = (C_k − C_{k−n_C+1}) / ((n_C − 1) t_step)
+        C̄̈_k = (C_k − C_{k−1} − C_{k−n_C+2} + C_{k−n_C+1}) / ((n_C − 2) t_step²)
+
+    which is exact (no accumulated sum) and O(1) per step. C̄ uses a cumulative sum. Values
+    are NaN until the window is full (k < n_C − 1) and wherever the window holds a NaN.
+
+    Parameters
+    ----------
+    C : array_like, shape (K,)
+        Confidence on the update grid.
+    n_c : int
+        Window length in steps (≥ 3).
+    t_step : float
+        Update period, s.
+
+    Returns
+    -------
+    C_mean, C_rate, C_accel : ndarray, shape (K,)
+        C̄, C̄̇ (1/s) and C̄̈ (1/s²).
+    """
+    C = np.asarray(C, dtype=np.float64)
+    if C.ndim != 1:
+        raise ValueError(f"C must be 1-D, got shape {C.shape}")
+    if n_c < 3:
+        raise ValueError(f"n_c must be at least 3, got {n_c}")
+    K = len(C)
+    c_mean = np.full(K, np.nan)
+    c_rate = np.full(K, np.nan)
+    c_accel = np.full(K, np.nan)
+    if K < n_c:
+        return c_mean, c_rate, c_accel
+    nan = np.isnan(C)
+    clean = np.where(nan, 0.0, C)
+    # Sums of windows from a cumulative sum; the cumulative sum of the window start is
+    # subtracted in one go (values are in [0, 1], so the rounding stays ~1e-16 · K).
+    csum = np.concatenate(([0.0], np.cumsum(clean)))
+    last = slice(n_c - 1, K)
+    c_mean[last] = (csum[n_c:] - csum[:K - n_c + 1]) / n_c
+    first = C[:K - n_c + 1]  # C_{k−n_C+1}
+    second = C[1:K - n_c + 2]  # C_{k−n_C+2}
+    now = C[n_c - 1:]  # C_k
+    before = C[n_c - 2:K - 1]  # C_{k−1}
+    c_rate[last] = (now - first) / ((n_c - 1) * t_step)
+    c_accel[last] = ((now - before) - (second - first)) / ((n_c - 2) * t_step * t_step)
+    if nan.any():
+        ncount = np.concatenate(([0], np.cumsum(nan)))
+        has_nan = (ncount[n_c:] - ncount[:K - n_c + 1]) > 0
+        c_mean[last][has_nan] = np.nan
+        c_rate[last][has_nan] = np.nan
+        c_accel[last][has_nan] = np.nan
+        # The telescoped forms already give NaN when an end value is NaN; a NaN inside the
+        # window also makes the per-step means NaN, which the mask above reproduces.
+    return c_mean, c_rate, c_accel
+
+
+# --------------------------------------------------------------------------- ω terms
+def omega_terms(c_mean: Any, c_rate: Any, c_accel: Any, params: RoleParams) -> tuple[Any, Any, Any, Any]:
+    """ω1, ω2, ω3 and Ω = ω1 + ω2 + ω3, elementwise (arrays of any shape or scalars).
+
+    ω3 = ω3,max (C̄ − C̄_th)/(1 − C̄_th) for C̄ ≥ C̄_th, ω3,max (C̄ − C̄_th)/C̄_th otherwise;
+    ω2 = ω2,max (1 − e^{βC̄̇})/(1 + e^{βC̄̇}) with β = −ln 3/λ_Ċ, computed as
+    ω2,max tanh(ln 3 · C̄̇ / (2 λ_Ċ)) (the same function, no overflow); ω1 likewise with
+    C̄̈, α and λ_C̈. NaN inputs give NaN outputs.
+    """
+    c_mean = np.asarray(c_mean, dtype=np.float64)
+    c_rate = np.asarray(c_rate, dtype=np.float64)
+    c_accel = np.asarray(c_accel, dtype=np.float64)
+    w1, w2, w3 = params.omega_max
+    th = params.c_thresh
+    dev = c_mean - th
+    omega3 = w3 * np.where(c_mean >= th, dev / (1.0 - th), dev / th)
+    omega2 = w2 * np.tanh(LN3 * c_rate / (2.0 * params.sensitivity_rate))
+    omega1 = w1 * np.tanh(LN3 * c_accel / (2.0 * params.sensitivity_accel))
+    omega = omega1 + omega2 + omega3
+    if omega.ndim == 0:
+        return float(omega1), float(omega2), float(omega3), float(omega)
+    return omega1, omega2, omega3, omega
+
+
+# --------------------------------------------------------------------------- leader
+@dataclass
+class LeaderState:
+    """What the leader rule carries from one step to the next.
+
+    ``leader`` is 0 (human) or 1 (robot); ``last_switch`` the time of the last switch
+    (``None`` before the first).
+    """
+
+    leader: int = HUMAN
+    last_switch: float | None = None
+
+
+def switch_wanted(leader: Any, omega: Any, hysteresis: float) -> Any:
+    """Whether the rule asks the leader to change (elementwise; NaN Ω never does).
+
+    The human leads and Ω < −h (the robot takes control), or the robot leads and Ω > +h
+    (it gives control back).
+    """
+    leader = np.asarray(leader)
+    omega = np.asarray(omega, dtype=np.float64)
+    out = np.where(leader == ROBOT, omega > hysteresis, omega < -hysteresis)
+    return bool(out) if out.ndim == 0 else out
+
+
+def dwell_elapsed(time: Any, last_switch: float | None, min_dwell: float) -> Any:
+    """Whether at least ``min_dwell`` seconds have passed since the last switch.
+
+    Always true before the first switch. A relative tolerance of 1e-9 s·max(1, |t|) absorbs
+    float rounding of the time grid.
+    """
+    if last_switch is None or min_dwell <= 0:
+        t = np.asarray(time)
+        return True if t.ndim == 0 else np.ones(t.shape, dtype=bool)
+    time = np.asarray(time, dtype=np.float64)
+    tol = _DWELL_TOL * np.maximum(1.0, np.abs(time))
+    out = time - last_switch >= min_dwell - tol
+    return bool(out) if out.ndim == 0 else out
+
+
+def leader_update(state: LeaderState, omega: float, time: float, params: RoleParams) -> tuple[LeaderState, bool]:
+    """One decision of the leader rule; returns the new state and whether it switched.
+
+    No decision is taken where Ω is NaN. Use this online, step by step; the offline
+    :func:`decide_leader` gives the same leaders for a whole series.
+    """
+    if switch_wanted(state.leader, omega, params.hysteresis) and dwell_elapsed(time, state.last_switch, params.min_dwell):
+        return LeaderState(ROBOT - state.leader, float(time)), True
+    return state, False
+
+
+def decide_leader(time: np.ndarray, omega: np.ndarray, params: RoleParams,
+                  state: LeaderState | None = None) -> tuple[np.ndarray, LeaderState]:
+    """The leader after the decision at every step, for a whole series.
+
+    The rule is sequential (a switch decides which condition the next switch needs and
+    when the dwell ends), but between switches nothing happens, so the loop only jumps from
+    one switch to the next: each iteration finds the first index after the current switch
+    where the dwell has elapsed and the opposite leader's condition holds, with a binary
+    search in the sorted candidate indices. The Python loop runs once per switch.
+
+    Returns
+    -------
+    leader : ndarray of int8, shape (K,)
+    state : LeaderState
+        The state after the last step (to continue online).
+    """
+    time = np.asarray(time, dtype=np.float64)
+    omega = np.asarray(omega, dtype=np.float64)
+    state = LeaderState() if state is None else state
+    K = len(omega)
+    # Candidate indices where each leader would be asked to change.
+    cands = (
+        np.flatnonzero(switch_wanted(HUMAN, omega, params.hysteresis)),
+        np.flatnonzero(switch_wanted(ROBOT, omega, params.hysteresis)),
+    )
+    switch_idx: list[int] = []
+    leader, last = state.leader, state.last_switch
+    start = 0
+    while start < K:
+        cand = cands[leader]
+        pos = np.searchsorted(cand, start)
+        if last is not None and params.min_dwell > 0:
+            # First grid index where the dwell has elapsed (dwell_elapsed is monotone in time).
+            ready = last + params.min_dwell
+            j = np.searchsorted(time, ready - 2 * _DWELL_TOL * max(1.0, abs(ready)), side="left")
+            lo = max(start, int(j))
+            while lo < K and not dwell_elapsed(time[lo], last, params.min_dwell):
+                lo += 1  # at most a step or two: j already sits at the tolerance edge
+            pos = np.searchsorted(cand, lo)
+        if pos >= len(cand):
+            break
+        k = int(cand[pos])
+        switch_idx.append(k)
+        leader, last = ROBOT - leader, float(time[k])
+        start = k + 1
+    out = np.full(K, state.leader, dtype=np.int8)
+    value = state.leader
+    bounds = switch_idx + [K]
+    for i, k in enumerate(switch_idx):
+        value = ROBOT - value
+        out[k:bounds[i + 1]] = value
+    return out, LeaderState(leader, last)
+
+
+def changes_from_leader(time: np.ndarray, leader: np.ndarray, initial: int = HUMAN) -> np.ndarray:
+    """Indices where the leader changed (relative to ``initial`` before the first step)."""
+    leader = np.asarray(leader)
+    prev = np.concatenate(([initial], leader[:-1]))
+    return np.flatnonzero(leader != prev)
+
+
+# --------------------------------------------------------------------------- whole log
+@dataclass
+class RoleResult:
+    """Everything the role-change method computes for one confidence series."""
+
+    time: np.ndarray
+    C_mean: np.ndarray
+    C_rate: np.ndarray
+    C_accel: np.ndarray
+    omega1: np.ndarray
+    omega2: np.ndarray
+    omega3: np.ndarray
+    omega: np.ndarray
+    leader: np.ndarray
+    change_index: np.ndarray
+    params: RoleParams
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def change_time(self) -> np.ndarray:
+        return self.time[self.change_index]
+
+    @property
+    def change_to(self) -> np.ndarray:
+        return np.where(self.leader[self.change_index] == ROBOT, "robot", "human").astype(object)
+
+    @property
+    def change_omega(self) -> np.ndarray:
+        return self.omega[self.change_index]
+
+    def datasets(self) -> dict[str, np.ndarray]:
+        """The arrays of the ``/roles`` group (SPEC §1 table)."""
+        return {
+            "time": self.time,
+            "C_mean": self.C_mean,
+            "C_rate": self.C_rate,
+            "C_accel": self.C_accel,
+            "omega1": self.omega1,
+            "omega2": self.omega2,
+            "omega3": self.omega3,
+            "omega": self.omega,
+            "leader": self.leader,
+        }
+
+
+def compute_roles(time: np.ndarray, C: np.ndarray, params: RoleParams) -> RoleResult:
+    """Windows, ω terms, Ω and the leader for a whole confidence series.
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s.
+    C : ndarray, shape (K,)
+        Confidence.
+    params : RoleParams
+    """
+    time = np.asarray(time, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    c_mean, c_rate, c_accel = window_means(C, params.n_c, params.t_step)
+    o1, o2, o3, om = omega_terms(c_mean, c_rate, c_accel, params)
+    leader, _ = decide_leader(time, om, params)
+    idx = changes_from_leader(time, leader)
+    return RoleResult(time, c_mean, c_rate, c_accel, o1, o2, o3, om, leader, idx, params)
+
+
+_TERM_NAMES = np.array(["omega1", "omega2", "omega3"], dtype=object)
+
+
+def dominant_terms(result: RoleResult) -> np.ndarray:
+    """The ω term that pushed hardest towards each change.
+
+    For a change to the robot the most negative term, for a change back to the human the
+    most positive one (the term that contributed most to crossing the threshold).
+    """
+    idx = result.change_index
+    terms = np.stack([result.omega1[idx], result.omega2[idx], result.omega3[idx]], axis=1)
+    to_robot = result.leader[idx] == ROBOT
+    pick = np.where(to_robot, np.argmin(terms, axis=1), np.argmax(terms, axis=1)) if len(idx) else np.zeros(0, int)
+    return _TERM_NAMES[pick]
+
+
+def robot_time(time: np.ndarray, leader: np.ndarray, t_step: float) -> float:
+    """Seconds under robot control: each step held until the next grid time (the last for t_step)."""
+    time = np.asarray(time, dtype=np.float64)
+    if len(time) == 0:
+        return 0.0
+    dt = np.diff(time, append=time[-1] + t_step)
+    return float(np.sum(dt[np.asarray(leader) == ROBOT]))
+
+
+# --------------------------------------------------------------------------- sweep
+#: Parameters ``--sweep`` can vary, and how each maps onto :class:`RoleParams` overrides.
+SWEEP_PARAMETERS = (
+    "t_horizon",
+    "c_thresh",
+    "sensitivity_rate",
+    "sensitivity_accel",
+    "hysteresis",
+    "min_dwell",
+    "omega1_max",
+    "omega2_max",
+    "omega3_max",
+)
+
+
+def parse_sweep(text: str) -> tuple[str, np.ndarray]:
+    """``"c_thresh=0.2:0.8:0.1"`` -> ``("c_thresh", array([0.2, 0.3, ..., 0.8]))``.
+
+    The stop value is included when it lies on the grid (to 1e-9 of a step). ``-`` in a
+    name is read as ``_`` (``c-thresh`` works too).
+
+    Raises
+    ------
+    UsageError
+        Not ``NAME=START:STOP:STEP``, an unknown name, a non-positive step, stop < start,
+        or more than 10 000 values.
+    """
+    name, sep, rng = text.partition("=")
+    name = name.strip().replace("-", "_")
+    where = f"--sweep {text}"
+    if not sep:
+        raise UsageError("--sweep expects NAME=START:STOP:STEP", where, "e.g. --sweep c_thresh=0.2:0.8:0.1")
+    if name not in SWEEP_PARAMETERS:
+        raise UsageError(f"--sweep cannot vary {name!r}", where, "one of: " + ", ".join(SWEEP_PARAMETERS))
+    parts = rng.split(":")
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        nums = []
+    if len(parts) != 3 or len(nums) != 3 or not all(math.isfinite(v) for v in nums):
+        raise UsageError("--sweep range must be START:STOP:STEP with three numbers", where, "e.g. 0.2:0.8:0.1")
+    start, stop, step = nums
+    if step <= 0:
+        raise UsageError("--sweep step must be positive", where)
+    if stop < start:
+        raise UsageError("--sweep stop is below start", where)
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if count > 10_000:
+        raise UsageError(f"--sweep gives {count} values", where, "at most 10000; use a larger step")
+    values = start + step * np.arange(count)
+    return name, np.round(values, 12)
+
+
+def sweep_overrides(name: str, value: float, base: Mapping[str, Any]) -> dict[str, Any]:
+    """The option overrides one sweep value stands for (on top of ``base`` overrides)."""
+    out = dict(base)
+    if name.startswith("omega") and name.endswith("_max"):
+        which = int(name[5]) - 1
+        current = list(out.get("omega_max") or [None, None, None])
+        current[which] = float(value)
+        out["omega_max"] = current
+    else:
+        out[name] = float(value)
+    return out
+
+
+def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) -> list[dict[str, Any]]:
+    """Number of changes and time under robot control for each parameter set.
+
+    The windows depend only on n_C, so they are computed once per distinct horizon.
+    """
+    time = np.asarray(time, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    windows: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    rows = []
+    for p in params_list:
+        if p.n_c not in windows:
+            windows[p.n_c] = window_means(C, p.n_c, p.t_step)
+        o1, o2, o3, om = omega_terms(*windows[p.n_c], p)
+        leader, _ = decide_leader(time, om, p)
+        idx = changes_from_leader(time, leader)
+        to_robot = int(np.sum(leader[idx] == ROBOT))
+        rows.append({
+            "changes": int(len(idx)),
+            "to_robot": to_robot,
+            "to_human": int(len(idx)) - to_robot,
+            "robot_time_s": robot_time(time, leader, p.t_step),
+            "robot_fraction": robot_time(time, leader, p.t_step) / max(len(time) * p.t_step, 1e-300),
+            "first_change_s": float(time[idx[0]]) if len(idx) else None,
+        })
+    return rows
+
+
+def with_values(params: RoleParams, **values: Any) -> RoleParams:
+    """A copy of ``params`` with some fields replaced (no validation)."""
+    return replace(params, **values)
