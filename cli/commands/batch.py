@@ -1,0 +1,111 @@
+"""``robconf batch``: a pipeline of steps over many logs, in parallel, resumable."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import JsonOpt, QuietOpt
+from ..output import emit, fmt, progress, table
+
+
+def _check_step_options(pipeline) -> None:
+    """Every option a pipeline sets must be an option of that step's command (checked before any run)."""
+    import click
+
+    from robconf.batch import STEPS
+    from robconf.exceptions import SpecError
+
+    from ..main import app
+
+    root = typer.main.get_command(app)
+    for i, step in enumerate(pipeline.steps):
+        cmd = root
+        ctx = click.Context(root)
+        for word in STEPS[step.name].command:
+            sub = cmd.get_command(ctx, word) if isinstance(cmd, click.Group) else None
+            if sub is None:
+                raise SpecError(
+                    f"step {step.name!r} is not available in this robconf build",
+                    f"{pipeline.source or 'pipeline'}:steps[{i}]",
+                    f"robconf {' '.join(STEPS[step.name].command)} does not exist",
+                )
+            cmd = sub
+        known = {p.name for p in cmd.params if isinstance(p, click.Option)}
+        flags = {p.name: p.is_flag for p in cmd.params if isinstance(p, click.Option)}
+        for key, value in step.options.items():
+            place = f"{pipeline.source or 'pipeline'}:steps[{i}].{step.name}.{key}"
+            if key not in known:
+                raise SpecError(
+                    "unknown option",
+                    place,
+                    "options of this step: " + ", ".join(sorted(k for k in known if k not in ("output", "json", "quiet", "in_place", "plot"))),
+                )
+            if flags[key] and not isinstance(value, bool):
+                raise SpecError("this option is a flag: give true or false", place)
+        if step.plot and "plot" not in known:
+            raise SpecError("this step draws no figure", f"{pipeline.source or 'pipeline'}:steps[{i}].{step.name}.plot")
+
+
+def batch(
+    pipeline: Annotated[str, typer.Argument(help="Pipeline file (YAML): the steps and their options.", metavar="PIPELINE")],
+    logs: Annotated[list[str], typer.Argument(help="Logs: files, folders or quoted patterns ('logs/**/*.h5').", metavar="LOGS...")],
+    output: Annotated[str, typer.Option("--output", "-o", help="Results folder (must exist): OUT/<relative path>.h5 and OUT/summary.csv.", metavar="DIR")],
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local worker processes; -1 uses every core.")] = 1,
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Run on a Dask distributed cluster, tcp://HOST:PORT.")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Re-run logs whose results are already complete.")] = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Run a pipeline of robconf steps over many logs, in parallel; resumable.
+
+    Each log's result is OUT/<path of the log relative to the pattern's folder>; logs whose
+    results are complete and newer than their inputs are skipped; a failing log is reported in
+    the summary and does not stop the others (the exit code is then 3).
+
+    Example: robconf batch pipeline.yaml 'logs/**/*.h5' -o results/ --jobs 2
+    """
+    from robconf.batch import load_pipeline, run_batch
+    from robconf.exceptions import DataError
+
+    pipe = load_pipeline(pipeline)
+    _check_step_options(pipe)
+    with progress("batch", quiet=quiet or json_out) as update:
+        result = run_batch(pipe, logs, output, jobs=jobs, scheduler=scheduler, force=force, progress=update)
+    columns = ["result", "subject", "session", "status", "C_mean", "C_min", "role_changes", "robot_time_s",
+               "reactions_unexpected", "reactions_human_initiated", "reactions_unknown"]
+    summary = {
+        "pipeline": pipeline,
+        "output": output,
+        "summary_csv": result.summary_path,
+        "workers": result.workers,
+        "seconds": result.seconds,
+        "counts": result.counts,
+        "logs": result.rows,
+    }
+
+    def render(console) -> None:
+        shown = [c for c in columns if any(r.get(c) not in (None, "") for r in result.rows)]
+        rows = [[r.get(c, "") for c in shown] for r in result.rows]
+        console.print(table(f"robconf batch: {len(result.rows)} logs", shown, rows))
+        for r in result.failed:
+            console.print(f"failed {r['result']}: {r.get('error', '')}")
+        c = result.counts
+        console.print(
+            f"{c['ok']} run, {c['skipped']} skipped (up to date), {c['failed']} failed in {fmt(result.seconds)} s "
+            f"on {result.workers} workers; summary: {result.summary_path}"
+        )
+
+    emit(summary, render, json_out=json_out, quiet=quiet)
+    if result.failed:
+        first = result.failed[0]
+        raise DataError(
+            f"{len(result.failed)} of {len(result.rows)} logs failed",
+            first["log"],
+            f"first: {first.get('error', '')}; see {result.summary_path}",
+        )
+
+
+def register(app: typer.Typer) -> None:
+    app.command("batch")(batch)
