@@ -918,3 +918,90 @@ def _read_tree(group: h5py.Group) -> dict[str, Any]:
             else:
                 out[key] = obj[...]
     return out
+
+
+# --------------------------------------------------------------------------- MATLAB v7.3
+_MAT73_NUMERIC = {
+    "double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "logical",
+}
+
+
+def read_mat73(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a MATLAB v7.3 .mat file (HDF5) into plain Python values, in MATLAB's layout.
+
+    MATLAB writes arrays column-major, so HDF5 holds them with the axes reversed; they are
+    transposed back here, so a MATLAB 3xT matrix comes back with shape (3, T).
+
+    Returns
+    -------
+    dict
+        Variable name -> value: a numeric ndarray in MATLAB's shape (``logical`` as bool),
+        ``str`` for a char array, ``dict`` for a scalar struct (field -> value), ``list`` of
+        such dicts for a struct array (MATLAB's linear order), an object ndarray of values
+        for a cell array, and ``None`` for what robconf does not read (sparse matrices,
+        function handles, class objects).
+
+    Raises
+    ------
+    DataError
+        The file is not HDF5 or cannot be read.
+    """
+    path = Path(path)
+    try:
+        h5 = h5py.File(path, "r", locking="best-effort")
+    except (OSError, ValueError) as exc:
+        raise DataError("MATLAB v7.3 file cannot be read as HDF5 (truncated or corrupt)", str(path)) from exc
+
+    def mclass(obj: Any) -> str | None:
+        value = obj.attrs.get("MATLAB_class", None)
+        return None if value is None else _decode(value)
+
+    def deref(ref: Any) -> Any:
+        return value_of(h5[ref]) if ref else None
+
+    def value_of(obj: Any) -> Any:
+        cls = mclass(obj)
+        if isinstance(obj, h5py.Group):
+            if "MATLAB_sparse" in obj.attrs or cls not in (None, "struct"):
+                return None
+            fields = [k for k in obj.keys() if not k.startswith("#")]
+            members = {k: obj[k] for k in fields}
+            # A struct array stores, per field, an array of references without MATLAB_class.
+            is_array = bool(members) and all(
+                isinstance(m, h5py.Dataset) and h5py.check_dtype(ref=m.dtype) is not None and "MATLAB_class" not in m.attrs
+                for m in members.values()
+            )
+            if not is_array:
+                return {k: value_of(m) for k, m in members.items()}
+            refs = {k: np.asarray(m[()]).T.ravel(order="F") for k, m in members.items()}
+            count = len(next(iter(refs.values())))
+            return [{k: deref(refs[k][i]) for k in fields} for i in range(count)]
+        if obj.attrs.get("MATLAB_empty", 0):
+            dims = np.asarray(obj[()]).ravel()
+            shape = tuple(int(d) for d in dims) if cls != "char" else (0, 0)
+            return "" if cls == "char" else np.zeros(shape or (0, 0), dtype=bool if cls == "logical" else np.float64)
+        data = obj[()]
+        if h5py.check_dtype(ref=obj.dtype) is not None:
+            arr = np.asarray(data).T
+            out = np.empty(arr.shape, dtype=object)
+            for idx in np.ndindex(arr.shape):
+                out[idx] = deref(arr[idx])
+            return out
+        if cls == "char":
+            codes = np.asarray(data).T
+            return "".join(chr(int(c)) for row in np.atleast_2d(codes) for c in row)
+        if cls is not None and cls not in _MAT73_NUMERIC:
+            return None
+        arr = np.asarray(data)
+        if arr.dtype.names and {"real", "imag"} <= set(arr.dtype.names):
+            arr = arr["real"] + 1j * arr["imag"]
+        if arr.dtype.kind not in "iufbc":
+            return None
+        arr = arr.T
+        return arr.astype(bool) if cls == "logical" else arr
+
+    try:
+        with h5:
+            return {name: value_of(obj) for name, obj in h5.items() if not name.startswith("#")}
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:
+        raise DataError("MATLAB v7.3 file cannot be read (truncated or corrupt)", str(path)) from exc
