@@ -33,6 +33,7 @@ __all__ = [
     "RoleParams",
     "LeaderState",
     "RoleResult",
+    "role_params",
     "horizon_steps",
     "window_means",
     "omega_terms",
@@ -124,9 +125,7 @@ class RoleParams:
         sens = section.sensitivity
         rate = sens["rate"] if isinstance(sens, Mapping) else sens.rate
         accel = sens["accel"] if isinstance(sens, Mapping) else sens.accel
-        c_thresh = getattr(section, "effective_c_thresh", None)
-        if c_thresh is None:
-            c_thresh = section.c_thresh
+        c_thresh = section.c_thresh  # the value in force (a risk preset already applied)
         return cls(
             t_step=float(t_step),
             t_horizon=float(section.t_horizon),
@@ -137,6 +136,26 @@ class RoleParams:
             hysteresis=float(section.hysteresis),
             min_dwell=float(section.min_dwell),
         )
+
+
+def role_params(section: Any, t_step: float, **overrides: Any) -> RoleParams:
+    """Validated parameters: a spec's ``roles:`` section with command-line overrides.
+
+    Validation happens in one place, :meth:`robconf.spec.RolesSection.with_overrides`
+    (same messages as for the spec file, ``where`` = ``roles.<field>``); ``None`` values
+    mean "not given". ``section`` ``None`` starts from the SPEC §5 defaults.
+
+    Raises
+    ------
+    SpecError
+        A value out of range (c_thresh outside (0, 1), t_horizon < 3·t_step, a
+        non-positive sensitivity or ω_max, both risk and c_thresh, ...).
+    """
+    from .spec import RolesSection
+
+    section = RolesSection() if section is None else section
+    checked = section.with_overrides(float(t_step), **overrides)
+    return RoleParams.from_section(checked, t_step)
 
 
 def horizon_steps(t_horizon: float, t_step: float) -> int:
