@@ -764,7 +764,7 @@ def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power") 
     -------
     dict
         ``coefficients`` (a, b), ``r2`` (in force), ``rmse_n``, ``residuals`` (F − F̂ per
-        point), ``points``, ``warnings``.
+        point), ``points``, ``load_min_n``, ``load_max_n``, ``warnings``.
     """
     S = np.asarray(total, dtype=np.float64)
     F = np.asarray(force, dtype=np.float64)
@@ -774,12 +774,13 @@ def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power") 
     if len(S) < 2:
         raise DataError(f"only {len(S)} usable frames for the force fit", "known-load recordings",
                         "the sensor must respond to the known load")
-    levels = np.unique(np.round(F, 1))
+    # One load level: the loads span less than 20 % (noise and ramps aside).
+    one_level = float(np.ptp(np.log(F))) < np.log(1.2) if len(F) else True
     if model == "linear":
         a = float((S @ F) / (S @ S))
         b = 1.0
     elif model == "power":
-        if len(levels) < 2 or np.ptp(np.log(S)) < 1e-3:
+        if one_level or np.ptp(np.log(S)) < 1e-3:
             warnings.append("one load level only: power-law exponent fixed at 1 (give loads at several levels)")
             a, b = float(np.exp(np.mean(np.log(F) - np.log(S)))), 1.0
         else:
@@ -798,7 +799,8 @@ def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power") 
         "max_abs_residual_n": float(np.abs(resid).max()),
         "median_rel_error": float(np.median(np.abs(resid) / F)),
         "points": int(len(S)),
-        "levels": int(len(levels)),
+        "load_min_n": float(F.min()),
+        "load_max_n": float(F.max()),
         "residuals": resid,
         "S": S,
         "F": F,

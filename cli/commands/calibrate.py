@@ -1,0 +1,222 @@
+"""``robconf calibrate fit`` and ``robconf calibrate apply`` (SPEC §2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import CalibrationOpt, InPlaceOpt, JsonOpt, LogArg, OutputOpt, QuietOpt, RequiredOutputOpt, VerboseOpt
+from ..output import emit, progress, table
+
+calibrate_app = typer.Typer(
+    name="calibrate",
+    help="Calibrate the grip sensor: fit a calibration from recordings, apply it to a log.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+)
+
+SignalOpt = Annotated[str, typer.Option("--signal", help="Raw grip signal (integer counts).")]
+NoiseKOpt = Annotated[float, typer.Option("--noise-k", help="Noise floor k: p = max(0, raw - offset - k*noise)*gain.")]
+ActiveOpt = Annotated[float, typer.Option("--active-threshold", help="A cell is active when its raw value is above this (thesis: 25).")]
+
+
+@calibrate_app.command("fit")
+def fit(
+    zero: Annotated[Path, typer.Option("--zero", help="Zero recording: nothing on the bar.")],
+    output: RequiredOutputOpt,
+    equilibration: Annotated[Optional[Path], typer.Option("--equilibration", help="Equilibration recording: uniform load over every cell.")] = None,
+    load: Annotated[Optional[list[Path]], typer.Option("--load", help="Known-load recording (repeatable).")] = None,
+    load_signal: Annotated[Optional[str], typer.Option("--load-signal", help="Known-load signal in each load recording, e.g. robot/F_H (N; a vector gives its magnitude).")] = None,
+    load_value: Annotated[Optional[list[str]], typer.Option("--load-value", help="Known constant load, e.g. 50N: once for all --load, or once per --load in order.")] = None,
+    model: Annotated[str, typer.Option("--model", help="Force model: power (F = a*S^b) or linear (F = a*S).")] = "power",
+    gain_min: Annotated[float, typer.Option("--gain-min", help="Lower gain bound.")] = 0.2,
+    gain_max: Annotated[float, typer.Option("--gain-max", help="Upper gain bound.")] = 5.0,
+    noise_k: NoiseKOpt = 2.0,
+    active_threshold: ActiveOpt = 25.0,
+    min_load_fraction: Annotated[float, typer.Option("--min-load-fraction", help="Leave out frames whose known load is below this fraction of the recording's peak.")] = 0.05,
+    signal: SignalOpt = "grip/pressure",
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
+) -> None:
+    """Fit a sensor calibration from a zero, an equilibration and known-load recordings.
+
+    Example: robconf calibrate fit --zero z.h5 --equilibration e.h5 --load l.h5 --load-signal robot/F_H -o cal.h5
+    """
+    from robconf.calibration import LoadRecording, fit_calibration, parse_force
+    from robconf.exceptions import UsageError
+    from robconf.io import Provenance, check_output_path
+
+    loads = [str(p) for p in (load or [])]
+    values = [parse_force(v) for v in (load_value or [])]
+    if load_signal and values:
+        raise UsageError("give --load-signal or --load-value, not both", "robconf calibrate fit")
+    if loads and not load_signal and not values:
+        raise UsageError("--load needs the known load", "robconf calibrate fit",
+                         "give --load-signal robot/F_H or --load-value 50N")
+    if values and not loads:
+        raise UsageError("--load-value without --load", "robconf calibrate fit", "give the known-load recording with --load")
+    if values and len(values) not in (1, len(loads)):
+        raise UsageError(f"{len(values)} --load-value for {len(loads)} --load", "robconf calibrate fit",
+                         "give one value for all, or one per --load")
+    if load_signal is not None and not load_signal.strip():
+        raise UsageError("empty --load-signal", "robconf calibrate fit")
+    for v in values:
+        if not v > 0:
+            raise UsageError(f"--load-value must be > 0 N, got {v:g}", "robconf calibrate fit")
+    if model not in ("power", "linear"):
+        raise UsageError(f"unknown --model {model!r}", "robconf calibrate fit", "power or linear")
+    if not (0 < gain_min < 1 < gain_max):
+        raise UsageError(f"gain bounds must satisfy 0 < --gain-min < 1 < --gain-max, got {gain_min:g}..{gain_max:g}",
+                         "robconf calibrate fit")
+    if not noise_k >= 0:
+        raise UsageError(f"--noise-k must be >= 0, got {noise_k:g}", "robconf calibrate fit")
+    inputs = [str(zero)] + ([str(equilibration)] if equilibration else []) + loads
+    check_output_path(output, inputs)
+    recs = [
+        LoadRecording(path, signal=load_signal, value=(values[i] if len(values) > 1 else values[0]) if values else None)
+        for i, path in enumerate(loads)
+    ]
+    parameters = {
+        "zero": str(zero), "equilibration": str(equilibration) if equilibration else None, "load": loads,
+        "load_signal": load_signal, "load_value_n": values, "model": model, "gain_bounds": [gain_min, gain_max],
+        "noise_k": noise_k, "active_threshold": active_threshold, "min_load_fraction": min_load_fraction,
+        "signal": signal,
+    }
+    with progress("fitting calibration", quiet=quiet) as tick:
+        cal, readers = fit_calibration(
+            str(zero), str(equilibration) if equilibration else None, recs, model=model, signal=signal,
+            noise_k=noise_k, active_threshold=active_threshold, gain_bounds=(gain_min, gain_max),
+            min_load_fraction=min_load_fraction, progress=tick,
+        )
+    cal.save(output, provenance=Provenance(parameters=parameters), readers=readers)
+    summary = _fit_summary(cal, output)
+    if verbose:
+        summary["parameters"] = parameters
+    emit(summary, lambda c: _render_fit(c, summary, verbose), json_out=json_out, quiet=quiet, output=output)
+
+
+def _fit_summary(cal, output: str) -> dict:
+    import numpy as np
+
+    info = cal.info
+    gf = info.get("gain_fit", {}) or {}
+    ff = info.get("force_fit", {}) or {}
+    live = ~(cal.dead | cal.hot)
+    return {
+        "output": output,
+        "sensor_shape": list(cal.shape),
+        "cells": int(cal.dead.size),
+        "dead_cells": [[int(r), int(c)] for r, c in np.argwhere(cal.dead)],
+        "hot_cells": [[int(r), int(c)] for r, c in np.argwhere(cal.hot)],
+        "offset_median": float(np.median(cal.offset[live])) if live.any() else None,
+        "noise_median": float(np.median(cal.noise[live])) if live.any() else None,
+        "gain_min": float(cal.gain[live].min()) if live.any() else None,
+        "gain_max": float(cal.gain[live].max()) if live.any() else None,
+        "gains_clipped_low": int(gf.get("gains_clipped_low", 0)),
+        "gains_clipped_high": int(gf.get("gains_clipped_high", 0)),
+        "gain_bounds": gf.get("gain_bounds"),
+        "equilibration_loaded_frames": gf.get("loaded_frames"),
+        "force_model": cal.force_model,
+        "force_formula": {"power": "F = a * S**b", "linear": "F = a * S", "none": ""}[cal.force_model],
+        "force_a": float(cal.force_coef[0]) if cal.force_model != "none" else None,
+        "force_b": float(cal.force_coef[1]) if cal.force_model != "none" else None,
+        "r2": ff.get("r2"),
+        "rmse_n": ff.get("rmse_n"),
+        "max_abs_residual_n": ff.get("max_abs_residual_n"),
+        "median_rel_error": ff.get("median_rel_error"),
+        "force_points": ff.get("points"),
+        "load_min_n": ff.get("load_min_n"),
+        "load_max_n": ff.get("load_max_n"),
+        "warnings": list(info.get("warnings", [])),
+    }
+
+
+def _render_fit(console, s: dict, verbose: bool) -> None:
+    def cells(lst):
+        return ", ".join(f"({r},{c})" for r, c in lst) if lst else "none"
+
+    rows = [
+        ("sensor", f"{s['sensor_shape'][0]} x {s['sensor_shape'][1]} cells"),
+        ("dead cells", f"{len(s['dead_cells'])}: {cells(s['dead_cells'])}"),
+        ("hot cells", f"{len(s['hot_cells'])}: {cells(s['hot_cells'])}"),
+        ("offset (median, counts)", s["offset_median"]),
+        ("noise SD (median, counts)", s["noise_median"]),
+        ("gain range", f"{s['gain_min']:.3g} .. {s['gain_max']:.3g}" if s["gain_min"] is not None else "-"),
+        ("gains clipped", f"{s['gains_clipped_low']} low, {s['gains_clipped_high']} high"
+         + (f" (bounds {s['gain_bounds'][0]:g}..{s['gain_bounds'][1]:g})" if s.get("gain_bounds") else "")),
+        ("force model", f"{s['force_model']} {s['force_formula']}"),
+    ]
+    if s["force_model"] != "none":
+        rows += [
+            ("a, b", f"{s['force_a']:.4g}, {s['force_b']:.4g}"),
+            ("R²", s["r2"]),
+            ("RMSE (N)", s["rmse_n"]),
+            ("median |error| / F", s["median_rel_error"]),
+            ("fit frames", s["force_points"]),
+            ("known loads (N)", f"{s['load_min_n']:.4g} .. {s['load_max_n']:.4g}"),
+        ]
+    console.print(table(f"calibration -> {s['output']}", ["item", "value"], rows))
+    for w in s["warnings"]:
+        console.print(f"warning: {w}")
+
+
+@calibrate_app.command("apply")
+def apply(
+    log: LogArg,
+    calibration: CalibrationOpt = None,
+    output: OutputOpt = None,
+    in_place: InPlaceOpt = False,
+    noise_k: Annotated[Optional[float], typer.Option("--noise-k", help="Override the calibration's noise floor k.")] = None,
+    active_threshold: Annotated[Optional[float], typer.Option("--active-threshold", help="Override the active-cell threshold (raw value; thesis: 25).")] = None,
+    signal: SignalOpt = "grip/pressure",
+    chunk: Annotated[Optional[int], typer.Option("--chunk", help="Frames per chunk (default: about 32 MB of raw data).")] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Apply a calibration to a log, writing /calibrated/grip (streamed in chunks).
+
+    Example: robconf calibrate apply grasp.h5 --calibration cal.h5 -o grasp_cal.h5
+    """
+    from robconf.calibration import Calibration, apply_calibration
+    from robconf.exceptions import UsageError
+    from robconf.io import Provenance, check_output_path
+
+    if calibration is None:
+        raise UsageError("missing --calibration", "robconf calibrate apply", "give the file from robconf calibrate fit")
+    if output is None:
+        if not in_place:
+            raise UsageError("missing output file", "robconf calibrate apply", "give -o OUT or --in-place")
+        if log == "-":
+            raise UsageError("--in-place needs a file, not stdin", "robconf calibrate apply")
+        output = log
+    if chunk is not None and chunk < 1:
+        raise UsageError(f"--chunk must be >= 1, got {chunk}", "robconf calibrate apply")
+    check_output_path(output, [log], in_place)
+    cal = Calibration.load(calibration).with_options(noise_k=noise_k, active_threshold=active_threshold)
+    parameters = {"calibration": str(calibration), "signal": signal, "noise_k": cal.noise_k,
+                  "active_threshold": cal.active_threshold, "in_place": in_place}
+    with progress("calibrating", quiet=quiet or output == "-") as tick:
+        stats = apply_calibration(log, cal, output, signal=signal, in_place=in_place, chunk=chunk,
+                                  provenance=Provenance(parameters=parameters), progress=tick)
+    stats["calibration"] = str(calibration)
+
+    def render(console):
+        rows = [
+            ("frames", stats["frames"]),
+            ("sensor", "x".join(map(str, stats["sensor_shape"]))),
+            ("frames with saturated cells", stats["saturated_frames"]),
+            ("most saturated cells in a frame", stats["max_saturated"]),
+            ("empty frames", stats["empty_frames"]),
+            ("peak total", stats["total_max"]),
+            ("peak force (N)", stats["force_max"]),
+        ]
+        console.print(table(f"/calibrated/grip -> {output}", ["item", "value"], rows))
+
+    emit(stats, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(calibrate_app, name="calibrate")
