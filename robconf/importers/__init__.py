@@ -1,1 +1,508 @@
-"""Readers that turn what labs record (CSV, MATLAB, ROS bags) into robconf logs."""
+"""Readers that turn what labs record (CSV, MATLAB, ROS bags) into robconf logs (SPEC §9).
+
+Every reader turns one source file into one or more :class:`SourceStream` objects: the
+stream's name, the signals it will hold and a ``blocks()`` generator yielding
+``(time, {signal: values})`` pieces along time. :func:`import_sources` plans every source
+first (headers parsed, MATLAB files and bags read, every option checked against what was
+found) and only then writes the log, block by block through the io appender, so a huge CSV
+is imported with bounded memory and nothing is written when anything is wrong.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import os
+import re
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DataError, UsageError
+from ..io import Provenance, check_output_path, write_result
+
+__all__ = [
+    "FORMATS",
+    "SourceStream",
+    "ImportOptions",
+    "SourceRecord",
+    "detect_format",
+    "plan_import",
+    "write_import",
+    "import_sources",
+    "stream_name_from",
+    "signal_name_from",
+]
+
+#: format name -> what it reads
+FORMATS = {
+    "csv": "CSV / TSV text with a header row",
+    "mat": "MATLAB .mat, v4 to v7 (SciPy) and v7.3 (HDF5)",
+    "bag": "ROS 1 .bag file or ROS 2 bag folder (rosbags)",
+}
+
+_EXTENSIONS = {".csv": "csv", ".tsv": "csv", ".txt": "csv", ".mat": "mat", ".bag": "bag", ".db3": "bag", ".mcap": "bag"}
+
+#: seconds per unit, for ``--unit time=ms`` and CSV time columns recorded in other units
+TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "min": 60.0}
+
+_BAD_NAME = re.compile(r"[/\[\]\s]+")
+
+
+def stream_name_from(text: str) -> str:
+    """A stream name from a file stem or ROS topic (``/ft/wrench`` -> ``ft_wrench``)."""
+    name = _BAD_NAME.sub("_", str(text)).strip("_.")
+    return name or "stream"
+
+
+def signal_name_from(text: str) -> str:
+    """A signal name that is a valid HDF5 name and robconf address part."""
+    name = _BAD_NAME.sub("_", str(text).strip()).strip("_")
+    return name or "signal"
+
+
+# --------------------------------------------------------------------------- data classes
+@dataclass
+class SourceRecord:
+    """What provenance records about one imported file: size, mtime, SHA-256 of its bytes."""
+
+    file: str
+    size: int = 0
+    mtime: str = ""
+    sha256: str = ""
+    format: str = ""
+
+    @classmethod
+    def of(cls, path: str | os.PathLike, fmt: str, digest: str | None = None) -> SourceRecord:
+        p = Path(path)
+        st = p.stat()
+        mtime = _dt.datetime.fromtimestamp(st.st_mtime, _dt.timezone.utc).isoformat(timespec="seconds")
+        return cls(str(path), st.st_size if p.is_file() else _tree_size(p), mtime, digest or "", fmt)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"file": self.file, "size": self.size, "mtime": self.mtime, "sha256": self.sha256, "format": self.format}
+
+
+def _tree_size(path: Path) -> int:
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file's bytes (or of every file in a folder, in name order)."""
+    digest = hashlib.sha256()
+    p = Path(path)
+    files = [p] if p.is_file() else sorted(f for f in p.rglob("*") if f.is_file())
+    for f in files:
+        with open(f, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(chunk)
+    return digest.hexdigest()
+
+
+@dataclass
+class SourceStream:
+    """One stream of the log to be written, planned from a source file.
+
+    Parameters
+    ----------
+    name : str
+        Stream name in the log.
+    source : str
+        The file it comes from (for messages).
+    signals : list of str
+        Signal names, known before the data is read.
+    blocks : callable
+        ``blocks()`` yields ``(time, {signal: values})`` pieces in time order; time in
+        seconds (before any ``--unit time=...`` conversion).
+    units, attrs : dict
+        Signal units found in the source, and stream group attributes.
+    skipped : list of (str, str)
+        What the reader left out and why.
+    notes : list of str
+        Choices the reader made that the user should know (time source, orientation).
+    record : SourceRecord
+        Provenance of the file; ``sha256`` may be filled while the blocks are read.
+    """
+
+    name: str
+    source: str
+    signals: list[str]
+    blocks: Callable[[], Iterator[tuple[np.ndarray, dict[str, np.ndarray]]]]
+    units: dict[str, str] = field(default_factory=dict)
+    attrs: dict[str, Any] = field(default_factory=dict)
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    record: SourceRecord | None = None
+
+
+@dataclass
+class ImportOptions:
+    """The options of ``robconf import`` (see the command's help)."""
+
+    streams: list[str] = field(default_factory=list)
+    time_column: str | None = None
+    rate: float | None = None
+    record: int | None = None
+    time_axis: str = "auto"
+    topics: list[str] = field(default_factory=list)
+    units: dict[str, str] = field(default_factory=dict)
+    scale: dict[str, float] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+    format: str | None = None
+
+    def as_parameters(self) -> dict[str, Any]:
+        return {
+            "streams": list(self.streams),
+            "time_column": self.time_column,
+            "rate": self.rate,
+            "record": self.record,
+            "time_axis": self.time_axis,
+            "topics": list(self.topics),
+            "units": dict(self.units),
+            "scale": dict(self.scale),
+            "format": self.format,
+        }
+
+
+# --------------------------------------------------------------------------- format detection
+def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
+    """``csv``, ``mat`` or ``bag`` for a source, by ``explicit``, extension, then content.
+
+    Raises
+    ------
+    UsageError
+        The source does not exist, or ``explicit`` is not a known format.
+    DataError
+        The format cannot be recognised.
+    """
+    p = Path(path)
+    if explicit is not None:
+        if explicit not in FORMATS:
+            raise UsageError(f"unknown import format {explicit!r}", "--format", "one of: " + ", ".join(FORMATS))
+    if not p.exists():
+        raise UsageError("source does not exist", str(p))
+    if explicit is not None:
+        return explicit
+    if p.is_dir():
+        if (p / "metadata.yaml").is_file() or any(p.glob("*.db3")) or any(p.glob("*.mcap")):
+            return "bag"
+        raise DataError("folder is not a ROS 2 bag (no metadata.yaml)", str(p), "give a file or a ROS 2 bag folder")
+    ext = p.suffix.lower()
+    if ext in _EXTENSIONS:
+        return _EXTENSIONS[ext]
+    with open(p, "rb") as fh:
+        head = fh.read(512)
+    if head.startswith(b"MATLAB"):
+        return "mat"
+    if head.startswith(b"#ROSBAG"):
+        return "bag"
+    if head.startswith(b"\x89HDF"):
+        raise DataError(
+            "source is an HDF5 file, not a lab recording robconf imports",
+            str(p),
+            "a robconf log needs no import; other HDF5 files: export them to CSV or .mat first",
+        )
+    raise DataError(
+        f"unknown format of {p.name!r}",
+        str(p),
+        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat and ROS bags; name the format with --format csv|mat|bag",
+    )
+
+
+# --------------------------------------------------------------------------- planning
+def _split_target(key: str) -> tuple[str | None, str, tuple[int, ...]]:
+    """``stream/sig[i]`` -> (stream, sig, (i,)); stream None when not given."""
+    m = re.match(r"^(?:(?P<stream>[^/\[\]]+)/)?(?P<sig>[^/\[\]]+)(?:\[(?P<idx>[0-9,\s]+)\])?$", key.strip())
+    if not m:
+        raise UsageError(f"bad signal name {key!r}", hint="use SIGNAL, STREAM/SIGNAL or SIGNAL[i]")
+    idx = tuple(int(i) for i in m.group("idx").split(",")) if m.group("idx") else ()
+    return m.group("stream"), m.group("sig").strip(), idx
+
+
+def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) -> list[SourceStream]:
+    """Read headers and contents of every source and check every option against them.
+
+    Returns
+    -------
+    list of SourceStream
+        In source order; a bag gives one stream per topic.
+
+    Raises
+    ------
+    UsageError
+        Bad option values or options that match nothing in the sources.
+    DataError
+        A source that cannot be read.
+    """
+    if not sources:
+        raise UsageError("no source given", "robconf import", "give one or more CSV, .mat or bag files")
+    if len(options.streams) > len(sources):
+        raise UsageError(
+            f"{len(options.streams)} --stream names for {len(sources)} sources",
+            "--stream",
+            "give one --stream NAME per source, in the order of the sources",
+        )
+    if options.rate is not None and not (np.isfinite(options.rate) and options.rate > 0):
+        raise UsageError(f"--rate must be a positive number of samples per second, got {options.rate}", "--rate")
+    if options.time_axis not in ("auto", "rows", "columns"):
+        raise UsageError(f"--time-axis must be rows, columns or auto, got {options.time_axis!r}", "--time-axis")
+    if options.record is not None and options.record < 0:
+        raise UsageError(f"--record must be 0 or more (0 is the first element), got {options.record}", "--record")
+    for name in options.streams:
+        if stream_name_from(name) != name:
+            raise UsageError(f"bad stream name {name!r}", "--stream", "use letters, digits, '_', '-' or '.'")
+    formats = [detect_format(src, options.format) for src in sources]
+    used_by_format = {f for f in formats}
+    if options.record is not None and "mat" not in used_by_format:
+        raise UsageError("--record applies to MATLAB struct arrays, but no source is a .mat file", "--record")
+    if options.topics and "bag" not in used_by_format:
+        raise UsageError("--topic applies to ROS bags, but no source is a bag", "--topic")
+    planned: list[SourceStream] = []
+    for i, (src, fmt) in enumerate(zip(sources, formats)):
+        name = options.streams[i] if i < len(options.streams) else None
+        if fmt == "csv":
+            from .csv import plan_csv
+
+            planned.append(plan_csv(src, name or stream_name_from(Path(src).stem), time_column=options.time_column,
+                                    rate=options.rate))
+        elif fmt == "mat":
+            from .mat import plan_mat
+
+            planned.append(plan_mat(src, name or stream_name_from(Path(src).stem), record=options.record,
+                                    time_axis=options.time_axis, time_variable=options.time_column, rate=options.rate))
+        else:
+            from .rosbag import plan_bag
+
+            planned.extend(plan_bag(src, stream=name, topics=options.topics))
+    seen: dict[str, str] = {}
+    for s in planned:
+        if s.name in seen:
+            raise UsageError(
+                f"two sources give the stream {s.name!r}",
+                f"{seen[s.name]} and {s.source}",
+                "name each source's stream with --stream NAME (one per source, in order)",
+            )
+        seen[s.name] = s.source
+    _check_targets(planned, options)
+    return planned
+
+
+def _matches(planned: list[SourceStream], key: str, option: str, allow_time: bool = False) -> list[tuple[SourceStream, str, tuple[int, ...]]]:
+    stream, sig, idx = _split_target(key)
+    if stream is not None and stream not in {s.name for s in planned}:
+        raise UsageError(f"{option} {key}: no stream {stream!r}", option, "streams: " + ", ".join(s.name for s in planned))
+    found = []
+    for s in planned:
+        if stream is not None and s.name != stream:
+            continue
+        if sig in s.signals or (allow_time and sig == "time"):
+            found.append((s, sig, idx))
+    if not found:
+        have = "; ".join(f"{s.name}: {', '.join(s.signals)}" for s in planned)
+        raise UsageError(f"{option} {key}: no imported signal {sig!r}", option, f"signals: {have}")
+    return found
+
+
+def _check_targets(planned: list[SourceStream], options: ImportOptions) -> None:
+    for key, value in options.scale.items():
+        if not np.isfinite(value):
+            raise UsageError(f"--scale {key}: factor must be a finite number, got {value}", "--scale")
+        for _s, sig, _idx in _matches(planned, key, "--scale"):
+            pass
+    for key, unit in options.units.items():
+        for _s, sig, idx in _matches(planned, key, "--unit", allow_time=True):
+            if idx:
+                raise UsageError(f"--unit {key}: a unit belongs to a whole signal, not an element", "--unit")
+            if sig == "time" and unit not in TIME_UNITS:
+                raise UsageError(
+                    f"--unit {key}={unit}: unknown time unit",
+                    "--unit",
+                    "time is stored in seconds; give the unit it was recorded in: " + ", ".join(TIME_UNITS),
+                )
+
+
+def _resolved(planned_stream: SourceStream, mapping: Mapping[str, Any]) -> list[tuple[str, tuple[int, ...], Any]]:
+    """The (signal, index, value) entries of ``--scale``/``--unit`` that hit this stream."""
+    out = []
+    for key, value in mapping.items():
+        stream, sig, idx = _split_target(key)
+        if stream in (None, planned_stream.name) and (sig in planned_stream.signals or sig == "time"):
+            out.append((sig, idx, value))
+    return out
+
+
+# --------------------------------------------------------------------------- writing
+class _ImportProvenance(Provenance):
+    """Provenance whose ``inputs`` are the imported files (there is no input log)."""
+
+    def __init__(self, sources: list[SourceRecord], **kwargs: Any):
+        super().__init__(**kwargs)
+        self.sources = sources
+
+    def attrs(self, inputs: list[dict[str, Any]]) -> dict[str, Any]:
+        return super().attrs(list(inputs) + [r.as_dict() for r in self.sources])
+
+
+def _meta_value(value: Any) -> Any:
+    if isinstance(value, str):
+        for kind in (int, float):
+            try:
+                return kind(value)
+            except ValueError:
+                continue
+    return value
+
+
+def write_import(
+    planned: list[SourceStream],
+    dest: str | os.PathLike,
+    options: ImportOptions,
+    *,
+    command: list[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Write the planned streams as a new robconf log, block by block, atomically.
+
+    Returns
+    -------
+    dict
+        The summary: per stream its source, samples, rate, duration, signals (shape, unit),
+        what was skipped and why, and notes.
+
+    Raises
+    ------
+    DataError
+        Bad data found while reading the blocks (the partial output is removed).
+    """
+    records: list[SourceRecord] = []
+    prov_kwargs: dict[str, Any] = {"parameters": options.as_parameters()}
+    if command is not None:
+        prov_kwargs["command"] = list(command)
+    prov = _ImportProvenance(records, **prov_kwargs)
+    summary: dict[str, Any] = {"output": str(dest), "streams": {}}
+    with write_result(None, dest, provenance=prov) as out:
+        done = 0
+        for s in planned:
+            summary["streams"][s.name] = _write_stream(out, s, options)
+            done += 1
+            if progress is not None:
+                progress(done, len(planned))
+            if s.record is not None and s.record not in records:
+                records.append(s.record)
+        meta = {key: _meta_value(value) for key, value in options.meta.items()}
+        meta.setdefault("imported_from", [r.file for r in records])
+        out.set_attrs("meta", meta)
+    summary["meta"] = {k: (v if not isinstance(v, list) else list(v)) for k, v in meta.items()}
+    summary["sources"] = [r.as_dict() for r in records]
+    return summary
+
+
+def _write_stream(out: Any, s: SourceStream, options: ImportOptions) -> dict[str, Any]:
+    scales = _resolved(s, options.scale)
+    units = dict(s.units)
+    time_factor = 1.0
+    for sig, _idx, unit in _resolved(s, options.units):
+        if sig == "time":
+            time_factor = TIME_UNITS[unit]
+        else:
+            units[sig] = unit
+    base = f"streams/{s.name}"
+    appenders: dict[str, Any] = {}
+    shapes: dict[str, tuple[int, ...]] = {}
+    n = 0
+    first = last = None
+    for time, values in s.blocks():
+        time = np.asarray(time, dtype=np.float64) * time_factor
+        if len(time) == 0:
+            continue
+        bad = ~np.isfinite(time)
+        if bad.any():
+            i = n + int(np.argmax(bad))
+            raise DataError(f"time is not finite ({time[i - n]})", f"{s.source}: stream {s.name}, sample {i}")
+        steps = np.diff(time) if last is None else np.diff(np.concatenate(([last], time)))
+        if (steps <= 0).any():
+            k = int(np.argmax(steps <= 0))
+            i = n + k + (0 if last is not None else 1)
+            raise DataError(
+                "time is not strictly increasing",
+                f"{s.source}: stream {s.name}, sample {i}",
+                "duplicate or backwards timestamps in the source",
+            )
+        if not appenders:
+            appenders["time"] = out.appender(f"{base}/time", dtype="float64", unit="s")
+            for sig in s.signals:
+                arr = np.asarray(values[sig])
+                dtype = np.float64 if (scales and any(sc[0] == sig for sc in scales)) else arr.dtype
+                appenders[sig] = out.appender(f"{base}/{sig}", dtype=dtype, inner_shape=arr.shape[1:], unit=units.get(sig))
+                shapes[sig] = arr.shape[1:]
+        appenders["time"].append(time)
+        for sig in s.signals:
+            arr = np.asarray(values[sig])
+            if arr.shape[1:] != shapes[sig] or len(arr) != len(time):
+                raise DataError(
+                    f"signal {sig!r} changes shape from {shapes[sig]} to {arr.shape[1:]}",
+                    f"{s.source}: stream {s.name}, sample {n}",
+                )
+            for target, idx, factor in scales:
+                if target == sig:
+                    arr = arr.astype(np.float64, copy=True)
+                    if idx:
+                        if len(idx) > arr.ndim - 1 or any(i >= d for i, d in zip(idx, arr.shape[1:])):
+                            raise UsageError(f"--scale {sig}{list(idx)}: index out of range for shape {arr.shape[1:]}", "--scale")
+                        arr[(slice(None),) + idx] *= factor
+                    else:
+                        arr *= factor
+            appenders[sig].append(arr)
+        if first is None:
+            first = float(time[0])
+        last = float(time[-1])
+        n += len(time)
+    if n == 0:
+        raise DataError("source holds no samples", s.source, "a stream needs at least one sample")
+    if s.attrs:
+        out.set_attrs(base, s.attrs)
+    duration = last - first
+    return {
+        "source": s.source,
+        "samples": n,
+        "rate_hz": (n - 1) / duration if duration > 0 else None,
+        "start_s": first,
+        "duration_s": duration,
+        "signals": {sig: {"shape": [n, *shapes[sig]], "unit": units.get(sig)} for sig in s.signals},
+        "skipped": [{"what": what, "why": why} for what, why in s.skipped],
+        "notes": list(s.notes),
+    }
+
+
+def import_sources(
+    sources: Sequence[str | os.PathLike],
+    dest: str | os.PathLike,
+    options: ImportOptions | None = None,
+    *,
+    command: list[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Import lab recordings into one robconf log (``robconf import``).
+
+    Parameters
+    ----------
+    sources : sequence of path-like
+        CSV files, MATLAB .mat files, ROS 1 bags, ROS 2 bag folders; each becomes a
+        stream (a bag one stream per topic).
+    dest : path-like
+        The log to write (``"-"`` for stdout).
+    options : ImportOptions
+        Stream names, time, record, topics, units, scales, meta.
+
+    Returns
+    -------
+    dict
+        Summary of what was imported and skipped (see :func:`write_import`).
+    """
+    options = options or ImportOptions()
+    check_output_path(dest, list(sources))
+    planned = plan_import(sources, options)
+    return write_import(planned, dest, options, command=command, progress=progress)

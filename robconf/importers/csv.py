@@ -1,0 +1,355 @@
+"""CSV import: a header row, a sniffed delimiter, a time column or a fixed rate (SPEC §9).
+
+The file is read in blocks of bytes cut at line ends; each block is parsed by numpy's C
+parser and appended to the log, so a file of any size is imported with bounded memory. When
+numpy rejects a block, the block is parsed again cell by cell to say exactly which line and
+column is wrong (ragged row, non-numeric cell); empty cells are missing values (NaN).
+"""
+
+from __future__ import annotations
+
+import csv as _csv
+import hashlib
+import io
+import os
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import DataError, UsageError
+from . import TIME_UNITS, SourceRecord, SourceStream, signal_name_from
+
+__all__ = ["plan_csv", "TIME_NAMES", "BLOCK_BYTES"]
+
+#: header names (case-insensitive) taken as the time column when none is named
+TIME_NAMES = ("time", "t", "timestamp", "time_s", "seconds", "sec", "stamp")
+#: bytes parsed per block (about 100 000 rows of a typical sensor CSV)
+BLOCK_BYTES = 8 * 1024 * 1024
+_SAMPLE_BYTES = 64 * 1024
+_DELIMITERS = ",;\t| "
+_UNIT = re.compile(r"^(?P<name>.*?)\s*[\[(](?P<unit>[^\])]*)[\])]\s*$")
+_ELEMENT = re.compile(r"^(?P<name>.+?)\[(?P<i>\d+)\]$")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_header_name(raw: str) -> tuple[str, str | None, int | None]:
+    """``"F[2]"`` -> ("F", None, 2); ``"Fx [N]"`` -> ("Fx", "N", None); ``"Fx"`` -> ("Fx", None, None)."""
+    text = raw.strip()
+    m = _ELEMENT.match(text)
+    if m:
+        return m.group("name").strip(), None, int(m.group("i"))
+    m = _UNIT.match(text)
+    if m and m.group("name").strip() and not m.group("unit").strip().isdigit():
+        return m.group("name").strip(), m.group("unit").strip() or None, None
+    return text, None, None
+
+
+class _Layout:
+    """Where the header and the data start, and how cells are separated."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        with open(path, "rb") as fh:
+            sample = fh.read(_SAMPLE_BYTES)
+        if not sample.strip():
+            raise DataError("CSV file is empty", str(path), "expected a header row and data rows")
+        if b"\x00" in sample:
+            raise DataError("file is binary, not CSV text", str(path), "name the format with --format if it is not CSV")
+        self.bom = sample.startswith(b"\xef\xbb\xbf")
+        text = sample.decode("utf-8-sig", errors="replace")
+        lines = text.splitlines()
+        if len(sample) == _SAMPLE_BYTES and lines:
+            lines = lines[:-1]  # the last line of a cut sample may be partial
+        # Leading '#' lines are comments (robconf export writes provenance there).
+        self.header_line = next((i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")), None)
+        if self.header_line is None:
+            raise DataError("CSV file has no header row", str(path), "expected a header row naming the columns")
+        header = lines[self.header_line]
+        data = [line for line in lines[self.header_line + 1:self.header_line + 50] if line.strip()]
+        self.delimiter = self._sniff(header, data)
+        self.names = self._split(header)
+        # Byte offset of the first data line.
+        offset = 3 if self.bom else 0
+        with open(path, "rb") as fh:
+            fh.seek(offset)
+            for _ in range(self.header_line + 1):
+                offset += len(fh.readline())
+        self.data_offset = offset
+
+    def _sniff(self, header: str, data: list[str]) -> str | None:
+        sample = "\n".join([header, *data[:20]])
+        try:
+            dialect = _csv.Sniffer().sniff(sample, delimiters=_DELIMITERS)
+            delim = dialect.delimiter
+        except _csv.Error:
+            counts = {d: header.count(d) for d in _DELIMITERS if d != " "}
+            delim = max(counts, key=counts.get) if any(counts.values()) else ","
+        # Space-separated text is split on runs of whitespace.
+        return None if delim == " " else delim
+
+    def _split(self, line: str) -> list[str]:
+        if self.delimiter is None:
+            return line.split()
+        return next(_csv.reader([line], delimiter=self.delimiter, quotechar='"'))
+
+
+def plan_csv(
+    path: str | os.PathLike,
+    stream: str,
+    *,
+    time_column: str | None = None,
+    rate: float | None = None,
+) -> SourceStream:
+    """Plan the import of one CSV file as one stream.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file; a header row, optionally preceded by ``#`` comment lines.
+    stream : str
+        The stream name.
+    time_column : str, optional
+        The header name (or 0-based index) of the time column, in seconds unless
+        ``--unit time=...`` says otherwise. Default: a column named ``time``, ``t``,
+        ``timestamp`` ... if there is one.
+    rate : float, optional
+        Samples per second when there is no time column (time = row / rate from 0).
+
+    Raises
+    ------
+    UsageError
+        No time column and no rate; both given; a named time column that is not there.
+    DataError
+        Empty file, no header, a header that is numbers, duplicate column names.
+    """
+    path = Path(path)
+    layout = _Layout(path)
+    raw_names = [n.strip() for n in layout.names]
+    if all(_is_number(n) for n in raw_names if n):
+        raise DataError(
+            "the first row is numbers, not a header",
+            f"{path}:{layout.header_line + 1}",
+            "add a header row naming the columns",
+        )
+    parsed = []
+    for i, raw in enumerate(raw_names):
+        name, unit, element = _parse_header_name(raw)
+        parsed.append((signal_name_from(name) if name else f"column{i + 1}", unit, element))
+    keys = [raw or f"column{i + 1}" for i, raw in enumerate(raw_names)]
+    dup = next((k for i, k in enumerate(keys) if k in keys[:i]), None)
+    if dup is not None:
+        raise DataError(f"duplicate column name {dup!r}", f"{path}:{layout.header_line + 1}", "give every column its own name")
+
+    time_index = _time_index(path, raw_names, parsed, time_column, rate)
+    notes: list[str] = []
+    skipped: list[tuple[str, str]] = []
+    if time_index is not None and rate is not None:
+        skipped.append((f"column {raw_names[time_index]!r}", f"time comes from --rate {rate:g}"))
+        notes.append(f"time = row / {rate:g} Hz from 0 s")
+        use_time = None
+    elif time_index is not None:
+        notes.append(f"time from column {raw_names[time_index]!r}")
+        use_time = time_index
+    else:
+        notes.append(f"time = row / {rate:g} Hz from 0 s")
+        use_time = None
+
+    # Signals: plain columns, and name[0], name[1], ... columns gathered into one vector.
+    signals: dict[str, list[int]] = {}
+    units: dict[str, str] = {}
+    elements: dict[str, dict[int, int]] = {}
+    for i, (name, unit, element) in enumerate(parsed):
+        if i == time_index:
+            continue
+        if element is not None:
+            elements.setdefault(name, {})[element] = i
+            continue
+        signals[name] = [i]
+        if unit:
+            units[name] = unit
+    for name, members in elements.items():
+        if sorted(members) == list(range(len(members))) and name not in signals:
+            signals[name] = [members[k] for k in range(len(members))]
+        else:
+            for k, col in members.items():
+                signals[f"{name}_{k}"] = [col]
+    if "time" in signals:
+        raise DataError(
+            "a column is named 'time' but is not the time column",
+            f"{path}:{layout.header_line + 1}",
+            "rename it, or make it the time column with --time-column time",
+        )
+    if not signals:
+        raise DataError("CSV file has no signal columns besides time", str(path))
+    time_unit = None
+    if use_time is not None and parsed[use_time][1]:
+        time_unit = parsed[use_time][1]
+        if time_unit not in TIME_UNITS:
+            raise DataError(
+                f"time column unit {time_unit!r} is not a time unit",
+                f"{path}:{layout.header_line + 1}",
+                "one of: " + ", ".join(TIME_UNITS),
+            )
+        notes.append(f"time column in {time_unit}, converted to s")
+
+    record = SourceRecord.of(path, "csv")
+    reader = _BlockReader(path, layout, raw_names, use_time, rate, signals,
+                          TIME_UNITS[time_unit] if time_unit else 1.0, record)
+    return SourceStream(
+        name=stream,
+        source=str(path),
+        signals=list(signals),
+        blocks=reader.blocks,
+        units=units,
+        attrs={"source_format": "csv", "delimiter": layout.delimiter or "whitespace"},
+        skipped=skipped,
+        notes=notes,
+        record=record,
+    )
+
+
+def _time_index(path: Path, raw: list[str], parsed: list, time_column: str | None, rate: float | None) -> int | None:
+    if time_column is not None:
+        if rate is not None:
+            raise UsageError("give either --time-column or --rate, not both", "robconf import")
+        for i, (r, p) in enumerate(zip(raw, parsed)):
+            if time_column in (r, p[0]):
+                return i
+        if time_column.isdigit() and int(time_column) < len(raw):
+            return int(time_column)
+        raise UsageError(f"no column {time_column!r}", str(path), "columns: " + ", ".join(raw))
+    found = next((i for i, p in enumerate(parsed) if p[0].lower() in TIME_NAMES), None)
+    if found is None and rate is None:
+        raise UsageError(
+            "no time column",
+            str(path),
+            "name it with --time-column COLUMN, or give the sampling rate with --rate HZ",
+        )
+    return found
+
+
+class _BlockReader:
+    """Parses the data rows block by block, hashing the bytes as they are read."""
+
+    def __init__(self, path, layout, names, time_index, rate, signals, time_factor, record):
+        self.path = path
+        self.layout = layout
+        self.names = names
+        self.ncols = len(names)
+        self.time_index = time_index
+        self.rate = rate
+        self.signals = signals
+        self.time_factor = time_factor
+        self.record = record
+
+    def _chunks(self) -> Iterator[tuple[int, list[str]]]:
+        """(line number of the first line, lines) per block of bytes cut at a line end."""
+        digest = hashlib.sha256()
+        line_no = self.layout.header_line + 2
+        with open(self.path, "rb") as fh:
+            head = fh.read(self.layout.data_offset)
+            digest.update(head)
+            rest = b""
+            while True:
+                data = fh.read(BLOCK_BYTES)
+                if not data:
+                    break
+                digest.update(data)
+                data = rest + data
+                cut = data.rfind(b"\n")
+                if cut < 0:
+                    rest = data
+                    continue
+                rest = data[cut + 1:]
+                lines = data[:cut + 1].decode("utf-8", errors="replace").splitlines()
+                yield line_no, lines
+                line_no += len(lines)
+            if rest.strip():
+                yield line_no, rest.decode("utf-8", errors="replace").splitlines()
+        self.record.sha256 = digest.hexdigest()
+
+    def blocks(self) -> Iterator[tuple[np.ndarray, dict[str, np.ndarray]]]:
+        row = 0
+        prev_time = -np.inf
+        prev_line = 0
+        for line_no, lines in self._chunks():
+            keep = [i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+            if not keep:
+                continue
+            rows = [lines[i] for i in keep] if len(keep) != len(lines) else lines
+            values = self._parse(rows, [line_no + i for i in keep])
+            if self.time_index is not None:
+                time = values[:, self.time_index] * self.time_factor
+                self._check_time(time, prev_time, prev_line, [line_no + i for i in keep])
+                prev_time, prev_line = time[-1], line_no + keep[-1]
+            else:
+                time = (row + np.arange(len(values))) / self.rate
+            row += len(values)
+            yield time, {name: (values[:, cols[0]] if len(cols) == 1 else values[:, cols]) for name, cols in self.signals.items()}
+
+    def _parse(self, rows: list[str], line_numbers: list[int]) -> np.ndarray:
+        try:
+            values = np.loadtxt(rows, delimiter=self.layout.delimiter, dtype=np.float64, ndmin=2,
+                                comments=None, quotechar='"')
+            if values.shape[1] == self.ncols:
+                return values
+        except ValueError:
+            pass
+        return self._parse_slowly(rows, line_numbers)
+
+    def _parse_slowly(self, rows: list[str], line_numbers: list[int]) -> np.ndarray:
+        """Cell by cell: empty cells are NaN; the first bad row or cell is an error."""
+        out = np.empty((len(rows), self.ncols), dtype=np.float64)
+        delim = self.layout.delimiter
+        split = (lambda text: text.split()) if delim is None else (
+            lambda text: next(_csv.reader(io.StringIO(text), delimiter=delim, quotechar='"'), [])
+        )
+        for r, (text, line) in enumerate(zip(rows, line_numbers)):
+            cells = split(text)
+            if len(cells) != self.ncols:
+                raise DataError(
+                    f"row has {len(cells)} cells, the header has {self.ncols}",
+                    f"{self.path}:{line}",
+                    "every row needs one value per column (leave a cell empty for a missing value)",
+                )
+            for c, cell in enumerate(cells):
+                cell = cell.strip()
+                if not cell:
+                    out[r, c] = np.nan
+                    continue
+                try:
+                    out[r, c] = float(cell)
+                except ValueError:
+                    raise DataError(
+                        f"non-numeric cell {cell[:40]!r}",
+                        f"{self.path}:{line}, column {self.names[c]!r}",
+                        "robconf imports numeric columns only; remove or recode text columns",
+                    ) from None
+        return out
+
+    def _check_time(self, time: np.ndarray, prev: float, prev_line: int, line_numbers: list[int]) -> None:
+        col = self.names[self.time_index]
+        bad = ~np.isfinite(time)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DataError("time is missing or not finite", f"{self.path}:{line_numbers[i]}, column {col!r}",
+                            "every row needs a time")
+        steps = np.diff(np.concatenate(([prev], time)))
+        if (steps <= 0).any():
+            i = int(np.argmax(steps <= 0))
+            before = line_numbers[i - 1] if i > 0 else prev_line
+            what = "time goes backwards" if steps[i] < 0 else "time repeats"
+            raise DataError(
+                f"{what} ({time[i]:.9g} s after {time[i] - steps[i]:.9g} s on line {before})",
+                f"{self.path}:{line_numbers[i]}, column {col!r}",
+                "times must be strictly increasing; sort the rows or split the file",
+            )
