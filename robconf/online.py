@@ -1,0 +1,572 @@
+"""Confidence and role change on the live robot, one step at a time.
+
+The offline steps (``robconf score``, ``robconf roles``) see a whole log; a robot controller
+sees one sample at a time and must decide at every update step. The objects here carry the
+state between steps and CALL THE OFFLINE KERNELS for every formula, so online and offline
+cannot drift apart:
+
+- :class:`OnlineObservations` buffers raw samples per signal and, when the grid time t_k is
+  crossed, evaluates each observation with :func:`robconf.observations.sample_latest` /
+  ``sample_mean`` / ``moving_stats`` and the observation op of the offline code;
+- :class:`OnlineScorer` turns one step of observations into arc flows, φ and C with the
+  kernels of :mod:`robconf.confidence`;
+- :class:`OnlineRoles` keeps the last n_C confidence values and calls
+  :func:`robconf.roles.window_means`, :func:`robconf.roles.omega_terms` and
+  :func:`robconf.roles.leader_update`;
+- :func:`run_stream` is the loop of ``robconf score --stream``: JSON lines of samples in,
+  one JSON line per update step out, malformed lines reported on stderr and skipped.
+
+When is a step emitted? The update grid starts at t_0, the time at which every signal the
+spec reads has delivered its first sample (the latest stream start, as offline), and
+t_k = t_0 + k·t_step. Step k is computed when a sample later than t_k arrives: only then is
+"the latest sample at or before t_k" known for every signal (samples are fed in time order,
+several signals may share a time). :meth:`OnlineObservations.finish` emits the steps up to
+the earliest last sample, which makes a log fed sample by sample give exactly the offline
+grid.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, TextIO
+
+import numpy as np
+
+from . import observations as _obs
+from . import roles as _roles
+from .exceptions import DataError, UsageError
+
+__all__ = [
+    "ObservationStep",
+    "OnlineObservations",
+    "RoleStep",
+    "OnlineRoles",
+    "StepResult",
+    "OnlineScorer",
+    "iter_samples",
+    "run_stream",
+]
+
+_ADDR = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
+
+
+def _split_address(address: str) -> tuple[str, tuple[int, ...]]:
+    m = _ADDR.match(address.strip())
+    if not m:
+        raise UsageError(f"bad signal address {address!r}", hint="use stream/signal or stream/signal[i]")
+    idx = tuple(int(i) for i in m.group("index").split(",")) if m.group("index") else ()
+    return m.group("path").strip(), idx
+
+
+# --------------------------------------------------------------------------- observations
+@dataclass
+class ObservationStep:
+    """The observations at one grid time."""
+
+    k: int
+    time: float
+    values: dict[str, float]
+
+
+class _SignalBuffer:
+    """The raw samples of one signal still needed by some observation."""
+
+    __slots__ = ("times", "values", "first", "last")
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.values: list[Any] = []
+        self.first: float | None = None
+        self.last: float | None = None
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.times, dtype=np.float64), np.asarray(self.values, dtype=np.float64)
+
+
+class OnlineObservations:
+    """A task spec's observations computed causally from samples fed one at a time.
+
+    Parameters
+    ----------
+    spec : TaskSpec
+        The validated task spec (:func:`robconf.spec.load_spec`).
+    paths : mapping of str to array_like, optional
+        Vertices of the polylines that ``distance_to_path`` observations name by signal
+        (``path: robot/planned_path``): online there is no log to read them from.
+
+    Notes
+    -----
+    Samples are keyed by the signal path without index (``"robot/F_H"`` with a vector
+    value serves ``robot/F_H`` and ``robot/F_H[2]``). Values are floats or lists; ``None``
+    means a dropout (NaN).
+    """
+
+    def __init__(self, spec: Any, paths: Mapping[str, Any] | None = None):
+        self.spec = spec
+        self.t_step = float(spec.t_step)
+        self._obs = dict(spec.observations)
+        self._paths: dict[str, np.ndarray] = {}
+        self._signal_of: dict[str, tuple[str, tuple[int, ...]]] = {}
+        for name, obs in self._obs.items():
+            self._signal_of[name] = _split_address(obs.signal)
+            if obs.op == "distance_to_path":
+                if isinstance(obs.path, str):
+                    given = dict(paths or {})
+                    if obs.path not in given:
+                        raise UsageError(f"observation {name!r} reads its path from signal {obs.path!r}",
+                                         f"observations.{name}.path", "give its vertices: paths={address: array}")
+                    self._paths[name] = np.asarray(given[obs.path], dtype=np.float64)
+                else:
+                    self._paths[name] = np.asarray(obs.path, dtype=np.float64)
+        self.signals = sorted({sig for sig, _ in self._signal_of.values()})
+        # how far back each signal's raw samples are needed (moving windows)
+        self._keep: dict[str, float] = dict.fromkeys(self.signals, 0.0)
+        for name, obs in self._obs.items():
+            if obs.op in ("moving_mean", "moving_std"):
+                sig = self._signal_of[name][0]
+                self._keep[sig] = max(self._keep[sig], float(obs.window))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample (a new recording starts)."""
+        self._buf = {sig: _SignalBuffer() for sig in self.signals}
+        self.t0: float | None = None
+        self.k = 0
+        self.last_time: float | None = None
+        self._prev_x: dict[str, Any] = {}
+        self._prev_grid: float | None = None
+
+    # -- feeding
+    def grid_time(self, k: int) -> float:
+        """t_k, computed as the offline grid computes it."""
+        return float(self.t0 + np.float64(k) * self.t_step)
+
+    def update(self, t: float, samples: Mapping[str, Any]) -> list[ObservationStep]:
+        """Feed the samples taken at time ``t``; returns the grid steps this completes.
+
+        Raises
+        ------
+        DataError
+            ``t`` is not finite, is earlier than a previous sample, or a signal's sample
+            repeats its previous time; a value of the wrong shape. Nothing is ingested then.
+        """
+        t = float(t)
+        if not math.isfinite(t):
+            raise DataError(f"sample time is not finite ({t})", "t")
+        if self.last_time is not None and t < self.last_time:
+            raise DataError(f"sample time {t:g} is before the previous one ({self.last_time:g})", "t",
+                            "feed samples in time order")
+        parsed: dict[str, Any] = {}
+        for key, value in samples.items():
+            if key not in self._buf:
+                continue  # signals the spec does not read are ignored
+            buf = self._buf[key]
+            if buf.last is not None and t <= buf.last:
+                raise DataError(f"signal {key!r} has a second sample at time {t:g}", key, "times must increase")
+            parsed[key] = self._value(key, value)
+        steps = self._advance(before=t)
+        for key, value in parsed.items():
+            buf = self._buf[key]
+            buf.times.append(t)
+            buf.values.append(value)
+            if buf.first is None:
+                buf.first = t
+            buf.last = t
+        self.last_time = t
+        if self.t0 is None and all(b.first is not None for b in self._buf.values()):
+            self.t0 = max(b.first for b in self._buf.values())
+        return steps
+
+    def finish(self) -> list[ObservationStep]:
+        """The remaining steps up to the earliest last sample (the offline grid's end)."""
+        if self.t0 is None:
+            return []
+        t_end = min(b.last for b in self._buf.values())
+        n = int(np.floor((t_end - self.t0) / self.t_step + 1e-9)) + 1  # as observations.update_grid
+        out = []
+        while self.k < n:
+            out.append(self._emit())
+        return out
+
+    def _value(self, key: str, value: Any) -> Any:
+        try:
+            if value is None:
+                return math.nan
+            if isinstance(value, (list, tuple, np.ndarray)):
+                arr = np.asarray([math.nan if v is None else v for v in np.asarray(value, dtype=object).ravel()],
+                                 dtype=np.float64).reshape(np.shape(value))
+                ref = self._shape_of(key)
+                if ref is not None and arr.shape != ref:
+                    raise DataError(f"signal {key!r} sample has shape {arr.shape}, earlier ones {ref}", key)
+                return arr
+            if isinstance(value, bool):
+                return float(value)
+            return float(value)
+        except (TypeError, ValueError):
+            raise DataError(f"signal {key!r} sample is not a number: {value!r}", key) from None
+
+    def _shape_of(self, key: str) -> tuple[int, ...] | None:
+        vals = self._buf[key].values
+        return np.shape(vals[-1]) if vals else None
+
+    def _advance(self, before: float) -> list[ObservationStep]:
+        out = []
+        while self.t0 is not None and self.grid_time(self.k) < before:
+            out.append(self._emit())
+        return out
+
+    def _emit(self) -> ObservationStep:
+        tk = self.grid_time(self.k)
+        grid = np.array([tk]) if self._prev_grid is None else np.array([self._prev_grid, tk])
+        arrays = {sig: buf.arrays() for sig, buf in self._buf.items()}
+        values: dict[str, float] = {}
+        for name, obs in self._obs.items():
+            sig, idx = self._signal_of[name]
+            t, v = arrays[sig]
+            if idx:
+                if v.ndim < 1 + len(idx) or any(i >= s for i, s in zip(idx, v.shape[1:])):
+                    raise DataError(f"index {list(idx)} out of range for samples of shape {v.shape[1:]}",
+                                    f"observations.{name}.signal = {obs.signal}")
+                v = v[(slice(None),) + idx]
+            if obs.op in ("moving_mean", "moving_std"):
+                x = _obs.moving_stats(t, v, grid[-1:], obs.window, std=obs.op == "moving_std")
+            elif obs.resample == "mean":
+                x = _obs.sample_mean(t, v, grid, self.t_step)[-1:]
+            else:
+                x = _obs.sample_latest(t, v, grid[-1:])
+            if obs.op in ("delta", "rate") and name in self._prev_x:
+                pair = np.concatenate((self._prev_x[name], x))
+            else:
+                pair = x
+            self._prev_x[name] = x
+            with np.errstate(invalid="ignore"):
+                y = np.asarray(_obs._apply_op(obs, pair, self.t_step, self._paths.get(name)), dtype=np.float64)
+            values[name] = float(y[-1])
+        step = ObservationStep(self.k, tk, values)
+        self._prev_grid = tk
+        self.k += 1
+        self._trim(tk)
+        return step
+
+    def _trim(self, tk: float) -> None:
+        """Drop samples no later step can need: keep the latest one at or before t_k, and
+        those inside the longest moving window."""
+        for sig, buf in self._buf.items():
+            times = buf.times
+            if len(times) < 64:
+                continue  # trimming small buffers costs more than it saves
+            cut = np.searchsorted(np.asarray(times), tk - self._keep[sig], side="right") - 1
+            cut = min(cut, int(np.searchsorted(np.asarray(times), tk, side="right")) - 1)
+            if cut > 0:
+                del buf.times[:cut]
+                del buf.values[:cut]
+
+
+# --------------------------------------------------------------------------- roles
+@dataclass
+class RoleStep:
+    """The role-change quantities after the decision at one step."""
+
+    time: float
+    C: float
+    C_mean: float
+    C_rate: float
+    C_accel: float
+    omega1: float
+    omega2: float
+    omega3: float
+    omega: float
+    leader: int
+    changed: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+class OnlineRoles:
+    """The role-change rule fed one confidence value per update step.
+
+    Parameters
+    ----------
+    params : RoleParams
+        From :func:`robconf.roles.role_params` (or :meth:`from_spec`).
+    """
+
+    def __init__(self, params: _roles.RoleParams):
+        self.params = params
+        self.reset()
+
+    @classmethod
+    def from_spec(cls, spec: Any, **overrides: Any) -> OnlineRoles:
+        """From a task spec's ``roles:`` section, with the same overrides as ``robconf roles``."""
+        return cls(_roles.role_params(spec.roles, spec.t_step, **overrides))
+
+    def reset(self) -> None:
+        self.state = _roles.LeaderState()
+        self._window: list[float] = []
+        self.changes: list[tuple[float, str, float]] = []
+
+    @property
+    def leader(self) -> int:
+        return self.state.leader
+
+    def step(self, time: float, C: float) -> RoleStep:
+        """One update: the window means, ω terms, Ω and the leader's decision at ``time``."""
+        n_c = self.params.n_c
+        window = self._window
+        window.append(float(C))
+        if len(window) > n_c:
+            del window[0]
+        if len(window) == n_c:
+            m, r, a = _roles.window_means(np.asarray(window), n_c, self.params.t_step)
+            c_mean, c_rate, c_accel = float(m[-1]), float(r[-1]), float(a[-1])
+        else:
+            c_mean = c_rate = c_accel = math.nan
+        o1, o2, o3, om = _roles.omega_terms(c_mean, c_rate, c_accel, self.params)
+        self.state, changed = _roles.leader_update(self.state, om, time, self.params)
+        if changed:
+            self.changes.append((float(time), "robot" if self.state.leader == _roles.ROBOT else "human", float(om)))
+        return RoleStep(float(time), float(C), c_mean, c_rate, c_accel, o1, o2, o3, om, int(self.state.leader), changed)
+
+
+# --------------------------------------------------------------------------- confidence
+@dataclass
+class StepResult:
+    """Everything known after update step k.
+
+    ``phi``, ``loss`` map component names to values; ``roles`` is ``None`` when the scorer
+    was built without role change; ``loss`` is empty unless asked for.
+    """
+
+    k: int
+    time: float
+    C: float
+    phi: dict[str, float]
+    observations: dict[str, float]
+    roles: RoleStep | None = None
+    loss: dict[str, float] = field(default_factory=dict)
+    dropouts: list[str] = field(default_factory=list)
+
+    @property
+    def omega(self) -> float:
+        return self.roles.omega if self.roles is not None else math.nan
+
+    @property
+    def leader(self) -> int | None:
+        return self.roles.leader if self.roles is not None else None
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-ready mapping (NaN becomes ``None``): one line of ``score --stream``."""
+        out: dict[str, Any] = {"k": self.k, "t": self.time, "C": self.C, "phi": dict(self.phi)}
+        if self.loss:
+            out["loss"] = dict(self.loss)
+        if self.roles is not None:
+            r = self.roles
+            out.update(C_mean=r.C_mean, C_rate=r.C_rate, C_accel=r.C_accel, omega1=r.omega1, omega2=r.omega2,
+                       omega3=r.omega3, omega=r.omega, leader=r.leader,
+                       change=("robot" if r.leader == _roles.ROBOT else "human") if r.changed else None)
+        out["observations"] = dict(self.observations)
+        if self.dropouts:
+            out["dropouts"] = list(self.dropouts)
+        return _json_safe(out)
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return _json_safe(value.item())
+    return value
+
+
+class OnlineScorer:
+    """φ, C (and Ω and the leader) after every update step, from a task spec.
+
+    Feed it raw samples with :meth:`update` (results come out as grid steps are crossed) or
+    one step of observation values with :meth:`step`. Both use the offline kernels:
+    :func:`robconf.confidence.arc_flows`, :func:`~robconf.confidence.advance_phi`,
+    :func:`~robconf.confidence.confidence_from_phi`, :func:`~robconf.confidence.loss_from_phi`,
+    and :class:`OnlineRoles` for role change.
+
+    Parameters
+    ----------
+    spec : TaskSpec
+        The validated task spec.
+    roles : bool
+        Also run the role-change rule (the spec's ``roles:`` section with ``role_overrides``).
+    loss : bool
+        Also compute the attribution ``loss`` of every component at every step (SPEC §4.4).
+    paths : mapping, optional
+        Polyline vertices for ``distance_to_path`` observations that name a signal.
+    **role_overrides
+        As the options of ``robconf roles`` (``c_thresh=0.4``, ``risk="high"``, ...).
+
+    Examples
+    --------
+    >>> scorer = OnlineScorer(load_spec("configs/role-change.yaml"))     # doctest: +SKIP
+    >>> for t, samples in robot_bus():                                    # doctest: +SKIP
+    ...     for res in scorer.update(t, samples):
+    ...         if res.roles.changed: hand_over(res.leader)
+    """
+
+    def __init__(self, spec: Any, *, roles: bool = True, loss: bool = False, paths: Mapping[str, Any] | None = None,
+                 **role_overrides: Any):
+        from . import confidence as _conf
+
+        self._conf = _conf
+        self.spec = spec
+        self.components = list(spec.components)
+        self.initial, self.critical, self.weights = _conf._spec_vectors(spec)
+        self.c_min = float(spec.confidence.c_min)
+        self.with_loss = bool(loss)
+        self.observer = OnlineObservations(spec, paths=paths)
+        self.roles = OnlineRoles.from_spec(spec, **role_overrides) if roles else None
+        self._names = list(spec.observations)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start over: φ back to ``initial``, no samples, the human leading."""
+        self.observer.reset()
+        if self.roles is not None:
+            self.roles.reset()
+        self.phi = self.initial.copy()
+        self.k = 0
+        self.dropout_counts: dict[str, int] = {}
+
+    def step(self, values: Mapping[str, float], time: float | None = None) -> StepResult:
+        """One update step from the observation values at t_k (NaN or ``None``: dropout).
+
+        At the first step φ is ``initial`` (no flow, as offline); then
+        φ_k = clip(φ_{k−1} + B·(inflow − outflow), 0, 1).
+        """
+        missing = [n for n in self._names if n not in values]
+        if missing:
+            raise UsageError(f"missing observation {missing[0]!r}", "OnlineScorer.step",
+                             "give every observation of the spec: " + ", ".join(self._names))
+        obs = {n: (math.nan if values[n] is None else float(values[n])) for n in self._names}
+        t = float(self.k * self.spec.t_step if time is None else time)
+        dropped: list[str] = []
+        if self.k == 0:
+            phi = self.phi
+        else:
+            arrays = {n: np.array([v]) for n, v in obs.items()}
+            flows = self._conf.arc_flows(self.spec, arrays)
+            phi = self._conf.advance_phi(self.phi, flows.inflow, flows.outflow, flows.enabled)[-1]
+            for arc, miss in flows.dropouts.items():
+                if miss[0]:
+                    dropped.append(arc)
+                    self.dropout_counts[arc] = self.dropout_counts.get(arc, 0) + 1
+        self.phi = phi
+        C = float(self._conf.confidence_from_phi(phi[None, :], self.critical, self.weights, self.c_min)[0])
+        loss: dict[str, float] = {}
+        if self.with_loss:
+            row = self._conf.loss_from_phi(phi[None, :], self.critical, self.weights, self.c_min)[0]
+            loss = dict(zip(self.components, map(float, row)))
+        role = self.roles.step(t, C) if self.roles is not None else None
+        res = StepResult(self.k, t, C, dict(zip(self.components, map(float, phi))), obs, role, loss, dropped)
+        self.k += 1
+        return res
+
+    def update(self, t: float, samples: Mapping[str, Any]) -> list[StepResult]:
+        """Feed the samples taken at time ``t`` (``{"robot/speed": 0.2, "robot/F_H": [..]}``).
+
+        Returns the results of the update steps that ``t`` completes (often none, sometimes
+        several when samples are sparse).
+        """
+        return [self.step(s.values, s.time) for s in self.observer.update(t, samples)]
+
+    def finish(self) -> list[StepResult]:
+        """The last steps, up to the earliest last sample (end of a recording)."""
+        return [self.step(s.values, s.time) for s in self.observer.finish()]
+
+
+# --------------------------------------------------------------------------- replay and stream
+def iter_samples(source: Any, signals: Iterable[str]) -> Iterable[tuple[float, dict[str, Any]]]:
+    """Replay recorded signals as a robot would see them: ``(t, {signal: value})`` in time order.
+
+    Parameters
+    ----------
+    source : LogReader or mapping of address to (time, values)
+        A log opened with :func:`robconf.io.open_log`, or in-memory signals.
+    signals : iterable of str
+        Signal paths (``stream/signal``, no index), e.g. ``OnlineObservations.signals``.
+    """
+    data = {}
+    for sig in signals:
+        t, v = source.read_signal(sig) if hasattr(source, "read_signal") else source[sig]
+        data[sig] = (np.asarray(t, dtype=np.float64), np.asarray(v, dtype=np.float64))
+    times = np.unique(np.concatenate([t for t, _ in data.values()])) if data else np.empty(0)
+    pos = {sig: np.searchsorted(t, times) for sig, (t, _) in data.items()}
+    for i, t in enumerate(times):
+        sample = {}
+        for sig, (ts, vs) in data.items():
+            j = pos[sig][i]
+            if j < len(ts) and ts[j] == t:
+                sample[sig] = vs[j]
+        yield float(t), sample
+
+
+def run_stream(spec: Any, in_lines: Iterable[str], out: TextIO, err: TextIO, *,
+               paths: Mapping[str, Any] | None = None, **role_overrides: Any) -> dict[str, int]:
+    """The loop of ``robconf score --stream``: JSON lines of samples in, JSON lines of steps out.
+
+    Each input line is an object ``{"t": seconds, "stream/signal": value, ...}`` (a value is
+    a number, a list for a vector signal, or ``null`` for a dropout; keys the spec does not
+    read are ignored). Each update step the samples complete is written at once as one line
+    (:meth:`StepResult.as_dict`) and flushed. A malformed line is reported on ``err`` as
+    ``warning: line N: <why>; skipped`` and changes nothing. At the end of the input the last
+    steps are emitted as offline (up to the earliest last sample).
+
+    Returns
+    -------
+    dict
+        ``lines``, ``skipped`` and ``steps`` counts.
+    """
+    scorer = OnlineScorer(spec, roles=True, loss=True, paths=paths, **role_overrides)
+    counts = {"lines": 0, "skipped": 0, "steps": 0}
+
+    def write(results: list[StepResult]) -> None:
+        for res in results:
+            out.write(json.dumps(res.as_dict(), allow_nan=False) + "\n")
+            counts["steps"] += 1
+        if results:
+            out.flush()
+
+    for number, line in enumerate(in_lines, 1):
+        if not line.strip():
+            continue
+        counts["lines"] += 1
+        try:
+            t, samples = _parse_line(line)
+            results = scorer.update(t, samples)
+        except (ValueError, DataError) as exc:
+            counts["skipped"] += 1
+            err.write(f"warning: line {number}: {' '.join(str(exc).split())}; skipped\n")
+            err.flush()
+            continue
+        write(results)
+    write(scorer.finish())
+    return counts
+
+
+def _parse_line(line: str) -> tuple[float, dict[str, Any]]:
+    try:
+        obj = json.loads(line)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"not valid JSON ({exc.msg} at column {exc.colno})") from None
+    if not isinstance(obj, dict):
+        raise ValueError(f"expected a JSON object, got {type(obj).__name__}")
+    if "t" not in obj:
+        raise ValueError('no "t" (sample time in seconds)')
+    t = obj.pop("t")
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+        raise ValueError(f'"t" must be a finite number, got {t!r}')
+    return float(t), obj
