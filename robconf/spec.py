@@ -367,6 +367,9 @@ def _check_observation(name: str, obs: ObservationSpec) -> None:
             for i, p in enumerate(path):
                 if not all(math.isfinite(v) for v in p):
                     raise SpecError("must be finite numbers", f"{base}.path[{i}]")
+    if obs.op in ("moving_mean", "moving_std") and "resample" in obs.model_fields_set:
+        raise SpecError(f"resample does not apply to op {obs.op}", f"{base}.resample",
+                        f"{obs.op} uses every raw sample in its window")
     if obs.window is not None and not math.isfinite(obs.window):
         raise SpecError("must be a finite number", f"{base}.window")
 

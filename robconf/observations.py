@@ -1,0 +1,370 @@
+"""Observations on the update grid (SPEC §4.1).
+
+The grid is t_k = t_0 + k·t_step for every k with t_k ≤ t_end, where t_0 is the latest
+start and t_end the earliest end of the streams the observations read. A signal's value at
+t_k is its latest sample at or before t_k (``resample: latest``, the default: causal, what
+the robot knew then) or the mean of its samples in (t_{k−1}, t_k] (``resample: mean``).
+Then the op is applied. A NaN sample gives a NaN observation; the last valid value is not
+held.
+
+Choices where SPEC is silent (also in docs/score.md):
+
+- ``resample: mean`` over an interval with no sample uses the latest sample at or before
+  t_k; at k = 0 the interval is (t_0 − t_step, t_0].
+- ``moving_mean`` / ``moving_std`` use the RAW samples of the signal in (t_k − w, t_k]
+  (not the grid values), so they do not depend on t_step and see vibration faster than
+  the grid; ``moving_std`` is the population SD (ddof 0). A window that holds a NaN sample
+  gives NaN. A window with no sample uses the latest sample (mean = it, SD = 0). Early
+  windows hold what was recorded since the stream began.
+- ``distance_to_path`` with ``path`` naming a signal reads that signal's rows as the
+  polyline's vertices (its time is ignored and it does not shape the grid).
+- Signal problems (missing signal, op that needs a vector given a scalar, wrong number of
+  coordinates, an all-NaN signal) are data errors (exit 3) naming the observation.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Union
+
+import numpy as np
+
+from .exceptions import DataError, UsageError
+from .spec import ObservationSpec, TaskSpec
+
+__all__ = [
+    "Observations",
+    "ArraySource",
+    "update_grid",
+    "sample_latest",
+    "sample_mean",
+    "moving_stats",
+    "distance_to_polyline",
+    "check_signals",
+    "compute_observations",
+]
+
+_ADDR = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
+_SCALAR_OPS = ("value", "abs", "delta", "rate", "deviation", "moving_mean", "moving_std")
+
+
+@dataclass
+class Observations:
+    """Observation values on the update grid.
+
+    Attributes
+    ----------
+    time : ndarray (K,)
+    values : dict of str to ndarray (K,)
+    signals : dict of str to str
+        The signal address each observation reads.
+    nan_steps : dict of str to int
+        Steps at which each observation is NaN.
+    """
+
+    time: np.ndarray
+    values: dict[str, np.ndarray]
+    signals: dict[str, str] = field(default_factory=dict)
+    nan_steps: dict[str, int] = field(default_factory=dict)
+
+
+class ArraySource:
+    """Signals held in memory, addressed like a log: ``{"robot/F_H": (time, values)}``.
+
+    Used by tests and benchmarks; ``compute_observations`` also accepts a
+    :class:`~robconf.io.LogReader`.
+    """
+
+    def __init__(self, signals: Mapping[str, tuple[np.ndarray, np.ndarray]], name: str = "<arrays>"):
+        self.signals = {k: (np.asarray(t, dtype=np.float64), np.asarray(v)) for k, (t, v) in signals.items()}
+        self.name = name
+
+    def _split(self, address: str) -> tuple[str, tuple[int, ...]]:
+        m = _ADDR.match(address.strip())
+        if not m:
+            raise UsageError(f"bad signal address {address!r}")
+        idx = tuple(int(i) for i in m.group("index").split(",")) if m.group("index") else ()
+        return m.group("path").strip(), idx
+
+    def clock(self, address: str) -> str:
+        path, _ = self._split(address)
+        return path.rsplit("/", 1)[0]
+
+    def element_shape(self, address: str) -> tuple[int, ...]:
+        path, idx = self._split(address)
+        if path not in self.signals:
+            raise DataError(f"missing signal {address!r}", self.name, "signals: " + ", ".join(self.signals))
+        shape = self.signals[path][1].shape[1:]
+        if len(idx) > len(shape) or any(i >= s for i, s in zip(idx, shape)):
+            raise DataError(f"index {list(idx)} out of range for signal of shape {shape}", f"{self.name}:{path}")
+        return shape[len(idx):]
+
+    def read(self, address: str) -> tuple[np.ndarray, np.ndarray]:
+        self.element_shape(address)
+        path, idx = self._split(address)
+        t, v = self.signals[path]
+        return t, (v[(slice(None),) + idx] if idx else v)
+
+    def time_range(self, address: str) -> tuple[float, float]:
+        path, _ = self._split(address)
+        t = self.signals[path][0]
+        return float(t[0]), float(t[-1])
+
+
+class _LogSource:
+    """Adapter of :class:`~robconf.io.LogReader` to the source protocol."""
+
+    def __init__(self, reader):
+        self.reader = reader
+        self.name = str(getattr(reader, "display_name", reader.path))
+
+    def clock(self, address: str) -> str:
+        return self.reader.signal_info(address).time_path
+
+    def element_shape(self, address: str) -> tuple[int, ...]:
+        return self.reader.signal_info(address).element_shape
+
+    def read(self, address: str) -> tuple[np.ndarray, np.ndarray]:
+        return self.reader.read_signal(address)
+
+    def time_range(self, address: str) -> tuple[float, float]:
+        t = self.reader.time_of(self.reader.signal_info(address))
+        return float(t[0]), float(t[-1])
+
+
+def _source(src: Any):
+    if isinstance(src, (ArraySource, _LogSource)):
+        return src
+    if isinstance(src, Mapping):
+        return ArraySource(src)
+    return _LogSource(src)
+
+
+# --------------------------------------------------------------------------- kernels
+def update_grid(t0: float, t_end: float, t_step: float) -> np.ndarray:
+    """t_k = t_0 + k·t_step for every k with t_k ≤ t_end (a relative 1e-9·t_step slack
+    keeps a grid point that lands on t_end despite rounding)."""
+    if t_end < t0:
+        return np.empty(0)
+    n = int(np.floor((t_end - t0) / t_step + 1e-9)) + 1
+    return t0 + np.arange(n, dtype=np.float64) * t_step
+
+
+def sample_latest(t: np.ndarray, v: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Each grid time's latest sample at or before it (NaN before the first sample)."""
+    idx = np.searchsorted(t, grid, side="right") - 1
+    v = np.asarray(v, dtype=np.float64)
+    out = v[np.maximum(idx, 0)]
+    if (idx < 0).any():
+        out = out.copy()
+        out[idx < 0] = np.nan
+    return out
+
+
+def _window_stats(t: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, grid: np.ndarray, std: bool) -> np.ndarray:
+    """Mean (or population SD) of samples lo..hi-1 per grid step, by cumulative sums.
+
+    Values are centred on their overall mean first so the sums stay small (little
+    cancellation on long logs). A window holding a NaN gives NaN; an empty window takes the
+    latest sample at or before the grid time (SD 0).
+    """
+    v = np.asarray(v, dtype=np.float64)
+    nan = np.isnan(v)
+    ref = np.nanmean(v, axis=0) if (~nan).any() else np.zeros(v.shape[1:])
+    ref = np.where(np.isnan(ref), 0.0, ref)
+    x = np.where(nan, 0.0, v - ref)
+    zero = np.zeros((1,) + v.shape[1:])
+    c1 = np.concatenate((zero, np.cumsum(x, axis=0)))
+    cn = np.concatenate((zero, np.cumsum(nan, axis=0)))
+    n = (hi - lo).reshape((-1,) + (1,) * (v.ndim - 1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = (c1[hi] - c1[lo]) / n
+        if std:
+            c2 = np.concatenate((zero, np.cumsum(x * x, axis=0)))
+            out = np.sqrt(np.maximum((c2[hi] - c2[lo]) / n - mean * mean, 0.0))
+        else:
+            out = mean + ref
+    out[(cn[hi] - cn[lo]) > 0] = np.nan
+    empty = (hi - lo) == 0
+    if empty.any():
+        latest = sample_latest(t, v, grid[empty])
+        out[empty] = np.where(np.isnan(latest), np.nan, 0.0) if std else latest
+    return out
+
+
+def sample_mean(t: np.ndarray, v: np.ndarray, grid: np.ndarray, t_step: float) -> np.ndarray:
+    """Mean of the samples in (t_{k−1}, t_k] (k = 0: (t_0 − t_step, t_0]); NaN if one is NaN.
+
+    An interval with no sample takes the latest sample at or before t_k.
+    """
+    hi = np.searchsorted(t, grid, side="right")
+    lo = np.empty_like(hi)
+    if len(grid):
+        lo[0] = np.searchsorted(t, grid[0] - t_step, side="right")
+        lo[1:] = hi[:-1]
+    return _window_stats(t, v, lo, hi, grid, std=False)
+
+
+def moving_stats(t: np.ndarray, v: np.ndarray, grid: np.ndarray, window: float, std: bool) -> np.ndarray:
+    """Mean or population SD of the raw samples in (t_k − window, t_k] at each grid time."""
+    hi = np.searchsorted(t, grid, side="right")
+    lo = np.searchsorted(t, grid - window, side="right")
+    return _window_stats(t, v, lo, hi, grid, std=std)
+
+
+def distance_to_polyline(points: np.ndarray, path: np.ndarray, chunk: int = 65536) -> np.ndarray:
+    """Euclidean distance from each point (K, d) to a polyline (P, d); NaN points give NaN."""
+    points = np.asarray(points, dtype=np.float64)
+    path = np.asarray(path, dtype=np.float64)
+    a = path[:-1]
+    ab = path[1:] - a
+    len2 = np.einsum("sd,sd->s", ab, ab)
+    out = np.empty(len(points))
+    chunk = max(1, min(chunk, (1 << 21) // max(1, len(a) * max(1, path.shape[1]))))
+    for start in range(0, len(points), chunk):
+        p = points[start:start + chunk]
+        ap = p[:, None, :] - a[None, :, :]  # (n, S, d)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.einsum("nsd,sd->ns", ap, ab) / len2
+        u = np.where(len2 > 0, np.clip(u, 0.0, 1.0), 0.0)
+        diff = ap - u[..., None] * ab[None, :, :]
+        out[start:start + chunk] = np.sqrt(np.min(np.einsum("nsd,nsd->ns", diff, diff), axis=1))
+    return out
+
+
+# --------------------------------------------------------------------------- spec level
+def _obs_error(what: str, name: str, obs: ObservationSpec, hint: str | None = None) -> DataError:
+    return DataError(what, f"observations.{name}.signal = {obs.signal}", hint)
+
+
+def _check_one(src, name: str, obs: ObservationSpec) -> tuple[int, ...]:
+    try:
+        shape = tuple(src.element_shape(obs.signal))
+    except DataError as exc:
+        raise DataError(exc.what, f"observations.{name}.signal; {exc.where}" if exc.where else f"observations.{name}.signal",
+                        exc.hint) from None
+    except UsageError as exc:
+        raise DataError(exc.what, f"observations.{name}.signal", exc.hint) from None
+    op = obs.op
+    if op in _SCALAR_OPS and shape != ():
+        raise _obs_error(f"op {op} needs a scalar signal, got samples of shape {shape}", name, obs,
+                         "pick an element (stream/signal[i]) or use op: norm")
+    if op == "norm" and len(shape) != 1:
+        raise _obs_error(f"op norm needs a vector signal (T, n), got samples of shape {shape or 'scalar'}", name, obs,
+                         "norm is over the last axis of a vector signal")
+    if op == "distance_to_path":
+        if len(shape) != 1:
+            raise _obs_error(f"op distance_to_path needs points (T, d), got samples of shape {shape or 'scalar'}",
+                             name, obs)
+        if isinstance(obs.path, list) and len(obs.path[0]) != shape[0]:
+            raise _obs_error(f"path points have {len(obs.path[0])} coordinates but the signal has {shape[0]}",
+                             name, obs)
+        if isinstance(obs.path, str):
+            try:
+                pshape = tuple(src.element_shape(obs.path))
+            except (DataError, UsageError) as exc:
+                raise DataError(exc.what, f"observations.{name}.path", exc.hint) from None
+            if pshape != shape:
+                raise DataError(f"path signal rows have shape {pshape}, the points {shape}", f"observations.{name}.path")
+    return shape
+
+
+def check_signals(spec: TaskSpec, source: Any) -> dict[str, tuple[int, ...]]:
+    """Check that every signal the spec names exists with a usable shape (no data read).
+
+    Returns
+    -------
+    dict
+        The element shape of each observation's signal.
+
+    Raises
+    ------
+    DataError
+        A missing signal or stream, or a shape the op cannot use.
+    """
+    src = _source(source)
+    return {name: _check_one(src, name, obs) for name, obs in spec.observations.items()}
+
+
+def _apply_op(obs: ObservationSpec, x: np.ndarray, t_step: float, path: np.ndarray | None) -> np.ndarray:
+    op = obs.op
+    if op in ("value", "moving_mean", "moving_std"):
+        return x
+    if op == "abs":
+        return np.abs(x)
+    if op == "norm":
+        return np.sqrt(np.sum(x * x, axis=-1))
+    if op in ("delta", "rate"):
+        d = np.empty_like(x)
+        if len(x):
+            d[0] = np.nan
+            d[1:] = x[1:] - x[:-1]
+        return d / t_step if op == "rate" else d
+    if op == "deviation":
+        return np.abs(x - obs.expected)
+    if op == "distance_to_path":
+        return distance_to_polyline(x, path)
+    raise ValueError(op)  # unreachable: ops are validated by the spec
+
+
+def compute_observations(spec: TaskSpec, source: Any) -> Observations:
+    """Every observation of the spec on the update grid.
+
+    Parameters
+    ----------
+    spec : TaskSpec
+    source : LogReader or ArraySource or mapping
+        Where the signals are read from.
+
+    Raises
+    ------
+    DataError
+        Missing or mis-shaped signals, streams that do not overlap in time, an all-NaN signal.
+    """
+    src = _source(source)
+    check_signals(spec, src)
+    names = list(spec.observations)
+    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name in names:
+        addr = spec.observations[name].signal
+        if addr not in cache:
+            t, v = src.read(addr)
+            v = np.asarray(v, dtype=np.float64)
+            if v.size and np.isnan(v).all():
+                raise _obs_error("signal is all NaN", name, spec.observations[name], "nothing to observe")
+            cache[addr] = (np.asarray(t, dtype=np.float64), v)
+    starts = [cache[spec.observations[n].signal][0][0] for n in names]
+    ends = [cache[spec.observations[n].signal][0][-1] for n in names]
+    t0, t_end = max(starts), min(ends)
+    if t_end < t0:
+        raise DataError("the streams the observations read do not overlap in time",
+                        getattr(src, "name", None), f"latest start {t0:g} s is after earliest end {t_end:g} s")
+    grid = update_grid(t0, t_end, spec.t_step)
+    values: dict[str, np.ndarray] = {}
+    for name in names:
+        obs = spec.observations[name]
+        t, v = cache[obs.signal]
+        if obs.op in ("moving_mean", "moving_std"):
+            x = moving_stats(t, v, grid, obs.window, std=obs.op == "moving_std")
+        elif obs.resample == "mean":
+            x = sample_mean(t, v, grid, spec.t_step)
+        else:
+            x = sample_latest(t, v, grid)
+        path = None
+        if obs.op == "distance_to_path":
+            if isinstance(obs.path, str):
+                _, path = src.read(obs.path)
+                path = np.asarray(path, dtype=np.float64)
+                if len(path) < 2 or not np.isfinite(path).all():
+                    raise DataError("path signal needs at least 2 finite vertices", f"observations.{name}.path")
+            else:
+                path = np.asarray(obs.path, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            values[name] = np.asarray(_apply_op(obs, x, spec.t_step, path), dtype=np.float64)
+    return Observations(
+        time=grid,
+        values=values,
+        signals={n: spec.observations[n].signal for n in names},
+        nan_steps={n: int(np.isnan(values[n]).sum()) for n in names},
+    )
