@@ -839,6 +839,7 @@ def fit_calibration(
     active_threshold: float = 25.0,
     gain_bounds: tuple[float, float] = (0.2, 5.0),
     min_load_fraction: float = 0.05,
+    min_load_n: float = 2.0,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[Calibration, list[Any]]:
     """Fit a calibration from a zero, an equilibration and known-load recordings.
@@ -859,6 +860,9 @@ def fit_calibration(
     min_load_fraction : float
         Frames whose known load is below this fraction of the recording's largest load are
         left out of the force fit (unloaded and ramp-in frames).
+    min_load_n : float
+        A known-load recording whose load never reaches this (N) has no load: an error
+        (the load cell's noise alone never looks like a load).
 
     Returns
     -------
@@ -950,9 +954,12 @@ def fit_calibration(
                 time = rl.time_of(info)
                 F = _load_force(rl, rec, time, f"{rl.display_name}:{rec.signal or '--load-value'}")
                 fmax = float(np.nanmax(F)) if np.isfinite(F).any() else 0.0
-                if not fmax > 0:
-                    raise DataError("known-load recording has zero load", f"{rl.display_name}:{rec.signal}",
-                                    "record with a known load > 0 on the sensor")
+                if not fmax >= min_load_n:
+                    raise DataError(
+                        f"known-load recording has zero load (peak {fmax:.3g} N, below {min_load_n:g} N)",
+                        f"{rl.display_name}:{rec.signal or '--load-value'}",
+                        "record with a known load on the sensor",
+                    )
                 S = np.empty(len(time), dtype=np.float64)
                 pos = 0
                 for _, chunk in rl.iter_signal(signal):
@@ -960,6 +967,10 @@ def fit_calibration(
                     pos += len(chunk)
                 readers.append(rl)
             keep = np.isfinite(F) & (F >= min_load_fraction * fmax)
+            if rec.value is not None and (S > 0).any():
+                # A constant known load says nothing about when it was on: keep the frames
+                # near the recording's held level (unloaded and ramp frames read far less).
+                keep &= S >= 0.5 * np.percentile(S[S > 0], 90)
             if not (S[keep] > 0).any():
                 raise DataError("the sensor does not respond to the known load", where_l,
                                 "check that the load is on the sensor")

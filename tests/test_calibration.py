@@ -1,0 +1,412 @@
+"""Grip sensor model, calibration fit/apply and `robconf calibrate` (SPEC §2, issue 3)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robconf.calibration import (
+    Calibration,
+    LoadRecording,
+    apply_calibration,
+    circular_cop,
+    fill_map,
+    fit_calibration,
+    parse_force,
+)
+from robconf.exceptions import DataError, ModelError, UsageError
+from robconf.io import open_log, write_log
+from robconf.logdata import LogData
+from robconf.simulate import simulate
+from robconf.simulate.sensor import SensorModel
+
+SENSOR_SEED = 11
+
+
+def _write(path: Path, name: str, seed: int, **options) -> Path:
+    write_log(path, simulate(name, seed=seed, sensor_seed=SENSOR_SEED, **options))
+    return path
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("cal")
+    return {
+        "zero": _write(d / "zero.h5", "sensor-zero", 1, duration=5.0),
+        "equil": _write(d / "equil.h5", "sensor-equilibration", 2, duration=12.0),
+        "load": _write(d / "load.h5", "sensor-load", 3, duration=20.0),
+        "heldout": _write(d / "heldout.h5", "sensor-load", 4, duration=16.0, loads_n=[35.0, 75.0, 125.0, 175.0]),
+        "dir": d,
+    }
+
+
+@pytest.fixture(scope="module")
+def fitted(recordings) -> Calibration:
+    cal, _ = fit_calibration(str(recordings["zero"]), str(recordings["equil"]),
+                             [LoadRecording(str(recordings["load"]), signal="robot/F_H")])
+    return cal
+
+
+def _truth(path: Path) -> dict[str, np.ndarray]:
+    with open_log(path) as r:
+        return r.read_group("/truth/sensor").datasets
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+# --------------------------------------------------------------------------- sensor model
+def test_sensor_model_is_deterministic_and_physical():
+    a, b = SensorModel(seed=3), SensorModel(seed=3)
+    assert np.array_equal(a.offset, b.offset) and np.array_equal(a.dead, b.dead)
+    assert not np.array_equal(a.sensitivity, SensorModel(seed=4).sensitivity)
+    assert a.shape == (32, 32) and a.dead.sum() == 3 and a.hot.sum() == 2
+    assert (a.offset[a.hot] > a.cell_max / 2).all()
+    p = np.zeros((50, 32, 32), np.float32)
+    p[:, :, :] = 500.0  # far beyond full scale: clipped
+    raw = a.raw_counts(p, np.random.default_rng(0))
+    assert raw.dtype == np.uint8 and raw.max() == 127
+    live = ~(a.dead | a.hot)
+    assert (raw[:, live] == 127).all()
+    # Dead cells never respond: the same reading loaded or not (noise aside).
+    zero = a.raw_counts(np.zeros_like(p), np.random.default_rng(1))
+    assert np.abs(raw[:, a.dead].mean(0) - zero[:, a.dead].mean(0)).max() < 0.5
+    # Power-law response: 100 counts above offset at the reference pressure.
+    assert a.response(np.float32(50.0)) == pytest.approx(100.0)
+    assert a.response(np.float32(25.0)) == pytest.approx(100.0 * 0.5 ** 0.75, rel=1e-5)
+    # True force: Σ p · area.
+    assert a.true_force(np.full((1, 32, 32), 10.0))[0] == pytest.approx(10e3 * 1024 * 0.004 ** 2)
+    stream = a.grip_stream(np.arange(50) / 100.0, raw)
+    assert stream.attrs["cell_max"] == 127 and stream.attrs["wrap_axis"] == 2 and stream.units["pressure"] == "count"
+    truth = a.truth()
+    assert {"offset", "noise", "gain", "dead", "hot", "sensitivity"} <= set(truth)
+
+
+def test_simulate_sensor_zero_cli(cli, tmp_path):
+    out = tmp_path / "z.h5"
+    res = cli("simulate", "sensor-zero", "-o", out, "--seed", "1", "--duration", "2")
+    assert res.exit_code == 0, res.output
+    with open_log(out) as r:
+        _, raw = r.read_signal("grip/pressure")
+        assert raw.shape == (200, 32, 32) and raw.dtype == np.uint8
+        assert r.stream_attrs("grip")["cell_max"] == 127
+        assert r.has("/truth/sensor/offset")
+
+
+# --------------------------------------------------------------------------- fit vs truth
+def test_fit_matches_truth(recordings, fitted):
+    truth = _truth(recordings["zero"])
+    dead, hot = truth["dead"].astype(bool), truth["hot"].astype(bool)
+    assert np.array_equal(fitted.dead, dead), "every dead cell found, no false ones"
+    assert np.array_equal(fitted.hot, hot)
+    live = ~(dead | hot)
+    assert np.abs(fitted.offset[live] - truth["offset"][live]).max() < 1.0
+    gain_err = np.abs(fitted.gain[live] / truth["gain"][live] - 1.0)
+    assert np.median(gain_err) < 0.05
+    assert np.percentile(gain_err, 95) < 0.10
+    assert fitted.force_model == "power"
+    assert fitted.info["force_fit"]["r2"] > 0.98
+
+
+def test_heldout_force_within_5_percent(recordings, fitted):
+    with open_log(recordings["heldout"]) as r:
+        _, raw = r.read_signal("grip/pressure")
+        true_f = r.read_group("/truth/load").datasets["force"]
+    force = fitted.apply_frames(raw).force
+    for level in (35.0, 75.0, 125.0, 175.0):
+        held = np.abs(true_f - level) < 1e-6
+        assert held.sum() > 50
+        assert abs(np.mean(force[held]) - level) / level < 0.05, level
+    loaded = true_f > 20
+    assert np.median(np.abs(force[loaded] - true_f[loaded]) / true_f[loaded]) < 0.05
+
+
+def test_linear_model_and_constant_load(recordings, tmp_path):
+    single = _write(tmp_path / "l80.h5", "sensor-load", 9, duration=8.0, loads_n=[80.0])
+    cal, _ = fit_calibration(str(recordings["zero"]), str(recordings["equil"]),
+                             [LoadRecording(str(single), value=80.0)], model="linear")
+    assert cal.force_model == "linear" and cal.force_coef[1] == 1.0
+    with open_log(single) as r:
+        _, raw = r.read_signal("grip/pressure")
+        true_f = r.read_group("/truth/load").datasets["force"]
+    f = cal.apply_frames(raw).force
+    held = np.abs(true_f - 80.0) < 1e-6
+    assert abs(f[held].mean() - 80.0) < 0.05 * 80.0
+    # The power law with one load level cannot fit an exponent: fixed at 1 and reported.
+    cal_p, _ = fit_calibration(str(recordings["zero"]), None, [LoadRecording(str(single), value=80.0)])
+    assert cal_p.force_coef[1] == 1.0
+    assert any("one load level" in w for w in cal_p.info["warnings"])
+
+
+# --------------------------------------------------------------------------- apply
+def _reference_apply(raw, cal):
+    """Plain per-cell, per-frame reference of SPEC §2's formulas."""
+    T, rows, cols = raw.shape
+    bad = cal.dead | cal.hot
+    p = np.zeros((T, rows, cols))
+    for t in range(T):
+        for i in range(rows):
+            for j in range(cols):
+                if not bad[i, j]:
+                    p[t, i, j] = max(0.0, raw[t, i, j] - cal.offset[i, j] - cal.noise_k * cal.noise[i, j]) * cal.gain[i, j]
+        for i in range(rows):  # one bad cell (no bad neighbours in these tests): mean of its 8 neighbours
+            for j in range(cols):
+                if bad[i, j]:
+                    vals = [p[t, i + di, (j + dj) % cols] for di in (-1, 0, 1) for dj in (-1, 0, 1)
+                            if (di or dj) and 0 <= i + di < rows]
+                    p[t, i, j] = np.mean(vals)
+    total = p.sum(axis=(1, 2))
+    active = np.array([sum(raw[t, i, j] > cal.active_threshold for i in range(rows) for j in range(cols) if not bad[i, j])
+                       for t in range(T)])
+    sat = np.array([sum(raw[t, i, j] >= cal.cell_max for i in range(rows) for j in range(cols) if not bad[i, j])
+                    for t in range(T)])
+    angle = np.full(T, np.nan)
+    axial = np.full(T, np.nan)
+    for t in range(T):
+        if total[t] > 0:
+            x = sum(p[t, i, j] * np.cos(2 * np.pi * (j + 0.5) / cols) for i in range(rows) for j in range(cols))
+            y = sum(p[t, i, j] * np.sin(2 * np.pi * (j + 0.5) / cols) for i in range(rows) for j in range(cols))
+            angle[t] = np.arctan2(y, x) % (2 * np.pi)
+            axial[t] = sum(p[t, i, j] * (i + 0.5) * cal.cell_pitch_m for i in range(rows) for j in range(cols)) / total[t]
+    return p, total, active, sat, angle, axial
+
+
+def _small_calibration(rng, rows=5, cols=7):
+    dead = np.zeros((rows, cols), bool)
+    hot = np.zeros((rows, cols), bool)
+    dead[2, 0] = True  # on the wrap seam: filled from column cols-1 too
+    hot[0, 4] = True
+    return Calibration(
+        offset=rng.uniform(2, 6, (rows, cols)), noise=rng.uniform(0.3, 1.5, (rows, cols)),
+        gain=rng.uniform(0.7, 1.4, (rows, cols)), dead=dead, hot=hot, cell_max=127, wrap_axis=2,
+        cell_pitch_m=0.004, force_model="power", force_coef=[0.01, 1.2],
+    )
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), T=st.integers(1, 6))
+def test_apply_frames_matches_reference(seed, T):
+    rng = np.random.default_rng(seed)
+    cal = _small_calibration(rng)
+    raw = rng.integers(0, 128, (T, 5, 7)).astype(np.uint8)
+    raw[rng.random(raw.shape) < 0.3] = 0
+    fr = cal.apply_frames(raw)
+    p, total, active, sat, angle, axial = _reference_apply(raw, cal)
+    np.testing.assert_allclose(fr.pressure, p, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(fr.total, total, rtol=1e-4, atol=1e-3)
+    np.testing.assert_array_equal(fr.active_cells, active)
+    np.testing.assert_array_equal(fr.saturated_cells, sat)
+    ok = np.isfinite(angle)
+    assert np.array_equal(np.isfinite(fr.cop_angle), ok)
+    diff = np.angle(np.exp(1j * (fr.cop_angle[ok] - angle[ok])))
+    assert np.abs(diff).max() < 1e-4
+    np.testing.assert_allclose(fr.cop_axial[ok], axial[ok], rtol=1e-4)
+    np.testing.assert_allclose(fr.contact_area, active * 0.004 ** 2, rtol=1e-6)
+    pos = total > 0
+    np.testing.assert_allclose(fr.force[pos], 0.01 * total[pos] ** 1.2, rtol=1e-3)
+
+
+def test_fill_respects_wrap_axis():
+    bad = np.zeros((4, 6), bool)
+    bad[1, 0] = True
+    targets, sources, weights = fill_map(bad, wrap_axis=2)
+    assert targets.tolist() == [6]
+    got = {int(s) for s, w in zip(sources[0], weights[0]) if w > 0}
+    expect = {r * 6 + c for r in (0, 1, 2) for c in (5, 0, 1)} - {6}
+    assert got == expect
+    assert weights[0].sum() == pytest.approx(1.0)
+    # Without wrap the seam column is not a neighbour.
+    _, src2, w2 = fill_map(bad, wrap_axis=None)
+    assert {int(s) for s, w in zip(src2[0], w2[0]) if w > 0} == {0, 1, 7, 12, 13}
+    # A 3x3 block of bad cells is filled from its rim inward (every weight row sums to 1).
+    block = np.zeros((7, 7), bool)
+    block[2:5, 2:5] = True
+    t, s, w = fill_map(block)
+    assert len(t) == 9 and np.allclose(w.sum(axis=1), 1.0)
+    assert not block.ravel()[s[w > 0]].any(), "fills come from live cells only"
+
+
+def test_circular_cop_across_the_seam():
+    cols = 32
+    frame = np.zeros((1, 32, cols), np.float32)
+    frame[0, 10:14, [0, 1, cols - 2, cols - 1]] = 5.0  # split across the first and last columns
+    angle = circular_cop(frame.sum(axis=1))[0]
+    assert min(angle, 2 * np.pi - angle) < 1e-5, "the seam (0 = 2π), not the middle of the bar"
+    assert 0 <= angle < 2 * np.pi
+    # Uneven split: leaning towards column 0 gives a small positive angle.
+    frame[0, 10:14, 1] = 9.0
+    a2 = circular_cop(frame.sum(axis=1))[0]
+    assert 0 < a2 < 2 * np.pi / cols
+    # The same through apply_frames with a real calibration of a simulated sensor.
+    sensor = SensorModel(seed=5, n_dead=0, n_hot=0)
+    cal = Calibration(sensor.offset, sensor.noise_sd, sensor.expected_gain(), sensor.dead, sensor.hot,
+                      cell_pitch_m=sensor.cell_pitch_m)
+    p = np.zeros((20, 32, 32), np.float32)
+    p[:, 8:20, [0, 1, 2, 29, 30, 31]] = 20.0
+    fr = cal.apply_frames(sensor.raw_counts(p, np.random.default_rng(0)))
+    dist = np.abs(np.angle(np.exp(1j * fr.cop_angle)))
+    assert dist.max() < 0.05
+    # A pattern centred on column k gives (k + 0.5)·2π/cols.
+    for k in (0, 7, 16, 31):
+        c = np.zeros((1, cols))
+        c[0, [(k - 1) % cols, k, (k + 1) % cols]] = [1, 2, 1]
+        assert circular_cop(c)[0] == pytest.approx((k + 0.5) * 2 * np.pi / cols, abs=1e-5)
+    assert np.isnan(circular_cop(np.zeros((1, cols)))[0])
+
+
+def test_streaming_apply_equals_whole(recordings, fitted, tmp_path):
+    out1, out2 = tmp_path / "a.h5", tmp_path / "b.h5"
+    apply_calibration(str(recordings["heldout"]), fitted, str(out1))
+    apply_calibration(str(recordings["heldout"]), fitted, str(out2), chunk=37)
+    with open_log(out1) as a, open_log(out2) as b, open_log(recordings["heldout"]) as src:
+        ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
+        _, raw = src.read_signal("grip/pressure")
+        whole = fitted.apply_frames(raw)
+        for key in ("time", "pressure", "total", "force", "active_cells", "contact_area", "cop_axial", "cop_angle",
+                    "saturated_cells"):
+            # Per-cell values are identical; sums may differ in the last float32 bit (BLAS blocking).
+            np.testing.assert_allclose(ga.datasets[key], gb.datasets[key], rtol=1e-5, atol=1e-6)
+        for key in ("pressure", "active_cells", "saturated_cells"):
+            np.testing.assert_array_equal(ga.datasets[key], gb.datasets[key])
+        np.testing.assert_array_equal(ga.datasets["pressure"], whole.pressure)
+        assert ga.datasets["pressure"].dtype == np.float32
+        assert "robconf_version" in ga.attrs and json.loads(ga.attrs["inputs"])[0]["sha256"]
+
+
+def test_calibration_file_round_trip(fitted, tmp_path):
+    path = tmp_path / "cal.h5"
+    fitted.save(path)
+    back = Calibration.load(path)
+    for key in ("offset", "noise", "gain", "dead", "hot"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(fitted, key))
+    np.testing.assert_array_equal(back.force_coef, fitted.force_coef)
+    assert back.force_model == fitted.force_model and back.cell_pitch_m == fitted.cell_pitch_m
+    assert back.info["force_fit"]["r2"] == pytest.approx(fitted.info["force_fit"]["r2"])
+    raw = np.random.default_rng(0).integers(0, 100, (4, 32, 32)).astype(np.uint8)
+    np.testing.assert_array_equal(back.apply_frames(raw).force, fitted.apply_frames(raw).force)
+    with pytest.raises(ModelError):
+        back.check_compatible((8, 16), "x.h5:/streams/grip/pressure")
+
+
+def test_parse_force():
+    assert parse_force("50N") == 50.0 and parse_force("0.2kN") == 200.0 and parse_force(" 12 ") == 12.0
+    with pytest.raises(UsageError):
+        parse_force("fifty")
+
+
+# --------------------------------------------------------------------------- CLI
+def test_cli_fit_and_apply(cli, recordings, tmp_path):
+    cal = tmp_path / "cal.h5"
+    res = cli("calibrate", "fit", "--zero", recordings["zero"], "--equilibration", recordings["equil"],
+              "--load", recordings["load"], "--load-signal", "robot/F_H", "-o", cal, "--json")
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    truth = _truth(recordings["zero"])
+    assert sorted(map(tuple, summary["dead_cells"])) == sorted(map(tuple, np.argwhere(truth["dead"]).tolist()))
+    assert summary["r2"] > 0.98 and summary["force_model"] == "power"
+    res = cli("calibrate", "fit", "--zero", recordings["zero"], "--equilibration", recordings["equil"], "-o",
+              tmp_path / "cal_nf.h5")
+    assert res.exit_code == 0 and "dead cells" in res.stdout
+    out = tmp_path / "out.h5"
+    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["frames"] == 1600
+    with open_log(out) as r:
+        g = r.read_group("/calibrated/grip")
+        for key in ("time", "pressure", "total", "force", "active_cells", "contact_area", "cop_axial", "cop_angle",
+                    "saturated_cells"):
+            assert len(g.datasets[key]) == 1600, key
+        assert g.datasets["pressure"].shape == (1600, 32, 32)
+        assert r.has("/streams/grip/pressure")  # the input's content is kept
+    # In place, re-run replaces the group only.
+    copy = tmp_path / "copy.h5"
+    copy.write_bytes(out.read_bytes())
+    res = cli("calibrate", "apply", copy, "--calibration", cal, "--in-place", "--active-threshold", "40", "-q")
+    assert res.exit_code == 0, res.output
+    with open_log(copy) as r:
+        assert r.group_attrs("/calibrated/grip")["active_threshold"] == 40.0
+
+
+def _fails(res, code: int, text: str, out: Path | None = None):
+    assert res.exit_code == code, (res.exit_code, res.output)
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    assert text in lines[0], lines[0]
+    assert "Traceback" not in res.output
+    if out is not None:
+        assert not out.exists()
+
+
+def test_bad_calibration_shape(cli, fitted, simple_log, tmp_path):
+    cal = tmp_path / "cal.h5"
+    fitted.save(cal)
+    before = _digest(simple_log)
+    out = tmp_path / "o.h5"
+    _fails(cli("calibrate", "apply", simple_log, "--calibration", cal, "-o", out), 3, "32x32 sensor", out)
+    assert _digest(simple_log) == before
+
+
+def test_bad_inputs_fit(cli, recordings, simple_log, tmp_path):
+    d = tmp_path
+    zero, equil, load = recordings["zero"], recordings["equil"], recordings["load"]
+    out = d / "cal.h5"
+    hand = _write(d / "hand.h5", "sensor-zero", 5, duration=2.0, hand_on=True)
+    _fails(cli("calibrate", "fit", "--zero", hand, "-o", out), 3, "zero recording looks loaded", out)
+    dull = _write(d / "dull.h5", "sensor-equilibration", 6, duration=3.0, levels_kpa=[0.0])
+    _fails(cli("calibrate", "fit", "--zero", zero, "--equilibration", dull, "-o", out), 3, "no cell responds", out)
+    noload = _write(d / "noload.h5", "sensor-load", 7, duration=3.0, loads_n=[0.0])
+    _fails(cli("calibrate", "fit", "--zero", zero, "--load", noload, "--load-signal", "robot/F_H", "-o", out), 3,
+           "zero load", out)
+    _fails(cli("calibrate", "fit", "--zero", zero, "--load", load, "--load-value", "0N", "-o", out), 2, "> 0", out)
+    _fails(cli("calibrate", "fit", "--zero", zero, "--load", load, "-o", out), 2, "known load", out)
+    _fails(cli("calibrate", "fit", "--zero", zero, "--model", "cubic", "-o", out), 2, "--model", out)
+    _fails(cli("calibrate", "fit", "--zero", zero, "-o", d / "nofolder" / "c.h5"), 2, "output folder does not exist")
+    _fails(cli("calibrate", "fit", "--zero", zero, "--load", load, "--load-signal", "robot/nope", "-o", out), 3,
+           "missing signal", out)
+    _fails(cli("calibrate", "fit", "--zero", zero, "--equilibration", simple_log, "-o", out), 3, "same sensor", out)
+    # Usable with a warning: tight gain bounds clip gains, reported.
+    res = cli("calibrate", "fit", "--zero", zero, "--equilibration", equil, "--gain-min", "0.95", "--gain-max", "1.05",
+              "-o", out, "--json")
+    assert res.exit_code == 0, res.output
+    s = json.loads(res.stdout)
+    assert s["gains_clipped_low"] + s["gains_clipped_high"] > 0
+    assert any("clipped" in w for w in s["warnings"])
+
+
+def _over_max_log(path: Path) -> Path:
+    sensor = SensorModel(seed=SENSOR_SEED)
+    raw = sensor.raw_counts(np.full((30, 32, 32), 5.0, np.float32), np.random.default_rng(0))
+    raw[17, 3, 4] = 200  # above cell_max 127
+    write_log(path, LogData(streams={"grip": sensor.grip_stream(np.arange(30) / 100.0, raw)}))
+    return path
+
+
+def test_raw_above_cell_max(cli, fitted, recordings, tmp_path):
+    bad = _over_max_log(tmp_path / "over.h5")
+    cal = tmp_path / "cal.h5"
+    fitted.save(cal)
+    out = tmp_path / "o.h5"
+    before = _digest(bad)
+    _fails(cli("calibrate", "apply", bad, "--calibration", cal, "-o", out), 3, "above cell_max", out)
+    assert "[17]" in cli("calibrate", "apply", bad, "--calibration", cal, "-o", out).stderr
+    _fails(cli("calibrate", "fit", "--zero", bad, "-o", out), 3, "above cell_max", out)
+    assert _digest(bad) == before
+    with pytest.raises(DataError):
+        fitted.apply_frames(np.full((2, 32, 32), 128, np.int16))
+
+
+def test_bad_inputs_apply(cli, recordings, simple_log, tmp_path):
+    out = tmp_path / "o.h5"
+    _fails(cli("calibrate", "apply", recordings["heldout"], "-o", out), 2, "missing --calibration", out)
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", simple_log, "-o", out), 3,
+           "not a robconf calibration file", out)
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", tmp_path / "none.h5", "-o", out), 2,
+           "does not exist", out)
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", simple_log), 2, "missing output", None)
