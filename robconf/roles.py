@@ -47,7 +47,18 @@ __all__ = [
     "robot_time",
     "parse_sweep",
     "sweep",
+    "sweep_overrides",
     "SWEEP_PARAMETERS",
+    "ConfidenceData",
+    "read_confidence",
+    "check_grid",
+    "grid_step",
+    "responsible_components",
+    "changes_table",
+    "check_figure_path",
+    "figure_context",
+    "write_figures",
+    "path_figure_name",
 ]
 
 LN3 = math.log(3.0)
@@ -504,16 +515,19 @@ def parse_sweep(text: str) -> tuple[str, np.ndarray]:
     return name, np.round(values, 12)
 
 
-def sweep_overrides(name: str, value: float, base: Mapping[str, Any]) -> dict[str, Any]:
-    """The option overrides one sweep value stands for (on top of ``base`` overrides)."""
+def sweep_overrides(name: str, value: float, base: Mapping[str, Any], params: RoleParams) -> dict[str, Any]:
+    """The option overrides one sweep value stands for, on top of the ``base`` overrides
+    (``params``: the parameters in force without the sweep, for the other two ω maxima)."""
     out = dict(base)
     if name.startswith("omega") and name.endswith("_max"):
         which = int(name[5]) - 1
-        current = list(out.get("omega_max") or [None, None, None])
+        current = list(out.get("omega_max") or params.omega_max)
         current[which] = float(value)
         out["omega_max"] = current
     else:
         out[name] = float(value)
+        if name == "c_thresh":
+            out.pop("risk", None)  # the swept threshold replaces a --risk preset
     return out
 
 
@@ -547,3 +561,244 @@ def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) ->
 def with_values(params: RoleParams, **values: Any) -> RoleParams:
     """A copy of ``params`` with some fields replaced (no validation)."""
     return replace(params, **values)
+
+
+# --------------------------------------------------------------------------- log level
+@dataclass
+class ConfidenceData:
+    """What ``roles`` reads from a log's ``/confidence`` group (written by ``robconf score``)."""
+
+    time: np.ndarray
+    C: np.ndarray
+    phi: np.ndarray | None
+    loss: np.ndarray | None
+    components: list[str]
+    enabled: np.ndarray | None
+    task_spec: str | None
+    where: str
+
+
+def read_confidence(reader: Any) -> ConfidenceData:
+    """Read ``/confidence`` from an open log.
+
+    Raises
+    ------
+    DataError
+        No ``/confidence`` group (the log was not scored), or ``time``/``C`` missing,
+        mis-shaped, or of different lengths.
+    """
+    from .exceptions import DataError
+
+    where = f"{reader.display_name}:/confidence"
+    if not reader.has("/confidence"):
+        raise DataError("log has no /confidence group", where,
+                        f"run robconf score {reader.display_name} -o scored.h5 first")
+    group = reader.read_group("/confidence")
+    data, attrs = group.datasets, group.attrs
+    for key in ("time", "C"):
+        if key not in data:
+            raise DataError(f"/confidence has no {key} dataset", f"{where}/{key}", "re-run robconf score")
+    time = np.asarray(data["time"], dtype=np.float64)
+    C = np.asarray(data["C"], dtype=np.float64)
+    if time.ndim != 1 or C.ndim != 1 or len(time) != len(C):
+        raise DataError(f"/confidence time {time.shape} and C {C.shape} must be 1-D of equal length", where)
+    if len(time) and (not np.isfinite(time).all() or (np.diff(time) <= 0).any()):
+        raise DataError("/confidence/time is not finite and strictly increasing", f"{where}/time")
+    comps = attrs.get("components")
+    phi = data.get("phi")
+    components: list[str] = []
+    if phi is not None:
+        phi = np.asarray(phi, dtype=np.float64)
+        if phi.ndim == 1:
+            phi = phi[:, None]
+        if phi.shape[0] != len(time):
+            raise DataError(f"/confidence/phi has {phi.shape[0]} rows, time has {len(time)}", f"{where}/phi")
+        components = [str(c) for c in np.atleast_1d(comps)] if comps is not None else []
+        if len(components) != phi.shape[1]:
+            components = [f"component {i + 1}" for i in range(phi.shape[1])]
+    loss = data.get("loss")
+    if loss is not None:
+        loss = np.asarray(loss, dtype=np.float64)
+        if loss.ndim == 1:
+            loss = loss[:, None]
+        if phi is None or loss.shape != phi.shape:
+            loss = None  # not usable for attribution; the rest still works
+    enabled = data.get("enabled")
+    if enabled is not None:
+        enabled = np.asarray(enabled).astype(bool)
+        if enabled.ndim == 1:
+            enabled = enabled[:, None]
+        if phi is None or enabled.shape != phi.shape:
+            enabled = None
+    spec_text = attrs.get("task_spec")
+    return ConfidenceData(time, C, phi, loss, components, enabled,
+                          str(spec_text) if spec_text else None, where)
+
+
+def grid_step(time: np.ndarray) -> float | None:
+    """The step of an update grid (median difference), or None with fewer than 2 points."""
+    if len(time) < 2:
+        return None
+    return float(np.median(np.diff(time)))
+
+
+def check_grid(conf: ConfidenceData, t_step: float) -> None:
+    """Refuse a confidence grid whose step is not the spec's t_step (a mismatched --task).
+
+    Raises
+    ------
+    DataError
+    """
+    from .exceptions import DataError
+
+    step = grid_step(conf.time)
+    if step is not None and abs(step - t_step) > 1e-6 * t_step:
+        raise DataError(
+            f"confidence update step {step:g} s differs from the spec's t_step {t_step:g} s",
+            f"{conf.where}/time",
+            "the task spec does not match the one the log was scored with; re-score or fix --task",
+        )
+
+
+def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarray:
+    """For each step index, the component with the largest loss (SPEC §4.4), or ``""``.
+
+    ``""`` where no component costs any confidence (all losses ≤ 0 or NaN) or no loss is stored.
+    """
+    index = np.asarray(index, dtype=np.int64)
+    if conf.loss is None or not conf.components or len(index) == 0:
+        return np.array([""] * len(index), dtype=object)
+    rows = conf.loss[index]
+    filled = np.where(np.isnan(rows), -np.inf, rows)
+    best = np.argmax(filled, axis=1)
+    top = filled[np.arange(len(index)), best]
+    names = np.array(conf.components, dtype=object)[best]
+    return np.where(top > 0, names, "").astype(object)
+
+
+def changes_table(result: RoleResult, conf: ConfidenceData) -> dict[str, np.ndarray]:
+    """The ``/roles/changes`` table: SPEC's ``time``, ``to``, ``omega`` plus ``dominant``
+    (the ω term that pushed hardest) and ``component`` (the largest confidence loss)."""
+    idx = result.change_index
+    return {
+        "time": result.change_time.astype(np.float64),
+        "to": result.change_to,
+        "omega": result.change_omega.astype(np.float64),
+        "dominant": dominant_terms(result),
+        "component": responsible_components(conf, idx),
+    }
+
+
+# --------------------------------------------------------------------------- figures
+def check_figure_path(path: Any) -> None:
+    """Refuse a ``--plot`` path before anything is computed: unknown extension or missing folder.
+
+    Raises
+    ------
+    UsageError
+    """
+    from pathlib import Path
+
+    from .plotting.roles import FIGURE_FORMATS
+
+    p = Path(path)
+    if p.suffix.lower() not in FIGURE_FORMATS:
+        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
+                         "use a .png, .svg or .pdf file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError("figure folder does not exist", str(parent), "create it first; robconf does not")
+    if p.is_dir():
+        raise UsageError("figure path is a directory", str(p))
+
+
+def path_figure_name(path: Any) -> Any:
+    """Where the path figure (Fig 5.12) goes beside ``--plot FIG``: ``FIG-path.EXT``."""
+    from pathlib import Path
+
+    p = Path(path)
+    return p.with_name(f"{p.stem}-path{p.suffix}")
+
+
+def figure_context(reader: Any, spec: Any, conf: ConfidenceData) -> dict[str, Any]:
+    """What the figures need from the log besides ``/roles``: enabling spans and the 2-D path.
+
+    ``enabled`` (K,) is true where any component's ``enabled_when`` holds (from
+    ``/confidence/enabled`` when score stored it, else evaluated from the spec's
+    observations); ``path`` is the first ``distance_to_path`` observation on a 2-D signal
+    with an inline path: its raw trace, the polyline, and the point at every grid step.
+    """
+    from .observations import compute_observations, distance_to_polyline, sample_latest  # noqa: F401
+
+    ctx: dict[str, Any] = {"enabled": None, "enabled_label": "enabling signal on", "path": None}
+    if spec is None:
+        return ctx
+    K = len(conf.time)
+    conds = [(name, comp.enabled) for name, comp in spec.components.items() if comp.enabled is not None]
+    if conf.enabled is not None:
+        ctx["enabled"] = conf.enabled.any(axis=1)
+    elif conds:
+        obs = compute_observations(spec, reader)
+        mask = np.zeros(len(obs.time), dtype=bool)
+        for _, cond in conds:
+            mask |= np.asarray(cond.evaluate(obs.values, n=len(obs.time)), dtype=bool)
+        # the observation grid is the confidence grid; resample in case a step lost an end
+        if len(obs.time) != K or not np.allclose(obs.time, conf.time):
+            mask = sample_latest(obs.time, mask.astype(float), conf.time) > 0.5
+        ctx["enabled"] = mask
+    if conds:
+        texts = sorted({c.text for _, c in conds})
+        ctx["enabled_label"] = "enabled (" + " or ".join(texts) + ")"
+    for name, obs in spec.observations.items():
+        if obs.op != "distance_to_path" or isinstance(obs.path, str) or obs.path is None:
+            continue
+        t, v = reader.read_signal(obs.signal)
+        v = np.asarray(v, dtype=np.float64)
+        if v.ndim != 2 or v.shape[1] != 2:
+            continue
+        polyline = np.asarray(obs.path, dtype=np.float64)
+        on_grid = np.stack([sample_latest(t, v[:, 0], conf.time), sample_latest(t, v[:, 1], conf.time)], axis=1)
+        ctx["path"] = {"observation": name, "signal": obs.signal, "time": t, "points": v,
+                       "polyline": polyline, "grid_points": on_grid}
+        break
+    return ctx
+
+
+def write_figures(fig_path: Any, result: RoleResult, conf: ConfidenceData, ctx: dict[str, Any],
+                  title: str | None = None) -> list[str]:
+    """Draw and save the role-change figure and, with a 2-D path, the path figure.
+
+    Returns
+    -------
+    list of str
+        The files written.
+    """
+    from .observations import sample_latest
+    from .plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, save_figure
+
+    sections = None
+    path = ctx.get("path")
+    enabled = ctx.get("enabled")
+    if path is not None:
+        sections = nearest_segment(path["grid_points"], path["polyline"])
+        if enabled is not None:
+            sections = run_sections(enabled, sections)
+    fig, _ = plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C, enabled=ctx.get("enabled"),
+                        sections=sections, enabled_label=ctx.get("enabled_label", "enabling signal on"), title=title)
+    save_figure(fig, fig_path)
+    written = [str(fig_path)]
+    if path is not None:
+        # the trace at the robot's rate, coloured by the section of its grid step
+        if enabled is not None:
+            trace_sections = sample_latest(conf.time, sections.astype(float), path["time"])
+            trace_sections = np.where(np.isnan(trace_sections), -1, trace_sections).astype(np.int64)
+        else:
+            trace_sections = nearest_segment(path["points"], path["polyline"])
+        idx = result.change_index
+        fig, _ = plot_path(path["points"], path=path["polyline"], change_points=path["grid_points"][idx],
+                           change_to=result.change_to, sections=trace_sections,
+                           title=(title + ": path" if title else None))
+        out = path_figure_name(fig_path)
+        save_figure(fig, out)
+        written.append(str(out))
+    return written
