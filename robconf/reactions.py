@@ -1,0 +1,861 @@
+"""Reaction events in the grasp force (SPEC §6, thesis ch. 3.3).
+
+A human surprised by the robot tightens the grip: the grasp force F_G rises sharply a
+fraction of a second after the robot's misbehaviour. This module finds those rises and says
+what caused them:
+
+1. **Filter.** A Butterworth low-pass (``cutoff`` Hz, order ``order``), zero-phase
+   (``sosfiltfilt``) offline or causal (``sosfilt``, started at the first sample's steady
+   state) with ``causal=True``. NaN samples are bridged by linear interpolation first.
+2. **Moving baseline.** At every sample, the mean and SD of the filtered force over the
+   ``baseline_window`` seconds that end ``guard`` seconds earlier (so the start of a rise
+   does not leak into its own baseline).
+3. **Noise.** The baseline noise σ is the robust SD (1.4826·MAD) of the filtered force's
+   deviation from that baseline over the whole record. Reactions are brief, so they barely
+   move the median; this σ is what every default threshold is built from.
+4. **Candidates.** Samples where the force exceeds baseline + k·SD (SD = the window's SD,
+   at least σ). Runs closer than ``merge_gap`` are merged.
+5. **Onset.** From the crossing, back to where the force was last within one SD of the
+   baseline, then further back to the start of the monotone rise (the last local minimum):
+   the start of the rise, not the threshold crossing.
+6. **Peak, end, rise time.** The event lasts until the force falls back below baseline +
+   ``end_fraction`` of the highest increase so far (at most ``max_duration``; NaN when it
+   never does). ``peak`` is the maximum in between; ``rise_time`` the 10–90 % rise time.
+   The ``baseline`` reported is the mean over the window ending at the onset.
+7. **Accept** when ``increase`` ≥ ``min_increase`` (default k·σ) and, where the baseline
+   is positive, ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %).
+8. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
+   way, two-sided (a rise or a fall; for vectors the norm of the deviation), over a short
+   ``change_window``. An onset is ``unexpected`` when a robot change lies within
+   ``max_latency`` before it and the human force did not change first (earlier than the
+   robot change by more than ``order_tolerance``); ``human_initiated`` when the human force
+   changed within ``max_latency`` before the onset and before any robot change; otherwise
+   ``unknown``. ``latency`` is the onset minus the robot change (NaN without one).
+
+With ``releases=True`` falls of the grip (a release of the grasp) are found by the same steps
+on the negated force; they carry ``direction = "fall"`` and a negative ``increase``.
+
+Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks);
+Python loops run once per candidate event only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .exceptions import DataError, UsageError
+
+__all__ = [
+    "KINDS",
+    "COLUMNS",
+    "ReactionDetector",
+    "ReactionResult",
+    "detect_reactions",
+    "summarize_reactions",
+    "score_reactions",
+    "lowpass",
+    "moving_baseline",
+    "robust_sd",
+    "resolve_signals",
+    "detect_reactions_in_log",
+]
+
+KINDS = ("unexpected", "human_initiated", "unknown")
+#: Columns of the ``/reactions`` table: SPEC §6's first, then the extras.
+COLUMNS = (
+    "onset", "peak_time", "end", "baseline", "peak", "increase", "increase_pct", "latency", "kind",
+    "rise_time", "direction", "robot_event", "human_event", "human_latency", "threshold",
+)
+_MAD_TO_SD = 1.4826
+
+
+# --------------------------------------------------------------------------- signal helpers
+def sampling_rate(time: np.ndarray) -> float:
+    """Nominal sampling rate (1 / median step) of strictly increasing ``time``."""
+    if len(time) < 2:
+        return math.nan
+    return float(1.0 / np.median(np.diff(time)))
+
+
+def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: bool = False) -> tuple[np.ndarray, float]:
+    """Butterworth low-pass along axis 0: zero-phase, or causal with ``causal=True``.
+
+    The cutoff is limited to 0.45·fs (a filter at or above Nyquist is no filter).
+
+    Returns
+    -------
+    y : ndarray
+        The filtered signal (float64).
+    cutoff : float
+        The cutoff actually used in Hz.
+    """
+    from scipy import signal
+
+    x = np.asarray(x, dtype=np.float64)
+    fc = min(float(cutoff), 0.45 * fs)
+    sos = signal.butter(order, fc, btype="low", fs=fs, output="sos")
+    if causal:
+        zi = signal.sosfilt_zi(sos)
+        zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[:1]
+        y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)
+        return y, fc
+    padlen = min(3 * (2 * len(sos) + 1), len(x) - 1)
+    return signal.sosfiltfilt(sos, x, axis=0, padlen=padlen), fc
+
+
+def robust_sd(x: np.ndarray) -> float:
+    """1.4826 · median absolute deviation, ignoring NaN (the SD for Gaussian noise)."""
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if not len(x):
+        return math.nan
+    return float(_MAD_TO_SD * np.median(np.abs(x - np.median(x))))
+
+
+def moving_baseline(x: np.ndarray, window: int, guard: int, min_count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and SD of ``x[i - guard - window : i - guard]`` for every ``i`` (clipped at 0).
+
+    Parameters
+    ----------
+    x : ndarray, shape (T,) or (T, d)
+    window, guard : int
+        Window length and gap before the sample, in samples.
+    min_count : int
+        Samples a window needs; below it the result is NaN and ``valid`` is false.
+
+    Returns
+    -------
+    mean, sd : ndarray, shape like ``x``
+    valid : ndarray of bool, shape (T,)
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = len(x)
+    ref = x[:1]  # centring keeps the cumulative sums accurate over millions of samples
+    xc = x - ref
+    zeros = np.zeros((1,) + x.shape[1:])
+    c1 = np.concatenate([zeros, np.cumsum(xc, axis=0)])
+    c2 = np.concatenate([zeros, np.cumsum(xc * xc, axis=0)])
+    idx = np.arange(n)
+    hi = np.clip(idx - guard, 0, n)
+    lo = np.clip(hi - window, 0, n)
+    count = (hi - lo).astype(np.float64)
+    valid = count >= max(min_count, 2)
+    cnt = np.where(valid, count, np.nan).reshape((n,) + (1,) * (x.ndim - 1))
+    s1 = c1[hi] - c1[lo]
+    s2 = c2[hi] - c2[lo]
+    mean_c = s1 / cnt
+    var = np.maximum(s2 / cnt - mean_c * mean_c, 0.0) * (cnt / np.maximum(cnt - 1, 1))
+    return mean_c + ref, np.sqrt(var), valid
+
+
+def _fill_nan(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int]:
+    """Bridge NaN/inf samples by linear interpolation per column; returns the count bridged."""
+    bad = ~np.isfinite(x)
+    nbad = int(bad.any(axis=tuple(range(1, x.ndim))).sum()) if x.ndim > 1 else int(bad.sum())
+    if not nbad:
+        return x, 0
+    x = x.copy()
+    cols = x.reshape(len(x), -1)
+    badc = bad.reshape(len(x), -1)
+    for j in range(cols.shape[1]):  # per column, not per sample
+        b = badc[:, j]
+        if b.any():
+            cols[b, j] = np.interp(t[b], t[~b], cols[~b, j])
+    return cols.reshape(x.shape), nbad
+
+
+def _as_signal(t: Any, x: Any, name: str, *, vector: bool) -> tuple[np.ndarray, np.ndarray, int]:
+    """Validated float64 time and values; NaN bridged. Raises DataError on unusable input."""
+    t = np.asarray(t, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    if t.ndim != 1 or len(t) != len(x):
+        raise DataError(f"{name}: time and values differ in length ({len(t)} vs {len(x)})", name)
+    if x.ndim > 1 and not vector:
+        if int(np.prod(x.shape[1:])) != 1:
+            raise DataError(
+                f"{name}: expected one value per sample, got shape {x.shape}", name,
+                "select an element, e.g. --signal stream/signal[0]",
+            )
+    if x.ndim > 1:
+        x = x.reshape(len(x), -1)
+        if not vector or x.shape[1] == 1:
+            x = x[:, 0]
+    if len(x) < 3:
+        raise DataError(f"{name}: too few samples ({len(x)})", name)
+    finite = np.isfinite(x) if x.ndim == 1 else np.isfinite(x).all(axis=1)
+    if not finite.any():
+        raise DataError(f"{name}: every sample is NaN", name, "nothing to detect in it")
+    if finite.sum() < 2:
+        raise DataError(f"{name}: fewer than two finite samples", name)
+    x, nbad = _fill_nan(t, x)
+    return t, x, nbad
+
+
+def _runs(mask: np.ndarray, merge_gap: int) -> tuple[np.ndarray, np.ndarray]:
+    """Start and stop (exclusive) indices of True runs; runs closer than ``merge_gap`` merged."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    d = np.diff(m)
+    starts = np.flatnonzero(d == 1)
+    stops = np.flatnonzero(d == -1)
+    if len(starts) > 1 and merge_gap > 0:
+        keep = np.concatenate([[True], starts[1:] - stops[:-1] > merge_gap])
+        starts = starts[keep]
+        stops = np.concatenate([stops[:-1][keep[1:]], stops[-1:]])
+    return starts, stops
+
+
+def _run_max(x: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """Maximum of ``x`` over each run ``[start, stop)`` (vectorised with ``reduceat``)."""
+    if not len(starts):
+        return np.zeros(0)
+    idx = np.empty(2 * len(starts), dtype=np.int64)
+    idx[0::2], idx[1::2] = starts, stops
+    return np.maximum.reduceat(np.append(x, -np.inf), idx)[0::2]
+
+
+def _refine_onset(y: np.ndarray, cross: int, level: float, lo: int, hi: int, slope_fraction: float = 0.1) -> int:
+    """Back from the threshold crossing ``cross`` to the start of the rise.
+
+    First back to the last sample at or below ``level`` (about one SD above the baseline),
+    then further back while the rise is still steep: while the slope exceeds
+    ``slope_fraction`` of the steepest slope of this rise (searched in ``[.., hi)``). The
+    second step finds where the derivative returns to the baseline's, which a level test
+    alone misses when the rise starts from a noisy or wandering baseline.
+    """
+    seg = y[lo:cross + 1]
+    below = np.flatnonzero(seg <= level)
+    j = lo + (int(below[-1]) if len(below) else 0)
+    dy = np.diff(y[lo:max(hi, cross + 2)])
+    if j <= lo or not len(dy):
+        return j
+    steepest = float(np.max(dy[j - lo:])) if len(dy) > j - lo else 0.0
+    if steepest <= 0:
+        return j
+    flat = np.flatnonzero(dy[: j - lo] <= slope_fraction * steepest)
+    return lo + (int(flat[-1]) + 1 if len(flat) else 0)
+
+
+# --------------------------------------------------------------------------- the detector
+@dataclass
+class ReactionResult:
+    """What :meth:`ReactionDetector.detect` found.
+
+    Attributes
+    ----------
+    table : dict of str to ndarray
+        The ``/reactions`` columns (:data:`COLUMNS`), one row per event, sorted by onset.
+    summary : list of dict
+        Table 3.7: one row per kind (and ``release`` for falls).
+    thresholds : dict
+        Every parameter and data-derived threshold used (what ``--verbose`` prints).
+    robot_events, human_events : ndarray
+        Onset times of the changes found in the robot and human signals.
+    filtered : ndarray
+        The filtered grasp force (for plots).
+    notes : list of str
+        Plain-language remarks (constant signal, NaN bridged, nothing found ...).
+    """
+
+    table: dict[str, np.ndarray]
+    summary: list[dict[str, Any]]
+    thresholds: dict[str, Any]
+    robot_events: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    human_events: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    filtered: np.ndarray | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.table["onset"])
+
+    @property
+    def found(self) -> bool:
+        """True when at least one event was found."""
+        return len(self) > 0
+
+
+def _empty_table() -> dict[str, np.ndarray]:
+    out = {c: np.zeros(0, dtype=np.float64) for c in COLUMNS}
+    for c in ("kind", "direction"):
+        out[c] = np.zeros(0, dtype=object)
+    return out
+
+
+class ReactionDetector:
+    """Find reactions in a grasp-force signal and classify their cause.
+
+    Parameters
+    ----------
+    k : float
+        Threshold in SDs above the moving baseline (> 0).
+    min_increase : float, optional
+        Smallest increase (peak − baseline) in the force's unit; default k·σ (σ the
+        measured baseline noise).
+    min_increase_pct : float
+        Smallest increase relative to a positive baseline, in %.
+    max_latency : float
+        Longest time, s, from a robot or human change to the onset it explains.
+    baseline_window : float
+        Length, s, of the moving baseline window.
+    guard : float
+        Gap, s, between the baseline window and the sample it is the baseline of.
+    cutoff : float
+        Low-pass cutoff, Hz.
+    order : int
+        Butterworth order.
+    causal : bool
+        Causal filter (what the robot could compute on line) instead of zero-phase.
+    releases : bool
+        Also find falls of the grasp force (releases).
+    max_duration : float
+        Longest event, s: the search for the end stops there.
+    end_fraction : float
+        An event ends when the force is back below baseline + this fraction of its increase.
+    merge_gap : float
+        Threshold crossings closer than this, s, belong to one candidate.
+    change_window : float
+        Baseline window, s, for the changes of the robot and human signals (short, so a
+        slow wander is not a change).
+    change_k : float, optional
+        Threshold in SDs for those changes; default ``k``.
+    order_tolerance : float
+        A human change less than this, s, before the robot change does not count as
+        "first" (both signals see one mechanical event).
+    """
+
+    def __init__(
+        self,
+        k: float = 4.0,
+        min_increase: float | None = None,
+        min_increase_pct: float = 15.0,
+        max_latency: float = 0.5,
+        baseline_window: float = 1.0,
+        guard: float = 0.1,
+        cutoff: float = 10.0,
+        order: int = 2,
+        causal: bool = False,
+        releases: bool = False,
+        max_duration: float = 10.0,
+        end_fraction: float = 0.2,
+        merge_gap: float = 0.05,
+        change_window: float = 0.3,
+        change_k: float | None = None,
+        order_tolerance: float = 0.02,
+    ):
+        self.k = k
+        self.min_increase = min_increase
+        self.min_increase_pct = min_increase_pct
+        self.max_latency = max_latency
+        self.baseline_window = baseline_window
+        self.guard = guard
+        self.cutoff = cutoff
+        self.order = order
+        self.causal = causal
+        self.releases = releases
+        self.max_duration = max_duration
+        self.end_fraction = end_fraction
+        self.merge_gap = merge_gap
+        self.change_window = change_window
+        self.change_k = change_k
+        self.order_tolerance = order_tolerance
+
+    # -- validation at the boundary
+    def _check_params(self) -> None:
+        def num(name: str, value: Any, ok, hint: str) -> None:
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise UsageError(f"{name} must be a number, got {value!r}", f"--{name.replace('_', '-')}", hint) from None
+            if not math.isfinite(v) or not ok(v):
+                raise UsageError(f"{name} must be {hint}, got {value!r}", f"--{name.replace('_', '-')}")
+
+        num("k", self.k, lambda v: v > 0, "positive")
+        if self.min_increase is not None:
+            num("min_increase", self.min_increase, lambda v: v >= 0, "zero or positive")
+        num("min_increase_pct", self.min_increase_pct, lambda v: v >= 0, "zero or positive")
+        num("max_latency", self.max_latency, lambda v: v > 0, "positive (seconds)")
+        num("baseline_window", self.baseline_window, lambda v: v > 0, "positive (seconds)")
+        num("guard", self.guard, lambda v: v >= 0, "zero or positive (seconds)")
+        num("cutoff", self.cutoff, lambda v: v > 0, "positive (Hz)")
+        num("order", self.order, lambda v: v >= 1 and v == int(v) and v <= 8, "an integer 1..8")
+        num("max_duration", self.max_duration, lambda v: v > 0, "positive (seconds)")
+        num("end_fraction", self.end_fraction, lambda v: 0 < v < 1, "in (0, 1)")
+        num("merge_gap", self.merge_gap, lambda v: v >= 0, "zero or positive (seconds)")
+        num("change_window", self.change_window, lambda v: v > 0, "positive (seconds)")
+        if self.change_k is not None:
+            num("change_k", self.change_k, lambda v: v > 0, "positive")
+        num("order_tolerance", self.order_tolerance, lambda v: v >= 0, "zero or positive (seconds)")
+
+    def params(self) -> dict[str, Any]:
+        """The constructor parameters (scikit-learn's ``get_params``)."""
+        return {k: getattr(self, k) for k in (
+            "k", "min_increase", "min_increase_pct", "max_latency", "baseline_window", "guard", "cutoff",
+            "order", "causal", "releases", "max_duration", "end_fraction", "merge_gap", "change_window",
+            "change_k", "order_tolerance")}
+
+    # -- changes of the robot / human signals
+    def changes(self, time: Any, values: Any, name: str = "signal") -> tuple[np.ndarray, dict[str, Any]]:
+        """Onset times of fast changes (either direction) in a force signal.
+
+        Returns
+        -------
+        onsets : ndarray
+            Times of the starts of the changes, sorted.
+        info : dict
+            Noise and threshold used.
+        """
+        self._check_params()
+        t, x, _ = _as_signal(time, values, name, vector=True)
+        fs = sampling_rate(t)
+        y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
+        w = max(2, int(round(self.change_window * fs)))
+        g = max(1, int(round(min(self.guard, self.change_window / 4) * fs)))
+        mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
+        dev = y - mean
+        if dev.ndim == 1:
+            y, dev, sd = y[:, None], dev[:, None], sd[:, None]
+        sigmas = np.array([robust_sd(dev[valid, j]) for j in range(dev.shape[1])])
+        k = float(self.change_k if self.change_k is not None else self.k)
+        info: dict[str, Any] = {"noise_sd": [float(v) for v in sigmas] if len(sigmas) > 1 else float(sigmas[0]),
+                                "k": k, "window_s": self.change_window, "cutoff_hz": fc, "rate_hz": fs}
+        merge = max(1, int(round(self.merge_gap * fs)))
+        back = max(2, int(round(self.change_window * fs)))
+        n = len(y)
+        onsets: list[int] = []
+        # each component and each direction on its own: a Butterworth filter's small undershoot
+        # before a step must not join a wander of the other sign into one change
+        for j, sigma in enumerate(sigmas):
+            if not math.isfinite(sigma) or sigma <= 0:
+                sigma = float(np.nanstd(dev[valid, j])) if valid.any() else 0.0
+                if not sigma > 0:
+                    continue
+            unit_sd = np.where(valid, np.maximum(np.nan_to_num(sd[:, j], nan=sigma), sigma), np.inf)
+            for sign in (1.0, -1.0):
+                d = sign * dev[:, j]
+                starts, stops = _runs(valid & (d > k * unit_sd), merge)
+                if not len(starts):
+                    continue
+                # a change must reach twice the threshold: a slow wander that grazes it is not one
+                starts = starts[_run_max(d, starts, stops) >= 2.0 * k * unit_sd[starts]]
+                ys = sign * y[:, j]
+                onsets += [_refine_onset(ys, int(c), np.inf, max(0, int(c) - back), min(n, int(c) + back)) for c in starts]
+        out = np.unique(t[np.asarray(onsets, dtype=np.int64)]) if onsets else np.zeros(0)
+        if len(out) > 1:  # one change seen in several components or twice: keep the first
+            out = out[np.concatenate([[True], np.diff(out) > self.merge_gap])]
+        info["threshold"] = [float(k * v) for v in sigmas] if len(sigmas) > 1 else float(k * sigmas[0])
+        return out, info
+
+    # -- the grasp force
+    def detect(
+        self,
+        time: Any,
+        force: Any,
+        *,
+        human: tuple[Any, Any] | None = None,
+        robot: tuple[Any, Any] | None = None,
+        name: str = "grasp force",
+    ) -> ReactionResult:
+        """Find the reactions in ``force`` sampled at ``time``.
+
+        Parameters
+        ----------
+        time, force : array-like, shape (T,)
+            The grasp force F_G (any unit; thresholds follow it).
+        human, robot : (time, values), optional
+            F_H and F_R (or any robot signal); values (T,) or (T, d).
+        name : str
+            Name of the signal in error messages.
+
+        Returns
+        -------
+        ReactionResult
+            An empty table (and a note) when nothing is found.
+
+        Raises
+        ------
+        UsageError
+            A parameter out of range.
+        DataError
+            All-NaN signal, too few samples, a record shorter than the baseline window.
+        """
+        self._check_params()
+        t, x, nbad = _as_signal(time, force, name, vector=False)
+        span = float(t[-1] - t[0])
+        need = self.baseline_window + self.guard
+        if span <= need:
+            raise DataError(
+                f"{name}: record of {span:.3g} s is shorter than the baseline window ({need:.3g} s with the guard)",
+                name,
+                "give a shorter --baseline-window",
+            )
+        fs = sampling_rate(t)
+        y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
+        w = max(2, int(round(self.baseline_window * fs)))
+        g = int(round(self.guard * fs))
+        mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
+        sigma = robust_sd((y - mean)[valid])
+        notes: list[str] = []
+        if nbad:
+            notes.append(f"{nbad} non-finite samples of {name} bridged by linear interpolation")
+        constant = not (math.isfinite(sigma) and sigma > 0)
+        if constant:
+            spread = float(np.nanstd((y - mean)[valid])) if valid.any() else 0.0
+            constant = not spread > 1e-12 * max(1.0, float(np.max(np.abs(y))))
+            sigma = spread
+        min_inc = float(self.min_increase) if self.min_increase is not None else float(self.k) * sigma
+        thresholds = {
+            **{k_: v for k_, v in self.params().items()},
+            "rate_hz": fs,
+            "cutoff_hz_used": fc,
+            "noise_sd": sigma,
+            "min_increase_used": min_inc,
+            "min_increase_source": "option" if self.min_increase is not None else "k x noise_sd",
+            "threshold_at_noise": float(self.k) * sigma,
+            "samples": int(len(t)),
+            "duration_s": span,
+        }
+        robot_events = np.zeros(0)
+        human_events = np.zeros(0)
+        if robot is not None:
+            robot_events, thresholds["robot_change"] = self.changes(*robot, name="robot signal")
+        if human is not None:
+            human_events, thresholds["human_change"] = self.changes(*human, name="human force")
+        if constant:
+            notes.append(f"{name} is constant: no reaction can be found")
+            return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
+                                  robot_events, human_events, y, notes + ["no reaction found"])
+
+        rows = self._events(t, y, mean, sd, valid, sigma, min_inc, +1)
+        if self.releases:
+            rows += self._events(t, -y, -mean, sd, valid, sigma, min_inc, -1)
+        rows.sort(key=lambda r: r["onset"])
+        table = _empty_table()
+        if rows:
+            table = {c: np.array([r[c] for r in rows], dtype=object if c in ("kind", "direction") else np.float64)
+                     for c in COLUMNS}
+            self._classify(table, robot_events, human_events)
+        else:
+            notes.append("no reaction found")
+        return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, notes)
+
+    def _events(self, t, y, mean, sd, valid, sigma, min_inc, sign) -> list[dict[str, Any]]:
+        """Events of one direction; ``y`` is the (possibly negated) filtered force."""
+        fs = sampling_rate(t)
+        n = len(y)
+        k = float(self.k)
+        unit_sd = np.where(valid, np.maximum(np.nan_to_num(sd, nan=sigma), sigma), np.inf)
+        mask = valid & (y - mean > k * unit_sd)
+        starts, _ = _runs(mask, max(1, int(round(self.merge_gap * fs))))
+        w = max(2, int(round(self.baseline_window * fs)))
+        back = max(2, int(round(max(self.max_latency, 0.5) * fs)))
+        span = max(2, int(round(self.max_duration * fs)))
+        rows: list[dict[str, Any]] = []
+        busy_until = -1
+        for s in starts:  # once per candidate
+            s = int(s)
+            if s <= busy_until:
+                continue
+            b_cross, sd_c = float(mean[s]), float(unit_sd[s])
+            rise_end = self._rise_end(y, s, n, fs)
+            onset = _refine_onset(y, s, np.inf, max(0, s - back), rise_end, 0.1)
+            lo = max(0, onset - w)
+            base = float(np.mean(y[lo:onset])) if onset > lo else float(y[onset])
+            stop = min(n, onset + span)
+            seg = y[onset:stop] - base
+            run_max = np.maximum.accumulate(seg)
+            # the end: back below end_fraction of the highest increase so far, after the crossing
+            after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset))
+            if len(after):
+                e = onset + int(after[0])
+                end_t = float(t[e])
+            else:
+                e = stop - 1
+                end_t = math.nan
+            p = onset + int(np.argmax(seg[: e - onset + 1]))
+            increase = float(y[p] - base)
+            if increase <= 0:
+                continue
+            rel_ok = True
+            pct = math.nan
+            if base > 0 or (sign < 0 and base < 0):
+                pct = 100.0 * increase / abs(base)
+                rel_ok = pct >= float(self.min_increase_pct)
+            if increase < min_inc or not rel_ok:
+                continue
+            rise = y[onset:p + 1] - base
+            i10 = int(np.argmax(rise >= 0.1 * increase))
+            i90 = int(np.argmax(rise >= 0.9 * increase))
+            busy_until = e
+            rows.append({
+                "onset": float(t[onset]),
+                "peak_time": float(t[p]),
+                "end": end_t,
+                "baseline": sign * base,
+                "peak": sign * float(y[p]),
+                "increase": sign * increase,
+                "increase_pct": pct if sign > 0 else -pct,
+                "latency": math.nan,
+                "kind": "unknown",
+                "rise_time": float(t[onset + i90] - t[onset + i10]),
+                "direction": "rise" if sign > 0 else "fall",
+                "robot_event": math.nan,
+                "human_event": math.nan,
+                "human_latency": math.nan,
+                "threshold": sign * (b_cross + k * sd_c),
+            })
+        return rows
+
+    @staticmethod
+    def _rise_end(y: np.ndarray, s: int, n: int, fs: float) -> int:
+        """Index where the rise through crossing ``s`` stops (the first local maximum after it, within 1 s)."""
+        seg = y[s:min(n, s + max(3, int(round(fs))))]
+        down = np.flatnonzero(np.diff(seg) < 0)
+        return s + (int(down[0]) + 1 if len(down) else len(seg))
+
+    def _classify(self, table: dict[str, np.ndarray], robot_events: np.ndarray, human_events: np.ndarray) -> None:
+        """Fill kind, latency and the cause columns (vectorised over events)."""
+        onset = table["onset"]
+        L = float(self.max_latency)
+
+        def latest_before(events: np.ndarray) -> np.ndarray:
+            if not len(events):
+                return np.full(len(onset), np.nan)
+            i = np.searchsorted(events, onset, side="right") - 1
+            ev = np.where(i >= 0, events[np.clip(i, 0, None)], np.nan)
+            return np.where(onset - ev <= L, ev, np.nan)
+
+        def earliest_in_window(events: np.ndarray) -> np.ndarray:
+            if not len(events):
+                return np.full(len(onset), np.nan)
+            i = np.searchsorted(events, onset - L, side="left")
+            ev = np.where(i < len(events), events[np.clip(i, None, len(events) - 1)], np.nan)
+            return np.where(ev <= onset, ev, np.nan)
+
+        r = latest_before(robot_events)
+        h = earliest_in_window(human_events)
+        has_r, has_h = np.isfinite(r), np.isfinite(h)
+        human_first = has_h & (~has_r | (h < r - float(self.order_tolerance)))
+        kind = np.where(has_r & ~human_first, "unexpected", np.where(human_first, "human_initiated", "unknown"))
+        table["kind"] = kind.astype(object)
+        table["robot_event"] = r
+        table["human_event"] = h
+        table["latency"] = onset - r
+        table["human_latency"] = onset - h
+
+
+# --------------------------------------------------------------------------- summary and score
+def _mean_sd(values: np.ndarray) -> tuple[float, float]:
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return math.nan, math.nan
+    return float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else math.nan
+
+
+def summarize_reactions(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+    """Thesis Table 3.7: per kind, count and mean ± SD of increase (N, %), latency, rise time.
+
+    Rises are summarised per kind; falls (releases), when present, in one extra row
+    ``release``. A kind with no event has count 0 and NaN statistics.
+    """
+    kinds = np.asarray(table["kind"], dtype=object)
+    direction = np.asarray(table.get("direction", np.full(len(kinds), "rise")), dtype=object)
+    groups = [(k, (kinds == k) & (direction == "rise")) for k in KINDS]
+    if (direction == "fall").any():
+        groups.append(("release", direction == "fall"))
+    out = []
+    for name, sel in groups:
+        row: dict[str, Any] = {"kind": name, "count": int(sel.sum())}
+        for col in ("increase", "increase_pct", "latency", "human_latency", "rise_time"):
+            m, s = _mean_sd(np.asarray(table[col], dtype=np.float64)[sel])
+            row[f"{col}_mean"], row[f"{col}_sd"] = m, s
+        out.append(row)
+    return out
+
+
+def _match(pred: np.ndarray, true: np.ndarray, tol: float) -> list[tuple[int, int]]:
+    """One-to-one matching of predicted to true onsets within ``tol``, closest pairs first."""
+    if not len(pred) or not len(true):
+        return []
+    d = np.abs(pred[:, None] - true[None, :])
+    pi, ti = np.nonzero(d <= tol)
+    order = np.argsort(d[pi, ti], kind="stable")
+    used_p, used_t, pairs = set(), set(), []
+    for a, b in zip(pi[order], ti[order]):
+        if a not in used_p and b not in used_t:
+            used_p.add(a)
+            used_t.add(b)
+            pairs.append((int(a), int(b)))
+    return pairs
+
+
+def score_reactions(table: dict[str, np.ndarray], truth: dict[str, np.ndarray], tolerance: float = 0.1) -> dict[str, Any]:
+    """Precision, recall, onset error and kind accuracy against ``/truth/reactions``.
+
+    Detected rises are matched one-to-one to true onsets within ``tolerance`` seconds.
+    Overall precision = matched / detected, recall = matched / true. Per kind K: recall =
+    true events of kind K that were matched / true events of kind K; precision = detections
+    labelled K matched to a true event of kind K / detections labelled K. Kind accuracy is over
+    the matched pairs.
+    """
+    if not (tolerance > 0):
+        raise UsageError(f"score tolerance must be positive, got {tolerance!r}", "--tolerance")
+    for col in ("onset", "kind"):
+        if col not in truth:
+            raise DataError(f"truth table has no column {col!r}", "/truth/reactions")
+    direction = np.asarray(table.get("direction", np.full(len(table["onset"]), "rise")), dtype=object)
+    rise = direction == "rise"
+    p_on = np.asarray(table["onset"], dtype=np.float64)[rise]
+    p_kind = np.asarray(table["kind"], dtype=object)[rise].astype(str)
+    t_on = np.asarray(truth["onset"], dtype=np.float64)
+    t_kind = np.asarray(truth["kind"], dtype=object).astype(str)
+    pairs = _match(p_on, t_on, tolerance)
+    pi = np.array([a for a, _ in pairs], dtype=np.int64)
+    ti = np.array([b for _, b in pairs], dtype=np.int64)
+    err = p_on[pi] - t_on[ti] if len(pairs) else np.zeros(0)
+
+    def ratio(a: int, b: int) -> float:
+        return float(a / b) if b else math.nan
+
+    out: dict[str, Any] = {
+        "tolerance_s": tolerance,
+        "detected": int(len(p_on)),
+        "true": int(len(t_on)),
+        "matched": int(len(pairs)),
+        "precision": ratio(len(pairs), len(p_on)),
+        "recall": ratio(len(pairs), len(t_on)),
+        "onset_error_mean_s": float(np.mean(err)) if len(err) else math.nan,
+        "onset_error_abs_mean_s": float(np.mean(np.abs(err))) if len(err) else math.nan,
+        "onset_error_abs_max_s": float(np.max(np.abs(err))) if len(err) else math.nan,
+        "kind_accuracy": ratio(int(np.sum(p_kind[pi] == t_kind[ti])) if len(pairs) else 0, len(pairs)),
+        "per_kind": {},
+    }
+    for k in KINDS[:2]:
+        n_true = int(np.sum(t_kind == k))
+        n_pred = int(np.sum(p_kind == k))
+        matched_true = int(np.sum(t_kind[ti] == k)) if len(pairs) else 0
+        both = int(np.sum((t_kind[ti] == k) & (p_kind[pi] == k))) if len(pairs) else 0
+        out["per_kind"][k] = {
+            "true": n_true,
+            "detected": n_pred,
+            "recall": ratio(matched_true, n_true),
+            "precision": ratio(both, n_pred),
+        }
+    return out
+
+
+def detect_reactions(time: Any, force: Any, *, human=None, robot=None, **params: Any) -> ReactionResult:
+    """Shorthand for ``ReactionDetector(**params).detect(time, force, human=..., robot=...)``."""
+    return ReactionDetector(**params).detect(time, force, human=human, robot=robot)
+
+
+# --------------------------------------------------------------------------- on a log
+DEFAULT_SIGNAL = "/calibrated/grip/force"
+META_SIGNAL = "grasp_force_signal"
+META_HUMAN = "human_force_signal"
+META_ROBOT = "robot_force_signal"
+
+
+def resolve_signals(reader: Any, signal: str | None, human_force: str | None, robot_force: str | None) -> dict[str, Any]:
+    """Which signals to read, and why (the documented rule; nothing guessed).
+
+    Grasp force: ``signal`` if given; else ``/calibrated/grip/force`` when the log has it; else
+    the signal named by the log's ``/meta`` attribute ``grasp_force_signal``; else bad usage.
+    Human and robot force: the option if given (``none`` switches it off); else the ``/meta``
+    attributes ``human_force_signal`` / ``robot_force_signal``; else not used.
+
+    Returns
+    -------
+    dict
+        ``signal``, ``human_force``, ``robot_force`` (address or None) and ``*_source``.
+    """
+    meta = reader.meta
+    out: dict[str, Any] = {}
+    if signal:
+        out["signal"], out["signal_source"] = signal, "--signal"
+    elif reader.has(DEFAULT_SIGNAL):
+        out["signal"], out["signal_source"] = DEFAULT_SIGNAL, "default"
+    elif meta.get(META_SIGNAL):
+        out["signal"], out["signal_source"] = str(meta[META_SIGNAL]), f"/meta attr {META_SIGNAL}"
+    else:
+        raise UsageError(
+            f"no grasp-force signal: the log has no {DEFAULT_SIGNAL} and no /meta attr {META_SIGNAL}",
+            str(reader.path),
+            "give --signal stream/signal, run robconf calibrate apply first, or pass --calibration CAL",
+        )
+    for key, opt, attr in (("human_force", human_force, META_HUMAN), ("robot_force", robot_force, META_ROBOT)):
+        if opt and opt.lower() == "none":
+            out[key], out[f"{key}_source"] = None, f"--{key.replace('_', '-')} none"
+        elif opt:
+            out[key], out[f"{key}_source"] = opt, f"--{key.replace('_', '-')}"
+        elif meta.get(attr):
+            out[key], out[f"{key}_source"] = str(meta[attr]), f"/meta attr {attr}"
+        else:
+            out[key], out[f"{key}_source"] = None, "not given"
+    return out
+
+
+def detect_reactions_in_log(
+    reader: Any,
+    *,
+    signal: str | None = None,
+    human_force: str | None = None,
+    robot_force: str | None = None,
+    invert: bool = False,
+    calibration: Any = None,
+    detector: ReactionDetector | None = None,
+) -> tuple[ReactionResult, dict[str, Any], dict[str, np.ndarray]]:
+    """Read the signals of an open log and detect the reactions in it.
+
+    Parameters
+    ----------
+    reader : robconf.io.LogReader
+    signal, human_force, robot_force : str, optional
+        Addresses; see :func:`resolve_signals`.
+    invert : bool
+        Negate the grasp force (sensors whose force reads negative, e.g. −Fz).
+    calibration : object, optional
+        A loaded calibration (``robconf.calibration.Calibration``); the grasp force is
+        then computed from the raw ``signal`` (default ``grip/pressure``).
+    detector : ReactionDetector, optional
+
+    Returns
+    -------
+    result : ReactionResult
+    sources : dict
+        The addresses read and why.
+    series : dict
+        The raw series read (``time``, ``force``, and ``human_*`` / ``robot_*`` when used), for plots.
+    """
+    detector = detector or ReactionDetector()
+    detector._check_params()
+    if calibration is not None:
+        sources = resolve_signals(reader, signal or "grip/pressure", human_force, robot_force)
+        if not signal:
+            sources["signal_source"] = "raw grip/pressure through --calibration"
+        info = reader.signal_info(sources["signal"])
+        calibration.check_compatible(tuple(info.shape[1:]), f"{reader.path}:{info.data_path}")
+        times, forces = [], []
+        for tc, chunk in reader.iter_signal(sources["signal"]):
+            times.append(tc)
+            forces.append(np.asarray(calibration.apply_frames(chunk).force, dtype=np.float64))
+        t = np.concatenate(times) if times else np.zeros(0)
+        f = np.concatenate(forces) if forces else np.zeros(0)
+    else:
+        sources = resolve_signals(reader, signal, human_force, robot_force)
+        t, f = reader.read_signal(sources["signal"], dtype=np.float64)
+    if invert:
+        f = -f
+    series: dict[str, np.ndarray] = {"time": t, "force": f}
+    kwargs: dict[str, Any] = {}
+    for key in ("human", "robot"):
+        addr = sources[f"{key}_force"]
+        if addr:
+            tt, xx = reader.read_signal(addr, dtype=np.float64)
+            kwargs[key] = (tt, xx)
+            series[f"{key}_time"], series[f"{key}_force"] = tt, xx
+    result = detector.detect(t, f, name=sources["signal"], **kwargs)
+    return result, sources, series
