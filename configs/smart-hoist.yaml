@@ -1,0 +1,62 @@
+# Smart Hoist: case study 2 of thesis ch. 4.3.2 (Fig 4.16-4.26).
+#
+# A carer manoeuvres a robotic patient lifter through rooms and a corridor. The robot judges
+# four components: distance to walls and obstacles (critical: a collision hurts the patient),
+# velocity, acceleration (a patient swinging in the sling must not be jerked) and the force
+# the carer pushes with. Each sensor has its own clock: laser scanner 15 Hz, wheel odometry
+# 50 Hz, handle force sensor 100 Hz; the update grid samples each causally.
+#
+# Invalid laser scans arrive as NaN: those steps carry no flow for the clearance arcs and are
+# counted in /confidence/quality (the last valid distance is deliberately not held).
+task: smart-hoist
+description: Thesis ch. 4.3.2 Smart Hoist; clearance (critical), velocity, acceleration, operator force.
+t_step: 0.1
+tau: 0.02
+
+observations:
+  # distance (m) from the hoist to the nearest wall or obstacle in the scan
+  clearance: {signal: laser/min_distance}
+  # speed over ground (m/s), from the odometry velocity (vx, vy)
+  speed: {signal: base/velocity, op: norm}
+  # |acceleration| (m/s²), averaged over each 100 ms step to tame the odometry noise
+  accel: {signal: base/acceleration, op: norm, resample: mean}
+  # |force| (N) on the handle
+  push: {signal: handle/force, op: norm}
+
+components:
+  clearance:
+    critical: true
+    penalties:
+      # closer than 35 cm is unsafe, 15 cm is a near-collision (Fig 4.19)
+      - {observe: clearance, shape: linear, zero: 0.35, full: 0.15}
+    rewards:
+      - {observe: clearance, shape: linear, zero: 0.35, full: 0.5, max: 0.005}
+
+  velocity:
+    weight: 1.0
+    penalties:
+      # walking pace with a patient is 0.3-0.5 m/s; faster than 0.6 m/s is penalised, fully at 0.9
+      - {observe: speed, shape: linear, zero: 0.6, full: 0.9}
+    rewards:
+      - {observe: speed, shape: linear, zero: 0.6, full: 0.5, max: 0.005}
+
+  acceleration:
+    weight: 1.0
+    penalties:
+      # smooth starts and stops stay under 0.5 m/s²; jerks above 0.8 (fully at 1.6) swing the patient
+      - {observe: accel, shape: linear, zero: 0.8, full: 1.6}
+    rewards:
+      - {observe: accel, shape: linear, zero: 0.8, full: 0.5, max: 0.005}
+
+  operator_force:
+    weight: 0.5       # force matters, but less than how the hoist moves
+    penalties:
+      - {observe: push, shape: linear, zero: 30.0, full: 50.0}
+    rewards:
+      - {observe: push, shape: linear, zero: 30.0, full: 22.0, max: 0.005}
+
+confidence:
+  c_min: 0.3
+
+roles:
+  risk: moderate      # c_thresh 0.4
