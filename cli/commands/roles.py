@@ -166,12 +166,12 @@ def roles(
         else:
             console.print("no role change: the human leads throughout")
         console.print(f"robot in control {rt:.1f} s of {len(result.time) * params.t_step:.1f} s")
-        if sweep_rows:
-            cols = ["parameter", "value", "changes", "to robot", "to human", "robot time (s)", "robot share", "first change (s)"]
-            rows = [(r["parameter"], r["value"], r["changes"], r["to_robot"], r["to_human"], r["robot_time_s"],
+        cols = ["value", "changes", "to robot", "to human", "robot time (s)", "robot share", "first change (s)"]
+        for name, _, _ in sweep_params:  # one table per swept parameter (fits 80 columns)
+            rows = [(r["value"], r["changes"], r["to_robot"], r["to_human"], r["robot_time_s"],
                      f"{100 * r['robot_fraction']:.1f} %", "-" if r["first_change_s"] is None else r["first_change_s"])
-                    for r in sweep_rows]
-            console.print(table("parameter sweep", cols, rows))
+                    for r in sweep_rows if r["parameter"] == name]
+            console.print(table(f"sweep of {name}", cols, rows))
         if output is not None:
             console.print(f"wrote {output}: /roles")
         for f in figures:
