@@ -107,6 +107,19 @@ def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: boo
     return signal.sosfiltfilt(sos, x, axis=0, padlen=padlen), fc
 
 
+def despike(x: np.ndarray, width: int, causal: bool = False) -> np.ndarray:
+    """Running median of ``width`` samples along axis 0 (centred; trailing with ``causal``)."""
+    if width <= 1 or len(x) < width:
+        return np.asarray(x, dtype=np.float64)
+    from scipy.ndimage import median_filter
+
+    size = (width,) + (1,) * (np.ndim(x) - 1)
+    origin = (width // 2,) + (0,) * (np.ndim(x) - 1) if causal else 0
+    if causal and width % 2 == 0:
+        origin = ((width - 1) // 2,) + (0,) * (np.ndim(x) - 1)
+    return median_filter(np.asarray(x, dtype=np.float64), size=size, mode="nearest", origin=origin)
+
+
 def robust_sd(x: np.ndarray) -> float:
     """1.4826 · median absolute deviation, ignoring NaN (the SD for Gaussian noise)."""
     x = np.asarray(x, dtype=np.float64)
@@ -150,6 +163,38 @@ def moving_baseline(x: np.ndarray, window: int, guard: int, min_count: int) -> t
     mean_c = s1 / cnt
     var = np.maximum(s2 / cnt - mean_c * mean_c, 0.0) * (cnt / np.maximum(cnt - 1, 1))
     return mean_c + ref, np.sqrt(var), valid
+
+
+def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3.0, iterations: int = 5) -> float:
+    """Robust SD of the deviation from the moving baseline where the hand is steady.
+
+    Starts from 1.4826·MAD over every valid sample, then sigma-clips: samples deviating by
+    more than ``clip`` SDs, and the ``lag`` samples after each (the moving baseline trails an
+    event by its window), are left out and the MAD is taken again, until it stops shrinking.
+    A record that is mostly transitions (a short handover) still gets the noise of its steady
+    parts rather than the size of its transitions.
+    """
+    dev = np.asarray(dev, dtype=np.float64)
+    keep = valid & np.isfinite(dev)
+    sigma = robust_sd(dev[keep])
+    if not (math.isfinite(sigma) and sigma > 0):
+        return sigma
+    floor = max(10, int(0.1 * keep.sum()))
+    for _ in range(iterations):
+        med = np.median(dev[keep])
+        out = keep & (np.abs(dev - med) > clip * sigma)
+        c = np.concatenate([[0], np.cumsum(out)])
+        idx = np.arange(len(dev))
+        near = c[idx + 1] - c[np.clip(idx - lag, 0, None)] > 0  # an outlier within the last ``lag`` samples
+        nxt = keep & ~near
+        if nxt.sum() < floor:
+            break
+        new = robust_sd(dev[nxt])
+        if not (new > 0) or new >= 0.98 * sigma:
+            sigma = min(sigma, new) if new > 0 else sigma
+            break
+        sigma, keep = new, nxt
+    return float(sigma)
 
 
 def _fill_nan(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int]:
@@ -324,6 +369,12 @@ class ReactionDetector:
     order_tolerance : float
         A human change less than this, s, before the robot change does not count as
         "first" (both signals see one mechanical event).
+    despike : int
+        Width in samples of a running median applied before the low-pass (removes one- or
+        two-sample spikes that a low-pass would smear into a bump); 0 or 1 switches it off.
+    min_duration : float
+        Shortest event, s, from onset to end: a twitch or an artefact that is over sooner is
+        not a reaction.
     """
 
     def __init__(
@@ -344,6 +395,8 @@ class ReactionDetector:
         change_window: float = 0.3,
         change_k: float | None = None,
         order_tolerance: float = 0.02,
+        despike: int = 5,
+        min_duration: float = 0.2,
     ):
         self.k = k
         self.min_increase = min_increase
@@ -361,6 +414,8 @@ class ReactionDetector:
         self.change_window = change_window
         self.change_k = change_k
         self.order_tolerance = order_tolerance
+        self.despike = despike
+        self.min_duration = min_duration
 
     # -- validation at the boundary
     def _check_params(self) -> None:
@@ -388,13 +443,15 @@ class ReactionDetector:
         if self.change_k is not None:
             num("change_k", self.change_k, lambda v: v > 0, "positive")
         num("order_tolerance", self.order_tolerance, lambda v: v >= 0, "zero or positive (seconds)")
+        num("min_duration", self.min_duration, lambda v: v >= 0, "zero or positive (seconds)")
+        num("despike", self.despike, lambda v: v >= 0 and v == int(v) and v <= 101, "an integer 0..101 (samples)")
 
     def params(self) -> dict[str, Any]:
         """The constructor parameters (scikit-learn's ``get_params``)."""
         return {k: getattr(self, k) for k in (
             "k", "min_increase", "min_increase_pct", "max_latency", "baseline_window", "guard", "cutoff",
             "order", "causal", "releases", "max_duration", "end_fraction", "merge_gap", "change_window",
-            "change_k", "order_tolerance")}
+            "change_k", "order_tolerance", "despike", "min_duration")}
 
     # -- changes of the robot / human signals
     def changes(self, time: Any, values: Any, name: str = "signal") -> tuple[np.ndarray, dict[str, Any]]:
@@ -492,11 +549,11 @@ class ReactionDetector:
                 "give a shorter --baseline-window",
             )
         fs = sampling_rate(t)
-        y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
+        y, fc = lowpass(despike(x, int(self.despike), bool(self.causal)), fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
         mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
-        sigma = robust_sd((y - mean)[valid])
+        sigma = baseline_noise(y - mean, valid, w + g)
         notes: list[str] = []
         if nbad:
             notes.append(f"{nbad} non-finite samples of {name} bridged by linear interpolation")
@@ -574,8 +631,16 @@ class ReactionDetector:
             else:
                 e = stop - 1
                 end_t = math.nan
-            p = onset + int(np.argmax(seg[: e - onset + 1]))
+            # the peak: the highest point before the force first turns down by more than k·SD
+            # (a noisy or slowly sagging plateau does not move the peak to its far end)
+            head = seg[: e - onset + 1]
+            turned = np.flatnonzero(head < run_max[: len(head)] - k * sd_c)
+            head = head[: turned[0]] if len(turned) and turned[0] > 0 else head
+            p = onset + int(np.argmax(head))
             increase = float(y[p] - base)
+            # peak_time: when the force first comes within 5 % of the peak (a flat top's
+            # highest noise wiggle can be anywhere on it)
+            p_time = onset + int(np.argmax(head >= 0.95 * increase)) if increase > 0 else p
             if increase <= 0:
                 continue
             rel_ok = True
@@ -585,13 +650,15 @@ class ReactionDetector:
                 rel_ok = pct >= float(self.min_increase_pct)
             if increase < min_inc or not rel_ok:
                 continue
+            if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
+                continue
             rise = y[onset:p + 1] - base
             i10 = int(np.argmax(rise >= 0.1 * increase))
             i90 = int(np.argmax(rise >= 0.9 * increase))
             busy_until = e
             rows.append({
                 "onset": float(t[onset]),
-                "peak_time": float(t[p]),
+                "peak_time": float(t[p_time]),
                 "end": end_t,
                 "baseline": sign * base,
                 "peak": sign * float(y[p]),
