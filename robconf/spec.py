@@ -671,3 +671,48 @@ def load_spec(text_or_path: Union[str, os.PathLike], *, source: Optional[str] = 
     spec._text = text
     spec._source = name
     return spec
+
+
+def bundled_spec_names() -> list[str]:
+    """Names of the task specs bundled in ``robconf.configs`` (the top-level ``configs/``)."""
+    from importlib.resources import files
+
+    return sorted(p.name[:-5] for p in files("robconf.configs").iterdir() if p.name.endswith(".yaml"))
+
+
+def bundled_spec_text(name: str) -> Optional[str]:
+    """The YAML text of ``configs/<name>.yaml`` as installed, or None when there is none."""
+    from importlib.resources import files
+
+    if not name or "/" in name or "\\" in name or name.startswith("."):
+        return None
+    res = files("robconf.configs").joinpath(f"{name}.yaml")
+    return res.read_text(encoding="utf-8") if res.is_file() else None
+
+
+def spec_for_log(meta: dict, task: Union[str, os.PathLike, None] = None, log_name: str = "log") -> TaskSpec:
+    """The task spec to score a log with (SPEC §4): ``task``, else the log's ``/meta`` attr
+    ``task_spec``, else the bundled ``configs/<scenario>.yaml`` of its ``/meta`` attr ``scenario``.
+
+    Raises
+    ------
+    UsageError
+        None of the three is available.
+    SpecError
+        The spec found is invalid.
+    """
+    from .exceptions import UsageError
+
+    if task is not None:
+        return load_spec(Path(task))
+    text = meta.get("task_spec")
+    if isinstance(text, str) and text.strip():
+        return load_spec(text, source=f"{log_name}:/meta attr task_spec")
+    scenario = meta.get("scenario")
+    if isinstance(scenario, str) and scenario:
+        bundled = bundled_spec_text(scenario)
+        if bundled is not None:
+            return load_spec(bundled, source=f"configs/{scenario}.yaml")
+        raise UsageError(f"no task spec: the log's scenario {scenario!r} has no bundled spec", log_name,
+                         "give --task TASK.yaml (bundled: " + ", ".join(bundled_spec_names()) + ")")
+    raise UsageError("no task spec: the log has no /meta task_spec or scenario", log_name, "give --task TASK.yaml")

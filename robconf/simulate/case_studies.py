@@ -160,9 +160,7 @@ def simulate_anbot_blasting(*, seed: int, duration: float = 60.0, operator: str 
     mu = np.clip(mu + rng.normal(0, 0.0005, len(t)), 0.005, None)
 
     # operator force on the handlebar: 8-15 N guiding, 40-60 N shoving
-    direction = np.c_[np.gradient(point[:, 0]), np.gradient(point[:, 1]), np.zeros(len(t))]
-    norm = np.linalg.norm(direction, axis=1, keepdims=True)
-    direction = np.divide(direction, norm, out=np.zeros_like(direction), where=norm > 0)
+    direction = np.c_[normal[:, 1], -normal[:, 0], np.zeros(len(t))]  # along the path (the tangent)
     magnitude = 11.0 + _smooth_noise(rng, t, 2.0, 1.0) + rng.uniform(35, 45) * _active(t, episodes, "excess_force")
     force = direction * magnitude[:, None] + rng.normal(0, 1.0, (len(t), 3))
     force[:, 2] += 4.0 + _smooth_noise(rng, t, 1.0, 2.0)  # pressing the bar slightly down

@@ -1,0 +1,144 @@
+"""``robconf score``: the robot's confidence in its human co-worker from a task spec (SPEC §4)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import InPlaceOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, TaskOpt
+from ..output import emit, fmt, table
+
+
+def _thresholds(text: Optional[str]) -> Optional[list[float]]:
+    from robconf.exceptions import UsageError
+
+    if text is None:
+        return None
+    try:
+        values = [float(p) for p in text.split(",") if p.strip()]
+    except ValueError:
+        values = []
+    if not values or not all(0 < v <= 1 for v in values):
+        raise UsageError(f"--below expects confidence values in (0, 1], e.g. 0.3,0.5, got {text!r}", "--below")
+    return values
+
+
+def score(
+    log: LogArg,
+    output: RequiredOutputOpt,
+    task: TaskOpt = None,
+    plot: PlotOpt = None,
+    below: Annotated[Optional[str], typer.Option(
+        "--below", help="Report the time with C below each of these (comma-separated). Default: 0.3, 0.5 and c_thresh.")] = None,
+    drop_below: Annotated[Optional[float], typer.Option(
+        "--drop-below", help="A marked drop is a run of steps with C below this. Default: roles.c_thresh of the spec.")] = None,
+    in_place: InPlaceOpt = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Score the robot's confidence in its human co-worker: φ per task component, C and loss.
+
+    The task spec is --task, else the one the log carries (/meta task_spec), else the bundled
+    configs/<scenario>.yaml named by /meta scenario. Writes /confidence (time, C, phi,
+    critical, loss, enabled, observations, quality) with the spec text in its provenance, and
+    prints mean and minimum confidence, time below thresholds and, for each marked drop, the
+    component most responsible.
+
+    Example: robconf score run.h5 --task configs/anbot-blasting.yaml -o scored.h5 --plot conf.png
+    """
+    from robconf.exceptions import UsageError
+    from robconf.io import check_output_path
+
+    # everything the options alone can tell, before the log is opened or anything computed
+    thresholds = _thresholds(below)
+    if drop_below is not None and not 0 < drop_below <= 1:
+        raise UsageError(f"--drop-below must be in (0, 1], got {drop_below:g}", "--drop-below")
+    if plot is not None:
+        from robconf.plotting.confidence import check_figure_path
+
+        if str(plot) == "-":
+            raise UsageError("--plot cannot go to stdout", "--plot")
+        check_figure_path(plot)
+    check_output_path(output, [log], in_place)
+
+    from pathlib import Path
+
+    from robconf.confidence import score as run_score
+    from robconf.confidence import summarize
+    from robconf.io import Provenance, open_log, write_result
+    from robconf.logdata import Table
+    from robconf.spec import spec_for_log
+
+    with open_log(log) as reader:
+        spec = spec_for_log(reader.meta, task, reader.display_name)
+        result = run_score(spec, reader)
+        if len(result.time) == 0:
+            from robconf.exceptions import DataError
+
+            raise DataError("no update step: the streams overlap for less than one t_step", reader.display_name)
+        c_thresh = spec.roles.c_thresh
+        drop = c_thresh if drop_below is None else drop_below
+        summary = summarize(result, spec.t_step, thresholds or [0.3, 0.5, c_thresh], drop)
+        summary = {"input": log, "output": output, "task": spec.task, "spec": spec.source, **summary,
+                   "quality": {f"{c}.{a}": int(d) for c, a, d in zip(result.quality["component"], result.quality["arc"],
+                                                                   result.quality["dropouts"])}}
+        parameters = {"task": spec.task, "spec": spec.source, "t_step": spec.t_step, "tau": spec.tau,
+                      "c_min": spec.confidence.c_min, "drop_below": drop}
+        obs = result.observations
+        with write_result(reader, output, provenance=Provenance(parameters=parameters, task_spec=spec.text),
+                          in_place=in_place, replace=["confidence"]) as out:
+            out.write_group(
+                "confidence",
+                {
+                    "time": result.time,
+                    "C": result.C,
+                    "phi": result.phi,
+                    "critical": result.critical,
+                    "loss": result.loss,
+                    "enabled": result.enabled,
+                    "quality": Table(result.quality),
+                },
+                attrs={"components": list(result.components), "task": spec.task, "t_step": spec.t_step,
+                       "tau": spec.tau, "c_min": spec.confidence.c_min, "weights": [float(w) for w in result.weights],
+                       "spec_source": spec.source or ""},
+                units={"time": "s"},
+            )
+            out.write_group("confidence/observations", {"time": obs.time, **obs.values},
+                            attrs={"signals": [obs.signals[n] for n in obs.values],
+                                   "observations": list(obs.values)}, units={"time": "s"})
+            if plot is not None:  # inside: a failing figure leaves no output either
+                from robconf.plotting.confidence import plot_confidence, save_figure
+
+                fig, _ = plot_confidence(result, spec, title=f"{Path(reader.display_name).name}: {spec.task}",
+                                         drop_below=drop)
+                save_figure(fig, plot)
+                summary["figure"] = str(plot)
+
+    def render(console) -> None:
+        console.print(f"{log} scored with {spec.source} (task {spec.task}): {summary['steps']} steps of "
+                      f"{spec.t_step:g} s -> {output}")
+        console.print(f"confidence: mean {summary['mean_C']:.3f}, minimum {summary['min_C']:.3f} at "
+                      f"{summary['t_min_C']:.1f} s, final {summary['final_C']:.3f}")
+        console.print("time below: " + ", ".join(
+            f"{thr} {v['seconds']:.1f} s ({100 * v['fraction']:.1f} %)" for thr, v in summary["below"].items()))
+        rows = [(n, "yes" if c["critical"] else "no", c["mean_phi"], c["min_phi"], c["mean_loss"])
+                for n, c in summary["components"].items()]
+        console.print(table("components", ["component", "critical", "mean φ", "min φ", "mean loss"], rows))
+        if summary["drops"]:
+            console.print(table(f"drops below {drop:g}", ["start s", "end s", "min C", "at s", "most responsible", "loss"],
+                                [(d["start"], d["end"], d["min_C"], d["t_min"], d["component"], d["loss"])
+                                 for d in summary["drops"]]))
+        else:
+            console.print(f"no drop below {fmt(drop)}")
+        dropped = {k: v for k, v in summary["quality"].items() if v}
+        if dropped:
+            console.print("dropouts (steps with NaN observations): " + ", ".join(f"{k} {v}" for k, v in dropped.items()))
+        if "figure" in summary:
+            console.print(f"figure: {summary['figure']}")
+
+    emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("score")(score)

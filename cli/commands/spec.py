@@ -1,0 +1,147 @@
+"""``robconf spec check|fit``: validate a task spec; fit its expected values from normal data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import JsonOpt, OutputOpt, QuietOpt
+from ..output import emit, fmt, table
+
+app = typer.Typer(help="Task specs: validate one (check) or fit its expected values from a normal log (fit).",
+                  no_args_is_help=True)
+
+TaskArg = Annotated[Path, typer.Argument(help="Task spec (YAML).", metavar="TASK")]
+
+
+@app.command("check")
+def check(
+    task: TaskArg,
+    log: Annotated[Optional[str], typer.Option("--log", help="Also check that every signal the spec names exists in this log with a usable shape.")] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Validate a task spec (exit 2 naming the place of the first problem).
+
+    With --log, also check that every signal it names exists with a shape its op can use
+    (exit 3 if not).
+
+    Example: robconf spec check configs/anbot-blasting.yaml --log run.h5
+    """
+    from robconf.spec import load_spec
+
+    spec = load_spec(task)
+    summary = {
+        "task_spec": str(task),
+        "task": spec.task,
+        "valid": True,
+        "t_step": spec.t_step,
+        "tau": spec.tau,
+        "observations": {n: {"signal": o.signal, "op": o.op} for n, o in spec.observations.items()},
+        "components": {
+            n: {"critical": c.critical, "weight": c.weight, "initial": c.initial, "penalties": len(c.penalties),
+                "rewards": len(c.rewards), "enabled_when": c.enabled_when}
+            for n, c in spec.components.items()
+        },
+        "roles": spec.roles.model_dump(),
+    }
+    if log is not None:
+        from robconf.io import open_log
+        from robconf.observations import check_signals
+
+        with open_log(log) as reader:
+            shapes = check_signals(spec, reader)
+        summary["log"] = log
+        for name, shape in shapes.items():
+            summary["observations"][name]["sample_shape"] = list(shape)
+
+    def render(console) -> None:
+        crit = [n for n, c in spec.components.items() if c.critical]
+        console.print(f"{task}: valid task spec {spec.task!r}: {len(spec.observations)} observations, "
+                      f"{len(spec.components)} components (critical: {', '.join(crit) or 'none'}), "
+                      f"t_step {spec.t_step:g} s, τ {spec.tau:g}")
+        if log is not None:
+            console.print(f"every signal exists in {log} with a usable shape: " + ", ".join(
+                f"{n} <- {o['signal']} {tuple(o['sample_shape']) or 'scalar'}" for n, o in summary["observations"].items()))
+
+    emit(summary, render, json_out=json_out, quiet=quiet)
+
+
+def _percentiles(text: str) -> tuple[float, float]:
+    from robconf.exceptions import UsageError
+
+    try:
+        lo, hi = (float(p) for p in text.split(","))
+    except ValueError:
+        raise UsageError(f"--percentiles expects LOW,HIGH, e.g. 1,99, got {text!r}", "--percentiles") from None
+    if not 0 <= lo < hi <= 100:
+        raise UsageError(f"--percentiles must satisfy 0 <= LOW < HIGH <= 100, got {text!r}", "--percentiles")
+    return lo, hi
+
+
+@app.command("fit")
+def fit(
+    task: TaskArg,
+    normal_log: Annotated[str, typer.Argument(help="A log of normal behaviour ('-' reads stdin).", metavar="NORMAL_LOG")],
+    output: OutputOpt = None,
+    percentiles: Annotated[str, typer.Option("--percentiles", help="Expected range as LOW,HIGH percentiles.")] = "1,99",
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Fit the expected values of the robot's observations (thesis ch. 4.4.3) from normal data.
+
+    Computes each observation on the update grid from NORMAL_LOG, takes its expected range
+    (percentiles, where each arc applies) and places every reward and penalty around it,
+    keeping shapes, directions and maxima. Prints what it chose; -o writes the fitted spec.
+
+    Example: robconf spec fit configs/smart-hoist.yaml normal.h5 -o smart-hoist-fitted.yaml
+    """
+    from robconf.exceptions import UsageError
+    from robconf.io import check_output_path
+
+    pct = _percentiles(percentiles)
+    if output is not None:
+        check_output_path(output, [normal_log])
+        if Path(output).exists() and Path(output).resolve() == Path(task).resolve():
+            raise UsageError("output is the task spec being fitted", output, "write the fitted spec to another file")
+
+    from robconf.io import open_log
+    from robconf.spec import load_spec
+    from robconf.spec_fit import fit_spec, write_text_atomic
+
+    spec = load_spec(task)
+    with open_log(normal_log) as reader:
+        result = fit_spec(spec, reader, pct)
+    if output == "-":
+        import sys
+
+        sys.stdout.write(result.text)
+        sys.stdout.flush()
+    elif output is not None:
+        write_text_atomic(output, result.text)
+    summary = {"task_spec": str(task), "normal_log": normal_log, "output": output, "percentiles": list(pct),
+               "observations": result.observations, "arcs": result.arcs}
+
+    def render(console) -> None:
+        console.print(f"expected ranges from {normal_log} (percentiles {pct[0]:g}-{pct[1]:g}):")
+        console.print(table("observations", ["observation", "signal", "steps", "low", "median", "high"],
+                            [(n, o["signal"], o["n"], o.get("p_low", float("nan")), o.get("median", float("nan")),
+                              o.get("p_high", float("nan"))) for n, o in result.observations.items()]))
+        rows = []
+        for a in result.arcs:
+            old = ", ".join(f"{k} {fmt(v)}" for k, v in a["old"].items() if k in a["new"]) or "-"
+            new = ", ".join(f"{k} {fmt(v)}" for k, v in a["new"].items()) or a["note"] or "-"
+            rows.append((a["where"].removeprefix("components."), a["observe"], a["shape"], a["n"], old, new))
+        console.print(table("arcs", ["arc", "observes", "shape", "steps", "was", "fitted"], rows))
+        if output not in (None, "-"):
+            console.print(f"wrote {output}")
+        elif output is None:
+            console.print("(no -o: nothing written)")
+
+    emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def register(root: typer.Typer) -> None:
+    root.add_typer(app, name="spec")
