@@ -54,6 +54,10 @@ FORMAT_VERSION = 1
 CHUNK_BYTES = 32 * 1024 * 1024
 #: Time values checked per block while validating (keeps memory flat on huge logs).
 _TIME_BLOCK = 1 << 20
+#: Largest HDF5 chunk robconf reads. Reading any part of a chunk inflates all of it, so a
+#: file with one enormous compressed chunk (a "zip bomb") is refused before it is read.
+#: h5py's automatic chunks and robconf's own are at most a few MB.
+MAX_CHUNK_BYTES = 256 * 1024 * 1024
 _ADDRESS = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
 _NUMERIC_KINDS = "iufb"
 
@@ -174,6 +178,72 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
+def _memory_budget() -> int:
+    """Bytes one read may take: half the physical memory, or of the address-space limit."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        total = 8 << 30
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY and soft > 0:
+            total = min(total, soft)
+    except (ImportError, ValueError, OSError):
+        pass
+    return max(total // 2, 64 << 20)
+
+
+def _check_read_size(nbytes: int, where: str, what: str = "dataset") -> None:
+    """Refuse a read larger than memory allows (a file may declare far more than it holds)."""
+    budget = _memory_budget()
+    if nbytes > budget:
+        raise DataError(
+            f"{what} too large to read into memory ({nbytes / 1e9:.3g} GB, limit {budget / 1e9:.3g} GB)",
+            where,
+            "the file declares more data than this machine can hold",
+        )
+
+
+def _check_dataset(ds: h5py.Dataset, where: str) -> None:
+    """Refuse datasets whose data lives outside the file or whose chunks are bombs."""
+    try:
+        external = ds.external
+        virtual = ds.is_virtual
+        chunks = ds.chunks
+    except (OSError, RuntimeError, ValueError, TypeError) as exc:
+        raise DataError("dataset cannot be read (truncated or corrupt file)", where) from exc
+    if external or virtual:
+        raise DataError(
+            "dataset stores its data outside the file",
+            where,
+            "external storage and virtual datasets are refused; copy the data into the file (h5repack)",
+        )
+    if chunks:
+        nbytes = int(np.prod(chunks, dtype=np.int64)) * ds.dtype.itemsize
+        if nbytes > MAX_CHUNK_BYTES:
+            raise DataError(
+                f"HDF5 chunk too large ({nbytes / 1e6:.0f} MB, limit {MAX_CHUNK_BYTES // (1 << 20)} MB)",
+                where,
+                "rechunk the file, e.g. h5repack -l CHUNK=1024",
+            )
+
+
+def _check_link(group: h5py.Group, name: str, where: str) -> None:
+    """Refuse a link that leaves the file (an external link), before following it."""
+    try:
+        link = group.get(name, getlink=True)
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:
+        raise DataError("object cannot be read (truncated or corrupt file)", where) from exc
+    if isinstance(link, h5py.ExternalLink):
+        raise DataError(
+            "link points outside the file",
+            where,
+            f"external link to {link.filename}:{link.path}; robconf reads only data inside the file",
+        )
+
+
 def check_output_path(dest: str | os.PathLike, inputs: list[str | os.PathLike] = (), in_place: bool = False) -> None:
     """Refuse an output path that cannot be written safely (SPEC §8: bad usage, exit 2).
 
@@ -193,6 +263,10 @@ def check_output_path(dest: str | os.PathLike, inputs: list[str | os.PathLike] =
         raise UsageError("output folder does not exist", str(parent), "create it first; robconf does not")
     if not os.access(parent, os.W_OK):
         raise UsageError("output folder is not writable", str(parent))
+    if path.exists() and not path.is_file():
+        raise UsageError(
+            "output path is not a regular file", str(path), "robconf replaces files only; use -o - for stdout"
+        )
     if path.exists() and not os.access(path, os.W_OK):
         raise UsageError("output file is not writable", str(path))
     if not in_place:
@@ -240,6 +314,8 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file") -> h5py.File:
         raise UsageError(f"{what} does not exist", str(path))
     if path.is_dir():
         raise UsageError(f"{what} is a directory", str(path))
+    if not path.is_file():
+        raise UsageError(f"{what} is not a regular file", str(path), "to read from a pipe, give - and redirect stdin")
     if path.stat().st_size == 0:
         raise DataError(f"{what} is empty", str(path), "expected an HDF5 file")
     try:
@@ -267,7 +343,12 @@ class LogReader:
     def __init__(self, path: str | os.PathLike, *, validate: bool = True):
         self.display_name = str(path)
         self.path = _spool_stdin() if str(path) == "-" else Path(path)
-        self._file = open_hdf5_file(self.path, "log")
+        try:
+            self._file = open_hdf5_file(self.path, "log")
+        except (UsageError, DataError) as exc:
+            if str(path) == "-":  # name the pipe, not the spool file that is about to vanish
+                exc.where = "<stdin>"
+            raise
         self._hash = hashlib.sha256()
         self._hashed: list[str] = []
         self.streams: list[str] = []
@@ -317,6 +398,7 @@ class LogReader:
                 self._where("/"),
                 f"this robconf reads version {FORMAT_VERSION}",
             )
+        _check_link(f, "streams", self._where("/streams"))
         streams = self._guard("/streams", lambda: f.get("streams"))
         if not isinstance(streams, h5py.Group):
             raise DataError("missing /streams group", self._where("/streams"), "a log needs at least one stream")
@@ -324,16 +406,19 @@ class LogReader:
         if not names:
             raise DataError("/streams holds no stream", self._where("/streams"))
         for name in names:
-            self._validate_stream(name, streams[name] if name in streams else None)
+            _check_link(streams, name, self._where(f"/streams/{name}"))
+            self._validate_stream(name, self._guard(f"/streams/{name}", lambda: streams.get(name)))
             self.streams.append(name)
 
     def _validate_stream(self, name: str, group: Any) -> None:
         base = f"/streams/{name}"
         if not isinstance(group, h5py.Group):
             raise DataError("stream is not a group", self._where(base))
+        _check_link(group, "time", self._where(base + "/time"))
         time = self._guard(base + "/time", lambda: group.get("time"))
         if not isinstance(time, h5py.Dataset):
             raise DataError("stream has no time dataset", self._where(base + "/time"))
+        _check_dataset(time, self._where(base + "/time"))
         if time.ndim != 1:
             raise DataError(f"time must be 1-D, got shape {time.shape}", self._where(base + "/time"))
         if time.dtype.kind not in "fiu":
@@ -344,9 +429,11 @@ class LogReader:
         for key in self._guard(base, lambda: list(group.keys())):
             if key == "time":
                 continue
+            _check_link(group, key, self._where(f"{base}/{key}"))
             ds = self._guard(f"{base}/{key}", lambda: group[key])
             if not isinstance(ds, h5py.Dataset):
                 raise DataError("signal is not a dataset", self._where(f"{base}/{key}"))
+            _check_dataset(ds, self._where(f"{base}/{key}"))
             if ds.dtype.kind not in _NUMERIC_KINDS:
                 raise DataError(
                     f"signal must be numeric, got dtype {ds.dtype}", self._where(f"{base}/{key}")
@@ -363,6 +450,7 @@ class LogReader:
         digest_owner = hashlib.sha256()
         prev = -np.inf
         n = time.shape[0]
+        _check_read_size(n * 8, self._where(path), "time")
         blocks = []
         for start in range(0, n, _TIME_BLOCK):
             block = self._guard(path, lambda: np.asarray(time[start:start + _TIME_BLOCK], dtype=np.float64))
@@ -432,8 +520,19 @@ class LogReader:
         group = self._require(f"/streams/{stream}")
         return [k for k in group.keys() if k != "time"]
 
+    def _check_path(self, path: str) -> None:
+        """Refuse a path that passes through an external link, before HDF5 follows it."""
+        parent = self._file
+        parts = [p for p in path.strip("/").split("/") if p]
+        for depth, name in enumerate(parts):
+            if not isinstance(parent, h5py.Group):
+                return
+            _check_link(parent, name, self._where("/" + "/".join(parts[: depth + 1])))
+            parent = self._guard(path, lambda: parent.get(name))
+
     def _require(self, path: str) -> Any:
         key = "/" + path.strip("/")
+        self._check_path(key)
         if key.strip("/") not in self._file and key != "/":
             raise DataError(f"missing {key}", self._where(key))
         return self._guard(key, lambda: self._file[key])
@@ -466,15 +565,18 @@ class LogReader:
                 )
             data_path = f"/streams/{stream}/{sig}"
             time_path = f"/streams/{stream}/time"
+        self._check_path(data_path)
+        self._check_path(time_path)
         if data_path.strip("/") not in self._file:
             group = data_path.rsplit("/", 1)[0]
             have = ""
             if group.strip("/") in self._file and isinstance(self._file[group], h5py.Group):
                 have = "signals: " + ", ".join(k for k in self._file[group].keys() if k != "time")
             raise DataError(f"missing signal {address!r}", self._where(data_path), have or None)
-        ds = self._file[data_path]
+        ds = self._guard(data_path, lambda: self._file[data_path])
         if not isinstance(ds, h5py.Dataset):
             raise DataError("signal is not a dataset", self._where(data_path))
+        _check_dataset(ds, self._where(data_path))
         if ds.dtype.kind not in _NUMERIC_KINDS:
             raise DataError(f"signal must be numeric, got dtype {ds.dtype}", self._where(data_path))
         if time_path.strip("/") not in self._file:
@@ -499,6 +601,9 @@ class LogReader:
             ds = self._require(info.time_path)
             if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
                 raise DataError("time must be a 1-D dataset", self._where(info.time_path))
+            if ds.dtype.kind not in "fiu":
+                raise DataError(f"time must be numeric seconds, got dtype {ds.dtype}", self._where(info.time_path))
+            _check_dataset(ds, self._where(info.time_path))
             self._check_time(info.time_path, ds)
         time = self._times[info.time_path]
         if len(time) != info.length:
@@ -512,6 +617,7 @@ class LogReader:
         info = self.signal_info(address)
         time = self.time_of(info)
         ds = self._file[info.data_path]
+        _check_read_size(int(np.prod(info.shape, dtype=np.int64)) * ds.dtype.itemsize, self._where(info.data_path), "signal")
         values = self._guard(info.data_path, lambda: ds[...])
         self._record_hash(info.data_path, hashlib.sha256(np.ascontiguousarray(values).tobytes()).digest())
         if info.index:
@@ -534,6 +640,8 @@ class LogReader:
             chunk = max(1, CHUNK_BYTES // row_bytes)
             if ds.chunks:  # whole HDF5 chunks per read
                 chunk = max(ds.chunks[0], chunk // ds.chunks[0] * ds.chunks[0])
+        row_bytes = max(1, int(np.prod(info.shape[1:], dtype=np.int64)) * ds.dtype.itemsize)
+        _check_read_size(min(chunk, max(info.length, 1)) * row_bytes, self._where(info.data_path), "signal chunk")
         digest = hashlib.sha256()
         for start in range(0, info.length, chunk):
             stop = min(start + chunk, info.length)
@@ -551,12 +659,20 @@ class LogReader:
         if not isinstance(group, h5py.Group):
             raise DataError("expected a group", self._where(path))
         data = {}
-        for key, ds in group.items():
+        for key in self._guard(path, lambda: list(group.keys())):
+            full = f"{group.name}/{key}"
+            _check_link(group, key, self._where(full))
+            ds = self._guard(full, lambda: group.get(key))
             if isinstance(ds, h5py.Dataset):
-                full = f"{group.name}/{key}"
+                _check_dataset(ds, self._where(full))
+                _check_read_size(int(np.prod(ds.shape, dtype=np.int64)) * ds.dtype.itemsize, self._where(full))
+                if ds.dtype.kind not in _NUMERIC_KINDS + "SO" or (
+                    ds.dtype.kind == "O" and h5py.check_string_dtype(ds.dtype) is None
+                ):
+                    raise DataError(f"dataset of unsupported type {ds.dtype}", self._where(full))
                 raw = self._guard(full, lambda: ds[...])
                 if ds.dtype.kind in "SO":
-                    raw = np.array(ds.asstr()[...], dtype=object) if ds.shape else ds.asstr()[()]
+                    raw = self._guard(full, lambda: np.array(ds.asstr()[...], dtype=object) if ds.shape else ds.asstr()[()])
                     self._record_hash(full, hashlib.sha256(repr(raw.tolist() if hasattr(raw, "tolist") else raw).encode()).digest())
                 else:
                     self._record_hash(full, hashlib.sha256(np.ascontiguousarray(raw).tobytes()).digest())
@@ -765,15 +881,24 @@ def write_result(
         Group paths dropped from the copy because this step writes them anew.
     """
     readers = [] if source is None else (list(source) if isinstance(source, (list, tuple)) else [source])
+    if str(dest) != "-" and Path(dest).is_symlink():
+        dest = os.path.realpath(dest)  # replace the file the link points to, not the link
     check_output_path(dest, [r.path for r in readers], in_place)
     to_stdout = str(dest) == "-"
     target_dir = Path(tempfile.gettempdir()) if to_stdout else (Path(dest).parent if str(Path(dest).parent) else Path("."))
     name = "stdout" if to_stdout else Path(dest).name
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".robconf-tmp", dir=target_dir)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".robconf-tmp", dir=target_dir)
+    except OSError as exc:
+        raise UsageError("cannot create the output file", str(target_dir), exc.strerror or str(exc)) from exc
     os.close(fd)
     tmp = Path(tmp_name)
     try:
-        with h5py.File(tmp, "w", locking="best-effort") as h5:
+        try:
+            h5 = h5py.File(tmp, "w", locking="best-effort")
+        except OSError as exc:
+            raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
+        with h5:
             if readers:
                 _copy_except(readers[0]._file, h5, {"/" + p.strip("/") for p in replace})
             else:
@@ -782,8 +907,11 @@ def write_result(
             writer = ResultWriter(h5, provenance or Provenance(), readers)
             yield writer
             writer._finish()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
+        try:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise UsageError("cannot write the output file", str(dest), exc.strerror or str(exc)) from exc
         if to_stdout:
             with open(tmp, "rb") as fh:
                 shutil.copyfileobj(fh, sys.stdout.buffer, 1 << 20)
@@ -792,16 +920,43 @@ def write_result(
         else:
             final = Path(dest)
             mode = stat.S_IMODE(final.stat().st_mode) if final.exists() else 0o644
-            os.chmod(tmp, mode)
-            os.replace(tmp, final)
+            try:
+                os.chmod(tmp, mode)
+                os.replace(tmp, final)
+            except OSError as exc:
+                raise UsageError("cannot replace the output file", str(final), exc.strerror or str(exc)) from exc
             with contextlib.suppress(OSError):
                 dir_fd = os.open(final.parent if str(final.parent) else ".", os.O_RDONLY)
                 os.fsync(dir_fd)
                 os.close(dir_fd)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if _is_disk_full(exc):
+            raise UsageError("cannot write the output file", str(dest), _disk_full_reason(exc)) from exc
+        raise
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+_DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "errno = 27", "errno = 122")
+
+
+def _is_disk_full(exc: OSError) -> bool:
+    import errno
+
+    return exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) or any(k in str(exc).lower() for k in _DISK_FULL)
+
+
+def _disk_full_reason(exc: OSError) -> str:
+    text = str(exc).lower()
+    if "quota" in text or "errno = 122" in text:
+        return "disk quota exceeded"
+    if "too large" in text or "errno = 27" in text:
+        return "file size limit reached"
+    return "no space left on the device"
 
 
 def _write_tree(group: h5py.Group, tree: Mapping[str, Any]) -> None:
@@ -901,17 +1056,36 @@ def read_tree_file(path: str | os.PathLike, root: str, what: str) -> dict[str, A
             raise ModelError(f"not a robconf {what}", f"{path}:/{root.strip('/')}", f"expected group /{root.strip('/')}")
         try:
             return _read_tree(group)
-        except (OSError, RuntimeError) as exc:
+        except ModelError as exc:
+            exc.where = f"{path}:{exc.where}" if exc.where else str(path)
+            raise
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise ModelError(f"{what} cannot be read (truncated or corrupt)", str(path)) from exc
 
 
-def _read_tree(group: h5py.Group) -> dict[str, Any]:
+#: Deepest group nesting read from a model or calibration file (robconf writes a few levels).
+_MAX_TREE_DEPTH = 32
+
+
+def _read_tree(group: h5py.Group, depth: int = 0) -> dict[str, Any]:
+    if depth > _MAX_TREE_DEPTH:
+        raise ModelError(f"groups nested more than {_MAX_TREE_DEPTH} deep", group.name)
     out: dict[str, Any] = _attrs_dict(group)
-    for key, obj in group.items():
+    for key in group.keys():
+        try:
+            _check_link(group, key, f"{group.name}/{key}")
+        except DataError as exc:
+            raise ModelError(exc.what, exc.where, exc.hint) from exc
+        obj = group.get(key)
         if isinstance(obj, h5py.Group):
-            out[key] = _read_tree(obj)
+            out[key] = _read_tree(obj, depth + 1)
         elif isinstance(obj, h5py.Dataset):
-            if obj.dtype.kind in "SO":
+            try:
+                _check_dataset(obj, obj.name)
+                _check_read_size(int(np.prod(obj.shape, dtype=np.int64)) * obj.dtype.itemsize, obj.name)
+            except DataError as exc:
+                raise ModelError(exc.what, exc.where, exc.hint) from exc
+            if obj.dtype.kind in "SO" and h5py.check_string_dtype(obj.dtype) is not None:
                 out[key] = np.array(obj.asstr()[...], dtype=object)
             elif obj.dtype.kind not in _NUMERIC_KINDS:
                 raise ModelError(f"dataset of unsupported type {obj.dtype}", obj.name)

@@ -1,0 +1,518 @@
+"""Write the corpus of broken and hostile inputs that robconf must refuse cleanly.
+
+Run as a script to write the files into a folder and list the cases::
+
+    python tests/bad_inputs/make_corpus.py /tmp/corpus
+
+The test ``tests/test_bad_inputs.py`` imports :func:`write_corpus` and :data:`CASES`,
+generates the files into a temporary folder (nothing binary is kept in git) and runs every
+case through the command line in a resource-limited subprocess.
+
+A case names the command line (``{d}`` is the corpus folder), the exit code it must end with
+(2 bad usage or spec, 3 bad data), a regular expression the one-line error message must match,
+and the paths that must not exist afterwards. Every file of the corpus is checked to be
+unchanged after every case.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import sys
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Case", "CASES", "FILES", "write_corpus"]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One hostile input and what robconf must answer."""
+
+    id: str
+    argv: tuple[str, ...]
+    code: int
+    message: str
+    #: paths (``{d}``-relative) that must not exist after the run
+    absent: tuple[str, ...] = ()
+    #: corpus file fed on stdin (for ``-`` inputs)
+    stdin: str | None = None
+
+    @property
+    def command(self) -> str:
+        """The top-level command the case exercises (for the coverage check)."""
+        return self.argv[0]
+
+
+# --------------------------------------------------------------------------- file builders
+FILES: dict[str, Callable[[Path], None]] = {}
+
+
+def _file(name: str):
+    def deco(fn):
+        FILES[name] = fn
+        return fn
+
+    return deco
+
+
+def _h5(path: Path, build, *, robconf: bool = True, **kwargs) -> None:
+    import h5py
+
+    with h5py.File(path, "w", **kwargs) as f:
+        if robconf:
+            f.attrs["robconf_format"] = "robconf-log"
+            f.attrs["robconf_format_version"] = 1
+        build(f)
+
+
+def _robot_stream(f, n: int = 500, rate: float = 250.0):
+    """A small valid robot stream with F_H (T,3) and speed (T,)."""
+    g = f.require_group("streams/robot")
+    g["time"] = np.arange(n) / rate
+    g["time"].attrs["unit"] = "s"
+    rng = np.random.default_rng(0)
+    g["F_H"] = rng.normal(0, 1, (n, 3))
+    g["F_H"].attrs["unit"] = "N"
+    g["speed"] = np.abs(rng.normal(0.2, 0.05, n))
+    return g
+
+
+def _grip_stream(f, n: int = 200, rate: float = 100.0):
+    g = f.require_group("streams/grip")
+    g["time"] = 0.002 + np.arange(n) / rate
+    rng = np.random.default_rng(1)
+    g["pressure"] = rng.integers(0, 128, (n, 8, 16)).astype(np.uint8)
+    g.attrs["cell_max"] = 127
+    g.attrs["wrap_axis"] = 2
+    return g
+
+
+def _good_log(f):
+    f.create_group("meta").attrs.update({"subject": "S1", "scenario": "test"})
+    _robot_stream(f)
+    _grip_stream(f)
+
+
+@_file("good.h5")
+def _(p):
+    _h5(p, _good_log)
+
+
+def _good_bytes(folder: Path) -> bytes:
+    path = folder / "good.h5"
+    if not path.exists():
+        FILES["good.h5"](path)
+    return path.read_bytes()
+
+
+@_file("text.h5")
+def _(p):
+    p.write_text("time,F_H\n0.0,1.0\n0.1,2.0\n")
+
+
+@_file("empty.h5")
+def _(p):
+    p.write_bytes(b"")
+
+
+@_file("random.h5")
+def _(p):
+    p.write_bytes(np.random.default_rng(7).integers(0, 256, 65536, dtype=np.uint8).tobytes())
+
+
+@_file("magic-then-garbage.h5")
+def _(p):
+    # The 8-byte HDF5 signature followed by garbage: h5py.is_hdf5 may say yes.
+    p.write_bytes(b"\x89HDF\r\n\x1a\n" + np.random.default_rng(8).integers(0, 256, 4096, dtype=np.uint8).tobytes())
+
+
+@_file("pickle.h5")
+def _(p):
+    # A pickle that would run a shell command if anything unpickled it.
+    p.write_bytes(b"\x80\x04\x95\x1d\x00\x00\x00\x00\x00\x00\x00\x8c\x02os\x8c\x06system\x93\x8c\x05touch\x85R.")
+
+
+def _truncated(name: str, cut: Callable[[int], int]):
+    @_file(name)
+    def _(p):
+        data = _good_bytes(p.parent)
+        p.write_bytes(data[: cut(len(data))])
+
+
+_truncated("trunc-4.h5", lambda n: 4)
+_truncated("trunc-100.h5", lambda n: 100)
+_truncated("trunc-2k.h5", lambda n: 2048)
+_truncated("trunc-half.h5", lambda n: n // 2)
+_truncated("trunc-last-byte.h5", lambda n: n - 1)
+
+
+@_file("flipped-bytes.h5")
+def _(p):
+    # The valid log with its object headers overwritten (bytes 96 to 2048: the root group).
+    data = bytearray(_good_bytes(p.parent))
+    data[96:2048] = b"\xff" * (2048 - 96)
+    p.write_bytes(bytes(data))
+
+
+@_file("foreign.h5")
+def _(p):
+    _h5(p, lambda f: f.create_dataset("data", data=np.arange(10.0)), robconf=False)
+
+
+@_file("matlab73.h5")
+def _(p):
+    # A MATLAB v7.3 file is HDF5 with a 512-byte user block and variables at the root.
+    import h5py
+
+    with h5py.File(p, "w", userblock_size=512) as f:
+        f["t"] = np.arange(10.0)[None, :]
+        f["F"] = np.zeros((3, 10))
+    with open(p, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  1 00:00:00 2024 HDF5 schema 1.00 .")
+
+
+@_file("version-2.h5")
+def _(p):
+    def build(f):
+        f.attrs["robconf_format_version"] = 2
+        _robot_stream(f)
+
+    _h5(p, build)
+
+
+@_file("version-string.h5")
+def _(p):
+    def build(f):
+        f.attrs["robconf_format_version"] = "1; import os"
+        _robot_stream(f)
+
+    _h5(p, build)
+
+
+@_file("no-streams.h5")
+def _(p):
+    _h5(p, lambda f: f.create_group("meta"))
+
+
+@_file("streams-dataset.h5")
+def _(p):
+    _h5(p, lambda f: f.create_dataset("streams", data=np.zeros(3)))
+
+
+@_file("streams-empty.h5")
+def _(p):
+    _h5(p, lambda f: f.create_group("streams"))
+
+
+@_file("stream-is-dataset.h5")
+def _(p):
+    _h5(p, lambda f: f.create_dataset("streams/robot", data=np.zeros(3)))
+
+
+@_file("stream-no-time.h5")
+def _(p):
+    _h5(p, lambda f: f.create_dataset("streams/robot/F_H", data=np.zeros((3, 3))))
+
+
+def _robot_with(name: str, **datasets):
+    """A log whose robot stream has its datasets replaced by ``datasets`` (callables of f)."""
+
+    @_file(name)
+    def _(p):
+        def build(f):
+            g = _robot_stream(f)
+            for key, make in datasets.items():
+                if key in g:
+                    del g[key]
+                make(g, key)
+
+        _h5(p, build)
+
+
+def _data(value, **kw):
+    return lambda g, key: g.create_dataset(key, data=value, **kw)
+
+
+def _strings(values):
+    import h5py
+
+    return lambda g, key: g.create_dataset(key, data=np.array(values, dtype=object), dtype=h5py.string_dtype())
+
+
+def _time(values):
+    """A time dataset plus signals resized to its length."""
+
+    def make(g, key):
+        values_ = np.asarray(values)
+        g.create_dataset(key, data=values_)
+        n = len(values_) if values_.ndim else 0
+        for sig in ("F_H", "speed"):
+            shape = (n, 3) if sig == "F_H" else (n,)
+            del g[sig]
+            g.create_dataset(sig, data=np.zeros(shape))
+
+    return make
+
+
+_robot_with("time-2d.h5", time=_data(np.zeros((500, 2))))
+_robot_with("time-scalar.h5", time=_data(np.float64(0.0)))
+_robot_with("time-strings.h5", time=_strings([str(i / 250) for i in range(500)]))
+_robot_with("time-bool.h5", time=_data(np.ones(500, dtype=bool)))
+_robot_with("time-compound.h5", time=_data(np.zeros(500, dtype=[("sec", "i8"), ("nsec", "i8")])))
+_robot_with("time-backwards.h5", time=_time(np.r_[np.arange(250) / 250, np.arange(250) / 250]))
+_robot_with("time-duplicate.h5", time=_time(np.r_[0.0, 0.004, 0.004, np.arange(3, 500) / 250]))
+_robot_with("time-nan.h5", time=_time(np.r_[np.arange(100) / 250, np.nan, np.arange(101, 500) / 250]))
+_robot_with("time-inf.h5", time=_time(np.r_[np.arange(499) / 250, np.inf]))
+_robot_with("time-zero-length.h5", time=_time(np.zeros(0)))
+_robot_with("signal-strings.h5", speed=_strings(["fast"] * 500))
+_robot_with("signal-object-bytes.h5", speed=lambda g, key: g.create_dataset(
+    key, data=np.array([np.frombuffer(b"\x80\x04K\x01.", np.uint8)] * 500 + [np.zeros(0, np.uint8)], dtype=object)[:500], dtype=__import__("h5py").vlen_dtype(np.uint8)))
+_robot_with("signal-complex.h5", speed=_data(np.zeros(500, dtype=np.complex128)))
+_robot_with("signal-opaque.h5", speed=_data(np.zeros(500, dtype="V8")))
+_robot_with("signal-short.h5", speed=_data(np.zeros(499)))
+_robot_with("signal-scalar.h5", speed=_data(np.float64(1.0)))
+_robot_with("signal-group.h5", speed=lambda g, key: g.create_group(key))
+
+
+@_file("soft-link-loop.h5")
+def _(p):
+    import h5py
+
+    def build(f):
+        f["streams"] = h5py.SoftLink("/streams")
+
+    _h5(p, build)
+
+
+@_file("external-link.h5")
+def _(p):
+    import h5py
+
+    def build(f):
+        g = _robot_stream(f)
+        del g["speed"]
+        g["speed"] = h5py.ExternalLink(str(p.parent / "good.h5"), "/streams/robot/speed")
+
+    _h5(p, build)
+
+
+@_file("external-storage.h5")
+def _(p):
+    # A signal whose bytes are stored outside the file, in /etc/passwd (read as numbers).
+    def build(f):
+        g = _robot_stream(f)
+        del g["speed"]
+        g.create_dataset("speed", shape=(500,), dtype="u1", external=[("/etc/passwd", 0, 500)])
+
+    _h5(p, build)
+
+
+def _zlib_zeros(nbytes: int) -> bytes:
+    """A zlib stream of ``nbytes`` zero bytes, built without compressing them all.
+
+    Full flushes make every block independent of the ones before, so one compressed block
+    of zeros can be repeated; the Adler-32 of n zeros is (n mod 65521) << 16 | 1.
+    """
+    block = 1 << 24
+    comp = zlib.compressobj(9, zlib.DEFLATED, -15)
+    one = comp.compress(b"\0" * block) + comp.flush(zlib.Z_FULL_FLUSH)
+    full, rest = divmod(nbytes, block)
+    comp = zlib.compressobj(9, zlib.DEFLATED, -15)
+    tail = comp.compress(b"\0" * rest) + comp.flush(zlib.Z_FINISH)
+    adler = ((nbytes % 65521) << 16) | 1
+    return b"\x78\xda" + one * full + tail + struct.pack(">I", adler)
+
+
+@_file("gzip-bomb-time.h5")
+def _(p):
+    # time: one gzip chunk of ~4 GB of zeros in a ~4 MB file.
+    n = (1 << 29) - 1
+
+    def build(f):
+        g = f.create_group("streams/robot")
+        ds = g.create_dataset("time", shape=(n,), dtype="f8", chunks=(n,), compression="gzip")
+        ds.id.write_direct_chunk((0,), _zlib_zeros(n * 8), 0)
+
+    _h5(p, build)
+
+
+@_file("gzip-bomb-signal.h5")
+def _(p):
+    # A valid short stream whose signal is one gzip chunk inflating to ~3 GB.
+    n, width = 100, 1 << 22
+
+    def build(f):
+        g = _robot_stream(f, n=n)
+        del g["speed"]
+        ds = g.create_dataset("speed", shape=(n, width), dtype="f8", chunks=(n, width), compression="gzip")
+        ds.id.write_direct_chunk((0, 0), _zlib_zeros(n * width * 8), 0)
+
+    _h5(p, build)
+
+
+@_file("huge-shape-time.h5")
+def _(p):
+    # A time vector declaring 2**40 samples (8 TB) in a few kB: nothing is stored.
+    def build(f):
+        g = f.create_group("streams/robot")
+        g.create_dataset("time", shape=(1 << 40,), dtype="f8", chunks=(1 << 16,))
+
+    _h5(p, build)
+
+
+@_file("huge-shape-signal.h5")
+def _(p):
+    # A valid stream whose signal declares 500 x 2**20 x 2**20 bytes (5e14) in a few kB.
+    def build(f):
+        g = _robot_stream(f)
+        g.create_dataset("F_R", shape=(500, 1 << 20, 1 << 20), dtype="u1", chunks=(1, 1 << 10, 1 << 10))
+
+    _h5(p, build)
+
+
+@_file("hostile-names.h5")
+def _(p):
+    # Valid, but meta and names full of markup and terminal escapes: displayed, never interpreted.
+    def build(f):
+        meta = f.create_group("meta")
+        meta.attrs["subject"] = "[/bold] [link=file:///etc/passwd]x[/link] \x1b]0;pwned\x07 \x1b[2J"
+        meta.attrs["notes"] = "{__import__('os').system('touch pwned')}"
+        g = _robot_stream(f)
+        g.attrs["classes"] = np.array(["[red]", "[/]"], dtype=object)
+
+    _h5(p, build)
+
+
+@_file("not-a-dir")
+def _(p):
+    p.write_text("a plain file where a folder is expected\n")
+
+
+@_file("a-folder")
+def _(p):
+    p.mkdir()
+
+
+@_file("fifo")
+def _(p):
+    os.mkfifo(p)
+
+
+def write_corpus(folder: str | os.PathLike) -> Path:
+    """Write every corpus file into ``folder`` (created if needed) and return it."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, build in FILES.items():
+        path = folder / name
+        if not path.exists():
+            build(path)
+    return folder
+
+
+# --------------------------------------------------------------------------- cases
+def _c(id, argv, code, message, absent=(), stdin=None) -> Case:
+    return Case(id, tuple(argv.split()) if isinstance(argv, str) else tuple(argv), code, message, tuple(absent), stdin)
+
+
+_LOG_ERRORS = {
+    "text.h5": "not an HDF5 file",
+    "empty.h5": "is empty",
+    "random.h5": "not an HDF5 file",
+    "magic-then-garbage.h5": "not an HDF5 file|truncated or corrupt",
+    "pickle.h5": "not an HDF5 file",
+    "trunc-4.h5": "not an HDF5 file|truncated or corrupt",
+    "trunc-100.h5": "truncated or corrupt",
+    "trunc-2k.h5": "truncated or corrupt",
+    "trunc-half.h5": "truncated or corrupt",
+    "trunc-last-byte.h5": "truncated or corrupt",
+    "flipped-bytes.h5": "truncated or corrupt",
+    "foreign.h5": "not a robconf log",
+    "matlab73.h5": "not a robconf log.*robconf import",
+    "version-2.h5": "unsupported robconf log format version 2",
+    "version-string.h5": "unsupported robconf log format version",
+    "no-streams.h5": "missing /streams",
+    "streams-dataset.h5": "missing /streams",
+    "streams-empty.h5": "holds no stream",
+    "stream-is-dataset.h5": "stream is not a group",
+    "stream-no-time.h5": "no time dataset",
+    "time-2d.h5": "time must be 1-D",
+    "time-scalar.h5": "time must be 1-D",
+    "time-strings.h5": "time must be numeric",
+    "time-bool.h5": "time must be numeric",
+    "time-compound.h5": "time must be numeric",
+    "time-backwards.h5": r"not strictly increasing.*time\[250\]",
+    "time-duplicate.h5": r"not strictly increasing.*time\[2\]",
+    "time-nan.h5": r"time is not finite.*time\[100\]",
+    "time-inf.h5": r"time is not finite.*time\[499\]",
+    "time-zero-length.h5": "no samples",
+    "signal-strings.h5": "signal must be numeric.*speed",
+    "signal-object-bytes.h5": "signal must be numeric.*speed",
+    "signal-complex.h5": "signal must be numeric.*speed",
+    "signal-opaque.h5": "signal must be numeric.*speed",
+    "signal-short.h5": "499 samples but its stream time has 500",
+    "signal-scalar.h5": "0 samples but its stream time has 500|scalar",
+    "signal-group.h5": "not a dataset",
+    "soft-link-loop.h5": "streams|truncated or corrupt|link",
+    "external-link.h5": "outside the file.*speed",
+    "external-storage.h5": "outside the file.*speed",
+    "gzip-bomb-time.h5": "chunk.*too large",
+    "gzip-bomb-signal.h5": "chunk.*too large",
+    "huge-shape-time.h5": "not strictly increasing|too large",
+}
+
+CASES: list[Case] = []
+for _name, _msg in _LOG_ERRORS.items():
+    # The file-level checks are shared by every command through open_log; validate runs them all.
+    CASES.append(_c(f"validate-{_name}", f"validate {{d}}/{_name}", 3, _msg))
+for _name in ("text.h5", "trunc-half.h5", "time-nan.h5", "signal-strings.h5", "gzip-bomb-signal.h5"):
+    CASES.append(_c(f"inspect-{_name}", f"inspect --json {{d}}/{_name}", 3, _LOG_ERRORS[_name]))
+CASES += [
+    _c("inspect-stdin-garbage", "inspect -", 3, r"not an HDF5 file \(<stdin>", stdin="text.h5"),
+    _c("inspect-stdin-empty", "inspect -", 3, r"is empty \(<stdin>", stdin="empty.h5"),
+    _c("inspect-fifo", "inspect {d}/fifo", 2, "not a regular file"),
+    _c("inspect-missing", "inspect {d}/nope.h5", 2, "log does not exist"),
+    _c("inspect-directory", "inspect {d}/a-folder", 2, "is a directory"),
+    # simulate: output paths
+    _c("simulate-out-missing-dir", "simulate anbot-blasting --duration 20 -o {d}/no/such/dir/x.h5", 2,
+       "output folder does not exist", absent=["no"]),
+    _c("simulate-out-dir", "simulate anbot-blasting --duration 20 -o {d}/a-folder", 2, "output path is a directory"),
+    _c("simulate-out-under-file", "simulate anbot-blasting --duration 20 -o {d}/not-a-dir/x.h5", 2,
+       "output folder does not exist|not a directory"),
+    _c("simulate-out-unwritable", "simulate anbot-blasting --duration 20 -o /proc/robconf-corpus-test.h5", 2,
+       "cannot (write|create)|not writable"),
+    _c("simulate-out-fifo", "simulate anbot-blasting --duration 20 -o {d}/fifo", 2, "not a regular file"),
+    _c("simulate-bad-option", "simulate anbot-blasting --duration -5 -o {d}/sim.h5", 2, "duration", absent=["sim.h5"]),
+    _c("simulate-unknown-scenario", "simulate __import__ -o {d}/sim.h5", 2, "unknown scenario", absent=["sim.h5"]),
+    _c("simulate-set-yaml-object", ["simulate", "anbot-blasting", "--set", "duration=!!python/object/apply:os.system [touch {d}/pwned]",
+                                     "-o", "{d}/sim.h5"], 2, "", absent=["sim.h5", "pwned"]),
+]
+
+
+def cases_for(commands: set[str] | None = None) -> list[Case]:
+    """The cases, optionally only those of the given top-level commands."""
+    return [c for c in CASES if commands is None or c.command in commands]
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: make_corpus.py FOLDER", file=sys.stderr)
+        return 2
+    folder = write_corpus(argv[0])
+    listing = [
+        {"id": c.id, "argv": [a.replace("{d}", str(folder)) for a in c.argv], "code": c.code, "message": c.message}
+        for c in CASES
+    ]
+    (folder / "cases.json").write_text(json.dumps(listing, indent=1))
+    print(f"{len(FILES)} files and {len(CASES)} cases in {folder}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
