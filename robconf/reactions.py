@@ -418,7 +418,7 @@ class ReactionDetector:
         self.min_duration = min_duration
 
     # -- validation at the boundary
-    def _check_params(self) -> None:
+    def check_params(self) -> None:
         def num(name: str, value: Any, ok, hint: str) -> None:
             try:
                 v = float(value)
@@ -464,7 +464,7 @@ class ReactionDetector:
         info : dict
             Noise and threshold used.
         """
-        self._check_params()
+        self.check_params()
         t, x, _ = _as_signal(time, values, name, vector=True)
         fs = sampling_rate(t)
         y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
@@ -514,6 +514,8 @@ class ReactionDetector:
         human: tuple[Any, Any] | None = None,
         robot: tuple[Any, Any] | None = None,
         name: str = "grasp force",
+        human_name: str = "human force",
+        robot_name: str = "robot signal",
     ) -> ReactionResult:
         """Find the reactions in ``force`` sampled at ``time``.
 
@@ -523,8 +525,8 @@ class ReactionDetector:
             The grasp force F_G (any unit; thresholds follow it).
         human, robot : (time, values), optional
             F_H and F_R (or any robot signal); values (T,) or (T, d).
-        name : str
-            Name of the signal in error messages.
+        name, human_name, robot_name : str
+            Names of the signals in error messages.
 
         Returns
         -------
@@ -538,7 +540,7 @@ class ReactionDetector:
         DataError
             All-NaN signal, too few samples, a record shorter than the baseline window.
         """
-        self._check_params()
+        self.check_params()
         t, x, nbad = _as_signal(time, force, name, vector=False)
         span = float(t[-1] - t[0])
         need = self.baseline_window + self.guard
@@ -577,9 +579,9 @@ class ReactionDetector:
         robot_events = np.zeros(0)
         human_events = np.zeros(0)
         if robot is not None:
-            robot_events, thresholds["robot_change"] = self.changes(*robot, name="robot signal")
+            robot_events, thresholds["robot_change"] = self.changes(*robot, name=robot_name)
         if human is not None:
-            human_events, thresholds["human_change"] = self.changes(*human, name="human force")
+            human_events, thresholds["human_change"] = self.changes(*human, name=human_name)
         if constant:
             notes.append(f"{name} is constant: no reaction can be found")
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
@@ -898,7 +900,7 @@ def detect_reactions_in_log(
         The raw series read (``time``, ``force``, and ``human_*`` / ``robot_*`` when used), for plots.
     """
     detector = detector or ReactionDetector()
-    detector._check_params()
+    detector.check_params()
     if calibration is not None:
         sources = resolve_signals(reader, signal or "grip/pressure", human_force, robot_force)
         if not signal:
@@ -924,5 +926,7 @@ def detect_reactions_in_log(
             tt, xx = reader.read_signal(addr, dtype=np.float64)
             kwargs[key] = (tt, xx)
             series[f"{key}_time"], series[f"{key}_force"] = tt, xx
-    result = detector.detect(t, f, name=sources["signal"], **kwargs)
+    where = f"{reader.path}:"
+    result = detector.detect(t, f, name=where + sources["signal"], human_name=where + str(sources["human_force"]),
+                             robot_name=where + str(sources["robot_force"]), **kwargs)
     return result, sources, series

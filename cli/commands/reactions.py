@@ -1,0 +1,253 @@
+"""``robconf detect-reactions``: the human's reactions in the grasp force (SPEC §6)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import CalibrationOpt, InPlaceOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, VerboseOpt
+from ..output import emit, fmt, table
+
+
+def _window(text: Optional[str]):
+    from robconf.exceptions import UsageError
+
+    if text is None:
+        return None
+    try:
+        a, b = (float(p) for p in text.split(":"))
+    except ValueError:
+        a = b = float("nan")
+    if not (a < b):
+        raise UsageError(f"--plot-window expects T0:T1 with T0 < T1, got {text!r}", "--plot-window", "e.g. --plot-window 14:18")
+    return a, b
+
+
+def detect_reactions(
+    log: LogArg,
+    output: RequiredOutputOpt,
+    signal: Annotated[Optional[str], typer.Option("--signal", help="Grasp force F_G. Default: /calibrated/grip/force, else the signal named by the log's /meta attr grasp_force_signal.")] = None,
+    human_force: Annotated[Optional[str], typer.Option("--human-force", help="Human's force F_H (default: /meta attr human_force_signal; 'none' to ignore it).")] = None,
+    robot_force: Annotated[Optional[str], typer.Option("--robot-force", help="Robot's force F_R or any robot signal (default: /meta attr robot_force_signal; 'none' to ignore it).")] = None,
+    invert: Annotated[bool, typer.Option("--invert", help="Negate the grasp force (sensors that read negative, e.g. -Fz).")] = False,
+    causal: Annotated[bool, typer.Option("--causal", help="Causal low-pass (what the robot can compute on line) instead of zero-phase.")] = False,
+    releases: Annotated[bool, typer.Option("--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
+    k: Annotated[float, typer.Option("--k", help="Onset threshold: baseline + k·SD.")] = 4.0,
+    min_increase: Annotated[Optional[float], typer.Option("--min-increase", help="Smallest increase, in F_G's unit (default k x measured noise SD).")] = None,
+    min_increase_pct: Annotated[float, typer.Option("--min-increase-pct", help="Smallest increase relative to a positive baseline, %.")] = 15.0,
+    max_latency: Annotated[float, typer.Option("--max-latency", help="Longest time from a robot or human change to the onset it explains, s.")] = 0.5,
+    baseline_window: Annotated[float, typer.Option("--baseline-window", help="Moving-baseline window before each candidate, s.")] = 1.0,
+    cutoff: Annotated[float, typer.Option("--cutoff", help="Low-pass cutoff, Hz.")] = 10.0,
+    min_duration: Annotated[float, typer.Option("--min-duration", help="Shortest reaction (onset to end), s.")] = 0.2,
+    calibration: CalibrationOpt = None,
+    score: Annotated[bool, typer.Option("--score", help="Score against /truth/reactions (simulated logs): precision, recall, onset error.")] = False,
+    tolerance: Annotated[float, typer.Option("--tolerance", help="Onset tolerance for --score, s.")] = 0.1,
+    plot: PlotOpt = None,
+    plot_window: Annotated[Optional[str], typer.Option("--plot-window", help="Magnify T0:T1 seconds in the figure (like Fig 3.14b).")] = None,
+    in_place: InPlaceOpt = False,
+    verbose: VerboseOpt = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Find the human's reactions in the grasp force and say what caused them.
+
+    Filters F_G, tracks a moving baseline, marks onsets where F_G rises k SDs above it by
+    at least the minimum absolute and relative increase, refines each onset back to the
+    start of the rise, and classifies it: 'unexpected' when a jump of the robot signal came
+    first (within --max-latency), 'human_initiated' when F_H changed first, else 'unknown'.
+    Writes the /reactions table and prints a summary per kind like thesis Table 3.7.
+    Thresholds default from the measured baseline noise; --verbose prints every one.
+
+    Example: robconf simulate grasp-reaction -o gr.h5 --seed 1 --duration 60 && robconf detect-reactions gr.h5 -o out.h5 --score --plot reactions.png
+    """
+    import json
+    import math
+
+    from robconf.exceptions import DataError, ModelError, UsageError
+    from robconf.io import Provenance, check_output_path, open_log, write_result
+    from robconf.plotting.reactions import check_figure_path
+    from robconf.reactions import COLUMNS, ReactionDetector, detect_reactions_in_log, score_reactions
+
+    # Everything the options alone can tell is checked before the log is opened.
+    detector = ReactionDetector(
+        k=k, min_increase=min_increase, min_increase_pct=min_increase_pct, max_latency=max_latency,
+        baseline_window=baseline_window, cutoff=cutoff, causal=causal, releases=releases, min_duration=min_duration,
+    )
+    detector.check_params()
+    if not (tolerance > 0 and math.isfinite(tolerance)):
+        raise UsageError(f"--tolerance must be positive, got {tolerance!r}", "--tolerance")
+    window = _window(plot_window)
+    if plot is not None:
+        check_figure_path(plot)
+    check_output_path(output, [log], in_place)
+    cal = None
+    if calibration is not None:
+        from robconf.calibration import Calibration
+
+        cal = Calibration.load(calibration)
+        if cal.force_model == "none":
+            raise ModelError("calibration has no force model, so it gives no force", str(calibration),
+                             "fit it with a known-load recording (robconf calibrate fit --load ...)")
+
+    figures: list[str] = []
+    with open_log(log) as reader:
+        result, sources, series = detect_reactions_in_log(
+            reader, signal=signal, human_force=human_force, robot_force=robot_force, invert=invert,
+            calibration=cal, detector=detector,
+        )
+        truth = None
+        scores = None
+        if score:
+            if not reader.has("/truth/reactions"):
+                raise DataError("no /truth/reactions to score against", f"{reader.path}:/truth",
+                                "--score needs a log from robconf simulate grasp-reaction")
+            truth = reader.read_table("/truth/reactions")
+            scores = score_reactions(result.table, truth, tolerance)
+        elif plot is not None and reader.has("/truth/reactions"):
+            truth = reader.read_table("/truth/reactions")
+        unit = None
+        if cal is None:
+            unit = reader.signal_info(sources["signal"]).unit
+        else:
+            unit = "N"
+        parameters = {**detector.params(), "signal": sources["signal"], "human_force": sources["human_force"],
+                      "robot_force": sources["robot_force"], "invert": invert,
+                      "calibration": str(calibration) if calibration is not None else None}
+        attrs = {
+            "signal": sources["signal"],
+            "signal_source": sources["signal_source"],
+            "human_force": sources["human_force"] or "",
+            "robot_force": sources["robot_force"] or "",
+            "unit": unit or "",
+            "invert": int(bool(invert)),
+            "found": int(result.found),
+            "result": "reactions found" if result.found else "no reaction found",
+            "noise_sd": float(result.thresholds["noise_sd"]),
+            "thresholds": json.dumps(_plain(result.thresholds)),
+            "summary": json.dumps(_plain(result.summary)),
+            "robot_changes": json.dumps([float(v) for v in result.robot_events]),
+            "human_changes": json.dumps([float(v) for v in result.human_events]),
+            "notes": json.dumps(result.notes),
+        }
+        if scores is not None:
+            attrs["score"] = json.dumps(_plain(scores))
+        with write_result(reader, output, provenance=Provenance(parameters=parameters), in_place=in_place,
+                          replace=["reactions"]) as out:
+            out.write_table("reactions", {c: result.table[c] for c in COLUMNS}, attrs=attrs)
+            if plot is not None:  # inside: a failing figure leaves no output either
+                from pathlib import Path
+
+                from robconf.plotting.reactions import plot_reactions
+
+                fig, _ = plot_reactions(
+                    series["time"], series["force"], result.table, filtered=result.filtered,
+                    human=(series["human_time"], series["human_force"]) if "human_time" in series else None,
+                    robot=(series["robot_time"], series["robot_force"]) if "robot_time" in series else None,
+                    human_events=result.human_events, robot_events=result.robot_events, truth=truth,
+                    labels={"force": sources["signal"], "human": sources["human_force"] or "F_H",
+                            "robot": sources["robot_force"] or "F_R"},
+                    unit=unit, window=window,
+                    title=f"{Path(reader.display_name).name}: reactions in {sources['signal']}",
+                )
+                fig.savefig(plot, dpi=110)
+                import matplotlib.pyplot as plt
+
+                plt.close(fig)
+                figures.append(str(plot))
+
+    events = [
+        {c: (str(result.table[c][i]) if c in ("kind", "direction") else float(result.table[c][i])) for c in COLUMNS}
+        for i in range(len(result))
+    ]
+    summary = {
+        "input": log,
+        "output": output,
+        "signal": sources["signal"],
+        "signal_source": sources["signal_source"],
+        "human_force": sources["human_force"],
+        "robot_force": sources["robot_force"],
+        "result": "reactions found" if result.found else "no reaction found",
+        "count": len(result),
+        "events": events,
+        "summary": result.summary,
+        "thresholds": result.thresholds,
+        "robot_changes": len(result.robot_events),
+        "human_changes": len(result.human_events),
+        "notes": result.notes,
+        "score": scores,
+        "figures": figures,
+    }
+
+    def render(console) -> None:
+        th = result.thresholds
+        u = f" {unit}" if unit else ""
+        console.print(f"{log}: {sources['signal']} ({sources['signal_source']}), {th['samples']} samples at "
+                      f"{th['rate_hz']:.4g} Hz, noise SD {th['noise_sd']:.3g}{u}")
+        console.print(f"  F_H: {sources['human_force'] or '-'} ({sources['human_force_source']}); "
+                      f"F_R: {sources['robot_force'] or '-'} ({sources['robot_force_source']})")
+        if verbose:
+            rows = [(key, _text(value)) for key, value in th.items()]
+            console.print(table("parameters and thresholds used", ["name", "value"], rows))
+        for note in result.notes:
+            console.print(f"note: {note}")
+        if not result.found:
+            console.print("no reaction found")
+        else:
+            cols = ["onset (s)", "kind", "dir", "baseline", "peak", "increase", "%", "latency (s)", "rise (s)", "end (s)"]
+            show = events if verbose or len(events) <= 30 else events[:30]
+            rows = [(e["onset"], e["kind"], e["direction"], e["baseline"], e["peak"], e["increase"], e["increase_pct"],
+                     e["latency"], e["rise_time"], e["end"]) for e in show]
+            console.print(table(f"reactions ({len(events)})" + ("" if len(show) == len(events) else ", first 30; --verbose for all"),
+                                cols, rows))
+            srows = [(s["kind"], s["count"], _pm(s["increase_mean"], s["increase_sd"]),
+                      _pm(s["increase_pct_mean"], s["increase_pct_sd"]), _pm(s["latency_mean"], s["latency_sd"]),
+                      _pm(s["rise_time_mean"], s["rise_time_sd"])) for s in result.summary]
+            console.print(table("summary (thesis Table 3.7)", ["kind", "count", f"increase{u}", "increase %",
+                                                               "latency (s)", "rise time (s)"], srows))
+        if scores is not None:
+            console.print(
+                f"score vs /truth (±{scores['tolerance_s'] * 1000:.0f} ms): precision {fmt(scores['precision'])}, "
+                f"recall {fmt(scores['recall'])}, onset error {fmt(scores['onset_error_abs_mean_s'])} s mean |.|, "
+                f"max {fmt(scores['onset_error_abs_max_s'])} s, kind accuracy {fmt(scores['kind_accuracy'])}")
+            for name, pk in scores["per_kind"].items():
+                console.print(f"  {name}: {pk['true']} true, {pk['detected']} detected, precision {fmt(pk['precision'])}, "
+                              f"recall {fmt(pk['recall'])}")
+        console.print(f"wrote {output}: /reactions ({len(result)} rows)")
+        for f in figures:
+            console.print(f"wrote {f}")
+
+    emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def _pm(mean: float, sd: float) -> str:
+    if mean != mean:
+        return "-"
+    return f"{mean:.3g}" + (f" ± {sd:.2g}" if sd == sd else "")
+
+
+def _text(value) -> str:
+    if isinstance(value, dict):
+        return ", ".join(f"{k}={_text(v)}" for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_text(v) for v in value) + "]"
+    return fmt(value) if not isinstance(value, bool) else str(value)
+
+
+def _plain(value):
+    """JSON-safe copy (numpy to Python, NaN to None)."""
+    import math
+
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def register(app: typer.Typer) -> None:
+    app.command("detect-reactions")(detect_reactions)

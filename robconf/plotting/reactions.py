@@ -1,0 +1,181 @@
+"""The reaction figure (thesis Fig 3.14/3.15): F_G, F_H and F_R with the detected events.
+
+:func:`plot_reactions` draws one panel per signal, top to bottom: the grasp force F_G (raw
+and filtered), the human's force F_H and the robot's force F_R (the last two when given).
+Each detected onset is a vertical dashed line on every panel, coloured by kind (red
+``unexpected``, blue ``human_initiated``, grey ``unknown``; a release is dotted); each peak
+is a marker on F_G. Changes found in F_R and F_H are small triangles on their panels, and the
+true onsets of a simulated log (``truth``) are black ticks under F_G.
+
+Artists carry a ``gid`` (``force``, ``filtered``, ``onset:<kind>``, ``peak``, ``truth``,
+``robot-change``, ``human-change``) so tests and users can find them. matplotlib is imported
+inside the function, which returns ``(fig, axes)`` and never shows.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_reactions", "check_figure_path", "KIND_COLOURS", "FIGURE_FORMATS", "envelope"]
+
+KIND_COLOURS = {"unexpected": "#d62728", "human_initiated": "#1f77b4", "unknown": "#7f7f7f"}
+#: Extensions ``--plot`` accepts.
+FIGURE_FORMATS = (".png", ".svg", ".pdf")
+_MAX_POINTS = 200_000
+
+
+def check_figure_path(path: Any) -> None:
+    """Refuse a ``--plot`` path before anything is computed: unknown extension or missing folder.
+
+    Raises
+    ------
+    UsageError
+    """
+    from pathlib import Path
+
+    from ..exceptions import UsageError
+
+    p = Path(path)
+    if p.suffix.lower() not in FIGURE_FORMATS:
+        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
+                         "use a .png, .svg or .pdf file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError("figure folder does not exist", str(parent), "create it first; robconf does not")
+    if p.is_dir():
+        raise UsageError("figure path is a directory", str(p))
+
+
+def envelope(time: np.ndarray, values: np.ndarray, max_points: int = _MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_points`` points that keep every spike: the min and max of each bin.
+
+    A one-hour 1 kHz log is 3.6 M samples; drawing every one is slow and no sharper.
+    """
+    time = np.asarray(time, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    n = len(time)
+    if n <= max_points:
+        return time, values
+    per = int(np.ceil(2 * n / max_points))
+    m = n // per
+    tb = time[: m * per].reshape(m, per)
+    vb = values[: m * per].reshape(m, per)
+    lo, hi = np.nanmin(vb, axis=1), np.nanmax(vb, axis=1)
+    t = np.repeat(tb[:, 0], 2)
+    v = np.column_stack([lo, hi]).ravel()
+    return t, v
+
+
+def plot_reactions(
+    time: np.ndarray,
+    force: np.ndarray,
+    table: dict[str, np.ndarray],
+    *,
+    filtered: np.ndarray | None = None,
+    human: tuple[np.ndarray, np.ndarray] | None = None,
+    robot: tuple[np.ndarray, np.ndarray] | None = None,
+    human_events: np.ndarray | None = None,
+    robot_events: np.ndarray | None = None,
+    truth: dict[str, np.ndarray] | None = None,
+    labels: dict[str, str] | None = None,
+    unit: str | None = "N",
+    title: str | None = None,
+    window: tuple[float, float] | None = None,
+):
+    """Draw F_G (with onsets and peaks), F_H and F_R like thesis Fig 3.14.
+
+    Parameters
+    ----------
+    time, force : ndarray
+        The grasp force F_G.
+    table : dict of ndarray
+        The ``/reactions`` columns (:func:`robconf.reactions.ReactionDetector.detect`).
+    filtered : ndarray, optional
+        The filtered F_G (same times), drawn over the raw one.
+    human, robot : (time, values), optional
+        F_H and F_R; a vector signal is drawn per component.
+    human_events, robot_events : ndarray, optional
+        Times of the changes found in them.
+    truth : dict, optional
+        ``/truth/reactions`` of a simulated log (``onset`` column).
+    labels : dict, optional
+        Axis labels by panel (``force``, ``human``, ``robot``), e.g. the signal addresses.
+    unit : str, optional
+        Unit of F_G for its axis label.
+    title : str, optional
+    window : (t0, t1), optional
+        Show only this time span (a magnified view like Fig 3.14b).
+
+    Returns
+    -------
+    fig, axes
+        ``axes`` is a list, F_G first.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = labels or {}
+    panels = ["force"] + (["human"] if human is not None else []) + (["robot"] if robot is not None else [])
+    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 2.6 * len(panels) + 0.6), sharex=True, squeeze=False)
+    axes = list(axes[:, 0])
+    ax_f = axes[0]
+
+    t, f = envelope(time, force)
+    ax_f.plot(t, f, color="#9ecae1" if filtered is not None else "#1f77b4", lw=0.8, label="F_G", gid="force")
+    if filtered is not None:
+        tf, ff = envelope(time, filtered)
+        ax_f.plot(tf, ff, color="#08519c", lw=1.2, label="F_G filtered", gid="filtered")
+    ax_f.set_ylabel(labels.get("force", "F_G") + (f" ({unit})" if unit else ""))
+
+    for key, series, events, gid in (("human", human, human_events, "human-change"),
+                                     ("robot", robot, robot_events, "robot-change")):
+        if series is None:
+            continue
+        ax = axes[panels.index(key)]
+        ts, xs = np.asarray(series[0], dtype=np.float64), np.asarray(series[1], dtype=np.float64)
+        cols = xs.reshape(len(xs), -1)
+        for j in range(cols.shape[1]):
+            te, xe = envelope(ts, cols[:, j])
+            ax.plot(te, xe, lw=0.9, color="#2ca02c" if key == "human" else "#ff7f0e",
+                    alpha=1.0 if cols.shape[1] == 1 else 0.5 + 0.5 / (j + 1),
+                    label=(("F_H" if key == "human" else "F_R") + (f"[{j}]" if cols.shape[1] > 1 else "")))
+        ax.set_ylabel(labels.get(key, "F_H" if key == "human" else "F_R") + " (N)")
+        if events is not None and len(events):
+            level = np.interp(events, ts, cols[:, 0])
+            ax.plot(events, level, "v", color="black", ms=5, gid=gid,
+                    label="change found" if key == "robot" else "change found")
+        ax.legend(loc="upper right", fontsize=8)
+
+    onset = np.asarray(table.get("onset", []), dtype=np.float64)
+    kinds = np.asarray(table.get("kind", []), dtype=object)
+    direction = np.asarray(table.get("direction", np.full(len(onset), "rise")), dtype=object)
+    seen: set[str] = set()
+    for o, k, d in zip(onset, kinds, direction):
+        colour = KIND_COLOURS.get(str(k), "#7f7f7f")
+        name = str(k) if d == "rise" else f"{k} (release)"
+        for i, ax in enumerate(axes):
+            ax.axvline(o, color=colour, ls="--" if d == "rise" else ":", lw=1.1, gid=f"onset:{k}",
+                       label=(f"onset: {name}" if i == 0 and name not in seen else None))
+        seen.add(name)
+    if len(onset):
+        ax_f.plot(table["peak_time"], table["peak"], "^", color="black", ms=6, gid="peak", label="peak")
+    if truth is not None and len(truth.get("onset", [])):
+        t_on = np.asarray(truth["onset"], dtype=np.float64)
+        lo = np.nanmin(force) if np.isfinite(force).any() else 0.0
+        ax_f.plot(t_on, np.full(len(t_on), lo), "|", color="black", ms=14, mew=2, gid="truth", label="true onset")
+    ax_f.legend(loc="upper right", fontsize=8, ncol=2)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    if window is not None:
+        axes[-1].set_xlim(*window)
+    elif len(time):
+        axes[-1].set_xlim(float(time[0]), float(time[-1]))
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig, axes
