@@ -213,3 +213,4 @@ def test_csv_round_trip_through_export(cli, tmp_path, simple_log):
         np.testing.assert_array_equal(a.stream_time("robot"), b.stream_time("robot"))
         for sig in ("F_H", "speed"):
             np.testing.assert_array_equal(a.read_signal(f"robot/{sig}")[1], b.read_signal(f"robot/{sig}")[1])
+            assert a.signal_info(f"robot/{sig}").unit == b.signal_info(f"robot/{sig}").unit  # from '# units:'

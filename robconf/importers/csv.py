@@ -74,6 +74,15 @@ class _Layout:
         if self.header_line is None:
             raise DataError("CSV file has no header row", str(path), "expected a header row naming the columns")
         header = lines[self.header_line]
+        # "# units: a=N, b=m/s" is how robconf export records units; read them back.
+        self.comment_units: dict[str, str] = {}
+        for line in lines[:self.header_line]:
+            text = line.lstrip("#").strip()
+            if text.startswith("units:"):
+                for item in text[len("units:"):].split(","):
+                    key, sep, unit = item.partition("=")
+                    if sep and key.strip() and unit.strip():
+                        self.comment_units[key.strip()] = unit.strip()
         data = [line for line in lines[self.header_line + 1:self.header_line + 50] if line.strip()]
         self.delimiter = self._sniff(header, data)
         self.names = self._split(header)
@@ -182,6 +191,9 @@ def plan_csv(
         else:
             for k, col in members.items():
                 signals[f"{name}_{k}"] = [col]
+    for name, unit in layout.comment_units.items():
+        if name in signals:
+            units.setdefault(name, unit)
     if "time" in signals:
         raise DataError(
             "a column is named 'time' but is not the time column",

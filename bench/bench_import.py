@@ -1,0 +1,81 @@
+"""Benchmark ``robconf import`` of a large CSV: MB/s and peak memory (issue 8).
+
+Generates a CSV of about ``--size-mb`` MB (default 1024: a 1 GB file, 8 columns of a
+1 kHz force/position recording, time column included) in a temporary folder, imports it
+in a fresh process (so the peak RSS is the import's alone), prints throughput, peak RSS
+and the output size, then deletes everything.
+
+    .venv/bin/python bench/bench_import.py            # 1 GB
+    .venv/bin/python bench/bench_import.py --size-mb 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HEADER = "time,Fx,Fy,Fz,x,y,z,grip\n"
+CHILD = """
+import sys, time
+from robconf.importers import ImportOptions, import_sources
+t0 = time.perf_counter()
+summary = import_sources([sys.argv[1]], sys.argv[2], ImportOptions(streams=["robot"], units={"Fz": "N"}))
+print(time.perf_counter() - t0, summary["streams"]["robot"]["samples"])
+"""
+
+
+def generate(path: Path, size_mb: float, seed: int = 0) -> int:
+    """Write a CSV of about ``size_mb`` MB in blocks; returns the number of rows."""
+    rng = np.random.default_rng(seed)
+    target = size_mb * 1024 * 1024
+    rows = 0
+    block = 200_000
+    with open(path, "w") as fh:
+        fh.write(HEADER)
+        while fh.tell() < target:
+            t = (rows + np.arange(block)) * 0.001
+            data = np.column_stack([t, rng.normal(0, 5, (block, 3)), rng.normal(0, 0.3, (block, 3)), rng.uniform(0, 40, block)])
+            np.savetxt(fh, data, fmt=["%.3f"] + ["%.9g"] * 7, delimiter=",")
+            rows += block
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size-mb", type=float, default=1024.0)
+    args = parser.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="robconf-bench-import-"))
+    try:
+        src, dest = tmp / "big.csv", tmp / "big.h5"
+        t0 = time.perf_counter()
+        rows = generate(src, args.size_mb)
+        size = src.stat().st_size
+        print(f"generated {size / 1e6:.0f} MB, {rows} rows, in {time.perf_counter() - t0:.1f} s")
+        start = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-c", CHILD, str(src), str(dest)], capture_output=True, text=True)
+        wall = time.perf_counter() - start
+        if proc.returncode:
+            sys.exit(f"import failed: {proc.stderr.strip()}")
+        seconds, samples = proc.stdout.split()
+        seconds = float(seconds)
+        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # KiB on Linux
+        print(f"imported {int(samples)} samples in {seconds:.1f} s ({wall:.1f} s with interpreter start)")
+        print(f"throughput: {size / 1e6 / seconds:.1f} MB/s of CSV")
+        print(f"peak RSS of the import process: {peak_mb:.0f} MB (CSV {size / 1e6:.0f} MB)")
+        print(f"output log: {dest.stat().st_size / 1e6:.0f} MB")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONHASHSEED", "0")
+    main()
