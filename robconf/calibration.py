@@ -251,6 +251,28 @@ def circular_cop(col_sums: np.ndarray, total: np.ndarray | None = None) -> np.nd
     return angle
 
 
+_BLAS_CONTROLLER: Any = None
+
+
+def _single_thread_blas():
+    """BLAS limited to one thread for the small matrix products of :meth:`Calibration.apply_frames`.
+
+    Multithreaded OpenBLAS on a (T, cells) x (cells, 4) product is ten times slower than one
+    thread when the machine is busy; threadpoolctl (a scikit-learn dependency) sets the limit.
+    """
+    global _BLAS_CONTROLLER
+    try:
+        if _BLAS_CONTROLLER is None:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS_CONTROLLER = ThreadpoolController()
+        return _BLAS_CONTROLLER.limit(limits=1, user_api="blas")
+    except Exception:  # threadpoolctl missing or unable to see the BLAS: run as is
+        import contextlib
+
+        return contextlib.nullcontext()
+
+
 # --------------------------------------------------------------------------- the calibration
 @dataclass
 class Calibration:
@@ -309,6 +331,9 @@ class Calibration:
         self._prepare()
 
     # ------------------------------------------------------------------ derived constants
+    #: Frames processed at a time inside :meth:`apply_frames` (about 4 MB of float32).
+    _BLOCK = 1024
+
     def _prepare(self) -> None:
         rows, cols = self.shape
         bad = self.dead | self.hot
@@ -319,10 +344,29 @@ class Calibration:
         self._g = gain.ravel()
         self._floor_g = ((self.offset + np.float32(self.noise_k) * self.noise) * gain).astype(np.float32).ravel()
         self._fill = fill_map(bad, self.wrap_axis) if bad.any() else None
+        if self._fill is not None:
+            # The fill as one small dense product: p[:, targets] = p[:, sources] @ weights.
+            targets, sources, weights = self._fill
+            used = weights > 0
+            self._fill_targets = targets
+            self._fill_sources = np.unique(sources[used])
+            w = np.zeros((len(self._fill_sources), len(targets)), dtype=np.float32)
+            rows_k, cols_m = np.nonzero(used)
+            np.add.at(w, (np.searchsorted(self._fill_sources, sources[rows_k, cols_m]), rows_k), weights[rows_k, cols_m])
+            self._fill_weights = w
         pitch = self.cell_pitch_m if self.cell_pitch_m else 1.0
         self._row_pos = ((np.arange(rows, dtype=np.float32) + np.float32(0.5)) * np.float32(pitch))
         self._cell_area = np.float32(pitch * pitch)
         self._active_thr = self.active_threshold
+        self._live = ~bad.ravel()
+        self._live_f = self._live.astype(np.float32)
+        theta = 2.0 * np.pi * (np.arange(cols) + 0.5) / cols
+        moments = np.empty((rows, cols, 4), dtype=np.float64)
+        moments[..., 0] = 1.0
+        moments[..., 1] = self._row_pos[:, None]
+        moments[..., 2] = np.cos(theta)[None, :]
+        moments[..., 3] = np.sin(theta)[None, :]
+        self._moments = np.ascontiguousarray(moments.reshape(rows * cols, 4), dtype=np.float32)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -430,50 +474,71 @@ class Calibration:
         self.check_compatible(raw.shape[1:], where)
         T = raw.shape[0]
         rows, cols = self.shape
-        flat = raw.reshape(T, rows * cols)
-        if T:
-            hi = flat.max()
-            if hi > self.cell_max:
-                frame = start + int(np.argmax(flat.max(axis=1) > self.cell_max))
-                raise DataError(
-                    f"raw value {hi} above cell_max {self.cell_max}",
-                    f"{where}[{frame}]" if where else f"frame {frame}",
-                    "wrong cell_max attr or a corrupt recording",
-                )
-            if raw.dtype.kind == "i" and flat.min() < 0:
-                frame = start + int(np.argmax(flat.min(axis=1) < 0))
-                raise DataError("raw value below 0", f"{where}[{frame}]" if where else f"frame {frame}")
-        p = flat.astype(np.float32)
-        p *= self._g
-        p -= self._floor_g
-        np.maximum(p, 0.0, out=p)
-        if self._fill is not None:
-            targets, sources, weights = self._fill
-            p[:, targets] = np.einsum("tkm,km->tk", p[:, sources], weights, dtype=np.float32) if T else 0.0
-        cube = p.reshape(T, rows, cols)
-        row_sums = cube.sum(axis=2)
-        col_sums = cube.sum(axis=1)
-        total = row_sums.sum(axis=1)
+        n = rows * cols
+        flat = raw.reshape(T, n)
+        pressure = np.empty((T, n), dtype=np.float32)
+        sums = np.empty((T, 4), dtype=np.float32)  # Σp, Σp·row position, Σp·cos θ, Σp·sin θ
+        active = np.empty(T, dtype=np.int32)
+        saturated = np.zeros(T, dtype=np.int32)
+        # Integer raw values: raw > 25.0 is raw > 25, compared in the raw dtype (no casts).
+        thr = np.array(math.floor(self._active_thr), dtype=raw.dtype) if raw.dtype.kind in "iu" else self._active_thr
+        count_dtype = np.uint16 if n < 65535 else np.int32
+        # Blocks of a few MB stay in cache and reuse one scratch buffer: on large chunks this
+        # is several times faster than whole-chunk temporaries (page faults, memory traffic).
+        block = self._BLOCK
+        mask = np.empty((min(block, T), n), dtype=bool)
+        with _single_thread_blas():
+            for a in range(0, T, block):
+                b = min(T, a + block)
+                blk = flat[a:b]
+                fmax = blk.max(axis=1)
+                top = fmax.max()
+                if top >= self.cell_max:
+                    if top > self.cell_max:
+                        frame = start + a + int(np.argmax(fmax > self.cell_max))
+                        raise DataError(
+                            f"raw value {top} above cell_max {self.cell_max}",
+                            f"{where}[{frame}]" if where else f"frame {frame}",
+                            "wrong cell_max attr or a corrupt recording",
+                        )
+                    hit = fmax >= self.cell_max
+                    saturated[a:b][hit] = np.count_nonzero((blk[hit] >= self.cell_max) & self._live, axis=1)
+                if raw.dtype.kind == "i" and blk.min() < 0:
+                    frame = start + a + int(np.argmax(blk.min(axis=1) < 0))
+                    raise DataError("raw value below 0", f"{where}[{frame}]" if where else f"frame {frame}")
+                p = pressure[a:b]
+                np.copyto(p, blk, casting="unsafe")
+                p *= self._g
+                p -= self._floor_g
+                np.maximum(p, 0.0, out=p)
+                if self._fill is not None:
+                    p[:, self._fill_targets] = np.take(p, self._fill_sources, axis=1) @ self._fill_weights
+                np.matmul(p, self._moments, out=sums[a:b])
+                mk = mask[: b - a]
+                np.greater(blk, thr, out=mk)
+                act = mk.view(np.uint8).sum(axis=1, dtype=count_dtype).astype(np.int32)
+                if len(self._bad_idx):
+                    act -= np.count_nonzero(mk[:, self._bad_idx], axis=1).astype(np.int32)
+                active[a:b] = act
+        total = sums[:, 0]
+        empty = total <= 0
         with np.errstate(invalid="ignore", divide="ignore"):
-            cop_axial = (row_sums @ self._row_pos) / total
-        cop_axial[total <= 0] = np.nan
-        cop_angle = circular_cop(col_sums, total)
-        active = np.count_nonzero(flat > self._active_thr, axis=1)
-        saturated = np.count_nonzero(flat >= self.cell_max, axis=1)
-        if len(self._bad_idx):
-            bad_vals = flat[:, self._bad_idx]
-            active -= np.count_nonzero(bad_vals > self._active_thr, axis=1)
-            saturated -= np.count_nonzero(bad_vals >= self.cell_max, axis=1)
-        active = active.astype(np.int32)
+            cop_axial = sums[:, 1] / total
+        cop_axial[empty] = np.nan
+        cop_angle = np.mod(np.arctan2(sums[:, 3], sums[:, 2]), 2.0 * np.pi).astype(np.float32)
+        cop_angle[cop_angle >= np.float32(2.0 * np.pi)] = 0.0
+        vanish = np.hypot(sums[:, 2], sums[:, 3]) <= 1e-6 * np.maximum(total, 1e-30)
+        cop_angle[empty | vanish] = np.nan
+        active_i = active
         return CalibratedFrames(
-            pressure=cube,
-            total=total.astype(np.float32),
+            pressure=pressure.reshape(T, rows, cols),
+            total=np.ascontiguousarray(total),
             force=self.force_from_total(total),
-            active_cells=active,
-            contact_area=(active * self._cell_area).astype(np.float32),
+            active_cells=active_i,
+            contact_area=(active_i * self._cell_area).astype(np.float32),
             cop_axial=cop_axial.astype(np.float32),
             cop_angle=cop_angle,
-            saturated_cells=saturated.astype(np.int32),
+            saturated_cells=saturated,
         )
 
     # ------------------------------------------------------------------ files

@@ -271,11 +271,11 @@ def test_streaming_apply_equals_whole(recordings, fitted, tmp_path):
         whole = fitted.apply_frames(raw)
         for key in ("time", "pressure", "total", "force", "active_cells", "contact_area", "cop_axial", "cop_angle",
                     "saturated_cells"):
-            # Per-cell values are identical; sums may differ in the last float32 bit (BLAS blocking).
+            # Sums and filled cells may differ in the last float32 bit (BLAS blocking).
             np.testing.assert_allclose(ga.datasets[key], gb.datasets[key], rtol=1e-5, atol=1e-6)
-        for key in ("pressure", "active_cells", "saturated_cells"):
+        for key in ("active_cells", "saturated_cells"):
             np.testing.assert_array_equal(ga.datasets[key], gb.datasets[key])
-        np.testing.assert_array_equal(ga.datasets["pressure"], whole.pressure)
+        np.testing.assert_allclose(ga.datasets["pressure"], whole.pressure, rtol=1e-5, atol=1e-6)
         assert ga.datasets["pressure"].dtype == np.float32
         assert "robconf_version" in ga.attrs and json.loads(ga.attrs["inputs"])[0]["sha256"]
 
