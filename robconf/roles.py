@@ -250,11 +250,15 @@ def omega_terms(c_mean: Any, c_rate: Any, c_accel: Any, params: RoleParams) -> t
     c_accel = np.asarray(c_accel, dtype=np.float64)
     w1, w2, w3 = params.omega_max
     th = params.c_thresh
-    dev = c_mean - th
-    omega3 = w3 * np.where(c_mean >= th, dev / (1.0 - th), dev / th)
-    omega2 = w2 * np.tanh(LN3 * c_rate / (2.0 * params.sensitivity_rate))
-    omega1 = w1 * np.tanh(LN3 * c_accel / (2.0 * params.sensitivity_accel))
-    omega = omega1 + omega2 + omega3
+    # ω3: one scale per side of the threshold (a NaN C̄ takes the lower scale and stays NaN)
+    omega3 = c_mean - th
+    omega3 *= np.where(c_mean >= th, w3 / (1.0 - th), w3 / th)
+    omega2 = np.tanh(c_rate * (LN3 / (2.0 * params.sensitivity_rate)))
+    omega2 *= w2
+    omega1 = np.tanh(c_accel * (LN3 / (2.0 * params.sensitivity_accel)))
+    omega1 *= w1
+    omega = omega1 + omega2
+    omega += omega3
     if omega.ndim == 0:
         return float(omega1), float(omega2), float(omega3), float(omega)
     return omega1, omega2, omega3, omega
@@ -279,9 +283,11 @@ def switch_wanted(leader: Any, omega: Any, hysteresis: float) -> Any:
     The human leads and Ω < −h (the robot takes control), or the robot leads and Ω > +h
     (it gives control back).
     """
-    leader = np.asarray(leader)
     omega = np.asarray(omega, dtype=np.float64)
-    out = np.where(leader == ROBOT, omega > hysteresis, omega < -hysteresis)
+    if np.ndim(leader) == 0:  # one leader for all steps: a single comparison (the offline hot path)
+        out = omega > hysteresis if int(leader) == ROBOT else omega < -hysteresis
+    else:
+        out = np.where(np.asarray(leader) == ROBOT, omega > hysteresis, omega < -hysteresis)
     return bool(out) if out.ndim == 0 else out
 
 
@@ -547,12 +553,13 @@ def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) ->
         leader, _ = decide_leader(time, om, p)
         idx = changes_from_leader(time, leader)
         to_robot = int(np.sum(leader[idx] == ROBOT))
+        rt = robot_time(time, leader, p.t_step)
         rows.append({
             "changes": int(len(idx)),
             "to_robot": to_robot,
             "to_human": int(len(idx)) - to_robot,
-            "robot_time_s": robot_time(time, leader, p.t_step),
-            "robot_fraction": robot_time(time, leader, p.t_step) / max(len(time) * p.t_step, 1e-300),
+            "robot_time_s": rt,
+            "robot_fraction": rt / max(len(time) * p.t_step, 1e-300),
             "first_change_s": float(time[idx[0]]) if len(idx) else None,
         })
     return rows

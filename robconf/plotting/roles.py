@@ -166,6 +166,12 @@ def plot_roles(
         for s in (-1, 1):
             ax.axhline(s * p.hysteresis, color="0.4", lw=0.8, ls="--", gid="hysteresis")
     ax.set_ylabel("control value Ω")
+    finite = result.omega[np.isfinite(result.omega)]
+    lim = 1.1 * max(float(np.max(np.abs(finite))) if len(finite) else 0.0, p.hysteresis, 10.0)
+    ax.set_ylim(-lim, lim)  # symmetric: the sign of Ω is what decides
+    if len(ch_t) == 0:
+        ax.text(0.99, 0.06, "no role change", transform=ax.transAxes, ha="right", fontsize=9, color="0.25",
+                gid="no-change")
     ax.set_title(title or "Confidence-based role change", loc="left", fontsize=11)
 
     # C̄ with each ω term (twin axes as in the thesis)
