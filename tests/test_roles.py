@@ -305,3 +305,27 @@ def test_sweep_counts_match_compute_roles():
     # a higher threshold never gives less time under robot control here
     times = [r["robot_time_s"] for r in rows]
     assert times == sorted(times)
+
+
+def test_online_step_by_step_shares_the_formulas():
+    """An online controller built from the same functions gives the offline result step by step."""
+    from collections import deque
+
+    rng = np.random.default_rng(7)
+    K = 250
+    C = np.clip(np.cumsum(rng.normal(0, 0.04, K)) + 0.8, 0, 1)
+    t = np.arange(K) * 0.1
+    p = RoleParams(hysteresis=1.0, min_dwell=0.4)
+    offline = compute_roles(t, C, p)
+    buf: deque = deque(maxlen=p.n_c)
+    state = LeaderState()
+    omegas, leaders = [], []
+    for k in range(K):
+        buf.append(C[k])
+        m, r, a = (v[-1] for v in window_means(np.array(buf), p.n_c, p.t_step))
+        _, _, _, om = omega_terms(m, r, a, p)
+        state, _ = leader_update(state, om, t[k], p)
+        omegas.append(om)
+        leaders.append(state.leader)
+    np.testing.assert_allclose(omegas, offline.omega, atol=1e-9, equal_nan=True)
+    assert leaders == offline.leader.tolist()
