@@ -194,7 +194,8 @@ def _write_csv(fh: io.TextIOBase, info: dict[str, Any], source: str) -> None:
         else:
             lines.extend(_comment_lines(f"{key}: {value}"))
     for key, value in info["attrs"].items():
-        lines.extend(_comment_lines(f"attr {key}: {json.dumps(value, default=str)}"))
+        shown = value if isinstance(value, str) else json.dumps(value, default=str)
+        lines.extend(_comment_lines(f"attr {key}: {shown}"))
     if info["units"]:
         lines.append("# units: " + ", ".join(f"{k}={v}" for k, v in info["units"].items()))
     for name, values in info["other"].items():

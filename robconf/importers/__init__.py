@@ -255,7 +255,7 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
         if stream_name_from(name) != name:
             raise UsageError(f"bad stream name {name!r}", "--stream", "use letters, digits, '_', '-' or '.'")
     formats = [detect_format(src, options.format) for src in sources]
-    used_by_format = {f for f in formats}
+    used_by_format = set(formats)
     if options.record is not None and "mat" not in used_by_format:
         raise UsageError("--record applies to MATLAB struct arrays, but no source is a .mat file", "--record")
     if options.topics and "bag" not in used_by_format:
@@ -310,8 +310,7 @@ def _check_targets(planned: list[SourceStream], options: ImportOptions) -> None:
     for key, value in options.scale.items():
         if not np.isfinite(value):
             raise UsageError(f"--scale {key}: factor must be a finite number, got {value}", "--scale")
-        for _s, sig, _idx in _matches(planned, key, "--scale"):
-            pass
+        _matches(planned, key, "--scale")
     for key, unit in options.units.items():
         for _s, sig, idx in _matches(planned, key, "--unit", allow_time=True):
             if idx:

@@ -13,6 +13,7 @@ import hashlib
 import io
 import os
 import re
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -263,13 +264,12 @@ class _BlockReader:
         self.time_factor = time_factor
         self.record = record
 
-    def _chunks(self) -> Iterator[tuple[int, list[str]]]:
-        """(line number of the first line, lines) per block of bytes cut at a line end."""
+    def _chunks(self) -> Iterator[tuple[int, str]]:
+        """(line number of the first line, text) per block of bytes cut at a line end."""
         digest = hashlib.sha256()
         line_no = self.layout.header_line + 2
         with open(self.path, "rb") as fh:
-            head = fh.read(self.layout.data_offset)
-            digest.update(head)
+            digest.update(fh.read(self.layout.data_offset))
             rest = b""
             while True:
                 data = fh.read(BLOCK_BYTES)
@@ -282,41 +282,60 @@ class _BlockReader:
                     rest = data
                     continue
                 rest = data[cut + 1:]
-                lines = data[:cut + 1].decode("utf-8", errors="replace").splitlines()
-                yield line_no, lines
-                line_no += len(lines)
+                text = data[:cut + 1].decode("utf-8", errors="replace")
+                yield line_no, text
+                line_no += text.count("\n")
             if rest.strip():
-                yield line_no, rest.decode("utf-8", errors="replace").splitlines()
+                yield line_no, rest.decode("utf-8", errors="replace") + "\n"
         self.record.sha256 = digest.hexdigest()
+
+    @staticmethod
+    def _data_lines(line_no: int, text: str) -> tuple[list[str], list[int]]:
+        """The data lines of a block (blank and '#' lines dropped) and their line numbers."""
+        lines = text.split("\n")[:-1]
+        keep = [i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+        return [lines[i].rstrip("\r") for i in keep], [line_no + i for i in keep]
 
     def blocks(self) -> Iterator[tuple[np.ndarray, dict[str, np.ndarray]]]:
         row = 0
         prev_time = -np.inf
         prev_line = 0
-        for line_no, lines in self._chunks():
-            keep = [i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
-            if not keep:
+        for line_no, text in self._chunks():
+            values = self._parse(line_no, text)
+            if not len(values):
                 continue
-            rows = [lines[i] for i in keep] if len(keep) != len(lines) else lines
-            values = self._parse(rows, [line_no + i for i in keep])
             if self.time_index is not None:
                 time = values[:, self.time_index] * self.time_factor
-                self._check_time(time, prev_time, prev_line, [line_no + i for i in keep])
-                prev_time, prev_line = time[-1], line_no + keep[-1]
+                steps = np.diff(np.concatenate(([prev_time], time)))
+                if not (np.isfinite(time).all() and (steps > 0).all()):
+                    self._time_error(time, prev_time, prev_line, self._data_lines(line_no, text)[1])
+                prev_time, prev_line = time[-1], self._last_line(line_no, text)
             else:
                 time = (row + np.arange(len(values))) / self.rate
             row += len(values)
             yield time, {name: (values[:, cols[0]] if len(cols) == 1 else values[:, cols]) for name, cols in self.signals.items()}
 
-    def _parse(self, rows: list[str], line_numbers: list[int]) -> np.ndarray:
+    @staticmethod
+    def _last_line(line_no: int, text: str) -> int:
+        """Line number of the last non-blank line of a block (for messages only)."""
+        body = text.rstrip()
+        return line_no + body.count("\n")
+
+    def _parse(self, line_no: int, text: str) -> np.ndarray:
+        # Fast path: numpy's C parser on the whole block. It skips empty lines only, so a
+        # block with comments, blank-looking or bad lines goes to the cell-by-cell parser,
+        # which skips what should be skipped and names what is wrong.
         try:
-            values = np.loadtxt(rows, delimiter=self.layout.delimiter, dtype=np.float64, ndmin=2,
-                                comments=None, quotechar='"')
-            if values.shape[1] == self.ncols:
-                return values
+            with warnings.catch_warnings():  # a block of only empty lines is not worth a warning
+                warnings.simplefilter("ignore", UserWarning)
+                values = np.loadtxt(io.StringIO(text), delimiter=self.layout.delimiter, dtype=np.float64, ndmin=2,
+                                    comments=None, quotechar='"')
+            if values.shape[1] == self.ncols or values.size == 0:
+                return values.reshape(-1, self.ncols) if values.size == 0 else values
         except ValueError:
             pass
-        return self._parse_slowly(rows, line_numbers)
+        rows, numbers = self._data_lines(line_no, text)
+        return self._parse_slowly(rows, numbers)
 
     def _parse_slowly(self, rows: list[str], line_numbers: list[int]) -> np.ndarray:
         """Cell by cell: empty cells are NaN; the first bad row or cell is an error."""
@@ -348,7 +367,7 @@ class _BlockReader:
                     ) from None
         return out
 
-    def _check_time(self, time: np.ndarray, prev: float, prev_line: int, line_numbers: list[int]) -> None:
+    def _time_error(self, time: np.ndarray, prev: float, prev_line: int, line_numbers: list[int]) -> None:
         col = self.names[self.time_index]
         bad = ~np.isfinite(time)
         if bad.any():
