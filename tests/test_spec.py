@@ -1,0 +1,222 @@
+"""Task-spec loading and validation (SPEC §4.1, §5): one SpecError naming the place."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from robconf.exceptions import SpecError, UsageError
+from robconf.spec import RISK_PRESETS, RolesSection, TaskSpec, bundled_spec_names, load_spec, spec_for_log
+
+REPO = Path(__file__).resolve().parents[1]
+
+BASE = """\
+task: anbot
+t_step: 0.1
+tau: 0.02
+observations:
+  mu: {signal: robot/manipulability}
+  mu_rate: {signal: robot/manipulability, op: rate}
+  path_dev: {signal: robot/blast_point, op: distance_to_path, path: [[0.0, 0.0], [0.5, 0.0]]}
+  blasting: {signal: robot/blast_button}
+components:
+  manipulability:
+    critical: true
+    initial: 1.0
+    enabled_when: "blasting > 0.5"
+    penalties:
+      - {observe: mu, shape: linear, zero: 0.05, full: 0.02}
+      - {observe: mu_rate, shape: linear, zero: -0.01, full: -0.05, when: "mu < 0.08"}
+    rewards:
+      - {observe: mu, shape: linear, zero: 0.05, full: 0.10, max: 0.01}
+  operator_force:
+    weight: 0.5
+    penalties:
+      - {observe: path_dev, shape: band, low: 0.0, high: 0.03, margin: 0.02}
+confidence: {c_min: 0.3}
+roles: {t_horizon: 2.0, c_thresh: 0.6, omega_max: [100, 100, 100], sensitivity: {rate: 0.15, accel: 3.0}}
+"""
+
+
+def variant(old: str, new: str) -> str:
+    assert old in BASE, old
+    return BASE.replace(old, new, 1)
+
+
+def error_of(text: str) -> SpecError:
+    with pytest.raises(SpecError) as info:
+        load_spec(text)
+    return info.value
+
+
+def test_base_spec_loads_with_defaults():
+    spec = load_spec(BASE)
+    assert isinstance(spec, TaskSpec)
+    assert spec.text == BASE
+    m = spec.components["manipulability"]
+    assert m.critical and m.enabled is not None and m.enabled.names == ("blasting",)
+    assert m.penalties[1].condition.text == "mu < 0.08"
+    f = spec.components["operator_force"]
+    assert (f.critical, f.initial, f.weight) == (False, 1.0, 0.5)
+    assert spec.arc_max(m.penalties[0]) == 0.02 and spec.arc_max(m.rewards[0]) == 0.01
+    assert spec.roles.c_thresh == 0.6 and spec.roles.omega_max == [100.0, 100.0, 100.0]
+    assert spec.confidence.c_min == 0.3
+
+
+def test_defaults_when_sections_absent():
+    text = "task: t\nt_step: 0.1\ntau: 0.1\nobservations: {x: {signal: s/x}}\ncomponents: {c: {}}\n"
+    spec = load_spec(text)
+    assert spec.confidence.c_min == 0.0
+    r = spec.roles
+    assert (r.t_horizon, r.c_thresh, r.risk, r.omega_max, r.hysteresis, r.min_dwell) == (2.0, 0.5, None, [100.0] * 3, 0.0, 0.0)
+    assert (r.sensitivity.rate, r.sensitivity.accel) == (0.15, 3.0)
+
+
+@pytest.mark.parametrize("old, new, where, what", [
+    ("full: 0.02}", "full: abc}", "components.manipulability.penalties[0].full", "must be a number"),
+    ("zero: 0.05, full: 0.02", "zero: 0.05, full: 0.05", "components.manipulability.penalties[0].full", "must differ from zero"),
+    ("zero: 0.05, full: 0.02", "zero: 0.05", "components.manipulability.penalties[0].full", "is required by shape linear"),
+    ("weight: 0.5", "weight: 0.5\n    wieght: 1", "components.operator_force.wieght", "unknown key"),
+    ("task: anbot", "task: anbot\nbogus: 1", "bogus", "unknown key"),
+    ("t_step: 0.1", "t_step: -0.1", "t_step", "must be > 0"),
+    ("t_step: 0.1", "t_step: 0", "t_step", "must be > 0"),
+    ("tau: 0.02", "tau: 0", "tau", "must be > 0"),
+    ("tau: 0.02", "tau: -1", "tau", "must be > 0"),
+    ("weight: 0.5", "weight: -0.5", "components.operator_force.weight", "must be >= 0"),
+    ("weight: 0.5", "weight: 0", "components", "weights of the non-critical components sum to zero"),
+    ("initial: 1.0", "initial: 1.5", "components.manipulability.initial", "must be <= 1"),
+    ("initial: 1.0", "initial: -0.1", "components.manipulability.initial", "must be >= 0"),
+    ("mu < 0.08", "nope < 1", "components.manipulability.penalties[1].when", "unknown observation 'nope'"),
+    ("mu < 0.08", "__import__('os')", "components.manipulability.penalties[1].when", "function calls are not allowed"),
+    ("blasting > 0.5", "blasting.x > 0.5", "components.manipulability.enabled_when", "attribute access"),
+    ("observe: mu, shape: linear, zero: 0.05, full: 0.10", "observe: muu, shape: linear, zero: 0.05, full: 0.10",
+     "components.manipulability.rewards[0].observe", "unknown observation 'muu'"),
+    ("shape: band", "shape: bend", "components.operator_force.penalties[0].shape", "must be one of"),
+    ("margin: 0.02", "margin: 0", "components.operator_force.penalties[0].margin", "must be > 0"),
+    ("margin: 0.02", "margin: 0.02, at: 1", "components.operator_force.penalties[0].at", "unknown key for shape band"),
+    ("c_thresh: 0.6", "c_thresh: 1.5", "roles.c_thresh", "must be < 1"),
+    ("c_thresh: 0.6", "c_thresh: 0", "roles.c_thresh", "must be > 0"),
+    ("c_thresh: 0.6", "c_thresh: 0.6, risk: high", "roles.risk", "give either risk or c_thresh"),
+    ("t_horizon: 2.0", "t_horizon: 0.2", "roles.t_horizon", "must be at least 3·t_step"),
+    ("omega_max: [100, 100, 100]", "omega_max: [100, 100]", "roles.omega_max", "exactly 3 values"),
+    ("omega_max: [100, 100, 100]", "omega_max: [100, -1, 100]", "roles.omega_max[1]", "must be > 0"),
+    ("rate: 0.15", "rate: 0", "roles.sensitivity.rate", "must be > 0"),
+    ("c_min: 0.3", "c_min: 1.3", "confidence.c_min", "must be <= 1"),
+    ("c_min: 0.3", "c_min: true", "confidence.c_min", "must be a number"),
+    ("op: rate}", "op: speed}", "observations.mu_rate.op", "must be one of"),
+    ("op: rate}", "op: deviation}", "observations.mu_rate.expected", "is required by op deviation"),
+    ("op: rate}", "op: moving_std}", "observations.mu_rate.window", "is required by op moving_std"),
+    ("op: rate}", "op: moving_std, window: 0}", "observations.mu_rate.window", "must be > 0"),
+    ("op: rate}", "op: rate, window: 1}", "observations.mu_rate.window", "unknown key for op rate"),
+    ("path: [[0.0, 0.0], [0.5, 0.0]]", "path: [[0.0, 0.0]]", "observations.path_dev.path", "at least 2 points"),
+    ("{signal: robot/blast_button}", "{signal: blast_button}", "observations.blasting.signal", "bad signal address"),
+    ("task: anbot\n", "", "task", "is required"),
+    ("  blasting: {signal: robot/blast_button}\n", "  blasting: {signal: robot/blast_button}\n  and: {signal: a/b}\n",
+     "observations.and", "identifier"),
+])
+def test_each_error_names_its_place(old, new, where, what):
+    err = error_of(variant(old, new))
+    assert err.where == where
+    assert what in err.what
+    assert "\n" not in str(err)
+    assert err.exit_code == 2
+
+
+def test_table_shape_checks():
+    arc = "{observe: path_dev, shape: table, x: [0.0, 0.02, 0.01], y: [0, 0.5, 1]}"
+    err = error_of(variant("{observe: path_dev, shape: band, low: 0.0, high: 0.03, margin: 0.02}", arc))
+    assert err.where == "components.operator_force.penalties[0].x[2]" and "strictly increasing" in err.what
+    arc = "{observe: path_dev, shape: table, x: [0.0, 0.02], y: [0, 1.5]}"
+    err = error_of(variant("{observe: path_dev, shape: band, low: 0.0, high: 0.03, margin: 0.02}", arc))
+    assert err.where.endswith("y[1]") and "[0, 1]" in err.what
+    for arc, where in [("{observe: mu, shape: sigmoid, mid: 0, width: 0}", "width"),
+                       ("{observe: mu, shape: gaussian, center: 0, sigma: 0}", "sigma")]:
+        err = error_of(variant("{observe: path_dev, shape: band, low: 0.0, high: 0.03, margin: 0.02}", arc))
+        assert err.where.endswith(where) and "must not be 0" in err.what
+
+
+def test_no_component_and_no_observation():
+    text = "task: t\nt_step: 0.1\ntau: 0.1\nobservations: {x: {signal: s/x}}\ncomponents: {}\n"
+    assert error_of(text).where == "components"
+    text = "task: t\nt_step: 0.1\ntau: 0.1\nobservations: {}\ncomponents: {c: {}}\n"
+    assert error_of(text).where == "observations"
+
+
+@pytest.mark.parametrize("text, what", [
+    ("task: [unclosed", "invalid YAML"),
+    ("- a\n- b\n", "must be a YAML mapping"),
+    ("", "must be a YAML mapping"),
+    ("just a string", "must be a YAML mapping"),
+    ("a: 1\na: 2\n", "duplicate key 'a'"),
+    ("x: !!python/object/apply:os.system ['true']\n", "invalid YAML"),
+])
+def test_yaml_problems(text, what):
+    assert what in error_of(text).what
+
+
+def test_yaml_bombs_are_refused_before_building():
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
+        f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n" for i in range(9))
+    assert "too many YAML aliases" in error_of(bomb).what
+    deep = "a: " + "[" * 100 + "]" * 100
+    assert "nested more than" in error_of(deep).what
+
+
+def test_roles_section_presets_and_overrides():
+    for risk, value in RISK_PRESETS.items():
+        spec = load_spec(variant("c_thresh: 0.6", f"risk: {risk}"))
+        assert spec.roles.c_thresh == value and spec.roles.risk == risk
+    spec = load_spec(BASE)
+    r = spec.roles.with_overrides(spec.t_step, c_thresh=0.3, sensitivity_rate=0.5, omega_max=[1, 2, 3], hysteresis=None)
+    assert (r.c_thresh, r.sensitivity.rate, r.sensitivity.accel, r.omega_max) == (0.3, 0.5, 3.0, [1.0, 2.0, 3.0])
+    assert spec.roles.c_thresh == 0.6  # the original is unchanged
+    assert spec.roles.with_overrides(0.1, risk="severe").c_thresh == 0.8  # risk replaces the spec's c_thresh
+    preset = load_spec(variant("c_thresh: 0.6", "risk: low"))
+    assert preset.roles.with_overrides(0.1, c_thresh=0.45).c_thresh == 0.45  # and c_thresh replaces a risk
+    for kwargs, where, what in [
+        ({"c_thresh": 1.5}, "roles.c_thresh", "must be < 1"),
+        ({"t_horizon": 0.25}, "roles.t_horizon", "at least 3·t_step"),
+        ({"omega_max": [1, 2]}, "roles.omega_max", "exactly 3"),
+        ({"sensitivity_accel": -1.0}, "roles.sensitivity.accel", "must be > 0"),
+        ({"hysteresis": -0.1}, "roles.hysteresis", "must be >= 0"),
+        ({"min_dwell": -1}, "roles.min_dwell", "must be >= 0"),
+        ({"risk": "extreme"}, "roles.risk", "must be one of"),
+        ({"c_thresh": 0.5, "risk": "low"}, "roles.risk", "give either"),
+    ]:
+        with pytest.raises(SpecError) as info:
+            spec.roles.with_overrides(spec.t_step, **kwargs)
+        assert info.value.where == where and what in info.value.what, kwargs
+    assert RolesSection().c_thresh == 0.5
+
+
+def test_bundled_specs_are_valid_and_found_by_scenario():
+    names = bundled_spec_names()
+    for name in ("anbot-blasting", "smart-hoist", "teleop"):
+        assert name in names
+        spec = load_spec(REPO / "configs" / f"{name}.yaml")
+        assert spec.text.startswith("#")  # commented
+        assert spec_for_log({"scenario": name}).task == spec.task
+    spec = spec_for_log({"task_spec": BASE, "scenario": "teleop"})
+    assert spec.task == "anbot"  # the log's own spec wins over the scenario
+    with pytest.raises(UsageError, match="no task spec"):
+        spec_for_log({"scenario": "no-such-scenario"})
+    with pytest.raises(UsageError, match="no task spec"):
+        spec_for_log({})
+
+
+def test_load_from_path_and_missing_file(tmp_path):
+    p = tmp_path / "t.yaml"
+    p.write_text(BASE)
+    assert load_spec(p).source == str(p)
+    assert load_spec(str(p)).task == "anbot"
+    with pytest.raises(UsageError, match="does not exist"):
+        load_spec(tmp_path / "missing.yaml")
+
+
+def test_model_dump_round_trip():
+    spec = load_spec(BASE)
+    again = load_spec(yaml.safe_dump(spec.model_dump(exclude_none=True, exclude={"roles": {"risk"}})))
+    assert again.model_dump() == spec.model_dump()
