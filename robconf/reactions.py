@@ -78,7 +78,53 @@ def sampling_rate(time: np.ndarray) -> float:
     """Nominal sampling rate (1 / median step) of strictly increasing ``time``."""
     if len(time) < 2:
         return math.nan
-    return float(1.0 / np.median(np.diff(time)))
+    step = max(1, len(time) // 200_000)  # a median over 200 k steps is as good and much faster
+    return float(1.0 / np.median(np.diff(time[::step]) / step)) if step > 1 else float(1.0 / np.median(np.diff(time)))
+
+
+def block_mean(time: np.ndarray, x: np.ndarray, m: int, causal: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Average ``m`` consecutive samples (the last block may be shorter).
+
+    The time of a block is its mean time, or its last sample's time with ``causal`` (a
+    causal filter must not see a sample before its time stamp).
+    """
+    if m <= 1:
+        return time, x
+    n = len(x)
+    full = n // m * m
+    tb = time[:full].reshape(-1, m)
+    tb = tb[:, -1] if causal else tb.mean(axis=1)
+    xb = x[:full].reshape((-1, m) + x.shape[1:]).mean(axis=1)
+    if full < n:
+        tb = np.append(tb, time[-1] if causal else time[full:].mean())
+        xb = np.concatenate([xb, x[full:].mean(axis=0, keepdims=True)])
+    return tb, xb
+
+
+def condition(time: np.ndarray, x: np.ndarray, *, despike_width: int, causal: bool, max_rate: float) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """Despike, then average fast signals down to the working rate.
+
+    A signal sampled faster than ``max_rate`` is averaged in blocks of ``m = floor(fs /
+    max_rate)`` samples: the detection needs a few ms of resolution, not 1 kHz, and the
+    filters and statistics then cost ``m`` times less. The block mean is also the
+    anti-alias filter.
+
+    Returns
+    -------
+    time, x : ndarray
+        At the working rate.
+    fs : float
+        The input's sampling rate.
+    m : int
+        The block size (1: unchanged).
+    """
+    fs = sampling_rate(time)
+    x = despike(x, despike_width, causal)
+    m = max(1, int(fs // max_rate)) if math.isfinite(fs) and max_rate > 0 else 1
+    if m > 1 and len(x) // m < 16:
+        m = 1
+    t_w, x_w = block_mean(time, x, m, causal)
+    return t_w, x_w, fs, m
 
 
 def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: bool = False) -> tuple[np.ndarray, float]:
@@ -109,8 +155,13 @@ def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: boo
 
 def despike(x: np.ndarray, width: int, causal: bool = False) -> np.ndarray:
     """Running median of ``width`` samples along axis 0 (centred; trailing with ``causal``)."""
+    x = np.asarray(x, dtype=np.float64)
     if width <= 1 or len(x) < width:
-        return np.asarray(x, dtype=np.float64)
+        return x
+    if width == 3 and not causal:  # median of three without a sort: max(min(a, b), min(max(a, b), c))
+        a, b, c = x[:-2], x[1:-1], x[2:]
+        mid = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
+        return np.concatenate([x[:1], mid, x[-1:]])
     from scipy.ndimage import median_filter
 
     size = (width,) + (1,) * (np.ndim(x) - 1)
@@ -149,20 +200,43 @@ def moving_baseline(x: np.ndarray, window: int, guard: int, min_count: int) -> t
     n = len(x)
     ref = x[:1]  # centring keeps the cumulative sums accurate over millions of samples
     xc = x - ref
-    zeros = np.zeros((1,) + x.shape[1:])
-    c1 = np.concatenate([zeros, np.cumsum(xc, axis=0)])
-    c2 = np.concatenate([zeros, np.cumsum(xc * xc, axis=0)])
-    idx = np.arange(n)
-    hi = np.clip(idx - guard, 0, n)
+    c1 = np.empty((n + 1,) + x.shape[1:])
+    c1[0] = 0.0
+    np.cumsum(xc, axis=0, out=c1[1:])
+    np.multiply(xc, xc, out=xc)
+    c2 = np.empty_like(c1)
+    c2[0] = 0.0
+    np.cumsum(xc, axis=0, out=c2[1:])
+    del xc
+    # window [lo, hi) with hi = clip(i - guard, 0, n) and lo = clip(hi - window, 0, n):
+    # shifted slices of the cumulative sums (no fancy indexing over millions of samples)
+    hi = np.clip(np.arange(n) - guard, 0, n)
     lo = np.clip(hi - window, 0, n)
     count = (hi - lo).astype(np.float64)
     valid = count >= max(min_count, 2)
+
+    def shifted(c: np.ndarray, offset: int) -> np.ndarray:
+        """``c[clip(i - offset, 0, n)]`` for i in 0..n-1."""
+        out = np.empty((n,) + c.shape[1:])
+        k = min(max(offset, 0), n)
+        out[:k] = c[0]
+        out[k:] = c[: n - k]
+        return out
+
+    s1 = shifted(c1, guard)
+    s1 -= shifted(c1, guard + window)
+    s2 = shifted(c2, guard)
+    s2 -= shifted(c2, guard + window)
+    del c1, c2
     cnt = np.where(valid, count, np.nan).reshape((n,) + (1,) * (x.ndim - 1))
-    s1 = c1[hi] - c1[lo]
-    s2 = c2[hi] - c2[lo]
-    mean_c = s1 / cnt
-    var = np.maximum(s2 / cnt - mean_c * mean_c, 0.0) * (cnt / np.maximum(cnt - 1, 1))
-    return mean_c + ref, np.sqrt(var), valid
+    s1 /= cnt  # the mean (centred)
+    s2 /= cnt
+    s2 -= s1 * s1
+    np.maximum(s2, 0.0, out=s2)
+    s2 *= cnt / np.maximum(cnt - 1, 1)
+    np.sqrt(s2, out=s2)
+    s1 += ref
+    return s1, s2, valid
 
 
 def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3.0, iterations: int = 5) -> float:
@@ -175,16 +249,21 @@ def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3
     parts rather than the size of its transitions.
     """
     dev = np.asarray(dev, dtype=np.float64)
-    keep = valid & np.isfinite(dev)
+    keep = np.asarray(valid, dtype=bool) & np.isfinite(dev)
+    # every m-th sample: the filtered deviation is smooth, so 200 k samples estimate its MAD
+    # as well as 3.6 M do, at a fraction of the cost of the medians
+    m = max(1, len(dev) // 200_000)
+    if m > 1:
+        dev, keep, lag = dev[::m], keep[::m], max(1, lag // m)
     sigma = robust_sd(dev[keep])
     if not (math.isfinite(sigma) and sigma > 0):
         return sigma
     floor = max(10, int(0.1 * keep.sum()))
+    idx = np.arange(len(dev))
     for _ in range(iterations):
         med = np.median(dev[keep])
         out = keep & (np.abs(dev - med) > clip * sigma)
         c = np.concatenate([[0], np.cumsum(out)])
-        idx = np.arange(len(dev))
         near = c[idx + 1] - c[np.clip(idx - lag, 0, None)] > 0  # an outlier within the last ``lag`` samples
         nxt = keep & ~near
         if nxt.sum() < floor:
@@ -299,8 +378,8 @@ class ReactionResult:
         Every parameter and data-derived threshold used (what ``--verbose`` prints).
     robot_events, human_events : ndarray
         Onset times of the changes found in the robot and human signals.
-    filtered : ndarray
-        The filtered grasp force (for plots).
+    filtered, filtered_time : ndarray
+        The filtered grasp force and its times (the working rate; for plots).
     notes : list of str
         Plain-language remarks (constant signal, NaN bridged, nothing found ...).
     """
@@ -311,6 +390,7 @@ class ReactionResult:
     robot_events: np.ndarray = field(default_factory=lambda: np.zeros(0))
     human_events: np.ndarray = field(default_factory=lambda: np.zeros(0))
     filtered: np.ndarray | None = None
+    filtered_time: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
@@ -375,6 +455,9 @@ class ReactionDetector:
     min_duration : float
         Shortest event, s, from onset to end: a twitch or an artefact that is over sooner is
         not a reaction.
+    max_rate : float
+        Working rate, Hz: faster signals are averaged in blocks down to between this and
+        twice this before filtering (see :func:`condition`).
     """
 
     def __init__(
@@ -395,8 +478,9 @@ class ReactionDetector:
         change_window: float = 0.3,
         change_k: float | None = None,
         order_tolerance: float = 0.02,
-        despike: int = 5,
+        despike: int = 3,
         min_duration: float = 0.2,
+        max_rate: float = 250.0,
     ):
         self.k = k
         self.min_increase = min_increase
@@ -416,6 +500,7 @@ class ReactionDetector:
         self.order_tolerance = order_tolerance
         self.despike = despike
         self.min_duration = min_duration
+        self.max_rate = max_rate
 
     # -- validation at the boundary
     def check_params(self) -> None:
@@ -443,6 +528,7 @@ class ReactionDetector:
         if self.change_k is not None:
             num("change_k", self.change_k, lambda v: v > 0, "positive")
         num("order_tolerance", self.order_tolerance, lambda v: v >= 0, "zero or positive (seconds)")
+        num("max_rate", self.max_rate, lambda v: v >= 20, "at least 20 (Hz)")
         num("min_duration", self.min_duration, lambda v: v >= 0, "zero or positive (seconds)")
         num("despike", self.despike, lambda v: v >= 0 and v == int(v) and v <= 101, "an integer 0..101 (samples)")
 
@@ -451,7 +537,7 @@ class ReactionDetector:
         return {k: getattr(self, k) for k in (
             "k", "min_increase", "min_increase_pct", "max_latency", "baseline_window", "guard", "cutoff",
             "order", "causal", "releases", "max_duration", "end_fraction", "merge_gap", "change_window",
-            "change_k", "order_tolerance", "despike", "min_duration")}
+            "change_k", "order_tolerance", "despike", "min_duration", "max_rate")}
 
     # -- changes of the robot / human signals
     def changes(self, time: Any, values: Any, name: str = "signal") -> tuple[np.ndarray, dict[str, Any]]:
@@ -466,6 +552,7 @@ class ReactionDetector:
         """
         self.check_params()
         t, x, _ = _as_signal(time, values, name, vector=True)
+        t, x, fs_in, _ = condition(t, x, despike_width=0, causal=bool(self.causal), max_rate=float(self.max_rate))
         fs = sampling_rate(t)
         y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.change_window * fs)))
@@ -474,10 +561,11 @@ class ReactionDetector:
         dev = y - mean
         if dev.ndim == 1:
             y, dev, sd = y[:, None], dev[:, None], sd[:, None]
-        sigmas = np.array([robust_sd(dev[valid, j]) for j in range(dev.shape[1])])
+        sigmas = np.array([robust_sd(dev[valid, j][:: max(1, len(dev) // 200_000)]) for j in range(dev.shape[1])])
         k = float(self.change_k if self.change_k is not None else self.k)
         info: dict[str, Any] = {"noise_sd": [float(v) for v in sigmas] if len(sigmas) > 1 else float(sigmas[0]),
-                                "k": k, "window_s": self.change_window, "cutoff_hz": fc, "rate_hz": fs}
+                                "k": k, "window_s": self.change_window, "cutoff_hz": fc, "rate_hz": fs_in,
+                                "working_rate_hz": fs}
         merge = max(1, int(round(self.merge_gap * fs)))
         back = max(2, int(round(self.change_window * fs)))
         n = len(y)
@@ -550,8 +638,10 @@ class ReactionDetector:
                 name,
                 "give a shorter --baseline-window",
             )
+        t, x, fs_in, block = condition(t, x, despike_width=int(self.despike), causal=bool(self.causal),
+                                       max_rate=float(self.max_rate))
         fs = sampling_rate(t)
-        y, fc = lowpass(despike(x, int(self.despike), bool(self.causal)), fs, self.cutoff, int(self.order), bool(self.causal))
+        y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
         mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
@@ -567,7 +657,8 @@ class ReactionDetector:
         min_inc = float(self.min_increase) if self.min_increase is not None else float(self.k) * sigma
         thresholds = {
             **{k_: v for k_, v in self.params().items()},
-            "rate_hz": fs,
+            "rate_hz": fs_in,
+            "working_rate_hz": fs,
             "cutoff_hz_used": fc,
             "noise_sd": sigma,
             "min_increase_used": min_inc,
@@ -585,7 +676,7 @@ class ReactionDetector:
         if constant:
             notes.append(f"{name} is constant: no reaction can be found")
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
-                                  robot_events, human_events, y, notes + ["no reaction found"])
+                                  robot_events, human_events, y, t, notes + ["no reaction found"])
 
         rows = self._events(t, y, mean, sd, valid, sigma, min_inc, +1)
         if self.releases:
@@ -598,7 +689,7 @@ class ReactionDetector:
             self._classify(table, robot_events, human_events)
         else:
             notes.append("no reaction found")
-        return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, notes)
+        return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, t, notes)
 
     def _events(self, t, y, mean, sd, valid, sigma, min_inc, sign) -> list[dict[str, Any]]:
         """Events of one direction; ``y`` is the (possibly negated) filtered force."""

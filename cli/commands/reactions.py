@@ -142,6 +142,7 @@ def detect_reactions(
 
                 fig, _ = plot_reactions(
                     series["time"], series["force"], result.table, filtered=result.filtered,
+                    filtered_time=result.filtered_time,
                     human=(series["human_time"], series["human_force"]) if "human_time" in series else None,
                     robot=(series["robot_time"], series["robot_force"]) if "robot_time" in series else None,
                     human_events=result.human_events, robot_events=result.robot_events, truth=truth,

@@ -74,6 +74,7 @@ def plot_reactions(
     table: dict[str, np.ndarray],
     *,
     filtered: np.ndarray | None = None,
+    filtered_time: np.ndarray | None = None,
     human: tuple[np.ndarray, np.ndarray] | None = None,
     robot: tuple[np.ndarray, np.ndarray] | None = None,
     human_events: np.ndarray | None = None,
@@ -93,7 +94,9 @@ def plot_reactions(
     table : dict of ndarray
         The ``/reactions`` columns (:func:`robconf.reactions.ReactionDetector.detect`).
     filtered : ndarray, optional
-        The filtered F_G (same times), drawn over the raw one.
+        The filtered F_G, drawn over the raw one.
+    filtered_time : ndarray, optional
+        Its times (default ``time``; the detector may work at a lower rate).
     human, robot : (time, values), optional
         F_H and F_R; a vector signal is drawn per component.
     human_events, robot_events : ndarray, optional
@@ -127,7 +130,7 @@ def plot_reactions(
     t, f = envelope(time, force)
     ax_f.plot(t, f, color="#9ecae1" if filtered is not None else "#1f77b4", lw=0.8, label="F_G", gid="force")
     if filtered is not None:
-        tf, ff = envelope(time, filtered)
+        tf, ff = envelope(time if filtered_time is None else filtered_time, filtered)
         ax_f.plot(tf, ff, color="#08519c", lw=1.2, label="F_G filtered", gid="filtered")
     ax_f.set_ylabel(labels.get("force", "F_G") + (f" ({unit})" if unit else ""))
 

@@ -51,6 +51,12 @@ def _pulse(t: np.ndarray, start: float, rise: float, hold: float, fall: float) -
     return up - down
 
 
+def _add_pulse(x: np.ndarray, t: np.ndarray, amp: float, start: float, rise: float, hold: float, fall: float) -> None:
+    """``x += amp · _pulse(...)`` on the samples the pulse touches only (long logs stay fast)."""
+    a, b = np.searchsorted(t, [start, start + rise + hold + fall])
+    x[a:b] += amp * _pulse(t[a:b], start, rise, hold, fall)
+
+
 def _slow_noise(rng: np.random.Generator, t: np.ndarray, sd: float, f_lo: float, f_hi: float, n: int = 12) -> np.ndarray:
     """A band-limited random signal of about ``sd``: a sum of sinusoids with random phases."""
     if sd == 0:
@@ -154,9 +160,9 @@ def simulate_grasp_reaction(
         if kind == "unexpected":
             amp_r = rng.uniform(6.0, 20.0) * rng.choice([-1.0, 1.0])
             hold_r = rng.uniform(0.5, 2.0)
-            F_R += amp_r * _pulse(t_r, t0, rng.uniform(0.02, 0.04), hold_r, 0.2)
+            _add_pulse(F_R, t_r, amp_r, t0, rng.uniform(0.02, 0.04), hold_r, 0.2)
             t_h = t0 + rng.uniform(0.03, 0.08)
-            F_H += -0.45 * amp_r * rng.uniform(0.6, 1.3) * _pulse(t_r, t_h, 0.1, hold_r, 0.3)
+            _add_pulse(F_H, t_r, -0.45 * amp_r * rng.uniform(0.6, 1.3), t_h, 0.1, hold_r, 0.3)
             onset = t0 + rng.uniform(0.10, 0.30)
             pct = rng.uniform(30.0, 100.0)
             rise = rng.uniform(0.06, 0.20)
@@ -165,16 +171,16 @@ def simulate_grasp_reaction(
             amp_h = rng.uniform(6.0, 15.0) * rng.choice([-1.0, 1.0])
             hold_h = rng.uniform(1.0, 3.0)
             rise_h = rng.uniform(0.15, 0.4)
-            F_H += amp_h * _pulse(t_r, t0, rise_h, hold_h, 0.4)
+            _add_pulse(F_H, t_r, amp_h, t0, rise_h, hold_h, 0.4)
             t_robot = t0 + rng.uniform(0.3, 0.6)
-            F_R += -0.5 * amp_h * _pulse(t_r, t_robot, 0.5, max(0.2, hold_h - 0.5), 0.5)
+            _add_pulse(F_R, t_r, -0.5 * amp_h, t_robot, 0.5, max(0.2, hold_h - 0.5), 0.5)
             onset = t0 + rng.uniform(0.05, 0.20)
             pct = rng.uniform(20.0, 60.0)
             rise = rng.uniform(0.10, 0.30)
             latency, human_latency = np.nan, onset - t0
         increase = level * pct / 100.0
         hold = rng.uniform(0.2, 1.5)
-        F_G += increase * _pulse(t_g, onset, rise, hold, rng.uniform(0.3, 1.0))
+        _add_pulse(F_G, t_g, increase, onset, rise, hold, rng.uniform(0.3, 1.0))
         rows["time"].append(t0)
         rows["kind"].append(str(kind))
         rows["onset"].append(onset)
