@@ -190,3 +190,36 @@ def test_mat_without_time_or_rate(cli, tmp_path):
     path = tmp_path / "x.mat"
     scipy.io.savemat(path, {"x": np.arange(10.0)})
     _one_error(cli("import", path, "-o", tmp_path / "o.h5"), 2, "no time variable")
+
+
+def test_scale_one_element_and_bad_time_axis(cli, tmp_path, panda_like):
+    path, recs = panda_like
+    out = tmp_path / "o.h5"
+    result = cli("import", path, "--record", 0, "--rate", 1000, "--scale", "F[2]=-1", "--stream", "robot", "-o", out)
+    assert result.exit_code == 0, result.output
+    with open_log(out) as log:
+        F = log.read_signal("robot/F")[1]
+        np.testing.assert_array_equal(F[:, :2], recs[0]["F"][:2].T)
+        np.testing.assert_array_equal(F[:, 2], -recs[0]["F"][2])
+    _one_error(cli("import", path, "--record", 0, "--rate", 1000, "--time-axis", "diagonal", "-o", tmp_path / "x.h5"),
+               2, "--time-axis must be rows, columns or auto")
+
+
+def test_subprocess_bad_input_and_stdout_output(tmp_path):
+    """As a user runs it: one error line, exit 3, no traceback; '-o -' writes the log to stdout."""
+    from conftest import run_cli
+
+    path = tmp_path / "x.mat"
+    scipy.io.savemat(path, {"note": "no numbers here"})
+    proc = run_cli("import", path, "--rate", "10", "-o", tmp_path / "o.h5")
+    assert proc.returncode == 3
+    err = proc.stderr.decode().strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: MATLAB file has no numeric variables")
+    assert not (tmp_path / "o.h5").exists()
+    good = tmp_path / "g.mat"
+    scipy.io.savemat(good, {"t": np.arange(5.0), "x": np.arange(5.0) ** 2})
+    proc = run_cli("import", good, "-o", "-", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    (tmp_path / "piped.h5").write_bytes(proc.stdout)
+    with open_log(tmp_path / "piped.h5") as log:
+        np.testing.assert_array_equal(log.read_signal("g/x")[1], np.arange(5.0) ** 2)

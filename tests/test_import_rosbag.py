@@ -183,3 +183,21 @@ def test_stream_for_several_topics_is_usage_error(cli, tmp_path):
     result = cli("import", bag, "--stream", "x", "-o", tmp_path / "o.h5")
     assert result.exit_code == 2
     assert "names one stream" in result.stderr
+
+
+def test_ros2_mcap_bag(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from robconf.importers import ImportOptions, import_sources
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    wrench, _ = _messages(store)
+    path = tmp_path / "mcap_bag"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/ft/wrench", "geometry_msgs/msg/WrenchStamped", typestore=store)
+        for received, _stamp, msg in wrench:
+            writer.write(conn, received, store.serialize_cdr(msg, msg.__msgtype__))
+    import_sources([path], tmp_path / "o.h5", ImportOptions(topics=["/ft/wrench=ft"]))
+    with open_log(tmp_path / "o.h5") as log:
+        np.testing.assert_array_equal(log.read_signal("ft/wrench.force.z")[1], 0.5 + np.arange(N))
