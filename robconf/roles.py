@@ -735,7 +735,7 @@ def figure_context(reader: Any, spec: Any, conf: ConfidenceData) -> dict[str, An
     observations); ``path`` is the first ``distance_to_path`` observation on a 2-D signal
     with an inline path: its raw trace, the polyline, and the point at every grid step.
     """
-    from .observations import compute_observations, distance_to_polyline, sample_latest  # noqa: F401
+    from .observations import compute_observations, sample_latest
 
     ctx: dict[str, Any] = {"enabled": None, "enabled_label": "enabling signal on", "path": None}
     if spec is None:
