@@ -150,6 +150,11 @@ def test_non_numeric_cell_names_line_and_column(cli, tmp_path, small_blocks):
     assert "bad.csv:32" in msg and "column 'force'" in msg
 
 
+def test_decimal_comma_gets_a_hint(cli, tmp_path):
+    msg = one_line_error(_bad(cli, tmp_path, "t;x\n0;1,5\n1;2,5\n"), 3, "non-numeric cell '1,5'")
+    assert "decimal commas" in msg
+
+
 def test_time_going_backwards_names_line(cli, tmp_path, small_blocks):
     rows = "".join(f"{k * 0.1:.1f},{k}\n" for k in range(25)) + "1.0,7\n"
     msg = one_line_error(_bad(cli, tmp_path, "time,x\n" + rows), 3, "time goes backwards")

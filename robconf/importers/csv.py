@@ -360,10 +360,12 @@ class _BlockReader:
                 try:
                     out[r, c] = float(cell)
                 except ValueError:
+                    decimal_comma = re.fullmatch(r"[-+]?\d+,\d+", cell) is not None
                     raise DataError(
                         f"non-numeric cell {cell[:40]!r}",
                         f"{self.path}:{line}, column {self.names[c]!r}",
-                        "robconf imports numeric columns only; remove or recode text columns",
+                        "decimal commas are not read; save the file with decimal points" if decimal_comma
+                        else "robconf imports numeric columns only; remove or recode text columns",
                     ) from None
         return out
 
