@@ -255,6 +255,8 @@ def test_property_against_per_step_reference(seed, K, t_step, n, c_thresh, lam_r
     # a random walk in [0, 1] with occasional flat stretches, like a confidence trace
     C = np.clip(np.cumsum(rng.normal(0, 0.05, K)) + 0.7, 0, 1)
     C[rng.random(K) < 0.2] = 1.0
+    if seed % 3 == 0:
+        C[rng.random(K) < 0.03] = np.nan  # dropouts: every window holding one is NaN, no decision
     t = 3.0 + np.arange(K) * t_step
     p = RoleParams(t_step=t_step, t_horizon=n * t_step, c_thresh=c_thresh, omega_max=wmax,
                    sensitivity_rate=lam_r, sensitivity_accel=lam_a, hysteresis=h, min_dwell=dwell_steps * t_step)
