@@ -90,26 +90,40 @@ def main() -> int:
         print(f"raw log: {frames} frames of 32x32 uint8 = {raw_mb:.0f} MB of counts "
               f"(file {raw.stat().st_size / 1e6:.0f} MB, written in {gen_s:.1f} s)")
         out = folder / "out.h5"
-        cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
-               "-o", str(out), "--quiet"]
-        t0 = time.perf_counter()
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        if res.returncode != 0:
-            print(res.stderr, file=sys.stderr)
-            return 1
-        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # KiB on Linux
-        print(f"apply: {wall:.1f} s, {raw_mb / wall:.0f} MB/s of raw counts "
-              f"(output {out.stat().st_size / 1e6:.0f} MB: the input copied plus float32 pressure)")
-        print(f"apply peak RSS: {peak_mb:.0f} MB")
-        # The library path alone (no subprocess start-up), for the record.
-        from robconf.calibration import apply_calibration
+        base = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
+                "-o", str(out), "--quiet"]
+        for label, extra in (("apply", []), ("apply --no-pressure", ["--no-pressure"])):
+            if out.exists():
+                out.unlink()
+            t0 = time.perf_counter()
+            res = subprocess.run(base + extra, capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            if res.returncode != 0:
+                print(res.stderr, file=sys.stderr)
+                return 1
+            # ru_maxrss of the largest child so far (KiB on Linux): run the full apply first.
+            peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+            print(f"{label}: {wall:.1f} s, {raw_mb / wall:.0f} MB/s of raw counts, output {out.stat().st_size / 1e6:.0f} MB, "
+                  f"peak RSS {peak_mb:.0f} MB")
+        # Where the time goes, in-process: read + hash alone, and the calibration arithmetic alone.
+        from robconf.io import open_log
 
-        out.unlink()
-        t0 = time.perf_counter()
-        apply_calibration(str(raw), Calibration.load(cal), str(out))
-        wall2 = time.perf_counter() - t0
-        print(f"apply (in-process library call): {wall2:.1f} s, {raw_mb / wall2:.0f} MB/s")
+        calib = Calibration.load(cal)
+        t_read = t_cal = 0.0
+        with open_log(raw) as reader:
+            t0 = time.perf_counter()
+            buf = None
+            for _, chunk in reader.iter_signal("grip/pressure", chunk=8192):
+                t1 = time.perf_counter()
+                t_read += t1 - t0
+                if buf is None:
+                    buf = np.empty((len(chunk), 32, 32), np.float32)
+                calib.apply_frames(chunk, out=buf[: len(chunk)])
+                t0 = time.perf_counter()
+                t_cal += t0 - t1
+        print(f"breakdown: read + sha256 {raw_mb / t_read:.0f} MB/s, calibration arithmetic {raw_mb / t_cal:.0f} MB/s "
+              f"(the rest is writing the output file)")
+        print(f"machine load average: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return 0

@@ -65,6 +65,8 @@ _MAD_TO_SD = 1.4826
 #: Frames read at most from a zero or equilibration recording (evenly spaced); keeps fitting
 #: memory bounded on long recordings.
 _MAX_FIT_FRAMES = 20000
+#: Raw bytes read per chunk when applying a calibration to a log (the float32 output is 4x).
+_APPLY_CHUNK_BYTES = 8 * 1024 * 1024
 
 
 # --------------------------------------------------------------------------- results
@@ -331,8 +333,8 @@ class Calibration:
         self._prepare()
 
     # ------------------------------------------------------------------ derived constants
-    #: Frames processed at a time inside :meth:`apply_frames` (about 4 MB of float32).
-    _BLOCK = 1024
+    #: Frames processed at a time inside :meth:`apply_frames` (about 2 MB of float32).
+    _BLOCK = 512
 
     def _prepare(self) -> None:
         rows, cols = self.shape
@@ -447,7 +449,8 @@ class Calibration:
             )
 
     # ------------------------------------------------------------------ applying
-    def apply_frames(self, raw: np.ndarray, *, where: str | None = None, start: int = 0) -> CalibratedFrames:
+    def apply_frames(self, raw: np.ndarray, *, where: str | None = None, start: int = 0,
+                     out: np.ndarray | None = None) -> CalibratedFrames:
         """Calibrate a chunk of raw frames.
 
         Parameters
@@ -456,6 +459,9 @@ class Calibration:
             Raw cell values, ``0..cell_max``.
         where, start : optional
             The signal's place and the chunk's first frame index, for error messages.
+        out : ndarray, float32 (T, rows, cols), optional
+            Buffer to write the calibrated pressure into (reused across chunks by streaming
+            callers: no fresh pages per chunk). ``CalibratedFrames.pressure`` is then ``out``.
 
         Returns
         -------
@@ -476,7 +482,12 @@ class Calibration:
         rows, cols = self.shape
         n = rows * cols
         flat = raw.reshape(T, n)
-        pressure = np.empty((T, n), dtype=np.float32)
+        if out is not None:
+            if out.shape != (T, rows, cols) or out.dtype != np.float32 or not out.flags.c_contiguous:
+                raise ValueError(f"out must be a C-contiguous float32 array of shape {(T, rows, cols)}")
+            pressure = out.reshape(T, n)
+        else:
+            pressure = np.empty((T, n), dtype=np.float32)
         sums = np.empty((T, 4), dtype=np.float32)  # Σp, Σp·row position, Σp·cos θ, Σp·sin θ
         active = np.empty(T, dtype=np.int32)
         saturated = np.zeros(T, dtype=np.int32)
@@ -1105,6 +1116,7 @@ def apply_calibration(
     signal: str = RAW_SIGNAL,
     in_place: bool = False,
     chunk: int | None = None,
+    pressure: bool = True,
     provenance: Any = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
@@ -1120,7 +1132,10 @@ def apply_calibration(
     signal : str
         Raw grip signal.
     chunk : int, optional
-        Frames per chunk (default: about 32 MB of raw data).
+        Frames per chunk (default: about 8 MB of raw data).
+    pressure : bool
+        Write the per-cell calibrated ``pressure`` (T, rows, cols) float32 (4x the raw data);
+        ``False`` writes the per-frame features only, for very long logs.
 
     Returns
     -------
@@ -1158,7 +1173,6 @@ def apply_calibration(
             base = CALIBRATED_GROUP
             ap = {
                 "time": out.appender(f"{base}/time", "float64", unit="s"),
-                "pressure": out.appender(f"{base}/pressure", "float32", (rows, cols), unit=CALIBRATED_UNIT),
                 "total": out.appender(f"{base}/total", "float32", unit=CALIBRATED_UNIT),
                 "force": out.appender(f"{base}/force", "float32", unit="N"),
                 "active_cells": out.appender(f"{base}/active_cells", "int32", unit="cell"),
@@ -1167,13 +1181,17 @@ def apply_calibration(
                 "cop_angle": out.appender(f"{base}/cop_angle", "float32", unit="rad"),
                 "saturated_cells": out.appender(f"{base}/saturated_cells", "int32", unit="cell"),
             }
+            if pressure:
+                ap["pressure"] = out.appender(f"{base}/pressure", "float32", (rows, cols), unit=CALIBRATED_UNIT)
             fmax = -np.inf
+            chunk = chunk or max(1, _APPLY_CHUNK_BYTES // max(1, rows * cols * info.dtype.itemsize))
+            buffer = np.empty((min(chunk, T), rows, cols), dtype=np.float32)
             for t, raw in reader.iter_signal(signal, chunk=chunk):
-                fr = calibration.apply_frames(raw, where=where, start=stats["frames"])
+                fr = calibration.apply_frames(raw, where=where, start=stats["frames"], out=buffer[: len(raw)])
                 ap["time"].append(t)
-                for key in ("pressure", "total", "force", "active_cells", "contact_area", "cop_axial", "cop_angle",
-                            "saturated_cells"):
-                    ap[key].append(getattr(fr, key))
+                for key, appender in ap.items():
+                    if key != "time":
+                        appender.append(getattr(fr, key))
                 stats["frames"] += len(fr)
                 stats["saturated_frames"] += int(np.count_nonzero(fr.saturated_cells))
                 stats["max_saturated"] = max(stats["max_saturated"], int(fr.saturated_cells.max(initial=0)))
@@ -1196,6 +1214,7 @@ def apply_calibration(
                 "cell_pitch_m": calibration.cell_pitch_m or 0.0,
                 "cop_angle_zero": "column j spans 2*pi*j/cols..2*pi*(j+1)/cols; the wrap seam is at 0 rad",
                 "sensor_shape": [rows, cols],
+                "pressure_written": int(bool(pressure)),
             })
     stats["sensor_shape"] = [rows, cols]
     stats["output"] = dest

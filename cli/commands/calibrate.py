@@ -172,7 +172,8 @@ def apply(
     noise_k: Annotated[Optional[float], typer.Option("--noise-k", help="Override the calibration's noise floor k.")] = None,
     active_threshold: Annotated[Optional[float], typer.Option("--active-threshold", help="Override the active-cell threshold (raw value; thesis: 25).")] = None,
     signal: SignalOpt = "grip/pressure",
-    chunk: Annotated[Optional[int], typer.Option("--chunk", help="Frames per chunk (default: about 32 MB of raw data).")] = None,
+    no_pressure: Annotated[bool, typer.Option("--no-pressure", help="Write the per-frame features only, not the per-cell pressure (T, rows, cols) float32 (4x the raw size).")] = False,
+    chunk: Annotated[Optional[int], typer.Option("--chunk", help="Frames per chunk (default: about 8 MB of raw data).")] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -197,10 +198,10 @@ def apply(
     check_output_path(output, [log], in_place)
     cal = Calibration.load(calibration).with_options(noise_k=noise_k, active_threshold=active_threshold)
     parameters = {"calibration": str(calibration), "signal": signal, "noise_k": cal.noise_k,
-                  "active_threshold": cal.active_threshold, "in_place": in_place}
+                  "active_threshold": cal.active_threshold, "in_place": in_place, "pressure": not no_pressure}
     with progress("calibrating", quiet=quiet or output == "-") as tick:
         stats = apply_calibration(log, cal, output, signal=signal, in_place=in_place, chunk=chunk,
-                                  provenance=Provenance(parameters=parameters), progress=tick)
+                                  pressure=not no_pressure, provenance=Provenance(parameters=parameters), progress=tick)
     stats["calibration"] = str(calibration)
 
     def render(console):
