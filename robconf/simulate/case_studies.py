@@ -77,7 +77,7 @@ def _episodes(rng: np.random.Generator, duration: float, kinds: list[str], lead:
     slot = usable / n
     out = []
     for i, kind in enumerate(kinds):
-        length = min(slot * 0.6, rng.uniform(4.0, 6.0))
+        length = min(slot * 0.75, rng.uniform(4.5, 7.0))
         start = lead + i * slot + rng.uniform(0.1, max(0.2, slot - length - 0.1))
         out.append((float(start), float(start + length), kind))
     return out
@@ -225,7 +225,8 @@ def simulate_smart_hoist(*, seed: int, duration: float = 60.0, operator: str = "
     vel = uniform_filter1d(vel, size=30, axis=0)  # the base's inertia
     acc = np.gradient(vel, 1 / 200, axis=0)
     clearance = 0.8 + 0.25 * np.sin(2 * np.pi * tf / 11.0) + _smooth_noise(rng, tf, 0.05, 3.0)
-    clearance -= 0.68 * _active(tf, episodes, "near_wall")
+    near = _active(tf, episodes, "near_wall")
+    clearance = (1 - near) * clearance + near * (0.12 + 0.02 * np.sin(2 * np.pi * tf / 2.0))  # brushing the wall
     clearance = np.clip(clearance, 0.05, None)
     push = 14.0 + 10.0 * np.linalg.norm(acc, axis=1) + _smooth_noise(rng, tf, 2.0, 1.0)
     push += 40.0 * _active(tf, episodes, "excess_force")
