@@ -781,22 +781,24 @@ def write_figures(fig_path: Any, result: RoleResult, conf: ConfidenceData, ctx: 
         The files written.
     """
     from .observations import sample_latest
-    from .plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, save_figure
+    from .plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, save_figure, spans
 
     sections = None
     path = ctx.get("path")
     enabled = ctx.get("enabled")
-    if path is not None:
-        sections = nearest_segment(path["grid_points"], path["polyline"])
-        if enabled is not None:
-            sections = run_sections(enabled, sections)
+    # Sections are the presses of the enabling button (thesis ch. 5: one press per section of
+    # the path), named by the path segment they follow. With fewer than two presses there is
+    # nothing to tell apart in time: plain shading, and the path coloured segment by segment.
+    by_runs = enabled is not None and len(spans(conf.time, enabled)) >= 2
+    if path is not None and by_runs:
+        sections = run_sections(enabled, nearest_segment(path["grid_points"], path["polyline"]))
     fig, _ = plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C, enabled=ctx.get("enabled"),
                         sections=sections, enabled_label=ctx.get("enabled_label", "enabling signal on"), title=title)
     save_figure(fig, fig_path)
     written = [str(fig_path)]
     if path is not None:
         # the trace at the robot's rate, coloured by the section of its grid step
-        if enabled is not None:
+        if by_runs:
             trace_sections = sample_latest(conf.time, sections.astype(float), path["time"])
             trace_sections = np.where(np.isnan(trace_sections), -1, trace_sections).astype(np.int64)
         else:

@@ -24,8 +24,8 @@ __all__ = ["plot_roles", "plot_path", "spans", "nearest_segment", "run_sections"
 
 #: Extensions ``--plot`` accepts (matplotlib backend formats).
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
-#: Section colours of the thesis figures: green, red, blue, purple (then repeated).
-SECTION_COLOURS = ("#2ca02c", "#d62728", "#1f77b4", "#9467bd")
+#: Section colours: green, red, blue, purple as in the thesis figures, then more (then repeated).
+SECTION_COLOURS = ("#2ca02c", "#d62728", "#1f77b4", "#9467bd", "#8c564b", "#17becf", "#e377c2", "#bcbd22")
 ROBOT_COLOUR = "red"
 HUMAN_COLOUR = "blue"
 _TERM_COLOUR = "#ff7f0e"
