@@ -735,6 +735,7 @@ def figure_context(reader: Any, spec: Any, conf: ConfidenceData) -> dict[str, An
     observations); ``path`` is the first ``distance_to_path`` observation on a 2-D signal
     with an inline path: its raw trace, the polyline, and the point at every grid step.
     """
+    from .exceptions import DataError
     from .observations import compute_observations, sample_latest
 
     ctx: dict[str, Any] = {"enabled": None, "enabled_label": "enabling signal on", "path": None}
@@ -745,21 +746,28 @@ def figure_context(reader: Any, spec: Any, conf: ConfidenceData) -> dict[str, An
     if conf.enabled is not None:
         ctx["enabled"] = conf.enabled.any(axis=1)
     elif conds:
-        obs = compute_observations(spec, reader)
-        mask = np.zeros(len(obs.time), dtype=bool)
-        for _, cond in conds:
-            mask |= np.asarray(cond.evaluate(obs.values, n=len(obs.time)), dtype=bool)
-        # the observation grid is the confidence grid; resample in case a step lost an end
-        if len(obs.time) != K or not np.allclose(obs.time, conf.time):
-            mask = sample_latest(obs.time, mask.astype(float), conf.time) > 0.5
-        ctx["enabled"] = mask
+        try:
+            obs = compute_observations(spec, reader)
+        except DataError:
+            obs = None  # the log lacks a signal the spec reads: the figure goes without shading
+        if obs is not None:
+            mask = np.zeros(len(obs.time), dtype=bool)
+            for _, cond in conds:
+                mask |= np.asarray(cond.evaluate(obs.values, n=len(obs.time)), dtype=bool)
+            # the observation grid is the confidence grid; resample in case a step lost an end
+            if len(obs.time) != K or not np.allclose(obs.time, conf.time):
+                mask = sample_latest(obs.time, mask.astype(float), conf.time) > 0.5
+            ctx["enabled"] = mask
     if conds:
         texts = sorted({c.text for _, c in conds})
         ctx["enabled_label"] = "enabled (" + " or ".join(texts) + ")"
     for name, obs in spec.observations.items():
         if obs.op != "distance_to_path" or isinstance(obs.path, str) or obs.path is None:
             continue
-        t, v = reader.read_signal(obs.signal)
+        try:
+            t, v = reader.read_signal(obs.signal)
+        except DataError:
+            continue  # not in this log: no path figure from it
         v = np.asarray(v, dtype=np.float64)
         if v.ndim != 2 or v.shape[1] != 2:
             continue

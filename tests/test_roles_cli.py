@@ -277,3 +277,16 @@ def test_invalid_spec_in_log_exit_2(cli, tmp_path):
     res = cli("roles", log, "-o", tmp_path / "o.h5")
     assert res.exit_code == 2 and "roles.c_thresh" in res.stderr
     assert not (tmp_path / "o.h5").exists()
+
+
+def test_plot_without_path_signal_draws_main_figure_only(cli, tmp_path):
+    import matplotlib.image as mpimg
+
+    log = ramp_log(tmp_path / "ramp.h5")  # the spec observes robot/blast_point, this log has none
+    fig = tmp_path / "fig.png"
+    res = cli("roles", log, "-o", tmp_path / "o.h5", "--plot", fig, "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["figures"] == [str(fig)]
+    img = mpimg.imread(fig)
+    assert img.shape[0] > 1000 and img.shape[1] > 1000
+    assert not (tmp_path / "fig-path.png").exists()
