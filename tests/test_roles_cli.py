@@ -290,3 +290,11 @@ def test_plot_without_path_signal_draws_main_figure_only(cli, tmp_path):
     img = mpimg.imread(fig)
     assert img.shape[0] > 1000 and img.shape[1] > 1000
     assert not (tmp_path / "fig-path.png").exists()
+
+
+def test_bad_override_with_task_is_reported_before_the_log_is_read(cli, tmp_path, simple_log):
+    task = tmp_path / "task.yaml"
+    task.write_text(SPEC_TEXT)
+    # simple_log has no /confidence (exit 3), but the option error comes first (exit 2)
+    res = cli("roles", simple_log, "-o", tmp_path / "o.h5", "--task", task, "--c-thresh", "2")
+    assert res.exit_code == 2 and "roles.c_thresh" in res.stderr
