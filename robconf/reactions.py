@@ -446,6 +446,9 @@ class ReactionDetector:
         slow wander is not a change).
     change_k : float, optional
         Threshold in SDs for those changes; default ``k``.
+    change_cutoff : float
+        Low-pass cutoff, Hz, for the robot and human signals: higher than ``cutoff`` because
+        a robot's jump is sharp and its timing is what the classification compares.
     order_tolerance : float
         A human change less than this, s, before the robot change does not count as
         "first" (both signals see one mechanical event).
@@ -469,7 +472,7 @@ class ReactionDetector:
         baseline_window: float = 1.0,
         guard: float = 0.1,
         cutoff: float = 10.0,
-        order: int = 2,
+        order: int = 1,
         causal: bool = False,
         releases: bool = False,
         max_duration: float = 10.0,
@@ -477,6 +480,7 @@ class ReactionDetector:
         merge_gap: float = 0.05,
         change_window: float = 0.3,
         change_k: float | None = None,
+        change_cutoff: float = 20.0,
         order_tolerance: float = 0.02,
         despike: int = 3,
         min_duration: float = 0.2,
@@ -497,6 +501,7 @@ class ReactionDetector:
         self.merge_gap = merge_gap
         self.change_window = change_window
         self.change_k = change_k
+        self.change_cutoff = change_cutoff
         self.order_tolerance = order_tolerance
         self.despike = despike
         self.min_duration = min_duration
@@ -527,6 +532,7 @@ class ReactionDetector:
         num("change_window", self.change_window, lambda v: v > 0, "positive (seconds)")
         if self.change_k is not None:
             num("change_k", self.change_k, lambda v: v > 0, "positive")
+        num("change_cutoff", self.change_cutoff, lambda v: v > 0, "positive (Hz)")
         num("order_tolerance", self.order_tolerance, lambda v: v >= 0, "zero or positive (seconds)")
         num("max_rate", self.max_rate, lambda v: v >= 20, "at least 20 (Hz)")
         num("min_duration", self.min_duration, lambda v: v >= 0, "zero or positive (seconds)")
@@ -537,7 +543,7 @@ class ReactionDetector:
         return {k: getattr(self, k) for k in (
             "k", "min_increase", "min_increase_pct", "max_latency", "baseline_window", "guard", "cutoff",
             "order", "causal", "releases", "max_duration", "end_fraction", "merge_gap", "change_window",
-            "change_k", "order_tolerance", "despike", "min_duration", "max_rate")}
+            "change_k", "change_cutoff", "order_tolerance", "despike", "min_duration", "max_rate")}
 
     # -- changes of the robot / human signals
     def changes(self, time: Any, values: Any, name: str = "signal") -> tuple[np.ndarray, dict[str, Any]]:
@@ -554,7 +560,7 @@ class ReactionDetector:
         t, x, _ = _as_signal(time, values, name, vector=True)
         t, x, fs_in, _ = condition(t, x, despike_width=0, causal=bool(self.causal), max_rate=float(self.max_rate))
         fs = sampling_rate(t)
-        y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
+        y, fc = lowpass(x, fs, self.change_cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.change_window * fs)))
         g = max(1, int(round(min(self.guard, self.change_window / 4) * fs)))
         mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
@@ -586,7 +592,8 @@ class ReactionDetector:
                 # a change must reach twice the threshold: a slow wander that grazes it is not one
                 starts = starts[_run_max(d, starts, stops) >= 2.0 * k * unit_sd[starts]]
                 ys = sign * y[:, j]
-                onsets += [_refine_onset(ys, int(c), np.inf, max(0, int(c) - back), min(n, int(c) + back)) for c in starts]
+                onsets += [_refine_onset(ys, int(c), np.inf, max(0, int(c) - back), min(n, int(c) + back), 0.2)
+                           for c in starts]
         out = np.unique(t[np.asarray(onsets, dtype=np.int64)]) if onsets else np.zeros(0)
         if len(out) > 1:  # one change seen in several components or twice: keep the first
             out = out[np.concatenate([[True], np.diff(out) > self.merge_gap])]
@@ -997,11 +1004,17 @@ def detect_reactions_in_log(
         if not signal:
             sources["signal_source"] = "raw grip/pressure through --calibration"
         info = reader.signal_info(sources["signal"])
-        calibration.check_compatible(tuple(info.shape[1:]), f"{reader.path}:{info.data_path}")
-        times, forces = [], []
+        where = f"{reader.path}:{info.data_path}"
+        attrs: dict[str, Any] = {}
+        if info.data_path.startswith("/streams/"):
+            attrs = reader.stream_attrs(info.data_path.split("/")[2])
+        calibration.check_compatible(tuple(info.shape[1:]), where, cell_max=attrs.get("cell_max"),
+                                     wrap_axis=attrs.get("wrap_axis"))
+        times, forces, start = [], [], 0
         for tc, chunk in reader.iter_signal(sources["signal"]):
             times.append(tc)
-            forces.append(np.asarray(calibration.apply_frames(chunk).force, dtype=np.float64))
+            forces.append(np.asarray(calibration.apply_frames(chunk, where=where, start=start).force, dtype=np.float64))
+            start += len(chunk)
         t = np.concatenate(times) if times else np.zeros(0)
         f = np.concatenate(forces) if forces else np.zeros(0)
     else:
