@@ -27,9 +27,9 @@ HEADER = "time,Fx,Fy,Fz,x,y,z,grip\n"
 CHILD = """
 import sys, time
 from robconf.importers import ImportOptions, import_sources
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 summary = import_sources([sys.argv[1]], sys.argv[2], ImportOptions(streams=["robot"], units={"Fz": "N"}))
-print(time.perf_counter() - t0, summary["streams"]["robot"]["samples"])
+print(time.perf_counter() - t0, time.process_time() - c0, summary["streams"]["robot"]["samples"])
 """
 
 
@@ -65,11 +65,13 @@ def main() -> None:
         wall = time.perf_counter() - start
         if proc.returncode:
             sys.exit(f"import failed: {proc.stderr.strip()}")
-        seconds, samples = proc.stdout.split()
-        seconds = float(seconds)
+        seconds, cpu, samples = proc.stdout.split()
+        seconds, cpu = float(seconds), float(cpu)
         peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # KiB on Linux
         print(f"imported {int(samples)} samples in {seconds:.1f} s ({wall:.1f} s with interpreter start)")
-        print(f"throughput: {size / 1e6 / seconds:.1f} MB/s of CSV")
+        print(f"throughput: {size / 1e6 / seconds:.1f} MB/s of CSV (wall clock), "
+              f"{size / 1e6 / cpu:.1f} MB/s per CPU second ({cpu:.1f} s CPU; the difference is other load)")
+        print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         print(f"peak RSS of the import process: {peak_mb:.0f} MB (CSV {size / 1e6:.0f} MB)")
         print(f"output log: {dest.stat().st_size / 1e6:.0f} MB")
     finally:
