@@ -141,3 +141,26 @@ def test_bad_input(cli, tmp_path, scored_log):
     assert out.read_text() == "old content\n"  # untouched by every failure
     assert log.read_bytes() == before
     assert not any(p.name.endswith(".robconf-tmp") for p in tmp_path.iterdir())
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=st.lists(st.floats(allow_infinity=False, width=64), min_size=1, max_size=40))
+def test_csv_and_json_give_back_every_float(tmp_path, simple_log, values):
+    """Any float (NaN included) survives export exactly: shortest repr in CSV, null for NaN in JSON."""
+    from robconf.export import export_group
+
+    x = np.array(values, dtype=np.float64)
+    log = tmp_path / "h.h5"
+    with open_log(simple_log) as src, write_result(src, log) as w:
+        w.write_group("result", {"time": np.arange(len(x), dtype=float), "x": x})
+    export_group(log, "result", tmp_path / "r.csv")
+    _, header, rows = read_csv(tmp_path / "r.csv")
+    got = np.array([num(r[1]) for r in rows])
+    np.testing.assert_array_equal(got, x)
+    export_group(log, "result", tmp_path / "r.json")
+    data = json.loads((tmp_path / "r.json").read_text())["data"]["x"]
+    np.testing.assert_array_equal(np.array([np.nan if v is None else v for v in data], dtype=float), x)
