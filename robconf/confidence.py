@@ -204,15 +204,38 @@ def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarr
 
 def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_min: float,
                   C: np.ndarray | None = None) -> np.ndarray:
-    """loss[k, A] = C_k with φ_A,k replaced by 1, minus C_k  (SPEC §4.4)."""
+    """loss[k, A] = C_k with φ_A,k replaced by 1, minus C_k  (SPEC §4.4).
+
+    Evaluated directly rather than by re-running :func:`confidence_from_phi` per component:
+    for a critical A the product without φ_A times the bracket; for a non-critical A the
+    product times the bracket with γ̂_A·φ_A replaced by γ̂_A.
+    """
     phi = np.atleast_2d(np.asarray(phi, dtype=np.float64))
+    critical = np.asarray(critical, dtype=bool)
+    weights = np.asarray(weights, dtype=np.float64)
+    n, c = phi.shape
     if C is None:
         C = confidence_from_phi(phi, critical, weights, c_min)
-    loss = np.empty_like(phi)
-    for j in range(phi.shape[1]):
-        flawless = phi.copy()
-        flawless[:, j] = 1.0
-        loss[:, j] = confidence_from_phi(flawless, critical, weights, c_min) - C
+    crit_idx = np.flatnonzero(critical)
+    non_idx = np.flatnonzero(~critical)
+    if len(non_idx):
+        w = weights[non_idx] / weights[non_idx].sum()
+        bracket = c_min + (1.0 - c_min) * (phi[:, non_idx] @ w)
+    else:
+        bracket = np.ones(n)
+    loss = np.empty((n, c))
+    # products of the critical φ without each one: prefix × suffix products (no division by φ = 0)
+    pc = phi[:, crit_idx]
+    prefix = np.ones((n, len(crit_idx) + 1))
+    suffix = np.ones((n, len(crit_idx) + 1))
+    for i in range(len(crit_idx)):
+        prefix[:, i + 1] = prefix[:, i] * pc[:, i]
+        suffix[:, len(crit_idx) - 1 - i] = suffix[:, len(crit_idx) - i] * pc[:, len(crit_idx) - 1 - i]
+    prod = prefix[:, -1]
+    for i, j in enumerate(crit_idx):
+        loss[:, j] = prefix[:, i] * suffix[:, i + 1] * bracket - C
+    for i, j in enumerate(non_idx):
+        loss[:, j] = prod * (bracket + (1.0 - c_min) * w[i] * (1.0 - phi[:, j])) - C
     return loss
 
 

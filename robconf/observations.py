@@ -185,6 +185,9 @@ def _window_stats(t: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, 
             out = np.sqrt(np.maximum((c2[hi] - c2[lo]) / n - mean * mean, 0.0))
         else:
             out = mean + ref
+    single = (hi - lo) == 1  # one sample: itself (SD 0) exactly, not through the sums
+    if single.any():
+        out[single] = 0.0 if std else v[lo[single]]
     out[(cn[hi] - cn[lo]) > 0] = np.nan
     empty = (hi - lo) == 0
     if empty.any():
@@ -196,14 +199,26 @@ def _window_stats(t: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, 
 def sample_mean(t: np.ndarray, v: np.ndarray, grid: np.ndarray, t_step: float) -> np.ndarray:
     """Mean of the samples in (t_{k−1}, t_k] (k = 0: (t_0 − t_step, t_0]); NaN if one is NaN.
 
-    An interval with no sample takes the latest sample at or before t_k.
+    An interval with no sample takes the latest sample at or before t_k. The intervals are
+    contiguous and disjoint, so one ``np.add.reduceat`` over the interval starts sums each
+    exactly in sample order (a one-sample interval gives that sample bit for bit).
     """
+    v = np.asarray(v, dtype=np.float64)
     hi = np.searchsorted(t, grid, side="right")
     lo = np.empty_like(hi)
     if len(grid):
         lo[0] = np.searchsorted(t, grid[0] - t_step, side="right")
         lo[1:] = hi[:-1]
-    return _window_stats(t, v, lo, hi, grid, std=False)
+    out = sample_latest(t, v, grid)
+    has = hi > lo
+    if has.any():
+        starts = lo[has]
+        # non-empty intervals follow each other with only empty ones between: summing from each
+        # start to the next covers exactly [lo, hi) once v is cut at the last interval's end
+        sums = np.add.reduceat(v[:hi[has][-1]], starts, axis=0)
+        count = (hi - lo)[has].reshape((-1,) + (1,) * (v.ndim - 1))
+        out[has] = sums / count
+    return out
 
 
 def moving_stats(t: np.ndarray, v: np.ndarray, grid: np.ndarray, window: float, std: bool) -> np.ndarray:
@@ -213,23 +228,38 @@ def moving_stats(t: np.ndarray, v: np.ndarray, grid: np.ndarray, window: float, 
     return _window_stats(t, v, lo, hi, grid, std=std)
 
 
-def distance_to_polyline(points: np.ndarray, path: np.ndarray, chunk: int = 65536) -> np.ndarray:
-    """Euclidean distance from each point (K, d) to a polyline (P, d); NaN points give NaN."""
+def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Euclidean distance from each point (K, d) to a polyline (P, d); NaN points give NaN.
+
+    One pass per segment over (K,) arrays (paths have few segments, logs many points), keeping
+    the running minimum of the squared distance.
+    """
     points = np.asarray(points, dtype=np.float64)
     path = np.asarray(path, dtype=np.float64)
-    a = path[:-1]
-    ab = path[1:] - a
-    len2 = np.einsum("sd,sd->s", ab, ab)
-    out = np.empty(len(points))
-    chunk = max(1, min(chunk, (1 << 21) // max(1, len(a) * max(1, path.shape[1]))))
-    for start in range(0, len(points), chunk):
-        p = points[start:start + chunk]
-        ap = p[:, None, :] - a[None, :, :]  # (n, S, d)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.einsum("nsd,sd->ns", ap, ab) / len2
-        u = np.where(len2 > 0, np.clip(u, 0.0, 1.0), 0.0)
-        diff = ap - u[..., None] * ab[None, :, :]
-        out[start:start + chunk] = np.sqrt(np.min(np.einsum("nsd,nsd->ns", diff, diff), axis=1))
+    coords = [np.ascontiguousarray(points[:, i]) for i in range(points.shape[1])]
+    best = np.full(len(points), np.inf)
+    for a, b in zip(path[:-1], path[1:]):
+        ab = b - a
+        len2 = float(ab @ ab)
+        ap = [coords[i] - a[i] for i in range(len(a))]
+        if len2 > 0:
+            u = ap[0] * ab[0]
+            for i in range(1, len(a)):
+                u += ap[i] * ab[i]
+            u /= len2
+            np.clip(u, 0.0, 1.0, out=u)
+        else:
+            u = np.zeros(len(points))
+        d2 = np.zeros(len(points))
+        for i in range(len(a)):
+            diff = ap[i] - u * ab[i]
+            d2 += diff * diff
+        np.fmin(best, d2, out=best)
+    nan = np.zeros(len(points), dtype=bool)
+    for c in coords:
+        nan |= np.isnan(c)
+    out = np.sqrt(best)
+    out[nan] = np.nan
     return out
 
 

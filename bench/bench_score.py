@@ -1,0 +1,257 @@
+"""Benchmark of ``robconf score``: an 8-hour log, 4 components, robot stream at 100 Hz.
+
+Scores at t_step = 0.1 s (288,000 steps) and 0.01 s (2.88 M steps) and prints seconds for
+
+- end to end from an HDF5 log on disk (open, read, sample, ops, flows, φ, C, loss),
+- the same from arrays in memory,
+- the φ kernel alone (:func:`robconf.confidence.advance_phi`),
+
+and the ratio to a plain per-step Python loop (one pass over the steps doing the sampling,
+ops, shapes, conditions, φ, C and loss of SPEC §4 per step; at 2.88 M steps it is timed on
+the first 10 % and scaled). Usage: ``python bench/bench_score.py [--hours 8]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import math
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from robconf.conditions import BoolOp, Compare, Name, Neg, Not, Num  # noqa: E402
+from robconf.confidence import advance_phi, reference_phi, score  # noqa: E402
+from robconf.io import open_log, write_log  # noqa: E402
+from robconf.logdata import LogData, Stream  # noqa: E402
+from robconf.observations import ArraySource  # noqa: E402
+from robconf.spec import load_spec  # noqa: E402
+
+SPEC = """
+task: bench
+t_step: {t_step}
+tau: 0.02
+observations:
+  mu: {{signal: robot/manipulability}}
+  force: {{signal: robot/operator_force, op: norm}}
+  path_dev: {{signal: robot/blast_point, op: distance_to_path, path: [[0, 0], [1.2, 0], [1.2, 0.25], [0, 0.25]]}}
+  angle: {{signal: robot/blast_angle}}
+  blasting: {{signal: robot/blast_button}}
+components:
+  manipulability:
+    critical: true
+    penalties: [{{observe: mu, shape: linear, zero: 0.06, full: 0.03}}]
+    rewards: [{{observe: mu, shape: linear, zero: 0.06, full: 0.08, max: 0.005}}]
+  operator_force:
+    penalties: [{{observe: force, shape: linear, zero: 25, full: 45}}]
+    rewards: [{{observe: force, shape: linear, zero: 25, full: 18, max: 0.005}}]
+  blasting_angle:
+    enabled_when: "blasting > 0.5"
+    penalties: [{{observe: angle, shape: band, low: 0, high: 15, margin: 15}}]
+    rewards: [{{observe: angle, shape: gaussian, center: 5, sigma: 5, max: 0.005}}]
+  path_variation:
+    enabled_when: "blasting > 0.5"
+    penalties: [{{observe: path_dev, shape: linear, zero: 0.03, full: 0.06}}]
+    rewards: [{{observe: path_dev, shape: linear, zero: 0.03, full: 0.015, max: 0.005, when: "force < 30"}}]
+confidence: {{c_min: 0.3}}
+"""
+
+
+def make_signals(hours: float, rate: float = 100.0, seed: int = 0) -> dict:
+    rng = np.random.default_rng(seed)
+    n = int(hours * 3600 * rate)
+    t = np.arange(n) / rate + rng.uniform(-0.1, 0.1, n) / rate
+    walk = lambda sd: np.cumsum(rng.normal(0, sd, n))  # noqa: E731
+    mu = 0.09 + 0.03 * np.sin(t / 40) + 0.002 * rng.standard_normal(n)
+    force = np.c_[12 + 10 * np.sin(t / 13), rng.normal(0, 3, n), rng.normal(4, 1, n)]
+    s = (t * 0.05) % 2.9
+    point = np.c_[np.minimum(s, 1.2), np.clip(s - 1.2, 0, 0.25)] + rng.normal(0, 0.01, (n, 2))
+    angle = np.abs(5 + 8 * np.sin(t / 17) + rng.normal(0, 1, n))
+    button = ((t % 60) < 45).astype(np.uint8)
+    mu[rng.random(n) < 0.001] = np.nan
+    del walk
+    return {"robot/manipulability": (t, mu), "robot/operator_force": (t, force), "robot/blast_point": (t, point),
+            "robot/blast_angle": (t, angle), "robot/blast_button": (t, button)}
+
+
+# --------------------------------------------------------------------------- plain per-step loop
+def _truth(node, env) -> bool:
+    if isinstance(node, (Num, Name, Neg)):
+        v = _val(node, env)
+        return v == v and v != 0
+    if isinstance(node, Not):
+        return not _truth(node.operand, env)
+    if isinstance(node, BoolOp):
+        if node.op == "and":
+            return all(_truth(c, env) for c in node.operands)
+        return any(_truth(c, env) for c in node.operands)
+    vals = [_val(c, env) for c in node.operands]
+    for a, op, b in zip(vals[:-1], node.ops, vals[1:]):
+        if a != a or b != b:
+            return False
+        ok = {"<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b, "==": a == b, "!=": a != b}[op]
+        if not ok:
+            return False
+    return True
+
+
+def _val(node, env) -> float:
+    if isinstance(node, Num):
+        return node.value
+    if isinstance(node, Name):
+        return env[node.name]
+    if isinstance(node, Neg):
+        return -_val(node.operand, env)
+    return 1.0 if _truth(node, env) else 0.0
+
+
+def _shape(shape, x, m, p):
+    if x != x:
+        return math.nan
+    if shape == "linear":
+        return m * min(max((x - p["zero"]) / (p["full"] - p["zero"]), 0.0), 1.0)
+    if shape == "band":
+        d = p["low"] - x if x < p["low"] else (x - p["high"] if x > p["high"] else 0.0)
+        return m * min(d / p["margin"], 1.0)
+    if shape == "gaussian":
+        return m * math.exp(-0.5 * ((x - p["center"]) / p["sigma"]) ** 2)
+    raise ValueError(shape)
+
+
+def plain_loop(spec, signals: dict, max_steps: int | None = None) -> np.ndarray:
+    """A straightforward per-step implementation of SPEC §4 (latest-sample ops used by the bench spec)."""
+    obs = spec.observations
+    # plain Python lists: the loop should not pay numpy's per-element overhead
+    signals = {o.signal: (signals[o.signal][0].tolist(), signals[o.signal][1].tolist()) for o in obs.values()}
+    times = {o.signal: signals[o.signal][0] for o in obs.values()}
+    t0 = max(t[0] for t in times.values())
+    t_end = min(t[-1] for t in times.values())
+    K = int(math.floor((t_end - t0) / spec.t_step + 1e-9)) + 1
+    if max_steps:
+        K = min(K, max_steps)
+    comps = list(spec.components.values())
+    phi = [c.initial for c in comps]
+    crit = [c.critical for c in comps]
+    wsum = sum(c.weight for c in comps if not c.critical)
+    c_min = spec.confidence.c_min
+    ptr = {a: 0 for a in times}
+    out = np.empty(K)
+
+    def conf(ph):
+        prod, br = 1.0, 0.0
+        for j, c in enumerate(comps):
+            if crit[j]:
+                prod *= ph[j]
+            else:
+                br += c.weight / wsum * ph[j]
+        return prod * (c_min + (1 - c_min) * br) if wsum else prod
+
+    for k in range(K):
+        tk = t0 + k * spec.t_step
+        env = {}
+        for name, o in obs.items():
+            t, v = signals[o.signal]
+            i = ptr[o.signal]
+            while i + 1 < len(t) and t[i + 1] <= tk:
+                i += 1
+            ptr[o.signal] = i
+            x = v[i]
+            if o.op == "norm":
+                x = math.sqrt(sum(float(c) * float(c) for c in x))
+            elif o.op == "distance_to_path":
+                px, py = float(x[0]), float(x[1])
+                best = math.inf
+                path = o.path
+                for a, b in zip(path[:-1], path[1:]):
+                    abx, aby = b[0] - a[0], b[1] - a[1]
+                    L = abx * abx + aby * aby
+                    u = min(max(((px - a[0]) * abx + (py - a[1]) * aby) / L, 0.0), 1.0)
+                    dx, dy = px - a[0] - u * abx, py - a[1] - u * aby
+                    best = min(best, math.sqrt(dx * dx + dy * dy))
+                x = best if px == px and py == py else math.nan
+            env[name] = float(x)
+        if k > 0:
+            for j, c in enumerate(comps):
+                if c.enabled is not None and not _truth(c.enabled.tree, env):
+                    continue
+                flow = 0.0
+                for kind, _, arc in c.arcs():
+                    if arc.condition is not None and not _truth(arc.condition.tree, env):
+                        continue
+                    a = _shape(arc.shape, env[arc.observe], spec.arc_max(arc), arc.params())
+                    if a == a:
+                        flow += a if kind == "rewards" else -a
+                phi[j] = min(max(phi[j] + flow, 0.0), 1.0)
+        C = conf(phi)
+        for j in range(len(comps)):  # loss, as score computes it
+            saved = phi[j]
+            phi[j] = 1.0
+            conf(phi)
+            phi[j] = saved
+        out[k] = C
+    return out
+
+
+def peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hours", type=float, default=8.0)
+    args = ap.parse_args()
+    t = time.perf_counter()
+    signals = make_signals(args.hours)
+    n = len(signals["robot/manipulability"][0])
+    print(f"log: {args.hours:g} h, robot stream at 100 Hz ({n:,} samples; 5 signals), 4 components "
+          f"({time.perf_counter() - t:.1f} s to generate)")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.h5"
+        streams = {"robot": Stream(signals["robot/manipulability"][0],
+                                   {k.split("/")[1]: v for k, (_, v) in signals.items()})}
+        write_log(path, LogData(streams, {"scenario": "bench"}))
+        print(f"HDF5 log: {path.stat().st_size / 1e6:.0f} MB")
+        for t_step in (0.1, 0.01):
+            spec = load_spec(SPEC.format(t_step=t_step))
+            t = time.perf_counter()
+            with open_log(path) as reader:
+                res = score(spec, reader)
+            t_file = time.perf_counter() - t
+            K = len(res.time)
+            t = time.perf_counter()
+            res2 = score(spec, ArraySource(signals))
+            t_mem = time.perf_counter() - t
+            d_in, d_out, en = np.zeros((K - 1, 4)), np.zeros((K - 1, 4)), np.ones((K - 1, 4), bool)
+            rng = np.random.default_rng(1)
+            d_in[:] = rng.uniform(0, 0.02, d_in.shape)
+            d_out[:] = rng.uniform(0, 0.02, d_out.shape)
+            t = time.perf_counter()
+            advance_phi(np.ones(4), d_in, d_out, en)
+            t_kernel = time.perf_counter() - t
+            sub = K if K <= 300_000 else K // 10
+            t = time.perf_counter()
+            loop_C = plain_loop(spec, signals, max_steps=sub)
+            t_loop = (time.perf_counter() - t) * (K / sub)
+            assert np.allclose(loop_C, res2.C[:sub], atol=1e-9), "plain loop and score disagree"
+            t = time.perf_counter()
+            reference_phi(np.ones(4), d_in[:sub], d_out[:sub], en[:sub])
+            t_ref_kernel = (time.perf_counter() - t) * (K / sub)
+            scaled = "" if sub == K else f" (timed on {sub:,} steps, scaled)"
+            print(f"\nt_step {t_step:g} s: {K:,} steps")
+            print(f"  score end to end from HDF5 : {t_file:7.3f} s   ({t_loop / t_file:6.1f}x faster than the plain loop)")
+            print(f"  score from arrays in memory: {t_mem:7.3f} s   ({t_loop / t_mem:6.1f}x)")
+            print(f"  plain per-step loop        : {t_loop:7.3f} s{scaled}")
+            print(f"  φ kernel advance_phi       : {t_kernel:7.3f} s   vs per-step φ loop {t_ref_kernel:.3f} s "
+                  f"({t_ref_kernel / t_kernel:.1f}x){scaled}")
+            print(f"  C agrees with the plain loop to 1e-9; peak RSS so far {peak_mb():.0f} MB")
+            del res, res2
+
+
+if __name__ == "__main__":
+    main()
