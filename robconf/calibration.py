@@ -62,6 +62,13 @@ RAW_SIGNAL = "grip/pressure"
 CALIBRATED_UNIT = "count (calibrated)"
 
 _MAD_TO_SD = 1.4826
+#: Force models and their formulas (S = total calibrated count, p_i = calibrated cell values).
+FORCE_FORMULAS = {
+    "power": "F = a * S**b",
+    "linear": "F = a * S",
+    "cell-power": "F = a * sum_i(p_i**b)",
+    "none": "",
+}
 #: Frames read at most from a zero or equilibration recording (evenly spaced); keeps fitting
 #: memory bounded on long recordings.
 _MAX_FIT_FRAMES = 20000
@@ -292,8 +299,9 @@ class Calibration:
         Axis of the (T, rows, cols) raw array that wraps around the bar (2 = columns).
     cell_pitch_m : float or None
         Cell pitch in m (areas and centre of pressure in m when known).
-    force_model : {"power", "linear", "none"}
-        ``power``: F = a·S^b; ``linear``: F = a·S; ``none``: no force (NaN).
+    force_model : {"power", "linear", "cell-power", "none"}
+        ``power``: F = a·S^b of the total S; ``linear``: F = a·S; ``cell-power``:
+        F = a·Σ p_i^b over the cells (independent of the contact area); ``none``: no force (NaN).
     force_coef : ndarray (2,)
         ``(a, b)`` (``b`` is 1 for linear).
     noise_k : float
@@ -328,8 +336,8 @@ class Calibration:
         shapes = {a.shape for a in (self.offset, self.noise, self.gain, self.dead, self.hot)}
         if len(shapes) != 1 or len(next(iter(shapes))) != 2:
             raise ModelError("calibration arrays differ in shape or are not 2-D", CALIBRATION_GROUP)
-        if self.force_model not in ("power", "linear", "none"):
-            raise ModelError(f"unknown force model {self.force_model!r}", CALIBRATION_GROUP, "power, linear or none")
+        if self.force_model not in ("power", "linear", "cell-power", "none"):
+            raise ModelError(f"unknown force model {self.force_model!r}", CALIBRATION_GROUP, "power, linear, cell-power or none")
         self._prepare()
 
     # ------------------------------------------------------------------ derived constants
@@ -403,6 +411,8 @@ class Calibration:
         a, b = float(self.force_coef[0]), float(self.force_coef[1])
         if self.force_model == "none":
             return np.full(s.shape, np.nan, dtype=np.float32)
+        if self.force_model == "cell-power":
+            raise ValueError("the cell-power force model needs the cell values: use apply_frames")
         if self.force_model == "linear":
             return (a * np.maximum(s, 0.0)).astype(np.float32)
         out = np.zeros(s.shape, dtype=np.float64)
@@ -498,6 +508,11 @@ class Calibration:
         # is several times faster than whole-chunk temporaries (page faults, memory traffic).
         block = self._BLOCK
         mask = np.empty((min(block, T), n), dtype=bool)
+        cell_power = self.force_model == "cell-power"
+        if cell_power:
+            powered = np.empty((min(block, T), n), dtype=np.float32)
+            power_sums = np.empty(T, dtype=np.float32)
+            exponent = np.float32(self.force_coef[1])
         with _single_thread_blas():
             for a in range(0, T, block):
                 b = min(T, a + block)
@@ -525,6 +540,10 @@ class Calibration:
                 if self._fill is not None:
                     p[:, self._fill_targets] = np.take(p, self._fill_sources, axis=1) @ self._fill_weights
                 np.matmul(p, self._moments, out=sums[a:b])
+                if cell_power:
+                    pw = powered[: b - a]
+                    np.power(p, exponent, out=pw)
+                    np.sum(pw, axis=1, out=power_sums[a:b])
                 mk = mask[: b - a]
                 np.greater(blk, thr, out=mk)
                 act = mk.view(np.uint8).sum(axis=1, dtype=count_dtype).astype(np.int32)
@@ -544,7 +563,7 @@ class Calibration:
         return CalibratedFrames(
             pressure=pressure.reshape(T, rows, cols),
             total=np.ascontiguousarray(total),
-            force=self.force_from_total(total),
+            force=(np.float32(self.force_coef[0]) * power_sums if cell_power else self.force_from_total(total)),
             active_cells=active_i,
             contact_area=(active_i * self._cell_area).astype(np.float32),
             cop_axial=cop_axial.astype(np.float32),
@@ -573,7 +592,7 @@ class Calibration:
             "unit": CALIBRATED_UNIT,
             "force_model": {
                 "model": self.force_model,
-                "formula": {"power": "F = a * S**b", "linear": "F = a * S", "none": ""}[self.force_model],
+                "formula": FORCE_FORMULAS[self.force_model],
                 "coefficients": np.asarray(self.force_coef, dtype=np.float64),
                 "coefficient_names": ["a", "b"],
                 "unit": "N",
@@ -619,7 +638,7 @@ class Calibration:
         fm = tree.get("force_model") if isinstance(tree.get("force_model"), dict) else {}
         model = str(fm.get("model", "none"))
         coef = np.asarray(fm.get("coefficients", [np.nan, np.nan]), dtype=np.float64).ravel()
-        if model not in ("power", "linear", "none") or coef.shape != (2,):
+        if model not in ("power", "linear", "cell-power", "none") or coef.shape != (2,):
             raise ModelError(f"bad force model {model!r} with coefficients {coef.tolist()}", f"{where}/force_model")
         if model != "none" and not np.isfinite(coef).all():
             raise ModelError("force model coefficients are not finite", f"{where}/force_model")
@@ -829,11 +848,14 @@ def fit_gains(raw: np.ndarray, offset: np.ndarray, noise: np.ndarray, hot: np.nd
     return gain.reshape(rows, cols).astype(np.float32), dead.reshape(rows, cols), report, warnings
 
 
-def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power") -> dict[str, Any]:
+def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power",
+                    pressure: np.ndarray | None = None) -> dict[str, Any]:
     """Fit the known force ``F`` against total calibrated counts ``S``.
 
     ``power``: ``F = a·S^b`` by least squares in log space; ``linear``: ``F = a·S`` (through
-    the origin: no load, no counts). With a single load level the power law's exponent is
+    the origin: no load, no counts); ``cell-power``: ``F = a·Σ_i p_i^b`` over the cell values
+    ``pressure`` (T, cells), ``b`` by a bounded 1-D search (0.3–3) of the log-space error,
+    ``a`` in closed form; a per-cell power law does not depend on the contact area. With a single load level the power law's exponent is
     not identifiable, so ``b`` is fixed at 1 (reported as a warning).
 
     Returns
@@ -846,6 +868,10 @@ def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power") 
     F = np.asarray(force, dtype=np.float64)
     keep = (S > 0) & (F > 0) & np.isfinite(S) & np.isfinite(F)
     S, F = S[keep], F[keep]
+    if model == "cell-power":
+        if pressure is None:
+            raise ValueError("the cell-power model needs the cell values (pressure)")
+        P = np.asarray(pressure, dtype=np.float32).reshape(len(keep), -1)[keep]
     warnings: list[str] = []
     if len(S) < 2:
         raise DataError(f"only {len(S)} usable frames for the force fit", "known-load recordings",
@@ -862,9 +888,29 @@ def fit_force_model(total: np.ndarray, force: np.ndarray, model: str = "power") 
         else:
             b, loga = np.polyfit(np.log(S), np.log(F), 1)
             a, b = float(np.exp(loga)), float(b)
+    elif model == "cell-power":
+        logF = np.log(F)
+
+        def loga_for(bb: float) -> tuple[float, np.ndarray]:
+            logS = np.log(np.power(P, np.float32(bb)).sum(axis=1, dtype=np.float64))
+            return float(np.mean(logF - logS)), logS
+
+        if one_level:
+            warnings.append("one load level only: cell-power exponent fixed at 1 (give loads at several levels)")
+            b = 1.0
+        else:
+            from scipy.optimize import minimize_scalar
+
+            def err(bb: float) -> float:
+                la, logS = loga_for(bb)
+                return float(np.mean((logF - la - logS) ** 2))
+
+            b = float(minimize_scalar(err, bounds=(0.3, 3.0), method="bounded", options={"xatol": 1e-4}).x)
+        la, _ = loga_for(b)
+        a = float(np.exp(la))
     else:
-        raise UsageError(f"unknown force model {model!r}", "--model", "power or linear")
-    pred = a * S ** b
+        raise UsageError(f"unknown force model {model!r}", "--model", "power, linear or cell-power")
+    pred = a * np.power(P, np.float32(b)).sum(axis=1, dtype=np.float64) if model == "cell-power" else a * S ** b
     resid = F - pred
     ss_tot = float(((F - F.mean()) ** 2).sum())
     r2 = 1.0 - float((resid ** 2).sum()) / ss_tot if ss_tot > 0 else float("nan")
@@ -928,7 +974,7 @@ def fit_calibration(
         Path of the equilibration recording (without it every gain is 1 and no cell is dead).
     loads : sequence of LoadRecording
         Known-load recordings (without them there is no force model).
-    model : {"power", "linear"}
+    model : {"power", "linear", "cell-power"}
     signal : str
         Raw grip signal address in every recording.
     noise_k, active_threshold, gain_bounds
@@ -956,8 +1002,8 @@ def fit_calibration(
     """
     from .io import open_log
 
-    if model not in ("power", "linear"):
-        raise UsageError(f"unknown force model {model!r}", "--model", "power or linear")
+    if model not in ("power", "linear", "cell-power"):
+        raise UsageError(f"unknown force model {model!r}", "--model", "power, linear or cell-power")
     if not (math.isfinite(noise_k) and noise_k >= 0):
         raise UsageError(f"noise k must be >= 0, got {noise_k}", "--noise-k")
     if not (0 <= min_load_fraction < 1):
@@ -1019,7 +1065,7 @@ def fit_calibration(
     # 3. force
     force_fit: dict[str, Any] = {}
     if loads:
-        all_S, all_F, per_rec = [], [], []
+        all_S, all_F, all_P, per_rec = [], [], [], []
         for rec in loads:
             with open_log(rec.path) as rl:
                 info = rl.signal_info(signal)
@@ -1037,9 +1083,16 @@ def fit_calibration(
                         "record with a known load on the sensor",
                     )
                 S = np.empty(len(time), dtype=np.float64)
+                # cell-power needs the cell values: every `thin`-th frame (bounded memory).
+                thin = max(1, int(math.ceil(len(time) / 4000)))
+                cells = [] if model == "cell-power" else None
                 pos = 0
                 for _, chunk in rl.iter_signal(signal):
-                    S[pos:pos + len(chunk)] = cal.apply_frames(chunk, where=where_l, start=pos).total
+                    fr = cal.apply_frames(chunk, where=where_l, start=pos)
+                    S[pos:pos + len(chunk)] = fr.total
+                    if cells is not None:
+                        first = (-pos) % thin
+                        cells.append(fr.pressure[first::thin].reshape(-1, fr.pressure[0].size).copy())
                     pos += len(chunk)
                 readers.append(rl)
             keep = np.isfinite(F) & (F >= min_load_fraction * fmax)
@@ -1050,13 +1103,20 @@ def fit_calibration(
             if not (S[keep] > 0).any():
                 raise DataError("the sensor does not respond to the known load", where_l,
                                 "check that the load is on the sensor")
+            if cells is not None:
+                sel = np.zeros(len(time), dtype=bool)
+                sel[::thin] = True
+                sel &= keep
+                all_P.append(np.concatenate(cells)[keep[::thin]])
+                keep = sel
             all_S.append(S[keep])
             all_F.append(F[keep])
             per_rec.append({"file": rec.path, "signal": rec.signal or "", "value_n": rec.value if rec.value is not None else float("nan"),
                             "frames": int(keep.sum()), "max_load_n": fmax})
             sources.append({"role": "load", "file": rec.path, "signal": rec.signal, "value_n": rec.value})
             tick()
-        force_fit = fit_force_model(np.concatenate(all_S), np.concatenate(all_F), model)
+        force_fit = fit_force_model(np.concatenate(all_S), np.concatenate(all_F), model,
+                                    pressure=np.concatenate(all_P) if all_P else None)
         warnings += [f"force: {m}" for m in force_fit.pop("warnings")]
         if force_fit["r2"] == force_fit["r2"] and force_fit["r2"] < 0.9:
             warnings.append(f"force: poor fit, R² = {force_fit['r2']:.3f}")

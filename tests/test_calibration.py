@@ -410,3 +410,50 @@ def test_bad_inputs_apply(cli, recordings, simple_log, tmp_path):
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", tmp_path / "none.h5", "-o", out), 2,
            "does not exist", out)
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", simple_log), 2, "missing output", None)
+
+
+def test_cell_power_model_independent_of_contact_area(recordings, fitted, tmp_path):
+    """A per-cell power law predicts a load of another footprint; the total's power law cannot."""
+    cal, _ = fit_calibration(str(recordings["zero"]), str(recordings["equil"]),
+                             [LoadRecording(str(recordings["load"]), signal="robot/F_H")], model="cell-power")
+    assert cal.force_model == "cell-power" and 1.0 < cal.force_coef[1] < 1.6
+    assert cal.info["force_fit"]["r2"] > 0.98
+    narrow = _write(tmp_path / "narrow.h5", "sensor-load", 12, duration=9.0, band_rows=[12, 18], loads_n=[30.0, 60.0])
+    with open_log(narrow) as r:
+        _, raw = r.read_signal("grip/pressure")
+        true_f = r.read_group("/truth/load").datasets["force"]
+    f_cell = cal.apply_frames(raw).force
+    f_total = fitted.apply_frames(raw).force
+    for level in (30.0, 60.0):
+        held = np.abs(true_f - level) < 1e-6
+        assert abs(f_cell[held].mean() - level) / level < 0.05
+    held = np.abs(true_f - 60.0) < 1e-6
+    assert abs(f_total[held].mean() - 60.0) / 60.0 > 0.08
+    # Round trip keeps the model; the on-the-fly force equals a plain per-cell evaluation.
+    path = tmp_path / "cp.h5"
+    cal.save(path)
+    back = Calibration.load(path)
+    fr = back.apply_frames(raw[:50])
+    a, b = back.force_coef
+    expect = a * (fr.pressure.astype(np.float64) ** b).sum(axis=(1, 2))
+    np.testing.assert_allclose(fr.force, expect, rtol=1e-4)
+
+
+def test_cli_no_pressure_and_load_values(cli, recordings, tmp_path):
+    cal = tmp_path / "cal.h5"
+    res = cli("calibrate", "fit", "--zero", recordings["zero"], "--load", recordings["load"], "--load",
+              recordings["heldout"], "--load-value", "50N", "--load-value", "70N", "--load-value", "80N", "-o", cal)
+    _fails(res, 2, "3 --load-value for 2 --load", cal)
+    res = cli("calibrate", "fit", "--zero", recordings["zero"], "--load", recordings["load"], "--load-signal",
+              "robot/F_H", "--load-value", "50N", "-o", cal)
+    _fails(res, 2, "not both", cal)
+    res = cli("calibrate", "fit", "--zero", recordings["zero"], "--equilibration", recordings["equil"], "--load",
+              recordings["load"], "--load-signal", "robot/F_H", "--model", "linear", "-o", cal, "-q")
+    assert res.exit_code == 0 and res.stdout == ""
+    out = tmp_path / "o.h5"
+    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--no-pressure", "--json")
+    assert res.exit_code == 0, res.output
+    with open_log(out) as r:
+        assert not r.has("/calibrated/grip/pressure")
+        assert len(r.read_signal("/calibrated/grip/force")[1]) == 1600
+        assert Calibration.load(cal).force_model == "linear"

@@ -30,7 +30,7 @@ def fit(
     load: Annotated[Optional[list[Path]], typer.Option("--load", help="Known-load recording (repeatable).")] = None,
     load_signal: Annotated[Optional[str], typer.Option("--load-signal", help="Known-load signal in each load recording, e.g. robot/F_H (N; a vector gives its magnitude).")] = None,
     load_value: Annotated[Optional[list[str]], typer.Option("--load-value", help="Known constant load, e.g. 50N: once for all --load, or once per --load in order.")] = None,
-    model: Annotated[str, typer.Option("--model", help="Force model: power (F = a*S^b) or linear (F = a*S).")] = "power",
+    model: Annotated[str, typer.Option("--model", help="Force model of the total S: power (F = a*S^b) or linear (F = a*S); or cell-power (F = a*sum(p_i^b), independent of the contact area).")] = "power",
     gain_min: Annotated[float, typer.Option("--gain-min", help="Lower gain bound.")] = 0.2,
     gain_max: Annotated[float, typer.Option("--gain-max", help="Upper gain bound.")] = 5.0,
     noise_k: NoiseKOpt = 2.0,
@@ -66,8 +66,8 @@ def fit(
     for v in values:
         if not v > 0:
             raise UsageError(f"--load-value must be > 0 N, got {v:g}", "robconf calibrate fit")
-    if model not in ("power", "linear"):
-        raise UsageError(f"unknown --model {model!r}", "robconf calibrate fit", "power or linear")
+    if model not in ("power", "linear", "cell-power"):
+        raise UsageError(f"unknown --model {model!r}", "robconf calibrate fit", "power, linear or cell-power")
     if not (0 < gain_min < 1 < gain_max):
         raise UsageError(f"gain bounds must satisfy 0 < --gain-min < 1 < --gain-max, got {gain_min:g}..{gain_max:g}",
                          "robconf calibrate fit")
@@ -101,6 +101,8 @@ def fit(
 def _fit_summary(cal, output: str) -> dict:
     import numpy as np
 
+    from robconf.calibration import FORCE_FORMULAS
+
     info = cal.info
     gf = info.get("gain_fit", {}) or {}
     ff = info.get("force_fit", {}) or {}
@@ -120,7 +122,7 @@ def _fit_summary(cal, output: str) -> dict:
         "gain_bounds": gf.get("gain_bounds"),
         "equilibration_loaded_frames": gf.get("loaded_frames"),
         "force_model": cal.force_model,
-        "force_formula": {"power": "F = a * S**b", "linear": "F = a * S", "none": ""}[cal.force_model],
+        "force_formula": FORCE_FORMULAS[cal.force_model],
         "force_a": float(cal.force_coef[0]) if cal.force_model != "none" else None,
         "force_b": float(cal.force_coef[1]) if cal.force_model != "none" else None,
         "r2": ff.get("r2"),
