@@ -18,9 +18,10 @@ cannot drift apart:
 
 When is a step emitted? The update grid starts at t_0, the time at which every signal the
 spec reads has delivered its first sample (the latest stream start, as offline), and
-t_k = t_0 + k·t_step. Step k is computed when a sample later than t_k arrives: only then is
-"the latest sample at or before t_k" known for every signal (samples are fed in time order,
-several signals may share a time). :meth:`OnlineObservations.finish` emits the steps up to
+t_k = t_0 + k·t_step. Step k is computed once every signal has delivered a sample later than t_k: only then is
+"the latest sample at or before t_k" known for every signal (signals may arrive out of step
+with each other, e.g. with different transport delays; each signal's own samples come in
+time order). With ``max_delay`` a step waits at most that long for a silent signal. :meth:`OnlineObservations.finish` emits the steps up to
 the earliest last sample, which makes a log fed sample by sample give exactly the offline
 grid.
 """
@@ -97,6 +98,11 @@ class OnlineObservations:
     paths : mapping of str to array_like, optional
         Vertices of the polylines that ``distance_to_path`` observations name by signal
         (``path: robot/planned_path``): online there is no log to read them from.
+    max_delay : float, optional
+        Seconds a step may wait for a silent signal. ``None`` (default) waits until every
+        signal has moved past t_k, which reproduces the offline grid exactly; a value lets a
+        dead sensor not stall the robot (its last sample is then used, as the latest-sample
+        rule says).
 
     Notes
     -----
@@ -105,7 +111,10 @@ class OnlineObservations:
     means a dropout (NaN).
     """
 
-    def __init__(self, spec: Any, paths: Mapping[str, Any] | None = None):
+    def __init__(self, spec: Any, paths: Mapping[str, Any] | None = None, max_delay: float | None = None):
+        if max_delay is not None and not (isinstance(max_delay, (int, float)) and max_delay >= 0):
+            raise UsageError(f"max_delay must be a non-negative number of seconds, got {max_delay!r}", "max_delay")
+        self.max_delay = None if max_delay is None else float(max_delay)
         self.spec = spec
         self.t_step = float(spec.t_step)
         self._obs = dict(spec.observations)
@@ -148,27 +157,34 @@ class OnlineObservations:
     def update(self, t: float, samples: Mapping[str, Any]) -> list[ObservationStep]:
         """Feed the samples taken at time ``t``; returns the grid steps this completes.
 
+        Step k is complete when every signal has delivered a sample later than t_k (then
+        "the latest sample at or before t_k" is known for all), or, with ``max_delay``, when
+        any sample is later than t_k + ``max_delay`` (a silent signal's last value is used).
+        Signals may arrive out of step with each other; each signal's own samples must come
+        in time order.
+
         Raises
         ------
         DataError
-            ``t`` is not finite, is earlier than a previous sample, or a signal's sample
-            repeats its previous time; a value of the wrong shape. Nothing is ingested then.
+            ``t`` is not finite, a signal's sample is not later than its previous one or
+            comes after its step was computed, a value is not a number or has the wrong
+            shape. Nothing is ingested then.
         """
         t = float(t)
         if not math.isfinite(t):
             raise DataError(f"sample time is not finite ({t})", "t")
-        if self.last_time is not None and t < self.last_time:
-            raise DataError(f"sample time {t:g} is before the previous one ({self.last_time:g})", "t",
-                            "feed samples in time order")
         parsed: dict[str, Any] = {}
         for key, value in samples.items():
             if key not in self._buf:
                 continue  # signals the spec does not read are ignored
             buf = self._buf[key]
             if buf.last is not None and t <= buf.last:
-                raise DataError(f"signal {key!r} has a second sample at time {t:g}", key, "times must increase")
+                raise DataError(f"signal {key!r} sample at {t:g} s is not after its previous one ({buf.last:g} s)",
+                                key, "each signal's samples must come in time order")
+            if self._prev_grid is not None and t <= self._prev_grid:
+                raise DataError(f"signal {key!r} sample at {t:g} s comes after step {self.k - 1} "
+                                f"(t = {self._prev_grid:g} s) was computed", key, "increase max_delay")
             parsed[key] = self._value(key, value)
-        steps = self._advance(before=t)
         for key, value in parsed.items():
             buf = self._buf[key]
             buf.times.append(t)
@@ -176,10 +192,10 @@ class OnlineObservations:
             if buf.first is None:
                 buf.first = t
             buf.last = t
-        self.last_time = t
+        self.last_time = t if self.last_time is None else max(self.last_time, t)
         if self.t0 is None and all(b.first is not None for b in self._buf.values()):
             self.t0 = max(b.first for b in self._buf.values())
-        return steps
+        return self._advance()
 
     def finish(self) -> list[ObservationStep]:
         """The remaining steps up to the earliest last sample (the offline grid's end)."""
@@ -213,9 +229,14 @@ class OnlineObservations:
         vals = self._buf[key].values
         return np.shape(vals[-1]) if vals else None
 
-    def _advance(self, before: float) -> list[ObservationStep]:
-        out = []
-        while self.t0 is not None and self.grid_time(self.k) < before:
+    def _advance(self) -> list[ObservationStep]:
+        out: list[ObservationStep] = []
+        if self.t0 is None:
+            return out
+        known = min(b.last for b in self._buf.values())
+        if self.max_delay is not None:
+            known = max(known, self.last_time - self.max_delay)
+        while self.grid_time(self.k) < known:
             out.append(self._emit())
         return out
 
@@ -406,6 +427,8 @@ class OnlineScorer:
         Also compute the attribution ``loss`` of every component at every step (SPEC §4.4).
     paths : mapping, optional
         Polyline vertices for ``distance_to_path`` observations that name a signal.
+    max_delay : float, optional
+        See :class:`OnlineObservations`.
     **role_overrides
         As the options of ``robconf roles`` (``c_thresh=0.4``, ``risk="high"``, ...).
 
@@ -418,7 +441,7 @@ class OnlineScorer:
     """
 
     def __init__(self, spec: Any, *, roles: bool = True, loss: bool = False, paths: Mapping[str, Any] | None = None,
-                 **role_overrides: Any):
+                 max_delay: float | None = None, **role_overrides: Any):
         from . import confidence as _conf
 
         self._conf = _conf
@@ -427,7 +450,7 @@ class OnlineScorer:
         self.initial, self.critical, self.weights = _conf._spec_vectors(spec)
         self.c_min = float(spec.confidence.c_min)
         self.with_loss = bool(loss)
-        self.observer = OnlineObservations(spec, paths=paths)
+        self.observer = OnlineObservations(spec, paths=paths, max_delay=max_delay)
         self.roles = OnlineRoles.from_spec(spec, **role_overrides) if roles else None
         self._names = list(spec.observations)
         self.reset()
@@ -515,7 +538,8 @@ def iter_samples(source: Any, signals: Iterable[str]) -> Iterable[tuple[float, d
 
 
 def run_stream(spec: Any, in_lines: Iterable[str], out: TextIO, err: TextIO, *,
-               paths: Mapping[str, Any] | None = None, **role_overrides: Any) -> dict[str, int]:
+               paths: Mapping[str, Any] | None = None, max_delay: float | None = None,
+               **role_overrides: Any) -> dict[str, int]:
     """The loop of ``robconf score --stream``: JSON lines of samples in, JSON lines of steps out.
 
     Each input line is an object ``{"t": seconds, "stream/signal": value, ...}`` (a value is
@@ -530,7 +554,7 @@ def run_stream(spec: Any, in_lines: Iterable[str], out: TextIO, err: TextIO, *,
     dict
         ``lines``, ``skipped`` and ``steps`` counts.
     """
-    scorer = OnlineScorer(spec, roles=True, loss=True, paths=paths, **role_overrides)
+    scorer = OnlineScorer(spec, roles=True, loss=True, paths=paths, max_delay=max_delay, **role_overrides)
     counts = {"lines": 0, "skipped": 0, "steps": 0}
 
     def write(results: list[StepResult]) -> None:

@@ -1,0 +1,309 @@
+"""robconf.online: fed sample by sample it gives the offline /confidence and /roles."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from robconf import confidence, roles
+from robconf.exceptions import DataError, UsageError
+from robconf.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
+from robconf.spec import load_spec
+
+SPEC_TEXT = """
+task: online-test
+t_step: {t_step}
+tau: 0.05
+observations:
+  x:      {{signal: a/x}}
+  x_rate: {{signal: a/x, op: rate}}
+  speed:  {{signal: a/v, op: norm}}
+  dev:    {{signal: b/y, op: deviation, expected: 0.5}}
+  dist:   {{signal: a/v, op: distance_to_path, path: [[0, 0], [1, 0], [1, 1]]}}
+  active: {{signal: b/on}}
+components:
+  level:
+    critical: {critical}
+    initial: {initial}
+    enabled_when: "active > 0.5"
+    penalties:
+      - {{observe: x, shape: linear, zero: {zero}, full: {full}}}
+      - {{observe: x_rate, shape: step, at: 2.0, when: "x < 0.8"}}
+    rewards:
+      - {{observe: x, shape: linear, zero: {zero}, full: 1.0, max: 0.02}}
+  motion:
+    weight: 2.0
+    penalties:
+      - {{observe: speed, shape: sigmoid, mid: 1.0, width: 0.2}}
+    rewards:
+      - {{observe: dist, shape: gaussian, center: 0.0, sigma: 0.3, max: 0.01}}
+  steady:
+    weight: 1.0
+    penalties:
+      - {{observe: dev, shape: band, low: 0.0, high: 0.2, margin: 0.3}}
+    rewards:
+      - {{observe: dev, shape: constant, max: 0.005}}
+confidence: {{c_min: {c_min}}}
+roles: {{t_horizon: {t_h}, c_thresh: {c_thresh}, hysteresis: {hyst}, min_dwell: {dwell}}}
+"""
+
+
+def make_spec(t_step=0.1, critical="true", initial=1.0, zero=0.4, full=0.1, c_min=0.2, t_h=1.0, c_thresh=0.55,
+              hyst=0.0, dwell=0.0):
+    return load_spec(SPEC_TEXT.format(t_step=t_step, critical=critical, initial=initial, zero=zero, full=full,
+                                      c_min=c_min, t_h=t_h, c_thresh=c_thresh, hyst=hyst, dwell=dwell))
+
+
+def make_signals(seed: int, duration: float, rate_a: float, rate_b: float, off_a: float, off_b: float, nan_frac: float):
+    """Two streams at different rates and starts; random walks with dropouts."""
+    rng = np.random.default_rng(seed)
+    ta = off_a + np.arange(0, duration, 1 / rate_a)
+    tb = off_b + np.arange(0, duration, 1 / rate_b)
+    x = np.clip(0.6 + np.cumsum(rng.normal(0, 0.05, len(ta))), -0.5, 1.5)
+    v = np.cumsum(rng.normal(0, 0.05, (len(ta), 2)), axis=0)
+    y = 0.5 + np.cumsum(rng.normal(0, 0.04, len(tb)))
+    on = (np.sin(tb * 0.7 + seed) > -0.3).astype(float)
+    for arr in (x, y):
+        arr[rng.random(len(arr)) < nan_frac] = np.nan
+    v[rng.random(len(v)) < nan_frac] = np.nan
+    return {"a/x": (ta, x), "a/v": (ta, v), "b/y": (tb, y), "b/on": (tb, on)}
+
+
+def feed(scorer: OnlineScorer, signals) -> list:
+    out = []
+    for t, sample in iter_samples(signals, scorer.observer.signals):
+        out += scorer.update(t, sample)
+    return out + scorer.finish()
+
+
+def offline(spec, signals, **overrides):
+    res = confidence.score(spec, signals)
+    params = roles.role_params(spec.roles, spec.t_step, **overrides)
+    return res, roles.compute_roles(res.time, res.C, params)
+
+
+def as_arrays(steps, components):
+    return {
+        "time": np.array([s.time for s in steps]),
+        "C": np.array([s.C for s in steps]),
+        "phi": np.array([[s.phi[c] for c in components] for s in steps]).reshape(len(steps), len(components)),
+        "loss": np.array([[s.loss[c] for c in components] for s in steps]).reshape(len(steps), len(components)),
+        "omega": np.array([s.roles.omega for s in steps]),
+        "C_mean": np.array([s.roles.C_mean for s in steps]),
+        "C_rate": np.array([s.roles.C_rate for s in steps]),
+        "C_accel": np.array([s.roles.C_accel for s in steps]),
+        "leader": np.array([s.roles.leader for s in steps]),
+    }
+
+
+def assert_matches(on, off, rr):
+    # /confidence: the same kernels on the same numbers. φ is bit for bit the offline φ (logs
+    # under 512 steps, where confidence.advance_phi runs its plain recursion); C and loss go
+    # through a matrix product whose rounding depends on the number of rows (1 online, K
+    # offline), so they agree to a few units in the last place.
+    np.testing.assert_array_equal(on["time"], off.time)
+    np.testing.assert_array_equal(on["phi"], off.phi)
+    np.testing.assert_allclose(on["C"], off.C, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(on["loss"], off.loss, rtol=1e-14, atol=1e-15)
+    # /roles: the window mean of C is a cumulative-sum difference offline and a plain sum of
+    # the n_C values online (same formula, different rounding: ~1e-16 · K)
+    for key in ("C_mean", "C_rate", "C_accel", "omega"):
+        np.testing.assert_array_equal(np.isnan(on[key]), np.isnan(getattr(rr, key)))
+        np.testing.assert_allclose(on[key], getattr(rr, key), rtol=0, atol=1e-9, equal_nan=True)
+    np.testing.assert_array_equal(on["leader"], rr.leader)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 10_000),
+    duration=st.floats(1.0, 12.0),
+    rate_a=st.sampled_from([20.0, 50.0, 100.0, 33.0]),
+    rate_b=st.sampled_from([10.0, 25.0, 100.0]),
+    off_a=st.sampled_from([0.0, 0.013, 0.25]),
+    off_b=st.sampled_from([0.0, 0.0305, 0.2]),
+    nan_frac=st.sampled_from([0.0, 0.02, 0.2]),
+    t_step=st.sampled_from([0.05, 0.1, 0.2]),
+    critical=st.sampled_from(["true", "false"]),
+    initial=st.sampled_from([0.0, 0.25, 0.7, 1.0]),
+    c_min=st.sampled_from([0.0, 0.3]),
+    c_thresh=st.sampled_from([0.15, 0.5, 0.62, 0.85]),
+    hyst=st.sampled_from([0.0, 5.0]),
+    dwell=st.sampled_from([0.0, 0.5]),
+)
+def test_sample_by_sample_equals_offline(seed, duration, rate_a, rate_b, off_a, off_b, nan_frac, t_step, critical,
+                                         initial, c_min, c_thresh, hyst, dwell):
+    spec = make_spec(t_step=t_step, critical=critical, initial=initial, c_min=c_min, t_h=4 * t_step,
+                     c_thresh=c_thresh, hyst=hyst, dwell=dwell)
+    signals = make_signals(seed, duration, rate_a, rate_b, off_a, off_b, nan_frac)
+    off, rr = offline(spec, signals)
+    # a decision within rounding of the threshold could go either way; those cases say nothing
+    finite = rr.omega[np.isfinite(rr.omega)]
+    assume(np.all(np.abs(np.abs(finite) - hyst) > 1e-7))
+    steps = feed(OnlineScorer(spec, loss=True), signals)
+    assert_matches(as_arrays(steps, off.components), off, rr)
+
+
+def test_case_study_log_equals_offline(tmp_path):
+    """A simulated role-change log, read from disk, replayed through the online scorer."""
+    from robconf.io import open_log, write_log
+    from robconf.simulate import simulate
+
+    write_log(tmp_path / "rc.h5", simulate("role-change", seed=4, duration=40.0, operator="poor"))
+    spec = load_spec("configs/role-change.yaml")
+    with open_log(tmp_path / "rc.h5") as reader:
+        off, rr = offline(spec, reader)
+        steps = feed(OnlineScorer(spec, loss=True), reader)
+    assert len(steps) == len(off.time) > 100
+    assert_matches(as_arrays(steps, off.components), off, rr)
+    online_changes = [(s.time, s.leader) for s in steps if s.roles.changed]
+    assert online_changes == [(float(rr.time[i]), int(rr.leader[i])) for i in rr.change_index]
+
+
+def test_resample_mean_and_moving_windows_match_offline():
+    """Windowed ops go through the same kernels; offline centres sums on the whole signal's
+    mean, online on the buffer's, so values agree to rounding."""
+    spec = load_spec("""
+task: windows
+t_step: 0.1
+tau: 0.05
+observations:
+  m:  {signal: a/x, resample: mean}
+  mm: {signal: a/x, op: moving_mean, window: 0.35}
+  ms: {signal: b/y, op: moving_std, window: 1.0}
+components:
+  c:
+    penalties: [{observe: ms, shape: linear, zero: 0.05, full: 0.5}]
+    rewards: [{observe: mm, shape: linear, zero: 0.0, full: 1.0}, {observe: m, shape: step, at: 0.7}]
+""")
+    signals = make_signals(7, 20.0, 100.0, 25.0, 0.01, 0.13, 0.01)
+    off, _ = offline(spec, signals)
+    obs = OnlineObservations(spec)
+    got = []
+    for t, sample in iter_samples(signals, obs.signals):
+        got += obs.update(t, sample)
+    got += obs.finish()
+    assert [s.time for s in got] == list(off.time)
+    for name in ("m", "mm", "ms"):
+        np.testing.assert_allclose([s.values[name] for s in got], off.observations.values[name], rtol=1e-9,
+                                   atol=1e-12, equal_nan=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    C=st.lists(st.integers(0, 1024), min_size=1, max_size=120),
+    n_c=st.integers(3, 12),
+    c_thresh=st.sampled_from([0.3, 0.5, 0.71]),
+    hyst=st.sampled_from([0.0, 3.0, 40.0]),
+    dwell=st.sampled_from([0.0, 0.3, 1.0]),
+)
+def test_online_roles_exactly_offline(C, n_c, c_thresh, hyst, dwell):
+    # dyadic confidences: window sums are exact both ways, so every value is bit-identical
+    C = np.array(C, dtype=float) / 1024
+    params = roles.RoleParams(t_step=0.125, t_horizon=n_c * 0.125, c_thresh=c_thresh, hysteresis=hyst, min_dwell=dwell)
+    time = np.arange(len(C)) * 0.125
+    rr = roles.compute_roles(time, C, params)
+    online = OnlineRoles(params)
+    got = [online.step(t, c) for t, c in zip(time, C)]
+    for key in ("C_mean", "C_rate", "C_accel", "omega1", "omega2", "omega3", "omega"):
+        np.testing.assert_array_equal([getattr(g, key) for g in got], getattr(rr, key))
+    np.testing.assert_array_equal([g.leader for g in got], rr.leader)
+    assert [t for t, _, _ in online.changes] == list(rr.change_time)
+
+
+def test_step_api_and_errors():
+    spec = make_spec()
+    scorer = OnlineScorer(spec, roles=False)
+    values = {"x": 0.9, "x_rate": 0.0, "speed": 0.1, "dev": 0.1, "dist": 0.0, "active": 1.0}
+    first = scorer.step(values)
+    assert first.phi == {"level": 1.0, "motion": 1.0, "steady": 1.0} and first.roles is None
+    # hand-computed second step: level gets reward 0.02·(0.9−0.4)/(1−0.4) (already at 1: stays 1);
+    # motion loses sigmoid(0.1) = 0.05/(1+e^{4.5}) and gains 0.01 (gaussian at 0): stays 1;
+    # steady: band 0 inside, constant reward: stays 1
+    second = scorer.step({**values, "speed": 3.0, "dist": 1.0})
+    pen = 0.05 / (1 + math.exp(-(3.0 - 1.0) / 0.2))
+    rew = 0.01 * math.exp(-0.5 * (1.0 / 0.3) ** 2)
+    assert second.phi["motion"] == pytest.approx(1.0 - pen + rew, abs=1e-15)
+    assert second.C == pytest.approx(1.0 * (0.2 + 0.8 * (2 * (1 - pen + rew) + 1) / 3), abs=1e-15)
+    third = scorer.step({**values, "x": None})
+    assert "level.penalties[0]" in third.dropouts and scorer.dropout_counts["level.rewards[0]"] == 1
+    with pytest.raises(UsageError, match="missing observation"):
+        scorer.step({"x": 1.0})
+    feeder = OnlineScorer(spec)
+    feeder.update(1.0, {"a/x": 0.5})
+    for t in (0.5, 1.0):
+        with pytest.raises(DataError, match="not after its previous"):
+            feeder.update(t, {"a/x": 0.5})
+    with pytest.raises(DataError, match="not a number"):
+        feeder.update(2.0, {"b/y": "high"})
+    feeder.update(1.0, {"a/v": [0.0, 0.0]})
+    with pytest.raises(DataError, match="shape"):
+        feeder.update(2.0, {"a/v": [0.0, 0.0, 1.0]})
+
+
+def test_steps_wait_for_every_signal_unless_max_delay():
+    spec = make_spec(t_step=0.1)
+    scorer = OnlineScorer(spec)
+    assert scorer.update(0.0, {"a/x": 0.5, "a/v": [0, 0]}) == []
+    assert scorer.update(0.5, {"a/x": 0.5, "a/v": [0, 0]}) == []   # b not seen yet: no grid
+    assert scorer.update(0.55, {"b/y": 0.5, "b/on": 1}) == []       # t_0 = 0.55
+    assert scorer.update(0.8, {"a/x": 0.6, "a/v": [0, 0]}) == []    # b has not moved past t_0
+    out = scorer.update(0.95, {"b/y": 0.5, "b/on": 1})              # every signal past 0.55 .. 0.75
+    assert [s.k for s in out] == [0, 1, 2] and out[0].time == 0.55
+    assert [s.observations["x"] for s in out] == [0.5, 0.5, 0.5]
+    assert math.isnan(out[0].observations["x_rate"]) and out[2].observations["x_rate"] == 0.0
+    out = scorer.update(0.9, {"a/x": 0.6, "a/v": [0, 0]})          # a past 0.85 too; x = 0.6 there
+    assert [s.k for s in out] == [3] and out[0].observations["x_rate"] == pytest.approx(1.0)
+    # a dead signal stalls the default scorer; max_delay lets the others carry on
+    patient, hasty = OnlineScorer(spec), OnlineScorer(spec, max_delay=0.25)
+    for sc in (patient, hasty):
+        sc.update(0.0, {"a/x": 0.5, "a/v": [0, 0], "b/y": 0.5, "b/on": 1})
+    for i in range(1, 11):
+        patient_out = patient.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
+        hasty_out = hasty.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
+        assert patient_out == []
+    assert hasty.k == 8  # steps t_k < 1.0 − 0.25
+    with pytest.raises(DataError, match="was computed"):
+        hasty.update(0.3, {"b/y": 0.5})
+    with pytest.raises(UsageError, match="max_delay"):
+        OnlineScorer(spec, max_delay=-1)
+
+
+def _stream_lines(signals, signals_used):
+    lines = []
+    for t, sample in iter_samples(signals, signals_used):
+        obj = {"t": t}
+        for k, v in sample.items():
+            v = np.asarray(v)
+            obj[k] = [None if np.isnan(e) else float(e) for e in v] if v.ndim else (None if np.isnan(v) else float(v))
+        lines.append(json.dumps(obj))
+    return lines
+
+
+def test_run_stream_skips_bad_lines_and_matches_offline():
+    spec = make_spec()
+    signals = make_signals(3, 4.0, 50.0, 25.0, 0.0, 0.02, 0.05)
+    good = _stream_lines(signals, OnlineObservations(spec).signals)
+    bad = ["{not json", "[1, 2]", '{"a/x": 1.0}', '{"t": "soon", "a/x": 1}', '{"t": -5.0, "a/x": 1}',
+           '{"t": 1e999}', '{"t": 2.0, "b/y": {"v": 1}}']
+    mixed = good[:40] + bad[:5] + ["", "   "] + good[40:60] + bad[5:] + good[60:]
+    out, err = io.StringIO(), io.StringIO()
+    counts = run_stream(spec, iter(line + "\n" for line in mixed), out, err)
+    messages = err.getvalue().splitlines()
+    assert counts["skipped"] == len(bad) == len(messages)
+    assert all(m.startswith("warning: line ") and m.endswith("; skipped") for m in messages)
+    assert messages[0].startswith("warning: line 41: not valid JSON")
+    assert "expected a JSON object" in messages[1] and 'no "t"' in messages[2]
+    assert "finite number" in messages[3] and "not after its previous" in messages[4]
+    rows = [json.loads(line) for line in out.getvalue().splitlines()]
+    off, rr = offline(spec, signals)
+    assert [r["k"] for r in rows] == list(range(len(off.time)))
+    np.testing.assert_allclose([r["C"] for r in rows], off.C, rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal([r["leader"] for r in rows], rr.leader)
+    assert set(rows[-1]) >= {"t", "C", "phi", "loss", "omega", "omega1", "C_mean", "leader", "change"}
+    assert rows[0]["omega"] is None  # NaN (window not full) is JSON null
