@@ -223,3 +223,24 @@ def test_subprocess_bad_input_and_stdout_output(tmp_path):
     (tmp_path / "piped.h5").write_bytes(proc.stdout)
     with open_log(tmp_path / "piped.h5") as log:
         np.testing.assert_array_equal(log.read_signal("g/x")[1], np.arange(5.0) ** 2)
+
+
+def test_one_log_per_record_with_output_template(cli, tmp_path, panda_like):
+    path, recs = panda_like
+    result = cli("import", path, "--rate", "1000", "--time-axis", "columns", "--stream", "robot",
+                 "-o", tmp_path / "rec_{record}.h5", "--json")
+    assert result.exit_code == 0, result.output
+    import json
+
+    assert [s["output"] for s in json.loads(result.stdout)["logs"]] == [str(tmp_path / f"rec_{i}.h5") for i in range(3)]
+    for i, rec in enumerate(recs):
+        with open_log(tmp_path / f"rec_{i}.h5") as log:
+            np.testing.assert_array_equal(log.read_signal("robot/vel")[1], rec["vel"].T)
+            assert log.stream_attrs("robot")["mat_record"] == i
+
+
+def test_output_template_without_struct_array_is_usage_error(cli, tmp_path):
+    path = tmp_path / "x.mat"
+    scipy.io.savemat(path, {"t": np.arange(4.0), "x": np.arange(4.0)})
+    _one_error(cli("import", path, "-o", tmp_path / "x_{record}.h5"), 2, "{record} in -o needs a MATLAB source")
+    assert not list(tmp_path.glob("x_*.h5"))

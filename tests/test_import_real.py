@@ -73,3 +73,13 @@ def test_real_panda_struct_array_without_record_says_how_many(cli, external_data
                  "-o", tmp_path / "x.h5")
     assert result.exit_code == 2
     assert "symbol_data is a struct array of 6 records" in result.stderr
+
+
+def test_real_panda_one_log_per_record_template(cli, external_data, tmp_path):
+    mat = scipy.io.loadmat(external_data / "panda-comanipulation" / "symbol_data_17.mat")["symbol_data"]
+    result = cli("import", external_data / "panda-comanipulation" / "symbol_data_17.mat", "--rate", "1000",
+                 "--time-axis", "columns", "--stream", "robot", "-o", tmp_path / "panda_{record}.h5", "--quiet")
+    assert result.exit_code == 0, result.output
+    for record in range(6):
+        with open_log(tmp_path / f"panda_{record}.h5") as log:
+            np.testing.assert_array_equal(log.read_signal("robot/F")[1], mat[0, record]["F"].T)

@@ -42,6 +42,9 @@ def import_(
 ) -> None:
     """Import lab recordings (CSV, MATLAB .mat, ROS 1/2 bags) into one robconf log, one stream per source.
 
+    An output name with {record} (-o 'demo_{record}.h5') writes one log per record of a
+    MATLAB struct array.
+
     Example: robconf import Wrench_giver_saved.csv Wrench_taker_saved.csv --stream giver --stream taker --rate 120 --scale Fz=-1 --unit Fz=N -o handover.h5
     """
     from robconf.importers import ImportOptions, import_sources
@@ -64,6 +67,10 @@ def import_(
 
 
 def _render_import(console, summary) -> None:
+    if "logs" in summary:  # one log per record
+        for log in summary["logs"]:
+            _render_import(console, log)
+        return
     from rich.markup import escape
 
     print_ = lambda text: console.print(escape(text))  # noqa: E731  (units such as [m] are not markup)

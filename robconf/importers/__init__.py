@@ -502,6 +502,50 @@ def import_sources(
         Summary of what was imported and skipped (see :func:`write_import`).
     """
     options = options or ImportOptions()
+    if RECORD_FIELD in str(dest):
+        return _import_per_record(sources, str(dest), options, command=command, progress=progress)
     check_output_path(dest, list(sources))
     planned = plan_import(sources, options)
     return write_import(planned, dest, options, command=command, progress=progress)
+
+
+#: placeholder in the output path for one log per record of a MATLAB struct array
+RECORD_FIELD = "{record}"
+
+
+def _import_per_record(
+    sources: Sequence[str | os.PathLike],
+    dest: str,
+    options: ImportOptions,
+    *,
+    command: list[str] | None,
+    progress: Callable[[int, int], None] | None,
+) -> dict[str, Any]:
+    """``-o name_{record}.h5``: one log per record of the struct array(s); all planned first."""
+    from dataclasses import replace
+
+    from .mat import record_count
+
+    if options.record is not None:
+        records = [options.record]
+    else:
+        mats = [src for src in sources if detect_format(src, options.format) == "mat"]
+        counts = {c for c in (record_count(src) for src in mats) if c is not None}
+        if not counts:
+            raise UsageError(f"{RECORD_FIELD} in -o needs a MATLAB source with a struct array", dest,
+                             "give one output file, without {record}")
+        if len(counts) > 1:
+            raise UsageError("the .mat sources hold struct arrays of different lengths", dest, "import them one by one")
+        records = list(range(counts.pop()))
+    outputs = [dest.replace(RECORD_FIELD, str(i)) for i in records]
+    for out in outputs:
+        check_output_path(out, list(sources))
+    # Plan every record before writing any, so a bad record leaves no log behind.
+    plans = [(out, plan_import(sources, replace(options, record=i)), replace(options, record=i))
+             for out, i in zip(outputs, records)]
+    logs = []
+    for k, (out, planned, opts) in enumerate(plans):
+        logs.append(write_import(planned, out, opts, command=command))
+        if progress is not None:
+            progress(k + 1, len(plans))
+    return {"output": dest, "logs": logs}

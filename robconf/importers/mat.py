@@ -19,7 +19,7 @@ import numpy as np
 from ..exceptions import DataError, UsageError
 from . import SourceRecord, SourceStream, file_sha256, signal_name_from
 
-__all__ = ["plan_mat", "load_mat", "TIME_VARIABLES"]
+__all__ = ["plan_mat", "load_mat", "record_count", "TIME_VARIABLES"]
 
 #: variable / field names (case-insensitive) taken as time when none is named
 TIME_VARIABLES = ("t", "time", "timestamp", "timestamps")
@@ -99,8 +99,8 @@ def _from_scipy(value: Any) -> Any:
     return None
 
 
-def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tuple[dict[str, Any], list[str]]:
-    """Replace every struct array by its element ``record``."""
+def _struct_arrays(tree: dict[str, Any]) -> dict[str, int]:
+    """Dotted name -> number of records of every struct array in a file's tree."""
     arrays: dict[str, int] = {}
 
     def find(value: Any, name: str) -> None:
@@ -113,6 +113,30 @@ def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tupl
                 find(sub, f"{name}.{field}" if name else field)
 
     find(tree, "")
+    return arrays
+
+
+def record_count(path: str | os.PathLike) -> int | None:
+    """How many records the struct array(s) of a .mat file hold (None: no struct array).
+
+    Raises
+    ------
+    UsageError
+        Struct arrays of different lengths (one ``--record`` cannot pick from all).
+    """
+    arrays = _struct_arrays(load_mat(path)[0])
+    if not arrays:
+        return None
+    counts = set(arrays.values())
+    if len(counts) > 1:
+        raise UsageError("struct arrays of different lengths", str(path),
+                         ", ".join(f"{k}: {v}" for k, v in arrays.items()) + "; import them with --record i")
+    return counts.pop()
+
+
+def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tuple[dict[str, Any], list[str]]:
+    """Replace every struct array by its element ``record``."""
+    arrays = _struct_arrays(tree)
     notes = []
     if not arrays:
         if record is not None:
@@ -124,7 +148,8 @@ def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tupl
         raise UsageError(
             f"{name} is a struct array of {count} records",
             str(path),
-            f"pick one with --record i (0 to {count - 1}; 0 is MATLAB's {name}(1)), one log per record",
+            f"pick one with --record i (0 to {count - 1}; 0 is MATLAB's {name}(1)), "
+            "or write one log per record with -o 'name_{record}.h5'",
         )
     for name, count in arrays.items():
         if record >= count:
