@@ -13,8 +13,28 @@ from typing import Any
 from ..io import Provenance, write_log
 from . import simulate
 
-#: file name -> (scenario, seed, options)
-SAMPLES: dict[str, tuple[str, int, dict[str, Any]]] = {}
+#: file name -> (scenario, seed, options). One physical sensor (sensor_seed 0) is shared by the
+#: calibration recordings and the grasp recordings, so the demo's calibration applies to them.
+SAMPLES: dict[str, tuple[str, int, dict[str, Any]]] = {
+    "sensor-zero.h5": ("sensor-zero", 1, {"duration": 5.0}),
+    "sensor-equilibration.h5": ("sensor-equilibration", 2, {"duration": 10.0}),
+    "sensor-load.h5": ("sensor-load", 3, {"duration": 15.0}),
+    **{
+        f"grasp-S{subject}-{recording}.h5": (
+            "grasp-orientation",
+            100 + 10 * subject + (recording == "LR"),
+            {"subject": subject, "recording": recording, "duration": 16.0},
+        )
+        for subject in (1, 2, 3)
+        for recording in ("LF", "LR")
+    },
+    "grasp-reaction.h5": ("grasp-reaction", 1, {"duration": 60.0}),
+    **{
+        f"{study}-{operator}.h5": (study, 2, {"operator": operator, "duration": 60.0})
+        for study in ("anbot-blasting", "smart-hoist", "teleop", "role-change")
+        for operator in ("normal", "poor")
+    },
+}
 
 
 def write_samples(folder: str | Path, names: list[str] | None = None) -> list[Path]:

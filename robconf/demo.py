@@ -1,0 +1,197 @@
+"""``robconf demo``: the whole pipeline on the bundled sample logs.
+
+The demo runs the same command lines a user would type (each printed before it runs), so it
+doubles as a worked example: calibrate the grip sensor, train and apply the hand-orientation
+model, detect reactions, score the three case studies and suggest role changes. Results and
+figures go into one output folder; a summary table closes the run.
+"""
+
+from __future__ import annotations
+
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .exceptions import DataError, UsageError
+
+__all__ = ["DemoStep", "demo_steps", "run_demo", "find_samples"]
+
+
+@dataclass
+class DemoStep:
+    """One command line of the demo and what it produces."""
+
+    title: str
+    argv: list[str]
+    outputs: list[str] = field(default_factory=list)
+
+
+def find_samples(samples: Path | None = None) -> Path:
+    """The sample-log folder: the given one, or ``sample_logs/`` of the source checkout."""
+    folder = Path(samples) if samples else Path(__file__).resolve().parents[1] / "sample_logs"
+    if not folder.is_dir() or not any(folder.glob("*.h5")):
+        raise UsageError(
+            "sample logs not found",
+            str(folder),
+            "run `make samples` or pass --samples DIR",
+        )
+    return folder
+
+
+CASE_STUDIES = ("anbot-blasting", "smart-hoist", "teleop", "role-change")
+
+
+def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
+    """The demo's command lines, in order (paths relative to nothing: all absolute)."""
+    s = lambda name: str(samples / name)  # noqa: E731 - short path helpers keep the table readable
+    o = lambda name: str(out / name)  # noqa: E731
+    steps = [
+        DemoStep(
+            "Calibrate the grip sensor (zero, equilibration, known loads)",
+            ["calibrate", "fit", "--zero", s("sensor-zero.h5"), "--equilibration", s("sensor-equilibration.h5"),
+             "--load", s("sensor-load.h5"), "--load-signal", "robot/F_H", "-o", o("calibration.h5")],
+            ["calibration.h5"],
+        ),
+        DemoStep(
+            "Apply the calibration to a grasp recording",
+            ["calibrate", "apply", s("grasp-S1-LF.h5"), "--calibration", o("calibration.h5"), "-o", o("grasp-S1-LF-calibrated.h5")],
+            ["grasp-S1-LF-calibrated.h5"],
+        ),
+    ]
+    grasp_files = sorted(str(p) for p in samples.glob("grasp-S*-L[FR].h5"))
+    steps += [
+        DemoStep(
+            "Train the hand-orientation model and evaluate it (Scenario 1 and 2, every method)",
+            ["train-orientation", *grasp_files, "--evaluate", "all", "-o", o("orientation-model.h5")],
+            ["orientation-model.h5"],
+        ),
+        DemoStep(
+            "Predict the hand orientation of a grasp recording",
+            ["predict-orientation", s("grasp-S1-LR.h5"), "--model", o("orientation-model.h5"), "-o", o("grasp-S1-LR-orientation.h5")],
+            ["grasp-S1-LR-orientation.h5"],
+        ),
+        DemoStep(
+            "Detect the human's reactions to unexpected robot behaviour",
+            ["detect-reactions", s("grasp-reaction.h5"), "--score", "--plot", o("reactions.png"), "-o", o("grasp-reaction-detected.h5")],
+            ["grasp-reaction-detected.h5", "reactions.png"],
+        ),
+    ]
+    for study in CASE_STUDIES:
+        for operator in ("normal", "poor"):
+            name = f"{study}-{operator}"
+            steps.append(DemoStep(
+                f"Score confidence: {study}, {operator} operator",
+                ["score", s(f"{name}.h5"), "--plot", o(f"confidence-{name}.png"), "-o", o(f"{name}-scored.h5")],
+                [f"{name}-scored.h5", f"confidence-{name}.png"],
+            ))
+            steps.append(DemoStep(
+                f"Suggest role changes: {study}, {operator} operator",
+                ["roles", o(f"{name}-scored.h5"), "--plot", o(f"roles-{name}.png"), "-o", o(f"{name}-roles.h5")],
+                [f"{name}-roles.h5", f"roles-{name}.png"],
+            ))
+    steps.append(DemoStep(
+        "Tune before deployment: role changes for a range of confidence thresholds",
+        ["roles", o("role-change-poor-scored.h5"), "--sweep", "c_thresh=0.2:0.8:0.1"],
+    ))
+    return steps
+
+
+def run_demo(
+    out: Path,
+    samples: Path | None = None,
+    *,
+    echo: Callable[[str], None] = print,
+    quiet: bool = False,
+) -> dict:
+    """Run every demo step; stop at the first failing one.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder (created if missing: the demo owns it).
+    samples : Path, optional
+        Sample-log folder (default ``sample_logs/`` of the checkout).
+    echo : callable
+        Where the step headers go.
+    quiet : bool
+        Pass ``--quiet`` to each step (the summary is still returned).
+
+    Returns
+    -------
+    dict
+        ``{"steps": [...], "summary": {...}}`` with each step's command and seconds.
+
+    Raises
+    ------
+    DataError
+        A step failed; the message names the step and repeats its error line.
+    """
+    samples = find_samples(samples)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    done = []
+    for step in demo_steps(samples, out):
+        argv = [*step.argv] + (["--quiet"] if quiet else [])
+        echo(f"\n== {step.title}\n$ robconf {' '.join(shlex.quote(a) for a in argv)}")
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "robconf_cli.main", *argv],
+            stdout=None if not quiet else subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        if proc.stderr:
+            sys.stderr.write(proc.stderr)
+        if proc.returncode != 0:
+            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+            raise DataError(f"demo step failed: {step.title}", f"robconf {argv[0]}", last)
+        done.append({"title": step.title, "command": ["robconf", *argv], "seconds": time.perf_counter() - t0,
+                     "outputs": [str(out / name) for name in step.outputs]})
+    return {"steps": done, "summary": summarize(out)}
+
+
+def summarize(out: Path) -> dict:
+    """Headline numbers of the demo's results, read back from the files it wrote."""
+    import json
+
+    import numpy as np
+
+    from .io import open_log
+
+    rows = {}
+    for study in CASE_STUDIES:
+        for operator in ("normal", "poor"):
+            path = out / f"{study}-{operator}-roles.h5"
+            if not path.exists():
+                continue
+            with open_log(path) as r:
+                conf = r.read_group("/confidence").datasets
+                roles = r.read_group("/roles").datasets
+                changes = r.read_table("/roles/changes")
+            leader = np.asarray(roles["leader"])
+            t = np.asarray(roles["time"])
+            dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+            rows[f"{study} ({operator})"] = {
+                "mean_C": float(np.nanmean(conf["C"])),
+                "min_C": float(np.nanmin(conf["C"])),
+                "role_changes": int(len(changes["time"])),
+                "robot_control_s": float(np.sum(leader == 1) * dt),
+            }
+    extra = {}
+    model = out / "orientation-model.h5"
+    if model.exists():
+        from .io import read_tree_file
+
+        tree = read_tree_file(model, "orientation_model", "orientation model")
+        extra["orientation_model"] = {k: v for k, v in tree.items() if isinstance(v, (int, float, str))}
+    reactions = out / "grasp-reaction-detected.h5"
+    if reactions.exists():
+        with open_log(reactions) as r:
+            table = r.read_table("/reactions")
+        kinds = [str(k) for k in table["kind"]]
+        extra["reactions"] = {k: kinds.count(k) for k in sorted(set(kinds))}
+    return {"confidence_and_roles": rows, **json.loads(json.dumps(extra, default=str))}
