@@ -136,6 +136,9 @@ class SourceStream:
     skipped: list[tuple[str, str]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     record: SourceRecord | None = None
+    #: work units of this stream for the progress bar (bytes for CSV), and how many are done
+    work: int = 1
+    done: Callable[[], int] | None = None
 
 
 @dataclass
@@ -382,13 +385,20 @@ def write_import(
         prov_kwargs["command"] = list(command)
     prov = _ImportProvenance(records, **prov_kwargs)
     summary: dict[str, Any] = {"output": str(dest), "streams": {}}
+    total = sum(max(1, s.work) for s in planned)
     with write_result(None, dest, provenance=prov) as out:
         done = 0
         for s in planned:
-            summary["streams"][s.name] = _write_stream(out, s, options)
-            done += 1
+            base = done
+
+            def tick(s=s, base=base) -> None:
+                if progress is not None:
+                    progress(base + min(s.work, s.done() if s.done else 0), total)
+
+            summary["streams"][s.name] = _write_stream(out, s, options, tick)
+            done += max(1, s.work)
             if progress is not None:
-                progress(done, len(planned))
+                progress(done, total)
             if s.record is not None and s.record not in records:
                 records.append(s.record)
         meta = {key: _meta_value(value) for key, value in options.meta.items()}
@@ -399,7 +409,7 @@ def write_import(
     return summary
 
 
-def _write_stream(out: Any, s: SourceStream, options: ImportOptions) -> dict[str, Any]:
+def _write_stream(out: Any, s: SourceStream, options: ImportOptions, tick: Callable[[], None] = lambda: None) -> dict[str, Any]:
     scales = _resolved(s, options.scale)
     units = dict(s.units)
     time_factor = 1.0
@@ -459,6 +469,7 @@ def _write_stream(out: Any, s: SourceStream, options: ImportOptions) -> dict[str
             first = float(time[0])
         last = float(time[-1])
         n += len(time)
+        tick()
     if n == 0:
         raise DataError("source holds no samples", s.source, "a stream needs at least one sample")
     if s.attrs:

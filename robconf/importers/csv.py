@@ -227,6 +227,8 @@ def plan_csv(
         skipped=skipped,
         notes=notes,
         record=record,
+        work=max(1, path.stat().st_size),
+        done=lambda: reader.bytes_read,
     )
 
 
@@ -263,6 +265,7 @@ class _BlockReader:
         self.signals = signals
         self.time_factor = time_factor
         self.record = record
+        self.bytes_read = 0
 
     def _chunks(self) -> Iterator[tuple[int, str]]:
         """(line number of the first line, text) per block of bytes cut at a line end."""
@@ -276,6 +279,7 @@ class _BlockReader:
                 if not data:
                     break
                 digest.update(data)
+                self.bytes_read = fh.tell()
                 data = rest + data
                 cut = data.rfind(b"\n")
                 if cut < 0:
