@@ -458,6 +458,9 @@ class ReactionDetector:
     min_duration : float
         Shortest event, s, from onset to end: a twitch or an artefact that is over sooner is
         not a reaction.
+    release_pct : float
+        Smallest fall, % of the (positive) baseline, that counts as a release with
+        ``releases``: letting go, not relaxing the grip a little.
     max_rate : float
         Working rate, Hz: faster signals are averaged in blocks down to between this and
         twice this before filtering (see :func:`condition`).
@@ -485,6 +488,7 @@ class ReactionDetector:
         despike: int = 3,
         min_duration: float = 0.2,
         max_rate: float = 250.0,
+        release_pct: float = 50.0,
     ):
         self.k = k
         self.min_increase = min_increase
@@ -506,6 +510,7 @@ class ReactionDetector:
         self.despike = despike
         self.min_duration = min_duration
         self.max_rate = max_rate
+        self.release_pct = release_pct
 
     # -- validation at the boundary
     def check_params(self) -> None:
@@ -534,6 +539,7 @@ class ReactionDetector:
             num("change_k", self.change_k, lambda v: v > 0, "positive")
         num("change_cutoff", self.change_cutoff, lambda v: v > 0, "positive (Hz)")
         num("order_tolerance", self.order_tolerance, lambda v: v >= 0, "zero or positive (seconds)")
+        num("release_pct", self.release_pct, lambda v: 0 <= v <= 100, "in [0, 100] (%)")
         num("max_rate", self.max_rate, lambda v: v >= 20, "at least 20 (Hz)")
         num("min_duration", self.min_duration, lambda v: v >= 0, "zero or positive (seconds)")
         num("despike", self.despike, lambda v: v >= 0 and v == int(v) and v <= 101, "an integer 0..101 (samples)")
@@ -543,7 +549,7 @@ class ReactionDetector:
         return {k: getattr(self, k) for k in (
             "k", "min_increase", "min_increase_pct", "max_latency", "baseline_window", "guard", "cutoff",
             "order", "causal", "releases", "max_duration", "end_fraction", "merge_gap", "change_window",
-            "change_k", "change_cutoff", "order_tolerance", "despike", "min_duration", "max_rate")}
+            "change_k", "change_cutoff", "order_tolerance", "despike", "min_duration", "max_rate", "release_pct")}
 
     # -- changes of the robot / human signals
     def changes(self, time: Any, values: Any, name: str = "signal") -> tuple[np.ndarray, dict[str, Any]]:
@@ -656,6 +662,8 @@ class ReactionDetector:
         notes: list[str] = []
         if nbad:
             notes.append(f"{nbad} non-finite samples of {name} bridged by linear interpolation")
+        if float(np.median(x)) < 0:
+            notes.append(f"{name} is mostly negative: a sensor whose force reads negative needs --invert")
         constant = not (math.isfinite(sigma) and sigma > 0)
         if constant:
             spread = float(np.nanstd((y - mean)[valid])) if valid.any() else 0.0
@@ -718,36 +726,26 @@ class ReactionDetector:
             b_cross, sd_c = float(mean[s]), float(unit_sd[s])
             rise_end = self._rise_end(y, s, n, fs)
             onset = _refine_onset(y, s, np.inf, max(0, s - back), rise_end, 0.1)
-            lo = max(0, onset - w)
-            base = float(np.mean(y[lo:onset])) if onset > lo else float(y[onset])
-            stop = min(n, onset + span)
-            seg = y[onset:stop] - base
-            run_max = np.maximum.accumulate(seg)
-            # the end: back below end_fraction of the highest increase so far, after the crossing
-            after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset))
-            if len(after):
-                e = onset + int(after[0])
-                end_t = float(t[e])
-            else:
-                e = stop - 1
-                end_t = math.nan
-            # the peak: the highest point before the force first turns down by more than k·SD
-            # (a noisy or slowly sagging plateau does not move the peak to its far end)
-            head = seg[: e - onset + 1]
-            turned = np.flatnonzero(head < run_max[: len(head)] - k * sd_c)
-            head = head[: turned[0]] if len(turned) and turned[0] > 0 else head
-            p = onset + int(np.argmax(head))
-            increase = float(y[p] - base)
-            # peak_time: when the force first comes within 5 % of the peak (a flat top's
-            # highest noise wiggle can be anywhere on it)
-            p_time = onset + int(np.argmax(head >= 0.95 * increase)) if increase > 0 else p
+            base, e, end_t, p, p_time, increase = self._measure(t, y, onset, s, w, span, k * sd_c)
             if increase <= 0:
                 continue
-            rel_ok = True
-            pct = math.nan
-            if base > 0 or (sign < 0 and base < 0):
-                pct = 100.0 * increase / abs(base)
-                rel_ok = pct >= float(self.min_increase_pct)
+            # The onset of the main transition: from where the force is half-way up, back along
+            # the steep flank. A slow drift or relaxation that crossed the threshold first (a
+            # grip sagging before the hand lets go) is not where the event starts.
+            mid = s + int(np.argmax(y[s:p + 1] - base >= 0.5 * increase)) if p >= s else s
+            main = _refine_onset(y, mid, np.inf, max(0, mid - back), p + 1, 0.15)
+            if main > onset:
+                onset = main
+                base, e, end_t, p, p_time, increase = self._measure(t, y, onset, max(s, onset), w, span, k * sd_c)
+                if increase <= 0:
+                    continue
+            force_base = sign * base
+            if force_base > 0:
+                pct = 100.0 * increase / force_base
+                rel_ok = pct >= float(self.min_increase_pct if sign > 0 else self.release_pct)
+            else:  # a rise from rest (no relative test possible); a "fall" below zero is no release
+                pct = math.nan
+                rel_ok = sign > 0
             if increase < min_inc or not rel_ok:
                 continue
             if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
@@ -774,6 +772,34 @@ class ReactionDetector:
                 "threshold": sign * (b_cross + k * sd_c),
             })
         return rows
+
+    def _measure(self, t, y, onset, s, w, span, drop):
+        """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``)."""
+        n = len(y)
+        lo = max(0, onset - w)
+        base = float(np.mean(y[lo:onset])) if onset > lo else float(y[onset])
+        stop = min(n, onset + span)
+        seg = y[onset:stop] - base
+        run_max = np.maximum.accumulate(seg)
+        # the end: back below end_fraction of the highest increase so far, after the crossing
+        after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset))
+        if len(after):
+            e = onset + int(after[0])
+            end_t = float(t[e])
+        else:
+            e = stop - 1
+            end_t = math.nan
+        # the peak: the highest point before the force first turns down by more than k·SD
+        # (a noisy or slowly sagging plateau does not move the peak to its far end)
+        head = seg[: e - onset + 1]
+        turned = np.flatnonzero(head < run_max[: len(head)] - drop)
+        head = head[: turned[0]] if len(turned) and turned[0] > 0 else head
+        p = onset + int(np.argmax(head))
+        increase = float(y[p] - base)
+        # peak_time: when the force first comes within 5 % of the peak (a flat top's highest
+        # noise wiggle can be anywhere on it)
+        p_time = onset + int(np.argmax(head >= 0.95 * increase)) if increase > 0 else p
+        return base, e, end_t, p, p_time, increase
 
     @staticmethod
     def _rise_end(y: np.ndarray, s: int, n: int, fs: float) -> int:

@@ -33,6 +33,7 @@ def detect_reactions(
     invert: Annotated[bool, typer.Option("--invert", help="Negate the grasp force (sensors that read negative, e.g. -Fz).")] = False,
     causal: Annotated[bool, typer.Option("--causal", help="Causal low-pass (what the robot can compute on line) instead of zero-phase.")] = False,
     releases: Annotated[bool, typer.Option("--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
+    release_pct: Annotated[float, typer.Option("--release-pct", help="Smallest fall that is a release, % of the baseline.")] = 50.0,
     k: Annotated[float, typer.Option("--k", help="Onset threshold: baseline + k·SD.")] = 4.0,
     min_increase: Annotated[Optional[float], typer.Option("--min-increase", help="Smallest increase, in F_G's unit (default k x measured noise SD).")] = None,
     min_increase_pct: Annotated[float, typer.Option("--min-increase-pct", help="Smallest increase relative to a positive baseline, %.")] = 15.0,
@@ -73,6 +74,7 @@ def detect_reactions(
     detector = ReactionDetector(
         k=k, min_increase=min_increase, min_increase_pct=min_increase_pct, max_latency=max_latency,
         baseline_window=baseline_window, cutoff=cutoff, causal=causal, releases=releases, min_duration=min_duration,
+        release_pct=release_pct,
     )
     detector.check_params()
     if not (tolerance > 0 and math.isfinite(tolerance)):
