@@ -203,6 +203,9 @@ def peak_mb() -> float:
 
 
 def main() -> None:
+    import os
+
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (wall times scale with the load)")
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=8.0)
     args = ap.parse_args()
@@ -219,14 +222,19 @@ def main() -> None:
         print(f"HDF5 log: {path.stat().st_size / 1e6:.0f} MB")
         for t_step in (0.1, 0.01):
             spec = load_spec(SPEC.format(t_step=t_step))
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             with open_log(path) as reader:
                 res = score(spec, reader)
-            t_file = time.perf_counter() - t
+            t_file, c_file = time.perf_counter() - t, time.process_time() - c
             K = len(res.time)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
+            with open_log(path) as reader:
+                for addr in {o.signal for o in spec.observations.values()}:
+                    reader.read_signal(addr)
+            t_io, c_io = time.perf_counter() - t, time.process_time() - c
+            t, c = time.perf_counter(), time.process_time()
             res2 = score(spec, ArraySource(signals))
-            t_mem = time.perf_counter() - t
+            t_mem, c_mem = time.perf_counter() - t, time.process_time() - c
             d_in, d_out, en = np.zeros((K - 1, 4)), np.zeros((K - 1, 4)), np.ones((K - 1, 4), bool)
             rng = np.random.default_rng(1)
             d_in[:] = rng.uniform(0, 0.02, d_in.shape)
@@ -244,8 +252,10 @@ def main() -> None:
             t_ref_kernel = (time.perf_counter() - t) * (K / sub)
             scaled = "" if sub == K else f" (timed on {sub:,} steps, scaled)"
             print(f"\nt_step {t_step:g} s: {K:,} steps")
-            print(f"  score end to end from HDF5 : {t_file:7.3f} s   ({t_loop / t_file:6.1f}x faster than the plain loop)")
-            print(f"  score from arrays in memory: {t_mem:7.3f} s   ({t_loop / t_mem:6.1f}x)")
+            print(f"  score end to end from HDF5 : {t_file:7.3f} s wall, {c_file:6.3f} s CPU "
+                  f"({t_loop / t_file:6.1f}x faster than the plain loop)")
+            print(f"    of which reading the log : {t_io:7.3f} s wall, {c_io:6.3f} s CPU (h5py read + SHA-256 provenance)")
+            print(f"  score from arrays in memory: {t_mem:7.3f} s wall, {c_mem:6.3f} s CPU ({t_loop / t_mem:6.1f}x)")
             print(f"  plain per-step loop        : {t_loop:7.3f} s{scaled}")
             print(f"  φ kernel advance_phi       : {t_kernel:7.3f} s   vs per-step φ loop {t_ref_kernel:.3f} s "
                   f"({t_ref_kernel / t_kernel:.1f}x){scaled}")

@@ -141,11 +141,15 @@ def advance_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enabled:
     a = np.zeros((nb, c))
     lo = np.full((nb, c), -np.inf)
     hi = np.full((nb, c), np.inf)
-    for j in range(b):
+    for j in range(b):  # in place: no temporaries per sweep step
         dj = D[:, j]
         a += dj
-        lo = _clip01(lo + dj)
-        hi = _clip01(hi + dj)
+        lo += dj
+        np.maximum(lo, 0.0, out=lo)
+        np.minimum(lo, 1.0, out=lo)
+        hi += dj
+        np.maximum(hi, 0.0, out=hi)
+        np.minimum(hi, 1.0, out=hi)
     # 2. chain the block maps: the state entering each block
     entry = np.empty((nb, c))
     for i in range(nb):
@@ -154,7 +158,9 @@ def advance_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enabled:
     # 3. the plain recursion inside every block at once
     y = entry
     for j in range(b):
-        y = _clip01(y + D[:, j])
+        y += D[:, j]
+        np.maximum(y, 0.0, out=y)
+        np.minimum(y, 1.0, out=y)
         Y[:, j] = y
     x = Y[-1, -1].copy()
     for k in range(m, n):

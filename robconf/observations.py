@@ -19,7 +19,8 @@ Choices where SPEC is silent (also in docs/score.md):
 - ``distance_to_path`` with ``path`` naming a signal reads that signal's rows as the
   polyline's vertices (its time is ignored and it does not shape the grid).
 - Signal problems (missing signal, op that needs a vector given a scalar, wrong number of
-  coordinates, an all-NaN signal) are data errors (exit 3) naming the observation.
+  coordinates, a signal NaN at every update step) are data errors (exit 3) naming the
+  observation.
 """
 
 from __future__ import annotations
@@ -151,13 +152,21 @@ def update_grid(t0: float, t_end: float, t_step: float) -> np.ndarray:
     return t0 + np.arange(n, dtype=np.float64) * t_step
 
 
-def sample_latest(t: np.ndarray, v: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Each grid time's latest sample at or before it (NaN before the first sample)."""
-    idx = np.searchsorted(t, grid, side="right") - 1
-    v = np.asarray(v, dtype=np.float64)
-    out = v[np.maximum(idx, 0)]
-    if (idx < 0).any():
-        out = out.copy()
+def latest_index(t: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Index of each grid time's latest sample at or before it (−1 before the first)."""
+    return np.searchsorted(t, grid, side="right") - 1
+
+
+def sample_latest(t: np.ndarray, v: np.ndarray, grid: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
+    """Each grid time's latest sample at or before it (NaN before the first sample).
+
+    ``idx`` (from :func:`latest_index`) can be shared by the signals of one stream.
+    """
+    if idx is None:
+        idx = latest_index(t, grid)
+    # pick first, convert after: only K rows are converted to float64, not the whole signal
+    out = np.asarray(v)[np.maximum(idx, 0)].astype(np.float64, copy=False)
+    if len(idx) and idx[0] < 0:  # idx is non-decreasing: only a leading run can be −1
         out[idx < 0] = np.nan
     return out
 
@@ -360,10 +369,7 @@ def compute_observations(spec: TaskSpec, source: Any) -> Observations:
         addr = spec.observations[name].signal
         if addr not in cache:
             t, v = src.read(addr)
-            v = np.asarray(v, dtype=np.float64)
-            if v.size and np.isnan(v).all():
-                raise _obs_error("signal is all NaN", name, spec.observations[name], "nothing to observe")
-            cache[addr] = (np.asarray(t, dtype=np.float64), v)
+            cache[addr] = (np.asarray(t, dtype=np.float64), np.asarray(v))
     starts = [cache[spec.observations[n].signal][0][0] for n in names]
     ends = [cache[spec.observations[n].signal][0][-1] for n in names]
     t0, t_end = max(starts), min(ends)
@@ -371,6 +377,7 @@ def compute_observations(spec: TaskSpec, source: Any) -> Observations:
         raise DataError("the streams the observations read do not overlap in time",
                         getattr(src, "name", None), f"latest start {t0:g} s is after earliest end {t_end:g} s")
     grid = update_grid(t0, t_end, spec.t_step)
+    latest: dict[int, np.ndarray] = {}  # one search per stream clock, shared by its signals
     values: dict[str, np.ndarray] = {}
     for name in names:
         obs = spec.observations[name]
@@ -380,7 +387,11 @@ def compute_observations(spec: TaskSpec, source: Any) -> Observations:
         elif obs.resample == "mean":
             x = sample_mean(t, v, grid, spec.t_step)
         else:
-            x = sample_latest(t, v, grid)
+            if id(t) not in latest:
+                latest[id(t)] = latest_index(t, grid)
+            x = sample_latest(t, v, grid, latest[id(t)])
+        if len(x) and np.isnan(x).all():
+            raise _obs_error("signal is NaN at every update step", name, obs, "nothing to observe")
         path = None
         if obs.op == "distance_to_path":
             if isinstance(obs.path, str):
