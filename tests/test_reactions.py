@@ -100,6 +100,40 @@ def test_despike_three_is_a_running_median(n, seed):
     np.testing.assert_allclose(y, ref)
 
 
+def test_causal_despike_uses_only_past_samples():
+    x = np.random.default_rng(1).normal(size=60)
+    y = despike(x, 3, causal=True)
+    for i in range(2, 60):
+        assert y[i] == pytest.approx(np.median(x[i - 2:i + 1]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(bits=st.lists(st.booleans(), min_size=0, max_size=60), gap=st.integers(0, 4))
+def test_runs_and_run_max_match_reference(bits, gap):
+    from robconf.reactions import _run_max, _runs
+
+    mask = np.array(bits, dtype=bool)
+    starts, stops = _runs(mask, gap)
+    ref = []  # plain scan: runs of True, merged when fewer than gap+1 False between them
+    i = 0
+    while i < len(mask):
+        if mask[i]:
+            j = i
+            while j < len(mask) and mask[j]:
+                j += 1
+            if ref and i - ref[-1][1] <= gap:
+                ref[-1][1] = j
+            else:
+                ref.append([i, j])
+            i = j
+        else:
+            i += 1
+    assert [list(r) for r in zip(starts.tolist(), stops.tolist())] == ref
+    x = np.random.default_rng(len(bits)).normal(size=len(mask))
+    if len(starts):
+        np.testing.assert_allclose(_run_max(x, starts, stops), [x[a:b].max() for a, b in ref])
+
+
 def test_despike_removes_a_single_sample_spike_and_keeps_a_step():
     x = np.r_[np.zeros(10), 5.0, np.zeros(10), np.ones(10) * 3]
     y = despike(x, 3)

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import CalibrationOpt, InPlaceOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, VerboseOpt
-from ..output import emit, fmt, table
+from ..output import _plain, emit, fmt, table
 
 
 def _window(text: Optional[str]):
@@ -197,7 +197,7 @@ def detect_reactions(
         if not result.found:
             console.print("no reaction found")
         else:
-            cols = ["onset (s)", "kind", "dir", "baseline", "peak", "increase", "%", "latency (s)", "rise (s)", "end (s)"]
+            cols = ["onset (s)", "kind", "dir", "base", "peak", "incr.", "%", "latency (s)", "rise (s)", "end (s)"]
             show = events if verbose or len(events) <= 30 else events[:30]
             rows = [(e["onset"], e["kind"], e["direction"], e["baseline"], e["peak"], e["increase"], e["increase_pct"],
                      e["latency"], e["rise_time"], e["end"]) for e in show]
@@ -205,9 +205,11 @@ def detect_reactions(
                                 cols, rows))
             srows = [(s["kind"], s["count"], _pm(s["increase_mean"], s["increase_sd"]),
                       _pm(s["increase_pct_mean"], s["increase_pct_sd"]), _pm(s["latency_mean"], s["latency_sd"]),
+                      _pm(s["human_latency_mean"], s["human_latency_sd"]),
                       _pm(s["rise_time_mean"], s["rise_time_sd"])) for s in result.summary]
-            console.print(table("summary (thesis Table 3.7)", ["kind", "count", f"increase{u}", "increase %",
-                                                               "latency (s)", "rise time (s)"], srows))
+            console.print(table("summary (thesis Table 3.7; mean ± SD)",
+                                ["kind", "n", f"increase{u}", "increase %", "after F_R (s)", "after F_H (s)",
+                                 "rise (s)"], srows))
         if scores is not None:
             console.print(
                 f"score vs /truth (±{scores['tolerance_s'] * 1000:.0f} ms): precision {fmt(scores['precision'])}, "
@@ -235,21 +237,6 @@ def _text(value) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_text(v) for v in value) + "]"
     return fmt(value) if not isinstance(value, bool) else str(value)
-
-
-def _plain(value):
-    """JSON-safe copy (numpy to Python, NaN to None)."""
-    import math
-
-    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
-        value = value.tolist()
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
 
 
 def register(app: typer.Typer) -> None:
