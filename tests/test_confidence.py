@@ -550,3 +550,23 @@ def test_arc_flows_work_on_one_step():
     spec = load_spec(spec_text(obs, comps))
     f = arc_flows(spec, {"x": np.array([0.5])})
     assert f.outflow.shape == (1, 1) and f.outflow[0, 0] == pytest.approx(0.01) and f.enabled[0, 0]
+
+
+def test_distance_to_path_from_a_signal_and_nan_everywhere_is_a_data_error():
+    from robconf.exceptions import DataError
+
+    obs = {"d": {"signal": "s/p", "op": "distance_to_path", "path": "w/vertices"}}
+    spec = load_spec(spec_text(obs, {"c": {"penalties": [{"observe": "d", "shape": "constant"}]}}))
+    t = np.arange(3) * 0.1
+    pts = np.array([[0.5, 1.0], [2.0, 0.0], [0.0, -2.0]])
+    # the path signal's rows are the vertices; its own (short) time does not shape the grid
+    res = compute_observations(spec, {"s/p": (t, pts), "w/vertices": (np.array([100.0, 101.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))})
+    np.testing.assert_allclose(res.time, t)
+    np.testing.assert_allclose(res.values["d"], [1.0, 1.0, 2.0])
+    spec = load_spec(spec_text({"x": {"signal": "s/x"}}, {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
+    with pytest.raises(DataError, match="NaN at every update step"):
+        compute_observations(spec, {"s/x": (t, np.full(3, NAN))})
+    with pytest.raises(DataError, match="do not overlap"):
+        spec2 = load_spec(spec_text({"x": {"signal": "s/x"}, "y": {"signal": "u/y"}},
+                                    {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
+        compute_observations(spec2, {"s/x": (t, np.zeros(3)), "u/y": (t + 5, np.zeros(3))})

@@ -291,3 +291,24 @@ def test_spec_fit_bad_input(cli, logs, tmp_path):
         assert res.exit_code == code and needle in res.stderr and not out.exists()
     res = cli("spec", "fit", REPO / "configs" / "teleop.yaml", logs["smart-hoist", "normal"], "-o", out)
     assert res.exit_code == 3 and "no stream 'arm'" in res.stderr and not out.exists()
+
+
+def test_in_place_and_output_is_input(cli, logs, tmp_path):
+    import shutil
+
+    log = tmp_path / "copy.h5"
+    shutil.copy(logs["teleop", "poor"], log)
+    before = _digest(log)
+    res = cli("score", log, "-o", log)
+    assert res.exit_code == 2 and "output is the input file" in res.stderr and _digest(log) == before
+    res = cli("score", log, "-o", log, "--in-place", "-q")
+    assert res.exit_code == 0, res.output
+    g, *_ = _read_conf(log)
+    assert g.attrs["task"] == "teleop-contact-task"
+    # scoring again replaces /confidence (a different spec, a different grid)
+    text = (REPO / "configs" / "teleop.yaml").read_text().replace("t_step: 0.1", "t_step: 0.2")
+    (tmp_path / "t2.yaml").write_text(text)
+    res = cli("score", log, "-o", log, "--in-place", "--task", tmp_path / "t2.yaml", "-q")
+    assert res.exit_code == 0
+    g, *_ = _read_conf(log)
+    np.testing.assert_allclose(np.diff(g.datasets["time"]), 0.2, atol=1e-9)
