@@ -64,7 +64,9 @@ def _slow_noise(rng: np.random.Generator, t: np.ndarray, sd: float, f_lo: float,
     freqs = rng.uniform(f_lo, f_hi, n)
     phases = rng.uniform(0, 2 * np.pi, n)
     amps = rng.uniform(0.5, 1.0, n)
-    out = (amps[:, None] * np.sin(2 * np.pi * freqs[:, None] * t[None, :] + phases[:, None])).sum(axis=0)
+    out = np.zeros_like(t)
+    for a, f, p in zip(amps, freqs, phases):  # per component (12), not per sample: memory stays at one signal
+        out += a * np.sin(2 * np.pi * f * t + p)
     return out * (sd / np.sqrt(0.5 * np.sum(amps**2)))
 
 
