@@ -14,7 +14,6 @@ the first 10 % and scaled). Usage: ``python bench/bench_score.py [--hours 8]``.
 from __future__ import annotations
 
 import argparse
-import bisect
 import math
 import resource
 import sys
@@ -26,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robconf.conditions import BoolOp, Compare, Name, Neg, Not, Num  # noqa: E402
+from robconf.conditions import BoolOp, Name, Neg, Not, Num  # noqa: E402
 from robconf.confidence import advance_phi, reference_phi, score  # noqa: E402
 from robconf.io import open_log, write_log  # noqa: E402
 from robconf.logdata import LogData, Stream  # noqa: E402

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import DataError, UsageError
+from .exceptions import UsageError
 from .spec import TaskSpec, load_spec, parse_yaml
 
 __all__ = ["FitResult", "fit_spec", "write_text_atomic"]

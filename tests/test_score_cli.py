@@ -312,3 +312,14 @@ def test_in_place_and_output_is_input(cli, logs, tmp_path):
     assert res.exit_code == 0
     g, *_ = _read_conf(log)
     np.testing.assert_allclose(np.diff(g.datasets["time"]), 0.2, atol=1e-9)
+
+
+def test_blasting_path_spec_of_chapter_5_separates_operators(cli, tmp_path):
+    # configs/role-change.yaml (thesis ch. 5) on the role-change scenario, scored like the others
+    means = {}
+    for op in ("normal", "poor"):
+        log = _write(tmp_path / f"rc-{op}.h5", "role-change", op)
+        res = cli("score", log, "-o", tmp_path / f"rc-{op}-scored.h5", "--json")
+        assert res.exit_code == 0, res.output
+        means[op] = json.loads(res.stdout)["mean_C"]
+    assert means["poor"] < means["normal"] - 0.1
