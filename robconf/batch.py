@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from .exceptions import DataError, SpecError, UsageError
 from .progress import ProgressCallback, no_progress
@@ -156,16 +156,6 @@ class Pipeline(BaseModel):
             raise ValueError("timeout must be a positive number of seconds")
         return value
 
-    @model_validator(mode="after")
-    def _files_exist(self) -> Pipeline:
-        for i, step in enumerate(self.steps):
-            for key in STEPS[step.name].path_options:
-                if key in step.options:
-                    path = _resolve(step.options[key], self.base)
-                    if not Path(path).is_file():
-                        raise ValueError(f"steps[{i}].{step.name}.{key}: file not found: {path}")
-        return self
-
     @property
     def final_group(self) -> str:
         return STEPS[self.steps[-1].name].group
@@ -243,7 +233,7 @@ def parse_pipeline(data: Any, *, where: str = "pipeline", base: str = ".", sourc
         steps.append({"name": name, "options": clean, "plot": plot})
     doc = {k: v for k, v in data.items() if k != "steps"}
     try:
-        return Pipeline(steps=steps, base=str(base), source=source, **doc)
+        pipeline = Pipeline(steps=steps, base=str(base), source=source, **doc)
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = list(err["loc"])
@@ -260,6 +250,14 @@ def parse_pipeline(data: Any, *, where: str = "pipeline", base: str = ".", sourc
         else:
             hint = None
         raise SpecError(msg, place, hint) from None
+    for i, step in enumerate(pipeline.steps):
+        for key in STEPS[step.name].path_options:
+            if key in step.options:
+                path = _resolve(step.options[key], pipeline.base)
+                if not Path(path).is_file():
+                    raise SpecError(f"file not found: {path}", f"{where}:steps[{i}].{step.name}.{key}",
+                                    "relative paths are relative to the pipeline file")
+    return pipeline
 
 
 def load_pipeline(path: str | os.PathLike) -> Pipeline:
@@ -464,6 +462,7 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
     import numpy as np
 
     from .io import open_log
+    from .roles import robot_time
 
     row: dict[str, Any] = {}
     with open_log(path) as reader:
@@ -479,10 +478,10 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
             roles = reader.read_group("/roles").datasets
             t = np.asarray(roles["time"], dtype=float)
             leader = np.asarray(roles["leader"])
+            t_step = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
             # leader[k] holds from t_k until t_{k+1}; the last step lasts one grid period
-            dt = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0))
-            row["robot_time_s"] = float(dt[leader == 1].sum())
-            span = float(dt.sum())
+            row["robot_time_s"] = robot_time(t, leader, t_step)
+            span = float(t[-1] - t[0] + t_step) if len(t) else 0.0
             row["robot_time_frac"] = row["robot_time_s"] / span if span > 0 else float("nan")
             if reader.has("/roles/changes"):
                 row["role_changes"] = int(len(reader.read_table("/roles/changes")["time"]))
@@ -555,7 +554,7 @@ def _run_dask(jobs: list[LogJob], scheduler: Any, progress: ProgressCallback) ->
 
     own = isinstance(scheduler, str)
     try:
-        client = Client(scheduler, timeout="10s") if own else scheduler
+        client = Client(scheduler, timeout="5s") if own else scheduler
     except (OSError, TimeoutError) as exc:
         raise UsageError("cannot connect to the Dask scheduler", str(scheduler), str(exc) or None) from None
     try:

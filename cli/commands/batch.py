@@ -12,8 +12,6 @@ from ..output import emit, fmt, progress, table
 
 def _check_step_options(pipeline) -> None:
     """Every option a pipeline sets must be an option of that step's command (checked before any run)."""
-    import click
-
     from robconf.batch import STEPS
     from robconf.exceptions import SpecError
 
@@ -22,9 +20,9 @@ def _check_step_options(pipeline) -> None:
     root = typer.main.get_command(app)
     for i, step in enumerate(pipeline.steps):
         cmd = root
-        ctx = click.Context(root)
+        ctx = root.context_class(root)
         for word in STEPS[step.name].command:
-            sub = cmd.get_command(ctx, word) if isinstance(cmd, click.Group) else None
+            sub = cmd.get_command(ctx, word) if hasattr(cmd, "get_command") else None
             if sub is None:
                 raise SpecError(
                     f"step {step.name!r} is not available in this robconf build",
@@ -32,8 +30,10 @@ def _check_step_options(pipeline) -> None:
                     f"robconf {' '.join(STEPS[step.name].command)} does not exist",
                 )
             cmd = sub
-        known = {p.name for p in cmd.params if isinstance(p, click.Option)}
-        flags = {p.name: p.is_flag for p in cmd.params if isinstance(p, click.Option)}
+        # duck-typed: typer may ship its own copy of click's classes
+        options = [p for p in cmd.params if getattr(p, "param_type_name", "") == "option"]
+        known = {p.name for p in options}
+        flags = {p.name: bool(getattr(p, "is_flag", False)) for p in options}
         for key, value in step.options.items():
             place = f"{pipeline.source or 'pipeline'}:steps[{i}].{step.name}.{key}"
             if key not in known:
