@@ -444,3 +444,38 @@ def test_simulator_is_deterministic_and_has_truth():
 def test_simulator_rejects_bad_options(option, value):
     with pytest.raises(UsageError, match=option):
         simulate("grasp-reaction", seed=0, **{option: value})
+
+
+# --------------------------------------------------------------------------- invariances
+@pytest.mark.parametrize("scale", [0.01, 250.0])
+def test_units_do_not_matter(scale):
+    """F_G in mV (thesis Fig 3.14) or N: thresholds follow the measured noise, so a scaled
+    signal gives the same events with scaled levels."""
+    log = simulate("grasp-reaction", seed=6, duration=60.0)
+    g, r = log.streams["grip"], log.streams["robot"]
+    kw = dict(human=(r.time, r.signals["F_H"]), robot=(r.time, r.signals["F_R"]))
+    a = ReactionDetector().detect(g.time, g.signals["force"], **kw)
+    b = ReactionDetector().detect(g.time, scale * g.signals["force"], **kw)
+    np.testing.assert_allclose(b.table["onset"], a.table["onset"])
+    np.testing.assert_allclose(b.table["increase"], scale * a.table["increase"], rtol=1e-9)
+    np.testing.assert_allclose(b.table["increase_pct"], a.table["increase_pct"], rtol=1e-9)
+    assert list(b.table["kind"]) == list(a.table["kind"])
+    assert b.thresholds["noise_sd"] == pytest.approx(scale * a.thresholds["noise_sd"])
+
+
+def test_time_origin_does_not_matter():
+    log = simulate("grasp-reaction", seed=7, duration=60.0)
+    g, r = log.streams["grip"], log.streams["robot"]
+    a = ReactionDetector().detect(g.time, g.signals["force"], robot=(r.time, r.signals["F_R"]))
+    b = ReactionDetector().detect(g.time + 1000.0, g.signals["force"], robot=(r.time + 1000.0, r.signals["F_R"]))
+    np.testing.assert_allclose(b.table["onset"], a.table["onset"] + 1000.0, atol=1e-6)
+    np.testing.assert_allclose(b.table["latency"], a.table["latency"], atol=1e-6)
+
+
+def test_constant_or_missing_robot_signal_leaves_kinds_unknown():
+    t, x = grip(events=[(5.0, 0.12, 1.0, 0.3, 5.0)])
+    t_r = np.arange(0, 12, 0.004)
+    res = ReactionDetector().detect(t, x, robot=(t_r, np.zeros(len(t_r))))
+    assert list(res.table["kind"]) == ["unknown"] and len(res.robot_events) == 0
+    with pytest.raises(DataError, match="every sample is NaN"):
+        ReactionDetector().detect(t, x, robot=(t_r, np.full(len(t_r), np.nan)), robot_name="robot/F_R")
