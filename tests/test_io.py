@@ -319,3 +319,12 @@ def test_stdin_and_stdout_pipes(simple_log, tmp_path):
     desc = json.loads(proc.stdout)
     assert set(desc["streams"]) == {"grip", "robot"}
     assert desc["streams"]["robot"]["rate_hz"] == pytest.approx(250, rel=1e-6)
+
+
+def test_inspect_shows_units_and_rates(simple_log):
+    proc = run_cli("inspect", simple_log)
+    text = proc.stdout.decode()
+    assert proc.returncode == 0
+    assert "robot: 2500 samples, 250 Hz" in text
+    assert "F_H: (2500, 3) float64 [N]" in text  # unit in brackets is not eaten as markup
+    assert "pressure: (1000, 8, 16) uint8" in text

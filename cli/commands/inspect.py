@@ -22,32 +22,33 @@ def inspect(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> 
 
 
 def _render(console, desc) -> None:
+    from rich.markup import escape
     from rich.tree import Tree
 
-    tree = Tree(f"[bold]{desc['file']}[/] ({desc['format']} v{desc['format_version']})")
+    tree = Tree(f"[bold]{escape(desc['file'])}[/] ({desc['format']} v{desc['format_version']})")
     if desc["meta"]:
         meta = tree.add("meta")
         for key, value in desc["meta"].items():
             text = str(value)
-            meta.add(f"{key}: {text if len(text) < 70 else text[:67] + '...'}")
+            meta.add(escape(f"{key}: {text if len(text) < 70 else text[:67] + '...'}"))
     streams = tree.add("streams")
     for name, s in desc["streams"].items():
         rate = f"{s['rate_hz']:.4g} Hz" if s["rate_hz"] else "1 sample"
-        node = streams.add(f"[bold]{name}[/]: {s['samples']} samples, {rate}, {s['duration_s']:.3f} s")
+        node = streams.add(f"[bold]{escape(name)}[/]: {s['samples']} samples, {rate}, {s['duration_s']:.3f} s")
         for sig, info in s["signals"].items():
             unit = f" [{info['unit']}]" if info["unit"] else ""
-            node.add(f"{sig}: {tuple(info['shape'])} {info['dtype']}{unit}")
+            node.add(escape(f"{sig}: {tuple(info['shape'])} {info['dtype']}{unit}"))
     for path, group in desc["groups"].items():
         label = path
         prov = group.get("provenance")
         if prov:
             label += f"  (robconf {prov.get('robconf_version')}, {prov.get('created')})"
-        node = tree.add(label)
+        node = tree.add(escape(label))
         if "table_columns" in group:
-            node.add("table: " + ", ".join(group["table_columns"]))
+            node.add(escape("table: " + ", ".join(group["table_columns"])))
         for name, info in group["datasets"].items():
             if "table_columns" not in group:
-                node.add(f"{name}: {tuple(info['shape'])} {info['dtype']}")
+                node.add(escape(f"{name}: {tuple(info['shape'])} {info['dtype']}"))
     console.print(tree)
 
 
