@@ -517,9 +517,9 @@ class Calibration:
             for a in range(0, T, block):
                 b = min(T, a + block)
                 blk = flat[a:b]
-                fmax = blk.max(axis=1)
-                top = fmax.max()
+                top = blk.max()
                 if top >= self.cell_max:
+                    fmax = blk.max(axis=1)
                     if top > self.cell_max:
                         frame = start + a + int(np.argmax(fmax > self.cell_max))
                         raise DataError(
