@@ -4,36 +4,44 @@ A human surprised by the robot tightens the grip: the grasp force F_G rises shar
 fraction of a second after the robot's misbehaviour. This module finds those rises and says
 what caused them:
 
-1. **Filter.** A Butterworth low-pass (``cutoff`` Hz, order ``order``), zero-phase
+1. **Condition.** NaN samples are bridged by linear interpolation; a 3-sample running
+   median removes one-sample spikes (``despike``); signals faster than ``max_rate`` (250 Hz)
+   are averaged in blocks down to the working rate (:func:`condition`).
+2. **Filter.** A first-order Butterworth low-pass (``cutoff`` Hz), zero-phase
    (``sosfiltfilt``) offline or causal (``sosfilt``, started at the first sample's steady
-   state) with ``causal=True``. NaN samples are bridged by linear interpolation first.
-2. **Moving baseline.** At every sample, the mean and SD of the filtered force over the
+   state) with ``causal=True``. First order: a higher order rings before a sharp step when
+   run forward and backward, and the undershoot looks like an early change.
+3. **Moving baseline.** At every sample, the mean and SD of the filtered force over the
    ``baseline_window`` seconds that end ``guard`` seconds earlier (so the start of a rise
    does not leak into its own baseline).
-3. **Noise.** The baseline noise σ is the robust SD (1.4826·MAD) of the filtered force's
-   deviation from that baseline over the whole record. Reactions are brief, so they barely
-   move the median; this σ is what every default threshold is built from.
-4. **Candidates.** Samples where the force exceeds baseline + k·SD (SD = the window's SD,
+4. **Noise.** The baseline noise σ is the robust SD (1.4826·MAD) of the filtered force's
+   deviation from that baseline, sigma-clipped (:func:`baseline_noise`); every default
+   threshold is built from it.
+5. **Candidates.** Samples where the force exceeds baseline + k·SD (SD = the window's SD,
    at least σ). Runs closer than ``merge_gap`` are merged.
-5. **Onset.** From the crossing, back to where the force was last within one SD of the
-   baseline, then further back to the start of the monotone rise (the last local minimum):
-   the start of the rise, not the threshold crossing.
-6. **Peak, end, rise time.** The event lasts until the force falls back below baseline +
+6. **Onset.** Back from the crossing while the slope exceeds 10 % of the rise's steepest;
+   then, for the main transition, back from the half-way point along the steep flank
+   (15 %): the start of the rise, not the threshold crossing, and not a slow drift or light
+   touch that crossed the threshold first.
+7. **Peak, end, rise time.** The event lasts until the force falls back below baseline +
    ``end_fraction`` of the highest increase so far (at most ``max_duration``; NaN when it
-   never does). ``peak`` is the maximum in between; ``rise_time`` the 10–90 % rise time.
-   The ``baseline`` reported is the mean over the window ending at the onset.
-7. **Accept** when ``increase`` ≥ ``min_increase`` (default k·σ) and, where the baseline
-   is positive, ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %).
-8. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
-   way, two-sided (a rise or a fall; for vectors the norm of the deviation), over a short
-   ``change_window``. An onset is ``unexpected`` when a robot change lies within
-   ``max_latency`` before it and the human force did not change first (earlier than the
-   robot change by more than ``order_tolerance``); ``human_initiated`` when the human force
-   changed within ``max_latency`` before the onset and before any robot change; otherwise
-   ``unknown``. ``latency`` is the onset minus the robot change (NaN without one).
+   never does). ``peak`` is the maximum before the force first turns down by more than
+   k·SD; ``peak_time`` when it first came within 5 % of it; ``rise_time`` the 10–90 % rise
+   time. The ``baseline`` reported is the mean over the window ending at the onset.
+8. **Accept** when ``increase`` ≥ ``min_increase`` (default k·σ), where the baseline is
+   positive ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %), and the event lasts at
+   least ``min_duration``.
+9. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
+   way, two-sided and per component, over a short ``change_window`` and at a higher cutoff.
+   An onset is ``unexpected`` when a robot change lies within ``max_latency`` before it and
+   the human force did not change first (earlier than the robot change by more than
+   ``order_tolerance``); ``human_initiated`` when the human force changed within
+   ``max_latency`` before the onset and before any robot change; otherwise ``unknown``.
+   ``latency`` is the onset minus the robot change (NaN without one).
 
 With ``releases=True`` falls of the grip (a release of the grasp) are found by the same steps
-on the negated force; they carry ``direction = "fall"`` and a negative ``increase``.
+on the negated force; they carry ``direction = "fall"`` and a negative ``increase``, and must
+fall by at least ``release_pct`` of the baseline.
 
 Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks);
 Python loops run once per candidate event only.
@@ -60,6 +68,11 @@ __all__ = [
     "lowpass",
     "moving_baseline",
     "robust_sd",
+    "baseline_noise",
+    "despike",
+    "block_mean",
+    "condition",
+    "sampling_rate",
     "resolve_signals",
     "detect_reactions_in_log",
 ]
@@ -341,25 +354,22 @@ def _run_max(x: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray
     return np.maximum.reduceat(np.append(x, -np.inf), idx)[0::2]
 
 
-def _refine_onset(y: np.ndarray, cross: int, level: float, lo: int, hi: int, slope_fraction: float = 0.1) -> int:
-    """Back from the threshold crossing ``cross`` to the start of the rise.
+def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: float = 0.1) -> int:
+    """Back from ``cross`` to where the rise starts: where the slope returns to the baseline's.
 
-    First back to the last sample at or below ``level`` (about one SD above the baseline),
-    then further back while the rise is still steep: while the slope exceeds
-    ``slope_fraction`` of the steepest slope of this rise (searched in ``[.., hi)``). The
-    second step finds where the derivative returns to the baseline's, which a level test
-    alone misses when the rise starts from a noisy or wandering baseline.
+    Walks back from ``cross`` (not below ``lo``) while the sample-to-sample slope exceeds
+    ``slope_fraction`` of the steepest slope of this rise (searched from ``cross`` up to
+    ``hi``). A level test (back to baseline + 1 SD) misses the start of a rise that begins
+    on a noisy or wandering baseline; the slope does not.
     """
-    seg = y[lo:cross + 1]
-    below = np.flatnonzero(seg <= level)
-    j = lo + (int(below[-1]) if len(below) else 0)
+    if cross <= lo:
+        return cross
     dy = np.diff(y[lo:max(hi, cross + 2)])
-    if j <= lo or not len(dy):
-        return j
-    steepest = float(np.max(dy[j - lo:])) if len(dy) > j - lo else 0.0
+    j = cross - lo
+    steepest = float(np.max(dy[j:])) if len(dy) > j else 0.0
     if steepest <= 0:
-        return j
-    flat = np.flatnonzero(dy[: j - lo] <= slope_fraction * steepest)
+        return cross
+    flat = np.flatnonzero(dy[:j] <= slope_fraction * steepest)
     return lo + (int(flat[-1]) + 1 if len(flat) else 0)
 
 
@@ -598,7 +608,7 @@ class ReactionDetector:
                 # a change must reach twice the threshold: a slow wander that grazes it is not one
                 starts = starts[_run_max(d, starts, stops) >= 2.0 * k * unit_sd[starts]]
                 ys = sign * y[:, j]
-                onsets += [_refine_onset(ys, int(c), np.inf, max(0, int(c) - back), min(n, int(c) + back), 0.2)
+                onsets += [_refine_onset(ys, int(c), max(0, int(c) - back), min(n, int(c) + back), 0.2)
                            for c in starts]
         out = np.unique(t[np.asarray(onsets, dtype=np.int64)]) if onsets else np.zeros(0)
         if len(out) > 1:  # one change seen in several components or twice: keep the first
@@ -725,7 +735,7 @@ class ReactionDetector:
                 continue
             b_cross, sd_c = float(mean[s]), float(unit_sd[s])
             rise_end = self._rise_end(y, s, n, fs)
-            onset = _refine_onset(y, s, np.inf, max(0, s - back), rise_end, 0.1)
+            onset = _refine_onset(y, s, max(0, s - back), rise_end, 0.1)
             base, e, end_t, p, p_time, increase = self._measure(t, y, onset, s, w, span, k * sd_c)
             if increase <= 0:
                 continue
@@ -733,7 +743,7 @@ class ReactionDetector:
             # the steep flank. A slow drift or relaxation that crossed the threshold first (a
             # grip sagging before the hand lets go) is not where the event starts.
             mid = s + int(np.argmax(y[s:p + 1] - base >= 0.5 * increase)) if p >= s else s
-            main = _refine_onset(y, mid, np.inf, max(0, mid - back), p + 1, 0.15)
+            main = _refine_onset(y, mid, max(0, mid - back), p + 1, 0.15)
             if main > onset:
                 onset = main
                 base, e, end_t, p, p_time, increase = self._measure(t, y, onset, max(s, onset), w, span, k * sd_c)

@@ -479,3 +479,13 @@ def test_constant_or_missing_robot_signal_leaves_kinds_unknown():
     assert list(res.table["kind"]) == ["unknown"] and len(res.robot_events) == 0
     with pytest.raises(DataError, match="every sample is NaN"):
         ReactionDetector().detect(t, x, robot=(t_r, np.full(len(t_r), np.nan)), robot_name="robot/F_R")
+
+
+def test_refine_onset_finds_the_knee_of_a_ramp():
+    from robconf.reactions import _refine_onset
+
+    # flat with a gentle wander (slope 0.05 per sample), then a ramp of slope 1 from index 40
+    y = np.r_[0.05 * np.arange(40), 2.0 + np.arange(1, 31, dtype=float)]
+    assert _refine_onset(y, 50, 0, 70, 0.1) == 39  # the last sample before the ramp rises
+    assert _refine_onset(y, 50, 45, 70, 0.1) == 45  # never below lo
+    assert _refine_onset(y, 10, 0, 20, 0.1) <= 10

@@ -85,7 +85,7 @@ def test_human_view_and_verbose_print_every_default(cli, sim_log, tmp_path):
     assert res.exit_code == 0, res.output
     text = res.output
     for name in ("noise_sd", "min_increase_used", "k x noise_sd", "baseline_window", "max_latency", "cutoff",
-                 "min_increase_pct", "robot_change", "human_change", "summary (thesis Table 3.7)"):
+                 "min_increase_pct", "robot_change", "human_change", "summary (thesis Table 3.7"):
         assert name in text, name
     quiet = cli("detect-reactions", sim_log, "-o", tmp_path / "q.h5", "--quiet")
     assert quiet.exit_code == 0 and quiet.output == ""
