@@ -55,23 +55,24 @@ def main() -> None:
 
     for causal in (False, True):
         det = ReactionDetector(causal=causal)
-        best = float("inf")
+        best = cpu = float("inf")
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = det.detect(g.time, g.signals["force"], human=(r.time, r.signals["F_H"]),
                              robot=(r.time, r.signals["F_R"]))
             best = min(best, time.perf_counter() - t0)
+            cpu = min(cpu, time.process_time() - c0)
         sc = score_reactions(res.table, log.truth["reactions"].columns)
         u = sc["per_kind"]["unexpected"]
-        print(f"detect ({'causal' if causal else 'zero-phase'}, F_G + F_H + F_R): {best:.2f} s best of {args.repeat} "
+        print(f"detect ({'causal' if causal else 'zero-phase'}, F_G + F_H + F_R): {best:.2f} s wall / {cpu:.2f} s CPU, best of {args.repeat} "
               f"({3 * n / best / 1e6:.1f} M samples/s); {len(res)} events, precision {sc['precision']:.3f}, "
               f"recall {sc['recall']:.3f}, unexpected P/R {u['precision']:.3f}/{u['recall']:.3f}, "
               f"kind accuracy {sc['kind_accuracy']:.3f}, mean |onset error| {sc['onset_error_abs_mean_s'] * 1000:.1f} ms")
 
     det = ReactionDetector()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = det.detect(g.time, g.signals["force"])
-    print(f"detect (F_G only): {time.perf_counter() - t0:.2f} s")
+    print(f"detect (F_G only): {time.perf_counter() - t0:.2f} s wall / {time.process_time() - c0:.2f} s CPU")
     print(f"peak rss after detection: {peak_rss_mb():.0f} MB")
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -80,16 +81,18 @@ def main() -> None:
         write_log(src, log, provenance=Provenance(parameters={"bench": "reactions"}))
         del log, g, r
         size_mb = src.stat().st_size / 1e6
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         with open_log(src) as reader:
             t_open = time.perf_counter() - t0
             res, sources, _ = detect_reactions_in_log(reader, detector=ReactionDetector())
             t_det = time.perf_counter() - t0
             with write_result(reader, dst, provenance=Provenance(parameters={}), replace=["reactions"]) as out:
                 out.write_table("reactions", {c: res.table[c] for c in COLUMNS})
-        total = time.perf_counter() - t0
+        total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
         print(f"from the log file ({size_mb:.0f} MB): open+validate {t_open:.2f} s, read+detect {t_det:.2f} s, "
-              f"with writing the output {total:.2f} s ({size_mb / total:.0f} MB/s); {len(res)} events")
+              f"with writing the output {total:.2f} s wall / {total_cpu:.2f} s CPU ({size_mb / total:.0f} MB/s); "
+              f"{len(res)} events")
+    print("(wall times include waiting for a shared CPU; on an idle machine wall is about CPU)")
     print(f"peak rss: {peak_rss_mb():.0f} MB")
 
 
