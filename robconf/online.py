@@ -408,6 +408,40 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
+class _Frozen:
+    """A read-only snapshot of a validated spec object for the per-step hot path.
+
+    The offline kernels read the spec through attributes (``comp.arcs()``, ``arc.params()``,
+    ``arc.condition``, ``spec.arc_max(arc)``); on a pydantic model each such access costs
+    microseconds, which adds up at every online step. The snapshot answers the same
+    attributes from plain values taken once; anything else is looked up on the original.
+    """
+
+    def __init__(self, original: Any, **values: Any):
+        self._original = original
+        self.__dict__.update(values)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.__dict__["_original"], name)
+
+
+def _frozen_spec(spec: Any) -> _Frozen:
+    components = {}
+    arc_max: dict[int, float] = {}
+    for name, comp in spec.components.items():
+        arcs = []
+        for kind, i, arc in comp.arcs():
+            params = arc.params()
+            frozen = _Frozen(arc, observe=arc.observe, shape=arc.shape, condition=arc.condition,
+                             params=lambda p=params: dict(p))
+            arc_max[id(frozen)] = spec.arc_max(arc)
+            arcs.append((kind, i, frozen))
+        components[name] = _Frozen(comp, enabled=comp.enabled, critical=comp.critical, weight=comp.weight,
+                                   initial=comp.initial, arcs=lambda a=tuple(arcs): list(a))
+    return _Frozen(spec, components=components, observations=dict(spec.observations), t_step=spec.t_step,
+                   tau=spec.tau, arc_max=lambda arc: arc_max[id(arc)] if id(arc) in arc_max else spec.arc_max(arc))
+
+
 class OnlineScorer:
     """φ, C (and Ω and the leader) after every update step, from a task spec.
 
@@ -453,6 +487,7 @@ class OnlineScorer:
         self.observer = OnlineObservations(spec, paths=paths, max_delay=max_delay)
         self.roles = OnlineRoles.from_spec(spec, **role_overrides) if roles else None
         self._names = list(spec.observations)
+        self._fast = _frozen_spec(spec)
         self.reset()
 
     def reset(self) -> None:
@@ -481,7 +516,7 @@ class OnlineScorer:
             phi = self.phi
         else:
             arrays = {n: np.array([v]) for n, v in obs.items()}
-            flows = self._conf.arc_flows(self.spec, arrays)
+            flows = self._conf.arc_flows(self._fast, arrays)
             phi = self._conf.advance_phi(self.phi, flows.inflow, flows.outflow, flows.enabled)[-1]
             for arc, miss in flows.dropouts.items():
                 if miss[0]:

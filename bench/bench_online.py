@@ -1,0 +1,132 @@
+"""Online scorer latency: median and p99 per update step for a 4-component spec.
+
+Prints, in-process on this machine:
+
+- ``step``: one update step from observation values (arc flows, φ, C, ω terms, Ω, leader);
+- ``step+loss``: the same with the per-component attribution (what ``score --stream`` prints);
+- ``update``: one raw sample fed (most samples only buffer; the sample that crosses a grid
+  step also computes the observations and the step), and per grid step;
+- ``stream``: ``run_stream`` throughput on JSON lines (parse, step, JSON out).
+
+The thesis's robot updates every 100 ms; the target is median < 50 µs, p99 < 200 µs.
+Usage: .venv/bin/python bench/bench_online.py [--steps 20000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import io
+import json
+import os
+import time
+
+import numpy as np
+
+from robconf.online import OnlineScorer, iter_samples, run_stream
+from robconf.spec import load_spec
+
+SPEC = """
+task: bench-4
+t_step: 0.1
+tau: 0.02
+observations:
+  mu:       {signal: robot/mu}
+  mu_rate:  {signal: robot/mu, op: rate}
+  force:    {signal: robot/F_H, op: norm}
+  dev:      {signal: robot/point, op: distance_to_path, path: [[0, 0], [0.5, 0], [0.5, 0.5]]}
+  blasting: {signal: robot/button}
+components:
+  manipulability:
+    critical: true
+    enabled_when: "blasting > 0.5"
+    penalties:
+      - {observe: mu, shape: linear, zero: 0.05, full: 0.02}
+      - {observe: mu_rate, shape: linear, zero: -0.01, full: -0.05, when: "mu < 0.08"}
+    rewards:
+      - {observe: mu, shape: linear, zero: 0.05, full: 0.10, max: 0.01}
+  path:
+    critical: true
+    penalties: [{observe: dev, shape: linear, zero: 0.03, full: 0.06}]
+    rewards: [{observe: dev, shape: linear, zero: 0.03, full: 0.01, max: 0.005}]
+  operator_force:
+    weight: 0.5
+    penalties: [{observe: force, shape: sigmoid, mid: 40, width: 5}]
+    rewards: [{observe: force, shape: band, low: 0, high: 30, margin: 10, max: 0.005}]
+  steadiness:
+    weight: 1.0
+    penalties: [{observe: mu_rate, shape: gaussian, center: 0.2, sigma: 0.05}]
+    rewards: [{observe: mu, shape: constant, max: 0.002}]
+"""
+
+
+def signals(seconds: float, rate: float = 100.0, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, seconds, 1 / rate)
+    n = len(t)
+    return {
+        "robot/mu": (t, 0.08 + 0.03 * np.sin(t / 3) + rng.normal(0, 0.003, n)),
+        "robot/F_H": (t, rng.normal(10, 8, (n, 3))),
+        "robot/point": (t, np.cumsum(rng.normal(0, 0.002, (n, 2)), axis=0)),
+        "robot/button": (t, (np.sin(t / 7) > -0.5).astype(float)),
+    }
+
+
+def stats(samples_s: list[float]) -> str:
+    us = np.asarray(samples_s) * 1e6
+    return f"median {np.median(us):7.1f} µs   p99 {np.percentile(us, 99):7.1f} µs   max {us.max():8.1f} µs"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=20000)
+    args = ap.parse_args()
+    spec = load_spec(SPEC)
+    seconds = args.steps * spec.t_step
+    sig = signals(seconds)
+    feed = list(iter_samples(sig, sorted(sig)))
+    print(f"spec: {len(spec.components)} components, {sum(len(c.penalties) + len(c.rewards) for c in spec.components.values())} arcs, "
+          f"{len(spec.observations)} observations; {args.steps} update steps; load average {os.getloadavg()[0]:.1f}")
+
+    # observation values of every step, computed once (step() is what a controller calls per step)
+    scorer = OnlineScorer(spec)
+    obs = []
+    for t, s in feed:
+        obs += [r.observations for r in scorer.update(t, s)]
+    gc.disable()
+    for label, loss in (("step", False), ("step+loss", True)):
+        sc = OnlineScorer(spec, loss=loss)
+        lat = []
+        for i, values in enumerate(obs):
+            t0 = time.perf_counter()
+            sc.step(values, i * spec.t_step)
+            lat.append(time.perf_counter() - t0)
+        print(f"{label:10s} {stats(lat[50:])}")
+
+    sc = OnlineScorer(spec)
+    lat, per_step, produced = [], [], 0
+    for t, s in feed:
+        t0 = time.perf_counter()
+        out = sc.update(t, s)
+        dt = time.perf_counter() - t0
+        lat.append(dt)
+        if out:
+            per_step.append(dt / len(out))
+            produced += len(out)
+    print(f"{'update':10s} {stats(lat)}   (per raw sample, {len(feed)} samples at 100 Hz)")
+    print(f"{'  crossing':10s} {stats(per_step)}   (the samples that complete a grid step, per step)")
+    gc.enable()
+
+    lines = []
+    for t, s in feed[: min(len(feed), 20000)]:
+        lines.append(json.dumps({"t": t, **{k: (v.tolist() if np.ndim(v) else float(v)) for k, v in s.items()}}) + "\n")
+    out, err = io.StringIO(), io.StringIO()
+    t0 = time.perf_counter()
+    counts = run_stream(spec, lines, out, err)
+    dt = time.perf_counter() - t0
+    print(f"{'stream':10s} {len(lines) / dt:,.0f} lines/s, {counts['steps'] / dt:,.0f} steps/s "
+          f"({dt / counts['steps'] * 1e6:.0f} µs per step incl. JSON in/out)")
+
+
+if __name__ == "__main__":
+    main()
