@@ -238,25 +238,25 @@ def main() -> None:
             rng = np.random.default_rng(1)
             d_in[:] = rng.uniform(0, 0.02, d_in.shape)
             d_out[:] = rng.uniform(0, 0.02, d_out.shape)
-            t = time.perf_counter()
+            t = time.process_time()
             advance_phi(np.ones(4), d_in, d_out, en)
-            t_kernel = time.perf_counter() - t
+            t_kernel = time.process_time() - t
             sub = K if K <= 300_000 else K // 10
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             loop_C = plain_loop(spec, signals, max_steps=sub)
-            t_loop = (time.perf_counter() - t) * (K / sub)
+            t_loop, c_loop = (time.perf_counter() - t) * (K / sub), (time.process_time() - c) * (K / sub)
             assert np.allclose(loop_C, res2.C[:sub], atol=1e-9), "plain loop and score disagree"
-            t = time.perf_counter()
+            t = time.process_time()
             reference_phi(np.ones(4), d_in[:sub], d_out[:sub], en[:sub])
-            t_ref_kernel = (time.perf_counter() - t) * (K / sub)
+            t_ref_kernel = (time.process_time() - t) * (K / sub)
             scaled = "" if sub == K else f" (timed on {sub:,} steps, scaled)"
             print(f"\nt_step {t_step:g} s: {K:,} steps")
             print(f"  score end to end from HDF5 : {t_file:7.3f} s wall, {c_file:6.3f} s CPU "
-                  f"({t_loop / t_file:6.1f}x faster than the plain loop)")
+                  f"({c_loop / c_file:6.1f}x less CPU than the plain loop)")
             print(f"    of which reading the log : {t_io:7.3f} s wall, {c_io:6.3f} s CPU (h5py read + SHA-256 provenance)")
-            print(f"  score from arrays in memory: {t_mem:7.3f} s wall, {c_mem:6.3f} s CPU ({t_loop / t_mem:6.1f}x)")
-            print(f"  plain per-step loop        : {t_loop:7.3f} s{scaled}")
-            print(f"  φ kernel advance_phi       : {t_kernel:7.3f} s   vs per-step φ loop {t_ref_kernel:.3f} s "
+            print(f"  score from arrays in memory: {t_mem:7.3f} s wall, {c_mem:6.3f} s CPU ({c_loop / c_mem:6.1f}x)")
+            print(f"  plain per-step loop        : {t_loop:7.3f} s wall, {c_loop:6.3f} s CPU{scaled}")
+            print(f"  φ kernel advance_phi       : {t_kernel:7.3f} s CPU vs per-step φ loop {t_ref_kernel:.3f} s "
                   f"({t_ref_kernel / t_kernel:.1f}x){scaled}")
             print(f"  C agrees with the plain loop to 1e-9; peak RSS so far {peak_mb():.0f} MB")
             del res, res2
