@@ -74,6 +74,28 @@ def make_calibration(folder: Path) -> Path:
     return path
 
 
+def _run_measured(cmd: list[str]) -> tuple[float, float, int, str]:
+    """Run ``cmd``; wall seconds, peak RSS in MB (polled every 20 ms), exit code, stderr.
+
+    The child's ``ru_maxrss`` is not used: after fork it counts the parent's pages too.
+    """
+    import psutil
+
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    ps = psutil.Process(proc.pid)
+    peak = 0
+    while proc.poll() is None:
+        try:
+            peak = max(peak, ps.memory_info().rss)
+        except psutil.Error:
+            break
+        time.sleep(0.02)
+    err = proc.stderr.read() if proc.stderr else ""
+    proc.wait()
+    return time.perf_counter() - t0, peak / 2 ** 20, proc.returncode, err
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gigabytes", type=float, default=2.0, help="size of the raw pressure data")
@@ -95,34 +117,38 @@ def main() -> int:
         for label, extra in (("apply", []), ("apply --no-pressure", ["--no-pressure"])):
             if out.exists():
                 out.unlink()
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
-            res = subprocess.run(base + extra, capture_output=True, text=True)
-            wall = time.perf_counter() - t0
-            if res.returncode != 0:
-                print(res.stderr, file=sys.stderr)
+            wall, peak_mb, code, err = _run_measured(base + extra)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            user = after.ru_utime - before.ru_utime
+            system = after.ru_stime - before.ru_stime
+            if code != 0:
+                print(err, file=sys.stderr)
                 return 1
-            # ru_maxrss of the largest child so far (KiB on Linux): run the full apply first.
-            peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-            print(f"{label}: {wall:.1f} s, {raw_mb / wall:.0f} MB/s of raw counts, output {out.stat().st_size / 1e6:.0f} MB, "
-                  f"peak RSS {peak_mb:.0f} MB")
+            print(f"{label}: {wall:.1f} s wall, {raw_mb / wall:.0f} MB/s of raw counts; CPU {user:.1f} s user + "
+                  f"{system:.1f} s system = {raw_mb / max(user + system, 1e-9):.0f} MB per CPU-second; "
+                  f"output {out.stat().st_size / 1e6:.0f} MB; peak RSS {peak_mb:.0f} MB")
         # Where the time goes, in-process: read + hash alone, and the calibration arithmetic alone.
         from robconf.io import open_log
 
         calib = Calibration.load(cal)
-        t_read = t_cal = 0.0
+        t_read = t_cal = c_read = c_cal = 0.0
         with open_log(raw) as reader:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             buf = None
             for _, chunk in reader.iter_signal("grip/pressure", chunk=8192):
-                t1 = time.perf_counter()
+                t1, c1 = time.perf_counter(), time.process_time()
                 t_read += t1 - t0
+                c_read += c1 - c0
                 if buf is None:
                     buf = np.empty((len(chunk), 32, 32), np.float32)
                 calib.apply_frames(chunk, out=buf[: len(chunk)])
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 t_cal += t0 - t1
-        print(f"breakdown: read + sha256 {raw_mb / t_read:.0f} MB/s, calibration arithmetic {raw_mb / t_cal:.0f} MB/s "
-              f"(the rest is writing the output file)")
+                c_cal += c0 - c1
+        print(f"breakdown (wall / per CPU-second): read + sha256 {raw_mb / t_read:.0f} / {raw_mb / c_read:.0f} MB/s, "
+              f"calibration arithmetic {raw_mb / t_cal:.0f} / {raw_mb / c_cal:.0f} MB/s; the rest is writing the output")
         print(f"machine load average: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
