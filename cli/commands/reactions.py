@@ -193,7 +193,8 @@ def detect_reactions(
             rows = [(key, _text(value)) for key, value in th.items()]
             console.print(table("parameters and thresholds used", ["name", "value"], rows))
         for note in result.notes:
-            console.print(f"note: {note}")
+            if note != "no reaction found":  # said once, below
+                console.print(f"note: {note}")
         if not result.found:
             console.print("no reaction found")
         else:

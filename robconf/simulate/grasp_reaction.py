@@ -74,10 +74,13 @@ def _event_times(rng: np.random.Generator, duration: float, spacing: float, lead
     """Event times from ``lead`` to ``duration - lead``, at least ``spacing`` apart (jittered grid)."""
     usable = duration - 2 * lead
     n = int(usable // spacing)
+    if n < 1 and usable > 0:
+        n = 1  # a short recording still gets one event
     if n < 1:
         return np.zeros(0)
     slots = lead + spacing * np.arange(n)
-    return slots + rng.uniform(0.0, 0.4 * spacing, n)
+    jitter = min(0.4 * spacing, max(0.0, usable - spacing * (n - 1)))
+    return slots + rng.uniform(0.0, jitter, n)
 
 
 def simulate_grasp_reaction(
