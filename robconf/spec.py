@@ -517,11 +517,17 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (), root: t
         The model validated, for listing the allowed keys of an unknown one.
     """
     errors = exc.errors(include_url=False)
-    # a missing/unknown key is more useful than the union noise pydantic produces for it
     err = errors[0]
-    loc = tuple(p for p in err.get("loc", ()) if not (isinstance(p, str) and p in ("str", "list[list[float]]")))
+    raw_loc = tuple(err.get("loc", ()))
+    union = ("str", "list[list[float]]")
+    loc = tuple(p for p in raw_loc if not (isinstance(p, str) and p in union))
     where = _loc_text(prefix + loc) or "spec"
     what = _message(err)
+    if any(isinstance(p, str) and p in union for p in raw_loc):
+        # the path union: one message for both alternatives, not pydantic's two
+        errors = [e for e in errors if tuple(p for p in e.get("loc", ()) if p not in union) != loc]
+        errors.insert(0, err)
+        what = "must be a list of points [[x, y], ...] or the address of a signal holding the vertices"
     hint = None
     if err.get("type") == "extra_forbidden":
         root = root or (RolesSection if prefix == ("roles",) else TaskSpec)

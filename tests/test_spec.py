@@ -111,6 +111,7 @@ def test_defaults_when_sections_absent():
     ("op: rate}", "op: moving_std, window: 0}", "observations.mu_rate.window", "must be > 0"),
     ("op: rate}", "op: rate, window: 1}", "observations.mu_rate.window", "unknown key for op rate"),
     ("path: [[0.0, 0.0], [0.5, 0.0]]", "path: [[0.0, 0.0]]", "observations.path_dev.path", "at least 2 points"),
+    ("path: [[0.0, 0.0], [0.5, 0.0]]", "path: 5", "observations.path_dev.path", "must be a list of points"),
     ("{signal: robot/blast_button}", "{signal: blast_button}", "observations.blasting.signal", "bad signal address"),
     ("task: anbot\n", "", "task", "is required"),
     ("  blasting: {signal: robot/blast_button}\n", "  blasting: {signal: robot/blast_button}\n  and: {signal: a/b}\n",
