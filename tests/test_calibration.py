@@ -457,3 +457,19 @@ def test_cli_no_pressure_and_load_values(cli, recordings, tmp_path):
         assert not r.has("/calibrated/grip/pressure")
         assert len(r.read_signal("/calibrated/grip/force")[1]) == 1600
         assert Calibration.load(cal).force_model == "linear"
+
+
+def test_simulate_sensor_options_validated(cli, tmp_path):
+    out = tmp_path / "x.h5"
+    for args in (["sensor-zero", "--set", "sensor_seed=-1"], ["sensor-equilibration", "--set", "levels_kpa=[-3]"],
+                 ["sensor-load", "--set", "band_rows=[20,10]"], ["sensor-load", "--duration", "0"]):
+        res = cli("simulate", *args, "-o", out)
+        _fails(res, 2, "", out)
+    # Same sensor_seed, same sensor; the recording seed changes only the noise.
+    a = simulate("sensor-zero", seed=1, sensor_seed=4, duration=1.0)
+    b = simulate("sensor-zero", seed=2, sensor_seed=4, duration=1.0)
+    np.testing.assert_array_equal(a.truth["sensor"]["offset"], b.truth["sensor"]["offset"])
+    assert not np.array_equal(a.streams["grip"].signals["pressure"], b.streams["grip"].signals["pressure"])
+    load = simulate("sensor-load", seed=1, sensor_seed=4, duration=6.0, loads_n=[40.0])
+    f = load.streams["robot"].signals["F_H"]
+    assert load.streams["robot"].units["F_H"] == "N" and 38 < np.percentile(f, 90) < 42
