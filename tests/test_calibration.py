@@ -473,3 +473,19 @@ def test_simulate_sensor_options_validated(cli, tmp_path):
     load = simulate("sensor-load", seed=1, sensor_seed=4, duration=6.0, loads_n=[40.0])
     f = load.streams["robot"].signals["F_H"]
     assert load.streams["robot"].units["F_H"] == "N" and 38 < np.percentile(f, 90) < 42
+
+
+def test_zero_with_a_passing_touch_warns(cli, tmp_path):
+    sensor = SensorModel(seed=SENSOR_SEED)
+    p = np.zeros((300, 32, 32), np.float32)
+    p[240:270, 10:20, 5:15] = 20.0  # 10 % of the frames touched
+    raw = sensor.raw_counts(p, np.random.default_rng(3))
+    path = tmp_path / "touch.h5"
+    write_log(path, LogData(streams={"grip": sensor.grip_stream(np.arange(300) / 100.0, raw)}))
+    res = cli("calibrate", "fit", "--zero", path, "-o", tmp_path / "c.h5", "--json")
+    assert res.exit_code == 0, res.output
+    s = json.loads(res.stdout)
+    assert any("show load" in w for w in s["warnings"])
+    cal = Calibration.load(tmp_path / "c.h5")
+    live = ~(sensor.dead | sensor.hot)
+    assert np.abs(cal.offset[live] - sensor.offset[live]).max() < 1.0
