@@ -148,7 +148,7 @@ def detect_reactions(
                     human=(series["human_time"], series["human_force"]) if "human_time" in series else None,
                     robot=(series["robot_time"], series["robot_force"]) if "robot_time" in series else None,
                     human_events=result.human_events, robot_events=result.robot_events, truth=truth,
-                    labels={"force": sources["signal"], "human": sources["human_force"] or "F_H",
+                    labels={"force": ("−" if invert else "") + sources["signal"], "human": sources["human_force"] or "F_H",
                             "robot": sources["robot_force"] or "F_R"},
                     unit=unit, window=window,
                     title=f"{Path(reader.display_name).name}: reactions in {sources['signal']}",
