@@ -1,0 +1,95 @@
+"""Batch throughput: 200 small simulated logs through a pipeline with 1 and 2 local workers.
+
+Each log is a `role-change` simulation (20 s at 25 Hz, ~30 kB); the pipeline is `score` then
+`roles` by default. Prints wall time, logs per second, CPU seconds of the step processes
+(the machine may be shared: the load average is printed too) and the speed-up of 2 workers
+over 1; then a resumed run (everything up to date) and, with --dask, a Dask LocalCluster run.
+
+Usage: .venv/bin/python bench/bench_batch.py [--logs 200] [--steps score,roles] [--dask]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def make_logs(root: Path, n: int) -> None:
+    from robconf.io import write_log
+    from robconf.simulate import simulate
+
+    for i in range(n):
+        log = simulate("role-change", seed=i, duration=20.0, rate=25.0, operator="poor" if i % 3 == 0 else "normal")
+        log.meta.update(subject=f"S{i % 20:02d}", session=f"session{i // 20:02d}")
+        path = root / f"S{i % 20:02d}" / f"session{i // 20:02d}.h5"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_log(path, log)
+
+
+def children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def run(pipeline, logs: str, out: Path, **kw) -> tuple[float, float, object]:
+    from robconf.batch import run_batch
+
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir()
+    cpu0, t0 = children_cpu(), time.perf_counter()
+    res = run_batch(pipeline, [logs], out, **kw)
+    return time.perf_counter() - t0, children_cpu() - cpu0, res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--logs", type=int, default=200)
+    ap.add_argument("--steps", default="score,roles")
+    ap.add_argument("--dask", action="store_true")
+    args = ap.parse_args()
+    from robconf.batch import parse_pipeline
+
+    steps = []
+    for name in args.steps.split(","):
+        steps.append({"score": {"task": str(REPO / "configs" / "role-change.yaml")}} if name == "score" else name)
+    pipeline = parse_pipeline({"steps": steps})
+    work = Path(tempfile.mkdtemp(prefix="robconf-bench-batch-"))
+    try:
+        t0 = time.perf_counter()
+        make_logs(work / "logs", args.logs)
+        size = sum(p.stat().st_size for p in (work / "logs").rglob("*.h5"))
+        print(f"{args.logs} logs ({size / 1e6:.1f} MB) made in {time.perf_counter() - t0:.1f} s; pipeline: {args.steps}; "
+              f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
+        pattern = str(work / "logs" / "**" / "*.h5")
+        walls = {}
+        for jobs in (1, 2):
+            wall, cpu, res = run(pipeline, pattern, work / f"out{jobs}", jobs=jobs)
+            walls[jobs] = wall
+            print(f"jobs={jobs}: {wall:7.1f} s wall, {args.logs / wall:5.2f} logs/s, {cpu:7.1f} CPU s in steps "
+                  f"({cpu / args.logs:.2f} CPU s per log), {res.counts}, load {os.getloadavg()[0]:.1f}")
+        print(f"speed-up with 2 workers: {walls[1] / walls[2]:.2f}x")
+        from robconf.batch import run_batch
+
+        t0 = time.perf_counter()
+        res = run_batch(pipeline, [pattern], work / "out2", jobs=2)
+        print(f"resume (all up to date): {time.perf_counter() - t0:.1f} s, {res.counts}")
+        if args.dask:
+            from distributed import LocalCluster
+
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+                wall, cpu, res = run(pipeline, pattern, work / "outdask", scheduler=cluster.scheduler_address)
+            print(f"dask LocalCluster 2 workers: {wall:.1f} s wall, {args.logs / wall:.2f} logs/s, {res.counts}")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
