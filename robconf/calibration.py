@@ -21,7 +21,9 @@ Other steps apply a calibration on the fly with the stable public API::
 
     cal = Calibration.load(path)
     cal.check_compatible(raw_shape[1:], where="log.h5:/streams/grip/pressure")
-    frames = cal.apply_frames(raw_chunk)        # CalibratedFrames of numpy arrays
+    # or, with an open log: where = cal.check_log(reader, "grip/pressure")
+    for t, raw_chunk in reader.iter_signal("grip/pressure"):
+        frames = cal.apply_frames(raw_chunk, where=where)   # CalibratedFrames of numpy arrays
 """
 
 from __future__ import annotations
@@ -457,6 +459,31 @@ class Calibration:
                 f"calibration has wrap_axis {self.wrap_axis} but the log has wrap_axis {wrap_axis}", where,
                 "use the calibration fitted for this sensor",
             )
+
+    def check_log(self, reader: Any, signal: str = RAW_SIGNAL) -> str:
+        """Check the calibration against a log's raw grip signal; returns its ``where`` text.
+
+        Convenience for steps taking ``--calibration``: checks that ``signal`` is integer
+        (T, rows, cols) counts and that shape, ``cell_max`` and ``wrap_axis`` match.
+
+        Raises
+        ------
+        DataError
+            Missing signal, or not integer (T, rows, cols) counts.
+        ModelError
+            The calibration is for another sensor.
+        """
+        info = reader.signal_info(signal)
+        where = f"{reader.display_name}:{info.data_path}"
+        if len(info.shape) != 3 or info.index:
+            raise DataError(f"raw grip signal must be (T, rows, cols), got shape {info.shape}", where)
+        if info.dtype.kind not in "iu":
+            raise DataError(f"raw grip signal must be integer counts, got dtype {info.dtype}", where,
+                            "apply the calibration to raw sensor values")
+        stream = info.data_path.split("/")[2] if info.data_path.startswith("/streams/") else None
+        attrs = reader.stream_attrs(stream) if stream else {}
+        self.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"), wrap_axis=attrs.get("wrap_axis"))
+        return where
 
     # ------------------------------------------------------------------ applying
     def apply_frames(self, raw: np.ndarray, *, where: str | None = None, start: int = 0,
@@ -1214,16 +1241,7 @@ def apply_calibration(
     check_output_path(dest, [log], in_place)
     with open_log(log) as reader:
         info = reader.signal_info(signal)
-        where = f"{reader.display_name}:{info.data_path}"
-        if len(info.shape) != 3 or info.index:
-            raise DataError(f"raw grip signal must be (T, rows, cols), got shape {info.shape}", where)
-        if info.dtype.kind not in "iu":
-            raise DataError(f"raw grip signal must be integer counts, got dtype {info.dtype}", where,
-                            "apply the calibration to raw sensor values")
-        stream = info.data_path.split("/")[2] if info.data_path.startswith("/streams/") else None
-        attrs = reader.stream_attrs(stream) if stream else {}
-        calibration.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"),
-                                     wrap_axis=attrs.get("wrap_axis"))
+        where = calibration.check_log(reader, signal)
         rows, cols = calibration.shape
         T = info.length
         stats = {"frames": 0, "saturated_frames": 0, "max_saturated": 0, "empty_frames": 0,

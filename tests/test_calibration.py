@@ -489,3 +489,16 @@ def test_zero_with_a_passing_touch_warns(cli, tmp_path):
     cal = Calibration.load(tmp_path / "c.h5")
     live = ~(sensor.dead | sensor.hot)
     assert np.abs(cal.offset[live] - sensor.offset[live]).max() < 1.0
+
+
+def test_check_log_for_on_the_fly_use(fitted, recordings, simple_log):
+    with open_log(recordings["heldout"]) as r:
+        where = fitted.check_log(r)
+        assert where.endswith(":/streams/grip/pressure")
+        chunks = [fitted.apply_frames(v, where=where).total for _, v in r.iter_signal("grip/pressure", chunk=500)]
+        assert sum(len(c) for c in chunks) == 1600
+    with open_log(simple_log) as r:
+        with pytest.raises(ModelError):
+            fitted.check_log(r)
+        with pytest.raises(DataError):
+            fitted.check_log(r, "robot/F_H")
