@@ -254,3 +254,33 @@ def test_dask_cluster_gives_the_local_results(cli, tmp_path):
         assert int(row["role_changes"]) == int(np.count_nonzero(np.diff(np.concatenate(([0], ga["leader"])))))
         assert float(row["robot_time_s"]) == pytest.approx(0.1 * np.count_nonzero(ga["leader"] == 1), abs=1e-6)
     assert any(int(r["role_changes"]) > 0 for r in a)
+
+
+def test_summary_figures_of_a_result(tmp_path):
+    """summarise_result on a hand-made result: mean/min C, changes, robot time, reactions per kind."""
+    from robconf.batch import summarise_result, write_summary_csv
+    from robconf.io import Provenance, open_log, write_log, write_result
+    from robconf.logdata import LogData, Stream
+
+    t = np.arange(0, 2, 0.01)
+    write_log(tmp_path / "in.h5", LogData(streams={"robot": Stream(t, {"x": t})}, meta={"subject": "S3", "session": 2}))
+    grid = np.arange(10) * 0.1
+    C = np.array([1, 1, 0.8, 0.5, np.nan, 0.2, 0.4, 0.9, 1, 1])
+    leader = np.array([0, 0, 0, 1, 1, 1, 0, 0, 1, 1], dtype=np.int8)
+    with open_log(tmp_path / "in.h5") as reader, write_result(reader, tmp_path / "out.h5", provenance=Provenance()) as out:
+        out.write_group("confidence", {"time": grid, "C": C})
+        out.write_group("roles", {"time": grid, "leader": leader})
+        out.write_table("roles/changes", {"time": np.array([0.3, 0.6, 0.8]), "to": np.array(["robot", "human", "robot"], dtype=object),
+                                          "omega": np.array([-1.0, 2.0, -3.0])})
+        out.write_table("reactions", {"onset": np.array([0.1, 0.5, 0.9]),
+                                      "kind": np.array(["unexpected", "unknown", "unexpected"], dtype=object)})
+    row = summarise_result(tmp_path / "out.h5")
+    assert row["subject"] == "S3" and row["session"] == "2"
+    assert row["C_mean"] == pytest.approx((1 + 1 + 0.8 + 0.5 + 0.2 + 0.4 + 0.9 + 1 + 1) / 9)
+    assert row["C_min"] == pytest.approx(0.2)
+    assert row["role_changes"] == 3
+    assert row["robot_time_s"] == pytest.approx(0.5) and row["robot_time_frac"] == pytest.approx(0.5)
+    assert (row["reactions_unexpected"], row["reactions_human_initiated"], row["reactions_unknown"]) == (2, 0, 1)
+    write_summary_csv([{**row, "status": "ok", "log": "in.h5"}], tmp_path / "summary.csv")
+    (back,) = read_summary(tmp_path / "summary.csv")
+    assert back["reactions_unexpected"] == "2" and float(back["C_min"]) == pytest.approx(0.2) and back["error"] == ""
