@@ -1,0 +1,240 @@
+"""``robconf train-orientation`` and ``robconf predict-orientation`` (SPEC §3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..options import CalibrationOpt, JsonOpt, LogArg, QuietOpt, RequiredOutputOpt
+from ..output import emit, progress, table
+
+MethodOpt = Annotated[
+    Optional[str], typer.Option("--method", help="circular (default, wrap-aware), svm or bayes.")]
+PcaOpt = Annotated[
+    Optional[str], typer.Option("--pca", help="PCA before svm/bayes: a variance fraction (0.95) or none (default).")]
+ActiveThresholdOpt = Annotated[
+    Optional[float], typer.Option("--active-threshold", help="Raw value above which a cell is active (default 25).")]
+MinActiveOpt = Annotated[
+    Optional[int], typer.Option("--min-active", help="Active cells for the hand to be on the bar (default 20).")]
+LevelTolOpt = Annotated[
+    Optional[float], typer.Option("--level-tol", help="Settled: total within this fraction of its plateau (default 0.12).")]
+MaxRateOpt = Annotated[
+    Optional[float], typer.Option("--max-rate", help="Settled: |d total/dt| at most this many plateaus per s (default 0.6).")]
+MinDurationOpt = Annotated[
+    Optional[float], typer.Option("--min-duration", help="Shortest established grasp kept, s (default 0.3).")]
+
+
+def _detector(active_threshold, min_active, level_tol, max_rate, min_duration, base: dict | None = None):
+    from robconf.grasp import GraspDetector
+
+    params = dict(base or GraspDetector().parameters())
+    for key, value in (("active_threshold", active_threshold), ("min_active", min_active), ("level_tol", level_tol),
+                       ("max_rate", max_rate), ("min_duration_s", min_duration)):
+        if value is not None:
+            params[key] = value
+    return GraspDetector(**params)
+
+
+def _load_calibration(path):
+    if path is None:
+        return None
+    from robconf.calibration import Calibration
+
+    return Calibration.load(path)
+
+
+def train_orientation(
+    files: Annotated[list[str], typer.Argument(help="Labeled training logs (one subject and recording each).",
+                                               metavar="FILES...")],
+    output: RequiredOutputOpt,
+    method: MethodOpt = None,
+    pca: PcaOpt = None,
+    evaluate: Annotated[str, typer.Option("--evaluate", help="all (every method x PCA on/off), method (the one "
+                                                             "trained) or none.")] = "method",
+    label: Annotated[str, typer.Option("--label", help="Label signal (int per frame, -1 unlabeled).")] = "grip/orientation",
+    stride: Annotated[int, typer.Option("--stride", help="Use every N-th established-grasp frame (default 10).")] = 10,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel fits during evaluation.")] = 1,
+    calibration: CalibrationOpt = None,
+    active_threshold: ActiveThresholdOpt = None,
+    min_active: MinActiveOpt = None,
+    level_tol: LevelTolOpt = None,
+    max_rate: MaxRateOpt = None,
+    min_duration: MinDurationOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Train a hand-orientation model on labeled grasp logs and evaluate it like the thesis.
+
+    Scenario 1: same subject, train on one recording, test on the other (both ways).
+    Scenario 2: train on subject Y, test on X (every pair), and leave-one-subject-out.
+
+    Example: robconf train-orientation S*-L?.h5 -o orientation.h5 --evaluate all
+    """
+    from robconf.exceptions import UsageError
+    from robconf.io import Provenance, check_output_path
+    from robconf.orientation import (DEFAULT_METHOD, configs_for, load_training_data, parse_pca, save_model,
+                                     train)
+
+    method = method or DEFAULT_METHOD
+    pca_value = parse_pca(pca)
+    if method not in ("circular", "svm", "bayes"):
+        raise UsageError(f"unknown method {method!r}", "--method", "one of: circular, svm, bayes")
+    if method == "circular" and pca_value is not None:
+        raise UsageError("the circular method works on the angular profile; PCA would mix the angles", "--pca",
+                         "use --pca none with --method circular")
+    configs = configs_for(evaluate, method, pca_value)
+    if jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {jobs}", "--jobs")
+    detector = _detector(active_threshold, min_active, level_tol, max_rate, min_duration)
+    check_output_path(output, files)
+    cal = _load_calibration(calibration)
+    with progress("reading training logs", quiet=quiet or json_out) as tick:
+        data = load_training_data(files, label=label, detector=detector, calibration=cal, stride=stride,
+                                  progress=tick)
+    if cal is not None:
+        data.preprocessing["calibration"] = str(calibration)
+    with progress("evaluating", quiet=quiet or json_out) as tick:
+        model = train(data, method, pca_value, evaluate_configs=configs, n_jobs=jobs, progress=tick)
+    params = {"method": method, "pca": pca_value, "evaluate": evaluate, "label": label, "stride": stride,
+              "calibration": str(calibration) if calibration else None, "grasp_detection": data.detection}
+    save_model(model, output, provenance=Provenance(parameters=params), readers=data.readers)
+    summary = {
+        "model": output,
+        "method": method,
+        "pca": pca_value,
+        "classes": model.classes,
+        "sensor_shape": list(model.sensor_shape),
+        "training_subjects": model.training_subjects,
+        "training_frames": model.info["training_frames"],
+        "files": model.info["training_files"],
+        "grasp_detection": data.detection,
+        "preprocessing": data.preprocessing,
+        "evaluation": model.evaluation,
+    }
+    emit(summary, lambda c: _render_training(c, model), json_out=json_out, quiet=quiet, output=output)
+
+
+def _pct(x, digits: int = 1) -> str:
+    return "nan" if x != x else f"{100 * x:.{digits}f}"
+
+
+def _deg(x) -> str:
+    return "nan" if x != x else f"{x:.1f}"
+
+
+def _render_training(console, model) -> None:
+    console.print(f"trained {model.name} on {model.info['training_frames']} frames of "
+                  f"{len(model.training_subjects)} subjects ({', '.join(model.training_subjects)}); "
+                  f"{len(model.classes)} positions {', '.join(model.classes)}")
+    det = model.detection
+    console.print("established grasp: active cell > {active_threshold:g} counts, >= {min_active} active cells, "
+                  "total within {level_tol:g} of plateau, |rate| <= {max_rate:g}/s, >= {min_duration_s:g} s".format(**det))
+    rows = [[f["file"], f["subject"], f["recording"], f["frames"], f["labeled"], f["established"], f["grasps"], f["used"]]
+            for f in model.info["training_files"]]
+    console.print(table("training files", ["file", "subject", "recording", "frames", "labeled", "established",
+                                           "grasps", "used"], rows))
+    ev = model.evaluation
+    if not ev:
+        return
+    subjects = ev["subjects"]
+    k = len(model.classes)
+    for name, res in ev["configs"].items():
+        s1 = res["scenario1"]
+        if s1["subject"]:
+            console.print(table(f"{name} - Scenario 1 (same subject: train on the other recording)",
+                                ["subject", "test rec", "frames", "acc %", "err (pos)", "err (deg)"],
+                                [[s, r, n, _pct(a), f"{e:.3f}", _deg(d)] for s, r, n, a, e, d in zip(
+                                    s1["subject"], s1["test_recording"], s1["frames"], s1["accuracy"],
+                                    s1["error_positions"], s1["error_deg"])]))
+        pairs = res["pairs_accuracy"]
+        loso = res["loso"]
+        if loso["subject"]:
+            cols = ["X"] + list(subjects) + ["Y->X", "LOSO", "err°"]
+            rows = []
+            for xi, x in enumerate(subjects):
+                rows.append([x] + [_pct(pairs[yi][xi], 0) if yi != xi else "-" for yi in range(len(subjects))]
+                            + [_pct(res["pairs_test_mean"][xi]), _pct(loso["accuracy"][xi]), _deg(loso["error_deg"][xi])])
+            console.print(table(f"{name} - Scenario 2: accuracy % testing subject X (rows) trained on subject Y "
+                                "(columns), their mean, and leave-one-subject-out (LOSO) with its mean circular "
+                                "error in degrees", cols, rows))
+    trained = ev["configs"].get(model.name) or next(iter(ev["configs"].values()))
+    for key, title in (("confusion_scenario1", "Scenario 1"), ("confusion_loso", "leave-one-subject-out")):
+        conf = trained[key]
+        if conf.sum():
+            console.print(table(f"{model.name} - confusion matrix, {title} (rows true, columns predicted)",
+                                ["true"] + list(model.classes),
+                                [[model.classes[i]] + [int(v) for v in conf[i]] for i in range(k)]))
+    s = ev["summary"]
+    rows = []
+    for i, c in enumerate(s["config"]):
+        rows.append([c, f"{_pct(s['scenario1_mean'][i])} ± {_pct(s['scenario1_sd'][i])}",
+                     f"{_pct(s['pairs_mean'][i])} ± {_pct(s['pairs_sd'][i])}",
+                     f"{_pct(s['loso_mean'][i])} ± {_pct(s['loso_sd'][i])}",
+                     _deg(s["scenario1_error_deg"][i]), _deg(s["loso_error_deg"][i]), f"{s['seconds'][i]:.1f}"])
+    console.print(table("combined results: accuracy %, mean ± SD over subjects (thesis Tables 3.3, 3.6); "
+                        "mean circular position error in degrees",
+                        ["method", "Scen. 1", "Scen. 2 Y->X", "Scen. 2 LOSO", "S1 err°", "LOSO err°", "s"], rows))
+
+
+def predict_orientation(
+    log: LogArg,
+    model: Annotated[Path, typer.Option("--model", "-m", help="Model file from robconf train-orientation.")],
+    output: RequiredOutputOpt,
+    calibration: CalibrationOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Identify the hand's orientation in every frame of established grasp; writes /orientation.
+
+    /orientation holds time, position (class index; NaN outside an established grasp),
+    probability (T, K; NaN outside), established, grasp; attr classes.
+
+    Example: robconf predict-orientation S9-LR.h5 --model orientation.h5 -o S9-oriented.h5
+    """
+    import numpy as np
+
+    from robconf.io import Provenance, check_output_path, open_log, write_result
+    from robconf.logdata import Table
+    from robconf.orientation import load_model, predict_log
+
+    check_output_path(output, [log])
+    fitted = load_model(str(model))
+    cal = _load_calibration(calibration)
+    with open_log(log) as reader:
+        with progress("predicting", quiet=quiet or json_out) as tick:
+            result = predict_log(reader, fitted, calibration=cal, progress=tick)
+        spans = result.spans
+        est = result.established
+        # Per detected grasp: the position most frames voted for.
+        votes = np.zeros((len(spans["start"]), len(result.classes)), dtype=np.int64)
+        if est.any():
+            np.add.at(votes, (result.grasp[est], result.position[est].astype(np.int64)), 1)
+        grasps = Table({**spans, "position": votes.argmax(axis=1).astype(np.int64) if len(votes) else np.zeros(0, np.int64)})
+        params = {"model": str(model), "method": fitted.name, "calibration": str(calibration) if calibration else None,
+                  "grasp_detection": result.detection}
+        with write_result(reader, output, provenance=Provenance(parameters=params), replace=["orientation"]) as out:
+            out.write_group(
+                "orientation",
+                {"time": result.time, "position": result.position, "probability": result.probability,
+                 "established": est.astype(np.uint8), "grasp": result.grasp, "grasps": grasps},
+                attrs={"classes": list(result.classes), "method": fitted.name,
+                       "training_subjects": list(fitted.training_subjects),
+                       "position_outside_grasp": "NaN", "grasp_detection": result.detection},
+                units={"time": "s"},
+            )
+    summary = {"input": log, "output": output, "model": str(model), "method": fitted.name, **result.summary()}
+
+    def render(console):
+        console.print(f"wrote {output}: /orientation with {fitted.name} on {summary['frames']} frames, "
+                      f"{summary['established_frames']} in {summary['grasps']} established grasps")
+        console.print(table("frames per position", list(result.classes),
+                            [[summary["frames_per_position"][c] for c in result.classes]]))
+
+    emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("train-orientation")(train_orientation)
+    app.command("predict-orientation")(predict_orientation)
