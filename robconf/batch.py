@@ -639,6 +639,9 @@ def run_batch(
     if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
         raise UsageError(f"jobs must be a positive number or -1, got {jobs!r}", "--jobs")
     _check_scheduler(scheduler)
+    if scheduler is not None and jobs != 1:
+        raise UsageError("--jobs and --scheduler exclude each other", "--jobs",
+                         "with a Dask cluster the workers it has decide the parallelism")
     pairs = expand_logs(list(logs), exclude=out)
     job_list = plan_jobs(pipeline, pairs, out, force=force)
     start = _time.perf_counter()

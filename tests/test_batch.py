@@ -131,6 +131,7 @@ def test_cli_bad_usage_writes_nothing(cli, tree):
         ([str(pipe), str(tmp_path / "nothing" / "*.h5"), "-o", str(out)], "no log matches", ""),
         ([str(pipe), str(logs[0]), "-o", str(out), "--jobs", "0"], "jobs must be", ""),
         ([str(pipe), str(logs[0]), "-o", str(out), "--scheduler", "localhost:8786"], "bad scheduler address", ""),
+        ([str(pipe), str(logs[0]), "-o", str(out), "--scheduler", "tcp://127.0.0.1:9", "-j", "2"], "exclude each other", ""),
         ([str(tmp_path / "nope.yaml"), str(logs[0]), "-o", str(out)], "pipeline file does not exist", ""),
     ]
     for args, what, where in cases:

@@ -88,13 +88,17 @@ def batch(
     def render(console) -> None:
         shown = [c for c in columns if any(r.get(c) not in (None, "") for r in result.rows)]
         rows = [[r.get(c, "") for c in shown] for r in result.rows]
-        console.print(table(f"robconf batch: {len(result.rows)} logs", shown, rows))
+        labels = {"C_mean": "mean C", "C_min": "min C", "role_changes": "changes", "robot_time_s": "robot s",
+                  "reactions_unexpected": "unexpected", "reactions_human_initiated": "human-init.",
+                  "reactions_unknown": "unknown"}
+        console.print(table(f"robconf batch: {len(result.rows)} logs", [labels.get(c, c) for c in shown], rows))
         for r in result.failed:
             console.print(f"failed {r['result']}: {r.get('error', '')}")
         c = result.counts
         console.print(
             f"{c['ok']} run, {c['skipped']} skipped (up to date), {c['failed']} failed in {fmt(result.seconds)} s "
-            f"on {result.workers} workers; summary: {result.summary_path}"
+            f"on {result.workers if isinstance(result.workers, str) else str(result.workers) + (' worker' if result.workers == 1 else ' workers')}; "
+            f"summary: {result.summary_path}"
         )
 
     emit(summary, render, json_out=json_out, quiet=quiet)
