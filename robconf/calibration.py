@@ -73,7 +73,7 @@ FORCE_FORMULAS = {
 }
 #: Frames read at most from a zero or equilibration recording (evenly spaced); keeps fitting
 #: memory bounded on long recordings.
-_MAX_FIT_FRAMES = 20000
+_MAX_FIT_FRAMES = 10000
 #: Raw bytes read per chunk when applying a calibration to a log (the float32 output is 4x).
 _APPLY_CHUNK_BYTES = 8 * 1024 * 1024
 
