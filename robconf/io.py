@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import hashlib
 import json
 import os
@@ -27,7 +28,7 @@ import h5py
 import numpy as np
 
 from ._version import __version__
-from .exceptions import DataError, ModelError, UsageError
+from .exceptions import DataError, ModelError, RobconfError, UsageError
 from .logdata import LogData, Stream, Table
 
 __all__ = [
@@ -142,7 +143,15 @@ def _decode(value: Any) -> Any:
 
 def _attrs_dict(obj: h5py.HLObject) -> dict[str, Any]:
     out = {}
-    for key in obj.attrs:
+    try:
+        keys = list(obj.attrs)
+    except (OSError, RuntimeError, ValueError, TypeError, KeyError) as exc:
+        try:
+            where = f"{obj.file.filename}:{obj.name}"
+        except Exception:  # noqa: BLE001 - the file is too damaged to name the object
+            where = None
+        raise DataError("attributes cannot be read (truncated or corrupt file)", where) from exc
+    for key in keys:
         try:
             out[key] = _decode(obj.attrs[key])
         except (OSError, TypeError, ValueError):
@@ -333,6 +342,37 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file") -> h5py.File:
         raise DataError(f"{what} cannot be read as HDF5 (truncated or corrupt)", str(path)) from exc
 
 
+#: What h5py raises on a damaged file, besides OSError: HDF5 reports corruption in many ways.
+_H5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, UnicodeDecodeError, OverflowError)
+
+
+def _raised_in_h5py(exc: BaseException) -> bool:
+    tb = exc.__traceback__
+    while tb is not None:
+        if f"{os.sep}h5py{os.sep}" in tb.tb_frame.f_code.co_filename:
+            return True
+        tb = tb.tb_next
+    return isinstance(exc, (OSError, RuntimeError))
+
+
+def _corruption_as_data_error(method):
+    """Turn a failure inside h5py (a damaged file) into one DataError naming the file."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except RobconfError:
+            raise
+        except _H5_ERRORS as exc:
+            if not _raised_in_h5py(exc):
+                raise
+            place = args[0] if args and isinstance(args[0], str) else "/"
+            raise DataError("file cannot be read (truncated or corrupt HDF5)", self._where(place)) from exc
+
+    return wrapper
+
+
 class LogReader:
     """An open robconf log, validated on opening.
 
@@ -355,7 +395,7 @@ class LogReader:
         self._times: dict[str, np.ndarray] = {}
         try:
             if validate:
-                self._validate()
+                _corruption_as_data_error(LogReader._validate)(self)
         except BaseException:
             self.close()
             raise
@@ -380,18 +420,22 @@ class LogReader:
         try:
             return read()
         except (OSError, RuntimeError, KeyError) as exc:
-            raise DataError("dataset cannot be read (truncated or corrupt file)", self._where(path)) from exc
+            raise DataError("file cannot be read here (truncated or corrupt file)", self._where(path)) from exc
+        except _H5_ERRORS as exc:
+            if not _raised_in_h5py(exc):
+                raise
+            raise DataError("file cannot be read here (truncated or corrupt file)", self._where(path)) from exc
 
     def _validate(self) -> None:
         f = self._file
-        fmt = _decode(f.attrs.get("robconf_format", None))
+        fmt = _decode(self._guard("/", lambda: f.attrs.get("robconf_format", None)))
         if fmt != FORMAT_NAME:
             raise DataError(
                 "not a robconf log",
                 self._where("/"),
                 f"root attr robconf_format should be {FORMAT_NAME!r}, got {fmt!r}; use robconf import",
             )
-        version = _decode(f.attrs.get("robconf_format_version", None))
+        version = _decode(self._guard("/", lambda: f.attrs.get("robconf_format_version", None)))
         if version != FORMAT_VERSION:
             raise DataError(
                 f"unsupported robconf log format version {version!r}",
@@ -467,7 +511,7 @@ class LogReader:
                     "duplicate or backwards timestamps",
                 )
             prev = block[-1]
-            digest_owner.update(block.tobytes())
+            digest_owner.update(np.ascontiguousarray(block).data)
             blocks.append(block)
         self._record_hash(path, digest_owner.digest())
         self._times[path] = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
@@ -480,6 +524,7 @@ class LogReader:
         self._hash.update(path.encode())
         self._hash.update(digest)
 
+    @_corruption_as_data_error
     def inputs_record(self) -> dict[str, Any]:
         """Size, modification time and SHA-256 of the datasets read so far (SPEC §1)."""
         st = self.path.stat()
@@ -493,21 +538,26 @@ class LogReader:
 
     # -- simple accessors
     @property
+    @_corruption_as_data_error
     def meta(self) -> dict[str, Any]:
         group = self._file.get("meta")
         return _attrs_dict(group) if isinstance(group, h5py.Group) else {}
 
     @property
+    @_corruption_as_data_error
     def root_attrs(self) -> dict[str, Any]:
         return _attrs_dict(self._file)
 
+    @_corruption_as_data_error
     def has(self, path: str) -> bool:
         return path.strip("/") in self._file if path.strip("/") else True
 
+    @_corruption_as_data_error
     def group_attrs(self, path: str) -> dict[str, Any]:
         obj = self._require(path)
         return _attrs_dict(obj)
 
+    @_corruption_as_data_error
     def stream_attrs(self, stream: str) -> dict[str, Any]:
         return self.group_attrs(f"/streams/{stream}")
 
@@ -516,6 +566,7 @@ class LogReader:
             raise DataError(f"no stream {stream!r}", self._where("/streams"), f"streams: {', '.join(self.streams)}")
         return self._times[f"/streams/{stream}/time"]
 
+    @_corruption_as_data_error
     def list_signals(self, stream: str) -> list[str]:
         group = self._require(f"/streams/{stream}")
         return [k for k in group.keys() if k != "time"]
@@ -538,6 +589,7 @@ class LogReader:
         return self._guard(key, lambda: self._file[key])
 
     # -- signals
+    @_corruption_as_data_error
     def signal_info(self, address: str) -> SignalInfo:
         """Resolve ``stream/signal``, ``stream/signal[i]`` or ``/group/.../dataset``.
 
@@ -595,6 +647,7 @@ class LogReader:
         unit = _decode(ds.attrs.get("unit", None))
         return SignalInfo(address, time_path, data_path, tuple(ds.shape), ds.dtype, unit, index)
 
+    @_corruption_as_data_error
     def time_of(self, info: SignalInfo) -> np.ndarray:
         """The validated time vector of a signal, checked against its length."""
         if info.time_path not in self._times:
@@ -612,6 +665,7 @@ class LogReader:
             )
         return time
 
+    @_corruption_as_data_error
     def read_signal(self, address: str, dtype: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Read a whole signal: ``(time, values)``, values indexed as the address says."""
         info = self.signal_info(address)
@@ -619,7 +673,7 @@ class LogReader:
         ds = self._file[info.data_path]
         _check_read_size(int(np.prod(info.shape, dtype=np.int64)) * ds.dtype.itemsize, self._where(info.data_path), "signal")
         values = self._guard(info.data_path, lambda: ds[...])
-        self._record_hash(info.data_path, hashlib.sha256(np.ascontiguousarray(values).tobytes()).digest())
+        self._record_hash(info.data_path, hashlib.sha256(np.ascontiguousarray(values).data).digest())
         if info.index:
             values = values[(slice(None),) + info.index]
         if dtype is not None:
@@ -645,14 +699,18 @@ class LogReader:
         digest = hashlib.sha256()
         for start in range(0, info.length, chunk):
             stop = min(start + chunk, info.length)
-            values = self._guard(info.data_path, lambda: ds[start:stop])
-            digest.update(np.ascontiguousarray(values).tobytes())
+            try:
+                values = self._guard(info.data_path, lambda: ds[start:stop])
+            except _H5_ERRORS as exc:
+                raise DataError("file cannot be read (truncated or corrupt HDF5)", self._where(info.data_path)) from exc
+            digest.update(np.ascontiguousarray(values).data)
             if info.index:
                 values = values[(slice(None),) + info.index]
             yield time[start:stop], values
         self._record_hash(info.data_path, digest.digest())
 
     # -- groups and tables
+    @_corruption_as_data_error
     def read_group(self, path: str) -> GroupData:
         """All datasets directly in a group (strings decoded) and its attributes."""
         group = self._require(path)
@@ -675,10 +733,11 @@ class LogReader:
                     raw = self._guard(full, lambda: np.array(ds.asstr()[...], dtype=object) if ds.shape else ds.asstr()[()])
                     self._record_hash(full, hashlib.sha256(repr(raw.tolist() if hasattr(raw, "tolist") else raw).encode()).digest())
                 else:
-                    self._record_hash(full, hashlib.sha256(np.ascontiguousarray(raw).tobytes()).digest())
+                    self._record_hash(full, hashlib.sha256(np.ascontiguousarray(raw).data).digest())
                 data[key] = raw
         return GroupData(data, _attrs_dict(group))
 
+    @_corruption_as_data_error
     def read_table(self, path: str) -> dict[str, np.ndarray]:
         """A table's columns in the order of its ``columns`` attribute."""
         gd = self.read_group(path)
@@ -694,11 +753,14 @@ class LogReader:
             raise DataError("table columns differ in length", self._where(path))
         return {c: gd.datasets[c] for c in order}
 
+    @_corruption_as_data_error
     def walk(self) -> Iterator[tuple[str, str, dict[str, Any]]]:
         """Every object below the root: ``(path, kind, info)`` with kind group or dataset."""
         items: list[tuple[str, str, dict[str, Any]]] = []
 
         def visit(name: str, obj: Any) -> None:
+            if isinstance(name, bytes):  # a name that is not UTF-8
+                name = name.decode("utf-8", errors="replace")
             if isinstance(obj, h5py.Dataset):
                 items.append((
                     "/" + name,
@@ -708,7 +770,7 @@ class LogReader:
             else:
                 items.append(("/" + name, "group", _attrs_dict(obj)))
 
-        self._file.visititems(visit)
+        self._guard("/", lambda: self._file.visititems(visit))
         yield from items
 
 
@@ -900,7 +962,14 @@ def write_result(
             raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
         with h5:
             if readers:
-                _copy_except(readers[0]._file, h5, {"/" + p.strip("/") for p in replace})
+                try:
+                    _copy_except(readers[0]._file, h5, {"/" + p.strip("/") for p in replace})
+                except _H5_ERRORS as exc:
+                    if not _raised_in_h5py(exc) or _is_disk_full(exc):
+                        raise
+                    raise DataError(
+                        "input cannot be copied to the output (truncated or corrupt HDF5)", readers[0].display_name
+                    ) from exc
             else:
                 h5.attrs["robconf_format"] = FORMAT_NAME
                 h5.attrs["robconf_format_version"] = FORMAT_VERSION
@@ -1059,7 +1128,9 @@ def read_tree_file(path: str | os.PathLike, root: str, what: str) -> dict[str, A
         except ModelError as exc:
             exc.where = f"{path}:{exc.where}" if exc.where else str(path)
             raise
-        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+        except _H5_ERRORS as exc:
+            if not _raised_in_h5py(exc):
+                raise
             raise ModelError(f"{what} cannot be read (truncated or corrupt)", str(path)) from exc
 
 
