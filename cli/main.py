@@ -30,18 +30,6 @@ def _fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
-class _Terminated(BaseException):
-    """SIGTERM or SIGHUP arrived: unwinds like Ctrl-C so temporary files are removed."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _on_signal(signum, frame) -> None:
-    raise _Terminated(signum)
-
-
 class RobconfGroup(TyperGroup):
     """Turns every error raised below the top-level group into SPEC §8's one-line form."""
 
@@ -63,10 +51,6 @@ class RobconfGroup(TyperGroup):
             raise typer.Exit(0)
         except KeyboardInterrupt:
             _fail("interrupted", 130)
-        except _Terminated as exc:
-            import signal
-
-            _fail(f"terminated by {signal.Signals(exc.signum).name}", 128 + exc.signum)
         except MemoryError:
             _fail(
                 "out of memory (the input needs more memory than is available, or declares far more "
@@ -117,19 +101,11 @@ _register_commands()
 
 def main() -> None:
     """Console-script entry point."""
-    import signal
-
-    for signum in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
-        if signum is not None:
-            signal.signal(signum, _on_signal)
     try:
         app(prog_name="robconf", standalone_mode=True)
     except RobconfError as exc:  # raised while parsing top-level options
         typer.echo(f"error: {_printable(str(exc))}", err=True)
         sys.exit(exc.exit_code)
-    except _Terminated as exc:  # arrived outside a command (while parsing)
-        typer.echo(f"error: terminated by signal {exc.signum}", err=True)
-        sys.exit(128 + exc.signum)
 
 
 if __name__ == "__main__":
