@@ -77,26 +77,36 @@ def arc_flows(spec: TaskSpec, values: Mapping[str, np.ndarray]) -> Flows:
         Every observation the spec names, at the steps to score (any n, 1 for online use).
     """
     n = len(next(iter(values.values()))) if values else 0
-    comps = list(spec.components.values())
-    inflow = np.zeros((n, len(comps)))
-    outflow = np.zeros((n, len(comps)))
-    enabled = np.ones((n, len(comps)), dtype=bool)
+    ins, outs, ens = [], [], []
     dropouts: dict[str, np.ndarray] = {}
-    for j, (cname, comp) in enumerate(spec.components.items()):
+    for cname, comp in spec.components.items():
+        inflow = np.zeros(n)
+        outflow = np.zeros(n)
         if comp.enabled is not None:
-            enabled[:, j] = comp.enabled.evaluate(values, n)
+            ens.append(np.asarray(comp.enabled.evaluate(values, n), dtype=bool))
+        else:
+            ens.append(np.ones(n, dtype=bool))
         for kind, i, arc in comp.arcs():
             x = np.asarray(values[arc.observe], dtype=np.float64)
             amount = evaluate_shape(arc.shape, x, spec.arc_max(arc), arc.params())
             missing = np.isnan(amount)
             dropouts[f"{cname}.{kind}[{i}]"] = missing
-            gate = arc.condition.evaluate(values, n) if arc.condition is not None else True
-            flow = np.where(missing | ~np.asarray(gate, dtype=bool), 0.0, amount)
+            amount[missing] = 0.0  # a dropout carries no flow
+            if arc.condition is not None:
+                amount[~np.asarray(arc.condition.evaluate(values, n), dtype=bool)] = 0.0
             if kind == "rewards":
-                inflow[:, j] += flow
+                inflow += amount
             else:
-                outflow[:, j] += flow
+                outflow += amount
+        ins.append(inflow)
+        outs.append(outflow)
+    inflow, outflow, enabled = _columns(ins, n, float), _columns(outs, n, float), _columns(ens, n, bool)
     return Flows(inflow, outflow, enabled, dropouts)
+
+
+def _columns(cols: list[np.ndarray], n: int, dtype: Any) -> np.ndarray:
+    """(n, len(cols)) from per-component columns (built 1-D: contiguous while accumulating)."""
+    return np.stack(cols, axis=1) if cols else np.zeros((n, 0), dtype=dtype)
 
 
 def _clip01(x: np.ndarray) -> np.ndarray:
@@ -224,24 +234,34 @@ def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_
         C = confidence_from_phi(phi, critical, weights, c_min)
     crit_idx = np.flatnonzero(critical)
     non_idx = np.flatnonzero(~critical)
+    cols = np.ascontiguousarray(phi.T)  # (c, n): each component's φ contiguous
     if len(non_idx):
         w = weights[non_idx] / weights[non_idx].sum()
-        bracket = c_min + (1.0 - c_min) * (phi[:, non_idx] @ w)
+        bracket = c_min + (1.0 - c_min) * (w @ cols[non_idx])
     else:
         bracket = np.ones(n)
-    loss = np.empty((n, c))
+    out = np.empty((c, n))
     # products of the critical φ without each one: prefix × suffix products (no division by φ = 0)
-    pc = phi[:, crit_idx]
-    prefix = np.ones((n, len(crit_idx) + 1))
-    suffix = np.ones((n, len(crit_idx) + 1))
-    for i in range(len(crit_idx)):
-        prefix[:, i + 1] = prefix[:, i] * pc[:, i]
-        suffix[:, len(crit_idx) - 1 - i] = suffix[:, len(crit_idx) - i] * pc[:, len(crit_idx) - 1 - i]
-    prod = prefix[:, -1]
-    for i, j in enumerate(crit_idx):
-        loss[:, j] = prefix[:, i] * suffix[:, i + 1] * bracket - C
+    m = len(crit_idx)
+    prefix = [np.ones(n)]
+    for j in crit_idx:
+        prefix.append(prefix[-1] * cols[j])
+    suffix = np.ones(n)
+    for i in range(m - 1, -1, -1):
+        j = crit_idx[i]
+        np.multiply(prefix[i], suffix, out=out[j])
+        out[j] *= bracket
+        out[j] -= C
+        suffix = suffix * cols[j]
+    prod = prefix[-1]
     for i, j in enumerate(non_idx):
-        loss[:, j] = prod * (bracket + (1.0 - c_min) * w[i] * (1.0 - phi[:, j])) - C
+        # bracket with γ̂_j·φ_j replaced by γ̂_j
+        np.subtract(1.0, cols[j], out=out[j])
+        out[j] *= (1.0 - c_min) * w[i]
+        out[j] += bracket
+        out[j] *= prod
+        out[j] -= C
+    loss = out.T
     return loss
 
 
