@@ -11,18 +11,26 @@ from pathlib import Path
 from typing import Optional
 
 
-def score_stream(task: Optional[Path], quiet: bool = False) -> None:
+def score_stream(task: Optional[Path], quiet: bool = False, **unused: object) -> None:
     """Run :func:`robconf.online.run_stream` on stdin/stdout with the spec ``task``.
+
+    ``unused`` are the other options of ``robconf score`` (LOG, ``-o``, ``--plot`` ...): none
+    of them applies to a stream, so giving one is bad usage rather than silently ignored.
 
     Raises
     ------
     UsageError
-        No ``--task`` (a stream carries no spec); SpecError for an invalid spec.
+        No ``--task`` (a stream carries no spec), or an option that needs a log; SpecError
+        for an invalid spec.
     """
     from robconf.exceptions import UsageError
     from robconf.online import run_stream
     from robconf.spec import load_spec
 
+    given = [name for name, value in unused.items() if value not in (None, False)]
+    if given:
+        raise UsageError(f"--stream reads samples from stdin and writes steps to stdout; {given[0]} does not apply",
+                         "robconf score --stream", "give only --task (and --quiet)")
     if task is None:
         raise UsageError("--stream needs --task", "robconf score --stream", "a stream of samples carries no task spec")
     spec = load_spec(Path(task))
