@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import importlib
 import pkgutil
 import sys
@@ -30,11 +31,22 @@ def _fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
+_DISK_FULL = {
+    errno.ENOSPC: "no space left on the device",
+    errno.EFBIG: "file size limit reached",
+    errno.EDQUOT: "disk quota exceeded",
+}
+
+
 class RobconfGroup(TyperGroup):
     """Turns every error raised below the top-level group into SPEC §8's one-line form."""
 
     def invoke(self, ctx: typer.Context):
         debug = bool(ctx.params.get("debug"))
+        if not debug:
+            # h5py reports failures of object clean-up (e.g. a full disk while closing) through
+            # the unraisable hook as tracebacks; the error that matters is reported once below.
+            sys.unraisablehook = lambda unraisable: None
         try:
             return super().invoke(ctx)
         except (typer.Exit, typer.Abort, SystemExit):
@@ -51,6 +63,14 @@ class RobconfGroup(TyperGroup):
             raise typer.Exit(0)
         except KeyboardInterrupt:
             _fail("interrupted", 130)
+        except OSError as exc:
+            if exc.errno not in _DISK_FULL:
+                if debug:
+                    traceback.print_exc()
+                _fail(f"internal error: {type(exc).__name__}: {exc} (a robconf bug; run with --debug for the traceback)", 1)
+            if debug:
+                traceback.print_exc()
+            _fail(f"cannot write the output file ({exc.filename or 'output'}; {_DISK_FULL[exc.errno]})", 2)
         except MemoryError:
             _fail(
                 "out of memory (the input needs more memory than is available, or declares far more "

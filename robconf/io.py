@@ -998,7 +998,7 @@ def write_result(
                 dir_fd = os.open(final.parent if str(final.parent) else ".", os.O_RDONLY)
                 os.fsync(dir_fd)
                 os.close(dir_fd)
-    except OSError as exc:
+    except (OSError, RuntimeError) as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
         if _is_disk_full(exc):
@@ -1016,7 +1016,9 @@ _DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "er
 def _is_disk_full(exc: OSError) -> bool:
     import errno
 
-    return exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) or any(k in str(exc).lower() for k in _DISK_FULL)
+    return getattr(exc, "errno", None) in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) or any(
+        k in str(exc).lower() for k in _DISK_FULL
+    )
 
 
 def _disk_full_reason(exc: OSError) -> str:
