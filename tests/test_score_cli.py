@@ -230,6 +230,8 @@ def test_bad_usage_and_bad_logs(cli, logs, tmp_path):
         (["score", src, "-o", tmp_path / "x.h5", "--task", tmp_path / "nope.yaml"], 2, "task spec does not exist"),
         (["score", tmp_path / "nope.h5", "-o", tmp_path / "x.h5"], 2, "log does not exist"),
     ]
+    cases.append((["score"], 2, "missing LOG"))
+    cases.append((["score", src], 2, "missing output file"))
     junk = tmp_path / "junk.h5"
     junk.write_bytes(b"not an hdf5 file at all")
     cases.append((["score", junk, "-o", tmp_path / "x.h5"], 3, "not an HDF5 file"))

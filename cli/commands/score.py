@@ -6,7 +6,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..options import InPlaceOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, TaskOpt
+from ..options import InPlaceOpt, JsonOpt, OutputOpt, PlotOpt, QuietOpt, TaskOpt
 from ..output import emit, fmt, table
 
 
@@ -25,8 +25,9 @@ def _thresholds(text: Optional[str]) -> Optional[list[float]]:
 
 
 def score(
-    log: LogArg,
-    output: RequiredOutputOpt,
+    log: Annotated[Optional[str], typer.Argument(help="Input robconf log (HDF5); '-' reads it from stdin.",
+                                                 metavar="LOG", show_default=False)] = None,
+    output: OutputOpt = None,
     task: TaskOpt = None,
     plot: PlotOpt = None,
     below: Annotated[Optional[str], typer.Option(
@@ -34,6 +35,9 @@ def score(
     drop_below: Annotated[Optional[float], typer.Option(
         "--drop-below", help="A marked drop is a run of steps with C below this. Default: roles.c_thresh of the spec.")] = None,
     in_place: InPlaceOpt = False,
+    stream: Annotated[bool, typer.Option(
+        "--stream", help="Online: read samples as JSON lines on stdin, print one JSON line per update step "
+                         "(needs --task; no LOG or -o).")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -48,6 +52,17 @@ def score(
     Example: robconf score run.h5 --task configs/anbot-blasting.yaml -o scored.h5 --plot conf.png
     """
     from robconf.exceptions import UsageError
+
+    if stream:  # the online scorer (robconf.online), wired in cli/score_stream.py
+        from ..score_stream import score_stream
+
+        return score_stream(task, quiet=quiet, LOG=log, **{"-o": output, "--plot": plot, "--below": below,
+                                                          "--drop-below": drop_below, "--in-place": in_place,
+                                                          "--json": json_out})
+    if log is None:
+        raise UsageError("missing LOG", "robconf score", "give the log to score (or --stream)")
+    if output is None:
+        raise UsageError("missing output file", "robconf score", "give -o OUT ('-' writes to stdout)")
     from robconf.io import check_output_path
 
     # everything the options alone can tell, before the log is opened or anything computed
