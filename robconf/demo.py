@@ -46,7 +46,8 @@ CASE_STUDIES = ("anbot-blasting", "smart-hoist", "teleop", "role-change")
 
 
 def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
-    """The demo's command lines, in order (paths relative to nothing: all absolute)."""
+    """The demo's command lines, in order (all paths absolute)."""
+    from importlib.resources import files
     s = lambda name: str(samples / name)  # noqa: E731 - short path helpers keep the table readable
     o = lambda name: str(out / name)  # noqa: E731
     steps = [
@@ -78,6 +79,18 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
             "Detect the human's reactions to unexpected robot behaviour",
             ["detect-reactions", s("grasp-reaction.h5"), "--score", "--plot", o("reactions.png"), "-o", o("grasp-reaction-detected.h5")],
             ["grasp-reaction-detected.h5", "reactions.png"],
+        ),
+    ]
+    configs = files("robconf.configs")
+    steps += [
+        DemoStep(
+            "Check a task spec against a log",
+            ["spec", "check", str(configs / "anbot-blasting.yaml"), "--log", s("anbot-blasting-normal.h5")],
+        ),
+        DemoStep(
+            "Fit a task spec's expected values from a log of normal behaviour",
+            ["spec", "fit", str(configs / "smart-hoist.yaml"), s("smart-hoist-normal.h5"), "-o", o("smart-hoist-fitted.yaml")],
+            ["smart-hoist-fitted.yaml"],
         ),
     ]
     for study in CASE_STUDIES:
@@ -215,6 +228,18 @@ def summarize(out: Path) -> dict:
     from .io import open_log
 
     rows = {}
+    configs = files("robconf.configs")
+    steps += [
+        DemoStep(
+            "Check a task spec against a log",
+            ["spec", "check", str(configs / "anbot-blasting.yaml"), "--log", s("anbot-blasting-normal.h5")],
+        ),
+        DemoStep(
+            "Fit a task spec's expected values from a log of normal behaviour",
+            ["spec", "fit", str(configs / "smart-hoist.yaml"), s("smart-hoist-normal.h5"), "-o", o("smart-hoist-fitted.yaml")],
+            ["smart-hoist-fitted.yaml"],
+        ),
+    ]
     for study in CASE_STUDIES:
         for operator in ("normal", "poor"):
             path = out / f"{study}-{operator}-roles.h5"
