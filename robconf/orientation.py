@@ -68,6 +68,7 @@ __all__ = [
     "train",
     "save_model",
     "load_model",
+    "archive_types",
     "predict_log",
     "circular_error",
 ]
@@ -90,6 +91,9 @@ TRUSTED_TYPES = [
     "sklearn.preprocessing._data.StandardScaler",
     "sklearn.decomposition._pca.PCA",
     "sklearn.svm._classes.SVC",
+    "sklearn.calibration.CalibratedClassifierCV",
+    "sklearn.calibration._CalibratedClassifier",
+    "sklearn.calibration._SigmoidCalibration",
     "sklearn.discriminant_analysis.LinearDiscriminantAnalysis",
     "numpy.ndarray",
     "numpy.dtype",
@@ -639,6 +643,15 @@ def evaluate(
         confusion matrices, summary numbers, seconds); ``summary``: one row per configuration;
         ``subjects``, ``classes``.
     """
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread per fit: the many small fits of the evaluation run several times faster
+    # than with BLAS threads competing for the cores (parallelism comes from n_jobs instead).
+    with threadpool_limits(limits=1):
+        return _evaluate(data, configs, n_jobs=n_jobs, progress=progress)
+
+
+def _evaluate(data, configs, *, n_jobs, progress):
     from sklearn.model_selection import LeaveOneGroupOut, LeavePGroupsOut, cross_val_predict, cross_validate
 
     progress = progress or (lambda done, total: None)
@@ -806,10 +819,13 @@ def train(
     progress: Callable[[int, int], None] | None = None,
 ) -> OrientationModel:
     """Fit the chosen pipeline on all training frames, and evaluate the given configurations."""
+    from threadpoolctl import threadpool_limits
+
     pipe = make_pipeline(method, pca, data.sensor_shape)
     evaluation = evaluate(data, evaluate_configs, n_jobs=n_jobs, progress=progress) if evaluate_configs else None
     t0 = _time.perf_counter()
-    pipe.fit(data.X, data.y)
+    with threadpool_limits(limits=1):
+        pipe.fit(data.X, data.y)
     info = {
         "training_files": [{k: v for k, v in f.items()} for f in data.files],
         "training_frames": int(len(data.y)),
@@ -881,6 +897,29 @@ def save_model(model: OrientationModel, dest: str, *, provenance=None, readers: 
     write_tree_file(dest, "orientation_model", tree, provenance=provenance, readers=list(readers))
 
 
+def archive_types(blob: bytes) -> list[str]:
+    """Every ``module.class`` named in a skops archive's schema."""
+    import io as _io
+    import zipfile
+
+    with zipfile.ZipFile(_io.BytesIO(blob)) as zf:
+        schema = json.loads(zf.read("schema.json"))
+    found: set[str] = set()
+
+    def walk(node: Any) -> None:
+        if isinstance(node, dict):
+            if "__module__" in node and "__class__" in node:
+                found.add(f"{node['__module__']}.{node['__class__']}")
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(schema)
+    return sorted(found)
+
+
 def _loads_pipeline(blob: bytes, where: str):
     import skops.io as sio
 
@@ -890,11 +929,12 @@ def _loads_pipeline(blob: bytes, where: str):
     if not blob.startswith(b"PK"):
         raise ModelError("model pipeline is not a skops archive", where, "retrain with robconf train-orientation")
     try:
-        untrusted = sio.get_untrusted_types(data=blob)
-    except Exception as exc:  # a corrupt archive: skops raises many kinds
+        untrusted = set(sio.get_untrusted_types(data=blob)) | set(archive_types(blob))
+    except Exception as exc:  # a corrupt archive: skops and zipfile raise many kinds
         raise ModelError(f"model pipeline cannot be read ({type(exc).__name__})", where,
                          "retrain with robconf train-orientation") from exc
-    foreign = [t for t in untrusted if t not in TRUSTED_TYPES]
+    # Every type in the archive must be on robconf's own list, not merely on skops' default one.
+    foreign = sorted(t for t in untrusted if t not in TRUSTED_TYPES)
     if foreign:
         raise ModelError(f"model pipeline contains untrusted type {foreign[0]!r}", where,
                          "only robconf's own orientation pipelines are loaded")
