@@ -228,18 +228,6 @@ def summarize(out: Path) -> dict:
     from .io import open_log
 
     rows = {}
-    configs = files("robconf.configs")
-    steps += [
-        DemoStep(
-            "Check a task spec against a log",
-            ["spec", "check", str(configs / "anbot-blasting.yaml"), "--log", s("anbot-blasting-normal.h5")],
-        ),
-        DemoStep(
-            "Fit a task spec's expected values from a log of normal behaviour",
-            ["spec", "fit", str(configs / "smart-hoist.yaml"), s("smart-hoist-normal.h5"), "-o", o("smart-hoist-fitted.yaml")],
-            ["smart-hoist-fitted.yaml"],
-        ),
-    ]
     for study in CASE_STUDIES:
         for operator in ("normal", "poor"):
             path = out / f"{study}-{operator}-roles.h5"

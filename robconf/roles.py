@@ -55,7 +55,6 @@ __all__ = [
     "grid_step",
     "responsible_components",
     "changes_table",
-    "check_figure_path",
     "figure_context",
     "write_figures",
     "path_figure_name",
@@ -697,28 +696,6 @@ def changes_table(result: RoleResult, conf: ConfidenceData) -> dict[str, np.ndar
 
 
 # --------------------------------------------------------------------------- figures
-def check_figure_path(path: Any) -> None:
-    """Refuse a ``--plot`` path before anything is computed: unknown extension or missing folder.
-
-    Raises
-    ------
-    UsageError
-    """
-    from pathlib import Path
-
-    from .plotting.roles import FIGURE_FORMATS
-
-    p = Path(path)
-    if p.suffix.lower() not in FIGURE_FORMATS:
-        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
-                         "use a .png, .svg or .pdf file name")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError("figure folder does not exist", str(parent), "create it first; robconf does not")
-    if p.is_dir():
-        raise UsageError("figure path is a directory", str(p))
-
-
 def path_figure_name(path: Any) -> Any:
     """Where the path figure (Fig 5.12) goes beside ``--plot FIG``: ``FIG-path.EXT``."""
     from pathlib import Path
@@ -789,7 +766,8 @@ def write_figures(fig_path: Any, result: RoleResult, conf: ConfidenceData, ctx: 
         The files written.
     """
     from .observations import sample_latest
-    from .plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, save_figure, spans
+    from .plotting import save_figure
+    from .plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, spans
 
     sections = None
     path = ctx.get("path")

@@ -67,7 +67,7 @@ def detect_reactions(
 
     from robconf.exceptions import DataError, ModelError, UsageError
     from robconf.io import Provenance, check_output_path, open_log, write_result
-    from robconf.plotting.reactions import check_figure_path
+    from robconf.plotting import check_figure_path
     from robconf.reactions import COLUMNS, ReactionDetector, detect_reactions_in_log, score_reactions
 
     # Everything the options alone can tell is checked before the log is opened.
@@ -140,6 +140,7 @@ def detect_reactions(
             if plot is not None:  # inside: a failing figure leaves no output either
                 from pathlib import Path
 
+                from robconf.plotting import save_figure
                 from robconf.plotting.reactions import plot_reactions
 
                 fig, _ = plot_reactions(
@@ -153,10 +154,7 @@ def detect_reactions(
                     unit=unit, window=window,
                     title=f"{Path(reader.display_name).name}: reactions in {sources['signal']}",
                 )
-                fig.savefig(plot, dpi=110)
-                import matplotlib.pyplot as plt
-
-                plt.close(fig)
+                save_figure(fig, plot, dpi=110)
                 figures.append(str(plot))
 
     events = [

@@ -55,7 +55,8 @@ def roles(
     """
     from robconf.exceptions import UsageError
     from robconf.io import Provenance, check_output_path, open_log, write_result
-    from robconf.roles import check_figure_path, parse_sweep
+    from robconf.plotting import check_figure_path
+    from robconf.roles import parse_sweep
 
     # Everything the options alone can tell is checked before the log is opened.
     if risk is not None and risk not in ("low", "moderate", "high", "severe"):

@@ -70,7 +70,7 @@ def score(
     if drop_below is not None and not 0 < drop_below <= 1:
         raise UsageError(f"--drop-below must be in (0, 1], got {drop_below:g}", "--drop-below")
     if plot is not None:
-        from robconf.plotting.confidence import check_figure_path
+        from robconf.plotting import check_figure_path
 
         if str(plot) == "-":
             raise UsageError("--plot cannot go to stdout", "--plot")
@@ -123,7 +123,8 @@ def score(
                             attrs={"signals": [obs.signals[n] for n in obs.values],
                                    "observations": list(obs.values)}, units={"time": "s"})
             if plot is not None:  # inside: a failing figure leaves no output either
-                from robconf.plotting.confidence import plot_confidence, save_figure
+                from robconf.plotting import save_figure
+                from robconf.plotting.confidence import plot_confidence
 
                 fig, _ = plot_confidence(result, spec, title=f"{Path(reader.display_name).name}: {spec.task}",
                                          drop_below=drop)

@@ -6,7 +6,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..options import JsonOpt, QuietOpt, RequiredOutputOpt, SeedOpt
+from ..options import JsonOpt, QuietOpt, SeedOpt
 from ..output import emit, parse_key_values
 
 

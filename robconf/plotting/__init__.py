@@ -1,1 +1,46 @@
-"""Figures. matplotlib is imported lazily inside each function; each returns ``(fig, axes)`` and never shows."""
+"""Figures. matplotlib is imported lazily inside each function; each plot returns ``(fig, axes)``
+and never shows. This module holds what every figure shares: the accepted file formats, the
+check of a ``--plot`` path made before any computation, and saving by extension.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import UsageError
+
+__all__ = ["FIGURE_FORMATS", "check_figure_path", "save_figure"]
+
+#: Extensions ``--plot`` accepts; the format follows the extension.
+FIGURE_FORMATS = (".png", ".svg", ".pdf")
+
+
+def check_figure_path(path: Any) -> None:
+    """Refuse a ``--plot`` path before anything is computed: unknown extension or missing folder.
+
+    Raises
+    ------
+    UsageError
+    """
+    p = Path(str(path))
+    if p.suffix.lower() not in FIGURE_FORMATS:
+        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
+                         "use a .png, .svg or .pdf file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError("figure folder does not exist", str(parent), "create it first; robconf does not")
+    if p.is_dir():
+        raise UsageError("figure path is a directory", str(p))
+
+
+def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
+    """Save by the file's extension (PNG at ``dpi``), tightly cropped, and close the figure."""
+    import matplotlib.pyplot as plt
+
+    p = Path(str(path))
+    ext = p.suffix.lower().lstrip(".")
+    try:
+        fig.savefig(p, dpi=dpi if ext == "png" else None, format=ext, bbox_inches="tight")
+    finally:
+        plt.close(fig)

@@ -2,34 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..exceptions import UsageError
 
-__all__ = ["FIGURE_FORMATS", "check_figure_path", "plot_confidence", "save_figure"]
-
-FIGURE_FORMATS = (".png", ".svg", ".pdf")
+__all__ = ["plot_confidence"]
 
 
-def check_figure_path(path: Any) -> None:
-    """Refuse a figure path before anything is computed: unknown extension, missing folder.
-
-    Raises
-    ------
-    UsageError
-    """
-    p = Path(str(path))
-    if p.suffix.lower() not in FIGURE_FORMATS:
-        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
-                         "use a .png, .svg or .pdf file name")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError("figure folder does not exist", str(parent), "create it first; robconf does not")
-    if p.is_dir():
-        raise UsageError("figure path is a directory", str(p))
 
 
 def _spans(ax, time: np.ndarray, mask: np.ndarray, t_step: float, **kw) -> None:
@@ -100,12 +80,3 @@ def plot_confidence(result: Any, spec: Any, *, title: str | None = None, drop_be
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig, axes
-
-
-def save_figure(fig: Any, path: Any) -> None:
-    """Save by extension (PNG at 150 dpi) and close the figure."""
-    import matplotlib.pyplot as plt
-
-    p = Path(str(path))
-    fig.savefig(p, dpi=150 if p.suffix.lower() == ".png" else None, format=p.suffix.lower().lstrip("."))
-    plt.close(fig)

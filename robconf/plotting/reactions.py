@@ -14,38 +14,13 @@ inside the function, which returns ``(fig, axes)`` and never shows.
 
 from __future__ import annotations
 
-from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_reactions", "check_figure_path", "KIND_COLOURS", "FIGURE_FORMATS", "envelope"]
+__all__ = ["plot_reactions", "KIND_COLOURS", "envelope"]
 
 KIND_COLOURS = {"unexpected": "#d62728", "human_initiated": "#1f77b4", "unknown": "#7f7f7f"}
-#: Extensions ``--plot`` accepts.
-FIGURE_FORMATS = (".png", ".svg", ".pdf")
 _MAX_POINTS = 200_000
-
-
-def check_figure_path(path: Any) -> None:
-    """Refuse a ``--plot`` path before anything is computed: unknown extension or missing folder.
-
-    Raises
-    ------
-    UsageError
-    """
-    from pathlib import Path
-
-    from ..exceptions import UsageError
-
-    p = Path(path)
-    if p.suffix.lower() not in FIGURE_FORMATS:
-        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
-                         "use a .png, .svg or .pdf file name")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError("figure folder does not exist", str(parent), "create it first; robconf does not")
-    if p.is_dir():
-        raise UsageError("figure path is a directory", str(p))
 
 
 def envelope(time: np.ndarray, values: np.ndarray, max_points: int = _MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:

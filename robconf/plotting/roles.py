@@ -19,11 +19,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_roles", "plot_path", "spans", "nearest_segment", "run_sections", "save_figure", "FIGURE_FORMATS",
+__all__ = ["plot_roles", "plot_path", "spans", "nearest_segment", "run_sections",
            "SECTION_COLOURS", "ROBOT_COLOUR", "HUMAN_COLOUR"]
 
-#: Extensions ``--plot`` accepts (matplotlib backend formats).
-FIGURE_FORMATS = (".png", ".svg", ".pdf")
 #: Section colours: green, red, blue, purple as in the thesis figures, then more (then repeated).
 SECTION_COLOURS = ("#2ca02c", "#d62728", "#1f77b4", "#9467bd", "#8c564b", "#17becf", "#e377c2", "#bcbd22")
 ROBOT_COLOUR = "red"
@@ -310,14 +308,3 @@ def plot_path(
     ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8.5, frameon=False)
     fig.tight_layout()
     return fig, ax
-
-
-def save_figure(fig, path: Any) -> None:
-    """Save by the file's extension (PNG at 130 dpi) and close the figure."""
-    import matplotlib.pyplot as plt
-
-    ext = str(path).lower().rsplit(".", 1)[-1]
-    try:
-        fig.savefig(path, dpi=130 if ext == "png" else None, bbox_inches="tight")
-    finally:
-        plt.close(fig)
