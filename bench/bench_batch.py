@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
 import tempfile
 import time
@@ -33,20 +32,15 @@ def make_logs(root: Path, n: int) -> None:
         write_log(path, log)
 
 
-def children_cpu() -> float:
-    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
-
-
 def run(pipeline, logs: str, out: Path, **kw) -> tuple[float, float, object]:
     from robconf.batch import run_batch
 
     if out.exists():
         shutil.rmtree(out)
     out.mkdir()
-    cpu0, t0 = children_cpu(), time.perf_counter()
+    t0 = time.perf_counter()
     res = run_batch(pipeline, [logs], out, **kw)
-    return time.perf_counter() - t0, children_cpu() - cpu0, res
+    return time.perf_counter() - t0, sum(r.get("cpu_s", 0.0) for r in res.rows), res
 
 
 def main() -> None:

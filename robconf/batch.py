@@ -494,6 +494,13 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
     return row
 
 
+def _children_cpu() -> float:
+    import resource
+
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def process_log(job: LogJob) -> dict[str, Any]:
     """Run (or skip) one log and return its summary row; never raises for a bad log."""
     start = _time.perf_counter()
@@ -502,7 +509,10 @@ def process_log(job: LogJob) -> dict[str, Any]:
         if not job.force and is_complete(job):
             row["status"] = "skipped"
         else:
+            cpu0 = _children_cpu()
             _run_steps(job)
+            # CPU seconds of the step processes (approximate when threads share a process)
+            row["cpu_s"] = _children_cpu() - cpu0
             row["status"] = "ok"
         row.update(summarise_result(job.result))
     except _StepFailed as exc:
