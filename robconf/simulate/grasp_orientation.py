@@ -13,10 +13,10 @@ People are drawn from a *population* by their subject number and the handlebar's
 show the same hand on the same sensor, whatever seeds they were made with. A training set is
 therefore a loop in the shell::
 
-    for s in 1 2 3 4 5 6 7 8; do for r in LF LR; do
-      robconf simulate grasp-orientation -o S$s-$r.h5 --seed $s$([ $r = LR ] && echo 1 || echo 0) \\
-          --set subject=$s --set recording=$r --duration 40
-    done; done
+    for s in 1 2 3 4 5 6 7 8; do
+      robconf simulate grasp-orientation -o S$s-LF.h5 --seed $((10*s))   --set subject=$s --set recording=LF
+      robconf simulate grasp-orientation -o S$s-LR.h5 --seed $((10*s+1)) --set subject=$s --set recording=LR
+    done
 
 or :func:`write_orientation_set` from Python.
 """

@@ -1,0 +1,112 @@
+"""Benchmark of hand-orientation identification (issue 4).
+
+Prints:
+- training plus full evaluation (every method x PCA on/off, Scenario 1 and 2) on 10 simulated
+  subjects x 2 recordings x 40 s, with 2 jobs (target: under 2 minutes on 2 cores);
+- predict-orientation frames/s on a one-hour 100 Hz 32x32 log with the default model
+  (target: >= 20,000 frames/s), for the library call and for the whole command (which also
+  copies the input into the output file), and the peak memory of each.
+
+Usage: ``python bench/bench_orientation.py [--quick]`` (``--quick``: 6 minutes instead of an hour).
+"""
+
+from __future__ import annotations
+
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _long_log(path: Path, seconds: float) -> int:
+    """A long LR recording of subject 9, simulated in 6-minute pieces (bounded memory)."""
+    from robconf.io import write_log
+    from robconf.logdata import LogData
+    from robconf.simulate.grasp_orientation import simulate_grasp_orientation
+
+    piece = min(360.0, seconds)
+    raws, labels, streams = [], [], None
+    for i in range(int(np.ceil(seconds / piece))):
+        log = simulate_grasp_orientation(1000 + i, subject=9, recording="LR", duration=piece)
+        g = log.streams["grip"]
+        raws.append(g.signals["pressure"])
+        labels.append(g.signals["orientation"])
+        streams = g
+    raw = np.concatenate(raws)
+    n = len(raw)
+    streams.time = (np.arange(n) + 0.5) / 100.0
+    streams.signals = {"pressure": raw, "orientation": np.concatenate(labels)}
+    write_log(path, LogData(streams={"grip": streams}, meta={"subject": "S9", "recording": "LR"}))
+    return n
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    from robconf.io import open_log
+    from robconf.orientation import configs_for, load_model, load_training_data, predict_log, save_model, train
+    from robconf.simulate.grasp_orientation import write_orientation_set
+
+    with tempfile.TemporaryDirectory(prefix="bench-orientation-") as tmp:
+        tmp = Path(tmp)
+        t0 = time.perf_counter()
+        files = write_orientation_set(tmp, subjects=10, duration=40.0, seed=3)
+        print(f"simulated 10 subjects x 2 recordings x 40 s in {time.perf_counter() - t0:.1f} s")
+
+        t0 = time.perf_counter()
+        data = load_training_data([str(f) for f in files])
+        t_load = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        model = train(data, evaluate_configs=configs_for("all", "circular", None), n_jobs=2)
+        t_eval = time.perf_counter() - t1
+        save_model(model, str(tmp / "model.h5"))
+        total = time.perf_counter() - t0
+        print(f"train + full evaluation (5 configurations, 2 jobs): {total:.1f} s "
+              f"(reading {t_load:.1f} s, {len(data.y)} training frames); target < 120 s")
+        s = model.evaluation["summary"]
+        print(f"{'method':16s} {'Scen.1':>14s} {'Y->X':>14s} {'LOSO':>14s} {'LOSO err':>9s} {'s':>6s}")
+        for i, c in enumerate(s["config"]):
+            print(f"{c:16s} {s['scenario1_mean'][i]:7.3f}±{s['scenario1_sd'][i]:.3f} "
+                  f"{s['pairs_mean'][i]:7.3f}±{s['pairs_sd'][i]:.3f} {s['loso_mean'][i]:7.3f}±{s['loso_sd'][i]:.3f} "
+                  f"{s['loso_error_deg'][i]:8.1f}° {s['seconds'][i]:6.1f}")
+        t0 = time.perf_counter()
+        train(data, evaluate_configs=configs_for("method", "circular", None))
+        print(f"train + evaluation of the default method only: {time.perf_counter() - t0:.1f} s")
+
+        seconds = 360.0 if quick else 3600.0
+        log = tmp / "long.h5"
+        t0 = time.perf_counter()
+        n = _long_log(log, seconds)
+        print(f"wrote a {seconds / 60:.0f}-minute 100 Hz log ({n} frames, {log.stat().st_size / 1e6:.0f} MB) "
+              f"in {time.perf_counter() - t0:.1f} s")
+        del data
+        fitted = load_model(str(tmp / "model.h5"))
+        t0 = time.perf_counter()
+        with open_log(log) as reader:
+            result = predict_log(reader, fitted)
+        dt = time.perf_counter() - t0
+        print(f"predict_log ({fitted.name}): {n / dt:,.0f} frames/s ({dt:.1f} s, "
+              f"{result.established.sum()} established frames); target >= 20,000; peak RSS {_peak_mb():.0f} MB")
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-c",
+                               "import resource,sys;from robconf_cli.main import main;sys.argv=sys.argv[1:];"
+                               "import atexit;atexit.register(lambda: print('peak', resource.getrusage("
+                               "resource.RUSAGE_SELF).ru_maxrss//1024, file=sys.stderr));main()",
+                               "robconf", "predict-orientation", str(log), "--model", str(tmp / "model.h5"),
+                               "-o", str(tmp / "out.h5"), "-q"], capture_output=True, text=True)
+        dt = time.perf_counter() - t0
+        peak = [line for line in proc.stderr.splitlines() if line.startswith("peak")]
+        print(f"robconf predict-orientation (whole command, copies the {log.stat().st_size / 1e6:.0f} MB input): "
+              f"{n / dt:,.0f} frames/s ({dt:.1f} s, exit {proc.returncode}, peak RSS "
+              f"{peak[-1].split()[1] if peak else '?'} MB)")
+
+
+if __name__ == "__main__":
+    main()
