@@ -74,18 +74,50 @@ class ObservationStep:
 
 
 class _SignalBuffer:
-    """The raw samples of one signal still needed by some observation."""
+    """The raw samples of one signal still needed by some observation.
 
-    __slots__ = ("times", "values", "first", "last")
+    Held in growing numpy arrays with a start offset, so a step reads views (no copy) and
+    dropping old samples is moving the offset.
+    """
+
+    __slots__ = ("times", "values", "lo", "hi", "first", "last", "shape")
 
     def __init__(self) -> None:
-        self.times: list[float] = []
-        self.values: list[Any] = []
+        self.times = np.empty(0)
+        self.values = np.empty(0)
+        self.lo = self.hi = 0
         self.first: float | None = None
         self.last: float | None = None
+        self.shape: tuple[int, ...] | None = None
+
+    def append(self, t: float, value: Any) -> None:
+        if self.shape is None:
+            self.shape = np.shape(value)
+            self.times = np.empty(64)
+            self.values = np.empty((64, *self.shape))
+        if self.hi == len(self.times):
+            n = self.hi - self.lo
+            cap = max(64, 2 * n)
+            times, values = np.empty(cap), np.empty((cap, *self.shape))
+            times[:n], values[:n] = self.times[self.lo:self.hi], self.values[self.lo:self.hi]
+            self.times, self.values, self.lo, self.hi = times, values, 0, n
+        self.times[self.hi] = t
+        self.values[self.hi] = value
+        self.hi += 1
+        if self.first is None:
+            self.first = t
+        self.last = t
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.asarray(self.times, dtype=np.float64), np.asarray(self.values, dtype=np.float64)
+        return self.times[self.lo:self.hi], self.values[self.lo:self.hi]
+
+    def drop_before(self, t: float, keep: float) -> None:
+        """Drop samples no later step can need: keep the latest one at or before ``t``, and
+        those inside ``(t − keep, t]``."""
+        times = self.times[self.lo:self.hi]
+        cut = min(int(np.searchsorted(times, t - keep, side="right")), int(np.searchsorted(times, t, side="right"))) - 1
+        if cut > 0:
+            self.lo += cut
 
 
 class OnlineObservations:
@@ -186,12 +218,7 @@ class OnlineObservations:
                                 f"(t = {self._prev_grid:g} s) was computed", key, "increase max_delay")
             parsed[key] = self._value(key, value)
         for key, value in parsed.items():
-            buf = self._buf[key]
-            buf.times.append(t)
-            buf.values.append(value)
-            if buf.first is None:
-                buf.first = t
-            buf.last = t
+            self._buf[key].append(t, value)
         self.last_time = t if self.last_time is None else max(self.last_time, t)
         if self.t0 is None and all(b.first is not None for b in self._buf.values()):
             self.t0 = max(b.first for b in self._buf.values())
@@ -209,25 +236,19 @@ class OnlineObservations:
         return out
 
     def _value(self, key: str, value: Any) -> Any:
+        """A sample as a float or a float array, checked against the signal's earlier samples."""
         try:
-            if value is None:
-                return math.nan
             if isinstance(value, (list, tuple, np.ndarray)):
-                arr = np.asarray([math.nan if v is None else v for v in np.asarray(value, dtype=object).ravel()],
-                                 dtype=np.float64).reshape(np.shape(value))
-                ref = self._shape_of(key)
-                if ref is not None and arr.shape != ref:
-                    raise DataError(f"signal {key!r} sample has shape {arr.shape}, earlier ones {ref}", key)
-                return arr
-            if isinstance(value, bool):
-                return float(value)
-            return float(value)
+                value = np.asarray([math.nan if v is None else v for v in np.asarray(value, dtype=object).ravel()],
+                                   dtype=np.float64).reshape(np.shape(value))
+            else:
+                value = math.nan if value is None else float(value)
         except (TypeError, ValueError):
             raise DataError(f"signal {key!r} sample is not a number: {value!r}", key) from None
-
-    def _shape_of(self, key: str) -> tuple[int, ...] | None:
-        vals = self._buf[key].values
-        return np.shape(vals[-1]) if vals else None
+        ref = self._buf[key].shape
+        if ref is not None and np.shape(value) != ref:
+            raise DataError(f"signal {key!r} sample has shape {np.shape(value)}, earlier ones {ref}", key)
+        return value
 
     def _advance(self) -> list[ObservationStep]:
         out: list[ObservationStep] = []
@@ -274,17 +295,9 @@ class OnlineObservations:
         return step
 
     def _trim(self, tk: float) -> None:
-        """Drop samples no later step can need: keep the latest one at or before t_k, and
-        those inside the longest moving window."""
         for sig, buf in self._buf.items():
-            times = buf.times
-            if len(times) < 64:
-                continue  # trimming small buffers costs more than it saves
-            cut = np.searchsorted(np.asarray(times), tk - self._keep[sig], side="right") - 1
-            cut = min(cut, int(np.searchsorted(np.asarray(times), tk, side="right")) - 1)
-            if cut > 0:
-                del buf.times[:cut]
-                del buf.values[:cut]
+            if buf.hi - buf.lo > 64:  # trimming small buffers costs more than it saves
+                buf.drop_before(tk, self._keep[sig])
 
 
 # --------------------------------------------------------------------------- roles
