@@ -77,6 +77,14 @@ def stats(samples_s: list[float]) -> str:
     return f"median {np.median(us):7.1f} µs   p99 {np.percentile(us, 99):7.1f} µs   max {us.max():8.1f} µs"
 
 
+def timed(fn, *args):
+    """(wall seconds, CPU seconds of this thread, result): on a shared machine the thread's
+    CPU time is what the step costs on a core of its own; wall time adds the waits for one."""
+    w0, c0 = time.perf_counter(), time.thread_time()
+    out = fn(*args)
+    return time.perf_counter() - w0, time.thread_time() - c0, out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=20000)
@@ -96,25 +104,27 @@ def main() -> None:
     gc.disable()
     for label, loss in (("step", False), ("step+loss", True)):
         sc = OnlineScorer(spec, loss=loss)
-        lat = []
+        wall, cpu = [], []
         for i, values in enumerate(obs):
-            t0 = time.perf_counter()
-            sc.step(values, i * spec.t_step)
-            lat.append(time.perf_counter() - t0)
-        print(f"{label:10s} {stats(lat[50:])}")
+            w, c, _ = timed(sc.step, values, i * spec.t_step)
+            wall.append(w)
+            cpu.append(c)
+        print(f"{label:10s} wall {stats(wall[50:])}")
+        print(f"{'':10s} CPU  {stats(cpu[50:])}")
 
     sc = OnlineScorer(spec)
-    lat, per_step, produced = [], [], 0
+    wall, cpu, step_wall, step_cpu = [], [], [], []
     for t, s in feed:
-        t0 = time.perf_counter()
-        out = sc.update(t, s)
-        dt = time.perf_counter() - t0
-        lat.append(dt)
+        w, c, out = timed(sc.update, t, s)
+        wall.append(w)
+        cpu.append(c)
         if out:
-            per_step.append(dt / len(out))
-            produced += len(out)
-    print(f"{'update':10s} {stats(lat)}   (per raw sample, {len(feed)} samples at 100 Hz)")
-    print(f"{'  crossing':10s} {stats(per_step)}   (the samples that complete a grid step, per step)")
+            step_wall.append(w / len(out))
+            step_cpu.append(c / len(out))
+    print(f"{'update':10s} wall {stats(wall)}   (per raw sample, {len(feed)} samples at 100 Hz)")
+    print(f"{'':10s} CPU  {stats(cpu)}")
+    print(f"{'  crossing':10s} wall {stats(step_wall)}   (samples that complete a grid step, per step)")
+    print(f"{'':10s} CPU  {stats(step_cpu)}")
     gc.enable()
 
     lines = []
