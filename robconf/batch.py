@@ -306,6 +306,7 @@ def expand_logs(patterns: Sequence[str], *, exclude: str | os.PathLike | None = 
         raise UsageError("no logs given", "robconf batch", "give files, folders or quoted patterns like 'logs/**/*.h5'")
     excl = Path(exclude).resolve() if exclude is not None else None
     seen: dict[Path, Path] = {}
+    taken: set[Path] = set()
     out: list[tuple[Path, Path]] = []
     for pattern in patterns:
         pattern = os.path.expanduser(str(pattern))
@@ -327,8 +328,9 @@ def expand_logs(patterns: Sequence[str], *, exclude: str | os.PathLike | None = 
             raise UsageError("no log matches", pattern, "quote patterns so the shell does not expand them")
         for m in sorted(matches):
             real = m.resolve()
-            if real in {r.resolve() for r, _ in out}:
+            if real in taken:
                 continue
+            taken.add(real)
             rel = Path(os.path.relpath(m, base)).with_suffix(".h5")
             if rel in seen:
                 raise UsageError("two logs would write the same result", f"{seen[rel]} and {m}", f"both give {rel}")
