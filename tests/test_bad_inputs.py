@@ -1,7 +1,8 @@
 """Every broken or hostile input of the corpus, through the real command line.
 
-Each case of ``tests/bad_inputs/make_corpus.py`` runs ``python -m robconf_cli.main ...`` in a
-subprocess with an address-space and CPU limit and a wall-clock timeout, and must end with
+Each case of ``tests/bad_inputs/make_corpus.py`` runs ``robconf ...`` in its own child process
+(forked from ``bad_inputs/runner.py``, which has the libraries imported already, so a hundred
+cases stay fast) with an address-space and CPU limit and a wall-clock timeout, and must end with
 the expected exit code (2 or 3), exactly one line on stderr, ``error: `` and a message naming
 the problem, no traceback, nothing on stdout, no file written and every corpus file's bytes
 unchanged.
@@ -10,47 +11,47 @@ unchanged.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
-import resource
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from bad_inputs.make_corpus import CASES, FILES, write_corpus
 
-#: Address space a case may use: far less than the bombs declare (4 GB chunk, 5e14-byte signal).
-MEMORY_LIMIT = 1536 * 1024 * 1024
-CPU_SECONDS = 60
-WALL_SECONDS = 60
 #: A refusal must be quick: no case may take longer than this (seconds, wall clock).
 MAX_CASE_SECONDS = 20
+RUNNER = Path(__file__).parent / "bad_inputs" / "runner.py"
 
 
-def _limits() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
-    resource.setrlimit(resource.RLIMIT_CPU, (CPU_SECONDS, CPU_SECONDS))
-    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+class Runner:
+    """The forking runner of bad_inputs/runner.py: one limited child process per command line."""
+
+    def __init__(self):
+        env = dict(os.environ, PYTHONUNBUFFERED="1", COLUMNS="200")
+        self.proc = subprocess.Popen([sys.executable, str(RUNNER)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     env=env, text=True)
+        assert json.loads(self.proc.stdout.readline()) == {"ready": True}
+
+    def __call__(self, argv: list[str], cwd: Path, stdin: Path | None = None, timeout: float = 60) -> dict:
+        self.proc.stdin.write(json.dumps({"argv": argv, "cwd": str(cwd), "stdin": str(stdin) if stdin else None,
+                                          "timeout": timeout}) + "\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait(timeout=30)
 
 
-def run_limited(argv: list[str], cwd: Path, stdin: bytes | None = None) -> tuple[subprocess.CompletedProcess, float]:
-    """``robconf ARGV`` in a resource-limited subprocess; returns the process and its wall time."""
-    env = dict(os.environ, PYTHONUNBUFFERED="1", COLUMNS="200", OPENBLAS_NUM_THREADS="1",
-               OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    start = time.monotonic()
-    proc = subprocess.run(
-        [sys.executable, "-m", "robconf_cli.main", *argv],
-        input=stdin if stdin is not None else b"",
-        capture_output=True,
-        cwd=cwd,
-        env=env,
-        timeout=WALL_SECONDS,
-        preexec_fn=_limits,
-    )
-    return proc, time.monotonic() - start
+@pytest.fixture(scope="module")
+def runner():
+    r = Runner()
+    yield r
+    r.close()
 
 
 def _snapshot(folder: Path) -> dict[str, str]:
@@ -86,26 +87,43 @@ def test_corpus_is_large_and_covers_the_commands():
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
-def test_bad_input_is_refused_cleanly(case, corpus):
+def test_bad_input_is_refused_cleanly(case, corpus, runner):
     folder, before = corpus
     argv = [a.replace("{d}", str(folder)) for a in case.argv]
-    stdin = (folder / case.stdin).read_bytes() if case.stdin else None
     try:
-        proc, seconds = run_limited(argv, folder, stdin)
-        err = proc.stderr.decode("utf-8", "replace")
+        res = runner(argv, folder, folder / case.stdin if case.stdin else None)
+        err = res["stderr"]
         lines = err.strip().splitlines()
+        assert not res["timed_out"], f"still running after {res['seconds']:.0f} s"
+        assert res["signal"] is None, f"killed by signal {res['signal']}"
         assert "Traceback" not in err, err
-        assert proc.returncode == case.code, (proc.returncode, err)
+        assert res["code"] == case.code, (res["code"], err)
         assert len(lines) == 1 and lines[0].startswith("error: "), lines
         assert re.search(case.message, lines[0]), (case.message, lines[0])
-        assert proc.stdout == b"", proc.stdout[:200]
-        assert seconds < MAX_CASE_SECONDS, seconds
+        assert res["stdout"] == "", res["stdout"][:200]
+        assert res["seconds"] < MAX_CASE_SECONDS, res["seconds"]
         for rel in case.absent:
-            assert not (folder / rel.replace("{d}/", "")).exists(), rel
+            assert not (folder / rel).exists(), rel
         after = _snapshot(folder)
         assert after == before, {k: (before.get(k), after.get(k)) for k in set(before) | set(after) if before.get(k) != after.get(k)}
     finally:
         _restore(folder, before)
+
+
+@pytest.mark.parametrize("case_id", ["validate-trunc-half.h5", "inspect-stdin-garbage", "score-spec-import"])
+def test_runner_answers_like_a_real_robconf_process(case_id, corpus, runner):
+    """The forking runner is faithful: a real ``python -m robconf_cli.main`` gives the same answer."""
+    folder, _ = corpus
+    case = next(c for c in CASES if c.id == case_id)
+    argv = [a.replace("{d}", str(folder)) for a in case.argv]
+    stdin = (folder / case.stdin).read_bytes() if case.stdin else b""
+    env = dict(os.environ, COLUMNS="200")
+    real = subprocess.run([sys.executable, "-m", "robconf_cli.main", *argv], input=stdin, capture_output=True,
+                          cwd=folder, env=env, timeout=120)
+    forked = runner(argv, folder, folder / case.stdin if case.stdin else None)
+    assert real.returncode == forked["code"] == case.code
+    strip = lambda text: re.sub(r"robconf-stdin-\w+", "", text)  # noqa: E731
+    assert strip(real.stderr.decode()) == strip(forked["stderr"])
 
 
 def _restore(folder: Path, before: dict[str, str]) -> None:

@@ -404,6 +404,184 @@ def _(p):
     os.mkfifo(p)
 
 
+# --------------------------------------------------------------------------- task specs
+GOOD_SPEC = """task: corpus
+t_step: 0.1
+tau: 0.02
+observations:
+  speed: {signal: robot/speed}
+  force: {signal: robot/F_H, op: norm}
+components:
+  motion:
+    weight: 1.0
+    enabled_when: "force > 0.1"
+    penalties:
+      - {observe: speed, shape: linear, zero: 0.3, full: 0.5}
+"""
+
+
+def _text(name: str, text: str | bytes):
+    @_file(name)
+    def _(p):
+        p.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8"))
+
+
+_text("good.yaml", GOOD_SPEC)
+_text("spec-billion-laughs.yaml", "a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n" + "".join(
+    f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n" for p, c in zip("abcdefgh", "bcdefghi")))
+_text("spec-deep.yaml", "task: " + "[" * 10000 + "]" * 10000 + "\n")
+_text("spec-deep-mappings.yaml", "task: x\nobservations: " + "{a: " * 2000 + "1" + "}" * 2000 + "\n")
+_text("spec-python-tag.yaml", "task: !!python/object/apply:os.system ['touch pwned']\n" + GOOD_SPEC.split("\n", 1)[1])
+_text("spec-python-name.yaml", GOOD_SPEC.replace("weight: 1.0", "weight: !!python/name:os.system"))
+_text("spec-import.yaml", GOOD_SPEC.replace('"force > 0.1"', "\"__import__('os').system('touch pwned')\""))
+_text("spec-class.yaml", GOOD_SPEC.replace('"force > 0.1"', '"force.__class__.__bases__ > 0"'))
+_text("spec-call.yaml", GOOD_SPEC.replace('"force > 0.1"', '"open(force) > 0"'))
+_text("spec-dunder-name.yaml", GOOD_SPEC.replace('"force > 0.1"', '"__builtins__ > 0"'))
+_text("spec-lambda.yaml", GOOD_SPEC.replace('"force > 0.1"', '"(lambda: force)() > 0"'))
+_text("spec-not-utf8.yaml", b"task: \xff\xfe\x00bad\n")
+_text("spec-binary.yaml", bytes(range(256)) * 4)
+_text("spec-list.yaml", "- task\n- t_step\n")
+_text("spec-empty.yaml", "")
+_text("spec-huge.yaml", "task: x\nnotes: '" + "a" * (3 << 20) + "'\n")
+_text("spec-duplicate-keys.yaml", GOOD_SPEC + "tau: 0.5\n")
+_text("spec-nan.yaml", GOOD_SPEC.replace("tau: 0.02", "tau: .nan"))
+_text("spec-unknown-signal.yaml", GOOD_SPEC.replace("robot/speed", "robot/nope"))
+
+
+# --------------------------------------------------------------------------- model / calibration files
+@_file("model-pickle.h5")
+def _(p):
+    # A model file of the right layout whose pipeline is a pickle that would run a command.
+    import pickle
+
+    class _Evil:
+        def __reduce__(self):
+            return (os.system, ("touch pwned",))
+
+    blob = pickle.dumps(_Evil())
+
+    def build(f):
+        g = f.create_group("orientation_model")
+        g.attrs.update({"format": "robconf-orientation-model", "format_version": 1, "serialisation": "skops"})
+        g["pipeline"] = np.frombuffer(blob, dtype=np.uint8)
+
+    _h5(p, build, robconf=False)
+
+
+@_file("model-untrusted.h5")
+def _(p):
+    # A skops archive naming os.system: skops would call it if it were trusted.
+    import skops.io as sio
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import FunctionTransformer
+
+    blob = sio.dumps(Pipeline([("f", FunctionTransformer(os.system))]))
+
+    def build(f):
+        g = f.create_group("orientation_model")
+        g.attrs.update({"format": "robconf-orientation-model", "format_version": 1, "serialisation": "skops"})
+        g["pipeline"] = np.frombuffer(blob, dtype=np.uint8)
+
+    _h5(p, build, robconf=False)
+
+
+@_file("model-deep.h5")
+def _(p):
+    def build(f):
+        g = f.create_group("orientation_model")
+        for _ in range(200):
+            g = g.create_group("x")
+
+    _h5(p, build, robconf=False)
+
+
+@_file("calibration-strings.h5")
+def _(p):
+    import h5py
+
+    def build(f):
+        f.attrs["robconf_file"] = "sensor_calibration"
+        g = f.create_group("sensor_calibration")
+        for key in ("offset", "noise", "gain", "dead", "hot"):
+            g.create_dataset(key, data=np.array([["x"] * 16] * 8, dtype=object), dtype=h5py.string_dtype())
+
+    _h5(p, build, robconf=False)
+
+
+@_file("calibration-nan.h5")
+def _(p):
+    def build(f):
+        f.attrs["robconf_file"] = "sensor_calibration"
+        g = f.create_group("sensor_calibration")
+        for key in ("offset", "noise", "gain"):
+            g[key] = np.full((8, 16), np.nan)
+        for key in ("dead", "hot"):
+            g[key] = np.zeros((8, 16), dtype=np.uint8)
+
+    _h5(p, build, robconf=False)
+
+
+# --------------------------------------------------------------------------- logs with bad values
+@_file("values-inf.h5")
+def _(p):
+    def build(f):
+        g = _robot_stream(f)
+        speed = g["speed"][...]
+        speed[100:200] = np.inf
+        del g["speed"]
+        g["speed"] = speed
+        fh = g["F_H"][...]
+        fh[50] = -np.inf
+        del g["F_H"]
+        g["F_H"] = fh
+        _grip_stream(f)
+
+    _h5(p, build)
+
+
+@_file("values-all-nan.h5")
+def _(p):
+    def build(f):
+        g = _robot_stream(f)
+        del g["speed"]
+        g["speed"] = np.full(500, np.nan)
+        del g["F_H"]
+        g["F_H"] = np.full((500, 3), np.nan)
+
+    _h5(p, build)
+
+
+@_file("huge-shape-speed.h5")
+def _(p):
+    # The spec's speed signal declares 500 x 2**34 float64 (6.9e13 bytes) in a few kB.
+    def build(f):
+        g = _robot_stream(f)
+        del g["speed"]
+        g.create_dataset("speed", shape=(500, 1 << 34), dtype="f8", chunks=(1, 1 << 16))
+
+    _h5(p, build)
+
+
+# --------------------------------------------------------------------------- import sources
+_text("empty.csv", "")
+_text("header-only.csv", "time,force\n")
+_text("text-values.csv", "time,force\n0,abc\n0.1,def\n")
+_text("time-backwards.csv", "time,force\n0.0,1\n0.2,2\n0.1,3\n")
+_text("time-duplicate.csv", "time,force\n0.0,1\n0.1,2\n0.1,3\n")
+_text("time-nan.csv", "time,force\n0.0,1\nnan,2\n0.2,3\n")
+_text("values-inf.csv", "time,force\n0.0,1\n0.1,inf\n0.2,-inf\n")
+_text("ragged.csv", "time,force\n0.0,1,7\n0.1\n")
+_text("binary.csv", bytes(range(256)) * 64)
+_text("formula.csv", "time,force\n0,=cmd|' /C calc'!A0\n0.1,@SUM(1+1)\n")
+_text("garbage.mat", b"MATLAB 5.0 MAT-file" + bytes(range(256)) * 8)
+_text("garbage.bag", b"#ROSBAG V2.0\n" + bytes(range(256)) * 8)
+_text("pipeline-bomb.yaml", "steps: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"s{i}: &s{i} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+    for i, p in enumerate(["a"] + [f"s{j}" for j in range(7)])))
+_text("pipeline-python.yaml", "steps:\n  - !!python/object/apply:os.system ['touch pwned']\n")
+_text("pipeline-shell.yaml", "steps:\n  - score; touch pwned\n  - \"$(touch pwned)\"\n")
+
+
 def write_corpus(folder: str | os.PathLike) -> Path:
     """Write every corpus file into ``folder`` (created if needed) and return it."""
     folder = Path(folder)
@@ -416,7 +594,7 @@ def write_corpus(folder: str | os.PathLike) -> Path:
 
 
 # --------------------------------------------------------------------------- cases
-def _c(id, argv, code, message, absent=(), stdin=None) -> Case:
+def _c(id, argv, code, message, absent=(), stdin=None) -> Case:  # noqa: A002 - the case id
     return Case(id, tuple(argv.split()) if isinstance(argv, str) else tuple(argv), code, message, tuple(absent), stdin)
 
 
@@ -490,7 +668,130 @@ CASES += [
     _c("simulate-bad-option", "simulate anbot-blasting --duration -5 -o {d}/sim.h5", 2, "duration", absent=["sim.h5"]),
     _c("simulate-unknown-scenario", "simulate __import__ -o {d}/sim.h5", 2, "unknown scenario", absent=["sim.h5"]),
     _c("simulate-set-yaml-object", ["simulate", "anbot-blasting", "--set", "duration=!!python/object/apply:os.system [touch {d}/pwned]",
-                                     "-o", "{d}/sim.h5"], 2, "", absent=["sim.h5", "pwned"]),
+                                     "-o", "{d}/sim.h5"], 2, "python/object|--set", absent=["sim.h5", "pwned"]),
+]
+
+_T = "--task {d}/good.yaml"
+CASES += [
+    # score: logs, task specs that are bombs or try to reach Python, outputs
+    _c("score-not-hdf5", f"score {{d}}/text.h5 {_T} -o {{d}}/o.h5", 3, "not an HDF5 file", ["o.h5"]),
+    _c("score-time-nan", f"score {{d}}/time-nan.h5 {_T} -o {{d}}/o.h5", 3, "time is not finite", ["o.h5"]),
+    _c("score-truncated", f"score {{d}}/trunc-half.h5 {_T} -o {{d}}/o.h5", 3, "truncated or corrupt", ["o.h5"]),
+    _c("score-external-link", f"score {{d}}/external-link.h5 {_T} -o {{d}}/o.h5", 3, "outside the file", ["o.h5"]),
+    _c("score-spec-billion-laughs", "score {d}/good.h5 --task {d}/spec-billion-laughs.yaml -o {d}/o.h5", 2,
+       "too many YAML aliases", ["o.h5"]),
+    _c("score-spec-deep", "score {d}/good.h5 --task {d}/spec-deep.yaml -o {d}/o.h5", 2, "nested more than", ["o.h5"]),
+    _c("score-spec-python-tag", "score {d}/good.h5 --task {d}/spec-python-tag.yaml -o {d}/o.h5", 2,
+       "python/object/apply", ["o.h5", "pwned"]),
+    _c("score-spec-import", "score {d}/good.h5 --task {d}/spec-import.yaml -o {d}/o.h5", 2,
+       "function calls are not allowed.*enabled_when", ["o.h5", "pwned"]),
+    _c("score-spec-class", "score {d}/good.h5 --task {d}/spec-class.yaml -o {d}/o.h5", 2,
+       "attribute access is not allowed", ["o.h5"]),
+    _c("score-spec-call", "score {d}/good.h5 --task {d}/spec-call.yaml -o {d}/o.h5", 2, "function calls are not allowed"),
+    _c("score-spec-nan", "score {d}/good.h5 --task {d}/spec-nan.yaml -o {d}/o.h5", 2, r"tau"),
+    _c("score-spec-unknown-signal", "score {d}/good.h5 --task {d}/spec-unknown-signal.yaml -o {d}/o.h5", 3,
+       "missing signal 'robot/nope'"),
+    _c("score-spec-missing", "score {d}/good.h5 --task {d}/nope.yaml -o {d}/o.h5", 2, "task spec does not exist"),
+    _c("score-all-nan", f"score {{d}}/values-all-nan.h5 {_T} -o {{d}}/o.h5", 3, "NaN at every"),
+    _c("score-huge-shape", f"score {{d}}/huge-shape-speed.h5 {_T} -o {{d}}/o.h5", 3, "scalar signal|too large"),
+    _c("score-gzip-bomb", f"score {{d}}/gzip-bomb-signal.h5 {_T} -o {{d}}/o.h5", 3, "chunk.*too large"),
+    _c("score-out-is-input", f"score {{d}}/good.h5 {_T} -o {{d}}/good.h5", 2, "output is the input file"),
+    _c("score-out-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/a-folder", 2, "output path is a directory"),
+    _c("score-out-fifo", f"score {{d}}/good.h5 {_T} -o {{d}}/fifo", 2, "not a regular file"),
+    _c("score-out-missing-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/no/dir/o.h5", 2, "output folder does not exist"),
+    _c("score-out-unwritable", f"score {{d}}/good.h5 {_T} -o /proc/robconf-corpus.h5", 2, "cannot (create|write)"),
+    _c("score-plot-missing-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/o.h5 --plot {{d}}/no/dir/p.png", 2,
+       "figure folder does not exist", ["o.h5"]),
+    _c("score-stdin-garbage", f"score - {_T} -o {{d}}/o.h5", 3, r"not an HDF5 file \(<stdin>", ["o.h5"], stdin="random.h5"),
+    # roles
+    _c("roles-no-confidence", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5", 3, "no /confidence", ["o.h5"]),
+    _c("roles-not-hdf5", "roles {d}/pickle.h5 -o {d}/o.h5", 3, "not an HDF5 file", ["o.h5", "pwned"]),
+    _c("roles-spec-import", "roles {d}/good.h5 --task {d}/spec-import.yaml -o {d}/o.h5", 2, "not allowed", ["pwned"]),
+    _c("roles-bad-threshold", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5 --c-thresh 7", 2, "c_thresh"),
+    _c("roles-sweep-python", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5 --sweep __import__=1:2:0", 2,
+       "cannot vary '__import__'"),
+    # spec check / fit
+    *[_c(f"spec-check-{n}", f"spec check {{d}}/spec-{n}.yaml", 2, m, ["pwned"]) for n, m in [
+        ("billion-laughs", "too many YAML aliases"), ("deep", "nested more than"), ("deep-mappings", "nested more than"),
+        ("python-tag", "python/object/apply"), ("python-name", "python/name"), ("import", "function calls"),
+        ("class", "attribute access"), ("call", "function calls"), ("dunder-name", "unknown observation '__builtins__'"),
+        ("lambda", "unexpected character"), ("not-utf8", "not UTF-8"), ("binary", "not UTF-8"),
+        ("list", "must be a YAML mapping"), ("empty", "must be a YAML mapping"), ("huge", "larger than"),
+        ("duplicate-keys", "duplicate key 'tau'"), ("nan", "tau")]],
+    _c("spec-check-missing", "spec check {d}/nope.yaml", 2, "does not exist"),
+    _c("spec-check-bad-log", "spec check {d}/good.yaml --log {d}/trunc-2k.h5", 3, "truncated or corrupt"),
+    _c("spec-fit-bad-log", "spec fit {d}/good.yaml {d}/text.h5 -o {d}/o.yaml", 3, "not an HDF5 file", ["o.yaml"]),
+    _c("spec-fit-out-is-spec", "spec fit {d}/good.yaml {d}/good.h5 -o {d}/good.yaml", 2, "output is the task spec"),
+    _c("spec-fit-out-dir", "spec fit {d}/good.yaml {d}/good.h5 -o {d}/a-folder", 2, "output path is a directory"),
+    # calibrate
+    _c("calibrate-fit-not-hdf5", "calibrate fit --zero {d}/text.h5 -o {d}/o.h5", 3, "not an HDF5 file", ["o.h5"]),
+    _c("calibrate-fit-loaded-zero", "calibrate fit --zero {d}/good.h5 -o {d}/o.h5", 3, "zero recording looks loaded"),
+    _c("calibrate-fit-out-is-input", "calibrate fit --zero {d}/good.h5 -o {d}/good.h5", 2, "output is the input"),
+    _c("calibrate-apply-pickle", "calibrate apply {d}/good.h5 --calibration {d}/pickle.h5 -o {d}/o.h5", 3,
+       "not an HDF5 file", ["o.h5", "pwned"]),
+    _c("calibrate-apply-log-as-calibration", "calibrate apply {d}/good.h5 --calibration {d}/good.h5 -o {d}/o.h5", 3,
+       "not a robconf calibration file"),
+    _c("calibrate-apply-strings", "calibrate apply {d}/good.h5 --calibration {d}/calibration-strings.h5 -o {d}/o.h5",
+       3, "calibration offset"),
+    _c("calibrate-apply-nan", "calibrate apply {d}/good.h5 --calibration {d}/calibration-nan.h5 -o {d}/o.h5", 3,
+       "non-finite"),
+    _c("calibrate-apply-truncated-calibration",
+       "calibrate apply {d}/good.h5 --calibration {d}/trunc-half.h5 -o {d}/o.h5", 3, "truncated or corrupt"),
+    # orientation models: pickles and unknown types are never loaded
+    _c("predict-raw-pickle", "predict-orientation {d}/good.h5 --model {d}/pickle.h5 -o {d}/o.h5", 3,
+       "not an HDF5 file", ["o.h5", "pwned"]),
+    _c("predict-model-pickle", "predict-orientation {d}/good.h5 --model {d}/model-pickle.h5 -o {d}/o.h5", 3,
+       "holds a pickle", ["o.h5", "pwned"]),
+    _c("predict-model-untrusted", "predict-orientation {d}/good.h5 --model {d}/model-untrusted.h5 -o {d}/o.h5", 3,
+       "untrusted type 'posix.system'", ["o.h5"]),
+    _c("predict-model-deep", "predict-orientation {d}/good.h5 --model {d}/model-deep.h5 -o {d}/o.h5", 3,
+       "nested more than"),
+    _c("predict-log-as-model", "predict-orientation {d}/good.h5 --model {d}/good.h5 -o {d}/o.h5", 3,
+       "not a robconf model file"),
+    _c("predict-model-missing", "predict-orientation {d}/good.h5 --model {d}/nope.h5 -o {d}/o.h5", 2,
+       "model file does not exist"),
+    _c("train-not-hdf5", "train-orientation {d}/text.h5 -o {d}/o.h5", 3, "not an HDF5 file", ["o.h5"]),
+    _c("train-unlabelled", "train-orientation {d}/good.h5 -o {d}/o.h5", 3, "recording", ["o.h5"]),
+    _c("train-out-dir", "train-orientation {d}/good.h5 -o {d}/a-folder", 2, "output path is a directory"),
+    # detect-reactions
+    _c("reactions-no-force", "detect-reactions {d}/good.h5 -o {d}/o.h5", 2, "no grasp-force signal", ["o.h5"]),
+    _c("reactions-all-nan", "detect-reactions {d}/values-all-nan.h5 --signal robot/speed -o {d}/o.h5", 3,
+       "every sample is NaN"),
+    _c("reactions-huge-shape", "detect-reactions {d}/huge-shape-speed.h5 --signal robot/speed -o {d}/o.h5", 3,
+       "too large to read"),
+    _c("reactions-gzip-bomb", "detect-reactions {d}/gzip-bomb-signal.h5 --signal robot/speed -o {d}/o.h5", 3,
+       "chunk.*too large"),
+    _c("reactions-strings", "detect-reactions {d}/signal-strings.h5 --signal robot/speed -o {d}/o.h5", 3,
+       "must be numeric"),
+    _c("reactions-attribute-address", "detect-reactions {d}/good.h5 --signal robot/speed.__class__ -o {d}/o.h5", 3,
+       "missing signal"),
+    _c("reactions-out-is-input", "detect-reactions {d}/good.h5 --signal robot/speed -o {d}/good.h5", 2,
+       "output is the input"),
+    # import: broken sources
+    *[_c(f"import-{n}", f"import {{d}}/{n} -o {{d}}/o.h5", code, m, ["o.h5"]) for n, code, m in [
+        ("empty.csv", 3, "empty"), ("header-only.csv", 3, "no samples"), ("text-values.csv", 3, "non-numeric cell"),
+        ("time-backwards.csv", 3, "backwards"), ("time-duplicate.csv", 3, "time repeats"),
+        ("time-nan.csv", 3, "not finite"), ("ragged.csv", 3, "row has 3 cells"), ("binary.csv", 3, "binary"),
+        ("formula.csv", 3, "non-numeric cell"), ("garbage.mat", 3, "not a readable MATLAB"),
+        ("garbage.bag", 3, "not a readable ROS bag"), ("text.h5", 3, "unknown format")]],
+    _c("import-out-is-input", "import {d}/values-inf.csv -o {d}/values-inf.csv", 2, "output is the input"),
+    _c("import-out-missing-dir", "import {d}/values-inf.csv -o {d}/no/dir/o.h5", 2, "output folder does not exist"),
+    # export
+    _c("export-not-hdf5", "export {d}/text.h5 -g robot -o {d}/o.csv", 3, "not an HDF5 file", ["o.csv"]),
+    _c("export-no-group", "export {d}/good.h5 -g nope -o {d}/o.csv", 3, "no group 'nope'", ["o.csv"]),
+    _c("export-path-traversal", "export {d}/good.h5 -g ../../etc -o {d}/o.csv", 3, "no group", ["o.csv"]),
+    _c("export-out-is-input", "export {d}/good.h5 -g robot -o {d}/good.h5", 2, "output is the input"),
+    _c("export-out-dir", "export {d}/good.h5 -g robot -o {d}/a-folder", 2, "output path is a directory"),
+    _c("export-bad-format", "export {d}/good.h5 -g robot --format exe -o {d}/o.csv", 2, "unknown export format"),
+    _c("export-huge-shape", "export {d}/huge-shape-signal.h5 -g robot -o {d}/o.csv", 3, "too large to read"),
+    # batch: pipeline files
+    _c("batch-python-tag", "batch {d}/pipeline-python.yaml {d}/good.h5 -o {d}/a-folder", 2, "python/object", ["pwned"]),
+    _c("batch-shell-step", "batch {d}/pipeline-shell.yaml {d}/good.h5 -o {d}/a-folder", 2, "unknown step", ["pwned"]),
+    _c("batch-alias-bomb", "batch {d}/pipeline-bomb.yaml {d}/good.h5 -o {d}/a-folder", 2, "unknown step|alias"),
+    _c("batch-deep", "batch {d}/spec-deep.yaml {d}/good.h5 -o {d}/a-folder", 2, "nested|deep|steps"),
+    _c("batch-missing-pipeline", "batch {d}/nope.yaml {d}/good.h5 -o {d}/a-folder", 2, "does not exist"),
+    _c("demo-no-samples", "demo --samples {d}/a-folder --out {d}/demo-out", 2, "sample logs|not found|no ",
+       ["demo-out"]),
 ]
 
 
