@@ -43,7 +43,13 @@ def simulate(
     if output is None:
         raise UsageError("missing output file", "robconf simulate", "give -o FILE")
     check_output_path(output)
-    options = {k: yaml.safe_load(v) for k, v in parse_key_values(param or [], "--set").items()}
+    options = {}
+    for key, text in parse_key_values(param or [], "--set").items():
+        try:
+            options[key] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise UsageError(f"--set {key}: {text!r} is not a plain value", "robconf simulate",
+                             "use a number, a string or a [list]") from exc
     for key, value in (("duration", duration), ("subjects", subjects), ("operator", operator)):
         if value is not None:
             options[key] = value
