@@ -27,7 +27,8 @@ def score_stream(task: Optional[Path], quiet: bool = False, **unused: object) ->
     from robconf.online import run_stream
     from robconf.spec import load_spec
 
-    given = [name for name, value in unused.items() if value not in (None, False)]
+    # --json is what the stream mode prints anyway; everything else needs a log
+    given = [name for name, value in unused.items() if value not in (None, False) and name.lstrip("-") != "json"]
     if given:
         raise UsageError(f"--stream reads samples from stdin and writes steps to stdout; {given[0]} does not apply",
                          "robconf score --stream", "give only --task (and --quiet)")
@@ -38,4 +39,4 @@ def score_stream(task: Optional[Path], quiet: bool = False, **unused: object) ->
     counts = run_stream(spec, lines, sys.stdout, sys.stderr)
     if not quiet:
         print(f"robconf score --stream: {counts['lines']} lines, {counts['steps']} update steps, "
-              f"{counts['skipped']} lines skipped", file=sys.stderr)
+              f"{counts['skipped']} skipped", file=sys.stderr)
