@@ -18,12 +18,12 @@ cannot drift apart:
 
 When is a step emitted? The update grid starts at t_0, the time at which every signal the
 spec reads has delivered its first sample (the latest stream start, as offline), and
-t_k = t_0 + k·t_step. Step k is computed once every signal has delivered a sample later than t_k: only then is
-"the latest sample at or before t_k" known for every signal (signals may arrive out of step
-with each other, e.g. with different transport delays; each signal's own samples come in
-time order). With ``max_delay`` a step waits at most that long for a silent signal. :meth:`OnlineObservations.finish` emits the steps up to
-the earliest last sample, which makes a log fed sample by sample give exactly the offline
-grid.
+t_k = t_0 + k·t_step. Step k is computed once every signal has delivered a sample later
+than t_k: only then is "the latest sample at or before t_k" known for every signal (signals
+may arrive out of step with each other, e.g. with different transport delays; each signal's
+own samples come in time order). With ``max_delay`` a step waits at most that long for a
+silent signal. :meth:`OnlineObservations.finish` emits the steps up to the earliest last
+sample, which makes a log fed sample by sample give exactly the offline grid.
 """
 
 from __future__ import annotations
