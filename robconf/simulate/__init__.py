@@ -53,6 +53,34 @@ def scenario_options(name: str) -> dict[str, Any]:
     }
 
 
+def _coerce(scenario: str, key: str, value: Any, default: Any) -> Any:
+    """An option value of the type of its default (ints are accepted for floats).
+
+    Raises
+    ------
+    UsageError
+        The value is of another type (``duration=abc``).
+    """
+    if default is None or value is None:
+        return value
+    expected: tuple[type, ...]
+    if isinstance(default, bool):
+        expected, label = (bool,), "true or false"
+    elif isinstance(default, (int, float)):
+        expected, label = (int, float), "a number"
+    elif isinstance(default, (list, tuple)):
+        expected, label = (list, tuple), "a [list]"
+    else:
+        expected, label = (type(default),), f"a {type(default).__name__}"
+    if isinstance(value, bool) and not isinstance(default, bool) or not isinstance(value, expected):
+        raise UsageError(f"scenario {scenario!r} option {key} must be {label}, got {value!r}", "robconf simulate")
+    if isinstance(default, float) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, tuple):
+        return tuple(value)
+    return value
+
+
 def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
     """Simulate one scenario.
 
@@ -80,6 +108,7 @@ def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
             "robconf simulate",
             "options: " + (", ".join(f"{k} (default {v!r})" for k, v in allowed.items()) or "none"),
         )
+    options = {key: _coerce(name, key, value, allowed[key]) for key, value in options.items()}
     log = fn(seed=seed, **options)
     log.meta.setdefault("scenario", name)
     log.meta.setdefault("seed", int(seed))
