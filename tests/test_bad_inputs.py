@@ -144,3 +144,39 @@ def _restore(folder: Path, before: dict[str, str]) -> None:
         ):
             path.unlink(missing_ok=True)
             build(path)
+
+
+# --------------------------------------------------------------------------- hostile but valid
+def test_hostile_text_in_a_valid_log_is_shown_never_interpreted(corpus, runner):
+    """Markup and terminal escapes in names and metadata are printed inert, and nothing runs."""
+    folder, _ = corpus
+    res = runner(["inspect", str(folder / "hostile-names.h5")], folder)
+    assert res["code"] == 0, res["stderr"]
+    out = res["stdout"]
+    assert "[/bold]" in out and "[link=file:///etc/passwd]" in out  # rich markup shown as text
+    assert "\x1b" not in out and "\x07" not in out, repr(out)  # no terminal control sequences
+    assert not (folder / "pwned").exists()
+
+
+def test_declared_but_unread_huge_signal_is_described_in_bounded_memory(corpus, runner):
+    """inspect and validate read no signal data: a 5e14-byte declared signal is just reported."""
+    folder, _ = corpus
+    for command in ("inspect", "validate"):
+        res = runner([command, str(folder / "huge-shape-signal.h5"), "--json"], folder)
+        assert res["code"] == 0, res["stderr"]
+        assert res["seconds"] < MAX_CASE_SECONDS
+
+
+def test_inf_values_in_signals_are_scored_to_finite_confidence(corpus, runner, tmp_path):
+    """Inf in an observed signal is beyond any threshold: full penalty, never NaN or a crash."""
+    folder, _ = corpus
+    out = tmp_path / "scored.h5"
+    res = runner(["score", str(folder / "values-inf.h5"), "--task", str(folder / "good.yaml"), "-o", str(out)], tmp_path)
+    assert res["code"] == 0, res["stderr"]
+    import numpy as np
+
+    from robconf.io import open_log
+
+    with open_log(out) as r:
+        conf = r.read_group("/confidence").datasets
+    assert np.isfinite(conf["C"]).all() and ((conf["C"] >= 0) & (conf["C"] <= 1)).all()

@@ -575,6 +575,20 @@ _text("binary.csv", bytes(range(256)) * 64)
 _text("formula.csv", "time,force\n0,=cmd|' /C calc'!A0\n0.1,@SUM(1+1)\n")
 _text("garbage.mat", b"MATLAB 5.0 MAT-file" + bytes(range(256)) * 8)
 _text("garbage.bag", b"#ROSBAG V2.0\n" + bytes(range(256)) * 8)
+@_file("cycle.mat")
+def _(p):
+    # MATLAB v7.3 (HDF5): a cell array whose only element refers to the cell itself.
+    import h5py
+
+    with h5py.File(p, "w", userblock_size=512) as f:
+        f.create_dataset("t", data=np.arange(10.0)[None, :]).attrs["MATLAB_class"] = np.bytes_("double")
+        ds = f.create_dataset("c", shape=(1, 1), dtype=h5py.ref_dtype)
+        ds.attrs["MATLAB_class"] = np.bytes_("cell")
+        ds[0, 0] = ds.ref
+    with open(p, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  1 00:00:00 2024 HDF5 schema 1.00 .")
+
+
 _text("pipeline-bomb.yaml", "steps: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"s{i}: &s{i} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
     for i, p in enumerate(["a"] + [f"s{j}" for j in range(7)])))
@@ -773,7 +787,8 @@ CASES += [
         ("time-backwards.csv", 3, "backwards"), ("time-duplicate.csv", 3, "time repeats"),
         ("time-nan.csv", 3, "not finite"), ("ragged.csv", 3, "row has 3 cells"), ("binary.csv", 3, "binary"),
         ("formula.csv", 3, "non-numeric cell"), ("garbage.mat", 3, "not a readable MATLAB"),
-        ("garbage.bag", 3, "not a readable ROS bag"), ("text.h5", 3, "unknown format")]],
+        ("garbage.bag", 3, "not a readable ROS bag"), ("text.h5", 3, "unknown format"),
+        ("cycle.mat", 3, "cannot be read|cycle|recursi")]],
     _c("import-out-is-input", "import {d}/values-inf.csv -o {d}/values-inf.csv", 2, "output is the input"),
     _c("import-out-missing-dir", "import {d}/values-inf.csv -o {d}/no/dir/o.h5", 2, "output folder does not exist"),
     # export
