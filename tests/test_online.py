@@ -307,3 +307,28 @@ def test_run_stream_skips_bad_lines_and_matches_offline():
     np.testing.assert_array_equal([r["leader"] for r in rows], rr.leader)
     assert set(rows[-1]) >= {"t", "C", "phi", "loss", "omega", "omega1", "C_mean", "leader", "change"}
     assert rows[0]["omega"] is None  # NaN (window not full) is JSON null
+
+
+def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
+    """The /confidence and /roles groups written by the commands, against the online replay."""
+    from robconf.io import open_log, write_log
+    from robconf.simulate import simulate
+
+    write_log(tmp_path / "rc.h5", simulate("role-change", seed=8, duration=30.0, rate=50.0, operator="poor"))
+    task = "configs/role-change.yaml"
+    assert cli("score", tmp_path / "rc.h5", "--task", task, "-o", tmp_path / "s.h5", "-q").exit_code == 0
+    assert cli("roles", tmp_path / "s.h5", "-o", tmp_path / "r.h5", "-q").exit_code == 0
+    with open_log(tmp_path / "r.h5") as reader:
+        conf = reader.read_group("/confidence").datasets
+        rol = reader.read_group("/roles").datasets
+        changes = reader.read_table("/roles/changes")
+        steps = feed(OnlineScorer(load_spec(task), loss=True), reader)
+    on = as_arrays(steps, list(load_spec(task).components))
+    np.testing.assert_array_equal(on["time"], conf["time"])
+    np.testing.assert_array_equal(on["phi"], conf["phi"])
+    np.testing.assert_allclose(on["C"], conf["C"], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(on["loss"], conf["loss"], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(on["omega"], rol["omega"], rtol=0, atol=1e-9, equal_nan=True)
+    np.testing.assert_array_equal(on["leader"], rol["leader"])
+    assert [s.time for s in steps if s.roles.changed] == list(changes["time"])
+    assert [("robot" if s.leader else "human") for s in steps if s.roles.changed] == list(changes["to"])
