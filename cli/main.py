@@ -119,8 +119,51 @@ def _register_commands() -> None:
 _register_commands()
 
 
+_CRASH_MESSAGE = (
+    b"error: robconf crashed in native code (signal %d), most likely the HDF5 library on a corrupt "
+    b"input file (outputs are written atomically, none is partial; run with --debug for the C-level traceback)\n"
+)
+_crash_handler = None  # kept alive: the C library calls it
+
+
+def _report_native_crashes() -> None:
+    """Print one line and exit 3 when the HDF5 C library segfaults on a corrupt file.
+
+    Python cannot catch a segmentation fault; a C-level handler (through ctypes) can still
+    write one line with async-signal-safe calls and end the process. With ``--debug``,
+    :mod:`faulthandler` prints the Python traceback instead.
+    """
+    global _crash_handler
+    import signal
+
+    if "--debug" in sys.argv[1:]:
+        import faulthandler
+
+        faulthandler.enable()
+        return
+    try:
+        import ctypes
+        import os
+
+        libc = ctypes.CDLL(None)
+        libc.signal.restype = ctypes.c_void_p
+        libc.signal.argtypes = [ctypes.c_int, ctypes.c_void_p]
+
+        @ctypes.CFUNCTYPE(None, ctypes.c_int)
+        def on_crash(signum: int) -> None:
+            os.write(2, _CRASH_MESSAGE.replace(b"%d", str(signum).encode()))
+            os._exit(3)
+
+        _crash_handler = on_crash
+        for signum in (signal.SIGSEGV, signal.SIGBUS, signal.SIGFPE, signal.SIGILL):
+            libc.signal(signum, ctypes.cast(on_crash, ctypes.c_void_p))
+    except (OSError, AttributeError, ValueError):  # no C library to ask (not a Unix): keep the default
+        pass
+
+
 def main() -> None:
     """Console-script entry point."""
+    _report_native_crashes()
     try:
         app(prog_name="robconf", standalone_mode=True)
     except RobconfError as exc:  # raised while parsing top-level options

@@ -160,6 +160,15 @@ def _(p):
     p.write_bytes(bytes(data))
 
 
+@_file("hdf5-crash.h5")
+def _(p):
+    # One byte of the valid log's metadata changed: found by fuzzing, it makes HDF5 2.0 segfault
+    # while reading an attribute. Other HDF5 builds may report it as corrupt instead.
+    data = bytearray(_good_bytes(p.parent))
+    data[6193] = 228
+    p.write_bytes(bytes(data))
+
+
 @_file("foreign.h5")
 def _(p):
     _h5(p, lambda f: f.create_dataset("data", data=np.arange(10.0)), robconf=False)
@@ -624,6 +633,7 @@ _LOG_ERRORS = {
     "trunc-half.h5": "truncated or corrupt",
     "trunc-last-byte.h5": "truncated or corrupt",
     "flipped-bytes.h5": "truncated or corrupt",
+    "hdf5-crash.h5": "crashed in native code|truncated or corrupt",
     "foreign.h5": "not a robconf log",
     "matlab73.h5": "not a robconf log.*robconf import",
     "version-2.h5": "unsupported robconf log format version 2",
