@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 
 
 def _peak_mb() -> float:
@@ -63,9 +64,7 @@ def main() -> None:
         t0 = time.perf_counter()
         data = load_training_data([str(f) for f in files])
         t_load = time.perf_counter() - t0
-        t1 = time.perf_counter()
         model = train(data, evaluate_configs=configs_for("all", "circular", None), n_jobs=2)
-        t_eval = time.perf_counter() - t1
         save_model(model, str(tmp / "model.h5"))
         total = time.perf_counter() - t0
         print(f"train + full evaluation (5 configurations, 2 jobs): {total:.1f} s "
@@ -93,19 +92,23 @@ def main() -> None:
             result = predict_log(reader, fitted)
         dt = time.perf_counter() - t0
         print(f"predict_log ({fitted.name}): {n / dt:,.0f} frames/s ({dt:.1f} s, "
-              f"{result.established.sum()} established frames); target >= 20,000; peak RSS {_peak_mb():.0f} MB")
+              f"{result.established.sum()} established frames); target >= 20,000 "
+              f"(this process peaked at {_peak_mb():.0f} MB while simulating the log)")
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-c",
-                               "import resource,sys;from robconf_cli.main import main;sys.argv=sys.argv[1:];"
-                               "import atexit;atexit.register(lambda: print('peak', resource.getrusage("
-                               "resource.RUSAGE_SELF).ru_maxrss//1024, file=sys.stderr));main()",
-                               "robconf", "predict-orientation", str(log), "--model", str(tmp / "model.h5"),
-                               "-o", str(tmp / "out.h5"), "-q"], capture_output=True, text=True)
+        # ru_maxrss survives exec on Linux, so the child's peak is sampled with psutil instead.
+        proc = subprocess.Popen([sys.executable, "-m", "robconf_cli.main", "predict-orientation", str(log),
+                                 "--model", str(tmp / "model.h5"), "-o", str(tmp / "out.h5"), "-q"])
+        watch = psutil.Process(proc.pid)
+        peak = 0
+        while proc.poll() is None:
+            try:
+                peak = max(peak, watch.memory_info().rss)
+            except psutil.Error:
+                break
+            time.sleep(0.05)
         dt = time.perf_counter() - t0
-        peak = [line for line in proc.stderr.splitlines() if line.startswith("peak")]
         print(f"robconf predict-orientation (whole command, copies the {log.stat().st_size / 1e6:.0f} MB input): "
-              f"{n / dt:,.0f} frames/s ({dt:.1f} s, exit {proc.returncode}, peak RSS "
-              f"{peak[-1].split()[1] if peak else '?'} MB)")
+              f"{n / dt:,.0f} frames/s ({dt:.1f} s, exit {proc.returncode}, peak RSS {peak / 1e6:.0f} MB)")
 
 
 if __name__ == "__main__":

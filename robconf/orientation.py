@@ -419,7 +419,7 @@ def load_training_data(
     detector: GraspDetector | None = None,
     calibration=None,
     floor: float = DEFAULT_FLOOR,
-    stride: int = 10,
+    stride: int = 20,
     progress: Callable[[int, int], None] | None = None,
 ) -> TrainingData:
     """Read the labeled established-grasp frames of training logs.
@@ -488,7 +488,7 @@ def load_training_data(
                 raise DataError(f"training log has no labels {label!r}", exc.where,
                                 "label the frames (int per frame, -1 unlabeled) or name the signal with --label") from exc
             if f_classes is None:
-                raise DataError(f"labels have no 'classes' attr", f"{where}:/streams/{_grip_stream(label)}",
+                raise DataError("labels have no 'classes' attr", f"{where}:/streams/{_grip_stream(label)}",
                                 "the stream needs attr classes: the reference position names in angular order")
             if classes is None:
                 classes, shape, cell_max = f_classes, f_shape, f_max
@@ -1093,7 +1093,8 @@ def predict_log(
     start = 0
     pipe = model.pipeline
     cls = np.asarray(pipe.classes_, dtype=np.int64)
-    for t_chunk, raw in reader.iter_signal(signal, chunk=chunk):
+    # 8192 frames per chunk keeps the float32 working copies to a few tens of MB.
+    for t_chunk, raw in reader.iter_signal(signal, chunk=chunk or 8192):
         m = len(t_chunk)
         p, tot, act = pre(raw, where, start)
         total[start:start + m] = tot

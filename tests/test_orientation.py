@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robconf.exceptions import DataError, ModelError, UsageError
+from robconf.exceptions import ModelError, UsageError
 from robconf.grasp import GraspDetector, moving_mean, normalised_features
 from robconf.io import open_log, write_log, write_tree_file
 from robconf.orientation import (

@@ -54,7 +54,8 @@ def train_orientation(
     evaluate: Annotated[str, typer.Option("--evaluate", help="all (every method x PCA on/off), method (the one "
                                                              "trained) or none.")] = "method",
     label: Annotated[str, typer.Option("--label", help="Label signal (int per frame, -1 unlabeled).")] = "grip/orientation",
-    stride: Annotated[int, typer.Option("--stride", help="Use every N-th established-grasp frame (default 10).")] = 10,
+    stride: Annotated[int, typer.Option(
+        "--stride", help="Use every N-th established-grasp frame (5 per second of grasp at 100 Hz).")] = 20,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel fits during evaluation.")] = 1,
     calibration: CalibrationOpt = None,
     active_threshold: ActiveThresholdOpt = None,
