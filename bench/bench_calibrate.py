@@ -1,11 +1,15 @@
-"""Benchmark: apply a grip calibration to a large raw log, streaming (issue 3).
+"""Benchmark: apply a grip calibration to large raw logs, streaming (issue 3).
 
-Writes a raw log of ``--gigabytes`` (default 2 GB of uint8 32x32 frames) chunk by chunk with
-the io appender in a temporary folder, fits a calibration on small simulated recordings of
-the same sensor, then times ``robconf calibrate apply`` in a subprocess and prints the raw
-input throughput (MB/s) and the apply process's peak RSS. Everything is deleted at the end.
+For each length in ``--gigabytes`` (default 0.5 and 2 GB of uint8 32x32 frames) writes a raw
+log chunk by chunk in a temporary folder, then times ``robconf calibrate apply`` (full output,
+and ``--no-pressure``) in a subprocess, end to end (copy of the input, calibration, writes,
+fsync and atomic rename): MB/s of raw input, CPU, output size and the child's peak RSS (to
+show memory is flat in the log's length). Then a breakdown on the first length (read + hash,
+arithmetic, the write of the output alone), the disk's own sustained write speed
+(``dd conv=fdatasync`` equivalent, fsync'd), and the ``--compression`` choices on
+``--compression-gigabytes`` (time, size, values identical). Everything is deleted at the end.
 
-    .venv/bin/python bench/bench_calibrate.py [--gigabytes 2] [--keep-output]
+    .venv/bin/python bench/bench_calibrate.py [--gigabytes 0.5,2] [--compression-gigabytes 0.2] [--dir D]
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -96,60 +101,151 @@ def _run_measured(cmd: list[str]) -> tuple[float, float, int, str]:
     return time.perf_counter() - t0, peak / 2 ** 20, proc.returncode, err
 
 
+def _apply(raw: Path, cal: Path, out: Path, extra: list[str], raw_mb: float, label: str) -> dict:
+    """One ``calibrate apply`` subprocess, end to end; prints and returns its figures."""
+    if out.exists():
+        out.unlink()
+    cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
+           "-o", str(out), "--quiet", *extra]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall, peak_mb, code, err = _run_measured(cmd)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if code != 0:
+        raise SystemExit(f"{label} failed: {err}")
+    user, system = after.ru_utime - before.ru_utime, after.ru_stime - before.ru_stime
+    size = out.stat().st_size / 1e6
+    print(f"  {label:<28} {wall:7.1f} s  {raw_mb / wall:5.0f} MB/s raw  CPU {user:6.1f} s user + {system:5.1f} s sys "
+          f"({raw_mb / max(user + system, 1e-9):4.0f} MB/CPU-s)  output {size:6.0f} MB ({size / wall:4.0f} MB/s written)"
+          f"  peak RSS {peak_mb:4.0f} MB", flush=True)
+    return {"wall": wall, "rss": peak_mb, "size": size}
+
+
+def disk_write_speed(folder: Path, nbytes: int) -> float:
+    """Sustained write speed of the disk in MB/s: 8 MB blocks, then fsync (as dd conv=fdatasync)."""
+    path = folder / "dd.bin"
+    block = np.random.default_rng(1).integers(0, 256, 8 << 20, dtype=np.uint8).tobytes()
+    t0 = time.perf_counter()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        for _ in range(max(1, nbytes // len(block))):
+            os.write(fd, block)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    speed = path.stat().st_size / 1e6 / (time.perf_counter() - t0)
+    path.unlink()
+    return speed
+
+
+def _timed(fn: Callable[[], None]) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def breakdown(raw: Path, cal_path: Path, folder: Path, raw_mb: float) -> None:
+    """Where the time of one apply goes, in-process: each stage alone, end to end on the disk."""
+    from robconf.io import open_log
+
+    calib = Calibration.load(cal_path)
+    chunk = 8192
+    rows, cols = calib.shape
+
+    def read_hash() -> None:
+        with open_log(raw) as reader:
+            for _ in reader.iter_signal("grip/pressure", chunk=chunk):
+                pass
+
+    with open_log(raw) as reader:  # a sample of real chunks for the arithmetic alone
+        sample = [v for _, (_, v) in zip(range(8), reader.iter_signal("grip/pressure", chunk=chunk))]
+    buf = np.empty((chunk, rows, cols), np.float32)
+    frames = int(raw_mb * 1e6) // (rows * cols)
+
+    def arithmetic() -> None:
+        done = 0
+        while done < frames:
+            v = sample[(done // chunk) % len(sample)][: frames - done]
+            calib.apply_frames(v, out=buf[: len(v)])
+            done += len(v)
+
+    def copy_only() -> None:
+        with open_log(raw) as reader, write_result(reader, folder / "copy.h5"):
+            pass
+
+    def pressure_write() -> None:
+        with write_result(None, folder / "press.h5") as out:
+            ap = out.appender("calibrated/grip/pressure", "float32", (rows, cols), chunk_rows=256)
+            done = 0
+            while done < frames:
+                m = min(chunk, frames - done)
+                ap.append(buf[:m])
+                done += m
+
+    for label, fn in (("read + sha256", read_hash), ("calibration arithmetic", arithmetic),
+                      ("copy of the input (+fsync)", copy_only), ("float32 pressure write (+fsync)", pressure_write)):
+        wall, cpu = _timed(fn)
+        print(f"  {label:<32} {wall:6.1f} s  {raw_mb / wall:5.0f} MB/s raw (wall)  {raw_mb / max(cpu, 1e-9):5.0f} MB/CPU-s",
+              flush=True)
+    for name in ("copy.h5", "press.h5"):
+        (folder / name).unlink(missing_ok=True)
+
+
+def compression_table(folder: Path, cal: Path, gigabytes: float) -> None:
+    """--compression none / gzip / lzf on one log: time, size, and values read back identical."""
+    from robconf.io import open_log
+
+    raw = folder / "raw_comp.h5"
+    frames = make_raw_log(raw, int(gigabytes * 1e9))
+    raw_mb = frames * 1024 / 1e6
+    print(f"--compression on a {raw_mb:.0f} MB raw log:")
+    outs = {}
+    for comp in ("none", "gzip", "lzf"):
+        outs[comp] = folder / f"out_{comp}.h5"
+        _apply(raw, cal, outs[comp], ["--compression", comp], raw_mb, f"apply --compression {comp}")
+    with open_log(outs["none"]) as ref:
+        for comp in ("gzip", "lzf"):
+            with open_log(outs[comp]) as other:
+                same = all(np.array_equal(a, b) for (_, a), (_, b) in zip(
+                    ref.iter_signal("/calibrated/grip/pressure"), other.iter_signal("/calibrated/grip/pressure")))
+            print(f"  {comp}: pressure identical to none: {same}")
+    for path in (raw, *outs.values()):
+        path.unlink()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--gigabytes", type=float, default=2.0, help="size of the raw pressure data")
+    ap.add_argument("--gigabytes", default="0.5,2", help="sizes of the raw pressure data, comma-separated")
+    ap.add_argument("--compression-gigabytes", type=float, default=0.2, help="log size for the compression table (0: skip)")
     ap.add_argument("--dir", default=None, help="folder for the temporary files (default: system temp)")
     args = ap.parse_args()
+    sizes = [float(g) for g in args.gigabytes.split(",") if g.strip()]
     folder = Path(tempfile.mkdtemp(prefix="robconf-bench-cal-", dir=args.dir))
     try:
-        t0 = time.perf_counter()
-        raw = folder / "raw.h5"
-        frames = make_raw_log(raw, int(args.gigabytes * 1e9))
-        gen_s = time.perf_counter() - t0
         cal = make_calibration(folder)
-        raw_mb = frames * 1024 / 1e6
-        print(f"raw log: {frames} frames of 32x32 uint8 = {raw_mb:.0f} MB of counts "
-              f"(file {raw.stat().st_size / 1e6:.0f} MB, written in {gen_s:.1f} s)")
-        out = folder / "out.h5"
-        base = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
-                "-o", str(out), "--quiet"]
-        for label, extra in (("apply", []), ("apply --no-pressure", ["--no-pressure"])):
-            if out.exists():
-                out.unlink()
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}", flush=True)
+        first = None
+        for gb in sizes:
+            raw = folder / "raw.h5"
             t0 = time.perf_counter()
-            wall, peak_mb, code, err = _run_measured(base + extra)
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            user = after.ru_utime - before.ru_utime
-            system = after.ru_stime - before.ru_stime
-            if code != 0:
-                print(err, file=sys.stderr)
-                return 1
-            print(f"{label}: {wall:.1f} s wall, {raw_mb / wall:.0f} MB/s of raw counts; CPU {user:.1f} s user + "
-                  f"{system:.1f} s system = {raw_mb / max(user + system, 1e-9):.0f} MB per CPU-second; "
-                  f"output {out.stat().st_size / 1e6:.0f} MB; peak RSS {peak_mb:.0f} MB")
-        # Where the time goes, in-process: read + hash alone, and the calibration arithmetic alone.
-        from robconf.io import open_log
-
-        calib = Calibration.load(cal)
-        t_read = t_cal = c_read = c_cal = 0.0
-        with open_log(raw) as reader:
-            t0, c0 = time.perf_counter(), time.process_time()
-            buf = None
-            for _, chunk in reader.iter_signal("grip/pressure", chunk=8192):
-                t1, c1 = time.perf_counter(), time.process_time()
-                t_read += t1 - t0
-                c_read += c1 - c0
-                if buf is None:
-                    buf = np.empty((len(chunk), 32, 32), np.float32)
-                calib.apply_frames(chunk, out=buf[: len(chunk)])
-                t0, c0 = time.perf_counter(), time.process_time()
-                t_cal += t0 - t1
-                c_cal += c0 - c1
-        print(f"breakdown (wall / per CPU-second): read + sha256 {raw_mb / t_read:.0f} / {raw_mb / c_read:.0f} MB/s, "
-              f"calibration arithmetic {raw_mb / t_cal:.0f} / {raw_mb / c_cal:.0f} MB/s; the rest is writing the output")
-        print(f"machine load average: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+            frames = make_raw_log(raw, int(gb * 1e9))
+            raw_mb = frames * 1024 / 1e6
+            print(f"raw log: {frames} frames of 32x32 uint8 = {raw_mb:.0f} MB of counts "
+                  f"(file {raw.stat().st_size / 1e6:.0f} MB, made in {time.perf_counter() - t0:.1f} s)", flush=True)
+            out = folder / "out.h5"
+            _apply(raw, cal, out, [], raw_mb, "apply")
+            _apply(raw, cal, out, ["--no-pressure"], raw_mb, "apply --no-pressure")
+            out.unlink()
+            if first is None:
+                first = raw_mb
+                print("breakdown (each stage alone, in-process):", flush=True)
+                breakdown(raw, cal, folder, raw_mb)
+            raw.unlink()
+        dd_bytes = int(max(sizes) * 2e9)
+        print(f"disk: sustained write {disk_write_speed(folder, dd_bytes):.0f} MB/s "
+              f"({dd_bytes / 1e9:.1f} GB, fsync'd; the full apply writes about 5x the raw size)", flush=True)
+        if args.compression_gigabytes > 0:
+            compression_table(folder, cal, args.compression_gigabytes)
+        print(f"machine load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return 0

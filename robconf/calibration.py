@@ -76,6 +76,14 @@ FORCE_FORMULAS = {
 _MAX_FIT_FRAMES = 10000
 #: Raw bytes read per chunk when applying a calibration to a log (the float32 output is 4x).
 _APPLY_CHUNK_BYTES = 8 * 1024 * 1024
+#: Frames per HDF5 chunk of the calibrated ``pressure``: 256 frames of 32x32 float32 are 1 MB,
+#: HDF5's default chunk cache, so reading a few frames of a compressed file inflates one
+#: chunk once (4 MB chunks wrote no faster in bench/bench_calibrate.py).
+_PRESSURE_CHUNK_FRAMES = 256
+#: ``--compression`` choices for the calibrated ``pressure`` and the HDF5 filter of each (an
+#: int is gzip, deflate, at that level: readable by any HDF5 tool, MATLAB included; lzf is
+#: h5py's own filter, faster but readable only where the lzf plugin is installed).
+PRESSURE_COMPRESSION: dict[str | None, Any] = {None: None, "none": None, "gzip": 1, "lzf": "lzf"}
 
 
 # --------------------------------------------------------------------------- results
@@ -1204,6 +1212,7 @@ def apply_calibration(
     in_place: bool = False,
     chunk: int | None = None,
     pressure: bool = True,
+    compression: str | None = None,
     provenance: Any = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
@@ -1223,6 +1232,9 @@ def apply_calibration(
     pressure : bool
         Write the per-cell calibrated ``pressure`` (T, rows, cols) float32 (4x the raw data);
         ``False`` writes the per-frame features only, for very long logs.
+    compression : {None, "gzip", "lzf"}
+        HDF5 filter of the ``pressure`` dataset (see :data:`PRESSURE_COMPRESSION`); the values
+        read back are the same. ``None`` (default) is the fastest where the disk keeps up.
 
     Returns
     -------
@@ -1238,6 +1250,9 @@ def apply_calibration(
     """
     from .io import check_output_path, open_log, write_result
 
+    if compression not in PRESSURE_COMPRESSION:
+        raise UsageError(f"unknown compression {compression!r}", "calibrate apply",
+                         "none, gzip or lzf")
     check_output_path(dest, [log], in_place)
     with open_log(log) as reader:
         info = reader.signal_info(signal)
@@ -1260,7 +1275,9 @@ def apply_calibration(
                 "saturated_cells": out.appender(f"{base}/saturated_cells", "int32", unit="cell"),
             }
             if pressure:
-                ap["pressure"] = out.appender(f"{base}/pressure", "float32", (rows, cols), unit=CALIBRATED_UNIT)
+                ap["pressure"] = out.appender(f"{base}/pressure", "float32", (rows, cols), unit=CALIBRATED_UNIT,
+                                              chunk_rows=_PRESSURE_CHUNK_FRAMES,
+                                              compression=PRESSURE_COMPRESSION[compression])
             fmax = -np.inf
             chunk = chunk or max(1, _APPLY_CHUNK_BYTES // max(1, rows * cols * info.dtype.itemsize))
             buffer = np.empty((min(chunk, T), rows, cols), dtype=np.float32)

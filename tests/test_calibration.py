@@ -502,3 +502,47 @@ def test_check_log_for_on_the_fly_use(fitted, recordings, simple_log):
             fitted.check_log(r)
         with pytest.raises(DataError):
             fitted.check_log(r, "robot/F_H")
+
+
+# --------------------------------------------------------------------------- compression of the pressure
+@pytest.mark.parametrize("compression", ["gzip", "lzf"])
+def test_compressed_pressure_reads_back_identical(recordings, fitted, tmp_path, compression):
+    plain, packed = tmp_path / "plain.h5", tmp_path / f"{compression}.h5"
+    # 300-frame chunks straddle the 256-frame HDF5 chunks of the pressure dataset.
+    apply_calibration(str(recordings["heldout"]), fitted, str(plain), chunk=300)
+    apply_calibration(str(recordings["heldout"]), fitted, str(packed), chunk=300, compression=compression)
+    with open_log(plain) as a, open_log(packed) as b, open_log(recordings["heldout"]) as src:
+        ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
+        assert sorted(ga.datasets) == sorted(gb.datasets)
+        for key, value in ga.datasets.items():
+            assert gb.datasets[key].dtype == value.dtype, key
+            np.testing.assert_array_equal(gb.datasets[key], value, err_msg=key)
+        # Both equal the uncompressed computation of the whole recording.
+        _, raw = src.read_signal("grip/pressure")
+        expect = np.empty(raw.shape, np.float32)
+        for start in range(0, len(raw), 300):
+            fitted.apply_frames(raw[start:start + 300], out=expect[start:start + 300])
+        np.testing.assert_array_equal(gb.datasets["pressure"], expect)
+        assert json.loads(gb.attrs["parameters"]) == json.loads(ga.attrs["parameters"])
+    # The calibrated cube is mostly zeros away from the load: the filter shrinks the file.
+    assert packed.stat().st_size < 0.8 * plain.stat().st_size
+
+
+def test_compression_bad_values(cli, recordings, fitted, tmp_path):
+    cal = tmp_path / "cal.h5"
+    fitted.save(cal)
+    out = tmp_path / "o.h5"
+    before = _digest(recordings["heldout"])
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--compression", "zip"),
+           2, "unknown --compression 'zip'", out)
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--no-pressure",
+               "--compression", "gzip"), 2, "--no-pressure", out)
+    with pytest.raises(UsageError, match="unknown compression"):
+        apply_calibration(str(recordings["heldout"]), fitted, str(out), compression="zstd")
+    assert not out.exists() and _digest(recordings["heldout"]) == before
+    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--compression", "gzip",
+              "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["frames"] == 1600
+    with open_log(out) as r:
+        assert json.loads(r.group_attrs("/calibrated/grip")["parameters"])["compression"] == "gzip"

@@ -176,6 +176,7 @@ def apply(
     signal: SignalOpt = "grip/pressure",
     no_pressure: Annotated[bool, typer.Option("--no-pressure", help="Write the per-frame features only, not the per-cell pressure (T, rows, cols) float32 (4x the raw size).")] = False,
     chunk: Annotated[Optional[int], typer.Option("--chunk", help="Frames per chunk (default: about 8 MB of raw data).")] = None,
+    compression: Annotated[str, typer.Option("--compression", help="HDF5 filter of the per-cell pressure: none (fastest), gzip (deflate level 1, any HDF5 tool reads it) or lzf (h5py's own). Same values, 2-3x smaller, several times slower to write.")] = "none",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -183,10 +184,15 @@ def apply(
 
     Example: robconf calibrate apply grasp.h5 --calibration cal.h5 -o grasp_cal.h5
     """
-    from robconf.calibration import Calibration, apply_calibration
+    from robconf.calibration import PRESSURE_COMPRESSION, Calibration, apply_calibration
     from robconf.exceptions import UsageError
     from robconf.io import Provenance, check_output_path
 
+    if compression not in PRESSURE_COMPRESSION or compression is None:
+        raise UsageError(f"unknown --compression {compression!r}", "robconf calibrate apply", "none, gzip or lzf")
+    if no_pressure and compression != "none":
+        raise UsageError("--compression applies to the pressure, which --no-pressure leaves out",
+                         "robconf calibrate apply", "give one of them")
     if calibration is None:
         raise UsageError("missing --calibration", "robconf calibrate apply", "give the file from robconf calibrate fit")
     if output is None:
@@ -200,10 +206,12 @@ def apply(
     check_output_path(output, [log], in_place)
     cal = Calibration.load(calibration).with_options(noise_k=noise_k, active_threshold=active_threshold)
     parameters = {"calibration": str(calibration), "signal": signal, "noise_k": cal.noise_k,
-                  "active_threshold": cal.active_threshold, "in_place": in_place, "pressure": not no_pressure}
+                  "active_threshold": cal.active_threshold, "in_place": in_place, "pressure": not no_pressure,
+                  "compression": compression}
     with progress("calibrating", quiet=quiet or output == "-") as tick:
         stats = apply_calibration(log, cal, output, signal=signal, in_place=in_place, chunk=chunk,
-                                  pressure=not no_pressure, provenance=Provenance(parameters=parameters), progress=tick)
+                                  pressure=not no_pressure, compression=None if compression == "none" else compression,
+                                  provenance=Provenance(parameters=parameters), progress=tick)
     stats["calibration"] = str(calibration)
 
     def render(console):
