@@ -195,6 +195,18 @@ def reference_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enable
     return out
 
 
+def _weighted_sum(columns: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Σ_j w_j·columns[j], summed component by component.
+
+    A matrix product would round differently for different numbers of rows (BLAS blocking),
+    so one online step and the offline run could differ in the last bit; this order does not.
+    """
+    total = np.zeros(columns.shape[1] if columns.ndim == 2 else 1)
+    for wj, col in zip(w, columns):
+        total += wj * col
+    return total
+
+
 def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_min: float) -> np.ndarray:
     """C_k = Π_critical φ · (C_min + (1 − C_min) · Σ_non-critical γ̂ φ)  (SPEC §4.3).
 
@@ -212,7 +224,7 @@ def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarr
     prod = np.prod(phi[:, critical], axis=1) if critical.any() else np.ones(len(phi))
     if (~critical).any():
         w = weights[~critical]
-        bracket = c_min + (1.0 - c_min) * (phi[:, ~critical] @ (w / w.sum()))
+        bracket = c_min + (1.0 - c_min) * _weighted_sum(phi[:, ~critical].T, w / w.sum())
     else:
         bracket = np.ones(len(phi))
     return prod * bracket
@@ -237,7 +249,7 @@ def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_
     cols = np.ascontiguousarray(phi.T)  # (c, n): each component's φ contiguous
     if len(non_idx):
         w = weights[non_idx] / weights[non_idx].sum()
-        bracket = c_min + (1.0 - c_min) * (w @ cols[non_idx])
+        bracket = c_min + (1.0 - c_min) * _weighted_sum(cols[non_idx], w)
     else:
         bracket = np.ones(n)
     out = np.empty((c, n))

@@ -109,8 +109,8 @@ def assert_matches(on, off, rr):
     # offline), so they agree to a few units in the last place.
     np.testing.assert_array_equal(on["time"], off.time)
     np.testing.assert_array_equal(on["phi"], off.phi)
-    np.testing.assert_allclose(on["C"], off.C, rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(on["loss"], off.loss, rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(on["C"], off.C)
+    np.testing.assert_array_equal(on["loss"], off.loss)
     # /roles: the window mean of C is a cumulative-sum difference offline and a plain sum of
     # the n_C values online (same formula, different rounding: ~1e-16 · K)
     for key in ("C_mean", "C_rate", "C_accel", "omega"):
@@ -303,7 +303,7 @@ def test_run_stream_skips_bad_lines_and_matches_offline():
     rows = [json.loads(line) for line in out.getvalue().splitlines()]
     off, rr = offline(spec, signals)
     assert [r["k"] for r in rows] == list(range(len(off.time)))
-    np.testing.assert_allclose([r["C"] for r in rows], off.C, rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal([r["C"] for r in rows], off.C)
     np.testing.assert_array_equal([r["leader"] for r in rows], rr.leader)
     assert set(rows[-1]) >= {"t", "C", "phi", "loss", "omega", "omega1", "C_mean", "leader", "change"}
     assert rows[0]["omega"] is None  # NaN (window not full) is JSON null
@@ -326,8 +326,8 @@ def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
     on = as_arrays(steps, list(load_spec(task).components))
     np.testing.assert_array_equal(on["time"], conf["time"])
     np.testing.assert_array_equal(on["phi"], conf["phi"])
-    np.testing.assert_allclose(on["C"], conf["C"], rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(on["loss"], conf["loss"], rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(on["C"], conf["C"])
+    np.testing.assert_array_equal(on["loss"], conf["loss"])
     np.testing.assert_allclose(on["omega"], rol["omega"], rtol=0, atol=1e-9, equal_nan=True)
     np.testing.assert_array_equal(on["leader"], rol["leader"])
     assert [s.time for s in steps if s.roles.changed] == list(changes["time"])
