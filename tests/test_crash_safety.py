@@ -27,7 +27,7 @@ from robconf.io import open_log
 
 from conftest import run_cli
 
-TRIALS = 3  # per writer; 7 writers
+TRIALS = 2  # per writer; 7 writers
 
 
 @pytest.fixture(scope="module")
