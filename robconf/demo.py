@@ -28,6 +28,8 @@ class DemoStep:
     title: str
     argv: list[str]
     outputs: list[str] = field(default_factory=list)
+    #: small input files the step needs, written into the output folder first (name -> text)
+    inputs: dict[str, str] = field(default_factory=dict)
 
 
 def find_samples(samples: Path | None = None) -> Path:
@@ -116,6 +118,12 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
          "-o", o("confidence-anbot-blasting-poor.csv")],
         ["confidence-anbot-blasting-poor.csv"],
     ))
+    steps.append(DemoStep(
+        "Run one pipeline over many logs, in parallel, with a summary across logs",
+        ["batch", o("pipeline.yaml"), s("*-normal.h5"), s("*-poor.h5"), "-o", o("batch"), "--jobs", "2"],
+        ["batch/summary.csv"],
+        inputs={"pipeline.yaml": "steps:\n  - score\n  - roles\n", "batch/.keep": ""},
+    ))
     return steps + real_data_steps(out)
 
 
@@ -200,6 +208,9 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     done = []
     for step in demo_steps(samples, out):
+        for name, text in step.inputs.items():
+            (out / name).parent.mkdir(parents=True, exist_ok=True)
+            (out / name).write_text(text)
         argv = [*step.argv] + (["--quiet"] if quiet else [])
         echo(f"\n== {step.title}\n$ robconf {' '.join(shlex.quote(a) for a in argv)}")
         t0 = time.perf_counter()
