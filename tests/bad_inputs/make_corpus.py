@@ -398,6 +398,24 @@ def _(p):
     _h5(p, build)
 
 
+@_file("link-to-good.h5")
+def _(p):
+    os.symlink("good.h5", p)
+
+
+@_file("hardlink-to-good.h5")
+def _(p):
+    _good_bytes(p.parent)
+    os.link(p.parent / "good.h5", p)
+
+
+@_file("link-to-fifo.h5")
+def _(p):
+    if not (p.parent / "fifo").exists():
+        os.mkfifo(p.parent / "fifo")
+    os.symlink("fifo", p)
+
+
 @_file("not-a-dir")
 def _(p):
     p.write_text("a plain file where a folder is expected\n")
@@ -720,6 +738,11 @@ CASES += [
     _c("score-huge-shape", f"score {{d}}/huge-shape-speed.h5 {_T} -o {{d}}/o.h5", 3, "scalar signal|too large"),
     _c("score-gzip-bomb", f"score {{d}}/gzip-bomb-signal.h5 {_T} -o {{d}}/o.h5", 3, "chunk.*too large"),
     _c("score-out-is-input", f"score {{d}}/good.h5 {_T} -o {{d}}/good.h5", 2, "output is the input file"),
+    _c("score-out-symlink-to-input", f"score {{d}}/good.h5 {_T} -o {{d}}/link-to-good.h5", 2, "output is the input"),
+    _c("score-out-hardlink-to-input", f"score {{d}}/good.h5 {_T} -o {{d}}/hardlink-to-good.h5", 2,
+       "output is the input"),
+    _c("score-out-symlink-to-fifo", f"score {{d}}/good.h5 {_T} -o {{d}}/link-to-fifo.h5", 2, "not a regular file"),
+    _c("export-out-symlink-to-input", "export {d}/good.h5 -g robot -o {d}/link-to-good.h5", 2, "output is the input"),
     _c("score-out-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/a-folder", 2, "output path is a directory"),
     _c("score-out-fifo", f"score {{d}}/good.h5 {_T} -o {{d}}/fifo", 2, "not a regular file"),
     _c("score-out-missing-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/no/dir/o.h5", 2, "output folder does not exist"),
