@@ -76,10 +76,6 @@ FORCE_FORMULAS = {
 _MAX_FIT_FRAMES = 10000
 #: Raw bytes read per chunk when applying a calibration to a log (the float32 output is 4x).
 _APPLY_CHUNK_BYTES = 8 * 1024 * 1024
-#: Frames per HDF5 chunk of the calibrated ``pressure``: 256 frames of 32x32 float32 are 1 MB,
-#: HDF5's default chunk cache, so reading a few frames of a compressed file inflates one
-#: chunk once (4 MB chunks wrote no faster in bench/bench_calibrate.py).
-_PRESSURE_CHUNK_FRAMES = 256
 #: ``--compression`` choices for the calibrated ``pressure`` and the HDF5 filter of each (an
 #: int is gzip, deflate, at that level: readable by any HDF5 tool, MATLAB included; lzf is
 #: h5py's own filter, faster but readable only where the lzf plugin is installed).
@@ -1275,8 +1271,10 @@ def apply_calibration(
                 "saturated_cells": out.appender(f"{base}/saturated_cells", "int32", unit="cell"),
             }
             if pressure:
+                # The appender's 1 MB chunks (256 frames of 32x32) fit HDF5's default chunk
+                # cache, so reading a few frames of a compressed file inflates one chunk once;
+                # 4 MB chunks wrote no faster (bench/bench_calibrate.py).
                 ap["pressure"] = out.appender(f"{base}/pressure", "float32", (rows, cols), unit=CALIBRATED_UNIT,
-                                              chunk_rows=_PRESSURE_CHUNK_FRAMES,
                                               compression=PRESSURE_COMPRESSION[compression])
             fmax = -np.inf
             chunk = chunk or max(1, _APPLY_CHUNK_BYTES // max(1, rows * cols * info.dtype.itemsize))
