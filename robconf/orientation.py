@@ -28,7 +28,8 @@ recording, test on the other, both ways), Scenario 2 (train on subject Y, test o
 pair; and leave-one-subject-out), with per-subject accuracy, mean ± SD over subjects,
 confusion matrices and the mean circular position error, using scikit-learn's grouped
 cross-validation (:func:`~sklearn.model_selection.cross_val_predict`,
-:class:`~sklearn.model_selection.LeaveOneGroupOut`, :class:`~sklearn.model_selection.LeavePGroupsOut`).
+:class:`~sklearn.model_selection.LeaveOneGroupOut`, and the splitters :class:`WithinSubjectSplit` and
+:class:`OneSubjectSplit` with :func:`~sklearn.model_selection.cross_validate`).
 
 Model files (``/orientation_model``) hold the fitted pipeline serialised with skops (no pickle:
 loading cannot run code) and are loaded only with :data:`TRUSTED_TYPES`.
@@ -58,6 +59,7 @@ __all__ = [
     "TRUSTED_TYPES",
     "CircularTemplateClassifier",
     "WithinSubjectSplit",
+    "OneSubjectSplit",
     "TrainingData",
     "OrientationModel",
     "OrientationResult",
@@ -582,27 +584,71 @@ class WithinSubjectSplit(BaseCrossValidator):
 
     ``groups`` is an (N, 2) integer array: subject code and recording code. With two
     recordings per subject this is "train on LF, test on LR" and the reverse, for every
-    subject; every frame is tested once, so :func:`~sklearn.model_selection.cross_val_predict`
-    applies.
+    subject. When ``y`` is given, folds whose training frames hold fewer than
+    ``min_train_classes`` classes are skipped (a recording of a single position teaches
+    nothing about the others).
     """
 
-    def _iter_test_masks(self, X=None, y=None, groups=None):
+    def __init__(self, min_train_classes: int = 2):
+        self.min_train_classes = min_train_classes
+
+    def _folds(self, y, groups):
         groups = np.asarray(groups)
         for s in np.unique(groups[:, 0]):
             of_subject = groups[:, 0] == s
             for r in np.unique(groups[of_subject, 1]):
-                yield of_subject & (groups[:, 1] == r)
+                test = of_subject & (groups[:, 1] == r)
+                train = of_subject & ~test
+                if not train.any():
+                    continue
+                if y is not None and len(np.unique(np.asarray(y)[train])) < self.min_train_classes:
+                    continue
+                yield np.flatnonzero(train), np.flatnonzero(test)
 
     def split(self, X, y=None, groups=None):
-        groups = np.asarray(groups)
-        for test in self._iter_test_masks(X, y, groups):
-            subject = groups[test, 0][0]
-            train = (groups[:, 0] == subject) & ~test
-            yield np.flatnonzero(train), np.flatnonzero(test)
+        yield from self._folds(y, groups)
 
     def get_n_splits(self, X=None, y=None, groups=None):
+        return sum(1 for _ in self._folds(y, groups))
+
+
+class OneSubjectSplit(BaseCrossValidator):
+    """Scenario 2 pairs: train on one subject, test on all the others (``groups`` = subject).
+
+    Subjects whose frames hold fewer than ``min_train_classes`` classes (when ``y`` is
+    given) are not used for training.
+    """
+
+    def __init__(self, min_train_classes: int = 2):
+        self.min_train_classes = min_train_classes
+
+    def _folds(self, y, groups):
         groups = np.asarray(groups)
-        return int(sum(len(np.unique(groups[groups[:, 0] == s, 1])) for s in np.unique(groups[:, 0])))
+        for g in np.unique(groups):
+            train = groups == g
+            if train.all():
+                continue
+            if y is not None and len(np.unique(np.asarray(y)[train])) < self.min_train_classes:
+                continue
+            yield np.flatnonzero(train), np.flatnonzero(~train)
+
+    def split(self, X, y=None, groups=None):
+        yield from self._folds(y, groups)
+
+    def get_n_splits(self, X=None, y=None, groups=None):
+        return sum(1 for _ in self._folds(y, groups))
+
+
+def _fold_predictions(pipe, X, y, groups, cv, n_jobs):
+    """Fit every fold with scikit-learn's cross_validate; predict each fold's test frames in one batch."""
+    from sklearn.model_selection import cross_validate
+
+    if cv.get_n_splits(X, y, groups) == 0:
+        return []
+    res = cross_validate(pipe, X, y, groups=groups, cv=cv, return_estimator=True, return_indices=True,
+                         n_jobs=n_jobs, scoring=None)
+    return [(tr, te, est.predict(X[te])) for est, tr, te in zip(res["estimator"], res["indices"]["train"],
+                                                                res["indices"]["test"])]
 
 
 def circular_error(pred: np.ndarray, true: np.ndarray, n_positions: int) -> np.ndarray:
@@ -652,7 +698,7 @@ def evaluate(
 
 
 def _evaluate(data, configs, *, n_jobs, progress):
-    from sklearn.model_selection import LeaveOneGroupOut, LeavePGroupsOut, cross_val_predict, cross_validate
+    from sklearn.model_selection import LeaveOneGroupOut, cross_val_predict
 
     progress = progress or (lambda done, total: None)
     k = len(data.classes)
@@ -664,7 +710,6 @@ def _evaluate(data, configs, *, n_jobs, progress):
     X, y = data.X, data.y
     n_subj = len(subjects)
     out: dict[str, Any] = {"subjects": subjects, "classes": data.classes, "configs": {}}
-    multi_rec = np.array([len(set(data.recording[data.subject == s])) >= 2 for s in subjects])
     steps = len(configs) * 3
     done = 0
     for method, pca in configs:
@@ -677,26 +722,29 @@ def _evaluate(data, configs, *, n_jobs, progress):
                    "error_deg": []}
         conf1 = np.zeros((k, k), dtype=np.int64)
         s1_subject_acc = [math.nan] * n_subj
-        sel = multi_rec[s_code]
-        if sel.any():
-            groups = np.stack([s_code[sel], r_code[sel]], axis=1)
-            proba = cross_val_predict(pipe, X[sel], y[sel], groups=groups, cv=WithinSubjectSplit(),
-                                      method="predict_proba", n_jobs=n_jobs)
-            pred = _proba_to_pred(proba, np.unique(y[sel]))
-            yt = y[sel]
-            conf1 = _confusion(yt, pred, k)
-            for si in np.flatnonzero(multi_rec):
-                m_s = s_code[sel] == si
-                s1_subject_acc[si] = float((pred[m_s] == yt[m_s]).mean())
-                for ri in np.unique(r_code[sel][m_s]):
-                    m = m_s & (r_code[sel] == ri)
-                    err = circular_error(pred[m], yt[m], k)
-                    s1_rows["subject"].append(subjects[si])
-                    s1_rows["test_recording"].append(recs[ri])
-                    s1_rows["frames"].append(int(m.sum()))
-                    s1_rows["accuracy"].append(float((pred[m] == yt[m]).mean()))
-                    s1_rows["error_positions"].append(float(err.mean()))
-                    s1_rows["error_deg"].append(float(err.mean() * spacing))
+        groups = np.stack([s_code, r_code], axis=1)
+        folds = _fold_predictions(pipe, X, y, groups, WithinSubjectSplit(), n_jobs)
+        tested = np.zeros(len(y), dtype=bool)
+        pred_all = np.zeros(len(y), dtype=np.int64)
+        for _, te, pred in folds:
+            tested[te] = True
+            pred_all[te] = pred
+        if tested.any():
+            conf1 = _confusion(y[tested], pred_all[tested], k)
+        for si in range(n_subj):
+            m_s = tested & (s_code == si)
+            if not m_s.any():
+                continue
+            s1_subject_acc[si] = float((pred_all[m_s] == y[m_s]).mean())
+            for ri in np.unique(r_code[m_s]):
+                m = m_s & (r_code == ri)
+                err = circular_error(pred_all[m], y[m], k)
+                s1_rows["subject"].append(subjects[si])
+                s1_rows["test_recording"].append(recs[ri])
+                s1_rows["frames"].append(int(m.sum()))
+                s1_rows["accuracy"].append(float((pred_all[m] == y[m]).mean()))
+                s1_rows["error_positions"].append(float(err.mean()))
+                s1_rows["error_deg"].append(float(err.mean() * spacing))
         done += 1
         progress(done, steps)
         # Scenario 2a: train on one subject, test on each other subject.
@@ -704,11 +752,8 @@ def _evaluate(data, configs, *, n_jobs, progress):
         pair_err = np.full((n_subj, n_subj), math.nan)
         conf2 = np.zeros((k, k), dtype=np.int64)
         if n_subj >= 2:
-            cv = cross_validate(pipe, X, y, groups=s_code, cv=LeavePGroupsOut(n_groups=n_subj - 1),
-                                return_estimator=True, return_indices=True, n_jobs=n_jobs, scoring=None)
-            for est, train_idx, test_idx in zip(cv["estimator"], cv["indices"]["train"], cv["indices"]["test"]):
+            for train_idx, test_idx, pred in _fold_predictions(pipe, X, y, s_code, OneSubjectSplit(), n_jobs):
                 ytr = s_code[train_idx[0]]
-                pred = est.predict(X[test_idx])
                 yt = y[test_idx]
                 conf2 += _confusion(yt, pred, k)
                 for xi in np.unique(s_code[test_idx]):

@@ -279,3 +279,22 @@ def test_predict_cli_writes_orientation(tmp_path, cli, model_file, new_subject):
         assert int(g.datasets["established"].sum()) == summary["established_frames"] > 0
         assert r.has("/orientation/grasps") and "provenance" not in g.attrs
         assert json.loads(g.attrs["parameters"])["method"] == "circular"
+
+
+def test_single_class_recordings_are_skipped_as_training_folds(small_data):
+    """A recording of one position cannot train Scenario 1 or a Y->X pair; it is still tested."""
+    import dataclasses
+
+    y = small_data.y.copy()
+    one = (small_data.subject == "S1") & (small_data.recording == "LF")
+    y[one] = 0
+    s2 = small_data.subject == "S2"
+    y[s2] = 1  # S2 grasped a single position in both recordings
+    data = dataclasses.replace(small_data, y=y)
+    res = evaluate(data, [("circular", None)])["configs"]["circular"]
+    rows = list(zip(res["scenario1"]["subject"], res["scenario1"]["test_recording"]))
+    assert ("S1", "LF") in rows and ("S1", "LR") not in rows
+    assert not any(s == "S2" for s, _ in rows)
+    pairs = res["pairs_accuracy"]
+    assert np.isnan(pairs[1]).all() and np.isfinite(pairs[0, 1])  # S2 never trains, is tested
+    assert len(res["loso"]["subject"]) == 4
