@@ -132,6 +132,14 @@ def _json_default(value: Any) -> Any:
 # --------------------------------------------------------------------------- helpers
 def _decode(value: Any) -> Any:
     """HDF5 attribute or dataset value as plain Python / numpy (strings decoded)."""
+    if isinstance(value, h5py.Empty):  # an attribute with a type but no value
+        return None
+    if isinstance(value, (h5py.Reference, h5py.RegionReference)):
+        return str(value)
+    if isinstance(value, np.void) or (isinstance(value, np.ndarray) and value.dtype.names):
+        return _decode(value.tolist())  # compound values: tuples of plain values
+    if isinstance(value, (list, tuple)):
+        return [_decode(v) for v in value]
     if isinstance(value, bytes):
         return value.decode("utf-8", errors="replace")
     if isinstance(value, np.ndarray) and value.dtype.kind in "SO":

@@ -180,3 +180,14 @@ def test_inf_values_in_signals_are_scored_to_finite_confidence(corpus, runner, t
     with open_log(out) as r:
         conf = r.read_group("/confidence").datasets
     assert np.isfinite(conf["C"]).all() and ((conf["C"] >= 0) & (conf["C"] <= 1)).all()
+
+
+def test_awkward_attribute_types_are_reported_not_fatal(corpus, runner):
+    """Compound, reference, empty, NaN, 2**64-1 and non-UTF-8 attributes: inspect --json works."""
+    folder, _ = corpus
+    res = runner(["inspect", "--json", str(folder / "weird-attrs.h5")], folder)
+    assert res["code"] == 0, res["stderr"]
+    meta = json.loads(res["stdout"])["meta"]
+    assert meta["compound"] == [1, 2.5] and meta["empty"] is None and meta["nan"] is None
+    assert meta["huge"] == 2**64 - 1 and isinstance(meta["reference"], str)
+    assert runner(["validate", str(folder / "weird-attrs.h5")], folder)["code"] == 0

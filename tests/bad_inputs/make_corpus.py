@@ -416,6 +416,26 @@ def _(p):
     os.symlink("fifo", p)
 
 
+@_file("weird-attrs.h5")
+def _(p):
+    # Valid, with attributes of every awkward HDF5 type: they are reported, not fatal.
+    import h5py
+
+    def build(f):
+        _good_log(f)
+        m = f["meta"]
+        m.attrs["compound"] = np.array((1, 2.5), dtype=[("a", "i4"), ("b", "f8")])
+        m.attrs["reference"] = f["streams"].ref
+        m.attrs["nan"] = np.nan
+        m.attrs["huge"] = np.uint64(2**64 - 1)
+        m.attrs["not_utf8"] = np.bytes_(b"\xff\xfe")
+        m.attrs["matrix"] = np.zeros((2, 3))
+        m.attrs["empty"] = h5py.Empty("f8")
+        f["streams/robot"].attrs["classes"] = np.array((1, 2), dtype=[("a", "i4"), ("b", "i4")])
+
+    _h5(p, build)
+
+
 @_file("not-a-dir")
 def _(p):
     p.write_text("a plain file where a folder is expected\n")
