@@ -225,8 +225,8 @@ class RolesSection(_Model):
         for key in self.model_fields_set:
             value = getattr(self, key)
             data[key] = value.model_dump() if isinstance(value, BaseModel) else value
-        if "c_thresh" not in self.model_fields_set:
-            data.pop("c_thresh", None)
+        if "c_thresh" not in self.model_fields_set or self.risk is not None:
+            data.pop("c_thresh", None)  # derived from the risk preset, not given
         sens = dict(data.get("sensitivity", {}))
         for short in ("rate", "accel"):
             if f"sensitivity_{short}" in given:

@@ -221,3 +221,15 @@ def test_model_dump_round_trip():
     spec = load_spec(BASE)
     again = load_spec(yaml.safe_dump(spec.model_dump(exclude_none=True, exclude={"roles": {"risk"}})))
     assert again.model_dump() == spec.model_dump()
+
+
+def test_risk_preset_in_spec_survives_overrides():
+    """A spec with `risk:` (c_thresh derived from it) takes other overrides, and a c_thresh override."""
+    from robconf.spec import RolesSection
+
+    section = RolesSection.model_validate({"risk": "moderate"})
+    assert section.c_thresh == 0.4
+    assert section.with_overrides(0.1).c_thresh == 0.4
+    assert section.with_overrides(0.1, hysteresis=2.0).c_thresh == 0.4
+    assert section.with_overrides(0.1, c_thresh=0.7).c_thresh == 0.7
+    assert section.with_overrides(0.1, risk="severe").c_thresh == 0.8
