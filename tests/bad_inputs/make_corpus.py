@@ -609,6 +609,45 @@ def _(p):
     _h5(p, build)
 
 
+# --------------------------------------------------------------------------- damaged result groups
+def _confidence_log(name: str, **override):
+    """A log with a /confidence group (as robconf score writes it) with datasets replaced."""
+
+    @_file(name)
+    def _(p):
+        import h5py
+
+        def build(f):
+            _good_log(f)
+            g = f.create_group("confidence")
+            k = 20
+            data = {"time": np.arange(k) * 0.1, "C": np.linspace(1, 0, k), "phi": np.ones((k, 1)),
+                    "loss": np.zeros((k, 1)), "critical": np.array([False])}
+            data.update(override)
+            for key, value in data.items():
+                if callable(value):
+                    value(g, key)
+                else:
+                    g[key] = value
+            g.attrs.update({"components": np.array(["motion"], dtype=h5py.string_dtype()), "robconf_version": "0",
+                            "created": "2026-01-01T00:00:00+00:00", "command": "[]", "parameters": "{}",
+                            "inputs": "[]", "task_spec": GOOD_SPEC})
+
+        _h5(p, build)
+
+
+_confidence_log("confidence-ok.h5")
+_confidence_log("confidence-strings.h5", C=np.array([b"high"] * 20))
+_confidence_log("confidence-inf.h5", C=np.r_[np.ones(10), np.full(10, np.inf)])
+_confidence_log("confidence-out-of-range.h5", C=np.linspace(-3, 7, 20))
+_confidence_log("confidence-time-backwards.h5", time=np.r_[np.arange(10), np.arange(10)] * 0.1)
+_confidence_log("confidence-short.h5", C=np.ones(5))
+_confidence_log("confidence-2d.h5", C=np.ones((20, 3)))
+_confidence_log("confidence-huge.h5", C=lambda g, key: g.create_dataset(key, shape=(1 << 40,), dtype="f8",
+                                                                        chunks=(1 << 16,)))
+_confidence_log("confidence-phi-strings.h5", phi=np.array([[b"x"]] * 20))
+
+
 # --------------------------------------------------------------------------- import sources
 _text("empty.csv", "")
 _text("header-only.csv", "time,force\n")
@@ -774,6 +813,12 @@ CASES += [
     _c("export-stdout-no-group", "export {d}/good.h5 -g nope -o -", 3, "no group"),
     _c("score-stdin-garbage", f"score - {_T} -o {{d}}/o.h5", 3, r"not an HDF5 file \(<stdin>", ["o.h5"], stdin="random.h5"),
     # roles
+    *[_c(f"roles-{n}", f"roles {{d}}/confidence-{n}.h5 -o {{d}}/o.h5", 3, m, ["o.h5"]) for n, m in [
+        ("strings", "numeric|C"), ("inf", r"\[0, 1\]|finite"), ("out-of-range", r"\[0, 1\]"),
+        ("time-backwards", "strictly increasing"), ("short", "equal length"), ("2d", "1-D"),
+        ("huge", "too large to read"), ("phi-strings", "numeric|phi")]],
+    _c("export-confidence-huge", "export {d}/confidence-huge.h5 -g confidence -o {d}/o.csv", 3, "too large to read"),
+    _c("validate-confidence-short", "validate {d}/confidence-short.h5", 3, "5 rows but the group's time has 20"),
     _c("roles-no-confidence", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5", 3, "no /confidence", ["o.h5"]),
     _c("roles-not-hdf5", "roles {d}/pickle.h5 -o {d}/o.h5", 3, "not an HDF5 file", ["o.h5", "pwned"]),
     _c("roles-spec-import", "roles {d}/good.h5 --task {d}/spec-import.yaml -o {d}/o.h5", 2, "not allowed", ["pwned"]),
