@@ -1,0 +1,55 @@
+"""The bundled sample logs and the demo that runs on them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robconf.demo import demo_steps, find_samples
+from robconf.exceptions import UsageError
+from robconf.io import open_log
+from robconf.simulate import simulate
+from robconf.simulate.samples import SAMPLES
+
+from conftest import REPO
+
+SAMPLE_DIR = REPO / "sample_logs"
+
+
+def test_every_sample_log_is_shipped_valid_and_small():
+    shipped = {p.name for p in SAMPLE_DIR.glob("*.h5")}
+    assert shipped == set(SAMPLES)
+    assert sum((SAMPLE_DIR / n).stat().st_size for n in shipped) < 15e6
+    for name in shipped:
+        with open_log(SAMPLE_DIR / name) as r:
+            assert r.meta["scenario"] == SAMPLES[name][0]
+
+
+@pytest.mark.parametrize("name", ["role-change-poor.h5", "sensor-zero.h5"])
+def test_shipped_samples_match_their_recipe(name):
+    """`make samples` would rebuild exactly what is shipped (the recipes are not stale)."""
+    scenario, seed, options = SAMPLES[name]
+    fresh = simulate(scenario, seed=seed, **options)
+    with open_log(SAMPLE_DIR / name) as r:
+        for stream, data in fresh.streams.items():
+            np.testing.assert_array_equal(r.stream_time(stream), data.time)
+            for sig, values in data.signals.items():
+                np.testing.assert_array_equal(r.read_signal(f"{stream}/{sig}")[1], values)
+
+
+def test_demo_steps_use_only_shipped_samples(tmp_path):
+    steps = demo_steps(SAMPLE_DIR, tmp_path)
+    commands = {s.argv[0] for s in steps}
+    assert {"calibrate", "train-orientation", "predict-orientation", "detect-reactions", "score", "roles",
+            "spec", "export", "batch"} <= commands
+    for step in steps:
+        for arg in step.argv:
+            if arg.startswith(str(SAMPLE_DIR)) and "*" not in arg:
+                assert (SAMPLE_DIR / arg[len(str(SAMPLE_DIR)) + 1:]).exists(), arg
+
+
+def test_missing_samples_is_usage_error(tmp_path, cli):
+    with pytest.raises(UsageError, match="sample logs not found"):
+        find_samples(tmp_path)
+    result = cli("demo", "--samples", tmp_path / "none", "--out", tmp_path / "out")
+    assert result.exit_code == 2 and result.stderr.startswith("error: sample logs not found")
