@@ -12,6 +12,7 @@ Usage: ``python bench/bench_orientation.py [--quick]`` (``--quick``: 6 minutes i
 
 from __future__ import annotations
 
+import os
 import resource
 import subprocess
 import sys
@@ -25,6 +26,21 @@ import psutil
 
 def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its finished children (joblib workers)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    own = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    # Live loky workers are not reaped yet: add their CPU time too.
+    for child in psutil.Process().children(recursive=True):
+        try:
+            t = child.cpu_times()
+            own += t.user + t.system
+        except psutil.Error:
+            pass
+    return own
 
 
 def _long_log(path: Path, seconds: float) -> int:
@@ -62,13 +78,17 @@ def main() -> None:
         print(f"simulated 10 subjects x 2 recordings x 40 s in {time.perf_counter() - t0:.1f} s")
 
         t0 = time.perf_counter()
+        cpu0 = _cpu_s()
         data = load_training_data([str(f) for f in files])
         t_load = time.perf_counter() - t0
         model = train(data, evaluate_configs=configs_for("all", "circular", None), n_jobs=2)
         save_model(model, str(tmp / "model.h5"))
         total = time.perf_counter() - t0
-        print(f"train + full evaluation (5 configurations, 2 jobs): {total:.1f} s "
-              f"(reading {t_load:.1f} s, {len(data.y)} training frames); target < 120 s")
+        cpu = _cpu_s() - cpu0
+        print(f"train + full evaluation (5 configurations, 2 jobs): {total:.1f} s wall, {cpu:.1f} s CPU "
+              f"incl. worker processes, i.e. about {cpu / 2:.0f} s on 2 free cores "
+              f"(reading {t_load:.1f} s, {len(data.y)} training frames); target < 120 s; load average "
+              f"{os.getloadavg()[0]:.1f}")
         s = model.evaluation["summary"]
         print(f"{'method':16s} {'Scen.1':>14s} {'Y->X':>14s} {'LOSO':>14s} {'LOSO err':>9s} {'s':>6s}")
         for i, c in enumerate(s["config"]):

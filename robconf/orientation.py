@@ -504,8 +504,11 @@ def load_training_data(
                 calibration.check_compatible(reader.signal_info(signal).shape[1:], f"{where}:{signal}")
             _, raw = reader.read_signal(signal)
             t, lab = reader.read_signal(label)
+            if lab.ndim == 1 and lab.dtype.kind == "f" and np.isfinite(lab).all() and (lab == np.round(lab)).all():
+                lab = lab.astype(np.int64)  # integral labels stored as floats (e.g. imported from CSV)
             if lab.ndim != 1 or lab.dtype.kind not in "iu":
-                raise DataError(f"labels must be integers per frame, got {lab.dtype} {lab.shape}", f"{where}:{label}")
+                raise DataError(f"labels must be integers per frame, got {lab.dtype} {lab.shape}", f"{where}:{label}",
+                                "class index per frame, -1 for unlabeled")
             if len(lab) != len(raw):
                 raise DataError("labels and pressure have different lengths", f"{where}:{label}")
             bad = (lab < -1) | (lab >= len(classes))
