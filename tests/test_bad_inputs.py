@@ -24,6 +24,8 @@ from bad_inputs.make_corpus import CASES, FILES, write_corpus
 
 #: A refusal must be quick: no case may take longer than this (seconds, wall clock).
 MAX_CASE_SECONDS = 20
+#: ... nor use more than this much memory beyond the loaded libraries (the bombs declare TBs).
+MAX_EXTRA_RSS_MB = 1024
 RUNNER = Path(__file__).parent / "bad_inputs" / "runner.py"
 
 
@@ -102,6 +104,7 @@ def test_bad_input_is_refused_cleanly(case, corpus, runner):
         assert re.search(case.message, lines[0]), (case.message, lines[0])
         assert res["stdout"] == "", res["stdout"][:200]
         assert res["seconds"] < MAX_CASE_SECONDS, res["seconds"]
+        assert res["max_rss_mb"] - res["baseline_rss_mb"] < MAX_EXTRA_RSS_MB, res["max_rss_mb"]
         for rel in case.absent:
             assert not (folder / rel).exists(), rel
         after = _snapshot(folder)

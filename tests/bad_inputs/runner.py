@@ -9,7 +9,7 @@ kills a child that outlives its timeout, and reports.
 
 Protocol: one JSON request per line on stdin (``argv``, ``cwd``, ``stdin`` path or null,
 ``timeout``), one JSON reply per line on stdout (``code``, ``signal``, ``stdout``, ``stderr``,
-``seconds``, ``timed_out``).
+``seconds``, ``timed_out``, ``max_rss_mb`` of the child and ``baseline_rss_mb`` of the runner).
 """
 
 from __future__ import annotations
@@ -106,12 +106,12 @@ def run(req: dict) -> dict:
         _child(req, out_path, err_path)
     timed_out = False
     while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
+        done, status, usage = os.wait4(pid, os.WNOHANG)
         if done:
             break
         if time.monotonic() - start > req.get("timeout", 60):
             os.kill(pid, signal.SIGKILL)
-            _, status = os.waitpid(pid, 0)
+            _, status, usage = os.wait4(pid, 0)
             timed_out = True
             break
         time.sleep(0.002)
@@ -130,11 +130,18 @@ def run(req: dict) -> dict:
         "stderr": stderr.decode("utf-8", "replace"),
         "seconds": seconds,
         "timed_out": timed_out,
+        "max_rss_mb": usage.ru_maxrss / 1024,  # the child's peak resident memory (Linux: kB)
+        "baseline_rss_mb": BASELINE_RSS_MB,
     }
 
 
+BASELINE_RSS_MB = 0.0
+
+
 def main() -> None:
+    global BASELINE_RSS_MB
     _preload()
+    BASELINE_RSS_MB = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"ready": True}), flush=True)
     for line in sys.stdin:
         if line.strip():
