@@ -338,3 +338,67 @@ def test_condition_refuses_python(text, tmp_path, monkeypatch):
         cond = parse_condition(text)
         cond.evaluate({n: np.ones(3) for n in cond.names})
     assert not (tmp_path / "pwned").exists()
+
+
+# --------------------------------------------------------------------------- import sources
+_CSV_CHARS = st.sampled_from(list("0123456789.,;-+eE \t\n\"'#") + ["nan", "inf", "time", "force", "\r\n", "\x00", "é"])
+
+
+def _import(data: bytes, suffix: str, **options) -> None:
+    from robconf.importers import ImportOptions, import_sources
+
+    src = _TMP / f"source{suffix}"
+    dest = _TMP / "imported.h5"
+    src.write_bytes(data)
+    try:
+        import_sources([src], dest, ImportOptions(**options))
+        from robconf.io import open_log
+
+        with open_log(dest) as r:  # whatever was accepted is a valid log
+            assert r.streams
+    except RobconfError as exc:
+        assert str(exc) and "\n" not in str(exc)
+        assert not dest.exists()
+    finally:
+        src.unlink(missing_ok=True)
+        dest.unlink(missing_ok=True)
+
+
+@FUZZ
+@given(st.lists(_CSV_CHARS, max_size=120).map("".join))
+def test_csv_import_random_text(text):
+    _import(("time,force\n" + text).encode("utf-8"), ".csv")
+
+
+@FUZZ
+@given(st.binary(max_size=600), st.sampled_from([".csv", ".mat"]))
+def test_import_random_bytes(data, suffix):
+    prefix = b"MATLAB 5.0 MAT-file" if suffix == ".mat" else b""
+    _import(prefix + data, suffix)
+
+
+@FUZZ
+@given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(allow_nan=True,
+                                                                                   allow_infinity=True)),
+                max_size=30))
+def test_csv_import_random_numbers(rows):
+    _import(("time,force\n" + "".join(f"{t!r},{v!r}\n" for t, v in rows)).encode(), ".csv")
+
+
+def _valid_mat_bytes() -> bytes:
+    path = _TMP / "valid.mat"
+    if not path.exists():
+        from scipy.io import savemat
+
+        savemat(path, {"t": np.arange(50) / 100, "F": np.arange(150.0).reshape(3, 50),
+                       "s": {"x": np.arange(50.0), "name": "run"}})
+    return path.read_bytes()
+
+
+@settings(FUZZ, max_examples=80)
+@given(st.lists(st.tuples(st.integers(0, 1 << 20), st.integers(0, 255)), min_size=1, max_size=6))
+def test_mat_import_mutated_valid_file(changes):
+    data = bytearray(_valid_mat_bytes())
+    for pos, value in changes:
+        data[128 + pos % (len(data) - 128)] = value  # past the 128-byte text header
+    _import(bytes(data), ".mat", time_column="t")
