@@ -189,7 +189,6 @@ def fill_map(bad: np.ndarray, wrap_axis: int | None = 2) -> tuple[np.ndarray, np
         Their weights (0 for padding); each row sums to 1 (or to 0 when no live cell exists).
     """
     rows, cols = bad.shape
-    n = rows * cols
     todo = [int(i) for i in np.flatnonzero(bad)]
     # Each resolved cell is a weight vector over live cells.
     resolved: dict[int, dict[int, float]] = {int(i): {int(i): 1.0} for i in np.flatnonzero(~bad)}
