@@ -129,6 +129,10 @@ class CircularTemplateClassifier(ClassifierMixin, BaseEstimator):
         Angular resolution of the correlation, in steps per cell.
     n_iter : int
         Rounds of aligning the training profiles to the template.
+    n_positions : int, optional
+        Number of equally spaced reference positions; labels are then position indices and
+        every position is recognised, even one no training frame was at (its angle follows
+        from the others'). Without it, each trained class's angle is learned on its own.
 
     Attributes
     ----------
@@ -144,10 +148,12 @@ class CircularTemplateClassifier(ClassifierMixin, BaseEstimator):
         Log class priors from the training frames.
     """
 
-    def __init__(self, shape: tuple[int, int] = (32, 32), upsample: int = 8, n_iter: int = 3):
+    def __init__(self, shape: tuple[int, int] = (32, 32), upsample: int = 8, n_iter: int = 3,
+                 n_positions: int | None = None):
         self.shape = shape
         self.upsample = upsample
         self.n_iter = n_iter
+        self.n_positions = n_positions
 
     def _profiles(self, X: np.ndarray) -> np.ndarray:
         rows, cols = (int(s) for s in self.shape)
@@ -170,31 +176,56 @@ class CircularTemplateClassifier(ClassifierMixin, BaseEstimator):
     def _shift_of(self, corr: np.ndarray) -> np.ndarray:
         return np.argmax(corr, axis=1) / float(self.upsample)
 
+    def _spaced_shifts(self, shifts: np.ndarray, labels: np.ndarray, weights: np.ndarray, cols: int) -> np.ndarray:
+        """Shifts of all ``n_positions`` equally spaced positions fitted to the seen ones."""
+        spacing = cols / int(self.n_positions)
+        ang = 2 * np.pi * (shifts - labels * spacing) / cols
+        offset = np.angle(np.sum(weights * np.exp(1j * ang))) * cols / (2 * np.pi)
+        return (offset + np.arange(int(self.n_positions)) * spacing) % cols
+
     def fit(self, X: np.ndarray, y: np.ndarray) -> CircularTemplateClassifier:
         from scipy.optimize import minimize_scalar
 
         a = self._profiles(X)
         y = np.asarray(y)
-        self.classes_, yi = np.unique(y, return_inverse=True)
-        k = len(self.classes_)
-        if k < 2:
+        seen, yi = np.unique(y, return_inverse=True)
+        if len(seen) < 2 and self.n_positions is None:
             raise ValueError("need at least two classes")
+        spaced = self.n_positions is not None
+        if spaced and (seen.dtype.kind not in "iu" or seen.min() < 0 or seen.max() >= int(self.n_positions)):
+            raise ValueError(f"with n_positions, labels must be position indices 0..{int(self.n_positions) - 1}")
         cols = a.shape[1]
-        means = np.stack([a[yi == c].mean(axis=0) for c in range(k)])
+        means = np.stack([a[yi == c].mean(axis=0) for c in range(len(seen))])
+        counts = np.bincount(yi, minlength=len(seen)).astype(float)
         template = means[0] / max(np.linalg.norm(means[0]), 1e-12)
-        shifts = np.zeros(k)
+        freq = np.fft.rfftfreq(cols) * cols
+        all_shifts = None
         for _ in range(max(1, int(self.n_iter))):
             shifts = self._shift_of(self._correlation(means, template))
+            if spaced:
+                # Equally spaced positions: one common offset fitted to every seen position.
+                all_shifts = self._spaced_shifts(shifts, seen, counts, cols)
+                shifts = all_shifts[seen]
             # Shift every class mean back to the template's pose and average (in frequency).
-            freq = np.fft.rfftfreq(cols) * cols
             phase = np.exp(2j * np.pi * freq[None, :] * shifts[:, None] / cols)
             aligned = np.fft.irfft(np.fft.rfft(means, axis=1) * phase, n=cols, axis=1)
             template = aligned.mean(axis=0)
             template -= template.mean()
             template /= max(np.linalg.norm(template), 1e-12)
         self.template_ = template
-        self.class_shift_ = self._shift_of(self._correlation(means, template))
-        self.log_prior_ = np.log(np.bincount(yi, minlength=k) / len(yi))
+        if spaced:
+            # Every position is known, trained or not; the priors are uniform because a new
+            # recording need not visit the positions as often as the training recordings did.
+            self.classes_ = np.arange(int(self.n_positions))
+            self.class_shift_ = self._spaced_shifts(self._shift_of(self._correlation(means, template)), seen,
+                                                    counts, cols)
+            self.log_prior_ = np.full(len(self.classes_), -np.log(len(self.classes_)))
+            target = y.astype(np.int64)
+        else:
+            self.classes_ = seen
+            self.class_shift_ = self._shift_of(self._correlation(means, template))
+            self.log_prior_ = np.log(counts / counts.sum())
+            target = yi
         self.n_features_in_ = a.shape[1] * int(self.shape[0])
         scores = self._scores(a)
 
@@ -202,7 +233,7 @@ class CircularTemplateClassifier(ClassifierMixin, BaseEstimator):
             z = np.exp(log_beta) * scores + self.log_prior_
             z -= z.max(axis=1, keepdims=True)
             logp = z - np.log(np.exp(z).sum(axis=1, keepdims=True))
-            return -float(logp[np.arange(len(yi)), yi].mean())
+            return -float(logp[np.arange(len(target)), target].mean())
 
         self.temperature_ = float(np.exp(minimize_scalar(loss, bounds=(-2.0, 7.0), method="bounded").x))
         return self
@@ -270,8 +301,12 @@ def _config_name(method: str, pca: float | None) -> str:
     return f"{method}+pca{pca:g}" if pca is not None else method
 
 
-def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int], random_state: int = 0):
+def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int], random_state: int = 0,
+                  n_positions: int | None = None):
     """The scikit-learn pipeline of a method.
+
+    ``n_positions`` (the number of equally spaced reference positions) lets the circular
+    method recognise positions absent from the training frames.
 
     Raises
     ------
@@ -292,7 +327,8 @@ def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int],
         if pca is not None:
             raise UsageError("the circular method works on the angular profile; PCA would mix the angles",
                              "--pca", "use --pca none with --method circular")
-        return Pipeline([("circular", CircularTemplateClassifier(shape=tuple(int(s) for s in sensor_shape)))])
+        return Pipeline([("circular", CircularTemplateClassifier(shape=tuple(int(s) for s in sensor_shape),
+                                                                 n_positions=n_positions))])
     if pca is not None:
         steps.append(("pca", PCA(n_components=pca if pca < 1.0 else None, svd_solver="covariance_eigh", random_state=random_state)))
     if method == "svm":
@@ -715,10 +751,12 @@ def _evaluate(data, configs, *, n_jobs, progress):
     out: dict[str, Any] = {"subjects": subjects, "classes": data.classes, "configs": {}}
     steps = len(configs) * 3
     done = 0
+    # cross_val_predict label-encodes y; position indices survive that only if all are present.
+    n_positions = k if len(np.unique(y)) == k else None
     for method, pca in configs:
         name = _config_name(method, pca)
         t0 = _time.perf_counter()
-        pipe = make_pipeline(method, pca, data.sensor_shape)
+        pipe = make_pipeline(method, pca, data.sensor_shape, n_positions=n_positions)
         res: dict[str, Any] = {"method": method, "pca": "none" if pca is None else pca}
         # Scenario 1: same subject, across recordings.
         s1_rows = {"subject": [], "test_recording": [], "frames": [], "accuracy": [], "error_positions": [],
@@ -869,7 +907,7 @@ def train(
     """Fit the chosen pipeline on all training frames, and evaluate the given configurations."""
     from threadpoolctl import threadpool_limits
 
-    pipe = make_pipeline(method, pca, data.sensor_shape)
+    pipe = make_pipeline(method, pca, data.sensor_shape, n_positions=len(data.classes))
     evaluation = evaluate(data, evaluate_configs, n_jobs=n_jobs, progress=progress) if evaluate_configs else None
     t0 = _time.perf_counter()
     with threadpool_limits(limits=1):

@@ -298,3 +298,13 @@ def test_single_class_recordings_are_skipped_as_training_folds(small_data):
     pairs = res["pairs_accuracy"]
     assert np.isnan(pairs[1]).all() and np.isfinite(pairs[0, 1])  # S2 never trains, is tested
     assert len(res["loso"]["subject"]) == 4
+
+
+def test_circular_method_recognises_positions_it_never_saw():
+    """With n_positions the angles of untrained positions follow from the trained ones."""
+    X, y = _ring_frames(np.random.default_rng(1), 6)
+    seen = y < 3
+    clf = CircularTemplateClassifier(shape=(4, 32), n_positions=8).fit(X[seen], y[seen])
+    assert clf.classes_.tolist() == list(range(8))
+    assert (clf.predict(X) == y).mean() == 1.0
+    np.testing.assert_allclose(np.diff(clf.class_shift_), 4.0, atol=1e-9)
