@@ -13,9 +13,10 @@ true where its value is non-zero and not NaN.
 
 from __future__ import annotations
 
+import operator
 import re
-from dataclasses import dataclass
-from typing import Mapping, Union
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Union
 
 import numpy as np
 
@@ -248,48 +249,72 @@ def _names(node: Node, out: list[str]) -> None:
             _names(child, out)
 
 
-def _value(node: Node, env: Mapping[str, np.ndarray]) -> np.ndarray | float:
+# The evaluator is compiled once per condition into nested closures. The operations are
+# chosen to mean the same on Python floats (one online step) and on numpy arrays (a whole
+# log): comparisons, ``&``, ``|``, ``^ True`` for "not", ``v == v`` for "not NaN" and
+# ``b * 1.0`` for a boolean as a number; so one compiled condition serves both.
+def _nonzero(v):
+    return (v != 0) & (v == v)
+
+
+def _ne(a, b):
+    # "!=" is true for NaN in IEEE arithmetic; the spec says false
+    return (a != b) & (a == a) & (b == b)
+
+
+_COMPARE_FN = {
+    "<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq, "!=": _ne,
+}
+
+
+def _compile_value(node: Node) -> Callable[[Mapping[str, Any]], Any]:
     """Numeric value of a node (booleans become 1.0 / 0.0)."""
     if isinstance(node, Num):
-        return node.value
+        value = node.value
+        return lambda env: value
     if isinstance(node, Name):
-        return np.asarray(env[node.name], dtype=np.float64)
+        return operator.itemgetter(node.name)
     if isinstance(node, Neg):
-        return -_value(node.operand, env)
-    return _truth(node, env).astype(np.float64)
+        inner = _compile_value(node.operand)
+        return lambda env: -inner(env)
+    truth = _compile_truth(node)
+    return lambda env: truth(env) * 1.0
 
 
-def _truth(node: Node, env: Mapping[str, np.ndarray]) -> np.ndarray:
+def _compile_truth(node: Node) -> Callable[[Mapping[str, Any]], Any]:
     """Boolean value of a node, with the NaN semantics of SPEC §4.1."""
     if isinstance(node, (Num, Name, Neg)):
-        v = np.asarray(_value(node, env), dtype=np.float64)
-        return (v != 0) & ~np.isnan(v)
+        value = _compile_value(node)
+        return lambda env: _nonzero(value(env))
     if isinstance(node, Not):
-        return ~_truth(node.operand, env)
+        inner = _compile_truth(node.operand)
+        return lambda env: inner(env) ^ True
     if isinstance(node, BoolOp):
-        parts = [_truth(c, env) for c in node.operands]
-        out = parts[0]
-        for p in parts[1:]:
-            out = (out & p) if node.op == "and" else (out | p)
+        parts = [_compile_truth(c) for c in node.operands]
+        combine = operator.and_ if node.op == "and" else operator.or_
+
+        def boolop(env):
+            out = parts[0](env)
+            for p in parts[1:]:
+                out = combine(out, p(env))
+            return out
+
+        return boolop
+    values = [_compile_value(c) for c in node.operands]
+    ops = [_COMPARE_FN[op] for op in node.ops]
+    if len(ops) == 1:  # the common case (``mu < 0.08``): no loop
+        a, b = values
+        op = ops[0]
+        return lambda env: op(a(env), b(env))
+
+    def chain(env):
+        vals = [v(env) for v in values]  # every operand evaluated, as over arrays
+        out = ops[0](vals[0], vals[1])
+        for i in range(1, len(ops)):
+            out = out & ops[i](vals[i], vals[i + 1])
         return out
-    values = [np.asarray(_value(c, env), dtype=np.float64) for c in node.operands]
-    out = None
-    with np.errstate(invalid="ignore"):
-        for a, op, b in zip(values[:-1], node.ops, values[1:]):
-            if op == "<":
-                r = a < b
-            elif op == "<=":
-                r = a <= b
-            elif op == ">":
-                r = a > b
-            elif op == ">=":
-                r = a >= b
-            elif op == "==":
-                r = a == b
-            else:  # "!=" is true for NaN in IEEE arithmetic; the spec says false
-                r = (a != b) & ~np.isnan(a) & ~np.isnan(b)
-            out = r if out is None else (out & r)
-    return np.asarray(out)
+
+    return chain
 
 
 @dataclass(frozen=True)
@@ -304,11 +329,30 @@ class Condition:
         The AST.
     names : tuple of str
         The observation names it reads, in order of first appearance.
+    compiled : callable
+        The evaluator compiled from ``tree``: ``compiled(env)`` over a mapping of names to
+        numpy arrays (a bool array) or to Python floats (a bool).
     """
 
     text: str
     tree: Node
     names: tuple[str, ...]
+    compiled: Callable[[Mapping[str, Any]], Any] = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.compiled is None:
+            object.__setattr__(self, "compiled", _compile_truth(self.tree))
+
+    def __reduce__(self):
+        # the compiled closures do not pickle; rebuild them from the tree
+        return (Condition, (self.text, self.tree, self.names))
+
+    def evaluate_step(self, env: Mapping[str, float]) -> bool:
+        """Evaluate at one step: ``env`` maps names to Python floats (the online path).
+
+        The same compiled evaluator as :meth:`evaluate`, without numpy: a few hundred ns.
+        """
+        return bool(self.compiled(env))
 
     def evaluate(self, env: Mapping[str, np.ndarray], n: int | None = None) -> np.ndarray:
         """Evaluate over arrays.
@@ -324,7 +368,9 @@ class Condition:
         -------
         ndarray of bool
         """
-        out = _truth(self.tree, env)
+        env = {name: np.asarray(env[name], dtype=np.float64) for name in self.names}
+        with np.errstate(invalid="ignore"):
+            out = np.asarray(self.compiled(env))
         if n is not None:
             out = np.broadcast_to(out, (n,)).copy() if out.ndim == 0 or out.shape[0] != n else out
         return out

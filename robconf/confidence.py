@@ -1,14 +1,19 @@
 """The performance model, confidence and attribution (SPEC §4.2–4.4).
 
 One implementation of each formula, written so the same functions serve an offline run
-over a whole log and an online scorer fed one step at a time (length-1 arrays with the
-state carried between calls):
+over a whole log (numpy arrays of every step) and an online scorer fed one step at a time
+(Python floats, the state carried between calls), with the same values bit for bit:
 
-- :func:`arc_flows` — inflow, outflow and the enabling B of every component at each step,
-  from observation values (dropouts: an arc whose observation is NaN carries no flow);
-- :func:`advance_phi` — φ_k = clip(φ_{k−1} + B_k·(inflow_k − outflow_k), 0, 1);
-- :func:`confidence_from_phi` — C_k (SPEC §4.3);
-- :func:`loss_from_phi` — loss[k, A] (SPEC §4.4).
+- :func:`flow_plan` compiles a spec's arcs once (observation, shape with its parameters
+  bound, condition compiled to a closure); :func:`_component_flows` is the flow formula on
+  that plan, called by :func:`arc_flows` (arrays: inflow, outflow and the enabling B of
+  every component at each step) and :meth:`FlowPlan.step` (floats: one step). Dropouts: an
+  arc whose observation is NaN carries no flow;
+- :func:`advance_phi` — φ_k = clip(φ_{k−1} + B_k·(inflow_k − outflow_k), 0, 1) over many
+  steps; :func:`phi_step` is the same step on floats;
+- :func:`confidence_from_phi` / :func:`confidence_step` — C_k (SPEC §4.3), and
+  :func:`loss_from_phi` / ``confidence_step(..., loss=True)`` — loss[k, A] (SPEC §4.4),
+  both on the component-by-component formulas :func:`_confidence` and :func:`_loss`.
 
 The clipped recursion is sequential, but each step is the clamp map
 x ↦ min(max(x + d, 0), 1), and maps of the form x ↦ min(max(x + a, lo), hi) are closed under
@@ -24,19 +29,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .shapes import evaluate_shape
+from .shapes import bind_shape
 from .spec import TaskSpec
 
 __all__ = [
     "Flows",
     "ConfidenceResult",
+    "ArcPlan",
+    "ComponentPlan",
+    "FlowPlan",
+    "flow_plan",
     "arc_flows",
+    "phi_step",
     "advance_phi",
     "reference_phi",
+    "ConfidenceWeights",
+    "confidence_weights",
+    "confidence_step",
     "confidence_from_phi",
     "loss_from_phi",
     "score",
@@ -67,50 +80,157 @@ class Flows:
     dropouts: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def arc_flows(spec: TaskSpec, values: Mapping[str, np.ndarray]) -> Flows:
+@dataclass(frozen=True)
+class ArcPlan:
+    """One arc, compiled: what :func:`arc_flows` needs of it, without the spec.
+
+    Attributes
+    ----------
+    key : str
+        ``component.penalties[i]`` / ``component.rewards[i]`` (the dropout key).
+    reward : bool
+        Whether the arc is an inflow (reward) or an outflow (penalty).
+    observe : str
+        The observation it reads.
+    amount : callable
+        The shape with its maximum and parameters bound (:func:`robconf.shapes.bind_shape`).
+    when : callable or None
+        The compiled ``when`` condition (:attr:`robconf.conditions.Condition.compiled`).
+    """
+
+    key: str
+    reward: bool
+    observe: str
+    amount: Callable[[Any], Any]
+    when: Callable[[Mapping[str, Any]], Any] | None
+
+
+@dataclass(frozen=True)
+class ComponentPlan:
+    """One component, compiled: its ``enabled_when`` and its arcs (penalties, then rewards)."""
+
+    name: str
+    enabled: Callable[[Mapping[str, Any]], Any] | None
+    arcs: tuple[ArcPlan, ...]
+
+
+@dataclass(frozen=True)
+class FlowPlan:
+    """The arcs of a task spec compiled once: observation, bound shape, compiled condition.
+
+    The one implementation of the flow formula (:func:`_component_flows`) runs on this plan
+    with numpy arrays (a whole log, :func:`arc_flows`) or with Python floats (one online
+    step, :meth:`step`); the two give the same values bit for bit.
+    """
+
+    components: tuple[ComponentPlan, ...]
+
+    @property
+    def arc_keys(self) -> list[str]:
+        return [arc.key for comp in self.components for arc in comp.arcs]
+
+    def step(self, values: Mapping[str, float]) -> tuple[list[float], list[float], list[bool], list[str]]:
+        """Inflow, outflow and B of every component at one step, from float observations.
+
+        Returns
+        -------
+        inflow, outflow : list of float
+        enabled : list of bool
+        dropped : list of str
+            The keys of the arcs whose observation was NaN.
+        """
+        ins, outs, ens, dropped = [], [], [], []
+        for comp in self.components:
+            inflow, outflow, enabled = _component_flows(comp, values, dropped)
+            ins.append(inflow)
+            outs.append(outflow)
+            ens.append(bool(enabled))
+        return ins, outs, ens, [key for key, miss in dropped if miss]
+
+
+def flow_plan(spec: TaskSpec) -> FlowPlan:
+    """Compile the arcs of a spec (see :class:`FlowPlan`)."""
+    comps = []
+    for cname, comp in spec.components.items():
+        arcs = []
+        for kind, i, arc in comp.arcs():
+            cond = arc.condition
+            arcs.append(ArcPlan(f"{cname}.{kind}[{i}]", kind == "rewards", arc.observe,
+                                bind_shape(arc.shape, spec.arc_max(arc), arc.params()),
+                                None if cond is None else cond.compiled))
+        enabled = comp.enabled
+        comps.append(ComponentPlan(cname, None if enabled is None else enabled.compiled, tuple(arcs)))
+    return FlowPlan(tuple(comps))
+
+
+def _zero_where(mask: Any, amount: Any) -> Any:
+    if type(amount) is float:
+        return 0.0 if mask else amount
+    return np.where(mask, 0.0, amount)
+
+
+def _component_flows(comp: ComponentPlan, values: Mapping[str, Any], dropped: list) -> tuple[Any, Any, Any]:
+    """Σ G·R, Σ G·P and B of one component (values: floats, or float64 arrays).
+
+    Appends ``(arc key, missing)`` for each arc to ``dropped``. A dropout (NaN amount) and
+    an arc whose ``when`` is false carry no flow.
+    """
+    inflow = outflow = 0.0
+    for arc in comp.arcs:
+        amount = arc.amount(values[arc.observe])
+        missing = amount != amount
+        amount = _zero_where(missing, amount)
+        if arc.when is not None:
+            amount = _zero_where(arc.when(values) ^ True, amount)
+        dropped.append((arc.key, missing))
+        if arc.reward:
+            inflow = inflow + amount
+        else:
+            outflow = outflow + amount
+    enabled = True if comp.enabled is None else comp.enabled(values)
+    return inflow, outflow, enabled
+
+
+def arc_flows(spec: TaskSpec | FlowPlan, values: Mapping[str, np.ndarray]) -> Flows:
     """Inflow, outflow and enabling of each component from observation values.
 
     Parameters
     ----------
-    spec : TaskSpec
+    spec : TaskSpec or FlowPlan
+        The spec, or its plan compiled with :func:`flow_plan`.
     values : mapping of str to ndarray (n,)
-        Every observation the spec names, at the steps to score (any n, 1 for online use).
+        Every observation the spec names, at the steps to score (any n).
     """
+    plan = spec if isinstance(spec, FlowPlan) else flow_plan(spec)
+    values = {k: np.asarray(v, dtype=np.float64) for k, v in values.items()}
     n = len(next(iter(values.values()))) if values else 0
     ins, outs, ens = [], [], []
-    dropouts: dict[str, np.ndarray] = {}
-    for cname, comp in spec.components.items():
-        inflow = np.zeros(n)
-        outflow = np.zeros(n)
-        if comp.enabled is not None:
-            ens.append(np.asarray(comp.enabled.evaluate(values, n), dtype=bool))
-        else:
-            ens.append(np.ones(n, dtype=bool))
-        for kind, i, arc in comp.arcs():
-            x = np.asarray(values[arc.observe], dtype=np.float64)
-            amount = evaluate_shape(arc.shape, x, spec.arc_max(arc), arc.params())
-            missing = np.isnan(amount)
-            dropouts[f"{cname}.{kind}[{i}]"] = missing
-            amount[missing] = 0.0  # a dropout carries no flow
-            if arc.condition is not None:
-                amount[~np.asarray(arc.condition.evaluate(values, n), dtype=bool)] = 0.0
-            if kind == "rewards":
-                inflow += amount
-            else:
-                outflow += amount
-        ins.append(inflow)
-        outs.append(outflow)
+    dropped: list = []
+    with np.errstate(invalid="ignore"):
+        for comp in plan.components:
+            inflow, outflow, enabled = _component_flows(comp, values, dropped)
+            ins.append(np.broadcast_to(inflow, (n,)))
+            outs.append(np.broadcast_to(outflow, (n,)))
+            ens.append(np.broadcast_to(np.asarray(enabled, dtype=bool), (n,)))
+    dropouts = {key: np.broadcast_to(miss, (n,)).copy() for key, miss in dropped}
     inflow, outflow, enabled = _columns(ins, n, float), _columns(outs, n, float), _columns(ens, n, bool)
     return Flows(inflow, outflow, enabled, dropouts)
 
 
 def _columns(cols: list[np.ndarray], n: int, dtype: Any) -> np.ndarray:
     """(n, len(cols)) from per-component columns (built 1-D: contiguous while accumulating)."""
-    return np.stack(cols, axis=1) if cols else np.zeros((n, 0), dtype=dtype)
+    return np.stack(cols, axis=1).astype(dtype, copy=False) if cols else np.zeros((n, 0), dtype=dtype)
 
 
-def _clip01(x: np.ndarray) -> np.ndarray:
+def _clip01(x: Any) -> Any:
+    if type(x) is float:
+        return min(max(x, 0.0), 1.0)
     return np.minimum(np.maximum(x, 0.0), 1.0)
+
+
+def phi_step(phi_prev: float, inflow: float, outflow: float, enabled: bool) -> float:
+    """One step of the clipped recursion on floats (what :func:`advance_phi` does per step)."""
+    return _clip01(phi_prev + (inflow - outflow) * enabled)
 
 
 def advance_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enabled: np.ndarray) -> np.ndarray:
@@ -195,16 +315,81 @@ def reference_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enable
     return out
 
 
-def _weighted_sum(columns: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Σ_j w_j·columns[j], summed component by component.
+@dataclass(frozen=True)
+class ConfidenceWeights:
+    """What SPEC §4.3 needs of the components, prepared once.
 
-    A matrix product would round differently for different numbers of rows (BLAS blocking),
-    so one online step and the offline run could differ in the last bit; this order does not.
+    Attributes
+    ----------
+    critical : tuple of int
+        Indices of the critical components.
+    non_critical : tuple of int
+        Indices of the others.
+    w_hat : tuple of float
+        γ̂ of the non-critical components (γ normalised to sum 1), in ``non_critical`` order.
+    c_min : float
     """
-    total = np.zeros(columns.shape[1] if columns.ndim == 2 else 1)
-    for wj, col in zip(w, columns):
-        total += wj * col
-    return total
+
+    critical: tuple[int, ...]
+    non_critical: tuple[int, ...]
+    w_hat: tuple[float, ...]
+    c_min: float
+
+
+def confidence_weights(critical: np.ndarray, weights: np.ndarray, c_min: float) -> ConfidenceWeights:
+    critical = np.asarray(critical, dtype=bool)
+    weights = np.asarray(weights, dtype=np.float64)
+    non = np.flatnonzero(~critical)
+    w = weights[non]
+    w_hat = tuple(float(v) for v in (w / w.sum())) if len(non) else ()
+    return ConfidenceWeights(tuple(int(j) for j in np.flatnonzero(critical)), tuple(int(j) for j in non), w_hat, c_min)
+
+
+# The formulas below take φ component by component (``cols[j]``: one float online, one
+# array of steps offline) and sum and multiply in a fixed order, so one online step and the
+# offline run give the same C and loss bit for bit (a matrix product or a reduction would
+# round differently for different numbers of rows).
+def _bracket(cols: Any, cw: ConfidenceWeights) -> Any:
+    """C_min + (1 − C_min) · Σ_non-critical γ̂ φ (1.0 without non-critical components)."""
+    if not cw.non_critical:
+        return 1.0
+    total = 0.0
+    for wj, j in zip(cw.w_hat, cw.non_critical):
+        total = total + wj * cols[j]
+    return cw.c_min + (1.0 - cw.c_min) * total
+
+
+def _confidence(cols: Any, cw: ConfidenceWeights) -> tuple[Any, Any, list]:
+    """C, the bracket and the prefix products of the critical φ (prefix[0] = 1)."""
+    prefix = [1.0]
+    for j in cw.critical:
+        prefix.append(prefix[-1] * cols[j])
+    bracket = _bracket(cols, cw)
+    return prefix[-1] * bracket, bracket, prefix
+
+
+def _loss(cols: Any, cw: ConfidenceWeights, C: Any, bracket: Any, prefix: list, out: Any) -> Any:
+    """loss of every component into ``out[j]`` (see :func:`loss_from_phi`)."""
+    # products of the critical φ without each one: prefix × suffix products (no division by φ = 0)
+    suffix = 1.0
+    for i in range(len(cw.critical) - 1, -1, -1):
+        j = cw.critical[i]
+        out[j] = prefix[i] * suffix * bracket - C
+        suffix = suffix * cols[j]
+    prod = prefix[-1]
+    scale = 1.0 - cw.c_min
+    for wj, j in zip(cw.w_hat, cw.non_critical):
+        # bracket with γ̂_j·φ_j replaced by γ̂_j
+        out[j] = ((1.0 - cols[j]) * (scale * wj) + bracket) * prod - C
+    return out
+
+
+def confidence_step(phi: list[float], cw: ConfidenceWeights, loss: bool = False) -> tuple[float, list[float] | None]:
+    """C (and the loss of every component) at one step from a list of float φ."""
+    C, bracket, prefix = _confidence(phi, cw)
+    if not loss:
+        return C, None
+    return C, _loss(phi, cw, C, bracket, prefix, [0.0] * len(phi))
 
 
 def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_min: float) -> np.ndarray:
@@ -219,15 +404,9 @@ def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarr
     c_min : float
     """
     phi = np.atleast_2d(np.asarray(phi, dtype=np.float64))
-    critical = np.asarray(critical, dtype=bool)
-    weights = np.asarray(weights, dtype=np.float64)
-    prod = np.prod(phi[:, critical], axis=1) if critical.any() else np.ones(len(phi))
-    if (~critical).any():
-        w = weights[~critical]
-        bracket = c_min + (1.0 - c_min) * _weighted_sum(phi[:, ~critical].T, w / w.sum())
-    else:
-        bracket = np.ones(len(phi))
-    return prod * bracket
+    cw = confidence_weights(critical, weights, c_min)
+    C, _, _ = _confidence(np.ascontiguousarray(phi.T), cw)
+    return np.broadcast_to(C, (len(phi),)).astype(np.float64)
 
 
 def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_min: float,
@@ -239,42 +418,15 @@ def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_
     product times the bracket with γ̂_A·φ_A replaced by γ̂_A.
     """
     phi = np.atleast_2d(np.asarray(phi, dtype=np.float64))
-    critical = np.asarray(critical, dtype=bool)
-    weights = np.asarray(weights, dtype=np.float64)
     n, c = phi.shape
-    if C is None:
-        C = confidence_from_phi(phi, critical, weights, c_min)
-    crit_idx = np.flatnonzero(critical)
-    non_idx = np.flatnonzero(~critical)
+    cw = confidence_weights(critical, weights, c_min)
     cols = np.ascontiguousarray(phi.T)  # (c, n): each component's φ contiguous
-    if len(non_idx):
-        w = weights[non_idx] / weights[non_idx].sum()
-        bracket = c_min + (1.0 - c_min) * _weighted_sum(cols[non_idx], w)
-    else:
-        bracket = np.ones(n)
+    C_own, bracket, prefix = _confidence(cols, cw)
+    if C is None:
+        C = C_own
     out = np.empty((c, n))
-    # products of the critical φ without each one: prefix × suffix products (no division by φ = 0)
-    m = len(crit_idx)
-    prefix = [np.ones(n)]
-    for j in crit_idx:
-        prefix.append(prefix[-1] * cols[j])
-    suffix = np.ones(n)
-    for i in range(m - 1, -1, -1):
-        j = crit_idx[i]
-        np.multiply(prefix[i], suffix, out=out[j])
-        out[j] *= bracket
-        out[j] -= C
-        suffix = suffix * cols[j]
-    prod = prefix[-1]
-    for i, j in enumerate(non_idx):
-        # bracket with γ̂_j·φ_j replaced by γ̂_j
-        np.subtract(1.0, cols[j], out=out[j])
-        out[j] *= (1.0 - c_min) * w[i]
-        out[j] += bracket
-        out[j] *= prod
-        out[j] -= C
-    loss = out.T
-    return loss
+    _loss(cols, cw, C, bracket, prefix, out)
+    return out.T
 
 
 @dataclass

@@ -9,9 +9,13 @@ cannot drift apart:
   crossed, evaluates each observation with :func:`robconf.observations.sample_latest` /
   ``sample_mean`` / ``moving_stats`` and the observation op of the offline code;
 - :class:`OnlineScorer` turns one step of observations into arc flows, φ and C with the
-  kernels of :mod:`robconf.confidence`;
-- :class:`OnlineRoles` keeps the last n_C confidence values and calls
-  :func:`robconf.roles.window_means`, :func:`robconf.roles.omega_terms` and
+  kernels of :mod:`robconf.confidence` on Python floats: the flow plan compiled once from
+  the spec (:func:`robconf.confidence.flow_plan`, the same plan ``arc_flows`` evaluates on
+  whole arrays offline), :func:`~robconf.confidence.phi_step` and
+  :func:`~robconf.confidence.confidence_step`;
+- :class:`OnlineRoles` keeps the last n_C confidence values
+  (:class:`robconf.roles.WindowState`, which calls :func:`robconf.roles.window_terms`, the
+  formula of ``window_means``) and calls :func:`robconf.roles.omega_terms` and
   :func:`robconf.roles.leader_update`;
 - :func:`run_stream` is the loop of ``robconf score --stream``: JSON lines of samples in,
   one JSON line per update step out, malformed lines reported on stderr and skipped.
@@ -341,7 +345,7 @@ class OnlineRoles:
 
     def reset(self) -> None:
         self.state = _roles.LeaderState()
-        self._window: list[float] = []
+        self._window = _roles.WindowState(self.params.n_c, self.params.t_step)
         self.changes: list[tuple[float, str, float]] = []
 
     @property
@@ -350,21 +354,14 @@ class OnlineRoles:
 
     def step(self, time: float, C: float) -> RoleStep:
         """One update: the window means, ω terms, Ω and the leader's decision at ``time``."""
-        n_c = self.params.n_c
-        window = self._window
-        window.append(float(C))
-        if len(window) > n_c:
-            del window[0]
-        if len(window) == n_c:
-            m, r, a = _roles.window_means(np.asarray(window), n_c, self.params.t_step)
-            c_mean, c_rate, c_accel = float(m[-1]), float(r[-1]), float(a[-1])
-        else:
-            c_mean = c_rate = c_accel = math.nan
+        time, C = float(time), float(C)
+        c_mean, c_rate, c_accel = self._window.push(C)
         o1, o2, o3, om = _roles.omega_terms(c_mean, c_rate, c_accel, self.params)
         self.state, changed = _roles.leader_update(self.state, om, time, self.params)
+        leader = int(self.state.leader)
         if changed:
-            self.changes.append((float(time), "robot" if self.state.leader == _roles.ROBOT else "human", float(om)))
-        return RoleStep(float(time), float(C), c_mean, c_rate, c_accel, o1, o2, o3, om, int(self.state.leader), changed)
+            self.changes.append((time, "robot" if leader == _roles.ROBOT else "human", om))
+        return RoleStep(time, C, c_mean, c_rate, c_accel, o1, o2, o3, om, leader, changed)
 
 
 # --------------------------------------------------------------------------- confidence
@@ -421,48 +418,14 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-class _Frozen:
-    """A read-only snapshot of a validated spec object for the per-step hot path.
-
-    The offline kernels read the spec through attributes (``comp.arcs()``, ``arc.params()``,
-    ``arc.condition``, ``spec.arc_max(arc)``); on a pydantic model each such access costs
-    microseconds, which adds up at every online step. The snapshot answers the same
-    attributes from plain values taken once; anything else is looked up on the original.
-    """
-
-    def __init__(self, original: Any, **values: Any):
-        self._original = original
-        self.__dict__.update(values)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.__dict__["_original"], name)
-
-
-def _frozen_spec(spec: Any) -> _Frozen:
-    components = {}
-    arc_max: dict[int, float] = {}
-    for name, comp in spec.components.items():
-        arcs = []
-        for kind, i, arc in comp.arcs():
-            params = arc.params()
-            frozen = _Frozen(arc, observe=arc.observe, shape=arc.shape, condition=arc.condition,
-                             params=lambda p=params: dict(p))
-            arc_max[id(frozen)] = spec.arc_max(arc)
-            arcs.append((kind, i, frozen))
-        components[name] = _Frozen(comp, enabled=comp.enabled, critical=comp.critical, weight=comp.weight,
-                                   initial=comp.initial, arcs=lambda a=tuple(arcs): list(a))
-    return _Frozen(spec, components=components, observations=dict(spec.observations), t_step=spec.t_step,
-                   tau=spec.tau, arc_max=lambda arc: arc_max[id(arc)] if id(arc) in arc_max else spec.arc_max(arc))
-
-
 class OnlineScorer:
     """φ, C (and Ω and the leader) after every update step, from a task spec.
 
     Feed it raw samples with :meth:`update` (results come out as grid steps are crossed) or
-    one step of observation values with :meth:`step`. Both use the offline kernels:
-    :func:`robconf.confidence.arc_flows`, :func:`~robconf.confidence.advance_phi`,
-    :func:`~robconf.confidence.confidence_from_phi`, :func:`~robconf.confidence.loss_from_phi`,
-    and :class:`OnlineRoles` for role change.
+    one step of observation values with :meth:`step`. Both use the formulas of the offline
+    code, on floats: the spec's :class:`~robconf.confidence.FlowPlan` (compiled once),
+    :func:`~robconf.confidence.phi_step`, :func:`~robconf.confidence.confidence_step` (C
+    and loss), and :class:`OnlineRoles` for role change.
 
     Parameters
     ----------
@@ -500,7 +463,11 @@ class OnlineScorer:
         self.observer = OnlineObservations(spec, paths=paths, max_delay=max_delay)
         self.roles = OnlineRoles.from_spec(spec, **role_overrides) if roles else None
         self._names = list(spec.observations)
-        self._fast = _frozen_spec(spec)
+        self.t_step = float(spec.t_step)
+        # compiled once: the per-step path never walks the spec again
+        self._plan = _conf.flow_plan(spec)
+        self._weights = _conf.confidence_weights(self.critical, self.weights, self.c_min)
+        self._initial = [float(v) for v in self.initial]
         self.reset()
 
     def reset(self) -> None:
@@ -508,9 +475,14 @@ class OnlineScorer:
         self.observer.reset()
         if self.roles is not None:
             self.roles.reset()
-        self.phi = self.initial.copy()
+        self._phi = list(self._initial)
         self.k = 0
         self.dropout_counts: dict[str, int] = {}
+
+    @property
+    def phi(self) -> np.ndarray:
+        """φ after the last step (``initial`` before the first), in component order."""
+        return np.array(self._phi, dtype=np.float64)
 
     def step(self, values: Mapping[str, float], time: float | None = None) -> StepResult:
         """One update step from the observation values at t_k (NaN or ``None``: dropout).
@@ -518,31 +490,27 @@ class OnlineScorer:
         At the first step φ is ``initial`` (no flow, as offline); then
         φ_k = clip(φ_{k−1} + B·(inflow − outflow), 0, 1).
         """
-        missing = [n for n in self._names if n not in values]
-        if missing:
+        try:
+            obs = {n: (math.nan if values[n] is None else float(values[n])) for n in self._names}
+        except KeyError:
+            missing = [n for n in self._names if n not in values]
             raise UsageError(f"missing observation {missing[0]!r}", "OnlineScorer.step",
-                             "give every observation of the spec: " + ", ".join(self._names))
-        obs = {n: (math.nan if values[n] is None else float(values[n])) for n in self._names}
-        t = float(self.k * self.spec.t_step if time is None else time)
+                             "give every observation of the spec: " + ", ".join(self._names)) from None
+        t = float(self.k * self.t_step if time is None else time)
         dropped: list[str] = []
-        if self.k == 0:
-            phi = self.phi
-        else:
-            arrays = {n: np.array([v]) for n, v in obs.items()}
-            flows = self._conf.arc_flows(self._fast, arrays)
-            phi = self._conf.advance_phi(self.phi, flows.inflow, flows.outflow, flows.enabled)[-1]
-            for arc, miss in flows.dropouts.items():
-                if miss[0]:
-                    dropped.append(arc)
-                    self.dropout_counts[arc] = self.dropout_counts.get(arc, 0) + 1
-        self.phi = phi
-        C = float(self._conf.confidence_from_phi(phi[None, :], self.critical, self.weights, self.c_min)[0])
-        loss: dict[str, float] = {}
-        if self.with_loss:
-            row = self._conf.loss_from_phi(phi[None, :], self.critical, self.weights, self.c_min)[0]
-            loss = dict(zip(self.components, map(float, row)))
+        phi = self._phi
+        if self.k:
+            inflow, outflow, enabled, dropped = self._plan.step(obs)
+            phi_step = self._conf.phi_step
+            phi = [phi_step(p, i, o, e) for p, i, o, e in zip(phi, inflow, outflow, enabled)]
+            counts = self.dropout_counts
+            for arc in dropped:
+                counts[arc] = counts.get(arc, 0) + 1
+        self._phi = phi
+        C, loss_row = self._conf.confidence_step(phi, self._weights, self.with_loss)
+        loss = dict(zip(self.components, loss_row)) if loss_row is not None else {}
         role = self.roles.step(t, C) if self.roles is not None else None
-        res = StepResult(self.k, t, C, dict(zip(self.components, map(float, phi))), obs, role, loss, dropped)
+        res = StepResult(self.k, t, C, dict(zip(self.components, phi)), obs, role, loss, dropped)
         self.k += 1
         return res
 

@@ -9,9 +9,11 @@ while it leads and Ω > +h.
 Every formula lives in exactly one function, written so that the same code serves the
 offline analysis of a whole log and an online controller fed one step at a time:
 
-- :func:`window_means` works on a confidence series of any length (an online caller keeps
-  the last n_C values and reads the last element);
-- :func:`omega_terms` is elementwise on arrays of any shape (scalars included);
+- :func:`window_terms` is the window-mean formula from a window's sum and end values;
+  :func:`window_means` calls it for a whole series (sums from a cumulative sum) and
+  :class:`WindowState` (the last n_C values of an online run) for one step;
+- :func:`omega_terms` is elementwise on arrays of any shape, and on floats without numpy
+  arrays (one online step);
 - :func:`switch_wanted` and :func:`dwell_elapsed` are the two parts of the leader rule,
   used by :func:`leader_update` (one step, carried :class:`LeaderState`) and by the fast
   offline :func:`decide_leader`, which only visits the candidate switch indices.
@@ -20,6 +22,7 @@ offline analysis of a whole log and an online controller fed one step at a time:
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -36,6 +39,8 @@ __all__ = [
     "role_params",
     "horizon_steps",
     "window_means",
+    "window_terms",
+    "WindowState",
     "omega_terms",
     "switch_wanted",
     "dwell_elapsed",
@@ -217,13 +222,9 @@ def window_means(C: np.ndarray, n_c: int, t_step: float) -> tuple[np.ndarray, np
     # subtracted in one go (values are in [0, 1], so the rounding stays ~1e-16 · K).
     csum = np.concatenate(([0.0], np.cumsum(clean)))
     last = slice(n_c - 1, K)
-    c_mean[last] = (csum[n_c:] - csum[:K - n_c + 1]) / n_c
-    first = C[:K - n_c + 1]  # C_{k−n_C+1}
-    second = C[1:K - n_c + 2]  # C_{k−n_C+2}
-    now = C[n_c - 1:]  # C_k
-    before = C[n_c - 2:K - 1]  # C_{k−1}
-    c_rate[last] = (now - first) / ((n_c - 1) * t_step)
-    c_accel[last] = ((now - before) - (second - first)) / ((n_c - 2) * t_step * t_step)
+    # C_k, C_{k−1}, C_{k−n_C+2}, C_{k−n_C+1}
+    c_mean[last], c_rate[last], c_accel[last] = window_terms(
+        csum[n_c:] - csum[:K - n_c + 1], C[n_c - 1:], C[n_c - 2:K - 1], C[1:K - n_c + 2], C[:K - n_c + 1], n_c, t_step)
     if nan.any():
         ncount = np.concatenate(([0], np.cumsum(nan)))
         has_nan = (ncount[n_c:] - ncount[:K - n_c + 1]) > 0
@@ -235,6 +236,50 @@ def window_means(C: np.ndarray, n_c: int, t_step: float) -> tuple[np.ndarray, np
     return c_mean, c_rate, c_accel
 
 
+def window_terms(total: Any, now: Any, before: Any, second: Any, first: Any, n_c: int,
+                 t_step: float) -> tuple[Any, Any, Any]:
+    """C̄, C̄̇ and C̄̈ of a full window from its sum and its end values (floats or arrays).
+
+    ``total`` = Σ of the n_C values, ``now`` = C_k, ``before`` = C_{k−1}, ``second`` =
+    C_{k−n_C+2}, ``first`` = C_{k−n_C+1}: the telescoped sums of :func:`window_means`,
+    which calls this for a whole series; the online window calls it for one step.
+    """
+    c_mean = total / n_c
+    c_rate = (now - first) / ((n_c - 1) * t_step)
+    c_accel = ((now - before) - (second - first)) / ((n_c - 2) * t_step * t_step)
+    return c_mean, c_rate, c_accel
+
+
+class WindowState:
+    """The last n_C confidence values of an online run, for :func:`window_terms`.
+
+    The window sum is taken oldest first, as the cumulative sum of :func:`window_means`
+    takes it; a NaN anywhere in the window makes all three means NaN, as offline.
+    """
+
+    __slots__ = ("n_c", "t_step", "values")
+
+    def __init__(self, n_c: int, t_step: float):
+        if n_c < 3:
+            raise ValueError(f"n_c must be at least 3, got {n_c}")
+        self.n_c = n_c
+        self.t_step = t_step
+        self.values: deque[float] = deque(maxlen=n_c)
+
+    def push(self, C: float) -> tuple[float, float, float]:
+        """Add C_k; C̄, C̄̇, C̄̈ at k (NaN until the window is full)."""
+        w = self.values
+        w.append(C)
+        if len(w) < self.n_c:
+            return math.nan, math.nan, math.nan
+        total = 0.0
+        for v in w:
+            total += v
+        if total != total:
+            return math.nan, math.nan, math.nan
+        return window_terms(total, w[-1], w[-2], w[1], w[0], self.n_c, self.t_step)
+
+
 # --------------------------------------------------------------------------- ω terms
 def omega_terms(c_mean: Any, c_rate: Any, c_accel: Any, params: RoleParams) -> tuple[Any, Any, Any, Any]:
     """ω1, ω2, ω3 and Ω = ω1 + ω2 + ω3, elementwise (arrays of any shape or scalars).
@@ -244,21 +289,30 @@ def omega_terms(c_mean: Any, c_rate: Any, c_accel: Any, params: RoleParams) -> t
     ω2,max tanh(ln 3 · C̄̇ / (2 λ_Ċ)) (the same function, no overflow); ω1 likewise with
     C̄̈, α and λ_C̈. NaN inputs give NaN outputs.
     """
-    c_mean = np.asarray(c_mean, dtype=np.float64)
-    c_rate = np.asarray(c_rate, dtype=np.float64)
-    c_accel = np.asarray(c_accel, dtype=np.float64)
+    if type(c_mean) is float and type(c_rate) is float and type(c_accel) is float:
+        scalar = True  # one online step: Python arithmetic, numpy only for tanh
+    elif np.ndim(c_mean) == 0 and np.ndim(c_rate) == 0 and np.ndim(c_accel) == 0:
+        scalar = True
+        c_mean, c_rate, c_accel = float(c_mean), float(c_rate), float(c_accel)
+    else:
+        scalar = False
+        c_mean = np.asarray(c_mean, dtype=np.float64)
+        c_rate = np.asarray(c_rate, dtype=np.float64)
+        c_accel = np.asarray(c_accel, dtype=np.float64)
     w1, w2, w3 = params.omega_max
     th = params.c_thresh
     # ω3: one scale per side of the threshold (a NaN C̄ takes the lower scale and stays NaN)
-    omega3 = c_mean - th
-    omega3 *= np.where(c_mean >= th, w3 / (1.0 - th), w3 / th)
-    omega2 = np.tanh(c_rate * (LN3 / (2.0 * params.sensitivity_rate)))
-    omega2 *= w2
-    omega1 = np.tanh(c_accel * (LN3 / (2.0 * params.sensitivity_accel)))
-    omega1 *= w1
-    omega = omega1 + omega2
-    omega += omega3
-    if omega.ndim == 0:
+    scale = w3 / (1.0 - th), w3 / th
+    if scalar:
+        omega3 = (c_mean - th) * (scale[0] if c_mean >= th else scale[1])
+    else:
+        omega3 = c_mean - th
+        omega3 *= np.where(c_mean >= th, *scale)
+    # the same numpy tanh on a float as on an array (math.tanh may round differently)
+    omega2 = np.tanh(c_rate * (LN3 / (2.0 * params.sensitivity_rate))) * w2
+    omega1 = np.tanh(c_accel * (LN3 / (2.0 * params.sensitivity_accel))) * w1
+    omega = omega1 + omega2 + omega3
+    if scalar:
         return float(omega1), float(omega2), float(omega3), float(omega)
     return omega1, omega2, omega3, omega
 
@@ -282,6 +336,8 @@ def switch_wanted(leader: Any, omega: Any, hysteresis: float) -> Any:
     The human leads and Ω < −h (the robot takes control), or the robot leads and Ω > +h
     (it gives control back).
     """
+    if type(omega) is float and type(leader) is int:  # one online step
+        return omega > hysteresis if leader == ROBOT else omega < -hysteresis
     omega = np.asarray(omega, dtype=np.float64)
     if np.ndim(leader) == 0:  # one leader for all steps: a single comparison (the offline hot path)
         out = omega > hysteresis if int(leader) == ROBOT else omega < -hysteresis
@@ -299,6 +355,8 @@ def dwell_elapsed(time: Any, last_switch: float | None, min_dwell: float) -> Any
     if last_switch is None or min_dwell <= 0:
         t = np.asarray(time)
         return True if t.ndim == 0 else np.ones(t.shape, dtype=bool)
+    if type(time) is float:  # one online step
+        return time - last_switch >= min_dwell - _DWELL_TOL * max(1.0, abs(time))
     time = np.asarray(time, dtype=np.float64)
     tol = _DWELL_TOL * np.maximum(1.0, np.abs(time))
     out = time - last_switch >= min_dwell - tol
