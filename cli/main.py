@@ -42,6 +42,15 @@ class RobconfGroup(TyperGroup):
     """Turns every error raised below the top-level group into SPEC §8's one-line form."""
 
     def invoke(self, ctx: typer.Context):
+        from robconf import _inputs
+
+        _inputs.start()  # outputs must not replace files this command reads
+        try:
+            return self._invoke(ctx)
+        finally:
+            _inputs.stop()
+
+    def _invoke(self, ctx: typer.Context):
         debug = bool(ctx.params.get("debug"))
         if not debug:
             # h5py reports failures of object clean-up (e.g. a full disk while closing) through

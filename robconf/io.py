@@ -27,6 +27,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from . import _inputs
 from ._version import __version__
 from .exceptions import DataError, ModelError, RobconfError, UsageError
 from .logdata import LogData, Stream, Table
@@ -335,6 +336,7 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file") -> h5py.File:
         raise UsageError(f"{what} is not a regular file", str(path), "to read from a pipe, give - and redirect stdin")
     if path.stat().st_size == 0:
         raise DataError(f"{what} is empty", str(path), "expected an HDF5 file")
+    _inputs.note(path)
     try:
         if not h5py.is_hdf5(path):
             raise DataError(f"{what} is not an HDF5 file", str(path), "expected a robconf HDF5 file")
@@ -954,6 +956,12 @@ def write_result(
     if str(dest) != "-" and Path(dest).is_symlink():
         dest = os.path.realpath(dest)  # replace the file the link points to, not the link
     check_output_path(dest, [r.path for r in readers], in_place)
+    if str(dest) != "-":
+        # the other files this command read (task spec, model, calibration) are never replaced
+        for src in _inputs.paths():
+            if not any(_same_file(Path(src), Path(r.path)) for r in readers) and _same_file(Path(src), Path(dest)):
+                raise UsageError("output is one of the command's input files", str(dest),
+                                 "give -o a new file name")
     to_stdout = str(dest) == "-"
     target_dir = Path(tempfile.gettempdir()) if to_stdout else (Path(dest).parent if str(Path(dest).parent) else Path("."))
     name = "stdout" if to_stdout else Path(dest).name

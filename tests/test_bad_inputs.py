@@ -194,3 +194,34 @@ def test_awkward_attribute_types_are_reported_not_fatal(corpus, runner):
     assert meta["compound"] == [1, 2.5] and meta["empty"] is None and meta["nan"] is None
     assert meta["huge"] == 2**64 - 1 and isinstance(meta["reference"], str)
     assert runner(["validate", str(folder / "weird-attrs.h5")], folder)["code"] == 0
+
+
+def test_output_never_replaces_a_model_or_calibration_the_command_read(tmp_path):
+    """A command's output over its model/calibration/spec file is refused, not written."""
+    import numpy as np
+    import pytest as _pytest
+
+    from robconf import _inputs
+    from robconf.exceptions import UsageError
+    from robconf.io import open_log, read_tree_file, write_result, write_tree_file
+
+    from conftest import make_simple_log
+
+    log = make_simple_log(tmp_path / "log.h5", duration=0.5)
+    model = tmp_path / "model.h5"
+    write_tree_file(model, "orientation_model", {"w": np.arange(3.0)})
+    before = model.read_bytes()
+    _inputs.start()
+    try:
+        read_tree_file(model, "orientation_model", "model file")
+        with open_log(log) as reader:
+            with _pytest.raises(UsageError, match="one of the command's input files"):
+                with write_result(reader, model) as out:
+                    out.write_group("orientation", {"time": np.arange(2.0)})
+            with write_result(reader, log, in_place=True) as out:  # the log itself: --in-place is allowed
+                out.write_group("orientation", {"time": np.arange(2.0)})
+    finally:
+        _inputs.stop()
+    assert model.read_bytes() == before
+    with open_log(log) as r:
+        assert r.has("/orientation")
