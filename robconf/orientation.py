@@ -103,8 +103,6 @@ TRUSTED_TYPES = [
     "numpy.float32",
     "numpy.int64",
     "numpy.int32",
-    "numpy.random._generator.Generator",
-    "numpy.random._pcg64.PCG64",
     "builtins.tuple",
     "builtins.list",
     "builtins.dict",

@@ -203,6 +203,9 @@ def test_default_method_meets_the_accuracy_targets(small_data):
 
 
 # --------------------------------------------------------------------------- model file and prediction
+def small_data_features(path: Path) -> np.ndarray:
+    """Features of a few established-grasp frames of one log."""
+    return load_training_data([str(path)], stride=50).X
 def test_model_round_trip_and_prediction(model_file, small_data, new_subject):
     model = load_model(str(model_file))
     assert model.method == "circular" and model.training_subjects == ["S1", "S2", "S3", "S4"]
@@ -262,6 +265,13 @@ def test_all_methods_with_and_without_pca_are_evaluated_and_stored(tmp_path, sma
     assert human.exit_code == 0, human.output
     for text in ("Scenario 1", "Scenario 2", "confusion matrix", "combined results", "bayes+pca0.95"):
         assert text in human.stdout
+    assert load_model(str(tmp_path / "m2.h5")).name == "bayes+pca0.95"
+    svm = cli("train-orientation", *small_set[:4], "-o", tmp_path / "svm.h5", "--method", "svm", "--stride", "20",
+              "--evaluate", "none", "-q")
+    assert svm.exit_code == 0, svm.output
+    loaded = load_model(str(tmp_path / "svm.h5"))
+    proba = loaded.pipeline.predict_proba(small_data_features(small_set[0]))
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0, rtol=1e-6)
 
 
 def test_predict_cli_writes_orientation(tmp_path, cli, model_file, new_subject):
