@@ -802,6 +802,8 @@ CASES += [
        "output is the input"),
     _c("score-out-symlink-to-fifo", f"score {{d}}/good.h5 {_T} -o {{d}}/link-to-fifo.h5", 2, "not a regular file"),
     _c("export-out-symlink-to-input", "export {d}/good.h5 -g robot -o {d}/link-to-good.h5", 2, "output is the input"),
+    _c("score-out-is-task-spec", f"score {{d}}/good.h5 {_T} -o {{d}}/good.yaml", 2, "input file"),
+    _c("roles-out-is-task-spec", "roles {d}/confidence-ok.h5 --task {d}/good.yaml -o {d}/good.yaml", 2, "input file"),
     _c("score-out-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/a-folder", 2, "output path is a directory"),
     _c("score-out-fifo", f"score {{d}}/good.h5 {_T} -o {{d}}/fifo", 2, "not a regular file"),
     _c("score-out-missing-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/no/dir/o.h5", 2, "output folder does not exist"),
