@@ -332,3 +332,141 @@ def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
     np.testing.assert_array_equal(on["leader"], rol["leader"])
     assert [s.time for s in steps if s.roles.changed] == list(changes["time"])
     assert [("robot" if s.leader else "human") for s in steps if s.roles.changed] == list(changes["to"])
+
+
+# --------------------------------------------------------------------------- float kernels == array kernels
+# The online step runs the offline formulas on Python floats; each must give the array value bit for bit.
+from robconf.conditions import parse_condition  # noqa: E402
+from robconf.shapes import bind_shape  # noqa: E402
+
+_EDGE_X = [math.nan, -math.inf, math.inf, -1e300, 1e300, 0.0, -0.0, 1e-300]
+_finite = st.floats(-50, 50, allow_nan=False)
+_nonzero = _finite.filter(lambda v: abs(v) > 1e-6)
+
+
+@st.composite
+def _shape_case(draw):
+    shape = draw(st.sampled_from(["linear", "step", "exponential", "sigmoid", "gaussian", "band", "table", "constant"]))
+    if shape in ("linear", "exponential"):
+        zero = draw(_finite)
+        params = {"zero": zero, "full": draw(_finite.filter(lambda v: v != zero))}
+    elif shape == "step":
+        params = {"at": draw(_finite), "above": draw(st.booleans())}
+    elif shape == "sigmoid":
+        params = {"mid": draw(_finite), "width": draw(_nonzero)}
+    elif shape == "gaussian":
+        params = {"center": draw(_finite), "sigma": draw(_nonzero)}
+    elif shape == "band":
+        low = draw(_finite)
+        params = {"low": low, "high": low + draw(st.floats(0, 10)), "margin": draw(st.floats(1e-3, 10))}
+    elif shape == "table":
+        xs = sorted(draw(st.lists(_finite, min_size=2, max_size=5, unique=True)))
+        params = {"x": xs, "y": draw(st.lists(st.floats(0, 1), min_size=len(xs), max_size=len(xs)))}
+    else:
+        params = {}
+    x = draw(st.lists(st.one_of(_finite, st.sampled_from(_EDGE_X)), min_size=1, max_size=30))
+    return shape, draw(st.floats(1e-4, 1.0)), params, x
+
+
+@settings(max_examples=300, deadline=None)
+@given(_shape_case())
+def test_bound_shape_on_a_float_equals_the_array_value(case):
+    shape, m, params, x = case
+    amount = bind_shape(shape, m, params)
+    arr = amount(np.array(x))
+    one = [amount(float(v)) for v in x]
+    assert all(type(v) is float for v in one)
+    np.testing.assert_array_equal(np.array(one), arr)  # NaN where x is NaN, identical elsewhere
+
+
+_CONDITIONS = ["a < 0.5", "a >= b", "a != b", "a == 0.25", "not a", "-a > -0.5", "0 < a <= b < 0.9",
+               "a > 0.5 and not (b < 0.2) or a != 0.1", "(a < b) == 1", "not (a > b) and (b or a)", "1", "0 > 1"]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([math.nan, 0.0, 0.1, 0.25, 0.5, 1.0]) | st.floats(-1, 2),
+                          st.sampled_from([math.nan, 0.0, 0.2, 0.25, 0.9]) | st.floats(-1, 2)),
+                min_size=1, max_size=20))
+def test_compiled_condition_on_floats_equals_the_array_evaluation(rows):
+    a = np.array([r[0] for r in rows])
+    b = np.array([r[1] for r in rows])
+    for text in _CONDITIONS:
+        cond = parse_condition(text)
+        arr = cond.evaluate({"a": a, "b": b}, len(rows))
+        one = [cond.evaluate_step({"a": float(x), "b": float(y)}) for x, y in rows]
+        assert all(type(v) is bool for v in one), text
+        np.testing.assert_array_equal(one, arr, err_msg=text)
+
+
+def test_compiled_condition_pickles():
+    import pickle
+
+    cond = parse_condition("a < 0.5 and not b")
+    again = pickle.loads(pickle.dumps(cond))
+    assert again == cond and again.evaluate_step({"a": 0.1, "b": 0.0}) is True
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.booleans(), st.floats(0, 0.5), st.floats(0, 1))
+def test_flow_plan_step_equals_arc_flows_and_confidence_step_equals_offline(seed, critical, c_min, p_nan):
+    spec = make_spec(critical="true" if critical else "false", c_min=c_min)
+    rng = np.random.default_rng(seed)
+    n = 40
+    values = {name: rng.uniform(-0.5, 2.5, n) for name in spec.observations}
+    values["active"] = (rng.random(n) < 0.7).astype(float)
+    for name in values:
+        values[name][rng.random(n) < p_nan * 0.3] = np.nan
+    plan = confidence.flow_plan(spec)
+    flows = confidence.arc_flows(plan, values)
+    np.testing.assert_array_equal(confidence.arc_flows(spec, values).inflow, flows.inflow)
+    initial, crit, weights = confidence._spec_vectors(spec)
+    cw = confidence.confidence_weights(crit, weights, c_min)
+    phi = [float(v) for v in initial]
+    phis, Cs, losses = [], [], []
+    for k in range(n):
+        inflow, outflow, enabled, dropped = plan.step({name: float(v[k]) for name, v in values.items()})
+        np.testing.assert_array_equal(inflow, flows.inflow[k])
+        np.testing.assert_array_equal(outflow, flows.outflow[k])
+        np.testing.assert_array_equal(enabled, flows.enabled[k])
+        assert dropped == [key for key, miss in flows.dropouts.items() if miss[k]]
+        phi = [confidence.phi_step(p, i, o, e) for p, i, o, e in zip(phi, inflow, outflow, enabled)]
+        C, loss = confidence.confidence_step(phi, cw, loss=True)
+        phis.append(phi)
+        Cs.append(C)
+        losses.append(loss)
+    phi_off = confidence.advance_phi(initial, flows.inflow, flows.outflow, flows.enabled)
+    np.testing.assert_array_equal(phis, phi_off)
+    C_off = confidence.confidence_from_phi(phi_off, crit, weights, c_min)
+    np.testing.assert_array_equal(Cs, C_off)
+    np.testing.assert_array_equal(losses, confidence.loss_from_phi(phi_off, crit, weights, c_min, C_off))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(0, 1) | st.just(math.nan), min_size=1, max_size=60), st.integers(3, 12))
+def test_window_state_and_float_omega_match_the_array_kernels(C, n_c):
+    p = roles.RoleParams(t_step=0.1, t_horizon=n_c * 0.1, c_thresh=0.4)
+    assert p.n_c == n_c
+    m, r, a = roles.window_means(np.array(C), n_c, 0.1)
+    state = roles.WindowState(n_c, 0.1)
+    got = np.array([state.push(float(c)) for c in C]).reshape(len(C), 3)
+    for col, off in zip(got.T, (m, r, a)):
+        np.testing.assert_array_equal(np.isnan(col), np.isnan(off))
+    np.testing.assert_array_equal(got[:, 1], r)  # the telescoped rate and acceleration: same formula, same values
+    np.testing.assert_array_equal(got[:, 2], a)
+    np.testing.assert_allclose(got[:, 0], m, rtol=0, atol=1e-12, equal_nan=True)  # sum vs cumulative-sum difference
+    arr = roles.omega_terms(got[:, 0], got[:, 1], got[:, 2], p)
+    one = np.array([roles.omega_terms(float(x), float(y), float(z), p) for x, y, z in got]).reshape(len(C), 4)
+    for col, off in zip(one.T, arr):
+        np.testing.assert_array_equal(col, off)
+
+
+def test_step_does_not_read_the_spec_after_construction():
+    # the per-step path uses the compiled plan only: a spec swapped out under the scorer changes nothing
+    spec = make_spec()
+    scorer = OnlineScorer(spec, loss=True)
+    ref = OnlineScorer(make_spec(), loss=True)
+    scorer.spec = None
+    values = {"x": 0.3, "x_rate": 2.5, "speed": 1.1, "dev": 0.4, "dist": 0.1, "active": 1.0}
+    for k in range(5):
+        a, b = scorer.step(values, k * 0.1), ref.step(values, k * 0.1)
+        assert (a.C, a.phi, a.loss, a.dropouts) == (b.C, b.phi, b.loss, b.dropouts)
