@@ -956,6 +956,9 @@ def write_result(
     if str(dest) != "-" and Path(dest).is_symlink():
         dest = os.path.realpath(dest)  # replace the file the link points to, not the link
     check_output_path(dest, [r.path for r in readers], in_place)
+    if str(dest) == "-" and sys.stdout.isatty():
+        raise UsageError("refusing to write a binary HDF5 file to the terminal", "-o -",
+                         "redirect stdout (-o - > out.h5, or | robconf ...) or give -o FILE")
     if str(dest) != "-":
         # the other files this command read (task spec, model, calibration) are never replaced
         for src in _inputs.paths():

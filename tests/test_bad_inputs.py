@@ -225,3 +225,21 @@ def test_output_never_replaces_a_model_or_calibration_the_command_read(tmp_path)
     assert model.read_bytes() == before
     with open_log(log) as r:
         assert r.has("/orientation")
+
+
+def test_binary_output_is_not_written_to_a_terminal(corpus, tmp_path):
+    """``-o -`` with stdout on a terminal is bad usage: HDF5 bytes would garble the screen."""
+    import pty
+
+    folder, _ = corpus
+    primary, secondary = pty.openpty()
+    try:
+        proc = subprocess.run([sys.executable, "-m", "robconf_cli.main", "score", str(folder / "good.h5"), "--task",
+                               str(folder / "good.yaml"), "-o", "-"], stdout=secondary, stderr=subprocess.PIPE,
+                              timeout=120)
+    finally:
+        os.close(secondary)
+        os.close(primary)
+    err = proc.stderr.decode()
+    assert proc.returncode == 2, err
+    assert err.strip().splitlines() == [err.strip()] and "binary HDF5 file to the terminal" in err
