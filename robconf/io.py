@@ -956,6 +956,8 @@ def write_result(
     if str(dest) != "-" and Path(dest).is_symlink():
         dest = os.path.realpath(dest)  # replace the file the link points to, not the link
     check_output_path(dest, [r.path for r in readers], in_place)
+    if str(dest) != "-" and not in_place:
+        _refuse_locked_destination(Path(dest))
     if str(dest) == "-" and sys.stdout.isatty():
         raise UsageError("refusing to write a binary HDF5 file to the terminal", "-o -",
                          "redirect stdout (-o - > out.h5, or | robconf ...) or give -o FILE")
@@ -1027,6 +1029,28 @@ def write_result(
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def _refuse_locked_destination(dest: Path) -> None:
+    """Refuse to replace an HDF5 file that another program is writing (it holds HDF5's lock).
+
+    Renaming over it would succeed, but the other program would go on writing into the
+    replaced file and lose its work.
+    """
+    try:
+        if not dest.is_file() or dest.stat().st_size == 0 or not h5py.is_hdf5(dest):
+            return
+        with h5py.File(dest, "r", locking=True):
+            pass
+    except BlockingIOError as exc:
+        raise UsageError("output file is being written by another program", str(dest),
+                         "wait for it to finish, or choose another -o") from exc
+    except (OSError, ValueError, RuntimeError) as exc:
+        text = str(exc).lower()
+        if "unable to lock" in text or "file locking" in text:
+            raise UsageError("output file is being written by another program", str(dest),
+                             "wait for it to finish, or choose another -o") from exc
+        # an unreadable old file is simply replaced
 
 
 _DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "errno = 27", "errno = 122")

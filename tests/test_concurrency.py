@@ -135,3 +135,22 @@ def test_output_held_open_by_a_reader_is_still_replaced_atomically(raw, tmp_path
         time.sleep(0)
     with open_log(dest) as r:
         assert r.has("/confidence")
+
+
+def test_output_being_written_by_another_program_is_not_replaced(raw, tmp_path):
+    """Renaming over a file another program is writing would silently lose that program's work."""
+    dest = tmp_path / "being-written.h5"
+    dest.write_bytes(raw.read_bytes())
+    holder = subprocess.Popen([sys.executable, "-c", _HOLDER, str(dest)], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    try:
+        assert holder.stdout.readline().strip() == b"locked"
+        before = dest.stat().st_ino
+        proc = run_cli("score", raw, "-o", dest)
+        err = proc.stderr.decode()
+        assert proc.returncode == 2, err
+        assert err.strip().splitlines() == ["error: output file is being written by another program "
+                                            f"({dest}; wait for it to finish, or choose another -o)"]
+        assert dest.stat().st_ino == before
+    finally:
+        holder.communicate(b"\n", timeout=30)
+    assert run_cli("score", raw, "-o", dest, "-q").returncode == 0  # free again: replaced
