@@ -112,6 +112,28 @@ def main() -> None:
         print(f"{label:10s} wall {stats(wall[50:])}")
         print(f"{'':10s} CPU  {stats(cpu[50:])}")
 
+    # where a step's time goes: the kernels it calls, each timed alone on the same steps
+    from robconf import confidence as conf
+
+    sc = OnlineScorer(spec, loss=True)
+    plan, cw = sc._plan, sc._weights
+    phi = list(sc._initial)
+    parts: dict[str, list[float]] = {"flow plan": [], "phi_step": [], "C": [], "C + loss": [], "roles": []}
+    roles = sc.roles
+    for i, values in enumerate(obs):
+        _, c, (inflow, outflow, enabled, _) = timed(plan.step, values)
+        parts["flow plan"].append(c)
+        _, c, phi = timed(lambda: [conf.phi_step(p, a, b, e) for p, a, b, e in zip(phi, inflow, outflow, enabled)])
+        parts["phi_step"].append(c)
+        _, c, (C, _) = timed(conf.confidence_step, phi, cw, False)
+        parts["C"].append(c)
+        _, c, _ = timed(conf.confidence_step, phi, cw, True)
+        parts["C + loss"].append(c)
+        _, c, _ = timed(roles.step, i * spec.t_step, C)
+        parts["roles"].append(c)
+    print("  breakdown (CPU median per step): " + ", ".join(
+        f"{k} {np.median(np.asarray(v[50:])) * 1e6:.1f} µs" for k, v in parts.items()))
+
     sc = OnlineScorer(spec)
     wall, cpu, step_wall, step_cpu = [], [], [], []
     for t, s in feed:
