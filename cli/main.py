@@ -14,16 +14,12 @@ from typer.core import TyperGroup
 from robconf.exceptions import RobconfError
 
 from . import commands as _commands
+from .output import printable as _printable
 
 EPILOG = (
     "Example: robconf simulate anbot-blasting -o run.h5 --seed 1 && "
     "robconf score run.h5 -o scored.h5 && robconf roles scored.h5 -o roles.h5 --plot roles.png"
 )
-
-
-def _printable(text: str) -> str:
-    """One line with control characters escaped: names read from a file never drive the terminal."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(text).split()))
 
 
 def _fail(message: str, code: int) -> None:
@@ -36,6 +32,10 @@ _DISK_FULL = {
     errno.EFBIG: "file size limit reached",
     errno.EDQUOT: "disk quota exceeded",
 }
+
+
+_ENVIRONMENT = {errno.ENOENT, errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG,
+                errno.ELOOP, errno.ETXTBSY, errno.EBUSY}
 
 
 class RobconfGroup(TyperGroup):
@@ -78,13 +78,14 @@ class RobconfGroup(TyperGroup):
         except KeyboardInterrupt:
             _fail("interrupted", 130)
         except OSError as exc:
-            if exc.errno not in _DISK_FULL:
-                if debug:
-                    traceback.print_exc()
-                _fail(f"internal error: {type(exc).__name__}: {exc} (a robconf bug; run with --debug for the traceback)", 1)
             if debug:
                 traceback.print_exc()
-            _fail(f"cannot write the output file ({exc.filename or 'output'}; {_DISK_FULL[exc.errno]})", 2)
+            if exc.errno in _DISK_FULL:
+                _fail(f"cannot write the output file ({exc.filename or 'output'}; {_DISK_FULL[exc.errno]})", 2)
+            if exc.errno in _ENVIRONMENT and exc.filename:
+                # a place the file system refuses (read-only, /proc, permissions): bad usage
+                _fail(f"cannot access a file ({exc.filename}; {exc.strerror})", 2)
+            _fail(f"internal error: {type(exc).__name__}: {exc} (a robconf bug; run with --debug for the traceback)", 1)
         except MemoryError:
             _fail(
                 "out of memory (the input needs more memory than is available, or declares far more "

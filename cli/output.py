@@ -12,6 +12,11 @@ from typing import Any
 from robconf.exceptions import UsageError
 
 
+def printable(text: Any) -> str:
+    """One line with control characters escaped: text read from a file never drives the terminal."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(text).split()))
+
+
 def _plain(value: Any) -> Any:
     """JSON-safe copy: numpy scalars to Python, NaN/inf to null."""
     if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):

@@ -642,6 +642,17 @@ class ConfidenceData:
     where: str
 
 
+def _numeric(values: Any, where: str) -> np.ndarray:
+    """A dataset as float64, or a DataError naming it when it holds strings or objects."""
+    from .exceptions import DataError
+
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "biuf":
+        raise DataError(f"dataset must be numeric, got {arr.dtype.kind == 'O' and 'strings' or arr.dtype}", where,
+                        "re-run robconf score")
+    return arr.astype(np.float64, copy=False)
+
+
 def read_confidence(reader: Any) -> ConfidenceData:
     """Read ``/confidence`` from an open log.
 
@@ -662,17 +673,21 @@ def read_confidence(reader: Any) -> ConfidenceData:
     for key in ("time", "C"):
         if key not in data:
             raise DataError(f"/confidence has no {key} dataset", f"{where}/{key}", "re-run robconf score")
-    time = np.asarray(data["time"], dtype=np.float64)
-    C = np.asarray(data["C"], dtype=np.float64)
+    time = _numeric(data["time"], f"{where}/time")
+    C = _numeric(data["C"], f"{where}/C")
     if time.ndim != 1 or C.ndim != 1 or len(time) != len(C):
         raise DataError(f"/confidence time {time.shape} and C {C.shape} must be 1-D of equal length", where)
     if len(time) and (not np.isfinite(time).all() or (np.diff(time) <= 0).any()):
         raise DataError("/confidence/time is not finite and strictly increasing", f"{where}/time")
+    valid = C[~np.isnan(C)]
+    if len(valid) and ((valid < 0) | (valid > 1)).any():
+        i = int(np.flatnonzero(~np.isnan(C) & ((C < 0) | (C > 1)))[0])
+        raise DataError(f"confidence must be in [0, 1], got {C[i]}", f"{where}/C[{i}]", "re-run robconf score")
     comps = attrs.get("components")
     phi = data.get("phi")
     components: list[str] = []
     if phi is not None:
-        phi = np.asarray(phi, dtype=np.float64)
+        phi = _numeric(phi, f"{where}/phi")
         if phi.ndim == 1:
             phi = phi[:, None]
         if phi.shape[0] != len(time):
@@ -682,7 +697,7 @@ def read_confidence(reader: Any) -> ConfidenceData:
             components = [f"component {i + 1}" for i in range(phi.shape[1])]
     loss = data.get("loss")
     if loss is not None:
-        loss = np.asarray(loss, dtype=np.float64)
+        loss = _numeric(loss, f"{where}/loss")
         if loss.ndim == 1:
             loss = loss[:, None]
         if phi is None or loss.shape != phi.shape:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from ..options import JsonOpt, LogArg, QuietOpt
-from ..output import emit
+from ..output import emit, printable
 
 
 def inspect(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
@@ -22,8 +22,11 @@ def inspect(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> 
 
 
 def _render(console, desc) -> None:
-    from rich.markup import escape
+    from rich.markup import escape as _escape_markup
     from rich.tree import Tree
+
+    def escape(text):  # neither rich markup nor terminal control characters from the file
+        return _escape_markup(printable(text))
 
     tree = Tree(f"[bold]{escape(desc['file'])}[/] ({desc['format']} v{desc['format_version']})")
     if desc["meta"]:
