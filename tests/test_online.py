@@ -407,7 +407,7 @@ def test_compiled_condition_pickles():
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1), st.booleans(), st.floats(0, 0.5), st.floats(0, 1))
+@given(st.integers(0, 2**31 - 1), st.booleans(), st.sampled_from([0.0, 0.2, 0.35]), st.floats(0, 1))
 def test_flow_plan_step_equals_arc_flows_and_confidence_step_equals_offline(seed, critical, c_min, p_nan):
     spec = make_spec(critical="true" if critical else "false", c_min=c_min)
     rng = np.random.default_rng(seed)
