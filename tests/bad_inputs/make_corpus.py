@@ -900,6 +900,11 @@ CASES += [
     _c("export-path-traversal", "export {d}/good.h5 -g ../../etc -o {d}/o.csv", 3, "no group", ["o.csv"]),
     _c("export-out-is-input", "export {d}/good.h5 -g robot -o {d}/good.h5", 2, "output is the input"),
     _c("export-out-dir", "export {d}/good.h5 -g robot -o {d}/a-folder", 2, "output path is a directory"),
+    _c("export-out-unwritable", "export {d}/good.h5 -g robot -o /proc/robconf-corpus.csv", 2, "cannot (access|create|write)"),
+    _c("spec-fit-out-unwritable", "spec fit {d}/good.yaml {d}/good.h5 -o /proc/robconf-corpus.yaml", 2,
+       "cannot (access|create|write)"),
+    _c("score-plot-unwritable", f"score {{d}}/good.h5 {_T} -o {{d}}/o.h5 --plot /proc/robconf-corpus.png", 2,
+       "cannot (access|create|write)", ["o.h5"]),
     _c("export-bad-format", "export {d}/good.h5 -g robot --format exe -o {d}/o.csv", 2, "unknown export format"),
     _c("export-huge-shape", "export {d}/huge-shape-signal.h5 -g robot -o {d}/o.csv", 3, "too large to read"),
     # batch: pipeline files
