@@ -15,7 +15,6 @@ def simulate(
     output: Annotated[Optional[str], typer.Option("--output", "-o", help="Output log; '-' writes to stdout.")] = None,
     seed: SeedOpt = 0,
     duration: Annotated[Optional[float], typer.Option(help="Length of the recording in seconds.")] = None,
-    subjects: Annotated[Optional[int], typer.Option(help="Number of subjects (grasp-orientation).")] = None,
     operator: Annotated[Optional[str], typer.Option(help="normal or poor (case studies, role-change).")] = None,
     param: Annotated[Optional[list[str]], typer.Option("--set", help="Other scenario option, KEY=VALUE (repeatable).")] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
@@ -23,6 +22,9 @@ def simulate(
     quiet: QuietOpt = False,
 ) -> None:
     """Write a realistic synthetic log of SCENARIO, with ground truth under /truth.
+
+    Scenario-specific options go through --set (robconf simulate --list shows them), e.g. one
+    grasp recording per subject and recording: --set subject=3 --set recording=LR.
 
     Example: robconf simulate grasp-reaction -o reaction.h5 --seed 3 --duration 60
     """
@@ -50,7 +52,7 @@ def simulate(
         except yaml.YAMLError as exc:
             raise UsageError(f"--set {key}: {text!r} is not a plain value", "robconf simulate",
                              "use a number, a string or a [list]") from exc
-    for key, value in (("duration", duration), ("subjects", subjects), ("operator", operator)):
+    for key, value in (("duration", duration), ("operator", operator)):
         if value is not None:
             options[key] = value
     log = run(scenario, seed=seed, **options)

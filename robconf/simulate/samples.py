@@ -23,7 +23,7 @@ SAMPLES: dict[str, tuple[str, int, dict[str, Any]]] = {
         f"grasp-S{subject}-{recording}.h5": (
             "grasp-orientation",
             100 + 10 * subject + (recording == "LR"),
-            {"subject": subject, "recording": recording, "duration": 16.0},
+            {"subject": subject, "recording": recording, "duration": 20.0, "hold": 1.0},
         )
         for subject in (1, 2, 3)
         for recording in ("LF", "LR")
