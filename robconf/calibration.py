@@ -476,13 +476,7 @@ class Calibration:
         ModelError
             The calibration is for another sensor.
         """
-        info = reader.signal_info(signal)
-        where = f"{reader.display_name}:{info.data_path}"
-        if len(info.shape) != 3 or info.index:
-            raise DataError(f"raw grip signal must be (T, rows, cols), got shape {info.shape}", where)
-        if info.dtype.kind not in "iu":
-            raise DataError(f"raw grip signal must be integer counts, got dtype {info.dtype}", where,
-                            "apply the calibration to raw sensor values")
+        info, where = _raw_signal_info(reader, signal, "apply the calibration to raw sensor values")
         stream = info.data_path.split("/")[2] if info.data_path.startswith("/streams/") else None
         attrs = reader.stream_attrs(stream) if stream else {}
         self.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"), wrap_axis=attrs.get("wrap_axis"))
@@ -705,15 +699,20 @@ class Calibration:
 
 
 # --------------------------------------------------------------------------- fitting
-def _read_raw(reader, signal: str, max_frames: int = _MAX_FIT_FRAMES) -> tuple[np.ndarray, np.ndarray, dict[str, Any], str]:
-    """Time and raw frames of a recording (evenly thinned to ``max_frames``), its grip attrs."""
+def _raw_signal_info(reader, signal: str, hint: str):
+    """The raw grip signal's info and place, or a DataError unless it is integer (T, rows, cols) counts."""
     info = reader.signal_info(signal)
     where = f"{reader.display_name}:{info.data_path}"
     if len(info.shape) != 3 or info.index:
         raise DataError(f"raw grip signal must be (T, rows, cols), got shape {info.shape}", where)
     if info.dtype.kind not in "iu":
-        raise DataError(f"raw grip signal must be integer counts, got dtype {info.dtype}", where,
-                        "calibrate the raw sensor values, not calibrated ones")
+        raise DataError(f"raw grip signal must be integer counts, got dtype {info.dtype}", where, hint)
+    return info, where
+
+
+def _read_raw(reader, signal: str, max_frames: int = _MAX_FIT_FRAMES) -> tuple[np.ndarray, np.ndarray, dict[str, Any], str]:
+    """Time and raw frames of a recording (evenly thinned to ``max_frames``), its grip attrs."""
+    info, where = _raw_signal_info(reader, signal, "calibrate the raw sensor values, not calibrated ones")
     step = max(1, int(math.ceil(info.length / max_frames)))
     times, frames = [], []
     for t, v in reader.iter_signal(signal):
