@@ -9,7 +9,9 @@ counts are bounded so the file runs in well under a minute.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -23,9 +25,11 @@ from robconf.exceptions import RobconfError, SpecError
 
 from conftest import REPO
 
-FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
+                database=None)
 
 _TMP = Path(tempfile.mkdtemp(prefix="robconf-fuzz-"))
+atexit.register(shutil.rmtree, _TMP, True)
 
 
 def _valid_log_bytes() -> bytes:
