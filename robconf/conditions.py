@@ -3,8 +3,10 @@
 ``enabled_when`` and ``when`` are boolean expressions over observation names and numbers:
 comparisons (``<``, ``<=``, ``>``, ``>=``, ``==``, ``!=``, chained as in Python), ``and``,
 ``or``, ``not``, parentheses and unary minus, with Python's precedence. They are parsed by a
-small tokenizer and recursive-descent parser into an AST of a handful of node types and
-evaluated vectorised over numpy arrays; Python's ``eval`` is never involved, so anything
+small tokenizer and recursive-descent parser into an AST of a handful of node types,
+compiled once into closures that evaluate vectorised over numpy arrays (a whole log) or on
+Python floats (one online step, :meth:`Condition.evaluate_step`) with the same results;
+Python's ``eval`` is never involved, so anything
 else (calls, attribute access, subscripts, strings, arithmetic) is a :class:`SpecError`.
 
 NaN semantics: a comparison with a NaN operand is false (``!=`` included); a bare name is
