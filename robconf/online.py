@@ -243,15 +243,20 @@ class OnlineObservations:
         """A sample as a float or a float array, checked against the signal's earlier samples."""
         try:
             if isinstance(value, (list, tuple, np.ndarray)):
-                value = np.asarray([math.nan if v is None else v for v in np.asarray(value, dtype=object).ravel()],
-                                   dtype=np.float64).reshape(np.shape(value))
+                try:  # numpy reads None as NaN: the direct conversion serves nearly every sample
+                    value = np.asarray(value, dtype=np.float64)
+                except (TypeError, ValueError):
+                    value = np.asarray([math.nan if v is None else v for v in np.asarray(value, dtype=object).ravel()],
+                                       dtype=np.float64).reshape(np.shape(value))
+                shape = value.shape
             else:
                 value = math.nan if value is None else float(value)
+                shape = ()
         except (TypeError, ValueError):
             raise DataError(f"signal {key!r} sample is not a number: {value!r}", key) from None
         ref = self._buf[key].shape
-        if ref is not None and np.shape(value) != ref:
-            raise DataError(f"signal {key!r} sample has shape {np.shape(value)}, earlier ones {ref}", key)
+        if ref is not None and shape != ref:
+            raise DataError(f"signal {key!r} sample has shape {shape}, earlier ones {ref}", key)
         return value
 
     def _advance(self) -> list[ObservationStep]:
@@ -270,33 +275,38 @@ class OnlineObservations:
         grid = np.array([tk]) if self._prev_grid is None else np.array([self._prev_grid, tk])
         arrays = {sig: buf.arrays() for sig, buf in self._buf.items()}
         values: dict[str, float] = {}
-        for name, obs in self._obs.items():
-            sig, idx = self._signal_of[name]
-            t, v = arrays[sig]
-            if idx:
-                if v.ndim < 1 + len(idx) or any(i >= s for i, s in zip(idx, v.shape[1:])):
-                    raise DataError(f"index {list(idx)} out of range for samples of shape {v.shape[1:]}",
-                                    f"observations.{name}.signal = {obs.signal}")
-                v = v[(slice(None),) + idx]
-            if obs.op in ("moving_mean", "moving_std"):
-                x = _obs.moving_stats(t, v, grid[-1:], obs.window, std=obs.op == "moving_std")
-            elif obs.resample == "mean":
-                x = _obs.sample_mean(t, v, grid, self.t_step)[-1:]
-            else:
-                x = _obs.sample_latest(t, v, grid[-1:])
-            if obs.op in ("delta", "rate") and name in self._prev_x:
-                pair = np.concatenate((self._prev_x[name], x))
-            else:
-                pair = x
-            self._prev_x[name] = x
-            with np.errstate(invalid="ignore"):
-                y = np.asarray(_obs._apply_op(obs, pair, self.t_step, self._paths.get(name)), dtype=np.float64)
-            values[name] = float(y[-1])
+        with np.errstate(invalid="ignore"):
+            for name, obs in self._obs.items():
+                values[name] = self._observe(name, obs, arrays, grid)
         step = ObservationStep(self.k, tk, values)
         self._prev_grid = tk
         self.k += 1
         self._trim(tk)
         return step
+
+    def _observe(self, name: str, obs: Any, arrays: dict[str, tuple[np.ndarray, np.ndarray]],
+                 grid: np.ndarray) -> float:
+        """One observation at the last grid time, with the offline sampling kernels and op."""
+        sig, idx = self._signal_of[name]
+        t, v = arrays[sig]
+        if idx:
+            if v.ndim < 1 + len(idx) or any(i >= s for i, s in zip(idx, v.shape[1:])):
+                raise DataError(f"index {list(idx)} out of range for samples of shape {v.shape[1:]}",
+                                f"observations.{name}.signal = {obs.signal}")
+            v = v[(slice(None),) + idx]
+        if obs.op in ("moving_mean", "moving_std"):
+            x = _obs.moving_stats(t, v, grid[-1:], obs.window, std=obs.op == "moving_std")
+        elif obs.resample == "mean":
+            x = _obs.sample_mean(t, v, grid, self.t_step)[-1:]
+        else:
+            x = _obs.sample_latest(t, v, grid[-1:])
+        if obs.op in ("delta", "rate") and name in self._prev_x:
+            pair = np.concatenate((self._prev_x[name], x))
+        else:
+            pair = x
+        self._prev_x[name] = x
+        y = np.asarray(_obs._apply_op(obs, pair, self.t_step, self._paths.get(name)), dtype=np.float64)
+        return float(y[-1])
 
     def _trim(self, tk: float) -> None:
         for sig, buf in self._buf.items():
