@@ -470,3 +470,17 @@ def test_step_does_not_read_the_spec_after_construction():
     for k in range(5):
         a, b = scorer.step(values, k * 0.1), ref.step(values, k * 0.1)
         assert (a.C, a.phi, a.loss, a.dropouts) == (b.C, b.phi, b.loss, b.dropouts)
+
+
+def test_vector_samples_none_is_nan_and_bad_elements_are_refused():
+    spec = make_spec()
+    obs = OnlineObservations(spec)
+    obs.update(0.0, {"a/v": [None, 0.5]})
+    t, v = obs._buf["a/v"].arrays()
+    assert math.isnan(v[0, 0]) and v[0, 1] == 0.5
+    obs.update(0.1, {"a/v": np.array([0.25, 0.75])})
+    assert obs._buf["a/v"].arrays()[1][1].tolist() == [0.25, 0.75]
+    for bad in (["x", 1.0], [[1.0], 2.0], [{"a": 1}, 0.0]):
+        with pytest.raises(DataError, match="not a number|shape"):
+            obs.update(0.2, {"a/v": bad})
+    assert len(obs._buf["a/v"].arrays()[0]) == 2  # nothing ingested from a refused sample
