@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from robconf.confidence import (
@@ -522,8 +522,16 @@ def random_case(draw):
 @given(random_case())
 def test_score_matches_plain_reference_loop(case):
     spec_dict, conds, signals = case
+    from robconf.exceptions import DataError
+
     spec = load_spec(yaml.safe_dump(spec_dict, sort_keys=False))
-    result = score(spec, ArraySource(signals))
+    try:
+        result = score(spec, ArraySource(signals))
+    except DataError as exc:
+        # An observation that is NaN at every step is bad input by design (nothing to observe),
+        # outside the formula's domain: such a draw says nothing about the recursion.
+        assert "NaN at every update step" in str(exc)
+        assume(False)
     phi, C, loss = reference_score(spec_dict, conds, signals)
     assert result.phi.shape == phi.shape
     np.testing.assert_allclose(result.phi, phi, rtol=0, atol=1e-9)
