@@ -267,6 +267,8 @@ def load_pipeline(path: str | os.PathLike) -> Pipeline:
         raise UsageError("pipeline file does not exist", str(path))
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise SpecError("pipeline is nested too deeply to be a pipeline", str(path)) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f"{path}:{line + 1}" if line is not None else str(path)
