@@ -655,6 +655,9 @@ def load_spec(text_or_path: Union[str, os.PathLike], *, source: Optional[str] = 
         path = Path(text_or_path)
         if not path.is_file():
             raise UsageError("task spec does not exist", str(path))
+        from . import _inputs
+
+        _inputs.note(path)  # the command's output must never replace its task spec
         try:
             raw = path.read_bytes()
         except OSError as exc:
