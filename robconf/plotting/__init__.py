@@ -38,9 +38,21 @@ def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
     """Save by the file's extension (PNG at ``dpi``), tightly cropped, and close the figure."""
     import matplotlib.pyplot as plt
 
+    import os
+    import tempfile
+
     p = Path(str(path))
     ext = p.suffix.lower().lstrip(".")
+    # Like every robconf output: written beside the destination, renamed over it when complete.
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".robconf-tmp", dir=p.parent if str(p.parent) else ".")
+    os.close(fd)
     try:
-        fig.savefig(p, dpi=dpi if ext == "png" else None, format=ext, bbox_inches="tight")
+        fig.savefig(tmp, dpi=dpi if ext == "png" else None, format=ext, bbox_inches="tight")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
     finally:
         plt.close(fig)
