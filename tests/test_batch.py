@@ -229,7 +229,7 @@ def test_failing_logs_do_not_stop_the_others(cli, tmp_path):
 
 
 def test_dask_cluster_gives_the_local_results(cli, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of robconf (dask[distributed]): its absence is a failure, not a skip
     logs_dir = tmp_path / "logs"
     make_logs(logs_dir, 2)
     pipe = write_pipeline(tmp_path / "pipe.yaml", f"steps:\n  - score: {{task: {TASK}}}\n  - roles: {{c-thresh: 0.7}}\n")
