@@ -4,30 +4,17 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
+from robconf._json import jsonable
 from robconf.exceptions import UsageError
 
 
 def printable(text: Any) -> str:
     """One line with control characters escaped: text read from a file never drives the terminal."""
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(text).split()))
-
-
-def _plain(value: Any) -> Any:
-    """JSON-safe copy: numpy scalars to Python, NaN/inf to null."""
-    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
-        value = value.tolist()
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
 
 
 def console(stdout_taken: bool = False):
@@ -59,7 +46,7 @@ def emit(
     """
     stdout_taken = output == "-"
     if json_out:
-        text = json.dumps(_plain(summary), indent=None, sort_keys=False)
+        text = json.dumps(jsonable(summary), indent=None, sort_keys=False)
         print(text, file=sys.stderr if stdout_taken else sys.stdout)
         return
     if quiet or render is None:

@@ -75,6 +75,8 @@ __all__ = [
     "sampling_rate",
     "resolve_signals",
     "detect_reactions_in_log",
+    "run_detection",
+    "DetectionRun",
 ]
 
 KINDS = ("unexpected", "human_initiated", "unknown")
@@ -1070,3 +1072,128 @@ def detect_reactions_in_log(
     result = detector.detect(t, f, name=where + sources["signal"], human_name=where + str(sources["human_force"]),
                              robot_name=where + str(sources["robot_force"]), **kwargs)
     return result, sources, series
+
+
+@dataclass
+class DetectionRun:
+    """What :func:`run_detection` did: the result, where the signals came from, the figures."""
+
+    result: ReactionResult
+    sources: dict[str, Any]
+    unit: str | None
+    scores: dict[str, Any] | None
+    figures: list[str]
+
+
+def run_detection(
+    log: str,
+    output: str,
+    *,
+    detector: ReactionDetector,
+    signal: str | None = None,
+    human_force: str | None = None,
+    robot_force: str | None = None,
+    invert: bool = False,
+    calibration: Any = None,
+    score: bool = False,
+    tolerance: float = 0.1,
+    plot: Any = None,
+    plot_window: tuple[float, float] | None = None,
+    in_place: bool = False,
+) -> DetectionRun:
+    """``robconf detect-reactions`` as a library call: detect, score, write ``/reactions``, draw.
+
+    Every option is checked before the log is opened; nothing is written on error (the
+    figure is drawn inside the atomic write, so a failing figure leaves no output either).
+
+    Raises
+    ------
+    UsageError
+        Bad parameters, tolerance, figure or output path.
+    ModelError
+        A calibration without a force model.
+    DataError
+        The log or its signals, or ``--score`` without ``/truth/reactions``.
+    """
+    import json
+    from pathlib import Path
+
+    from ._json import jsonable
+    from .exceptions import ModelError
+    from .io import Provenance, check_output_path, open_log, write_result
+    from .plotting import check_figure_path
+
+    detector.check_params()
+    if not (tolerance > 0 and math.isfinite(tolerance)):
+        raise UsageError(f"--tolerance must be positive, got {tolerance!r}", "--tolerance")
+    if plot is not None:
+        check_figure_path(plot)
+    check_output_path(output, [log], in_place)
+    cal = None
+    if calibration is not None:
+        from .calibration import Calibration
+
+        cal = Calibration.load(calibration)
+        if cal.force_model == "none":
+            raise ModelError("calibration has no force model, so it gives no force", str(calibration),
+                             "fit it with a known-load recording (robconf calibrate fit --load ...)")
+
+    figures: list[str] = []
+    with open_log(log) as reader:
+        result, sources, series = detect_reactions_in_log(
+            reader, signal=signal, human_force=human_force, robot_force=robot_force, invert=invert,
+            calibration=cal, detector=detector,
+        )
+        truth = None
+        scores = None
+        if score:
+            if not reader.has("/truth/reactions"):
+                raise DataError("no /truth/reactions to score against", f"{reader.path}:/truth",
+                                "--score needs a log from robconf simulate grasp-reaction")
+            truth = reader.read_table("/truth/reactions")
+            scores = score_reactions(result.table, truth, tolerance)
+        elif plot is not None and reader.has("/truth/reactions"):
+            truth = reader.read_table("/truth/reactions")
+        unit = reader.signal_info(sources["signal"]).unit if cal is None else "N"
+        parameters = {**detector.params(), "signal": sources["signal"], "human_force": sources["human_force"],
+                      "robot_force": sources["robot_force"], "invert": invert,
+                      "calibration": str(calibration) if calibration is not None else None}
+        attrs = {
+            "signal": sources["signal"],
+            "signal_source": sources["signal_source"],
+            "human_force": sources["human_force"] or "",
+            "robot_force": sources["robot_force"] or "",
+            "unit": unit or "",
+            "invert": int(bool(invert)),
+            "found": int(result.found),
+            "result": "reactions found" if result.found else "no reaction found",
+            "noise_sd": float(result.thresholds["noise_sd"]),
+            "thresholds": json.dumps(jsonable(result.thresholds)),
+            "summary": json.dumps(jsonable(result.summary)),
+            "robot_changes": json.dumps([float(v) for v in result.robot_events]),
+            "human_changes": json.dumps([float(v) for v in result.human_events]),
+            "notes": json.dumps(result.notes),
+        }
+        if scores is not None:
+            attrs["score"] = json.dumps(jsonable(scores))
+        with write_result(reader, output, provenance=Provenance(parameters=parameters), in_place=in_place,
+                          replace=["reactions"]) as out:
+            out.write_table("reactions", {c: result.table[c] for c in COLUMNS}, attrs=attrs)
+            if plot is not None:
+                from .plotting import save_figure
+                from .plotting.reactions import plot_reactions
+
+                fig, _ = plot_reactions(
+                    series["time"], series["force"], result.table, filtered=result.filtered,
+                    filtered_time=result.filtered_time,
+                    human=(series["human_time"], series["human_force"]) if "human_time" in series else None,
+                    robot=(series["robot_time"], series["robot_force"]) if "robot_time" in series else None,
+                    human_events=result.human_events, robot_events=result.robot_events, truth=truth,
+                    labels={"force": ("−" if invert else "") + sources["signal"], "human": sources["human_force"] or "F_H",
+                            "robot": sources["robot_force"] or "F_R"},
+                    unit=unit, window=plot_window,
+                    title=f"{Path(reader.display_name).name}: reactions in {sources['signal']}",
+                )
+                save_figure(fig, plot, dpi=110)
+                figures.append(str(plot))
+    return DetectionRun(result, sources, unit, scores, figures)

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import CalibrationOpt, InPlaceOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, VerboseOpt
-from ..output import _plain, emit, fmt, table
+from ..output import emit, fmt, table
 
 
 def _window(text: Optional[str]):
@@ -62,13 +62,7 @@ def detect_reactions(
 
     Example: robconf simulate grasp-reaction -o gr.h5 --seed 1 --duration 60 && robconf detect-reactions gr.h5 -o out.h5 --score --plot reactions.png
     """
-    import json
-    import math
-
-    from robconf.exceptions import DataError, ModelError, UsageError
-    from robconf.io import Provenance, check_output_path, open_log, write_result
-    from robconf.plotting import check_figure_path
-    from robconf.reactions import COLUMNS, ReactionDetector, detect_reactions_in_log, score_reactions
+    from robconf.reactions import COLUMNS, ReactionDetector, run_detection
 
     # Everything the options alone can tell is checked before the log is opened.
     detector = ReactionDetector(
@@ -76,86 +70,12 @@ def detect_reactions(
         baseline_window=baseline_window, cutoff=cutoff, causal=causal, releases=releases, min_duration=min_duration,
         release_pct=release_pct,
     )
-    detector.check_params()
-    if not (tolerance > 0 and math.isfinite(tolerance)):
-        raise UsageError(f"--tolerance must be positive, got {tolerance!r}", "--tolerance")
-    window = _window(plot_window)
-    if plot is not None:
-        check_figure_path(plot)
-    check_output_path(output, [log], in_place)
-    cal = None
-    if calibration is not None:
-        from robconf.calibration import Calibration
-
-        cal = Calibration.load(calibration)
-        if cal.force_model == "none":
-            raise ModelError("calibration has no force model, so it gives no force", str(calibration),
-                             "fit it with a known-load recording (robconf calibrate fit --load ...)")
-
-    figures: list[str] = []
-    with open_log(log) as reader:
-        result, sources, series = detect_reactions_in_log(
-            reader, signal=signal, human_force=human_force, robot_force=robot_force, invert=invert,
-            calibration=cal, detector=detector,
-        )
-        truth = None
-        scores = None
-        if score:
-            if not reader.has("/truth/reactions"):
-                raise DataError("no /truth/reactions to score against", f"{reader.path}:/truth",
-                                "--score needs a log from robconf simulate grasp-reaction")
-            truth = reader.read_table("/truth/reactions")
-            scores = score_reactions(result.table, truth, tolerance)
-        elif plot is not None and reader.has("/truth/reactions"):
-            truth = reader.read_table("/truth/reactions")
-        unit = None
-        if cal is None:
-            unit = reader.signal_info(sources["signal"]).unit
-        else:
-            unit = "N"
-        parameters = {**detector.params(), "signal": sources["signal"], "human_force": sources["human_force"],
-                      "robot_force": sources["robot_force"], "invert": invert,
-                      "calibration": str(calibration) if calibration is not None else None}
-        attrs = {
-            "signal": sources["signal"],
-            "signal_source": sources["signal_source"],
-            "human_force": sources["human_force"] or "",
-            "robot_force": sources["robot_force"] or "",
-            "unit": unit or "",
-            "invert": int(bool(invert)),
-            "found": int(result.found),
-            "result": "reactions found" if result.found else "no reaction found",
-            "noise_sd": float(result.thresholds["noise_sd"]),
-            "thresholds": json.dumps(_plain(result.thresholds)),
-            "summary": json.dumps(_plain(result.summary)),
-            "robot_changes": json.dumps([float(v) for v in result.robot_events]),
-            "human_changes": json.dumps([float(v) for v in result.human_events]),
-            "notes": json.dumps(result.notes),
-        }
-        if scores is not None:
-            attrs["score"] = json.dumps(_plain(scores))
-        with write_result(reader, output, provenance=Provenance(parameters=parameters), in_place=in_place,
-                          replace=["reactions"]) as out:
-            out.write_table("reactions", {c: result.table[c] for c in COLUMNS}, attrs=attrs)
-            if plot is not None:  # inside: a failing figure leaves no output either
-                from pathlib import Path
-
-                from robconf.plotting import save_figure
-                from robconf.plotting.reactions import plot_reactions
-
-                fig, _ = plot_reactions(
-                    series["time"], series["force"], result.table, filtered=result.filtered,
-                    filtered_time=result.filtered_time,
-                    human=(series["human_time"], series["human_force"]) if "human_time" in series else None,
-                    robot=(series["robot_time"], series["robot_force"]) if "robot_time" in series else None,
-                    human_events=result.human_events, robot_events=result.robot_events, truth=truth,
-                    labels={"force": ("−" if invert else "") + sources["signal"], "human": sources["human_force"] or "F_H",
-                            "robot": sources["robot_force"] or "F_R"},
-                    unit=unit, window=window,
-                    title=f"{Path(reader.display_name).name}: reactions in {sources['signal']}",
-                )
-                save_figure(fig, plot, dpi=110)
-                figures.append(str(plot))
+    run = run_detection(
+        log, output, detector=detector, signal=signal, human_force=human_force, robot_force=robot_force,
+        invert=invert, calibration=calibration, score=score, tolerance=tolerance, plot=plot,
+        plot_window=_window(plot_window), in_place=in_place,
+    )
+    result, sources, unit, scores, figures = run.result, run.sources, run.unit, run.scores, run.figures
 
     events = [
         {c: (str(result.table[c][i]) if c in ("kind", "direction") else float(result.table[c][i])) for c in COLUMNS}
