@@ -72,6 +72,7 @@ __all__ = [
     "load_model",
     "archive_types",
     "predict_log",
+    "predict_to_file",
     "circular_error",
 ]
 
@@ -1233,3 +1234,44 @@ def model_summary(model: OrientationModel, path: str | Path | None = None) -> di
         "preprocessing": model.preprocessing,
         "grasp_detection": model.detection,
     }
+
+
+def predict_to_file(
+    log: str,
+    model: OrientationModel,
+    output: str,
+    *,
+    calibration: Any = None,
+    parameters: dict[str, Any] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> OrientationResult:
+    """``robconf predict-orientation`` as a library call: predict and write ``/orientation``.
+
+    Writes ``time``, ``position`` (NaN outside an established grasp), ``probability``,
+    ``established``, ``grasp`` and the ``grasps`` table (one row per detected grasp with the
+    position most of its frames voted for).
+    """
+    from .io import Provenance, check_output_path, open_log, write_result
+    from .logdata import Table
+
+    check_output_path(output, [log])
+    with open_log(log) as reader:
+        result = predict_log(reader, model, calibration=calibration, progress=progress)
+        spans = result.spans
+        est = result.established
+        votes = np.zeros((len(spans["start"]), len(result.classes)), dtype=np.int64)
+        if est.any():
+            np.add.at(votes, (result.grasp[est], result.position[est].astype(np.int64)), 1)
+        grasps = Table({**spans, "position": votes.argmax(axis=1).astype(np.int64) if len(votes) else np.zeros(0, np.int64)})
+        params = {**(parameters or {}), "method": model.name, "grasp_detection": result.detection}
+        with write_result(reader, output, provenance=Provenance(parameters=params), replace=["orientation"]) as out:
+            out.write_group(
+                "orientation",
+                {"time": result.time, "position": result.position, "probability": result.probability,
+                 "established": est.astype(np.uint8), "grasp": result.grasp, "grasps": grasps},
+                attrs={"classes": list(result.classes), "method": model.name,
+                       "training_subjects": list(model.training_subjects),
+                       "position_outside_grasp": "NaN", "grasp_detection": result.detection},
+                units={"time": "s"},
+            )
+    return result

@@ -194,37 +194,16 @@ def predict_orientation(
 
     Example: robconf predict-orientation S9-LR.h5 --model orientation.h5 -o S9-oriented.h5
     """
-    import numpy as np
-
-    from robconf.io import Provenance, check_output_path, open_log, write_result
-    from robconf.logdata import Table
-    from robconf.orientation import load_model, predict_log
+    from robconf.io import check_output_path
+    from robconf.orientation import load_model, predict_to_file
 
     check_output_path(output, [log])
     fitted = load_model(str(model))
     cal = _load_calibration(calibration)
-    with open_log(log) as reader:
-        with progress("predicting", quiet=quiet or json_out) as tick:
-            result = predict_log(reader, fitted, calibration=cal, progress=tick)
-        spans = result.spans
-        est = result.established
-        # Per detected grasp: the position most frames voted for.
-        votes = np.zeros((len(spans["start"]), len(result.classes)), dtype=np.int64)
-        if est.any():
-            np.add.at(votes, (result.grasp[est], result.position[est].astype(np.int64)), 1)
-        grasps = Table({**spans, "position": votes.argmax(axis=1).astype(np.int64) if len(votes) else np.zeros(0, np.int64)})
-        params = {"model": str(model), "method": fitted.name, "calibration": str(calibration) if calibration else None,
-                  "grasp_detection": result.detection}
-        with write_result(reader, output, provenance=Provenance(parameters=params), replace=["orientation"]) as out:
-            out.write_group(
-                "orientation",
-                {"time": result.time, "position": result.position, "probability": result.probability,
-                 "established": est.astype(np.uint8), "grasp": result.grasp, "grasps": grasps},
-                attrs={"classes": list(result.classes), "method": fitted.name,
-                       "training_subjects": list(fitted.training_subjects),
-                       "position_outside_grasp": "NaN", "grasp_detection": result.detection},
-                units={"time": "s"},
-            )
+    with progress("predicting", quiet=quiet or json_out) as tick:
+        result = predict_to_file(log, fitted, output, calibration=cal, progress=tick,
+                                 parameters={"model": str(model),
+                                             "calibration": str(calibration) if calibration else None})
     summary = {"input": log, "output": output, "model": str(model), "method": fitted.name, **result.summary()}
 
     def render(console):
