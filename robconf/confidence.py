@@ -54,6 +54,7 @@ __all__ = [
     "loss_from_phi",
     "score",
     "summarize",
+    "score_to_file",
 ]
 
 #: below this many steps the blocked scan is not worth its set-up
@@ -562,3 +563,79 @@ def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], 
             "loss": float(result.loss[k, j]),
         })
     return summary
+
+
+def score_to_file(
+    log: str,
+    output: str,
+    *,
+    task: Any = None,
+    in_place: bool = False,
+    thresholds: list[float] | None = None,
+    drop_below: float | None = None,
+    plot: Any = None,
+) -> tuple[Any, "ConfidenceResult", dict[str, Any]]:
+    """``robconf score`` as a library call: score a log and write ``/confidence``.
+
+    The spec is ``task``, else the log's own, else the bundled one of its scenario
+    (:func:`robconf.spec.spec_for_log`). ``/confidence`` gets time, C, phi, critical, loss,
+    enabled and the quality table, ``/confidence/observations`` what the robot observed; the
+    spec text goes into the provenance. The figure (``plot``) is drawn inside the atomic write,
+    so a failing figure leaves no output either.
+
+    Returns
+    -------
+    spec, result, summary
+        The spec used, the :class:`ConfidenceResult` and the summary the command prints.
+    """
+    from pathlib import Path
+
+    from .exceptions import DataError
+    from .io import Provenance, open_log, write_result
+    from .logdata import Table
+    from .spec import spec_for_log
+
+    with open_log(log) as reader:
+        spec = spec_for_log(reader.meta, task, reader.display_name)
+        result = score(spec, reader)
+        if len(result.time) == 0:
+            raise DataError("no update step: the streams overlap for less than one t_step", reader.display_name)
+        c_thresh = spec.roles.c_thresh
+        drop = c_thresh if drop_below is None else drop_below
+        summary = summarize(result, spec.t_step, list(thresholds or [0.3, 0.5, c_thresh]), drop)
+        summary = {"input": log, "output": output, "task": spec.task, "spec": spec.source, **summary,
+                   "quality": {f"{c}.{a}": int(d) for c, a, d in zip(result.quality["component"], result.quality["arc"],
+                                                                   result.quality["dropouts"])}}
+        parameters = {"task": spec.task, "spec": spec.source, "t_step": spec.t_step, "tau": spec.tau,
+                      "c_min": spec.confidence.c_min, "drop_below": drop}
+        obs = result.observations
+        with write_result(reader, output, provenance=Provenance(parameters=parameters, task_spec=spec.text),
+                          in_place=in_place, replace=["confidence"]) as out:
+            out.write_group(
+                "confidence",
+                {
+                    "time": result.time,
+                    "C": result.C,
+                    "phi": result.phi,
+                    "critical": result.critical,
+                    "loss": result.loss,
+                    "enabled": result.enabled,
+                    "quality": Table(result.quality),
+                },
+                attrs={"components": list(result.components), "task": spec.task, "t_step": spec.t_step,
+                       "tau": spec.tau, "c_min": spec.confidence.c_min, "weights": [float(w) for w in result.weights],
+                       "spec_source": spec.source or ""},
+                units={"time": "s"},
+            )
+            out.write_group("confidence/observations", {"time": obs.time, **obs.values},
+                            attrs={"signals": [obs.signals[n] for n in obs.values],
+                                   "observations": list(obs.values)}, units={"time": "s"})
+            if plot is not None:
+                from .plotting import save_figure
+                from .plotting.confidence import plot_confidence
+
+                fig, _ = plot_confidence(result, spec, title=f"{Path(reader.display_name).name}: {spec.task}",
+                                         drop_below=drop)
+                save_figure(fig, plot)
+                summary["figure"] = str(plot)
+    return spec, result, summary

@@ -77,59 +77,11 @@ def score(
         check_figure_path(plot)
     check_output_path(output, [log], in_place)
 
-    from pathlib import Path
+    from robconf.confidence import score_to_file
 
-    from robconf.confidence import score as run_score
-    from robconf.confidence import summarize
-    from robconf.io import Provenance, open_log, write_result
-    from robconf.logdata import Table
-    from robconf.spec import spec_for_log
-
-    with open_log(log) as reader:
-        spec = spec_for_log(reader.meta, task, reader.display_name)
-        result = run_score(spec, reader)
-        if len(result.time) == 0:
-            from robconf.exceptions import DataError
-
-            raise DataError("no update step: the streams overlap for less than one t_step", reader.display_name)
-        c_thresh = spec.roles.c_thresh
-        drop = c_thresh if drop_below is None else drop_below
-        summary = summarize(result, spec.t_step, thresholds or [0.3, 0.5, c_thresh], drop)
-        summary = {"input": log, "output": output, "task": spec.task, "spec": spec.source, **summary,
-                   "quality": {f"{c}.{a}": int(d) for c, a, d in zip(result.quality["component"], result.quality["arc"],
-                                                                   result.quality["dropouts"])}}
-        parameters = {"task": spec.task, "spec": spec.source, "t_step": spec.t_step, "tau": spec.tau,
-                      "c_min": spec.confidence.c_min, "drop_below": drop}
-        obs = result.observations
-        with write_result(reader, output, provenance=Provenance(parameters=parameters, task_spec=spec.text),
-                          in_place=in_place, replace=["confidence"]) as out:
-            out.write_group(
-                "confidence",
-                {
-                    "time": result.time,
-                    "C": result.C,
-                    "phi": result.phi,
-                    "critical": result.critical,
-                    "loss": result.loss,
-                    "enabled": result.enabled,
-                    "quality": Table(result.quality),
-                },
-                attrs={"components": list(result.components), "task": spec.task, "t_step": spec.t_step,
-                       "tau": spec.tau, "c_min": spec.confidence.c_min, "weights": [float(w) for w in result.weights],
-                       "spec_source": spec.source or ""},
-                units={"time": "s"},
-            )
-            out.write_group("confidence/observations", {"time": obs.time, **obs.values},
-                            attrs={"signals": [obs.signals[n] for n in obs.values],
-                                   "observations": list(obs.values)}, units={"time": "s"})
-            if plot is not None:  # inside: a failing figure leaves no output either
-                from robconf.plotting import save_figure
-                from robconf.plotting.confidence import plot_confidence
-
-                fig, _ = plot_confidence(result, spec, title=f"{Path(reader.display_name).name}: {spec.task}",
-                                         drop_below=drop)
-                save_figure(fig, plot)
-                summary["figure"] = str(plot)
+    spec, result, summary = score_to_file(log, output, task=task, in_place=in_place, thresholds=thresholds,
+                                          drop_below=drop_below, plot=plot)
+    drop = summary["drop_below"]
 
     def render(console) -> None:
         console.print(f"{log} scored with {spec.source} (task {spec.task}): {summary['steps']} steps of "
