@@ -26,7 +26,7 @@ test: $(TEST_STAMP)
 	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 samples: $(STAMP)
-	$(BIN)/python -m robconf.simulate.samples sample_logs
+	$(BIN)/python -m robconf.simulation.samples sample_logs
 
 bench: $(STAMP)
 	@for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def make_logs(root: Path, n: int) -> None:
     from robconf.io import write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     for i in range(n):
         log = simulate("role-change", seed=i, duration=20.0, rate=25.0, operator="poor" if i % 3 == 0 else "normal")

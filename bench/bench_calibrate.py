@@ -29,8 +29,8 @@ import numpy as np
 
 from robconf.calibration import Calibration, LoadRecording, fit_calibration
 from robconf.io import Provenance, write_log, write_result
-from robconf.simulate import simulate
-from robconf.simulate.sensor import SensorModel
+from robconf.simulation import simulate
+from robconf.simulation.sensor import SensorModel
 
 SENSOR_SEED = 21
 

@@ -47,7 +47,7 @@ def _long_log(path: Path, seconds: float) -> int:
     """A long LR recording of subject 9, simulated in 6-minute pieces (bounded memory)."""
     from robconf.io import write_log
     from robconf.logdata import LogData
-    from robconf.simulate.grasp_orientation import simulate_grasp_orientation
+    from robconf.simulation.grasp_orientation import simulate_grasp_orientation
 
     piece = min(360.0, seconds)
     raws, labels, streams = [], [], None
@@ -69,7 +69,7 @@ def main() -> None:
     quick = "--quick" in sys.argv
     from robconf.io import open_log
     from robconf.orientation import configs_for, load_model, load_training_data, predict_log, save_model, train
-    from robconf.simulate.grasp_orientation import write_orientation_set
+    from robconf.simulation.grasp_orientation import write_orientation_set
 
     with tempfile.TemporaryDirectory(prefix="bench-orientation-") as tmp:
         tmp = Path(tmp)

@@ -41,7 +41,7 @@ def main() -> None:
 
     from robconf.io import Provenance, open_log, write_log, write_result
     from robconf.reactions import COLUMNS, ReactionDetector, detect_reactions_in_log, score_reactions
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     duration = args.minutes * 60.0
     t0 = time.perf_counter()

@@ -2,7 +2,7 @@
 
 2.88 M samples is 8 hours of confidence at the thesis's 10 Hz update (t_step 0.1 s).
 Prints the time of the windows, the ω terms and the leader decision (the whole of
-``robconf.roles.compute_roles``), its throughput, the number of changes, the time of a
+``robconf.role_change.compute_roles``), its throughput, the number of changes, the time of a
 7-value ``c_thresh`` sweep and the peak memory of the process.
 
 Run: .venv/bin/python bench/bench_roles.py
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from robconf.roles import RoleParams, compute_roles, sweep
+from robconf.role_change import RoleParams, compute_roles, sweep
 
 
 def confidence_trace(n: int, seed: int = 0) -> np.ndarray:

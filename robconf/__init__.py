@@ -2,7 +2,7 @@
 
 The pipeline steps are modules of this package (:mod:`robconf.calibration`,
 :mod:`robconf.orientation`, :mod:`robconf.reactions`, :mod:`robconf.confidence`,
-:mod:`robconf.roles`); logs are read and written by :mod:`robconf.io`. Submodules are
+:mod:`robconf.role_change`); logs are read and written by :mod:`robconf.io`. Submodules are
 imported on first use so that ``import robconf`` stays light.
 """
 

@@ -466,7 +466,7 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
     import numpy as np
 
     from .io import open_log
-    from .roles import robot_time
+    from .role_change import robot_time
 
     row: dict[str, Any] = {}
     with open_log(path) as reader:

@@ -14,9 +14,9 @@ cannot drift apart:
   whole arrays offline), :func:`~robconf.confidence.phi_step` and
   :func:`~robconf.confidence.confidence_step`;
 - :class:`OnlineRoles` keeps the last n_C confidence values
-  (:class:`robconf.roles.WindowState`, which calls :func:`robconf.roles.window_terms`, the
-  formula of ``window_means``) and calls :func:`robconf.roles.omega_terms` and
-  :func:`robconf.roles.leader_update`;
+  (:class:`robconf.role_change.WindowState`, which calls :func:`robconf.role_change.window_terms`, the
+  formula of ``window_means``) and calls :func:`robconf.role_change.omega_terms` and
+  :func:`robconf.role_change.leader_update`;
 - :func:`run_stream` is the loop of ``robconf score --stream``: JSON lines of samples in,
   one JSON line per update step out, malformed lines reported on stderr and skipped.
 
@@ -42,7 +42,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from . import observations as _obs
-from . import roles as _roles
+from . import role_change as _roles
 from .exceptions import DataError, UsageError
 
 __all__ = [
@@ -341,7 +341,7 @@ class OnlineRoles:
     Parameters
     ----------
     params : RoleParams
-        From :func:`robconf.roles.role_params` (or :meth:`from_spec`).
+        From :func:`robconf.role_change.role_params` (or :meth:`from_spec`).
     """
 
     def __init__(self, params: _roles.RoleParams):

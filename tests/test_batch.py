@@ -20,7 +20,7 @@ TASK = REPO / "configs" / "role-change.yaml"
 def make_logs(root: Path, n: int, duration: float = 20.0) -> list[Path]:
     """Small role-change logs in a two-level tree: root/S<i>/session<i>.h5."""
     from robconf.io import write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     paths = []
     for i in range(n):

@@ -23,8 +23,8 @@ from robconf.calibration import (
 from robconf.exceptions import DataError, ModelError, UsageError
 from robconf.io import open_log, write_log
 from robconf.logdata import LogData
-from robconf.simulate import simulate
-from robconf.simulate.sensor import SensorModel
+from robconf.simulation import simulate
+from robconf.simulation.sensor import SensorModel
 
 SENSOR_SEED = 11
 

@@ -8,8 +8,8 @@ import pytest
 from robconf.demo import demo_steps, find_samples
 from robconf.exceptions import UsageError
 from robconf.io import open_log
-from robconf.simulate import simulate
-from robconf.simulate.samples import SAMPLES
+from robconf.simulation import simulate
+from robconf.simulation.samples import SAMPLES
 
 from conftest import REPO
 

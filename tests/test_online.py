@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from robconf import confidence, roles
+from robconf import confidence, role_change as roles
 from robconf.exceptions import DataError, UsageError
 from robconf.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
 from robconf.spec import load_spec
@@ -152,7 +152,7 @@ def test_sample_by_sample_equals_offline(seed, duration, rate_a, rate_b, off_a, 
 def test_case_study_log_equals_offline(tmp_path):
     """A simulated role-change log, read from disk, replayed through the online scorer."""
     from robconf.io import open_log, write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     write_log(tmp_path / "rc.h5", simulate("role-change", seed=4, duration=40.0, operator="poor"))
     spec = load_spec("configs/role-change.yaml")
@@ -312,7 +312,7 @@ def test_run_stream_skips_bad_lines_and_matches_offline():
 def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
     """The /confidence and /roles groups written by the commands, against the online replay."""
     from robconf.io import open_log, write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     write_log(tmp_path / "rc.h5", simulate("role-change", seed=8, duration=30.0, rate=50.0, operator="poor"))
     task = "configs/role-change.yaml"

@@ -12,7 +12,7 @@ TASK = REPO / "configs" / "role-change.yaml"
 
 
 def sample_lines(seed: int = 2) -> tuple[list[str], object]:
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     log = simulate("role-change", seed=seed, duration=20.0, rate=25.0, operator="poor")
     robot = log.streams["robot"]
@@ -23,7 +23,7 @@ def sample_lines(seed: int = 2) -> tuple[list[str], object]:
 
 
 def offline(log):
-    from robconf import confidence, roles
+    from robconf import confidence, role_change as roles
     from robconf.spec import load_spec
 
     spec = load_spec(TASK)

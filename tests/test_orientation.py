@@ -27,8 +27,8 @@ from robconf.orientation import (
     save_model,
     train,
 )
-from robconf.simulate import simulate
-from robconf.simulate.grasp_orientation import write_orientation_set
+from robconf.simulation import simulate
+from robconf.simulation.grasp_orientation import write_orientation_set
 
 SMALL = {"duration": 20.0, "hold": 1.0}
 

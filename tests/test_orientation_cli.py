@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from robconf.io import write_log, write_tree_file
-from robconf.simulate import simulate
+from robconf.simulation import simulate
 
 SMALL = {"duration": 20.0, "hold": 1.0}
 

@@ -24,7 +24,7 @@ from robconf.reactions import (
     score_reactions,
     summarize_reactions,
 )
-from robconf.simulate import simulate
+from robconf.simulation import simulate
 
 FS = 100.0
 

@@ -28,7 +28,7 @@ def smooth(u):
 
 @pytest.fixture(scope="module")
 def sim_log(tmp_path_factory) -> Path:
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     path = tmp_path_factory.mktemp("sim") / "gr.h5"
     write_log(path, simulate("grasp-reaction", seed=2, duration=60.0))
@@ -116,7 +116,7 @@ def test_plot_like_fig_3_14(cli, sim_log, tmp_path):
 def test_plot_function_marks_onsets_and_peaks():
     from robconf.plotting.reactions import plot_reactions
     from robconf.reactions import ReactionDetector
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     log = simulate("grasp-reaction", seed=3, duration=30.0)
     g, r = log.streams["grip"], log.streams["robot"]

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robconf.roles import (
+from robconf.role_change import (
     LeaderState,
     RoleParams,
     compute_roles,

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robconf.roles import RoleParams, compute_roles
+from robconf.role_change import RoleParams, compute_roles
 from roles_helpers import SPEC_TEXT, score_role_change, write_scored
 
 
@@ -17,7 +17,7 @@ from roles_helpers import SPEC_TEXT, score_role_change, write_scored
 def role_logs(tmp_path_factory):
     """Simulated role-change runs (normal and poor), scored by a plain re-implementation of the spec."""
     from robconf.io import write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     folder = tmp_path_factory.mktemp("roles")
     out = {}

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from robconf.plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, spans
-from robconf.roles import RoleParams, compute_roles
+from robconf.role_change import RoleParams, compute_roles
 from roles_helpers import PATH, score_role_change
 
 
@@ -123,7 +123,7 @@ def test_spans_and_sections_helpers():
 @pytest.fixture(scope="module")
 def poor_scored(tmp_path_factory):
     from robconf.io import write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     folder = tmp_path_factory.mktemp("plots")
     sim = folder / "poor.h5"
@@ -149,7 +149,7 @@ def test_cli_figure_content_from_log(poor_scored, tmp_path):
     """The figure the command draws: shaded blasting sections coloured per section, changes on the path."""
     import matplotlib.pyplot as plt
 
-    from robconf import roles as R
+    from robconf import role_change as R
     from robconf.io import open_log
     from robconf.spec import load_spec
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robconf.exceptions import UsageError
-from robconf.simulate import simulate
+from robconf.simulation import simulate
 from roles_helpers import PATH, distance
 
 

@@ -17,7 +17,7 @@ DURATION = 30.0
 
 def _write(path: Path, name: str, operator: str, seed: int = 3, **meta) -> Path:
     from robconf.io import write_log
-    from robconf.simulate import simulate
+    from robconf.simulation import simulate
 
     log = simulate(name, seed=seed, duration=DURATION, operator=operator)
     log.meta.update(meta)

@@ -9,7 +9,7 @@ import pytest
 
 from robconf.exceptions import UsageError
 from robconf.io import open_log
-from robconf.simulate import SCENARIOS, scenario_options, simulate
+from robconf.simulation import SCENARIOS, scenario_options, simulate
 
 # Short but valid options per scenario (keeps the suite fast).
 SHORT = {

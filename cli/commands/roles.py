@@ -56,7 +56,7 @@ def roles(
     from robconf.exceptions import UsageError
     from robconf.io import Provenance, check_output_path, open_log, write_result
     from robconf.plotting import check_figure_path
-    from robconf.roles import parse_sweep
+    from robconf.role_change import parse_sweep
 
     # Everything the options alone can tell is checked before the log is opened.
     if risk is not None and risk not in ("low", "moderate", "high", "severe"):
@@ -77,7 +77,7 @@ def roles(
         "hysteresis": hysteresis, "min_dwell": min_dwell,
     }
 
-    from robconf import roles as R
+    from robconf import role_change as R
     from robconf.spec import load_spec
 
     spec, spec_source = None, "defaults (no task spec in the log)"

@@ -32,8 +32,8 @@ def simulate(
 
     from robconf.exceptions import UsageError
     from robconf.io import Provenance, check_output_path, write_log
-    from robconf.simulate import SCENARIOS, scenario_options
-    from robconf.simulate import simulate as run
+    from robconf.simulation import SCENARIOS, scenario_options
+    from robconf.simulation import simulate as run
 
     if list_:
         listing = {name: scenario_options(name) for name in SCENARIOS}

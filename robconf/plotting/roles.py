@@ -117,7 +117,7 @@ def plot_roles(
 
     Parameters
     ----------
-    result : robconf.roles.RoleResult
+    result : robconf.role_change.RoleResult
         Windows, ω terms, Ω, leader and change points.
     phi : ndarray (K, n_components), optional
         Performance of each component (``/confidence/phi``).

@@ -45,7 +45,7 @@ def _preload() -> None:
     import robconf_cli.main  # noqa: F401
     from robconf import io, spec  # noqa: F401
 
-    for name in ("robconf.calibration", "robconf.orientation", "robconf.reactions", "robconf.roles",
+    for name in ("robconf.calibration", "robconf.orientation", "robconf.reactions", "robconf.role_change",
                  "robconf.confidence", "robconf.export", "robconf.importers", "robconf.batch",
                  "matplotlib.pyplot"):
         try:

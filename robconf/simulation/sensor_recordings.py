@@ -7,7 +7,7 @@
   load cell recorded as ``robot/F_H`` (N, 250 Hz).
 
 All three take ``sensor_seed``: recordings (and grasp logs) made with the same sensor seed
-come from the same physical sensor (:class:`robconf.simulate.sensor.SensorModel`), whose
+come from the same physical sensor (:class:`robconf.simulation.sensor.SensorModel`), whose
 true offsets, gains, dead and hot cells and response are written under ``/truth/sensor``.
 """
 

@@ -1,6 +1,6 @@
 """Regenerate ``sample_logs/``: small logs of every scenario (``make samples``).
 
-Usage: ``python -m robconf.simulate.samples sample_logs``. The recipes keep the whole folder
+Usage: ``python -m robconf.simulation.samples sample_logs``. The recipes keep the whole folder
 small (under 15 MB) while showing each step of the pipeline on realistic data.
 """
 
