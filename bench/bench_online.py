@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from robconf.online import OnlineScorer, iter_samples, run_stream
-from robconf.spec import load_spec
+from robconf.spec import read_spec
 
 SPEC = """
 task: bench-4
@@ -89,7 +89,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=20000)
     args = ap.parse_args()
-    spec = load_spec(SPEC)
+    spec = read_spec(SPEC)
     seconds = args.steps * spec.t_step
     sig = signals(seconds)
     feed = list(iter_samples(sig, sorted(sig)))

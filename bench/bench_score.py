@@ -30,7 +30,7 @@ from robconf.confidence import advance_phi, reference_phi, score  # noqa: E402
 from robconf.io import open_log, write_log  # noqa: E402
 from robconf.logdata import LogData, Stream  # noqa: E402
 from robconf.observations import ArraySource  # noqa: E402
-from robconf.spec import load_spec  # noqa: E402
+from robconf.spec import read_spec  # noqa: E402
 
 SPEC = """
 task: bench
@@ -220,7 +220,7 @@ def main() -> None:
         write_log(path, LogData(streams, {"scenario": "bench"}))
         print(f"HDF5 log: {path.stat().st_size / 1e6:.0f} MB")
         for t_step in (0.1, 0.01):
-            spec = load_spec(SPEC.format(t_step=t_step))
+            spec = read_spec(SPEC.format(t_step=t_step))
             t, c = time.perf_counter(), time.process_time()
             with open_log(path) as reader:
                 res = score(spec, reader)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import errno
 import importlib
+import logging
 import pkgutil
 import sys
 import traceback
@@ -68,7 +69,7 @@ class RobconfGroup(TyperGroup):
         except RobconfError as exc:
             if debug:
                 traceback.print_exc()
-            _fail(str(exc), exc.exit_code)
+            _fail(str(_as_flag(exc, ctx, self)), exc.exit_code)
         except typer.TyperException as exc:  # option parsing: bad usage
             where = getattr(getattr(exc, "ctx", None), "command_path", None) or "robconf"
             message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
@@ -98,6 +99,44 @@ class RobconfGroup(TyperGroup):
             _fail(f"internal error: {type(exc).__name__}: {exc} (a robconf bug; run with --debug for the traceback)", 1)
 
 
+def _as_flag(exc: RobconfError, ctx: typer.Context, group: TyperGroup) -> RobconfError:
+    """A library ParameterError names its parameter; on the command line, name the flag instead."""
+    from robconf.exceptions import ParameterError
+
+    if not isinstance(exc, ParameterError):
+        return exc
+    name = ctx.invoked_subcommand
+    command = group.get_command(ctx, name) if name else None
+    commands = [command] if command is not None else []
+    while commands:
+        cmd = commands.pop(0)
+        for param in getattr(cmd, "params", []):
+            if param.name == exc.param and getattr(param, "opts", None):
+                flags = [o for o in param.opts if o.startswith("--")] or list(param.opts)
+                return exc.renamed(flags[0] if flags[0].startswith("-") else param.opts[0].upper())
+        commands.extend(getattr(cmd, "commands", {}).values())
+    return exc
+
+
+class _WarningLine(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"{record.levelname.lower()}: {_printable(record.getMessage())}"
+
+
+def _log_to_stderr(verbosity: int) -> None:
+    """Library log records become ``warning: ...`` lines on stderr (-v info, -vv debug)."""
+    logger = logging.getLogger("robconf")
+    for handler in list(logger.handlers):
+        if getattr(handler, "_robconf_cli", False):
+            logger.removeHandler(handler)
+    handler = logging.StreamHandler(sys.stderr)
+    handler._robconf_cli = True  # type: ignore[attr-defined]
+    handler.setFormatter(_WarningLine())
+    logger.addHandler(handler)
+    logger.propagate = False
+    logger.setLevel({0: logging.WARNING, 1: logging.INFO}.get(verbosity, logging.DEBUG))
+
+
 app = typer.Typer(
     name="robconf",
     cls=RobconfGroup,
@@ -114,8 +153,11 @@ app = typer.Typer(
 def _root(
     debug: bool = typer.Option(False, "--debug", help="Show the traceback of an error."),
     version: bool = typer.Option(False, "--version", help="Print the version and exit."),
+    verbose: int = typer.Option(0, "--verbose", "-v", count=True,
+                                help="More messages on stderr: -v progress notes, -vv details."),
 ) -> None:
     """Robot confidence and role change for physical human-robot collaboration."""
+    _log_to_stderr(verbose)
     if version:
         from robconf import __version__
 

@@ -25,7 +25,7 @@ def score_stream(task: Optional[Path], quiet: bool = False, **unused: object) ->
     """
     from robconf.exceptions import UsageError
     from robconf.online import run_stream
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     # --json is what the stream mode prints anyway; everything else needs a log
     given = [name for name, value in unused.items() if value not in (None, False) and name.lstrip("-") != "json"]
@@ -34,7 +34,7 @@ def score_stream(task: Optional[Path], quiet: bool = False, **unused: object) ->
                          "robconf score --stream", "give only --task (and --quiet)")
     if task is None:
         raise UsageError("--stream needs --task", "robconf score --stream", "a stream of samples carries no task spec")
-    spec = load_spec(Path(task))
+    spec = read_spec(Path(task))
     lines = iter(sys.stdin.readline, "")  # line by line as they arrive (no read-ahead on a pipe)
     counts = run_stream(spec, lines, sys.stdout, sys.stderr)
     if not quiet:

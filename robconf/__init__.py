@@ -1,9 +1,16 @@
 """robconf: robot confidence in its human co-worker, and role change, for pHRC.
 
-The pipeline steps are modules of this package (:mod:`robconf.calibration`,
-:mod:`robconf.orientation`, :mod:`robconf.reactions`, :mod:`robconf.confidence`,
-:mod:`robconf.role_change`); logs are read and written by :mod:`robconf.io`. Submodules are
-imported on first use so that ``import robconf`` stays light.
+Everything a command does is a library call (SPEC §10)::
+
+    import robconf
+    log = robconf.read_log("run.h5")
+    spec = robconf.read_spec("configs/role-change.yaml")
+    conf = robconf.score(log, spec)
+    roles = robconf.roles(conf, spec)
+    fig, axes = roles.plot()
+    log.with_results(conf, roles).save("out.h5")
+
+Names are imported on first use (PEP 562), so ``import robconf`` stays light.
 """
 
 from __future__ import annotations
@@ -12,24 +19,47 @@ import importlib
 from typing import Any
 
 from ._version import __version__
-from .exceptions import DataError, ModelError, RobconfError, SpecError, UsageError
+from .exceptions import DataError, ModelError, ParameterError, RobconfError, SpecError, UsageError
 
-# Public names and the module that defines each (imported lazily, PEP 562).
+# Public name -> "module" or "module:attribute" (imported lazily).
 _LAZY = {
-    "open_log": "io",
-    "write_log": "io",
-    "write_result": "io",
-    "Provenance": "io",
-    "LogData": "logdata",
+    # logs
+    "read_log": "log",
+    "Log": "log",
+    "Signal": "log",
     "Stream": "logdata",
     "Table": "logdata",
-    "simulate": "simulate",
+    # the step shape
+    "Step": "base",
+    "Result": "base",
+    "run_step": "base",
+    # task specs
+    "read_spec": "spec",
+    "TaskSpec": "spec",
+    # the pipeline steps as objects (SPEC §10) and as functions
+    "ApplyCalibration": "calibration",
+    "PredictOrientation": "orientation",
+    "DetectReactions": "reactions",
+    "Score": "confidence",
+    "Roles": "role_change",
+    "Calibration": "calibration",
+    "fit_calibration": "calibration",
+    "apply_calibration": "calibration",
+    "train_orientation": "orientation",
+    "predict_orientation": "orientation",
+    "detect_reactions": "reactions",
+    "score": "confidence",
+    "roles": "role_change",
+    "simulate": "simulation:simulate_log",
+    # logging
+    "set_log_level": "_logging",
 }
 
 __all__ = [
     "__version__",
     "RobconfError",
     "UsageError",
+    "ParameterError",
     "SpecError",
     "DataError",
     "ModelError",
@@ -39,8 +69,9 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        module = importlib.import_module(f".{_LAZY[name]}", __name__)
-        return module if name == _LAZY[name] else getattr(module, name)
+        module_name, _, attr = _LAZY[name].partition(":")
+        module = importlib.import_module(f".{module_name}", __name__)
+        return getattr(module, attr or name)
     raise AttributeError(f"module 'robconf' has no attribute {name!r}")
 
 

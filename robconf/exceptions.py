@@ -13,6 +13,7 @@ __all__ = [
     "SpecError",
     "DataError",
     "ModelError",
+    "ParameterError",
 ]
 
 
@@ -62,3 +63,36 @@ class DataError(RobconfError):
 
 class ModelError(DataError):
     """A model or calibration file that cannot be used (exit code 3)."""
+
+
+class ParameterError(UsageError):
+    """A step parameter outside its constraints (exit code 2).
+
+    The library names the *parameter* (``noise_k``); the command line, which knows its own
+    flags, shows the flag instead through :meth:`renamed`.
+
+    Parameters
+    ----------
+    param : str
+        The parameter's name.
+    requirement : str
+        What was expected, e.g. ``"a number > 0"``.
+    got : object
+        The value given.
+    owner : str, optional
+        The step or function the parameter belongs to.
+    """
+
+    def __init__(self, param: str, requirement: str, got: object, owner: str | None = None,
+                 display: str | None = None):
+        self.param = param
+        self.requirement = requirement
+        self.got = got
+        self.owner = owner
+        self.display = display or param
+        where = self.display if display else (f"parameter {param} of {owner}" if owner else f"parameter {param}")
+        super().__init__(f"{self.display} must be {requirement}, got {got!r}", where)
+
+    def renamed(self, display: str) -> "ParameterError":
+        """The same error naming ``display`` (e.g. a command-line flag) instead of the parameter."""
+        return ParameterError(self.param, self.requirement, self.got, self.owner, display)

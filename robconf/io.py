@@ -19,7 +19,7 @@ import shutil
 import stat
 import sys
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +43,8 @@ __all__ = [
     "open_log",
     "write_result",
     "write_log",
+    "memory_log",
+    "MemoryOutput",
     "check_output_path",
     "open_hdf5_file",
     "write_tree_file",
@@ -390,15 +392,22 @@ class LogReader:
     is hashed as it is read, so :meth:`inputs_record` can say exactly what a result came from.
     """
 
-    def __init__(self, path: str | os.PathLike, *, validate: bool = True):
-        self.display_name = str(path)
-        self.path = _spool_stdin() if str(path) == "-" else Path(path)
-        try:
-            self._file = open_hdf5_file(self.path, "log")
-        except (UsageError, DataError) as exc:
-            if str(path) == "-":  # name the pipe, not the spool file that is about to vanish
-                exc.where = "<stdin>"
-            raise
+    def __init__(self, path: str | os.PathLike | None, *, validate: bool = True, _file: Any = None):
+        if _file is not None:  # an in-memory log (HDF5 core driver), see memory_log
+            self.display_name = str(path or "<memory>")
+            self.path: Path | None = None
+            self._file = _file
+        else:
+            if path is None:
+                raise TypeError("LogReader needs a path")
+            self.display_name = str(path)
+            self.path = _spool_stdin() if str(path) == "-" else Path(path)
+            try:
+                self._file = open_hdf5_file(self.path, "log")
+            except (UsageError, DataError) as exc:
+                if str(path) == "-":  # name the pipe, not the spool file that is about to vanish
+                    exc.where = "<stdin>"
+                raise
         self._hash = hashlib.sha256()
         self._hashed: list[str] = []
         self.streams: list[str] = []
@@ -537,6 +546,9 @@ class LogReader:
     @_corruption_as_data_error
     def inputs_record(self) -> dict[str, Any]:
         """Size, modification time and SHA-256 of the datasets read so far (SPEC §1)."""
+        if self.path is None:
+            return {"file": self.display_name, "in_memory": True, "sha256": self._hash.hexdigest(),
+                    "datasets": list(self._hashed)}
         st = self.path.stat()
         return {
             "file": self.display_name,
@@ -822,6 +834,16 @@ class ResultWriter:
         self._prov = provenance
         self._readers = readers
         self._written: list[str] = []
+        self._prov_of: dict[str, Provenance] = {}
+
+    @contextlib.contextmanager
+    def provenance(self, provenance: Provenance) -> Iterator[None]:
+        """Groups created within the block record ``provenance`` instead of the writer's own."""
+        before, self._prov = self._prov, provenance
+        try:
+            yield
+        finally:
+            self._prov = before
 
     def _new_group(self, path: str) -> h5py.Group:
         key = "/" + path.strip("/")
@@ -829,6 +851,7 @@ class ResultWriter:
             del self._h5[key]
         group = self._h5.require_group(key)
         self._written.append(key)
+        self._prov_of[key] = self._prov
         return group
 
     def write_group(
@@ -906,10 +929,11 @@ class ResultWriter:
 
     def _finish(self) -> None:
         inputs = [r.inputs_record() for r in self._readers]
-        prov = self._prov.attrs(inputs)
+        attrs: dict[int, dict[str, Any]] = {}
         for path in self._written:
+            prov = self._prov_of.get(path, self._prov)
             group = self._h5[path]
-            for key, value in prov.items():
+            for key, value in attrs.setdefault(id(prov), prov.attrs(inputs)).items():
                 group.attrs[key] = value
 
 
@@ -955,7 +979,7 @@ def write_result(
     readers = [] if source is None else (list(source) if isinstance(source, (list, tuple)) else [source])
     if str(dest) != "-" and Path(dest).is_symlink():
         dest = os.path.realpath(dest)  # replace the file the link points to, not the link
-    check_output_path(dest, [r.path for r in readers], in_place)
+    check_output_path(dest, [r.path for r in readers if r.path is not None], in_place)
     if str(dest) != "-" and not in_place:
         _refuse_locked_destination(Path(dest))
     if str(dest) == "-" and sys.stdout.isatty():
@@ -964,7 +988,8 @@ def write_result(
     if str(dest) != "-":
         # the other files this command read (task spec, model, calibration) are never replaced
         for src in _inputs.paths():
-            if not any(_same_file(Path(src), Path(r.path)) for r in readers) and _same_file(Path(src), Path(dest)):
+            if not any(r.path is not None and _same_file(Path(src), r.path) for r in readers) \
+                    and _same_file(Path(src), Path(dest)):
                 raise UsageError("output is one of the command's input files", str(dest),
                                  "give -o a new file name")
     to_stdout = str(dest) == "-"
@@ -982,19 +1007,7 @@ def write_result(
         except OSError as exc:
             raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
         with h5:
-            if readers:
-                try:
-                    _copy_except(readers[0]._file, h5, {"/" + p.strip("/") for p in replace})
-                except _H5_ERRORS as exc:
-                    if not _raised_in_h5py(exc) or _is_disk_full(exc):
-                        raise
-                    raise DataError(
-                        "input cannot be copied to the output (truncated or corrupt HDF5)", readers[0].display_name
-                    ) from exc
-            else:
-                h5.attrs["robconf_format"] = FORMAT_NAME
-                h5.attrs["robconf_format_version"] = FORMAT_VERSION
-            writer = ResultWriter(h5, provenance or Provenance(), readers)
+            writer = _start_output(h5, readers, replace, provenance)
             yield writer
             writer._finish()
         try:
@@ -1029,6 +1042,52 @@ def write_result(
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def _start_output(h5: h5py.File, readers: list[LogReader], replace: Iterable[str],
+                  provenance: Provenance | None) -> ResultWriter:
+    """Fill a new output with the first input's content (less ``replace``), or a bare log root."""
+    if readers:
+        try:
+            _copy_except(readers[0]._file, h5, {"/" + p.strip("/") for p in replace})
+        except _H5_ERRORS as exc:
+            if not _raised_in_h5py(exc) or _is_disk_full(exc):
+                raise
+            raise DataError(
+                "input cannot be copied to the output (truncated or corrupt HDF5)", readers[0].display_name
+            ) from exc
+    else:
+        h5.attrs["robconf_format"] = FORMAT_NAME
+        h5.attrs["robconf_format_version"] = FORMAT_VERSION
+    return ResultWriter(h5, provenance or Provenance(), readers)
+
+
+class MemoryOutput:
+    """The in-memory counterpart of :func:`write_result`: fill :attr:`writer`, then :meth:`reader`."""
+
+    _count = 0
+
+    def __init__(self, source: LogReader | None, *, replace: Iterable[str] = (), provenance: Provenance | None = None,
+                 name: str = "<memory>"):
+        MemoryOutput._count += 1
+        self.name = name
+        # the core driver keeps the whole file in memory; nothing touches the disk
+        self._h5 = h5py.File(f"robconf-memory-{os.getpid()}-{MemoryOutput._count}.h5", "w", driver="core",
+                             backing_store=False)
+        self.writer = _start_output(self._h5, [source] if source is not None else [], replace, provenance)
+
+    def reader(self) -> LogReader:
+        """Finish the writes and open the result as a validated log."""
+        self.writer._finish()
+        self._h5.flush()
+        return LogReader(self.name, _file=self._h5)
+
+
+def memory_log(log: LogData, *, name: str = "<memory>", provenance: Provenance | None = None) -> LogReader:
+    """A validated in-memory log (no file) holding :class:`~robconf.logdata.LogData`."""
+    out = MemoryOutput(None, provenance=provenance, name=name)
+    _fill_log(out.writer, log, compression=None)
+    return out.reader()
 
 
 def _refuse_locked_destination(dest: Path) -> None:
@@ -1100,16 +1159,21 @@ def write_log(
         HDF5 filter for signals (``"gzip"`` keeps sample logs small).
     """
     with write_result(None, dest, provenance=provenance) as out:
-        h5 = out._h5
-        meta = h5.create_group("meta")
-        for key, value in log.meta.items():
-            meta.attrs[key] = _to_attr(value)
-        streams = h5.create_group("streams")
-        for name, stream in log.streams.items():
-            _write_stream(streams.create_group(name), name, stream, compression)
-        if log.truth:
-            _write_tree(h5.create_group("truth"), log.truth)
-        out._written.append("/streams")
+        _fill_log(out, log, compression)
+
+
+def _fill_log(out: ResultWriter, log: LogData, compression: str | None) -> None:
+    h5 = out._h5
+    meta = h5.create_group("meta")
+    for key, value in log.meta.items():
+        meta.attrs[key] = _to_attr(value)
+    streams = h5.create_group("streams")
+    for name, stream in log.streams.items():
+        _write_stream(streams.create_group(name), name, stream, compression)
+    if log.truth:
+        _write_tree(h5.create_group("truth"), log.truth)
+    out._written.append("/streams")
+    out._prov_of["/streams"] = out._prov
 
 
 def _write_stream(group: h5py.Group, name: str, stream: Stream, compression: str | None) -> None:

@@ -130,7 +130,7 @@ class OnlineObservations:
     Parameters
     ----------
     spec : TaskSpec
-        The validated task spec (:func:`robconf.spec.load_spec`).
+        The validated task spec (:func:`robconf.spec.read_spec`).
     paths : mapping of str to array_like, optional
         Vertices of the polylines that ``distance_to_path`` observations name by signal
         (``path: robot/planned_path``): online there is no log to read them from.
@@ -454,7 +454,7 @@ class OnlineScorer:
 
     Examples
     --------
-    >>> scorer = OnlineScorer(load_spec("configs/role-change.yaml"))     # doctest: +SKIP
+    >>> scorer = OnlineScorer(read_spec("configs/role-change.yaml"))     # doctest: +SKIP
     >>> for t, samples in robot_bus():                                    # doctest: +SKIP
     ...     for res in scorer.update(t, samples):
     ...         if res.roles.changed: hand_over(res.leader)

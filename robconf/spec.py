@@ -35,7 +35,7 @@ __all__ = [
     "SensitivitySection",
     "RolesSection",
     "TaskSpec",
-    "load_spec",
+    "read_spec",
     "parse_yaml",
     "spec_error_from_validation",
 ]
@@ -622,7 +622,7 @@ def parse_yaml(text: str, name: str = "spec") -> dict:
     return data
 
 
-def load_spec(text_or_path: Union[str, os.PathLike], *, source: Optional[str] = None) -> TaskSpec:
+def read_spec(text_or_path: Union[str, os.PathLike], *, source: Optional[str] = None) -> TaskSpec:
     """Load and validate a task spec.
 
     Parameters
@@ -713,15 +713,15 @@ def spec_for_log(meta: dict, task: Union[str, os.PathLike, None] = None, log_nam
     from .exceptions import UsageError
 
     if task is not None:
-        return load_spec(Path(task))
+        return read_spec(Path(task))
     text = meta.get("task_spec")
     if isinstance(text, str) and text.strip():
-        return load_spec(text, source=f"{log_name}:/meta attr task_spec")
+        return read_spec(text, source=f"{log_name}:/meta attr task_spec")
     scenario = meta.get("scenario")
     if isinstance(scenario, str) and scenario:
         bundled = bundled_spec_text(scenario)
         if bundled is not None:
-            return load_spec(bundled, source=f"configs/{scenario}.yaml")
+            return read_spec(bundled, source=f"configs/{scenario}.yaml")
         raise UsageError(f"no task spec: the log's scenario {scenario!r} has no bundled spec", log_name,
                          "give --task TASK.yaml (bundled: " + ", ".join(bundled_spec_names()) + ")")
     raise UsageError("no task spec: the log has no /meta task_spec or scenario", log_name, "give --task TASK.yaml")

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import UsageError
-from .spec import TaskSpec, load_spec, parse_yaml
+from .spec import TaskSpec, read_spec, parse_yaml
 
 __all__ = ["FitResult", "fit_spec", "write_text_atomic"]
 
@@ -184,7 +184,7 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
     )
     text = header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True, width=110)
     result.text = text
-    result.spec = load_spec(text, source="fitted spec")  # the fitted spec must be valid itself
+    result.spec = read_spec(text, source="fitted spec")  # the fitted spec must be valid itself
     return result
 
 

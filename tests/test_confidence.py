@@ -35,7 +35,7 @@ from robconf.observations import (
     update_grid,
 )
 from robconf.shapes import evaluate_shape
-from robconf.spec import load_spec
+from robconf.spec import read_spec
 
 NAN = float("nan")
 
@@ -133,7 +133,7 @@ def test_every_op_on_a_small_log():
         "mm": {"signal": "s/x", "op": "moving_mean", "window": 0.25},
         "ms": {"signal": "s/x", "op": "moving_std", "window": 0.25},
     }
-    spec = load_spec(spec_text(obs, {"c": {"penalties": [{"observe": "v", "shape": "constant"}]}}))
+    spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "v", "shape": "constant"}]}}))
     res = compute_observations(spec, {"s/x": (t, x), "s/p": (t, vec)})
     V = res.values
     np.testing.assert_allclose(res.time, t)
@@ -158,7 +158,7 @@ def test_phi_recursion_hand_computed():
     comps = {"c": {"critical": True, "initial": 0.5,
                    "penalties": [{"observe": "x", "shape": "step", "at": 5.0, "max": 0.2}],
                    "rewards": [{"observe": "x", "shape": "constant", "max": 0.1, "when": "x > 0"}]}}
-    spec = load_spec(spec_text(obs, comps, tau=0.2))
+    spec = read_spec(spec_text(obs, comps, tau=0.2))
     t = np.arange(7) * 0.1
     x = np.array([9.0, 9.0, 9.0, 9.0, 1.0, NAN, -1.0])
     r = score(spec, {"s/x": (t, x)})
@@ -172,13 +172,13 @@ def test_phi_clips_and_enabling():
     obs = {"x": {"signal": "s/x"}, "on": {"signal": "s/on"}}
     comps = {"c": {"initial": 0.9, "enabled_when": "on > 0.5",
                    "rewards": [{"observe": "x", "shape": "constant", "max": 0.3}]}}
-    spec = load_spec(spec_text(obs, comps))
+    spec = read_spec(spec_text(obs, comps))
     t = np.arange(5) * 0.1
     r = score(spec, {"s/x": (t, np.zeros(5)), "s/on": (t, np.array([1, 1, 0, 1, 1.0]))})
     np.testing.assert_allclose(r.phi[:, 0], [0.9, 1.0, 1.0, 1.0, 1.0])
     comps["c"]["penalties"] = [{"observe": "x", "shape": "constant", "max": 0.5}]
     comps["c"]["rewards"] = []
-    spec = load_spec(spec_text(obs, comps))
+    spec = read_spec(spec_text(obs, comps))
     r = score(spec, {"s/x": (t, np.zeros(5)), "s/on": (t, np.array([1, 1, 0, 1, 1.0]))})
     np.testing.assert_allclose(r.phi[:, 0], [0.9, 0.4, 0.4, 0.0, 0.0], atol=1e-12)
 
@@ -228,7 +228,7 @@ def test_summary_drops_name_the_component():
     obs = {"x": {"signal": "s/x"}, "y": {"signal": "s/y"}}
     comps = {"a": {"critical": True, "penalties": [{"observe": "x", "shape": "linear", "zero": 0, "full": 1}]},
              "b": {"penalties": [{"observe": "y", "shape": "linear", "zero": 0, "full": 1}]}}
-    spec = load_spec(spec_text(obs, comps, tau=0.1))
+    spec = read_spec(spec_text(obs, comps, tau=0.1))
     t = np.arange(101) * 0.1
     x = np.where((t > 2) & (t < 4), 1.0, 0.0)
     y = np.where(t > 7, 1.0, 0.0)
@@ -524,7 +524,7 @@ def test_score_matches_plain_reference_loop(case):
     spec_dict, conds, signals = case
     from robconf.exceptions import DataError
 
-    spec = load_spec(yaml.safe_dump(spec_dict, sort_keys=False))
+    spec = read_spec(yaml.safe_dump(spec_dict, sort_keys=False))
     try:
         result = score(spec, ArraySource(signals))
     except DataError as exc:
@@ -555,7 +555,7 @@ def test_advance_phi_property(seed, n, p_enabled):
 def test_arc_flows_work_on_one_step():
     obs = {"x": {"signal": "s/x"}}
     comps = {"c": {"penalties": [{"observe": "x", "shape": "linear", "zero": 0, "full": 1}], "enabled_when": "x < 5"}}
-    spec = load_spec(spec_text(obs, comps))
+    spec = read_spec(spec_text(obs, comps))
     f = arc_flows(spec, {"x": np.array([0.5])})
     assert f.outflow.shape == (1, 1) and f.outflow[0, 0] == pytest.approx(0.01) and f.enabled[0, 0]
 
@@ -564,17 +564,17 @@ def test_distance_to_path_from_a_signal_and_nan_everywhere_is_a_data_error():
     from robconf.exceptions import DataError
 
     obs = {"d": {"signal": "s/p", "op": "distance_to_path", "path": "w/vertices"}}
-    spec = load_spec(spec_text(obs, {"c": {"penalties": [{"observe": "d", "shape": "constant"}]}}))
+    spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "d", "shape": "constant"}]}}))
     t = np.arange(3) * 0.1
     pts = np.array([[0.5, 1.0], [2.0, 0.0], [0.0, -2.0]])
     # the path signal's rows are the vertices; its own (short) time does not shape the grid
     res = compute_observations(spec, {"s/p": (t, pts), "w/vertices": (np.array([100.0, 101.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))})
     np.testing.assert_allclose(res.time, t)
     np.testing.assert_allclose(res.values["d"], [1.0, 1.0, 2.0])
-    spec = load_spec(spec_text({"x": {"signal": "s/x"}}, {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
+    spec = read_spec(spec_text({"x": {"signal": "s/x"}}, {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
     with pytest.raises(DataError, match="NaN at every update step"):
         compute_observations(spec, {"s/x": (t, np.full(3, NAN))})
     with pytest.raises(DataError, match="do not overlap"):
-        spec2 = load_spec(spec_text({"x": {"signal": "s/x"}, "y": {"signal": "u/y"}},
+        spec2 = read_spec(spec_text({"x": {"signal": "s/x"}, "y": {"signal": "u/y"}},
                                     {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
         compute_observations(spec2, {"s/x": (t, np.zeros(3)), "u/y": (t + 5, np.zeros(3))})

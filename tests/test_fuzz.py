@@ -1,7 +1,7 @@
 """Fuzzing the three readers of untrusted text and bytes: nothing but robconf's errors escape.
 
 The log reader (``open_log`` and reading everything in the file), the task-spec loader
-(``load_spec``) and the condition evaluator (``parse_condition`` / ``Condition.evaluate``)
+(``read_spec``) and the condition evaluator (``parse_condition`` / ``Condition.evaluate``)
 get random bytes, random text and random mutations of valid inputs. Any exception other than
 a :class:`~robconf.exceptions.RobconfError` (or a crash of the process) is a bug. Example
 counts are bounded so the file runs in well under a minute.
@@ -162,10 +162,10 @@ def _bundled_specs() -> list[str]:
 
 
 def _load(text: str) -> None:
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     try:
-        load_spec(text + "\n")  # a newline: always text, never a path
+        read_spec(text + "\n")  # a newline: always text, never a path
     except RobconfError as exc:
         assert str(exc) and "\n" not in str(exc)
 
@@ -247,10 +247,10 @@ def test_spec_loader_mutated_bundled_specs(text):
 ])
 def test_spec_loader_hostile_documents(text, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     with pytest.raises(SpecError):
-        load_spec(text + "\n")
+        read_spec(text + "\n")
     assert not (tmp_path / "pwned").exists()
 
 

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from robconf import confidence, role_change as roles
 from robconf.exceptions import DataError, UsageError
 from robconf.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
-from robconf.spec import load_spec
+from robconf.spec import read_spec
 
 SPEC_TEXT = """
 task: online-test
@@ -56,7 +56,7 @@ roles: {{t_horizon: {t_h}, c_thresh: {c_thresh}, hysteresis: {hyst}, min_dwell: 
 
 def make_spec(t_step=0.1, critical="true", initial=1.0, zero=0.4, full=0.1, c_min=0.2, t_h=1.0, c_thresh=0.55,
               hyst=0.0, dwell=0.0):
-    return load_spec(SPEC_TEXT.format(t_step=t_step, critical=critical, initial=initial, zero=zero, full=full,
+    return read_spec(SPEC_TEXT.format(t_step=t_step, critical=critical, initial=initial, zero=zero, full=full,
                                       c_min=c_min, t_h=t_h, c_thresh=c_thresh, hyst=hyst, dwell=dwell))
 
 
@@ -155,7 +155,7 @@ def test_case_study_log_equals_offline(tmp_path):
     from robconf.simulation import simulate
 
     write_log(tmp_path / "rc.h5", simulate("role-change", seed=4, duration=40.0, operator="poor"))
-    spec = load_spec("configs/role-change.yaml")
+    spec = read_spec("configs/role-change.yaml")
     with open_log(tmp_path / "rc.h5") as reader:
         off, rr = offline(spec, reader)
         steps = feed(OnlineScorer(spec, loss=True), reader)
@@ -168,7 +168,7 @@ def test_case_study_log_equals_offline(tmp_path):
 def test_resample_mean_and_moving_windows_match_offline():
     """Windowed ops go through the same kernels; offline centres sums on the whole signal's
     mean, online on the buffer's, so values agree to rounding."""
-    spec = load_spec("""
+    spec = read_spec("""
 task: windows
 t_step: 0.1
 tau: 0.05
@@ -322,8 +322,8 @@ def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
         conf = reader.read_group("/confidence").datasets
         rol = reader.read_group("/roles").datasets
         changes = reader.read_table("/roles/changes")
-        steps = feed(OnlineScorer(load_spec(task), loss=True), reader)
-    on = as_arrays(steps, list(load_spec(task).components))
+        steps = feed(OnlineScorer(read_spec(task), loss=True), reader)
+    on = as_arrays(steps, list(read_spec(task).components))
     np.testing.assert_array_equal(on["time"], conf["time"])
     np.testing.assert_array_equal(on["phi"], conf["phi"])
     np.testing.assert_array_equal(on["C"], conf["C"])

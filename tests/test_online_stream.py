@@ -24,9 +24,9 @@ def sample_lines(seed: int = 2) -> tuple[list[str], object]:
 
 def offline(log):
     from robconf import confidence, role_change as roles
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
-    spec = load_spec(TASK)
+    spec = read_spec(TASK)
     robot = log.streams["robot"]
     signals = {f"robot/{k}": (robot.time, v) for k, v in robot.signals.items()}
     res = confidence.score(spec, signals)

@@ -151,11 +151,11 @@ def test_cli_figure_content_from_log(poor_scored, tmp_path):
 
     from robconf import role_change as R
     from robconf.io import open_log
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     with open_log(poor_scored) as reader:
         conf = R.read_confidence(reader)
-        spec = load_spec(conf.task_spec)
+        spec = read_spec(conf.task_spec)
         ctx = R.figure_context(reader, spec, conf)
         _, button = reader.read_signal("robot/blast_button")
         sections_truth = reader.read_table("/truth/sections")

@@ -69,7 +69,7 @@ def test_poor_operator_gets_clearly_lower_confidence(cli, logs, tmp_path, scenar
 
 def test_confidence_group_contents_and_provenance(cli, logs, tmp_path):
     from robconf.io import open_log
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     src = logs["anbot-blasting", "poor"]
     before = _digest(src)
@@ -85,7 +85,7 @@ def test_confidence_group_contents_and_provenance(cli, logs, tmp_path):
     assert d["phi"].shape == (K, 4) and d["loss"].shape == (K, 4) and d["enabled"].shape == (K, 4)
     assert list(attrs["components"]) == ["manipulability", "operator_force", "blasting_angle", "path_variation"]
     assert d["critical"].tolist() == [True, False, False, False]
-    spec = load_spec(REPO / "configs" / "anbot-blasting.yaml")
+    spec = read_spec(REPO / "configs" / "anbot-blasting.yaml")
     assert attrs["task_spec"] == spec.text
     assert json.loads(attrs["parameters"])["task"] == spec.task
     # C recomputed from phi by SPEC §4.3, loss by §4.4
@@ -257,13 +257,13 @@ def test_spec_check_ok(cli, logs):
 
 
 def test_spec_fit_proposes_ranges_and_writes_a_valid_spec(cli, logs, tmp_path):
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     fitted = tmp_path / "fitted.yaml"
     res = cli("spec", "fit", REPO / "configs" / "smart-hoist.yaml", logs["smart-hoist", "normal"], "-o", fitted, "--json")
     assert res.exit_code == 0, res.output
     info = json.loads(res.stdout)
-    spec = load_spec(fitted)
+    spec = read_spec(fitted)
     clearance = info["observations"]["clearance"]
     assert clearance["p_low"] < clearance["median"] < clearance["p_high"]
     pen = spec.components["clearance"].penalties[0]

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from robconf.exceptions import SpecError, UsageError
-from robconf.spec import RISK_PRESETS, RolesSection, TaskSpec, bundled_spec_names, load_spec, spec_for_log
+from robconf.spec import RISK_PRESETS, RolesSection, TaskSpec, bundled_spec_names, read_spec, spec_for_log
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -47,12 +47,12 @@ def variant(old: str, new: str) -> str:
 
 def error_of(text: str) -> SpecError:
     with pytest.raises(SpecError) as info:
-        load_spec(text)
+        read_spec(text)
     return info.value
 
 
 def test_base_spec_loads_with_defaults():
-    spec = load_spec(BASE)
+    spec = read_spec(BASE)
     assert isinstance(spec, TaskSpec)
     assert spec.text == BASE
     m = spec.components["manipulability"]
@@ -67,7 +67,7 @@ def test_base_spec_loads_with_defaults():
 
 def test_defaults_when_sections_absent():
     text = "task: t\nt_step: 0.1\ntau: 0.1\nobservations: {x: {signal: s/x}}\ncomponents: {c: {}}\n"
-    spec = load_spec(text)
+    spec = read_spec(text)
     assert spec.confidence.c_min == 0.0
     r = spec.roles
     assert (r.t_horizon, r.c_thresh, r.risk, r.omega_max, r.hysteresis, r.min_dwell) == (2.0, 0.5, None, [100.0] * 3, 0.0, 0.0)
@@ -168,14 +168,14 @@ def test_yaml_bombs_are_refused_before_building():
 
 def test_roles_section_presets_and_overrides():
     for risk, value in RISK_PRESETS.items():
-        spec = load_spec(variant("c_thresh: 0.6", f"risk: {risk}"))
+        spec = read_spec(variant("c_thresh: 0.6", f"risk: {risk}"))
         assert spec.roles.c_thresh == value and spec.roles.risk == risk
-    spec = load_spec(BASE)
+    spec = read_spec(BASE)
     r = spec.roles.with_overrides(spec.t_step, c_thresh=0.3, sensitivity_rate=0.5, omega_max=[1, 2, 3], hysteresis=None)
     assert (r.c_thresh, r.sensitivity.rate, r.sensitivity.accel, r.omega_max) == (0.3, 0.5, 3.0, [1.0, 2.0, 3.0])
     assert spec.roles.c_thresh == 0.6  # the original is unchanged
     assert spec.roles.with_overrides(0.1, risk="severe").c_thresh == 0.8  # risk replaces the spec's c_thresh
-    preset = load_spec(variant("c_thresh: 0.6", "risk: low"))
+    preset = read_spec(variant("c_thresh: 0.6", "risk: low"))
     assert preset.roles.with_overrides(0.1, c_thresh=0.45).c_thresh == 0.45  # and c_thresh replaces a risk
     for kwargs, where, what in [
         ({"c_thresh": 1.5}, "roles.c_thresh", "must be < 1"),
@@ -197,7 +197,7 @@ def test_bundled_specs_are_valid_and_found_by_scenario():
     names = bundled_spec_names()
     for name in ("anbot-blasting", "smart-hoist", "teleop"):
         assert name in names
-        spec = load_spec(REPO / "configs" / f"{name}.yaml")
+        spec = read_spec(REPO / "configs" / f"{name}.yaml")
         assert spec.text.startswith("#")  # commented
         assert spec_for_log({"scenario": name}).task == spec.task
     spec = spec_for_log({"task_spec": BASE, "scenario": "teleop"})
@@ -211,15 +211,15 @@ def test_bundled_specs_are_valid_and_found_by_scenario():
 def test_load_from_path_and_missing_file(tmp_path):
     p = tmp_path / "t.yaml"
     p.write_text(BASE)
-    assert load_spec(p).source == str(p)
-    assert load_spec(str(p)).task == "anbot"
+    assert read_spec(p).source == str(p)
+    assert read_spec(str(p)).task == "anbot"
     with pytest.raises(UsageError, match="does not exist"):
-        load_spec(tmp_path / "missing.yaml")
+        read_spec(tmp_path / "missing.yaml")
 
 
 def test_model_dump_round_trip():
-    spec = load_spec(BASE)
-    again = load_spec(yaml.safe_dump(spec.model_dump(exclude_none=True, exclude={"roles": {"risk"}})))
+    spec = read_spec(BASE)
+    again = read_spec(yaml.safe_dump(spec.model_dump(exclude_none=True, exclude={"roles": {"risk"}})))
     assert again.model_dump() == spec.model_dump()
 
 

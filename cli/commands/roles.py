@@ -78,16 +78,16 @@ def roles(
     }
 
     from robconf import role_change as R
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
     spec, spec_source = None, "defaults (no task spec in the log)"
     if task is not None:  # a given spec and its overrides are checked before the log is opened
-        spec, spec_source = load_spec(task), str(task)
+        spec, spec_source = read_spec(task), str(task)
         R.role_params(spec.roles, float(spec.t_step), **overrides)
     with open_log(log) as reader:
         conf = R.read_confidence(reader)
         if spec is None and conf.task_spec:
-            spec, spec_source = load_spec(conf.task_spec, source=f"{conf.where} attr task_spec"), "the spec score recorded"
+            spec, spec_source = read_spec(conf.task_spec, source=f"{conf.where} attr task_spec"), "the spec score recorded"
         if spec is not None:
             t_step = float(spec.t_step)
             section = spec.roles

@@ -30,9 +30,9 @@ def check(
 
     Example: robconf spec check configs/anbot-blasting.yaml --log run.h5
     """
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
 
-    spec = load_spec(task)
+    spec = read_spec(task)
     summary = {
         "task_spec": str(task),
         "task": spec.task,
@@ -108,10 +108,10 @@ def fit(
             raise UsageError("output is the task spec being fitted", output, "write the fitted spec to another file")
 
     from robconf.io import open_log
-    from robconf.spec import load_spec
+    from robconf.spec import read_spec
     from robconf.spec_fit import fit_spec, write_text_atomic
 
-    spec = load_spec(task)
+    spec = read_spec(task)
     with open_log(normal_log) as reader:
         result = fit_spec(spec, reader, pct)
     if output == "-":

@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import importlib
 import inspect
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..exceptions import UsageError
 from ..logdata import LogData
 
-__all__ = ["SCENARIOS", "simulate", "scenario_options"]
+if TYPE_CHECKING:  # pragma: no cover
+    from ..log import Log
+
+__all__ = ["SCENARIOS", "simulate", "simulate_log", "scenario_options"]
 
 #: scenario name -> "module:function" (modules relative to this package)
 SCENARIOS: dict[str, str] = {
@@ -113,3 +116,10 @@ def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
     log.meta.setdefault("scenario", name)
     log.meta.setdefault("seed", int(seed))
     return log
+
+
+def simulate_log(name: str, seed: int = 0, **options: Any) -> "Log":
+    """:func:`simulate`, as an in-memory :class:`~robconf.Log` (what ``robconf.simulate`` returns)."""
+    from ..log import Log
+
+    return Log.from_data(simulate(name, seed, **options), name=f"<simulated {name}, seed {seed}>")

@@ -1,0 +1,315 @@
+"""The :class:`Log`: one robconf recording, lazy over its file or held in memory (SPEC §1, §10).
+
+Modelled on MNE-Python's ``Raw``: a log read from disk keeps its file open and reads a signal
+only when asked (every read is validated and hashed for provenance, through
+:class:`robconf.io.LogReader`); :meth:`Log.from_streams` builds one in memory with the same
+interface, so every pipeline step accepts either. Results of steps are attached with
+:meth:`Log.with_results` and written with :meth:`Log.save` (atomic, with provenance).
+
+>>> import numpy as np, robconf
+>>> log = robconf.Log.from_streams({"robot": {"time": np.arange(3) / 10, "F_H": [1.0, 2.0, 4.0]}},
+...                                units={"robot/F_H": "N"})
+>>> log.signal("robot/F_H")
+Signal('robot/F_H', 3 samples, unit 'N')
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ._logging import verbose
+from .exceptions import DataError, UsageError
+from .logdata import LogData, Stream
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas
+
+    from .base import Result
+    from .io import GroupData, LogReader
+
+__all__ = ["Signal", "Log", "read_log"]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One signal of a log: its sample times, values and unit.
+
+    Attributes
+    ----------
+    address : str
+        ``stream/signal`` (or ``stream/signal[i]``, or an absolute dataset path).
+    time : ndarray (T,)
+        Seconds, strictly increasing.
+    values : ndarray (T, ...)
+    unit : str or None
+        The ``unit`` attribute (None: SI / dimensionless).
+    """
+
+    address: str
+    time: np.ndarray
+    values: np.ndarray
+    unit: str | None = None
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    def __repr__(self) -> str:
+        shape = "" if self.values.ndim == 1 else f" of shape {self.values.shape[1:]}"
+        unit = f", unit {self.unit!r}" if self.unit else ""
+        return f"Signal({self.address!r}, {len(self.time)} samples{shape}{unit})"
+
+
+class Log:
+    """A robconf log: streams of signals, metadata, and the result groups of steps.
+
+    Do not call the constructor: use :func:`read_log` (a file, read lazily) or
+    :meth:`from_streams` / :meth:`from_data` (in memory).
+
+    Parameters
+    ----------
+    reader : LogReader
+        The validated log underneath.
+    pending : sequence of Result
+        Step results attached with :meth:`with_results`, not yet written.
+    """
+
+    def __init__(self, reader: LogReader, pending: Sequence[Result] = ()):
+        self._base = reader
+        self._pending: tuple[Result, ...] = tuple(pending)
+        self._merged: LogReader | None = None
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_data(cls, data: LogData, *, name: str = "<memory>") -> Log:
+        """A log in memory from :class:`~robconf.logdata.LogData` (what simulate and import build)."""
+        from .io import memory_log
+
+        return cls(memory_log(data, name=name))
+
+    @classmethod
+    def from_streams(
+        cls,
+        streams: Mapping[str, Stream | Mapping[str, Any]],
+        *,
+        meta: Mapping[str, Any] | None = None,
+        units: Mapping[str, str] | None = None,
+        truth: Mapping[str, Any] | None = None,
+        name: str = "<memory>",
+    ) -> Log:
+        """A log in memory from arrays.
+
+        Parameters
+        ----------
+        streams : mapping
+            Stream name to a :class:`~robconf.logdata.Stream`, or to a mapping holding
+            ``"time"`` and the signals (array-likes with one row per sample).
+        meta : mapping, optional
+            ``/meta`` attributes (``subject``, ``scenario``, ``task_spec`` ...).
+        units : mapping, optional
+            ``"stream/signal"`` to unit.
+        truth : mapping, optional
+            Ground truth written under ``/truth``.
+        """
+        built: dict[str, Stream] = {}
+        for sname, content in streams.items():
+            if isinstance(content, Stream):
+                built[sname] = content
+                continue
+            if not isinstance(content, Mapping) or "time" not in content:
+                raise UsageError(f"stream {sname!r} must be a Stream or a mapping with a 'time' array",
+                                 f"streams[{sname!r}]")
+            signals = {k: np.asarray(v) for k, v in content.items() if k != "time"}
+            built[sname] = Stream(np.asarray(content["time"], dtype=np.float64), signals)
+        for address, unit in (units or {}).items():
+            sname, _, sig = address.partition("/")
+            if sname not in built or sig not in built[sname].signals:
+                raise UsageError(f"unit given for unknown signal {address!r}", "units")
+            built[sname].units[sig] = unit
+        for sname, stream in built.items():
+            for sig, values in stream.signals.items():
+                if len(values) != len(stream.time):
+                    raise DataError(f"signal has {len(values)} samples but its time has {len(stream.time)}",
+                                    f"{name}:/streams/{sname}/{sig}")
+        return cls.from_data(LogData(built, dict(meta or {}), dict(truth or {})), name=name)
+
+    # ------------------------------------------------------------------ the reader underneath
+    @property
+    def reader(self) -> LogReader:
+        """The validated, hashing reader the steps read through (results attached included)."""
+        if not self._pending:
+            return self._base
+        if self._merged is None:
+            from .io import MemoryOutput
+
+            out = MemoryOutput(self._base, replace=self._replaced(), name=self._base.display_name)
+            for result in self._pending:
+                with out.writer.provenance(result.provenance()):
+                    result.write(out.writer)
+            self._merged = out.reader()
+        return self._merged
+
+    def _replaced(self) -> list[str]:
+        return sorted({g for r in self._pending for g in r.replaces})
+
+    # ------------------------------------------------------------------ what is in it
+    @property
+    def name(self) -> str:
+        """The file name as given (``"-"`` for stdin), or ``"<memory>"``."""
+        return self._base.display_name
+
+    @property
+    def path(self) -> Path | None:
+        """The file read, or None for a log in memory."""
+        return self._base.path
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """The ``/meta`` attributes."""
+        return self.reader.meta
+
+    @property
+    def streams(self) -> dict[str, list[str]]:
+        """Stream name to the names of its signals (``time`` excluded)."""
+        r = self.reader
+        return {s: r.list_signals(s) for s in r.streams}
+
+    @property
+    def results(self) -> list[str]:
+        """The result groups present (``confidence``, ``roles``, ...): top-level groups other than
+        ``meta``, ``streams`` and ``truth``."""
+        r = self.reader
+        return sorted({p.strip("/").split("/")[0] for p, kind, _ in r.walk() if kind == "group"}
+                      - {"meta", "streams", "truth"})
+
+    def has(self, path: str) -> bool:
+        """Whether a group or dataset exists at ``path``."""
+        return self.reader.has(path)
+
+    def signal(self, address: str) -> Signal:
+        """Read one signal: ``stream/signal``, ``stream/signal[i]`` or ``/group/dataset``."""
+        r = self.reader
+        info = r.signal_info(address)
+        time, values = r.read_signal(address)
+        return Signal(address, time, values, info.unit)
+
+    def iter_signal(self, address: str, chunk: int | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Stream a signal in chunks of samples: yields ``(time, values)`` (memory flat in length)."""
+        return self.reader.iter_signal(address, chunk)
+
+    def group(self, path: str) -> GroupData:
+        """The datasets directly in a group and its attributes."""
+        return self.reader.read_group(path)
+
+    def table(self, path: str) -> dict[str, np.ndarray]:
+        """A table's columns, in order."""
+        return self.reader.read_table(path)
+
+    def to_frame(self, stream: str) -> pandas.DataFrame:
+        """One stream as a pandas DataFrame indexed by time; vector signals become ``name[i]`` columns."""
+        import pandas as pd
+
+        r = self.reader
+        if stream not in r.streams:
+            raise DataError(f"no stream {stream!r}", f"{self.name}:/streams", "streams: " + ", ".join(r.streams))
+        time = r.stream_time(stream)
+        columns: dict[str, np.ndarray] = {}
+        for sig in r.list_signals(stream):
+            _, values = r.read_signal(f"{stream}/{sig}")
+            flat = values.reshape(len(values), -1)
+            if values.ndim == 1:
+                columns[sig] = values
+            else:
+                for j in range(flat.shape[1]):
+                    index = np.unravel_index(j, values.shape[1:])
+                    columns[f"{sig}[{','.join(str(i) for i in index)}]"] = flat[:, j]
+        return pd.DataFrame(columns, index=pd.Index(time, name="time"))
+
+    def describe(self) -> dict[str, Any]:
+        """What ``robconf inspect`` shows: metadata, streams (rate, duration, signals) and groups."""
+        from .describe import describe_log
+
+        return describe_log(self.reader)
+
+    def __repr__(self) -> str:
+        r = self.reader
+        pending = f", {len(self._pending)} unsaved result(s)" if self._pending else ""
+        return f"<Log {self.name!r}: streams {', '.join(r.streams) or '-'}{pending}>"
+
+    # ------------------------------------------------------------------ results and saving
+    def with_results(self, *results: Result) -> Log:
+        """A new log: this one plus the results' groups (each replacing a group of its path)."""
+        return Log(self._base, self._pending + tuple(results))
+
+    @verbose
+    def save(self, path: str | os.PathLike, *, in_place: bool = False, overwrite: bool = True,
+             figures: Mapping[str | os.PathLike, Result] | None = None, verbose: Any = None) -> Path | str:
+        """Write the log and its attached results, atomically, with provenance on each result group.
+
+        Parameters
+        ----------
+        path : path-like or ``"-"``
+            Destination (``"-"``: stdout).
+        in_place : bool
+            Allow ``path`` to be the file this log was read from (still replaced atomically).
+        overwrite : bool
+            Allow replacing an existing file other than the input.
+        figures : mapping of path to Result, optional
+            Figures drawn by ``result.save_figures(path)`` inside the atomic write, so a failing
+            figure leaves no output either.
+        """
+        from .io import write_result
+
+        if not overwrite and str(path) != "-" and Path(path).exists():
+            raise UsageError("output exists", str(path), "give overwrite=True or another name")
+        with write_result(self._base, path, in_place=in_place, replace=self._replaced()) as out:
+            for result in self._pending:
+                with out.provenance(result.provenance()):
+                    result.write(out)
+            for fig_path, result in (figures or {}).items():
+                result.save_figures(fig_path)
+        return path if str(path) == "-" else Path(path)
+
+    def close(self) -> None:
+        """Close the file underneath (a log in memory is freed)."""
+        for r in (self._merged, self._base):
+            if r is not None:
+                r.close()
+
+    def __enter__(self) -> Log:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+@verbose
+def read_log(path: str | os.PathLike, *, verbose: Any = None) -> Log:
+    """Open and validate a robconf log (lazy: signals are read when asked for).
+
+    ``"-"`` reads the log from stdin.
+
+    Raises
+    ------
+    UsageError
+        The path does not exist or is a folder.
+    DataError
+        Not a valid robconf log (SPEC §1).
+    """
+    from .io import open_log
+
+    return Log(open_log(path))
+
+
+def as_log(log: Log | str | os.PathLike) -> Log:
+    """A :class:`Log` from a Log or a path (read), for functions that accept either."""
+    if isinstance(log, Log):
+        return log
+    if isinstance(log, (str, os.PathLike)):
+        return read_log(log)
+    raise UsageError(f"expected a robconf Log or a path, got {type(log).__name__}", "log")
