@@ -209,7 +209,7 @@ def run_step(
                 raise UsageError("the figure and the output log are the same file", str(plot),
                                  "give the figure another name")
         opened = not isinstance(log, Log)
-        lg = read_log(log) if opened else log
+        lg = log if isinstance(log, Log) else read_log(log)
         try:
             result = step.compute(lg)
             if output is not None:
@@ -242,4 +242,5 @@ def step_class(name: str) -> type[Step]:
     if name not in STEPS:
         raise UsageError(f"unknown step {name!r}", "steps", "steps: " + ", ".join(STEPS))
     module, cls = STEPS[name].split(":")
-    return getattr(importlib.import_module(module), cls)  # type: ignore[no-any-return]
+    step: type[Step] = getattr(importlib.import_module(module), cls)
+    return step

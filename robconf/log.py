@@ -248,7 +248,7 @@ class Log:
 
     @verbose
     def save(self, path: str | os.PathLike, *, in_place: bool = False, overwrite: bool = True,
-             figures: Mapping[str | os.PathLike, Result] | None = None, verbose: Any = None) -> Path | str:
+             figures: Mapping[str | os.PathLike, Result] | None = None, verbose: Any = None) -> Path:
         """Write the log and its attached results, atomically, with provenance on each result group.
 
         Parameters
@@ -273,7 +273,7 @@ class Log:
                     result.write(out)
             for fig_path, result in (figures or {}).items():
                 result.save_figures(fig_path)
-        return path if str(path) == "-" else Path(path)
+        return Path(path)
 
     def close(self) -> None:
         """Close the file underneath (a log in memory is freed)."""
