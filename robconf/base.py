@@ -104,12 +104,14 @@ class Result(ABC):
 class Step(ABC):
     """A pipeline step: parameters stored by the constructor, checked by :meth:`check`.
 
-    Subclasses declare :attr:`name` (the command's name), :attr:`_parameter_constraints`, an
+    Subclasses declare :attr:`name` (the command's name), :attr:`group`, :attr:`_parameter_constraints`, an
     explicit ``__init__`` that stores each keyword parameter as an attribute of the same name,
     and :meth:`_compute`.
     """
 
     name: ClassVar[str] = ""
+    #: the group its result writes (``"confidence"``), as :attr:`Result.group`
+    group: ClassVar[str] = ""
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
 
     @classmethod

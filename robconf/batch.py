@@ -1,30 +1,34 @@
 """Run a pipeline of robconf steps over many logs (``robconf batch``).
 
-A pipeline file (YAML) lists the steps to chain and their options::
+A pipeline file (YAML) lists the steps to chain and their parameters (the names of the library
+steps' parameters, ``-`` or ``_`` alike)::
 
     steps:
       - calibrate-apply: {calibration: cal.h5}
       - score: {task: ../configs/anbot-blasting.yaml}
-      - roles: {risk: moderate}
+      - roles: {risk: moderate, plot: png}
 
 :func:`run_batch` runs it over every log, in parallel, each log independently:
 
-- every step runs as the ``robconf`` command itself, in a child process
-  (``python -m robconf_cli.main STEP IN -o OUT``): a batch result is byte for byte what the
-  same command line gives, a crash or memory blow-up in one log cannot take the others (or
-  the worker pool) down, and a Dask worker needs nothing but robconf installed. The price is
-  the interpreter start-up per step (about half a second), small next to a step on a real log;
+- every step runs in-process in a worker (:func:`robconf.base.run_step`, what the commands
+  call), so a batch result is what the same command lines give, without an interpreter
+  start-up per step; workers are supervised processes (:mod:`robconf._pool`): a log that hangs
+  past the pipeline's ``timeout`` or crashes its worker fails that log only;
+- parameters are checked against the steps themselves before anything runs;
 - the output of log ``LOGS/a/b.h5`` is ``OUT/a/b.h5`` (the path relative to the part of the
   pattern before its first wildcard), written atomically once every step succeeded;
 - a log whose result exists, is newer than every input (the log, the pipeline file, the files
-  named in step options) and opens as a valid log holding the final step's group is skipped,
+  named in step parameters) and opens as a valid log holding the final step's group is skipped,
   so an interrupted batch resumes where it stopped;
 - a log that fails becomes a row with the one-line error; the others go on;
 - ``summary.csv`` in the output folder has one row per log: subject, session, status, mean
-  and minimum confidence, role changes, time under robot control, reactions per kind.
+  and minimum confidence, role changes, time under robot control, reactions per kind;
+- SIGINT/SIGTERM stop the workers, remove their work folders and write the summary of what
+  finished (:class:`BatchInterrupted`, exit 128 + signal number).
 
-Parallelism is joblib (local processes) by default, or a Dask distributed cluster when a
-scheduler address (or a ``distributed.Client``) is given.
+Parallelism is the local supervised pool by default, or a Dask distributed cluster when a
+scheduler address (or a ``distributed.Client``) is given (there each log runs in the Dask
+worker itself: Dask's nanny restarts a crashed worker, and no per-log timeout applies).
 """
 
 from __future__ import annotations
@@ -32,10 +36,10 @@ from __future__ import annotations
 import csv
 import glob
 import io as _io
+import logging
 import math
 import os
-import subprocess
-import sys
+import shutil
 import tempfile
 import time as _time
 from collections.abc import Iterable, Sequence
@@ -43,24 +47,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
-
-from .exceptions import DataError, SpecError, UsageError
+from .exceptions import DataError, ParameterError, RobconfError, UsageError
+from .pipeline import IMPORT, Pipeline, StepSpec, build_step, load_pipeline, parse_pipeline
 from .progress import ProgressCallback, no_progress
 
 __all__ = [
-    "STEPS",
     "StepSpec",
     "Pipeline",
     "LogJob",
     "BatchResult",
+    "BatchInterrupted",
     "SUMMARY_COLUMNS",
     "load_pipeline",
     "parse_pipeline",
     "expand_logs",
     "plan_jobs",
-    "step_argv",
     "is_complete",
     "process_log",
     "summarise_result",
@@ -68,28 +69,8 @@ __all__ = [
     "write_summary_csv",
 ]
 
-
-@dataclass(frozen=True)
-class _StepInfo:
-    """How a pipeline step maps onto the command line."""
-
-    command: tuple[str, ...]   # argv words after ``robconf``
-    group: str                 # the group the step adds (checked when resuming)
-    path_options: tuple[str, ...] = ()  # options naming input files (resolved, tracked for mtime)
-
-
-#: pipeline step name -> command words, result group, options that name input files
-STEPS: dict[str, _StepInfo] = {
-    "import": _StepInfo(("import",), "/streams", ()),
-    "calibrate-apply": _StepInfo(("calibrate", "apply"), "/calibrated/grip", ("calibration",)),
-    "predict-orientation": _StepInfo(("predict-orientation",), "/orientation", ("model", "calibration")),
-    "detect-reactions": _StepInfo(("detect-reactions",), "/reactions", ("calibration",)),
-    "score": _StepInfo(("score",), "/confidence", ("task", "calibration")),
-    "roles": _StepInfo(("roles",), "/roles", ("task",)),
-}
-
-#: options a pipeline may not set: the batch owns input, output and where figures go
-_RESERVED = {"output", "o", "in_place", "json", "quiet", "q", "help", "plot"}
+#: the prefix of a worker's work folder beside the results: ``.robconf-batch-<pid>-<name>``
+_WORK_PREFIX = ".robconf-batch-"
 
 #: columns of summary.csv, in order
 SUMMARY_COLUMNS = [
@@ -97,183 +78,6 @@ SUMMARY_COLUMNS = [
     "C_mean", "C_min", "role_changes", "robot_time_s", "robot_time_frac",
     "reactions_unexpected", "reactions_human_initiated", "reactions_unknown",
 ]
-
-
-# --------------------------------------------------------------------------- pipeline file
-class StepSpec(BaseModel):
-    """One step of a pipeline: its name and its command-line options."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str
-    options: dict[str, Any] = {}
-    plot: str | None = None
-
-    @field_validator("name")
-    @classmethod
-    def _known(cls, value: str) -> str:
-        if value not in STEPS:
-            raise ValueError(f"unknown step {value!r}; steps: {', '.join(STEPS)}")
-        return value
-
-    @field_validator("plot")
-    @classmethod
-    def _plot_ext(cls, value: str | None) -> str | None:
-        if value is not None and value.lower() not in ("png", "svg", "pdf"):
-            raise ValueError(f"plot must be png, svg or pdf, got {value!r}")
-        return None if value is None else value.lower()
-
-
-class Pipeline(BaseModel):
-    """A validated pipeline file.
-
-    ``base`` is the folder relative paths in step options are resolved against (the pipeline
-    file's folder) and ``source`` the pipeline file itself (an input for resumption).
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str | None = None
-    steps: list[StepSpec]
-    timeout: float | None = None
-    base: str = "."
-    source: str | None = None
-
-    @field_validator("steps")
-    @classmethod
-    def _order(cls, steps: list[StepSpec]) -> list[StepSpec]:
-        if not steps:
-            raise ValueError("a pipeline needs at least one step")
-        names = [s.name for s in steps]
-        if "import" in names[1:]:
-            raise ValueError("import can only be the first step")
-        return steps
-
-    @field_validator("timeout")
-    @classmethod
-    def _positive(cls, value: float | None) -> float | None:
-        if value is not None and not value > 0:
-            raise ValueError("timeout must be a positive number of seconds")
-        return value
-
-    @property
-    def final_group(self) -> str:
-        return STEPS[self.steps[-1].name].group
-
-    def input_files(self) -> list[Path]:
-        """Files other than the log the result depends on (pipeline, task specs, models ...)."""
-        files = [Path(self.source)] if self.source else []
-        for step in self.steps:
-            for key in STEPS[step.name].path_options:
-                if key in step.options:
-                    files.append(Path(_resolve(step.options[key], self.base)))
-        return files
-
-
-def _resolve(value: Any, base: str) -> str:
-    path = Path(os.path.expanduser(str(value)))
-    return str(path if path.is_absolute() else Path(base) / path)
-
-
-def _format_loc(loc: Sequence[Any]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
-def parse_pipeline(data: Any, *, where: str = "pipeline", base: str = ".", source: str | None = None) -> Pipeline:
-    """Validate a parsed pipeline document.
-
-    Parameters
-    ----------
-    data : mapping
-        ``{"steps": [{"score": {...}}, "roles", ...], "name": ..., "timeout": ...}``; a step is a
-        step name alone, or a one-key mapping from the name to its options (``plot: png`` among
-        them asks for the step's figure beside the result).
-    where : str
-        The file name used in error messages.
-    base : str
-        Folder relative file options are resolved against.
-
-    Raises
-    ------
-    SpecError
-        Naming the place: ``pipeline.yaml:steps[1].score.tsk: unknown option``.
-    """
-    if not isinstance(data, dict):
-        raise SpecError("a pipeline must be a mapping with a steps list", where, "see docs/batch_online.md")
-    raw_steps = data.get("steps")
-    if not isinstance(raw_steps, list):
-        raise SpecError("steps: must be a list of steps", f"{where}:steps", "e.g. steps: [score, roles]")
-    steps = []
-    for i, item in enumerate(raw_steps):
-        place = f"{where}:steps[{i}]"
-        if isinstance(item, str):
-            name, options = item, {}
-        elif isinstance(item, dict) and len(item) == 1:
-            name, options = next(iter(item.items()))
-            options = {} if options is None else options
-        else:
-            raise SpecError("a step is a name or a one-key mapping {name: {options}}", place)
-        if not isinstance(options, dict):
-            raise SpecError("step options must be a mapping", f"{place}.{name}")
-        clean: dict[str, Any] = {}
-        plot = None
-        for key, value in options.items():
-            key_norm = str(key).replace("-", "_")
-            if key_norm == "plot":
-                plot = None if value in (None, False) else ("png" if value is True else str(value))
-                continue
-            if key_norm in _RESERVED:
-                raise SpecError(f"option {key!r} is set by robconf batch itself", f"{place}.{name}.{key}")
-            if isinstance(value, dict) or (isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value)):
-                raise SpecError("an option value must be a scalar or a list of scalars", f"{place}.{name}.{key}")
-            clean[key_norm] = value
-        steps.append({"name": name, "options": clean, "plot": plot})
-    doc = {k: v for k, v in data.items() if k != "steps"}
-    try:
-        pipeline = Pipeline(steps=steps, base=str(base), source=source, **doc)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = list(err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        if loc[:1] == ["steps"] and len(loc) >= 2 and isinstance(loc[1], int):
-            place = f"{where}:steps[{loc[1]}]"
-            if len(loc) > 2 and loc[2] != "name":
-                place += "." + _format_loc(loc[2:])
-        else:
-            place = f"{where}:{_format_loc(loc)}" if loc else where
-        if err["type"] == "extra_forbidden":
-            msg = "unknown key"
-            hint = "allowed: name, steps, timeout"
-        else:
-            hint = None
-        raise SpecError(msg, place, hint) from None
-    for i, step in enumerate(pipeline.steps):
-        for key in STEPS[step.name].path_options:
-            if key in step.options:
-                path = _resolve(step.options[key], pipeline.base)
-                if not Path(path).is_file():
-                    raise SpecError(f"file not found: {path}", f"{where}:steps[{i}].{step.name}.{key}",
-                                    "relative paths are relative to the pipeline file")
-    return pipeline
-
-
-def load_pipeline(path: str | os.PathLike) -> Pipeline:
-    """Read and validate a pipeline YAML file; relative paths in it are relative to it."""
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError("pipeline file does not exist", str(path))
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except RecursionError:
-        raise SpecError("pipeline is nested too deeply to be a pipeline", str(path)) from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f"{path}:{line + 1}" if line is not None else str(path)
-        raise SpecError("pipeline is not valid YAML", where, str(getattr(exc, "problem", "")) or None) from None
-    return parse_pipeline(data, where=str(path), base=str(path.parent), source=str(path))
 
 
 # --------------------------------------------------------------------------- logs and jobs
@@ -352,35 +156,11 @@ class LogJob:
     force: bool = False
 
 
-def plan_jobs(pipeline: Pipeline, logs: Sequence[tuple[Path, Path]], out_dir: str | os.PathLike, *, force: bool = False) -> list[LogJob]:
+def plan_jobs(pipeline: Pipeline, logs: Sequence[tuple[Path, Path]], out_dir: str | os.PathLike, *,
+              force: bool = False) -> list[LogJob]:
     """One :class:`LogJob` per log: where its result goes."""
     out = Path(out_dir)
     return [LogJob(str(log), rel.as_posix(), str(out / rel), pipeline, force) for log, rel in logs]
-
-
-def _option_args(name: str, value: Any, base: str, path_like: bool) -> list[str]:
-    flag = "--" + name.replace("_", "-")
-    if value is None or value is False:
-        return []
-    if value is True:
-        return [flag]
-    values = value if isinstance(value, list) else [value]
-    args: list[str] = []
-    for v in values:
-        text = _resolve(v, base) if path_like else (str(v).lower() if isinstance(v, bool) else str(v))
-        args += [flag, text]
-    return args
-
-
-def step_argv(step: StepSpec, src: str, dest: str, pipeline: Pipeline, plot: str | None = None) -> list[str]:
-    """The ``robconf`` argv (after the program name) of one step on one file."""
-    info = STEPS[step.name]
-    argv = [*info.command, src, "-o", dest]
-    for key, value in step.options.items():
-        argv += _option_args(key, value, pipeline.base, key in info.path_options)
-    if plot:
-        argv += ["--plot", plot]
-    return argv
 
 
 # --------------------------------------------------------------------------- one log
@@ -412,37 +192,38 @@ def _plot_path(job: LogJob, step: StepSpec) -> Path:
     return Path(job.result).with_suffix(f".{step.name}.{step.plot}")
 
 
-def _error_line(stderr: str, stdout: str, code: int) -> str:
-    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
-    errors = [ln for ln in lines if ln.startswith("error:")]
-    line = errors[-1] if errors else (lines[-1] if lines else f"exit code {code}")
-    return " ".join(line.removeprefix("error:").split())
+def _work_dir(result: Path, pid: int) -> Path:
+    return result.parent / f"{_WORK_PREFIX}{pid}-{result.stem}"
 
 
 def _run_steps(job: LogJob) -> None:
-    """Run every step of the pipeline on one log; the result appears only when all succeed."""
+    """Run every step of the pipeline on one log, in this process; the result appears only when
+    all succeed (intermediates and figures live in a work folder beside it until then)."""
+    from .base import run_step
+
     result = Path(job.result)
     result.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".robconf-batch-", dir=result.parent) as work:
+    work = _work_dir(result, os.getpid())
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir()
+    try:
         src = job.log
         plots: list[tuple[Path, Path]] = []
         for i, step in enumerate(job.pipeline.steps):
-            dest = str(Path(work) / f"step{i}.h5")
+            dest = str(work / f"step{i}.h5")
             plot = None
             if step.plot:
-                plot = str(Path(work) / f"step{i}.{step.plot}")
-                plots.append((Path(plot), _plot_path(job, step)))
-            argv = [sys.executable, "-m", "robconf_cli.main", *step_argv(step, src, dest, job.pipeline, plot)]
-            env = dict(os.environ, PYTHONUNBUFFERED="1", COLUMNS="200")
+                plot = work / f"step{i}.{step.plot}"
+                plots.append((plot, _plot_path(job, step)))
             try:
-                proc = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=job.pipeline.timeout,
-                                      stdin=subprocess.DEVNULL)
-            except subprocess.TimeoutExpired:
-                raise _StepFailed(step.name, f"timed out after {job.pipeline.timeout:g} s") from None
-            if proc.returncode != 0:
-                raise _StepFailed(step.name, _error_line(proc.stderr, proc.stdout, proc.returncode))
-            if not Path(dest).is_file():
-                raise _StepFailed(step.name, "the step wrote no output")
+                if step.name == IMPORT:
+                    from .importers import ImportOptions, import_sources
+
+                    import_sources([src], dest, ImportOptions(**step.options))
+                else:
+                    run_step(build_step(step, job.pipeline.base), src, dest, plot=plot)
+            except RobconfError as exc:
+                raise _StepFailed(step.name, str(exc)) from None
             if i > 0 and src != job.log:
                 os.unlink(src)  # the previous intermediate is no longer needed
             src = dest
@@ -450,15 +231,13 @@ def _run_steps(job: LogJob) -> None:
             if tmp_plot.is_file():
                 os.replace(tmp_plot, final_plot)
         os.replace(src, result)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 class _StepFailed(Exception):
     def __init__(self, step: str, message: str):
         super().__init__(f"{step}: {message}")
-
-
-def _finite(value: float) -> float:
-    return float(value) if value is not None and math.isfinite(value) else float("nan")
 
 
 def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
@@ -498,35 +277,80 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
     return row
 
 
-def _children_cpu() -> float:
-    import resource
-
-    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
-
-
 def process_log(job: LogJob) -> dict[str, Any]:
-    """Run (or skip) one log and return its summary row; never raises for a bad log."""
+    """Run (or skip) one log and return its summary row; never raises for a bad log.
+
+    Warnings the steps log are collected in the row (``warnings``) rather than printed, so
+    parallel workers do not interleave lines on the terminal.
+    """
+    from ._logging import logger
+
     start = _time.perf_counter()
+    cpu0 = _time.process_time()
     row: dict[str, Any] = {"log": job.log, "result": job.result}
+    collected = _Collect()
+    logger.addHandler(collected)
     try:
         if not job.force and is_complete(job):
             row["status"] = "skipped"
         else:
-            cpu0 = _children_cpu()
             _run_steps(job)
-            # CPU seconds of the step processes (approximate when threads share a process)
-            row["cpu_s"] = _children_cpu() - cpu0
             row["status"] = "ok"
         row.update(summarise_result(job.result))
     except _StepFailed as exc:
-        row.update(status="failed", error=str(exc))
+        row.update(status="failed", error=" ".join(str(exc).split()))
     except Exception as exc:  # a worker must report, not die: the row carries the reason
-        row.update(status="failed", error=" ".join(f"{type(exc).__name__}: {exc}".split()))
+        row.update(status="failed", error=" ".join(f"internal error: {type(exc).__name__}: {exc}".split()))
+    finally:
+        logger.removeHandler(collected)
     row["seconds"] = _time.perf_counter() - start
+    row["cpu_s"] = _time.process_time() - cpu0
+    if collected.messages:
+        row["warnings"] = collected.messages
     if row["status"] == "failed":
         _fill_meta(row, job.log)
     return row
+
+
+class _Collect(logging.Handler):
+    """Keeps the warning lines of one log's steps."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+def _failed_row(job: LogJob, reason: str) -> dict[str, Any]:
+    row: dict[str, Any] = {"log": job.log, "result": job.result, "status": "failed", "error": reason}
+    _fill_meta(row, job.log)
+    return row
+
+
+def _remove_work(job: LogJob, pid: int) -> None:
+    """What a killed worker left of this log: its work folder."""
+    shutil.rmtree(_work_dir(Path(job.result), pid), ignore_errors=True)
+
+
+def remove_stale_work(out_dir: str | os.PathLike) -> list[Path]:
+    """Remove work folders of earlier runs whose process is gone (killed batches); returns them."""
+    removed = []
+    for work in Path(out_dir).rglob(f"{_WORK_PREFIX}*"):
+        pid_text = work.name[len(_WORK_PREFIX):].split("-", 1)[0]
+        if not work.is_dir() or not pid_text.isdigit():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+            continue  # that process still runs (another batch writing here)
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue
+        shutil.rmtree(work, ignore_errors=True)
+        removed.append(work)
+    return removed
 
 
 def _fill_meta(row: dict[str, Any], log: str) -> None:
@@ -559,8 +383,10 @@ class BatchResult:
 
 
 def _check_scheduler(scheduler: Any) -> None:
-    if isinstance(scheduler, str) and not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://", "ws://", "wss://")):
-        raise UsageError(f"bad scheduler address {scheduler!r}", "--scheduler", "give tcp://HOST:PORT of a Dask scheduler")
+    schemes = ("tcp://", "tls://", "inproc://", "ucx://", "ws://", "wss://")
+    if isinstance(scheduler, str) and not scheduler.startswith(schemes):
+        raise UsageError(f"bad scheduler address {scheduler!r}", "scheduler",
+                         "give tcp://HOST:PORT of a Dask scheduler")
 
 
 def _run_dask(jobs: list[LogJob], scheduler: Any, progress: ProgressCallback) -> tuple[list[dict[str, Any]], str]:
@@ -585,25 +411,18 @@ def _run_dask(jobs: list[LogJob], scheduler: Any, progress: ProgressCallback) ->
             client.close()
 
 
-def _run_joblib(jobs: list[LogJob], n_jobs: int, progress: ProgressCallback) -> list[dict[str, Any]]:
-    from joblib import Parallel, delayed
+def _run_local(jobs: list[LogJob], n_jobs: int, timeout: float | None,
+               progress: ProgressCallback) -> list[dict[str, Any]]:
+    from ._pool import run_supervised
 
-    rows: list[dict[str, Any] | None] = [None] * len(jobs)
-    if n_jobs == 1:  # no pool to start: same code path as a worker, in this process
-        for i, job in enumerate(jobs):
-            rows[i] = process_log(job)
-            progress(i + 1, len(jobs))
-        return rows  # type: ignore[return-value]
-    parallel = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")
-    out = parallel(delayed(_indexed)(i, job) for i, job in enumerate(jobs))
-    for done, (i, row) in enumerate(out, 1):
-        rows[i] = row
-        progress(done, len(jobs))
-    return rows  # type: ignore[return-value]
+    done = [0]
 
+    def tick(i: int, row: Any) -> None:
+        done[0] += 1
+        progress(done[0], len(jobs))
 
-def _indexed(i: int, job: LogJob) -> tuple[int, dict[str, Any]]:
-    return i, process_log(job)
+    return run_supervised(process_log, jobs, workers=n_jobs, timeout=timeout, on_failure=_failed_row,
+                          on_result=tick, on_kill=_remove_work)
 
 
 def run_batch(
@@ -627,7 +446,7 @@ def run_batch(
     out_dir : path-like
         Existing folder; results go to ``out_dir/<relative path>.h5``.
     jobs : int
-        Local worker processes (joblib); ``-1`` uses every core.
+        Local worker processes (supervised, see :mod:`robconf._pool`); ``-1`` uses every core.
     scheduler : str or distributed.Client, optional
         Run on a Dask cluster instead (``tcp://HOST:PORT``).
     force : bool
@@ -651,28 +470,58 @@ def run_batch(
     if not os.access(out, os.W_OK):
         raise UsageError("output folder is not writable", str(out))
     if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
-        raise UsageError(f"jobs must be a positive number or -1, got {jobs!r}", "--jobs")
+        raise ParameterError("jobs", "a positive integer or -1", jobs, "run_batch")
     _check_scheduler(scheduler)
     if scheduler is not None and jobs != 1:
-        raise UsageError("--jobs and --scheduler exclude each other", "--jobs",
+        raise UsageError("jobs and scheduler exclude each other", "jobs",
                          "with a Dask cluster the workers it has decide the parallelism")
     pairs = expand_logs(list(logs), exclude=out)
     job_list = plan_jobs(pipeline, pairs, out, force=force)
+    remove_stale_work(out)
     start = _time.perf_counter()
     progress(0, len(job_list))
+    summary = out / "summary.csv"
+    workers: int | str
     if scheduler is not None:
         rows, workers = _run_dask(job_list, scheduler, progress)
     else:
+        from ._pool import Interrupted
+
         n = jobs if jobs > 0 else (os.cpu_count() or 1)
-        n = min(n, max(1, len(job_list)))
-        rows, workers = _run_joblib(job_list, n, progress), n
-    for row, job in zip(rows, job_list):
-        row["log"] = job.log
-        row["result"] = job.rel
-    summary = out / "summary.csv"
+        workers = min(n, max(1, len(job_list)))
+        try:
+            rows = _run_local(job_list, int(workers), pipeline.timeout, progress)
+        except Interrupted as stop:
+            rows = [r if r is not None else {"status": "interrupted", "error": "not finished: the batch was stopped"}
+                    for r in stop.results]
+            _finish_rows(rows, job_list)
+            write_summary_csv(rows, summary)
+            raise BatchInterrupted(stop.signum, str(summary)) from None
+    _finish_rows(rows, job_list)
     write_summary_csv(rows, summary)
     counts = {s: sum(r.get("status") == s for r in rows) for s in ("ok", "skipped", "failed")}
     return BatchResult(rows, str(summary), _time.perf_counter() - start, workers, counts)
+
+
+def _finish_rows(rows: list[dict[str, Any]], jobs: list[LogJob]) -> None:
+    for row, job in zip(rows, jobs):
+        row["log"] = job.log
+        row["result"] = job.rel
+
+
+class BatchInterrupted(RobconfError):
+    """SIGINT or SIGTERM stopped the batch; the summary of what finished was written.
+
+    The exit code is 128 + the signal's number (130 for Ctrl-C, 143 for SIGTERM), as a shell
+    reports a process stopped by that signal.
+    """
+
+    def __init__(self, signum: int, summary: str):
+        import signal
+
+        super().__init__(f"interrupted by {signal.Signals(signum).name}", summary,
+                         "results that finished are kept; run the same command again to resume")
+        self.exit_code = 128 + signum
 
 
 def _cell(value: Any) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robconf.demo import demo_steps, find_samples
+from robconf_cli.demo import demo_steps, find_samples
 from robconf.exceptions import UsageError
 from robconf.io import open_log
 from robconf.simulation import simulate

@@ -10,44 +10,6 @@ from ..options import JsonOpt, QuietOpt
 from ..output import emit, fmt, progress, table
 
 
-def _check_step_options(pipeline) -> None:
-    """Every option a pipeline sets must be an option of that step's command (checked before any run)."""
-    from robconf.batch import STEPS
-    from robconf.exceptions import SpecError
-
-    from ..main import app
-
-    root = typer.main.get_command(app)
-    for i, step in enumerate(pipeline.steps):
-        cmd = root
-        ctx = root.context_class(root)
-        for word in STEPS[step.name].command:
-            sub = cmd.get_command(ctx, word) if hasattr(cmd, "get_command") else None
-            if sub is None:
-                raise SpecError(
-                    f"step {step.name!r} is not available in this robconf build",
-                    f"{pipeline.source or 'pipeline'}:steps[{i}]",
-                    f"robconf {' '.join(STEPS[step.name].command)} does not exist",
-                )
-            cmd = sub
-        # duck-typed: typer may ship its own copy of click's classes
-        options = [p for p in cmd.params if getattr(p, "param_type_name", "") == "option"]
-        known = {p.name for p in options}
-        flags = {p.name: bool(getattr(p, "is_flag", False)) for p in options}
-        for key, value in step.options.items():
-            place = f"{pipeline.source or 'pipeline'}:steps[{i}].{step.name}.{key}"
-            if key not in known:
-                raise SpecError(
-                    "unknown option",
-                    place,
-                    "options of this step: " + ", ".join(sorted(k for k in known if k not in ("output", "json", "quiet", "in_place", "plot"))),
-                )
-            if flags[key] and not isinstance(value, bool):
-                raise SpecError("this option is a flag: give true or false", place)
-        if step.plot and "plot" not in known:
-            raise SpecError("this step draws no figure", f"{pipeline.source or 'pipeline'}:steps[{i}].{step.name}.plot")
-
-
 def batch(
     pipeline: Annotated[str, typer.Argument(help="Pipeline file (YAML): the steps and their options.", metavar="PIPELINE")],
     logs: Annotated[list[str], typer.Argument(help="Logs: files, folders or quoted patterns ('logs/**/*.h5').", metavar="LOGS...")],
@@ -60,7 +22,8 @@ def batch(
 ) -> None:
     """Run a pipeline of robconf steps over many logs, in parallel; resumable.
 
-    Each log's result is OUT/<path of the log relative to the pattern's folder>; logs whose
+    The pipeline's step options are the library steps' parameters (robconf.pipeline). Each
+    log's result is OUT/<path of the log relative to the pattern's folder>; logs whose
     results are complete and newer than their inputs are skipped; a failing log is reported in
     the summary and does not stop the others (the exit code is then 3).
 
@@ -69,8 +32,7 @@ def batch(
     from robconf.batch import load_pipeline, run_batch
     from robconf.exceptions import DataError
 
-    pipe = load_pipeline(pipeline)
-    _check_step_options(pipe)
+    pipe = load_pipeline(pipeline)  # every step parameter is checked here, before anything runs
     with progress("batch", quiet=quiet or json_out) as update:
         result = run_batch(pipe, logs, output, jobs=jobs, scheduler=scheduler, force=force, progress=update)
     columns = ["result", "subject", "session", "status", "C_mean", "C_min", "role_changes", "robot_time_s",

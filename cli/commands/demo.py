@@ -21,7 +21,7 @@ def demo(
 
     Example: robconf demo --out demo_out
     """
-    from robconf.demo import run_demo
+    from ..demo import run_demo
 
     result = run_demo(out, samples, echo=(lambda s: None) if (quiet or json_out) else typer.echo,
                       quiet=quiet or json_out)

@@ -4,19 +4,24 @@ The demo runs the same command lines a user would type (each printed before it r
 doubles as a worked example: calibrate the grip sensor, train and apply the hand-orientation
 model, detect reactions, score the three case studies and suggest role changes. Results and
 figures go into one output folder; a summary table closes the run.
+
+It lives in the command-line package because it *is* a sequence of command lines: each runs
+in this process through the Typer app (no interpreter start-up per step), so the library
+never depends on the command line's flags.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import shlex
-import subprocess
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .exceptions import DataError, UsageError
+from robconf.exceptions import DataError, UsageError
 
 __all__ = ["DemoStep", "demo_steps", "run_demo", "find_samples"]
 
@@ -34,7 +39,7 @@ class DemoStep:
 
 def find_samples(samples: Path | None = None) -> Path:
     """The sample-log folder: the given one, or ``sample_logs/`` of the source checkout."""
-    folder = Path(samples) if samples else Path(__file__).resolve().parents[1] / "sample_logs"
+    folder = Path(samples) if samples else REPO / "sample_logs"
     if not folder.is_dir() or not any(folder.glob("*.h5")):
         raise UsageError(
             "sample logs not found",
@@ -43,6 +48,9 @@ def find_samples(samples: Path | None = None) -> Path:
         )
     return folder
 
+
+#: the source checkout this package was installed from (editable install)
+REPO = Path(__file__).resolve().parents[1]
 
 CASE_STUDIES = ("anbot-blasting", "smart-hoist", "teleop", "role-change")
 
@@ -128,7 +136,7 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
 
 
 #: Real recordings of public pHRC datasets, beside a source checkout (never copied into it).
-EXTERNAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "external"
+EXTERNAL = REPO.parent / "shared" / "data" / "external"
 
 
 def real_data_steps(out: Path, external: Path = EXTERNAL) -> list[DemoStep]:
@@ -214,20 +222,29 @@ def run_demo(
         argv = [*step.argv] + (["--quiet"] if quiet else [])
         echo(f"\n== {step.title}\n$ robconf {' '.join(shlex.quote(a) for a in argv)}")
         t0 = time.perf_counter()
-        proc = subprocess.run(
-            [sys.executable, "-m", "robconf_cli.main", *argv],
-            stdout=None if not quiet else subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        if proc.stderr:
-            sys.stderr.write(proc.stderr)
-        if proc.returncode != 0:
-            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+        code, errors = _run_command(argv, quiet=quiet)
+        if errors:
+            sys.stderr.write(errors)
+        if code != 0:
+            last = (errors.strip().splitlines() or ["no message"])[-1]
             raise DataError(f"demo step failed: {step.title}", f"robconf {argv[0]}", last)
         done.append({"title": step.title, "command": ["robconf", *argv], "seconds": time.perf_counter() - t0,
                      "outputs": [str(out / name) for name in step.outputs]})
     return {"steps": done, "summary": summarize(out)}
+
+
+def _run_command(argv: list[str], *, quiet: bool) -> tuple[int, str]:
+    """Run one robconf command line in this process; its exit code and what it wrote on stderr."""
+    from .main import app
+
+    errors = io.StringIO()
+    out = io.StringIO() if quiet else None
+    with contextlib.redirect_stderr(errors), (contextlib.redirect_stdout(out) if out else contextlib.nullcontext()):
+        try:
+            code = app(argv, prog_name="robconf", standalone_mode=False)
+        except SystemExit as exc:  # click exits for --help-like paths even without standalone mode
+            code = exc.code if isinstance(exc.code, int) else 1
+    return int(code or 0), errors.getvalue()
 
 
 def summarize(out: Path) -> dict:
@@ -236,7 +253,7 @@ def summarize(out: Path) -> dict:
 
     import numpy as np
 
-    from .io import open_log
+    from robconf.io import open_log
 
     rows = {}
     for study in CASE_STUDIES:
@@ -260,7 +277,7 @@ def summarize(out: Path) -> dict:
     extra = {}
     model = out / "orientation-model.h5"
     if model.exists():
-        from .io import read_tree_file
+        from robconf.io import read_tree_file
 
         tree = read_tree_file(model, "orientation_model", "orientation model")
         extra["orientation_model"] = {k: v for k, v in tree.items() if isinstance(v, (int, float, str))}
