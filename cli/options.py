@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Any, Optional
 
 import typer
 
@@ -33,3 +33,8 @@ PlotOpt = Annotated[
     typer.Option("--plot", help="Write a figure; PNG, SVG or PDF by the file's extension."),
 ]
 SeedOpt = Annotated[int, typer.Option("--seed", help="Random seed: the same seed gives the same file.")]
+
+
+def given(**options: Any) -> dict[str, Any]:
+    """The options the user gave (not None), for a step's constructor: the step holds the defaults."""
+    return {name: value for name, value in options.items() if value is not None}

@@ -11,7 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from robconf.base import run_step
 from robconf.calibration import (
+    ApplyCalibration,
     Calibration,
     LoadRecording,
     apply_calibration,
@@ -20,7 +22,7 @@ from robconf.calibration import (
     fit_calibration,
     parse_force,
 )
-from robconf.exceptions import DataError, ModelError, UsageError
+from robconf.exceptions import DataError, ModelError, ParameterError, UsageError
 from robconf.io import open_log, write_log
 from robconf.logdata import LogData
 from robconf.simulation import simulate
@@ -128,7 +130,7 @@ def test_heldout_force_within_5_percent(recordings, fitted):
     assert np.median(np.abs(force[loaded] - true_f[loaded]) / true_f[loaded]) < 0.05
 
 
-def test_linear_model_and_constant_load(recordings, tmp_path):
+def test_linear_model_and_constant_load(recordings, tmp_path, caplog):
     single = _write(tmp_path / "l80.h5", "sensor-load", 9, duration=8.0, loads_n=[80.0])
     cal, _ = fit_calibration(str(recordings["zero"]), str(recordings["equil"]),
                              [LoadRecording(str(single), value=80.0)], model="linear")
@@ -140,9 +142,11 @@ def test_linear_model_and_constant_load(recordings, tmp_path):
     held = np.abs(true_f - 80.0) < 1e-6
     assert abs(f[held].mean() - 80.0) < 0.05 * 80.0
     # The power law with one load level cannot fit an exponent: fixed at 1 and reported.
-    cal_p, _ = fit_calibration(str(recordings["zero"]), None, [LoadRecording(str(single), value=80.0)])
+    with caplog.at_level("WARNING", logger="robconf"):
+        cal_p, _ = fit_calibration(str(recordings["zero"]), None, [LoadRecording(str(single), value=80.0)])
     assert cal_p.force_coef[1] == 1.0
-    assert any("one load level" in w for w in cal_p.info["warnings"])
+    assert any("one load level" in r.getMessage() for r in caplog.records if r.levelname == "WARNING")
+    assert "warnings" not in cal_p.info
 
 
 # --------------------------------------------------------------------------- apply
@@ -155,7 +159,8 @@ def _reference_apply(raw, cal):
         for i in range(rows):
             for j in range(cols):
                 if not bad[i, j]:
-                    p[t, i, j] = max(0.0, raw[t, i, j] - cal.offset[i, j] - cal.noise_k * cal.noise[i, j]) * cal.gain[i, j]
+                    floor = cal.offset[i, j] + cal.noise_k * cal.noise[i, j]
+                    p[t, i, j] = max(0.0, raw[t, i, j] - floor) * cal.gain[i, j]
         for i in range(rows):  # one bad cell (no bad neighbours in these tests): mean of its 8 neighbours
             for j in range(cols):
                 if bad[i, j]:
@@ -163,10 +168,9 @@ def _reference_apply(raw, cal):
                             if (di or dj) and 0 <= i + di < rows]
                     p[t, i, j] = np.mean(vals)
     total = p.sum(axis=(1, 2))
-    active = np.array([sum(raw[t, i, j] > cal.active_threshold for i in range(rows) for j in range(cols) if not bad[i, j])
-                       for t in range(T)])
-    sat = np.array([sum(raw[t, i, j] >= cal.cell_max for i in range(rows) for j in range(cols) if not bad[i, j])
-                    for t in range(T)])
+    live = [(i, j) for i in range(rows) for j in range(cols) if not bad[i, j]]
+    active = np.array([sum(raw[t, i, j] > cal.active_threshold for i, j in live) for t in range(T)])
+    sat = np.array([sum(raw[t, i, j] >= cal.cell_max for i, j in live) for t in range(T)])
     angle = np.full(T, np.nan)
     axial = np.full(T, np.nan)
     for t in range(T):
@@ -174,7 +178,8 @@ def _reference_apply(raw, cal):
             x = sum(p[t, i, j] * np.cos(2 * np.pi * (j + 0.5) / cols) for i in range(rows) for j in range(cols))
             y = sum(p[t, i, j] * np.sin(2 * np.pi * (j + 0.5) / cols) for i in range(rows) for j in range(cols))
             angle[t] = np.arctan2(y, x) % (2 * np.pi)
-            axial[t] = sum(p[t, i, j] * (i + 0.5) * cal.cell_pitch_m for i in range(rows) for j in range(cols)) / total[t]
+            moment = sum(p[t, i, j] * (i + 0.5) * cal.cell_pitch_m for i in range(rows) for j in range(cols))
+            axial[t] = moment / total[t]
     return p, total, active, sat, angle, axial
 
 
@@ -261,10 +266,15 @@ def test_circular_cop_across_the_seam():
     assert np.isnan(circular_cop(np.zeros((1, cols)))[0])
 
 
+def _apply(src: Path, cal, dest: Path, **params):
+    """``calibrate-apply`` through the library, written to ``dest``; returns the result."""
+    return run_step(ApplyCalibration(cal, **params), src, dest)
+
+
 def test_streaming_apply_equals_whole(recordings, fitted, tmp_path):
     out1, out2 = tmp_path / "a.h5", tmp_path / "b.h5"
-    apply_calibration(str(recordings["heldout"]), fitted, str(out1))
-    apply_calibration(str(recordings["heldout"]), fitted, str(out2), chunk=37)
+    _apply(recordings["heldout"], fitted, out1)
+    _apply(recordings["heldout"], fitted, out2, chunk=37)
     with open_log(out1) as a, open_log(out2) as b, open_log(recordings["heldout"]) as src:
         ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
         _, raw = src.read_signal("grip/pressure")
@@ -377,7 +387,9 @@ def test_bad_inputs_fit(cli, recordings, simple_log, tmp_path):
     assert res.exit_code == 0, res.output
     s = json.loads(res.stdout)
     assert s["gains_clipped_low"] + s["gains_clipped_high"] > 0
-    assert any("clipped" in w for w in s["warnings"])
+    assert "warnings" not in s
+    warned = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
+    assert any("gains clipped to the bounds 0.95..1.05" in ln for ln in warned), res.stderr
 
 
 def _over_max_log(path: Path) -> Path:
@@ -404,7 +416,8 @@ def test_raw_above_cell_max(cli, fitted, recordings, tmp_path):
 
 def test_bad_inputs_apply(cli, recordings, simple_log, tmp_path):
     out = tmp_path / "o.h5"
-    _fails(cli("calibrate", "apply", recordings["heldout"], "-o", out), 2, "missing --calibration", out)
+    _fails(cli("calibrate", "apply", recordings["heldout"], "-o", out), 2,
+           "--calibration must be a Calibration or a file path, got None", out)
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", simple_log, "-o", out), 3,
            "not a robconf calibration file", out)
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", tmp_path / "none.h5", "-o", out), 2,
@@ -484,8 +497,9 @@ def test_zero_with_a_passing_touch_warns(cli, tmp_path):
     write_log(path, LogData(streams={"grip": sensor.grip_stream(np.arange(300) / 100.0, raw)}))
     res = cli("calibrate", "fit", "--zero", path, "-o", tmp_path / "c.h5", "--json")
     assert res.exit_code == 0, res.output
-    s = json.loads(res.stdout)
-    assert any("show load" in w for w in s["warnings"])
+    assert "warnings" not in json.loads(res.stdout)
+    warned = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
+    assert len(warned) == 1 and "10.0 % of zero-recording frames show load" in warned[0], res.stderr
     cal = Calibration.load(tmp_path / "c.h5")
     live = ~(sensor.dead | sensor.hot)
     assert np.abs(cal.offset[live] - sensor.offset[live]).max() < 1.0
@@ -509,8 +523,8 @@ def test_check_log_for_on_the_fly_use(fitted, recordings, simple_log):
 def test_compressed_pressure_reads_back_identical(recordings, fitted, tmp_path, compression):
     plain, packed = tmp_path / "plain.h5", tmp_path / f"{compression}.h5"
     # 300-frame chunks straddle the 256-frame HDF5 chunks of the pressure dataset.
-    apply_calibration(str(recordings["heldout"]), fitted, str(plain), chunk=300)
-    apply_calibration(str(recordings["heldout"]), fitted, str(packed), chunk=300, compression=compression)
+    _apply(recordings["heldout"], fitted, plain, chunk=300)
+    _apply(recordings["heldout"], fitted, packed, chunk=300, compression=compression)
     with open_log(plain) as a, open_log(packed) as b, open_log(recordings["heldout"]) as src:
         ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
         assert sorted(ga.datasets) == sorted(gb.datasets)
@@ -523,7 +537,9 @@ def test_compressed_pressure_reads_back_identical(recordings, fitted, tmp_path, 
         for start in range(0, len(raw), 300):
             fitted.apply_frames(raw[start:start + 300], out=expect[start:start + 300])
         np.testing.assert_array_equal(gb.datasets["pressure"], expect)
-        assert json.loads(gb.attrs["parameters"]) == json.loads(ga.attrs["parameters"])
+        params_a, params_b = json.loads(ga.attrs["parameters"]), json.loads(gb.attrs["parameters"])
+        assert params_a.pop("compression") == "none" and params_b.pop("compression") == compression
+        assert params_a == params_b
     # The calibrated cube is mostly zeros away from the load: the filter shrinks the file.
     assert packed.stat().st_size < 0.8 * plain.stat().st_size
 
@@ -534,11 +550,13 @@ def test_compression_bad_values(cli, recordings, fitted, tmp_path):
     out = tmp_path / "o.h5"
     before = _digest(recordings["heldout"])
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--compression", "zip"),
-           2, "unknown --compression 'zip'", out)
+           2, "--compression must be one of 'none', 'gzip', 'lzf' or None, got 'zip'", out)
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--no-pressure",
-               "--compression", "gzip"), 2, "--no-pressure", out)
-    with pytest.raises(UsageError, match="unknown compression"):
-        apply_calibration(str(recordings["heldout"]), fitted, str(out), compression="zstd")
+               "--compression", "gzip"), 2, "--compression must be None when the pressure is not written", out)
+    with pytest.raises(ParameterError, match="compression must be one of"):
+        apply_calibration(str(recordings["heldout"]), fitted, compression="zstd")
+    with pytest.raises(ParameterError, match=r"compression must be None .* \(parameter compression of calibrate"):
+        _apply(recordings["heldout"], fitted, out, pressure=False, compression="lzf")
     assert not out.exists() and _digest(recordings["heldout"]) == before
     res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--compression", "gzip",
               "--json")

@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from ..options import CalibrationOpt, InPlaceOpt, JsonOpt, LogArg, OutputOpt, QuietOpt, RequiredOutputOpt, VerboseOpt
+from ..options import (
+    CalibrationOpt,
+    InPlaceOpt,
+    JsonOpt,
+    LogArg,
+    OutputOpt,
+    QuietOpt,
+    RequiredOutputOpt,
+    VerboseOpt,
+    given,
+)
 from ..output import emit, progress, table
 
 calibrate_app = typer.Typer(
@@ -19,23 +30,40 @@ calibrate_app = typer.Typer(
 
 SignalOpt = Annotated[str, typer.Option("--signal", help="Raw grip signal (integer counts).")]
 NoiseKOpt = Annotated[float, typer.Option("--noise-k", help="Noise floor k: p = max(0, raw - offset - k*noise)*gain.")]
-ActiveOpt = Annotated[float, typer.Option("--active-threshold", help="A cell is active when its raw value is above this (thesis: 25).")]
+ActiveOpt = Annotated[float, typer.Option(
+    "--active-threshold", help="A cell is active when its raw value is above this (thesis: 25).")]
 
 
 @calibrate_app.command("fit")
 def fit(
     zero: Annotated[Path, typer.Option("--zero", help="Zero recording: nothing on the bar.")],
     output: RequiredOutputOpt,
-    equilibration: Annotated[Optional[Path], typer.Option("--equilibration", help="Equilibration recording: uniform load over every cell.")] = None,
-    load: Annotated[Optional[list[Path]], typer.Option("--load", help="Known-load recording (repeatable).")] = None,
-    load_signal: Annotated[Optional[str], typer.Option("--load-signal", help="Known-load signal in each load recording, e.g. robot/F_H (N; a vector gives its magnitude).")] = None,
-    load_value: Annotated[Optional[list[str]], typer.Option("--load-value", help="Known constant load, e.g. 50N: once for all --load, or once per --load in order.")] = None,
-    model: Annotated[str, typer.Option("--model", help="Force model of the total S: power (F = a*S^b) or linear (F = a*S); or cell-power (F = a*sum(p_i^b), independent of the contact area).")] = "power",
+    equilibration: Annotated[Path | None, typer.Option(
+        "--equilibration",
+        help="Equilibration recording: uniform load over every cell.",
+    )] = None,
+    load: Annotated[list[Path] | None, typer.Option("--load", help="Known-load recording (repeatable).")] = None,
+    load_signal: Annotated[str | None, typer.Option(
+        "--load-signal",
+        help="Known-load signal in each load recording, e.g. robot/F_H (N; a vector gives its magnitude).",
+    )] = None,
+    load_value: Annotated[list[str] | None, typer.Option(
+        "--load-value",
+        help="Known constant load, e.g. 50N: once for all --load, or once per --load in order.",
+    )] = None,
+    model: Annotated[str, typer.Option(
+        "--model",
+        help="Force model of the total S: power (F = a*S^b) or linear (F = a*S); or cell-power (F = a*sum(p_i^b), "
+             "independent of the contact area).",
+    )] = "power",
     gain_min: Annotated[float, typer.Option("--gain-min", help="Lower gain bound.")] = 0.2,
     gain_max: Annotated[float, typer.Option("--gain-max", help="Upper gain bound.")] = 5.0,
     noise_k: NoiseKOpt = 2.0,
     active_threshold: ActiveOpt = 25.0,
-    min_load_fraction: Annotated[float, typer.Option("--min-load-fraction", help="Leave out frames whose known load is below this fraction of the recording's peak.")] = 0.05,
+    min_load_fraction: Annotated[float, typer.Option(
+        "--min-load-fraction",
+        help="Leave out frames whose known load is below this fraction of the recording's peak.",
+    )] = 0.05,
     signal: SignalOpt = "grip/pressure",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -50,14 +78,15 @@ def fit(
     from robconf.io import Provenance, check_output_path
 
     loads = [str(p) for p in (load or [])]
-    values = [parse_force(v) for v in (load_value or [])]
+    values = [parse_force(v, "--load-value") for v in (load_value or [])]
     if load_signal and values:
         raise UsageError("give --load-signal or --load-value, not both", "robconf calibrate fit")
     if loads and not load_signal and not values:
         raise UsageError("--load needs the known load", "robconf calibrate fit",
                          "give --load-signal robot/F_H or --load-value 50N")
     if values and not loads:
-        raise UsageError("--load-value without --load", "robconf calibrate fit", "give the known-load recording with --load")
+        raise UsageError("--load-value without --load", "robconf calibrate fit",
+                         "give the known-load recording with --load")
     if values and len(values) not in (1, len(loads)):
         raise UsageError(f"{len(values)} --load-value for {len(loads)} --load", "robconf calibrate fit",
                          "give one value for all, or one per --load")
@@ -66,14 +95,10 @@ def fit(
     for v in values:
         if not v > 0:
             raise UsageError(f"--load-value must be > 0 N, got {v:g}", "robconf calibrate fit")
-    if model not in ("power", "linear", "cell-power"):
-        raise UsageError(f"unknown --model {model!r}", "robconf calibrate fit", "power, linear or cell-power")
     if not (0 < gain_min < 1 < gain_max):
         raise UsageError(f"gain bounds must satisfy 0 < --gain-min < 1 < --gain-max, got {gain_min:g}..{gain_max:g}",
                          "robconf calibrate fit")
-    if not noise_k >= 0:
-        raise UsageError(f"--noise-k must be >= 0, got {noise_k:g}", "robconf calibrate fit")
-    inputs = [str(zero)] + ([str(equilibration)] if equilibration else []) + loads
+    inputs: list[str | os.PathLike] = [str(zero), *([str(equilibration)] if equilibration else []), *loads]
     check_output_path(output, inputs)
     recs = [
         LoadRecording(path, signal=load_signal, value=(values[i] if len(values) > 1 else values[0]) if values else None)
@@ -132,7 +157,6 @@ def _fit_summary(cal, output: str) -> dict:
         "force_points": ff.get("points"),
         "load_min_n": ff.get("load_min_n"),
         "load_max_n": ff.get("load_max_n"),
-        "warnings": list(info.get("warnings", [])),
     }
 
 
@@ -161,8 +185,6 @@ def _render_fit(console, s: dict, verbose: bool) -> None:
             ("known loads (N)", f"{s['load_min_n']:.4g} .. {s['load_max_n']:.4g}"),
         ]
     console.print(table(f"calibration -> {s['output']}", ["item", "value"], rows))
-    for w in s["warnings"]:
-        console.print(f"warning: {w}")
 
 
 @calibrate_app.command("apply")
@@ -171,12 +193,31 @@ def apply(
     calibration: CalibrationOpt = None,
     output: OutputOpt = None,
     in_place: InPlaceOpt = False,
-    noise_k: Annotated[Optional[float], typer.Option("--noise-k", help="Override the calibration's noise floor k.")] = None,
-    active_threshold: Annotated[Optional[float], typer.Option("--active-threshold", help="Override the active-cell threshold (raw value; thesis: 25).")] = None,
-    signal: SignalOpt = "grip/pressure",
-    no_pressure: Annotated[bool, typer.Option("--no-pressure", help="Write the per-frame features only, not the per-cell pressure (T, rows, cols) float32 (4x the raw size).")] = False,
-    chunk: Annotated[Optional[int], typer.Option("--chunk", help="Frames per chunk (default: about 8 MB of raw data).")] = None,
-    compression: Annotated[str, typer.Option("--compression", help="HDF5 filter of the per-cell pressure: none (fastest), gzip (deflate level 1, any HDF5 tool reads it) or lzf (h5py's own). Same values, 2-3x smaller, several times slower to write.")] = "none",
+    noise_k: Annotated[float | None, typer.Option(
+        "--noise-k",
+        help="Override the calibration's noise floor k.",
+    )] = None,
+    active_threshold: Annotated[float | None, typer.Option(
+        "--active-threshold",
+        help="Override the active-cell threshold (raw value; thesis: 25).",
+    )] = None,
+    signal: Annotated[str | None, typer.Option(
+        "--signal",
+        help="Raw grip signal (integer counts; default grip/pressure).",
+    )] = None,
+    no_pressure: Annotated[bool, typer.Option(
+        "--no-pressure",
+        help="Write the per-frame features only, not the per-cell pressure (T, rows, cols) float32 (4x the raw size).",
+    )] = False,
+    chunk: Annotated[int | None, typer.Option(
+        "--chunk",
+        help="Frames per chunk (default: about 8 MB of raw data).",
+    )] = None,
+    compression: Annotated[str | None, typer.Option(
+        "--compression",
+        help="HDF5 filter of the per-cell pressure: none (default, fastest), gzip (deflate level 1, any HDF5 tool "
+             "reads it) or lzf (h5py's own). Same values, 2-3x smaller, several times slower to write.",
+    )] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -184,35 +225,22 @@ def apply(
 
     Example: robconf calibrate apply grasp.h5 --calibration cal.h5 -o grasp_cal.h5
     """
-    from robconf.calibration import PRESSURE_COMPRESSION, Calibration, apply_calibration
+    from robconf.base import run_step
+    from robconf.calibration import ApplyCalibration
     from robconf.exceptions import UsageError
-    from robconf.io import Provenance, check_output_path
 
-    if compression not in PRESSURE_COMPRESSION or compression is None:
-        raise UsageError(f"unknown --compression {compression!r}", "robconf calibrate apply", "none, gzip or lzf")
-    if no_pressure and compression != "none":
-        raise UsageError("--compression applies to the pressure, which --no-pressure leaves out",
-                         "robconf calibrate apply", "give one of them")
-    if calibration is None:
-        raise UsageError("missing --calibration", "robconf calibrate apply", "give the file from robconf calibrate fit")
     if output is None:
         if not in_place:
             raise UsageError("missing output file", "robconf calibrate apply", "give -o OUT or --in-place")
         if log == "-":
             raise UsageError("--in-place needs a file, not stdin", "robconf calibrate apply")
         output = log
-    if chunk is not None and chunk < 1:
-        raise UsageError(f"--chunk must be >= 1, got {chunk}", "robconf calibrate apply")
-    check_output_path(output, [log], in_place)
-    cal = Calibration.load(calibration).with_options(noise_k=noise_k, active_threshold=active_threshold)
-    parameters = {"calibration": str(calibration), "signal": signal, "noise_k": cal.noise_k,
-                  "active_threshold": cal.active_threshold, "in_place": in_place, "pressure": not no_pressure,
-                  "compression": compression}
     with progress("calibrating", quiet=quiet or output == "-") as tick:
-        stats = apply_calibration(log, cal, output, signal=signal, in_place=in_place, chunk=chunk,
-                                  pressure=not no_pressure, compression=None if compression == "none" else compression,
-                                  provenance=Provenance(parameters=parameters), progress=tick)
-    stats["calibration"] = str(calibration)
+        step = ApplyCalibration(calibration, pressure=not no_pressure, progress=tick,
+                                **given(noise_k=noise_k, active_threshold=active_threshold, signal=signal,
+                                        chunk=chunk, compression=compression))
+        result = run_step(step, log, output, in_place=in_place)
+    stats = {**result.summary(), "output": output, "calibration": str(calibration)}
 
     def render(console):
         rows = [

@@ -1,0 +1,39 @@
+"""Grip sensor calibration (SPEC §2): fit from recordings, apply to logs chunk by chunk.
+
+- :mod:`.fit`: :func:`fit_calibration` from a zero, an equilibration and known-load recordings;
+- :mod:`.model`: the fitted :class:`Calibration`, its file, and
+  :meth:`Calibration.apply_frames` on a chunk of raw frames;
+- :mod:`.cells`: the per-cell pieces (fill of bad cells, circular centre of pressure);
+- :mod:`.apply`: the ``calibrate-apply`` step :class:`ApplyCalibration` and
+  :func:`apply_calibration`, streamed.
+"""
+
+from __future__ import annotations
+
+from .apply import PRESSURE_COMPRESSION, ApplyCalibration, CalibratedGrip, apply_calibration
+from .cells import CalibratedFrames, circular_cop, fill_map
+from .fit import FIT_CONSTRAINTS, LoadRecording, fit_calibration, fit_force_model, fit_gains, fit_offsets, parse_force
+from .model import CALIBRATED_GROUP, CALIBRATED_UNIT, CALIBRATION_GROUP, FORCE_FORMULAS, RAW_SIGNAL, Calibration
+
+__all__ = [
+    "CALIBRATION_GROUP",
+    "CALIBRATED_GROUP",
+    "CALIBRATED_UNIT",
+    "RAW_SIGNAL",
+    "FORCE_FORMULAS",
+    "FIT_CONSTRAINTS",
+    "PRESSURE_COMPRESSION",
+    "Calibration",
+    "CalibratedFrames",
+    "LoadRecording",
+    "ApplyCalibration",
+    "CalibratedGrip",
+    "fit_calibration",
+    "fit_offsets",
+    "fit_gains",
+    "fit_force_model",
+    "apply_calibration",
+    "fill_map",
+    "circular_cop",
+    "parse_force",
+]
