@@ -49,7 +49,8 @@ def make_raw_log(path: Path, nbytes: int, rate: float = 100.0) -> int:
     for k in range(4):
         t = np.linspace(0, 1, block, dtype=np.float32)[:, None, None]
         level = 30.0 * (0.5 + 0.5 * np.sin(2 * np.pi * (k + 1) * t))
-        patch = np.exp(-((rows - 16) ** 2) / 40.0 - (np.minimum(np.abs(cols - 8 * k), 32 - np.abs(cols - 8 * k)) ** 2) / 30.0)
+        around = np.minimum(np.abs(cols - 8 * k), 32 - np.abs(cols - 8 * k))
+        patch = np.exp(-((rows - 16) ** 2) / 40.0 - around ** 2 / 30.0)
         patterns.append(sensor.raw_counts(level * patch.astype(np.float32), rng))
     with write_result(None, path, provenance=Provenance(command=["bench_calibrate"])) as out:
         t_ap = out.appender("streams/grip/time", "float64", unit="s")
@@ -115,7 +116,8 @@ def _apply(raw: Path, cal: Path, out: Path, extra: list[str], raw_mb: float, lab
     user, system = after.ru_utime - before.ru_utime, after.ru_stime - before.ru_stime
     size = out.stat().st_size / 1e6
     print(f"  {label:<28} {wall:7.1f} s  {raw_mb / wall:5.0f} MB/s raw  CPU {user:6.1f} s user + {system:5.1f} s sys "
-          f"({raw_mb / max(user + system, 1e-9):4.0f} MB/CPU-s)  output {size:6.0f} MB ({size / wall:4.0f} MB/s written)"
+          f"({raw_mb / max(user + system, 1e-9):4.0f} MB/CPU-s)  output {size:6.0f} MB "
+          f"({size / wall:4.0f} MB/s written)"
           f"  peak RSS {peak_mb:4.0f} MB", flush=True)
     return {"wall": wall, "rss": peak_mb, "size": size}
 
@@ -184,7 +186,8 @@ def breakdown(raw: Path, cal_path: Path, folder: Path, raw_mb: float) -> None:
     for label, fn in (("read + sha256", read_hash), ("calibration arithmetic", arithmetic),
                       ("copy of the input (+fsync)", copy_only), ("float32 pressure write (+fsync)", pressure_write)):
         wall, cpu = _timed(fn)
-        print(f"  {label:<32} {wall:6.1f} s  {raw_mb / wall:5.0f} MB/s raw (wall)  {raw_mb / max(cpu, 1e-9):5.0f} MB/CPU-s",
+        print(f"  {label:<32} {wall:6.1f} s  {raw_mb / wall:5.0f} MB/s raw (wall)  "
+              f"{raw_mb / max(cpu, 1e-9):5.0f} MB/CPU-s",
               flush=True)
     for name in ("copy.h5", "press.h5"):
         (folder / name).unlink(missing_ok=True)
@@ -215,7 +218,8 @@ def compression_table(folder: Path, cal: Path, gigabytes: float) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gigabytes", default="0.5,2", help="sizes of the raw pressure data, comma-separated")
-    ap.add_argument("--compression-gigabytes", type=float, default=0.2, help="log size for the compression table (0: skip)")
+    ap.add_argument("--compression-gigabytes", type=float, default=0.2,
+                    help="log size for the compression table (0: skip)")
     ap.add_argument("--dir", default=None, help="folder for the temporary files (default: system temp)")
     args = ap.parse_args()
     sizes = [float(g) for g in args.gigabytes.split(",") if g.strip()]

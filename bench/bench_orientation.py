@@ -68,7 +68,14 @@ def _long_log(path: Path, seconds: float) -> int:
 def main() -> None:
     quick = "--quick" in sys.argv
     from robconf.io import open_log
-    from robconf.orientation import configs_for, load_model, load_training_data, predict_log, save_model, train
+    from robconf.orientation import (
+        configs_for,
+        load_model,
+        load_training_data,
+        predict_log,
+        save_model,
+        train_orientation,
+    )
     from robconf.simulation.grasp_orientation import write_orientation_set
 
     with tempfile.TemporaryDirectory(prefix="bench-orientation-") as tmp:
@@ -81,7 +88,7 @@ def main() -> None:
         cpu0 = _cpu_s()
         data = load_training_data([str(f) for f in files])
         t_load = time.perf_counter() - t0
-        model = train(data, evaluate_configs=configs_for("all", "circular", None), n_jobs=2)
+        model = train_orientation(data, evaluate_configs=configs_for("all", "circular", None), n_jobs=2)
         save_model(model, str(tmp / "model.h5"))
         total = time.perf_counter() - t0
         cpu = _cpu_s() - cpu0
@@ -96,7 +103,7 @@ def main() -> None:
                   f"{s['pairs_mean'][i]:7.3f}±{s['pairs_sd'][i]:.3f} {s['loso_mean'][i]:7.3f}±{s['loso_sd'][i]:.3f} "
                   f"{s['loso_error_deg'][i]:8.1f}° {s['seconds'][i]:6.1f}")
         t0 = time.perf_counter()
-        train(data, evaluate_configs=configs_for("method", "circular", None))
+        train_orientation(data, evaluate_configs=configs_for("method", "circular", None))
         print(f"train + evaluation of the default method only: {time.perf_counter() - t0:.1f} s")
 
         seconds = 360.0 if quick else 3600.0

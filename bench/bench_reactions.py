@@ -5,8 +5,8 @@ and the robot force F_R all at 1 kHz (3.6 M samples each), then times
 
 1. the detection alone (``ReactionDetector.detect`` on arrays: filter, baseline, noise,
    candidates, onsets, and the change detection of F_H and F_R), zero-phase and causal;
-2. the whole step from a log file (``detect_reactions_in_log``: read the three signals,
-   detect, write the output log with the /reactions table),
+2. the whole step from a log file (``run_step(DetectReactions(), ...)``: open, read the
+   three signals, detect, write the output log with the /reactions table),
 
 and prints seconds, samples per second, peak memory (RSS high-water mark) and the score
 against the simulator's truth.
@@ -37,10 +37,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
 
-    import numpy as np
 
-    from robconf.io import Provenance, open_log, write_log, write_result
-    from robconf.reactions import COLUMNS, ReactionDetector, detect_reactions_in_log, score_reactions
+    from robconf.base import run_step
+    from robconf.io import Provenance, write_log
+    from robconf.reactions import DetectReactions, ReactionDetector, score_reactions
     from robconf.simulation import simulate
 
     duration = args.minutes * 60.0
@@ -64,10 +64,12 @@ def main() -> None:
             cpu = min(cpu, time.process_time() - c0)
         sc = score_reactions(res.table, log.truth["reactions"].columns)
         u = sc["per_kind"]["unexpected"]
-        print(f"detect ({'causal' if causal else 'zero-phase'}, F_G + F_H + F_R): {best:.2f} s wall / {cpu:.2f} s CPU, best of {args.repeat} "
+        print(f"detect ({'causal' if causal else 'zero-phase'}, F_G + F_H + F_R): {best:.2f} s wall / "
+              f"{cpu:.2f} s CPU, best of {args.repeat} "
               f"({3 * n / best / 1e6:.1f} M samples/s); {len(res)} events, precision {sc['precision']:.3f}, "
               f"recall {sc['recall']:.3f}, unexpected P/R {u['precision']:.3f}/{u['recall']:.3f}, "
-              f"kind accuracy {sc['kind_accuracy']:.3f}, mean |onset error| {sc['onset_error_abs_mean_s'] * 1000:.1f} ms")
+              f"kind accuracy {sc['kind_accuracy']:.3f}, "
+              f"mean |onset error| {sc['onset_error_abs_mean_s'] * 1000:.1f} ms")
 
     det = ReactionDetector()
     t0, c0 = time.perf_counter(), time.process_time()
@@ -82,16 +84,14 @@ def main() -> None:
         del log, g, r
         size_mb = src.stat().st_size / 1e6
         t0, c0 = time.perf_counter(), time.process_time()
-        with open_log(src) as reader:
-            t_open = time.perf_counter() - t0
-            res, sources, _ = detect_reactions_in_log(reader, detector=ReactionDetector())
-            t_det = time.perf_counter() - t0
-            with write_result(reader, dst, provenance=Provenance(parameters={}), replace=["reactions"]) as out:
-                out.write_table("reactions", {c: res.table[c] for c in COLUMNS})
+        detected = run_step(DetectReactions(), src, None)
+        t_det = time.perf_counter() - t0
+        t0, c0 = time.perf_counter(), time.process_time()
+        detected = run_step(DetectReactions(), src, dst)
         total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
-        print(f"from the log file ({size_mb:.0f} MB): open+validate {t_open:.2f} s, read+detect {t_det:.2f} s, "
+        print(f"from the log file ({size_mb:.0f} MB): open+validate+read+detect {t_det:.2f} s, "
               f"with writing the output {total:.2f} s wall / {total_cpu:.2f} s CPU ({size_mb / total:.0f} MB/s); "
-              f"{len(res)} events")
+              f"{len(detected)} events")
     print("(wall times include waiting for a shared CPU; on an idle machine wall is about CPU)")
     print(f"peak rss: {peak_rss_mb():.0f} MB")
 

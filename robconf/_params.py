@@ -34,7 +34,7 @@ from typing import Any
 
 from .exceptions import ParameterError
 
-__all__ = ["Interval", "Options", "Length", "validate_params", "describe"]
+__all__ = ["Interval", "Options", "Length", "validate_params", "describe", "recorded"]
 
 
 @dataclass(frozen=True)
@@ -191,3 +191,10 @@ def validate_params(constraints: Mapping[str, Sequence[Any]], params: Mapping[st
         value = params[name]
         if not any(_satisfied(c, value) for c in allowed):
             raise ParameterError(name, describe(allowed), value, owner)
+
+
+def recorded(value: Any) -> str | None:
+    """A file-or-object parameter as provenance records it: the path, or ``<Type object>``."""
+    if value is None or isinstance(value, (str, os.PathLike)):
+        return None if value is None else str(value)
+    return f"<{type(value).__name__} object>"

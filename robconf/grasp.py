@@ -15,12 +15,15 @@ grip of the same hand at the same place look alike.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
-from .exceptions import UsageError
+from ._params import Interval, validate_params
+from ._util import true_runs
 
 __all__ = [
+    "GRASP_CONSTRAINTS",
     "GraspDetector",
     "GraspDetection",
     "frame_stats",
@@ -40,13 +43,6 @@ def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
     lo = np.clip(idx - (n - 1) // 2, 0, len(x))
     hi = np.clip(idx + n // 2 + 1, 0, len(x))
     return (c[hi] - c[lo]) / (hi - lo)
-
-
-def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Start and stop (exclusive) indices of the runs of True in ``mask``."""
-    m = np.concatenate(([False], np.asarray(mask, dtype=bool), [False]))
-    d = np.diff(m.astype(np.int8))
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
 
 
 @dataclass
@@ -79,6 +75,19 @@ class GraspDetection:
         return int(self.established.sum())
 
 
+_FRACTION = Interval(float, 0, 1, closed="neither")
+#: What each parameter of :class:`GraspDetector` accepts (checked when one is made).
+GRASP_CONSTRAINTS: dict[str, list[Any]] = {
+    "active_threshold": [Interval(float, 0, None)],
+    "min_active": [Interval(int, 1, None)],
+    "smooth_s": [Interval(float, 0, None)],
+    "level_tol": [_FRACTION],
+    "active_tol": [_FRACTION],
+    "max_rate": [Interval(float, 0, None, closed="neither")],
+    "min_duration_s": [Interval(float, 0, None)],
+}
+
+
 @dataclass(frozen=True)
 class GraspDetector:
     """Finds the frames of an established grasp from total pressure and active-cell count.
@@ -109,21 +118,10 @@ class GraspDetector:
     max_rate: float = 0.6
     min_duration_s: float = 0.3
 
-    def __post_init__(self):
-        checks = [
-            (self.active_threshold >= 0, "active_threshold must be >= 0"),
-            (self.min_active >= 1, "min_active must be >= 1"),
-            (self.smooth_s >= 0, "smooth_s must be >= 0"),
-            (0 < self.level_tol < 1, "level_tol must be in (0, 1)"),
-            (0 < self.active_tol < 1, "active_tol must be in (0, 1)"),
-            (self.max_rate > 0, "max_rate must be > 0"),
-            (self.min_duration_s >= 0, "min_duration_s must be >= 0"),
-        ]
-        for ok, message in checks:
-            if not ok:
-                raise UsageError(message, "grasp detection")
+    def __post_init__(self) -> None:
+        validate_params(GRASP_CONSTRAINTS, asdict(self), "GraspDetector")
 
-    def parameters(self) -> dict:
+    def parameters(self) -> dict[str, Any]:
         """The thresholds as a plain dict (reported and stored with results)."""
         return {k: (float(v) if isinstance(v, float) else int(v)) for k, v in asdict(self).items()}
 
@@ -148,7 +146,7 @@ class GraspDetector:
         contact = np.asarray(active) >= self.min_active
         rate = np.gradient(s_total, time) if n > 1 else np.zeros(n)
         established = np.zeros(n, dtype=bool)
-        starts, stops = _runs(contact)
+        starts, stops = true_runs(contact)
         levels = np.zeros(n)
         alevels = np.zeros(n)
         # One plateau per contact span (a loop over grasps, not over frames).
@@ -166,7 +164,7 @@ class GraspDetector:
                 & (np.abs(rate) <= self.max_rate * levels)
             )
         min_frames = max(1, int(round(self.min_duration_s / dt)))
-        e_starts, e_stops = _runs(settled)
+        e_starts, e_stops = true_runs(settled)
         keep = (e_stops - e_starts) >= min_frames
         grasp = np.full(n, -1, dtype=np.int32)
         for i, (a, b) in enumerate(zip(e_starts[keep], e_stops[keep])):

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robconf.exceptions import ModelError, UsageError
+from robconf.exceptions import ModelError, ParameterError, UsageError
 from robconf.grasp import GraspDetector, moving_mean, normalised_features
 from robconf.io import open_log, write_log, write_tree_file
 from robconf.orientation import (
@@ -25,7 +25,7 @@ from robconf.orientation import (
     parse_pca,
     predict_log,
     save_model,
-    train,
+    train_orientation,
 )
 from robconf.simulation import simulate
 from robconf.simulation.grasp_orientation import write_orientation_set
@@ -56,7 +56,7 @@ def new_subject(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory, small_data) -> Path:
     path = tmp_path_factory.mktemp("orientation-model") / "model.h5"
-    save_model(train(small_data, "circular", None), str(path))
+    save_model(train_orientation(small_data, "circular", None), str(path))
     return path
 
 
@@ -112,9 +112,9 @@ def test_detector_agrees_with_the_simulated_truth(small_set):
 
 
 def test_detector_rejects_bad_thresholds():
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError, match=r"level_tol must be a number in \(0, 1\), got 0"):
         GraspDetector(level_tol=0)
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError, match="min_active must be an integer ≥ 1, got 0"):
         GraspDetector(min_active=0)
 
 

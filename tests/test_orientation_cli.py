@@ -25,10 +25,12 @@ def files(tmp_path_factory):
     out = {}
     for s in (1, 2):
         for j, rec in enumerate(("LF", "LR")):
-            out[f"S{s}-{rec}"] = _write(d / f"S{s}-{rec}.h5",
-                                        simulate("grasp-orientation", seed=10 * s + j, subject=s, recording=rec, **SMALL))
-    out["small-sensor"] = _write(d / "S1-16.h5", simulate("grasp-orientation", seed=5, subject=1, rows=16, cols=16, **SMALL))
-    out["four-positions"] = _write(d / "S1-4pos.h5", simulate("grasp-orientation", seed=6, subject=1, positions=4, **SMALL))
+            log = simulate("grasp-orientation", seed=10 * s + j, subject=s, recording=rec, **SMALL)
+            out[f"S{s}-{rec}"] = _write(d / f"S{s}-{rec}.h5", log)
+    small = simulate("grasp-orientation", seed=5, subject=1, rows=16, cols=16, **SMALL)
+    out["small-sensor"] = _write(d / "S1-16.h5", small)
+    out["four-positions"] = _write(d / "S1-4pos.h5",
+                                   simulate("grasp-orientation", seed=6, subject=1, positions=4, **SMALL))
     log = simulate("grasp-orientation", seed=7, subject=3, **SMALL)
     del log.streams["grip"].signals["orientation"]
     out["no-labels"] = _write(d / "nolabels.h5", log)
@@ -95,12 +97,13 @@ def test_train_bad_data(cli, files, tmp_path, case, code, words):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--pca", "abc"], "--pca"),
-    (["--method", "circular", "--pca", "0.95"], "pca"),
-    (["--method", "forest"], "unknown method"),
-    (["--evaluate", "some"], "--evaluate"),
-    (["--stride", "0"], "--stride"),
-    (["--min-active", "0"], "min_active"),
+    (["--pca", "abc"], "--pca must be 'none' or a variance fraction in (0, 1], got 'abc'"),
+    (["--method", "circular", "--pca", "0.95"], "--pca must be None with method 'circular'"),
+    (["--method", "forest"], "--method must be one of 'circular', 'svm', 'bayes', got 'forest'"),
+    (["--evaluate", "some"], "--evaluate must be one of 'all', 'method', 'none', got 'some'"),
+    (["--stride", "0"], "--stride must be an integer ≥ 1, got 0"),
+    (["--min-active", "0"], "--min-active must be an integer ≥ 1, got 0"),
+    (["--min-duration", "-1"], "--min-duration must be a number ≥ 0, got -1.0"),
 ])
 def test_train_bad_usage(cli, files, tmp_path, args, words):
     inputs = [files["S1-LF"], files["S1-LR"]]

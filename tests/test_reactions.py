@@ -17,7 +17,7 @@ from robconf.reactions import (
     baseline_noise,
     block_mean,
     despike,
-    detect_reactions,
+    detect_reaction_events,
     lowpass,
     moving_baseline,
     robust_sd,
@@ -110,10 +110,11 @@ def test_causal_despike_uses_only_past_samples():
 @settings(max_examples=40, deadline=None)
 @given(bits=st.lists(st.booleans(), min_size=0, max_size=60), gap=st.integers(0, 4))
 def test_runs_and_run_max_match_reference(bits, gap):
-    from robconf.reactions import _run_max, _runs
+    from robconf._util import true_runs
+    from robconf.reactions.detector import _run_max
 
     mask = np.array(bits, dtype=bool)
-    starts, stops = _runs(mask, gap)
+    starts, stops = true_runs(mask, gap)
     ref = []  # plain scan: runs of True, merged when fewer than gap+1 False between them
     i = 0
     while i < len(mask):
@@ -293,7 +294,7 @@ def test_nan_samples_are_bridged_and_reported():
 # --------------------------------------------------------------------------- empty results and bad input
 def test_noise_only_gives_an_explicit_empty_result():
     t, x = grip()
-    res = detect_reactions(t, x)
+    res = detect_reaction_events(t, x)
     assert not res.found and res.notes == ["no reaction found"]
     assert all(len(v) == 0 for v in res.table.values())
     assert set(res.table) == set(COLUMNS)
@@ -440,7 +441,8 @@ def test_simulator_is_deterministic_and_has_truth():
     assert np.all(np.diff(a.streams["robot"].time) > 0)
 
 
-@pytest.mark.parametrize("option,value", [("duration", 5.0), ("noise", -1.0), ("spacing", 1.0), ("human_fraction", 2.0)])
+@pytest.mark.parametrize("option,value", [("duration", 5.0), ("noise", -1.0), ("spacing", 1.0),
+                                          ("human_fraction", 2.0)])
 def test_simulator_rejects_bad_options(option, value):
     with pytest.raises(UsageError, match=option):
         simulate("grasp-reaction", seed=0, **{option: value})
@@ -482,7 +484,7 @@ def test_constant_or_missing_robot_signal_leaves_kinds_unknown():
 
 
 def test_refine_onset_finds_the_knee_of_a_ramp():
-    from robconf.reactions import _refine_onset
+    from robconf.reactions.detector import _refine_onset
 
     # flat with a gentle wander (slope 0.05 per sample), then a ramp of slope 1 from index 40
     y = np.r_[0.05 * np.arange(40), 2.0 + np.arange(1, 31, dtype=float)]

@@ -9,12 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 from robconf.io import open_log, write_log
 from robconf.logdata import LogData, Stream
 from robconf.reactions import COLUMNS
-
-from conftest import run_cli
 
 
 def sha(path: Path) -> str:
@@ -35,7 +34,8 @@ def sim_log(tmp_path_factory) -> Path:
     return path
 
 
-def force_log(path: Path, force: np.ndarray, fs: float = 100.0, meta: dict | None = None, extra: dict | None = None) -> Path:
+def force_log(path: Path, force: np.ndarray, fs: float = 100.0, meta: dict | None = None,
+              extra: dict | None = None) -> Path:
     t = np.arange(len(force)) / fs
     signals = {"force": np.asarray(force, dtype=np.float64), **(extra or {})}
     write_log(path, LogData(streams={"grip": Stream(time=t, signals=signals, units={"force": "N"})},
@@ -167,7 +167,7 @@ def test_invert_for_a_sensor_reading_negative(cli, tmp_path):
     log = force_log(tmp_path / "neg.h5", -one_reaction())
     plain = json.loads(cli("detect-reactions", log, "-o", tmp_path / "a.h5", "--json").stdout)
     inv = json.loads(cli("detect-reactions", log, "-o", tmp_path / "b.h5", "--json", "--invert").stdout)
-    assert any("--invert" in n for n in plain["notes"])
+    assert any("needs invert=True" in n for n in plain["notes"])
     assert inv["count"] == 1 and abs(inv["events"][0]["onset"] - 5.0) < 0.04
     assert inv["events"][0]["baseline"] == pytest.approx(10.0, abs=0.1)
 
@@ -223,7 +223,8 @@ def test_calibration_computes_the_force_from_raw_pressure(cli, tmp_path):
     raw = np.repeat(cells[:, None, None], 4, axis=1).repeat(4, axis=2)
     t = np.arange(len(force)) / 100.0
     log = tmp_path / "raw.h5"
-    write_log(log, LogData(streams={"grip": Stream(time=t, signals={"pressure": raw}, attrs={"cell_max": 127, "wrap_axis": 2})}))
+    grip = Stream(time=t, signals={"pressure": raw}, attrs={"cell_max": 127, "wrap_axis": 2})
+    write_log(log, LogData(streams={"grip": grip}))
     cal = _calibration_file(tmp_path / "cal.h5")
     res = cli("detect-reactions", log, "-o", tmp_path / "o.h5", "--calibration", cal, "--json")
     assert res.exit_code == 0, res.output
@@ -232,7 +233,8 @@ def test_calibration_computes_the_force_from_raw_pressure(cli, tmp_path):
     assert summary["count"] == 1 and abs(summary["events"][0]["onset"] - 5.0) < 0.05
     assert summary["events"][0]["baseline"] == pytest.approx(10.0, abs=0.5)  # counts quantise F to 0.8 N
     # a calibration for another sensor shape, or one without a force model, is bad input (exit 3)
-    for bad in (_calibration_file(tmp_path / "c8.h5", shape=(8, 8)), _calibration_file(tmp_path / "cn.h5", model="none")):
+    for bad in (_calibration_file(tmp_path / "c8.h5", shape=(8, 8)),
+                _calibration_file(tmp_path / "cn.h5", model="none")):
         out = tmp_path / "never.h5"
         r = cli("detect-reactions", log, "-o", out, "--calibration", bad)
         assert r.exit_code == 3, r.output
@@ -274,17 +276,19 @@ def test_log_shorter_than_the_baseline_window(cli, tmp_path):
 
 
 def test_negative_k(cli, sim_log, tmp_path):
-    _bad(cli, [sim_log, "--k", "-2"], 2, "k must be positive", tmp_path, [sim_log])
+    _bad(cli, [sim_log, "--k", "-2"], 2, "--k must be a number > 0, got -2.0 (--k)", tmp_path, [sim_log])
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--max-latency", "0"], "max_latency must be positive"),
-    (["--baseline-window", "-1"], "baseline_window"),
-    (["--min-increase-pct", "-5"], "min_increase_pct"),
-    (["--tolerance", "0"], "--tolerance must be positive"),
+    (["--max-latency", "0"], "--max-latency must be a number > 0, got 0.0"),
+    (["--baseline-window", "-1"], "--baseline-window must be a number > 0"),
+    (["--min-increase-pct", "-5"], "--min-increase-pct must be a number ≥ 0"),
+    (["--tolerance", "0"], "--tolerance must be a number > 0"),
+    (["--release-pct", "150"], "--release-pct must be a number in [0, 100], got 150.0"),
     (["--plot", "fig.gif"], "unknown figure format"),
     (["--plot", "nodir/fig.png"], "figure folder does not exist"),
-    (["--plot-window", "5:1"], "--plot-window expects T0:T1"),
+    (["--plot-window", "5:1"], "--plot-window must be (t0, t1) with t0 < t1, got (5.0, 1.0)"),
+    (["--plot-window", "a:b"], "--plot-window expects T0:T1, got 'a:b'"),
 ])
 def test_bad_options_are_usage_errors(cli, sim_log, tmp_path, args, needle):
     _bad(cli, [sim_log, *args], 2, needle, tmp_path, [sim_log])

@@ -3,46 +3,31 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, cast
 
 import typer
 
-from ..options import CalibrationOpt, JsonOpt, LogArg, QuietOpt, RequiredOutputOpt
+from ..options import CalibrationOpt, JsonOpt, LogArg, QuietOpt, RequiredOutputOpt, given
 from ..output import emit, progress, table
 
 MethodOpt = Annotated[
-    Optional[str], typer.Option("--method", help="circular (default, wrap-aware), svm or bayes.")]
+    str | None, typer.Option("--method", help="circular (default, wrap-aware), svm or bayes.")]
 PcaOpt = Annotated[
-    Optional[str], typer.Option("--pca", help="PCA before svm/bayes: a variance fraction (0.95) or none (default).")]
+    str | None, typer.Option("--pca", help="PCA before svm/bayes: a variance fraction (0.95) or none (default).")]
 ActiveThresholdOpt = Annotated[
-    Optional[float], typer.Option("--active-threshold", help="Raw value above which a cell is active (default 25).")]
+    float | None, typer.Option("--active-threshold", help="Raw value above which a cell is active (default 25).")]
 MinActiveOpt = Annotated[
-    Optional[int], typer.Option("--min-active", help="Active cells for the hand to be on the bar (default 20).")]
+    int | None, typer.Option("--min-active", help="Active cells for the hand to be on the bar (default 20).")]
 LevelTolOpt = Annotated[
-    Optional[float], typer.Option("--level-tol", help="Settled: total within this fraction of its plateau (default 0.12).")]
+    float | None,
+    typer.Option("--level-tol", help="Settled: total within this fraction of its plateau (default 0.12)."),
+]
 MaxRateOpt = Annotated[
-    Optional[float], typer.Option("--max-rate", help="Settled: |d total/dt| at most this many plateaus per s (default 0.6).")]
+    float | None,
+    typer.Option("--max-rate", help="Settled: |d total/dt| at most this many plateaus per s (default 0.6)."),
+]
 MinDurationOpt = Annotated[
-    Optional[float], typer.Option("--min-duration", help="Shortest established grasp kept, s (default 0.3).")]
-
-
-def _detector(active_threshold, min_active, level_tol, max_rate, min_duration, base: dict | None = None):
-    from robconf.grasp import GraspDetector
-
-    params = dict(base or GraspDetector().parameters())
-    for key, value in (("active_threshold", active_threshold), ("min_active", min_active), ("level_tol", level_tol),
-                       ("max_rate", max_rate), ("min_duration_s", min_duration)):
-        if value is not None:
-            params[key] = value
-    return GraspDetector(**params)
-
-
-def _load_calibration(path):
-    if path is None:
-        return None
-    from robconf.calibration import Calibration
-
-    return Calibration.load(path)
+    float | None, typer.Option("--min-duration", help="Shortest established grasp kept, s (default 0.3).")]
 
 
 def train_orientation(
@@ -53,7 +38,8 @@ def train_orientation(
     pca: PcaOpt = None,
     evaluate: Annotated[str, typer.Option("--evaluate", help="all (every method x PCA on/off), method (the one "
                                                              "trained) or none.")] = "method",
-    label: Annotated[str, typer.Option("--label", help="Label signal (int per frame, -1 unlabeled).")] = "grip/orientation",
+    label: Annotated[str, typer.Option(
+        "--label", help="Label signal (int per frame, -1 unlabeled).")] = "grip/orientation",
     stride: Annotated[int, typer.Option(
         "--stride", help="Use every N-th established-grasp frame (5 per second of grasp at 100 Hz).")] = 20,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel fits during evaluation.")] = 1,
@@ -62,7 +48,7 @@ def train_orientation(
     min_active: MinActiveOpt = None,
     level_tol: LevelTolOpt = None,
     max_rate: MaxRateOpt = None,
-    min_duration: MinDurationOpt = None,
+    min_duration_s: MinDurationOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -73,31 +59,37 @@ def train_orientation(
 
     Example: robconf train-orientation S*-L?.h5 -o orientation.h5 --evaluate all
     """
+    from robconf.calibration import Calibration
     from robconf.exceptions import UsageError
+    from robconf.grasp import GraspDetector
     from robconf.io import Provenance, check_output_path
-    from robconf.orientation import (DEFAULT_METHOD, configs_for, load_training_data, parse_pca, save_model,
-                                     train)
+    from robconf.orientation import (
+        DEFAULT_METHOD,
+        check_method,
+        configs_for,
+        load_training_data,
+        parse_pca,
+        save_model,
+        train_orientation,
+    )
 
     method = method or DEFAULT_METHOD
     pca_value = parse_pca(pca)
-    if method not in ("circular", "svm", "bayes"):
-        raise UsageError(f"unknown method {method!r}", "--method", "one of: circular, svm, bayes")
-    if method == "circular" and pca_value is not None:
-        raise UsageError("the circular method works on the angular profile; PCA would mix the angles", "--pca",
-                         "use --pca none with --method circular")
+    check_method(method, pca_value)
     configs = configs_for(evaluate, method, pca_value)
     if jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {jobs}", "--jobs")
-    detector = _detector(active_threshold, min_active, level_tol, max_rate, min_duration)
-    check_output_path(output, files)
-    cal = _load_calibration(calibration)
+    detector = GraspDetector(**given(active_threshold=active_threshold, min_active=min_active, level_tol=level_tol,
+                                     max_rate=max_rate, min_duration_s=min_duration_s))
+    check_output_path(output, list(files))
+    cal = Calibration.given(calibration)
     with progress("reading training logs", quiet=quiet or json_out) as tick:
         data = load_training_data(files, label=label, detector=detector, calibration=cal, stride=stride,
                                   progress=tick)
     if cal is not None:
         data.preprocessing["calibration"] = str(calibration)
     with progress("evaluating", quiet=quiet or json_out) as tick:
-        model = train(data, method, pca_value, evaluate_configs=configs, n_jobs=jobs, progress=tick)
+        model = train_orientation(data, method, pca_value, evaluate_configs=configs, n_jobs=jobs, progress=tick)
     params = {"method": method, "pca": pca_value, "evaluate": evaluate, "label": label, "stride": stride,
               "calibration": str(calibration) if calibration else None, "grasp_detection": data.detection}
     save_model(model, output, provenance=Provenance(parameters=params), readers=data.readers)
@@ -131,9 +123,10 @@ def _render_training(console, model) -> None:
                   f"{len(model.classes)} positions {', '.join(model.classes)}")
     det = model.detection
     console.print("established grasp: active cell > {active_threshold:g} counts, >= {min_active} active cells, "
-                  "total within {level_tol:g} of plateau, |rate| <= {max_rate:g}/s, >= {min_duration_s:g} s".format(**det))
-    rows = [[f["file"], f["subject"], f["recording"], f["frames"], f["labeled"], f["established"], f["grasps"], f["used"]]
-            for f in model.info["training_files"]]
+                  "total within {level_tol:g} of plateau, |rate| <= {max_rate:g}/s, "
+                  ">= {min_duration_s:g} s".format(**det))
+    keys = ("file", "subject", "recording", "frames", "labeled", "established", "grasps", "used")
+    rows = [[f[key] for key in keys] for f in model.info["training_files"]]
     console.print(table("training files", ["file", "subject", "recording", "frames", "labeled", "established",
                                            "grasps", "used"], rows))
     ev = model.evaluation
@@ -156,7 +149,8 @@ def _render_training(console, model) -> None:
             rows = []
             for xi, x in enumerate(subjects):
                 rows.append([x] + [_pct(pairs[yi][xi], 0) if yi != xi else "-" for yi in range(len(subjects))]
-                            + [_pct(res["pairs_test_mean"][xi]), _pct(loso["accuracy"][xi]), _deg(loso["error_deg"][xi])])
+                            + [_pct(res["pairs_test_mean"][xi]), _pct(loso["accuracy"][xi]),
+                               _deg(loso["error_deg"][xi])])
             console.print(table(f"{name} - Scenario 2: accuracy % testing subject X (rows) trained on subject Y "
                                 "(columns), their mean, and leave-one-subject-out (LOSO) with its mean circular "
                                 "error in degrees", cols, rows))
@@ -184,6 +178,7 @@ def predict_orientation(
     model: Annotated[Path, typer.Option("--model", "-m", help="Model file from robconf train-orientation.")],
     output: RequiredOutputOpt,
     calibration: CalibrationOpt = None,
+    chunk: Annotated[int | None, typer.Option("--chunk", help="Frames per chunk read (default 8192).")] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -194,20 +189,16 @@ def predict_orientation(
 
     Example: robconf predict-orientation S9-LR.h5 --model orientation.h5 -o S9-oriented.h5
     """
-    from robconf.io import check_output_path
-    from robconf.orientation import load_model, predict_to_file
+    from robconf.base import run_step
+    from robconf.orientation import OrientationResult, PredictOrientation
 
-    check_output_path(output, [log])
-    fitted = load_model(str(model))
-    cal = _load_calibration(calibration)
     with progress("predicting", quiet=quiet or json_out) as tick:
-        result = predict_to_file(log, fitted, output, calibration=cal, progress=tick,
-                                 parameters={"model": str(model),
-                                             "calibration": str(calibration) if calibration else None})
-    summary = {"input": log, "output": output, "model": str(model), "method": fitted.name, **result.summary()}
+        step = PredictOrientation(model, progress=tick, **given(calibration=calibration, chunk=chunk))
+        result = cast(OrientationResult, run_step(step, log, output))
+    summary = {"input": log, "output": output, "model": str(model), "method": result.method, **result.summary()}
 
     def render(console):
-        console.print(f"wrote {output}: /orientation with {fitted.name} on {summary['frames']} frames, "
+        console.print(f"wrote {output}: /orientation with {result.method} on {summary['frames']} frames, "
                       f"{summary['established_frames']} in {summary['grasps']} established grasps")
         console.print(table("frames per position", list(result.classes),
                             [[summary["frames_per_position"][c] for c in result.classes]]))

@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated, cast
 
 import typer
 
-from ..options import CalibrationOpt, InPlaceOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, VerboseOpt
+from ..options import (
+    CalibrationOpt,
+    InPlaceOpt,
+    JsonOpt,
+    LogArg,
+    PlotOpt,
+    QuietOpt,
+    RequiredOutputOpt,
+    VerboseOpt,
+    given,
+)
 from ..output import emit, fmt, table
 
 
-def _window(text: Optional[str]):
+def _window(text: str | None) -> tuple[float, float] | None:
+    """``T0:T1`` -> ``(t0, t1)``; the step checks that t0 < t1."""
     from robconf.exceptions import UsageError
 
     if text is None:
@@ -18,34 +29,57 @@ def _window(text: Optional[str]):
     try:
         a, b = (float(p) for p in text.split(":"))
     except ValueError:
-        a = b = float("nan")
-    if not (a < b):
-        raise UsageError(f"--plot-window expects T0:T1 with T0 < T1, got {text!r}", "--plot-window", "e.g. --plot-window 14:18")
+        raise UsageError(f"--plot-window expects T0:T1, got {text!r}", "--plot-window",
+                         "e.g. --plot-window 14:18") from None
     return a, b
 
 
 def detect_reactions(
     log: LogArg,
     output: RequiredOutputOpt,
-    signal: Annotated[Optional[str], typer.Option("--signal", help="Grasp force F_G. Default: /calibrated/grip/force, else the signal named by the log's /meta attr grasp_force_signal.")] = None,
-    human_force: Annotated[Optional[str], typer.Option("--human-force", help="Human's force F_H (default: /meta attr human_force_signal; 'none' to ignore it).")] = None,
-    robot_force: Annotated[Optional[str], typer.Option("--robot-force", help="Robot's force F_R or any robot signal (default: /meta attr robot_force_signal; 'none' to ignore it).")] = None,
-    invert: Annotated[bool, typer.Option("--invert", help="Negate the grasp force (sensors that read negative, e.g. -Fz).")] = False,
-    causal: Annotated[bool, typer.Option("--causal", help="Causal low-pass (what the robot can compute on line) instead of zero-phase.")] = False,
-    releases: Annotated[bool, typer.Option("--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
-    release_pct: Annotated[float, typer.Option("--release-pct", help="Smallest fall that is a release, % of the baseline.")] = 50.0,
-    k: Annotated[float, typer.Option("--k", help="Onset threshold: baseline + k·SD.")] = 4.0,
-    min_increase: Annotated[Optional[float], typer.Option("--min-increase", help="Smallest increase, in F_G's unit (default k x measured noise SD).")] = None,
-    min_increase_pct: Annotated[float, typer.Option("--min-increase-pct", help="Smallest increase relative to a positive baseline, %.")] = 15.0,
-    max_latency: Annotated[float, typer.Option("--max-latency", help="Longest time from a robot or human change to the onset it explains, s.")] = 0.5,
-    baseline_window: Annotated[float, typer.Option("--baseline-window", help="Moving-baseline window before each candidate, s.")] = 1.0,
-    cutoff: Annotated[float, typer.Option("--cutoff", help="Low-pass cutoff, Hz.")] = 10.0,
-    min_duration: Annotated[float, typer.Option("--min-duration", help="Shortest reaction (onset to end), s.")] = 0.2,
+    signal: Annotated[str | None, typer.Option(
+        "--signal",
+        help="Grasp force F_G. Default: /calibrated/grip/force, else the signal named by the log's /meta attr "
+             "grasp_force_signal.",
+    )] = None,
+    human_force: Annotated[str | None, typer.Option(
+        "--human-force",
+        help="Human's force F_H (default: /meta attr human_force_signal; 'none' to ignore it).",
+    )] = None,
+    robot_force: Annotated[str | None, typer.Option(
+        "--robot-force",
+        help="Robot's force F_R or any robot signal (default: /meta attr robot_force_signal; 'none' to ignore it).",
+    )] = None,
+    invert: Annotated[bool, typer.Option(
+        "--invert", help="Negate the grasp force (sensors that read negative, e.g. -Fz).")] = False,
+    causal: Annotated[bool, typer.Option(
+        "--causal", help="Causal low-pass (what the robot can compute on line) instead of zero-phase.")] = False,
+    releases: Annotated[bool, typer.Option(
+        "--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
+    release_pct: Annotated[float | None, typer.Option(
+        "--release-pct", help="Smallest fall that is a release, % of the baseline (default 50).")] = None,
+    k: Annotated[float | None, typer.Option("--k", help="Onset threshold: baseline + k·SD (default 4).")] = None,
+    min_increase: Annotated[float | None, typer.Option(
+        "--min-increase", help="Smallest increase, in F_G's unit (default k x measured noise SD).")] = None,
+    min_increase_pct: Annotated[float | None, typer.Option(
+        "--min-increase-pct", help="Smallest increase relative to a positive baseline, % (default 15).")] = None,
+    max_latency: Annotated[float | None, typer.Option(
+        "--max-latency",
+        help="Longest time from a robot or human change to the onset it explains, s (default 0.5).",
+    )] = None,
+    baseline_window: Annotated[float | None, typer.Option(
+        "--baseline-window", help="Moving-baseline window before each candidate, s (default 1).")] = None,
+    cutoff: Annotated[float | None, typer.Option("--cutoff", help="Low-pass cutoff, Hz (default 10).")] = None,
+    min_duration: Annotated[float | None, typer.Option(
+        "--min-duration", help="Shortest reaction (onset to end), s (default 0.2).")] = None,
     calibration: CalibrationOpt = None,
-    score: Annotated[bool, typer.Option("--score", help="Score against /truth/reactions (simulated logs): precision, recall, onset error.")] = False,
-    tolerance: Annotated[float, typer.Option("--tolerance", help="Onset tolerance for --score, s.")] = 0.1,
+    score: Annotated[bool, typer.Option(
+        "--score", help="Score against /truth/reactions (simulated logs): precision, recall, onset error.")] = False,
+    tolerance: Annotated[float | None, typer.Option(
+        "--tolerance", help="Onset tolerance for --score, s (default 0.1).")] = None,
     plot: PlotOpt = None,
-    plot_window: Annotated[Optional[str], typer.Option("--plot-window", help="Magnify T0:T1 seconds in the figure (like Fig 3.14b).")] = None,
+    plot_window: Annotated[str | None, typer.Option(
+        "--plot-window", help="Magnify T0:T1 seconds in the figure (like Fig 3.14b).")] = None,
     in_place: InPlaceOpt = False,
     verbose: VerboseOpt = False,
     json_out: JsonOpt = False,
@@ -60,72 +94,50 @@ def detect_reactions(
     Writes the /reactions table and prints a summary per kind like thesis Table 3.7.
     Thresholds default from the measured baseline noise; --verbose prints every one.
 
-    Example: robconf simulate grasp-reaction -o gr.h5 --seed 1 --duration 60 && robconf detect-reactions gr.h5 -o out.h5 --score --plot reactions.png
+    Example: robconf simulate grasp-reaction -o gr.h5 --seed 1 --duration 60 &&
+    robconf detect-reactions gr.h5 -o out.h5 --score --plot reactions.png
     """
-    from robconf.reactions import COLUMNS, ReactionDetector, run_detection
+    from robconf.base import run_step
+    from robconf.reactions import DetectReactions, Reactions
 
-    # Everything the options alone can tell is checked before the log is opened.
-    detector = ReactionDetector(
-        k=k, min_increase=min_increase, min_increase_pct=min_increase_pct, max_latency=max_latency,
-        baseline_window=baseline_window, cutoff=cutoff, causal=causal, releases=releases, min_duration=min_duration,
-        release_pct=release_pct,
+    step = DetectReactions(
+        invert=invert, causal=causal, releases=releases, score=score,
+        **given(signal=signal, human_force=human_force, robot_force=robot_force, release_pct=release_pct, k=k,
+                min_increase=min_increase, min_increase_pct=min_increase_pct, max_latency=max_latency,
+                baseline_window=baseline_window, cutoff=cutoff, min_duration=min_duration, calibration=calibration,
+                tolerance=tolerance, plot_window=_window(plot_window)),
     )
-    run = run_detection(
-        log, output, detector=detector, signal=signal, human_force=human_force, robot_force=robot_force,
-        invert=invert, calibration=calibration, score=score, tolerance=tolerance, plot=plot,
-        plot_window=_window(plot_window), in_place=in_place,
-    )
-    result, sources, unit, scores, figures = run.result, run.sources, run.unit, run.scores, run.figures
-
-    events = [
-        {c: (str(result.table[c][i]) if c in ("kind", "direction") else float(result.table[c][i])) for c in COLUMNS}
-        for i in range(len(result))
-    ]
-    summary = {
-        "input": log,
-        "output": output,
-        "signal": sources["signal"],
-        "signal_source": sources["signal_source"],
-        "human_force": sources["human_force"],
-        "robot_force": sources["robot_force"],
-        "result": "reactions found" if result.found else "no reaction found",
-        "count": len(result),
-        "events": events,
-        "summary": result.summary,
-        "thresholds": result.thresholds,
-        "robot_changes": len(result.robot_events),
-        "human_changes": len(result.human_events),
-        "notes": result.notes,
-        "score": scores,
-        "figures": figures,
-    }
+    result = cast(Reactions, run_step(step, log, output, in_place=in_place, plot=plot))
+    sources, figures = result.sources, [str(plot)] if plot is not None else []
+    summary = {"input": log, "output": output, **result.summary(), "figures": figures}
+    events, scores = summary["events"], summary["score"]
 
     def render(console) -> None:
-        th = result.thresholds
-        u = f" {unit}" if unit else ""
+        th = summary["thresholds"]
+        u = f" {result.unit}" if result.unit else ""
         console.print(f"{log}: {sources['signal']} ({sources['signal_source']}), {th['samples']} samples at "
                       f"{th['rate_hz']:.4g} Hz, noise SD {th['noise_sd']:.3g}{u}")
         console.print(f"  F_H: {sources['human_force'] or '-'} ({sources['human_force_source']}); "
                       f"F_R: {sources['robot_force'] or '-'} ({sources['robot_force_source']})")
         if verbose:
-            rows = [(key, _text(value)) for key, value in th.items()]
-            console.print(table("parameters and thresholds used", ["name", "value"], rows))
-        for note in result.notes:
+            console.print(table("parameters and thresholds used", ["name", "value"],
+                                [(key, _text(value)) for key, value in th.items()]))
+        for note in summary["notes"]:
             if note != "no reaction found":  # said once, below
                 console.print(f"note: {note}")
-        if not result.found:
+        if not events:
             console.print("no reaction found")
         else:
             cols = ["onset (s)", "kind", "dir", "base", "peak", "incr.", "%", "latency (s)", "rise (s)", "end (s)"]
             show = events if verbose or len(events) <= 30 else events[:30]
             rows = [(e["onset"], e["kind"], e["direction"], e["baseline"], e["peak"], e["increase"], e["increase_pct"],
                      e["latency"], e["rise_time"], e["end"]) for e in show]
-            console.print(table(f"reactions ({len(events)})" + ("" if len(show) == len(events) else ", first 30; --verbose for all"),
-                                cols, rows))
+            console.print(table(f"reactions ({len(events)})"
+                                + ("" if len(show) == len(events) else ", first 30; --verbose for all"), cols, rows))
             srows = [(s["kind"], s["count"], _pm(s["increase_mean"], s["increase_sd"]),
                       _pm(s["increase_pct_mean"], s["increase_pct_sd"]), _pm(s["latency_mean"], s["latency_sd"]),
                       _pm(s["human_latency_mean"], s["human_latency_sd"]),
-                      _pm(s["rise_time_mean"], s["rise_time_sd"])) for s in result.summary]
+                      _pm(s["rise_time_mean"], s["rise_time_sd"])) for s in summary["summary"]]
             console.print(table("summary (thesis Table 3.7; mean ± SD)",
                                 ["kind", "n", f"increase{u}", "increase %", "after F_R (s)", "after F_H (s)",
                                  "rise (s)"], srows))
@@ -135,9 +147,9 @@ def detect_reactions(
                 f"recall {fmt(scores['recall'])}, onset error {fmt(scores['onset_error_abs_mean_s'])} s mean |.|, "
                 f"max {fmt(scores['onset_error_abs_max_s'])} s, kind accuracy {fmt(scores['kind_accuracy'])}")
             for name, pk in scores["per_kind"].items():
-                console.print(f"  {name}: {pk['true']} true, {pk['detected']} detected, precision {fmt(pk['precision'])}, "
-                              f"recall {fmt(pk['recall'])}")
-        console.print(f"wrote {output}: /reactions ({len(result)} rows)")
+                console.print(f"  {name}: {pk['true']} true, {pk['detected']} detected, "
+                              f"precision {fmt(pk['precision'])}, recall {fmt(pk['recall'])}")
+        console.print(f"wrote {output}: /reactions ({len(events)} rows)")
         for f in figures:
             console.print(f"wrote {f}")
 

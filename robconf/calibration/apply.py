@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from .._params import Interval, Options
+from .._params import Interval, Options, recorded
 from ..base import Group, Result, Step
 from ..exceptions import ParameterError
 from .cells import CalibratedFrames
@@ -111,13 +111,13 @@ class ApplyCalibration(Step):
                                  self.compression, self.name)
 
     def _compute(self, log: Log) -> CalibratedGrip:
-        given = self.calibration
-        cal = given if isinstance(given, Calibration) else Calibration.load(str(given))
+        cal = Calibration.given(self.calibration)
+        assert cal is not None  # a required parameter, checked
         cal = cal.with_options(noise_k=self.noise_k, active_threshold=self.active_threshold)
         reader = log.reader
         where = cal.check_log(reader, self.signal)
         parameters = {
-            "calibration": "<Calibration object>" if isinstance(given, Calibration) else str(given),
+            "calibration": recorded(self.calibration),
             "signal": self.signal, "noise_k": cal.noise_k, "active_threshold": cal.active_threshold,
             "pressure": bool(self.pressure), "compression": self.compression or "none",
         }
@@ -248,6 +248,34 @@ class CalibratedGrip(Result):
         import pandas as pd
 
         return pd.DataFrame(self._collect(pressure=False))
+
+    def plot(self, **kwargs: Any) -> tuple[Any, Any]:
+        """The per-frame features over time: force (the total without a force model), active
+        cells, and the centre of pressure around the bar.
+
+        Returns
+        -------
+        fig, axes
+            Three panels; their lines have gid ``force`` (or ``total``), ``active_cells`` and
+            ``cop_angle``.
+        """
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        data = self._collect(pressure=False)
+        units = self._units()
+        first = "force" if self.calibration.force_model != "none" else "total"
+        fig, axes = plt.subplots(3, 1, figsize=(11, 6.5), sharex=True, layout="constrained")
+        for ax, key, style in zip(axes, (first, "active_cells", "cop_angle"), ("-", "-", ".")):
+            ax.plot(data["time"], data[key], style, ms=1.5, lw=0.9, color="#08519c", gid=key)
+            ax.set_ylabel(f"{key} ({units[key]})")
+            ax.grid(True, alpha=0.3)
+        axes[2].set_ylim(0.0, 2.0 * np.pi)
+        axes[-1].set_xlabel("time (s)")
+        fig.suptitle(f"calibrated grip ({self.signal})")
+        return fig, list(axes)
 
 
 def apply_calibration(log: Log | str | os.PathLike, calibration: Calibration | str | os.PathLike, *,

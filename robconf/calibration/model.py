@@ -400,6 +400,11 @@ class Calibration:
         write_tree_file(dest, CALIBRATION_GROUP, self.to_tree(), provenance=provenance, readers=list(readers))
 
     @classmethod
+    def given(cls, value: Calibration | str | os.PathLike | None) -> Calibration | None:
+        """A step's ``calibration`` parameter as a calibration: itself, read from its file, or None."""
+        return value if value is None or isinstance(value, Calibration) else cls.load(value)
+
+    @classmethod
     def load(cls, path: str | os.PathLike) -> Calibration:
         """Read a calibration file written by ``robconf calibrate fit``.
 

@@ -14,7 +14,6 @@ inside the function, which returns ``(fig, axes)`` and never shows.
 
 from __future__ import annotations
 
-
 import numpy as np
 
 __all__ = ["plot_reactions", "KIND_COLOURS", "envelope"]
@@ -98,8 +97,8 @@ def plot_reactions(
 
     labels = labels or {}
     panels = ["force"] + (["human"] if human is not None else []) + (["robot"] if robot is not None else [])
-    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 2.6 * len(panels) + 0.6), sharex=True, squeeze=False)
-    axes = list(axes[:, 0])
+    fig, grid = plt.subplots(len(panels), 1, figsize=(11, 2.6 * len(panels) + 0.6), sharex=True, squeeze=False)
+    axes = list(grid[:, 0])
     ax_f = axes[0]
 
     t, f = envelope(time, force)

@@ -1,0 +1,58 @@
+"""Hand orientation on the handlebar from the grasp pattern (SPEC §3, thesis ch. 3.2).
+
+Training data are labeled grip frames of an established grasp (:mod:`robconf.grasp`), one log
+per subject and recording (``/meta`` attrs ``subject`` and ``recording``). Features are the
+cell pressures normalised by the frame's total.
+
+- :mod:`.classifier`: the methods (``circular``, the default and wrap-aware; ``svm``; ``bayes``)
+  as scikit-learn pipelines;
+- :mod:`.training`: :func:`load_training_data`;
+- :mod:`.evaluation`: Scenario 1 and 2 of the thesis, :func:`evaluate`;
+- :mod:`.model`: :func:`train_orientation` and the model file (skops, never pickle);
+- :mod:`.predict`: :func:`predict_log`, and the ``predict-orientation`` step
+  :class:`PredictOrientation` / :func:`predict_orientation` writing ``/orientation``.
+"""
+
+from __future__ import annotations
+
+from .classifier import (
+    DEFAULT_METHOD,
+    DEFAULT_PCA,
+    METHODS,
+    CircularTemplateClassifier,
+    check_method,
+    make_pipeline,
+    parse_pca,
+)
+from .evaluation import OneSubjectSplit, WithinSubjectSplit, circular_error, configs_for, evaluate
+from .model import TRUSTED_TYPES, OrientationModel, archive_types, load_model, save_model, train_orientation
+from .predict import OrientationResult, PredictOrientation, predict_log, predict_orientation
+from .training import DEFAULT_FLOOR, TrainingData, load_training_data
+
+__all__ = [
+    "METHODS",
+    "DEFAULT_METHOD",
+    "DEFAULT_PCA",
+    "DEFAULT_FLOOR",
+    "TRUSTED_TYPES",
+    "CircularTemplateClassifier",
+    "WithinSubjectSplit",
+    "OneSubjectSplit",
+    "TrainingData",
+    "OrientationModel",
+    "OrientationResult",
+    "PredictOrientation",
+    "make_pipeline",
+    "check_method",
+    "parse_pca",
+    "load_training_data",
+    "evaluate",
+    "configs_for",
+    "train_orientation",
+    "save_model",
+    "load_model",
+    "archive_types",
+    "predict_log",
+    "predict_orientation",
+    "circular_error",
+]

@@ -1,0 +1,266 @@
+"""Conditioning, filtering and the moving baseline of force signals (SPEC §6, steps 1–4 of
+:mod:`robconf.reactions.detector`).
+
+Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DataError
+
+__all__ = ["sampling_rate", "block_mean", "condition", "lowpass", "despike", "robust_sd", "moving_baseline",
+           "baseline_noise"]
+
+_MAD_TO_SD = 1.4826
+
+
+def sampling_rate(time: np.ndarray) -> float:
+    """Nominal sampling rate (1 / median step) of strictly increasing ``time``."""
+    if len(time) < 2:
+        return math.nan
+    step = max(1, len(time) // 200_000)  # a median over 200 k steps is as good and much faster
+    return float(1.0 / np.median(np.diff(time[::step]) / step)) if step > 1 else float(1.0 / np.median(np.diff(time)))
+
+
+def block_mean(time: np.ndarray, x: np.ndarray, m: int, causal: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Average ``m`` consecutive samples (the last block may be shorter).
+
+    The time of a block is its mean time, or its last sample's time with ``causal`` (a
+    causal filter must not see a sample before its time stamp).
+    """
+    if m <= 1:
+        return time, x
+    n = len(x)
+    full = n // m * m
+    blocks = time[:full].reshape(-1, m)
+    tb = blocks[:, -1] if causal else blocks.mean(axis=1)
+    xb = x[:full].reshape((-1, m) + x.shape[1:]).mean(axis=1)
+    if full < n:
+        tb = np.append(tb, time[-1] if causal else time[full:].mean())
+        xb = np.concatenate([xb, x[full:].mean(axis=0, keepdims=True)])
+    return tb, xb
+
+
+def condition(time: np.ndarray, x: np.ndarray, *, despike_width: int, causal: bool,
+              max_rate: float) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """Despike, then average fast signals down to the working rate.
+
+    A signal sampled faster than ``max_rate`` is averaged in blocks of ``m = floor(fs /
+    max_rate)`` samples: the detection needs a few ms of resolution, not 1 kHz, and the
+    filters and statistics then cost ``m`` times less. The block mean is also the
+    anti-alias filter.
+
+    Returns
+    -------
+    time, x : ndarray
+        At the working rate.
+    fs : float
+        The input's sampling rate.
+    m : int
+        The block size (1: unchanged).
+    """
+    fs = sampling_rate(time)
+    x = despike(x, despike_width, causal)
+    m = max(1, int(fs // max_rate)) if math.isfinite(fs) and max_rate > 0 else 1
+    if m > 1 and len(x) // m < 16:
+        m = 1
+    t_w, x_w = block_mean(time, x, m, causal)
+    return t_w, x_w, fs, m
+
+
+def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: bool = False) -> tuple[np.ndarray, float]:
+    """Butterworth low-pass along axis 0: zero-phase, or causal with ``causal=True``.
+
+    The cutoff is limited to 0.45·fs (a filter at or above Nyquist is no filter).
+
+    Returns
+    -------
+    y : ndarray
+        The filtered signal (float64).
+    cutoff : float
+        The cutoff actually used in Hz.
+    """
+    from scipy import signal
+
+    x = np.asarray(x, dtype=np.float64)
+    fc = min(float(cutoff), 0.45 * fs)
+    sos = signal.butter(order, fc, btype="low", fs=fs, output="sos")
+    if causal:
+        zi = signal.sosfilt_zi(sos)
+        zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[:1]
+        y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)
+        return y, fc
+    padlen = min(3 * (2 * len(sos) + 1), len(x) - 1)
+    return signal.sosfiltfilt(sos, x, axis=0, padlen=padlen), fc
+
+
+def despike(x: np.ndarray, width: int, causal: bool = False) -> np.ndarray:
+    """Running median of ``width`` samples along axis 0 (centred; trailing with ``causal``)."""
+    x = np.asarray(x, dtype=np.float64)
+    if width <= 1 or len(x) < width:
+        return x
+    if width == 3 and not causal:  # median of three without a sort: max(min(a, b), min(max(a, b), c))
+        a, b, c = x[:-2], x[1:-1], x[2:]
+        mid = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
+        return np.concatenate([x[:1], mid, x[-1:]])
+    from scipy.ndimage import median_filter
+
+    size = (width,) + (1,) * (np.ndim(x) - 1)
+    origin = (width // 2,) + (0,) * (np.ndim(x) - 1) if causal else 0
+    if causal and width % 2 == 0:
+        origin = ((width - 1) // 2,) + (0,) * (np.ndim(x) - 1)
+    return median_filter(np.asarray(x, dtype=np.float64), size=size, mode="nearest", origin=origin)
+
+
+def robust_sd(x: np.ndarray) -> float:
+    """1.4826 · median absolute deviation, ignoring NaN (the SD for Gaussian noise)."""
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if not len(x):
+        return math.nan
+    return float(_MAD_TO_SD * np.median(np.abs(x - np.median(x))))
+
+
+def moving_baseline(x: np.ndarray, window: int, guard: int,
+                    min_count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and SD of ``x[i - guard - window : i - guard]`` for every ``i`` (clipped at 0).
+
+    Parameters
+    ----------
+    x : ndarray, shape (T,) or (T, d)
+    window, guard : int
+        Window length and gap before the sample, in samples.
+    min_count : int
+        Samples a window needs; below it the result is NaN and ``valid`` is false.
+
+    Returns
+    -------
+    mean, sd : ndarray, shape like ``x``
+    valid : ndarray of bool, shape (T,)
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = len(x)
+    ref = x[:1]  # centring keeps the cumulative sums accurate over millions of samples
+    xc = x - ref
+    c1 = np.empty((n + 1,) + x.shape[1:])
+    c1[0] = 0.0
+    np.cumsum(xc, axis=0, out=c1[1:])
+    np.multiply(xc, xc, out=xc)
+    c2 = np.empty_like(c1)
+    c2[0] = 0.0
+    np.cumsum(xc, axis=0, out=c2[1:])
+    del xc
+    # window [lo, hi) with hi = clip(i - guard, 0, n) and lo = clip(hi - window, 0, n):
+    # shifted slices of the cumulative sums (no fancy indexing over millions of samples)
+    hi = np.clip(np.arange(n) - guard, 0, n)
+    lo = np.clip(hi - window, 0, n)
+    count = (hi - lo).astype(np.float64)
+    valid = count >= max(min_count, 2)
+
+    def shifted(c: np.ndarray, offset: int) -> np.ndarray:
+        """``c[clip(i - offset, 0, n)]`` for i in 0..n-1."""
+        out = np.empty((n,) + c.shape[1:])
+        k = min(max(offset, 0), n)
+        out[:k] = c[0]
+        out[k:] = c[: n - k]
+        return out
+
+    s1 = shifted(c1, guard)
+    s1 -= shifted(c1, guard + window)
+    s2 = shifted(c2, guard)
+    s2 -= shifted(c2, guard + window)
+    del c1, c2
+    cnt = np.where(valid, count, np.nan).reshape((n,) + (1,) * (x.ndim - 1))
+    s1 /= cnt  # the mean (centred)
+    s2 /= cnt
+    s2 -= s1 * s1
+    np.maximum(s2, 0.0, out=s2)
+    s2 *= cnt / np.maximum(cnt - 1, 1)
+    np.sqrt(s2, out=s2)
+    s1 += ref
+    return s1, s2, valid
+
+
+def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3.0, iterations: int = 5) -> float:
+    """Robust SD of the deviation from the moving baseline where the hand is steady.
+
+    Starts from 1.4826·MAD over every valid sample, then sigma-clips: samples deviating by
+    more than ``clip`` SDs, and the ``lag`` samples after each (the moving baseline trails an
+    event by its window), are left out and the MAD is taken again, until it stops shrinking.
+    A record that is mostly transitions (a short handover) still gets the noise of its steady
+    parts rather than the size of its transitions.
+    """
+    dev = np.asarray(dev, dtype=np.float64)
+    keep = np.asarray(valid, dtype=bool) & np.isfinite(dev)
+    # every m-th sample: the filtered deviation is smooth, so 200 k samples estimate its MAD
+    # as well as 3.6 M do, at a fraction of the cost of the medians
+    m = max(1, len(dev) // 200_000)
+    if m > 1:
+        dev, keep, lag = dev[::m], keep[::m], max(1, lag // m)
+    sigma = robust_sd(dev[keep])
+    if not (math.isfinite(sigma) and sigma > 0):
+        return sigma
+    floor = max(10, int(0.1 * keep.sum()))
+    idx = np.arange(len(dev))
+    for _ in range(iterations):
+        med = np.median(dev[keep])
+        out = keep & (np.abs(dev - med) > clip * sigma)
+        c = np.concatenate([[0], np.cumsum(out)])
+        near = c[idx + 1] - c[np.clip(idx - lag, 0, None)] > 0  # an outlier within the last ``lag`` samples
+        nxt = keep & ~near
+        if nxt.sum() < floor:
+            break
+        new = robust_sd(dev[nxt])
+        if not (new > 0) or new >= 0.98 * sigma:
+            sigma = min(sigma, new) if new > 0 else sigma
+            break
+        sigma, keep = new, nxt
+    return float(sigma)
+
+
+def _fill_nan(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int]:
+    """Bridge NaN/inf samples by linear interpolation per column; returns the count bridged."""
+    bad = ~np.isfinite(x)
+    nbad = int(bad.any(axis=tuple(range(1, x.ndim))).sum()) if x.ndim > 1 else int(bad.sum())
+    if not nbad:
+        return x, 0
+    x = x.copy()
+    cols = x.reshape(len(x), -1)
+    badc = bad.reshape(len(x), -1)
+    for j in range(cols.shape[1]):  # per column, not per sample
+        b = badc[:, j]
+        if b.any():
+            cols[b, j] = np.interp(t[b], t[~b], cols[~b, j])
+    return cols.reshape(x.shape), nbad
+
+
+def _as_signal(t: Any, x: Any, name: str, *, vector: bool) -> tuple[np.ndarray, np.ndarray, int]:
+    """Validated float64 time and values; NaN bridged. Raises DataError on unusable input."""
+    t = np.asarray(t, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    if t.ndim != 1 or len(t) != len(x):
+        raise DataError(f"{name}: time and values differ in length ({len(t)} vs {len(x)})", name)
+    if x.ndim > 1 and not vector:
+        if int(np.prod(x.shape[1:])) != 1:
+            raise DataError(
+                f"{name}: expected one value per sample, got shape {x.shape}", name,
+                "select an element, e.g. stream/signal[0]",
+            )
+    if x.ndim > 1:
+        x = x.reshape(len(x), -1)
+        if not vector or x.shape[1] == 1:
+            x = x[:, 0]
+    if len(x) < 3:
+        raise DataError(f"{name}: too few samples ({len(x)})", name)
+    finite = np.isfinite(x) if x.ndim == 1 else np.isfinite(x).all(axis=1)
+    if not finite.any():
+        raise DataError(f"{name}: every sample is NaN", name, "nothing to detect in it")
+    if finite.sum() < 2:
+        raise DataError(f"{name}: fewer than two finite samples", name)
+    x, nbad = _fill_nan(t, x)
+    return t, x, nbad

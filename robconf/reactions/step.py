@@ -1,0 +1,348 @@
+"""Reactions in a log: the ``detect-reactions`` step (SPEC §6).
+
+:class:`DetectReactions` reads the grasp force (and F_H, F_R) of a log, runs the
+:class:`~robconf.reactions.detector.ReactionDetector` on them and returns :class:`Reactions`:
+the ``/reactions`` table with its attributes, the Table 3.7 summary, the scores against
+``/truth/reactions`` when asked, and the figure of thesis Fig 3.14.
+
+>>> import robconf
+>>> res = robconf.detect_reactions(robconf.simulate("grasp-reaction", seed=1), score=True)  # doctest: +SKIP
+>>> res.to_frame(), res.summary()["score"]["recall"], res.plot()                            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar, cast
+
+import numpy as np
+
+from .._json import jsonable
+from .._params import Interval, Length, recorded
+from ..base import Group, Result, Step
+from ..calibration import Calibration
+from ..exceptions import DataError, ModelError, ParameterError, UsageError
+from .detector import DETECTOR_CONSTRAINTS, ReactionDetector, ReactionResult
+from .table import COLUMNS, TOLERANCE, score_reactions
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas
+
+    from ..io import LogReader, ResultWriter
+    from ..log import Log
+
+__all__ = ["DEFAULT_SIGNAL", "DetectReactions", "Reactions", "detect_reactions", "resolve_signals"]
+
+DEFAULT_SIGNAL = "/calibrated/grip/force"
+META_SIGNAL = "grasp_force_signal"
+META_HUMAN = "human_force_signal"
+META_ROBOT = "robot_force_signal"
+TRUTH = "/truth/reactions"
+
+
+def resolve_signals(reader: Any, signal: str | None, human_force: str | None,
+                    robot_force: str | None) -> dict[str, Any]:
+    """Which signals to read, and why (the documented rule; nothing guessed).
+
+    Grasp force: ``signal`` if given; else ``/calibrated/grip/force`` when the log has it; else
+    the signal named by the log's ``/meta`` attribute ``grasp_force_signal``; else bad usage.
+    Human and robot force: the parameter if given (``"none"`` switches it off); else the
+    ``/meta`` attributes ``human_force_signal`` / ``robot_force_signal``; else not used.
+
+    Returns
+    -------
+    dict
+        ``signal``, ``human_force``, ``robot_force`` (address or None) and ``*_source``.
+    """
+    meta = reader.meta
+    out: dict[str, Any] = {}
+    if signal:
+        out["signal"], out["signal_source"] = signal, "parameter signal"
+    elif reader.has(DEFAULT_SIGNAL):
+        out["signal"], out["signal_source"] = DEFAULT_SIGNAL, "default"
+    elif meta.get(META_SIGNAL):
+        out["signal"], out["signal_source"] = str(meta[META_SIGNAL]), f"/meta attr {META_SIGNAL}"
+    else:
+        raise UsageError(
+            f"no grasp-force signal: the log has no {DEFAULT_SIGNAL} and no /meta attr {META_SIGNAL}",
+            reader.display_name,
+            "name the signal (stream/signal), run robconf calibrate apply first, or give a calibration",
+        )
+    for key, given, attr in (("human_force", human_force, META_HUMAN), ("robot_force", robot_force, META_ROBOT)):
+        if given and given.lower() == "none":
+            out[key], out[f"{key}_source"] = None, f"{key}='none'"
+        elif given:
+            out[key], out[f"{key}_source"] = given, f"parameter {key}"
+        elif meta.get(attr):
+            out[key], out[f"{key}_source"] = str(meta[attr]), f"/meta attr {attr}"
+        else:
+            out[key], out[f"{key}_source"] = None, "not given"
+    return out
+
+
+def _grasp_force(reader: LogReader, address: str, calibration: Calibration | None) -> tuple[np.ndarray, np.ndarray]:
+    """Time and grasp force: read, or computed chunk by chunk from the raw pressure through ``calibration``."""
+    if calibration is None:
+        return reader.read_signal(address, dtype=np.float64)
+    where = calibration.check_log(reader, address)
+    times, forces, start = [], [], 0
+    for t, chunk in reader.iter_signal(address):
+        times.append(t)
+        forces.append(np.asarray(calibration.apply_frames(chunk, where=where, start=start).force, dtype=np.float64))
+        start += len(chunk)
+    return (np.concatenate(times), np.concatenate(forces)) if forces else (np.zeros(0), np.zeros(0))
+
+
+class DetectReactions(Step):
+    """Find the human's reactions in a log's grasp force and say what caused them.
+
+    Parameters
+    ----------
+    signal : str, optional
+        The grasp force F_G; default ``/calibrated/grip/force``, else the signal named by the
+        log's ``/meta`` attr ``grasp_force_signal`` (see :func:`resolve_signals`). With a
+        ``calibration``: the raw pressure (default ``grip/pressure``).
+    human_force, robot_force : str, optional
+        F_H and F_R (or any robot signal); default the ``/meta`` attrs ``human_force_signal``
+        and ``robot_force_signal``; ``"none"`` ignores them.
+    invert : bool
+        Negate the grasp force (sensors whose force reads negative, e.g. −Fz).
+    calibration : Calibration or path, optional
+        Compute the grasp force from the raw cell values on the fly (needs a force model).
+    score : bool
+        Score the detections against ``/truth/reactions`` (simulated logs).
+    tolerance : float
+        Onset tolerance of the scoring, s (> 0).
+    plot_window : (t0, t1), optional
+        The time span :meth:`Reactions.plot` shows (t0 < t1).
+    **detector
+        Every parameter of :class:`~robconf.reactions.detector.ReactionDetector` (``k``,
+        ``min_increase``, ``max_latency``, ``baseline_window``, ``cutoff``, ``causal``,
+        ``releases`` ...), with its defaults and :data:`DETECTOR_CONSTRAINTS`.
+    """
+
+    name = "detect-reactions"
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "signal": ["string", None],
+        "human_force": ["string", None],
+        "robot_force": ["string", None],
+        "invert": ["boolean"],
+        "calibration": [Calibration, "path", None],
+        "score": ["boolean"],
+        "tolerance": [TOLERANCE],
+        "plot_window": [Length(2, Interval(float, None, None)), None],
+        **DETECTOR_CONSTRAINTS,
+    }
+
+    def __init__(
+        self,
+        *,
+        signal: str | None = None,
+        human_force: str | None = None,
+        robot_force: str | None = None,
+        invert: bool = False,
+        calibration: Calibration | str | os.PathLike | None = None,
+        score: bool = False,
+        tolerance: float = 0.1,
+        plot_window: tuple[float, float] | None = None,
+        **detector: Any,
+    ):
+        self.signal = signal
+        self.human_force = human_force
+        self.robot_force = robot_force
+        self.invert = invert
+        self.calibration = calibration
+        self.score = score
+        self.tolerance = tolerance
+        self.plot_window = plot_window
+        unknown = sorted(set(detector) - set(DETECTOR_CONSTRAINTS))
+        if unknown:
+            raise UsageError(f"{self.name} has no parameter {unknown[0]!r}", self.name,
+                             "parameters: " + ", ".join(self._param_names()))
+        # the detector holds the defaults of its own parameters
+        for key, default in ReactionDetector().params().items():
+            setattr(self, key, detector.get(key, default))
+
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        return [*super()._param_names(), *DETECTOR_CONSTRAINTS]
+
+    def _check(self) -> None:
+        if self.plot_window is not None and not self.plot_window[0] < self.plot_window[1]:
+            raise ParameterError("plot_window", "(t0, t1) with t0 < t1", tuple(self.plot_window), self.name)
+
+    def _compute(self, log: Log) -> Reactions:
+        cal = Calibration.given(self.calibration)
+        if cal is not None and cal.force_model == "none":
+            raise ModelError("calibration has no force model, so it gives no force", recorded(self.calibration),
+                             "fit it with a known-load recording (robconf calibrate fit --load ...)")
+        reader = log.reader
+        detector = ReactionDetector(**{key: getattr(self, key) for key in DETECTOR_CONSTRAINTS})
+        if cal is not None:
+            sources = resolve_signals(reader, self.signal or "grip/pressure", self.human_force, self.robot_force)
+            if not self.signal:
+                sources["signal_source"] = "raw grip/pressure through the calibration"
+        else:
+            sources = resolve_signals(reader, self.signal, self.human_force, self.robot_force)
+        time, force = _grasp_force(reader, sources["signal"], cal)
+        if self.invert:
+            force = -force
+        series: dict[str, tuple[np.ndarray, np.ndarray]] = {"force": (time, force)}
+        for key in ("human", "robot"):
+            if sources[f"{key}_force"]:
+                series[key] = reader.read_signal(sources[f"{key}_force"], dtype=np.float64)
+        where = f"{reader.display_name}:"
+        detection = detector.detect(time, force, human=series.get("human"), robot=series.get("robot"),
+                                    name=where + sources["signal"], human_name=where + str(sources["human_force"]),
+                                    robot_name=where + str(sources["robot_force"]))
+        scores = None
+        if self.score:
+            if not reader.has(TRUTH):
+                raise DataError(f"no {TRUTH} to score against", f"{reader.display_name}:/truth",
+                                "score=True needs a log from robconf simulate grasp-reaction")
+            scores = score_reactions(detection.table, reader.read_table(TRUTH), self.tolerance)
+        unit = reader.signal_info(sources["signal"]).unit if cal is None else "N"
+        parameters = {**detector.params(), "signal": sources["signal"], "human_force": sources["human_force"],
+                      "robot_force": sources["robot_force"], "invert": self.invert,
+                      "calibration": recorded(self.calibration)}
+        return Reactions(detection, sources, series, unit=unit, scores=scores, parameters=parameters,
+                         reader=reader, invert=self.invert, plot_window=self.plot_window)
+
+
+class Reactions(Result):
+    """The reactions found in a log: the ``/reactions`` table and what it came from.
+
+    Attributes
+    ----------
+    detection : ReactionResult
+        The detector's table, Table 3.7 summary, thresholds, changes found in F_R and F_H,
+        the filtered force and notes.
+    sources : dict
+        The signals read and why (:func:`resolve_signals`).
+    series : dict
+        ``force``, and ``human`` / ``robot`` when used: ``(time, values)`` as read (for the figure).
+    unit : str or None
+        Unit of the grasp force.
+    scores : dict or None
+        Precision, recall, onset error ... against ``/truth/reactions`` (``score=True``).
+    """
+
+    group = "reactions"
+
+    def __init__(self, detection: ReactionResult, sources: dict[str, Any],
+                 series: dict[str, tuple[np.ndarray, np.ndarray]], *, unit: str | None, scores: dict[str, Any] | None,
+                 parameters: dict[str, Any], reader: LogReader, invert: bool,
+                 plot_window: tuple[float, float] | None):
+        self.detection = detection
+        self.sources = sources
+        self.series = series
+        self.unit = unit
+        self.scores = scores
+        self.parameters = parameters
+        self.invert = invert
+        self.plot_window = plot_window
+        self._reader = reader
+
+    def __len__(self) -> int:
+        return len(self.detection)
+
+    @property
+    def table(self) -> dict[str, np.ndarray]:
+        """The ``/reactions`` columns, one row per event, sorted by onset."""
+        return {c: self.detection.table[c] for c in COLUMNS}
+
+    def _attrs(self) -> dict[str, Any]:
+        d, s = self.detection, self.sources
+        attrs = {
+            "signal": s["signal"],
+            "signal_source": s["signal_source"],
+            "human_force": s["human_force"] or "",
+            "robot_force": s["robot_force"] or "",
+            "unit": self.unit or "",
+            "invert": int(bool(self.invert)),
+            "found": int(d.found),
+            "result": "reactions found" if d.found else "no reaction found",
+            "noise_sd": float(d.thresholds["noise_sd"]),
+            "thresholds": json.dumps(jsonable(d.thresholds)),
+            "summary": json.dumps(jsonable(d.summary)),
+            "robot_changes": json.dumps([float(v) for v in d.robot_events]),
+            "human_changes": json.dumps([float(v) for v in d.human_events]),
+            "notes": json.dumps(d.notes),
+        }
+        if self.scores is not None:
+            attrs["score"] = json.dumps(jsonable(self.scores))
+        return attrs
+
+    def groups(self) -> dict[str, Group]:
+        """``/reactions``: one dataset per column (attr ``columns``), the sources, thresholds and summary."""
+        return {self.group: Group(self.table, {**self._attrs(), "columns": list(COLUMNS)})}
+
+    def write(self, writer: ResultWriter) -> None:
+        """Write ``/reactions`` as a table (SPEC §1)."""
+        writer.write_table(self.group, self.table, attrs=self._attrs())
+
+    def summary(self) -> dict[str, Any]:
+        """The signals used, every event, Table 3.7 per kind, thresholds, notes and the score."""
+        d, s = self.detection, self.sources
+        events = [{c: (str(v[i]) if c in ("kind", "direction") else float(v[i])) for c, v in self.table.items()}
+                  for i in range(len(d))]
+        return {
+            "signal": s["signal"],
+            "signal_source": s["signal_source"],
+            "human_force": s["human_force"],
+            "robot_force": s["robot_force"],
+            "result": "reactions found" if d.found else "no reaction found",
+            "count": len(d),
+            "events": events,
+            "summary": d.summary,
+            "thresholds": d.thresholds,
+            "robot_changes": len(d.robot_events),
+            "human_changes": len(d.human_events),
+            "notes": d.notes,
+            "score": self.scores,
+        }
+
+    def to_frame(self) -> pandas.DataFrame:
+        """The events table: one row per reaction, the ``/reactions`` columns."""
+        import pandas as pd
+
+        return pd.DataFrame(self.table, columns=list(COLUMNS))
+
+    def plot(self, window: tuple[float, float] | None = None, **kwargs: Any) -> tuple[Any, Any]:
+        """Thesis Fig 3.14: F_G with onsets and peaks, F_H and F_R (:func:`robconf.plotting.reactions.plot_reactions`).
+
+        ``window`` (default the step's ``plot_window``) magnifies a time span; the true onsets
+        are marked when the log (still open) has ``/truth/reactions``.
+        """
+        from ..plotting.reactions import plot_reactions
+
+        d, s = self.detection, self.sources
+        time, force = self.series["force"]
+        truth = self._reader.read_table(TRUTH) if self._reader.has(TRUTH) else None
+        return plot_reactions(
+            time, force, d.table, filtered=d.filtered, filtered_time=d.filtered_time,
+            human=self.series.get("human"), robot=self.series.get("robot"),
+            human_events=d.human_events, robot_events=d.robot_events, truth=truth,
+            labels={"force": ("−" if self.invert else "") + s["signal"], "human": s["human_force"] or "F_H",
+                    "robot": s["robot_force"] or "F_R"},
+            unit=self.unit, window=window if window is not None else self.plot_window,
+            title=f"{Path(self._reader.display_name).name}: reactions in {s['signal']}", **kwargs,
+        )
+
+    def save_figures(self, path: str | os.PathLike) -> list[str]:
+        """Draw :meth:`plot` and save it (PNG at 110 dpi, SVG or PDF by the extension)."""
+        from ..plotting import save_figure
+
+        fig, _ = self.plot()
+        save_figure(fig, path, dpi=110)
+        return [str(path)]
+
+
+def detect_reactions(log: Log | str | os.PathLike, *, verbose: Any = None, **params: Any) -> Reactions:
+    """``DetectReactions(**params).compute(log)``: the ``detect-reactions`` step on a log or a path.
+
+    For arrays rather than a log, see :func:`~robconf.reactions.detector.detect_reaction_events`.
+    """
+    return cast(Reactions, DetectReactions(**params).compute(log, verbose=verbose))

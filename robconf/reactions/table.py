@@ -1,0 +1,129 @@
+"""The ``/reactions`` table, its summary like thesis Table 3.7, and scoring against the truth."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .._params import Interval, validate_params
+from ..exceptions import DataError
+
+__all__ = ["KINDS", "COLUMNS", "summarize_reactions", "score_reactions"]
+
+KINDS = ("unexpected", "human_initiated", "unknown")
+#: Columns of the ``/reactions`` table: SPEC §6's first, then the extras.
+COLUMNS = (
+    "onset", "peak_time", "end", "baseline", "peak", "increase", "increase_pct", "latency", "kind",
+    "rise_time", "direction", "robot_event", "human_event", "human_latency", "threshold",
+)
+#: Onset tolerance of scoring, s.
+TOLERANCE = Interval(float, 0, None, closed="neither")
+
+
+def _empty_table() -> dict[str, np.ndarray]:
+    out = {c: np.zeros(0, dtype=np.float64) for c in COLUMNS}
+    for c in ("kind", "direction"):
+        out[c] = np.zeros(0, dtype=object)
+    return out
+
+
+def _mean_sd(values: np.ndarray) -> tuple[float, float]:
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return math.nan, math.nan
+    return float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else math.nan
+
+
+def summarize_reactions(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+    """Thesis Table 3.7: per kind, count and mean ± SD of increase (N, %), latency, rise time.
+
+    Rises are summarised per kind; falls (releases), when present, in one extra row
+    ``release``. A kind with no event has count 0 and NaN statistics.
+    """
+    kinds = np.asarray(table["kind"], dtype=object)
+    direction = np.asarray(table.get("direction", np.full(len(kinds), "rise")), dtype=object)
+    groups = [(k, (kinds == k) & (direction == "rise")) for k in KINDS]
+    if (direction == "fall").any():
+        groups.append(("release", direction == "fall"))
+    out = []
+    for name, sel in groups:
+        row: dict[str, Any] = {"kind": name, "count": int(sel.sum())}
+        for col in ("increase", "increase_pct", "latency", "human_latency", "rise_time"):
+            m, s = _mean_sd(np.asarray(table[col], dtype=np.float64)[sel])
+            row[f"{col}_mean"], row[f"{col}_sd"] = m, s
+        out.append(row)
+    return out
+
+
+def _match(pred: np.ndarray, true: np.ndarray, tol: float) -> list[tuple[int, int]]:
+    """One-to-one matching of predicted to true onsets within ``tol``, closest pairs first."""
+    if not len(pred) or not len(true):
+        return []
+    d = np.abs(pred[:, None] - true[None, :])
+    pi, ti = np.nonzero(d <= tol)
+    order = np.argsort(d[pi, ti], kind="stable")
+    used_p, used_t, pairs = set(), set(), []
+    for a, b in zip(pi[order], ti[order]):
+        if a not in used_p and b not in used_t:
+            used_p.add(a)
+            used_t.add(b)
+            pairs.append((int(a), int(b)))
+    return pairs
+
+
+def score_reactions(table: dict[str, np.ndarray], truth: dict[str, np.ndarray],
+                    tolerance: float = 0.1) -> dict[str, Any]:
+    """Precision, recall, onset error and kind accuracy against ``/truth/reactions``.
+
+    Detected rises are matched one-to-one to true onsets within ``tolerance`` seconds.
+    Overall precision = matched / detected, recall = matched / true. Per kind K: recall =
+    true events of kind K that were matched / true events of kind K; precision = detections
+    labelled K matched to a true event of kind K / detections labelled K. Kind accuracy is over
+    the matched pairs.
+    """
+    validate_params({"tolerance": [TOLERANCE]}, {"tolerance": tolerance}, "score_reactions")
+    for col in ("onset", "kind"):
+        if col not in truth:
+            raise DataError(f"truth table has no column {col!r}", "/truth/reactions")
+    direction = np.asarray(table.get("direction", np.full(len(table["onset"]), "rise")), dtype=object)
+    rise = direction == "rise"
+    p_on = np.asarray(table["onset"], dtype=np.float64)[rise]
+    p_kind = np.asarray(table["kind"], dtype=object)[rise].astype(str)
+    t_on = np.asarray(truth["onset"], dtype=np.float64)
+    t_kind = np.asarray(truth["kind"], dtype=object).astype(str)
+    pairs = _match(p_on, t_on, tolerance)
+    pi = np.array([a for a, _ in pairs], dtype=np.int64)
+    ti = np.array([b for _, b in pairs], dtype=np.int64)
+    err = p_on[pi] - t_on[ti] if len(pairs) else np.zeros(0)
+
+    def ratio(a: int, b: int) -> float:
+        return float(a / b) if b else math.nan
+
+    out: dict[str, Any] = {
+        "tolerance_s": tolerance,
+        "detected": int(len(p_on)),
+        "true": int(len(t_on)),
+        "matched": int(len(pairs)),
+        "precision": ratio(len(pairs), len(p_on)),
+        "recall": ratio(len(pairs), len(t_on)),
+        "onset_error_mean_s": float(np.mean(err)) if len(err) else math.nan,
+        "onset_error_abs_mean_s": float(np.mean(np.abs(err))) if len(err) else math.nan,
+        "onset_error_abs_max_s": float(np.max(np.abs(err))) if len(err) else math.nan,
+        "kind_accuracy": ratio(int(np.sum(p_kind[pi] == t_kind[ti])) if len(pairs) else 0, len(pairs)),
+        "per_kind": {},
+    }
+    for k in KINDS[:2]:
+        n_true = int(np.sum(t_kind == k))
+        n_pred = int(np.sum(p_kind == k))
+        matched_true = int(np.sum(t_kind[ti] == k)) if len(pairs) else 0
+        both = int(np.sum((t_kind[ti] == k) & (p_kind[pi] == k))) if len(pairs) else 0
+        out["per_kind"][k] = {
+            "true": n_true,
+            "detected": n_pred,
+            "recall": ratio(matched_true, n_true),
+            "precision": ratio(both, n_pred),
+        }
+    return out
