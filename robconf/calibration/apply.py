@@ -73,6 +73,7 @@ class ApplyCalibration(Step):
     """
 
     name = "calibrate-apply"
+    group = CALIBRATED_GROUP
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "calibration": [Calibration, "path"],
         "noise_k": [Interval(float, 0, None), None],

@@ -240,6 +240,7 @@ class PredictOrientation(Step):
     """
 
     name = "predict-orientation"
+    group = "orientation"
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "model": [OrientationModel, "path"],
         "calibration": [Calibration, "path", None],

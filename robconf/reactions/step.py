@@ -124,6 +124,7 @@ class DetectReactions(Step):
     """
 
     name = "detect-reactions"
+    group = "reactions"
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "signal": ["string", None],
         "human_force": ["string", None],
