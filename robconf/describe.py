@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ._json import jsonable
 from .exceptions import DataError
 from .io import LogReader
 
@@ -28,15 +29,15 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
         dt = np.diff(time)
         signals = {}
         for sig in reader.list_signals(name):
-            info = reader.signal_info(f"{name}/{sig}")
-            signals[sig] = {"shape": list(info.shape), "dtype": str(info.dtype), "unit": info.unit}
+            sig_info = reader.signal_info(f"{name}/{sig}")
+            signals[sig] = {"shape": list(sig_info.shape), "dtype": str(sig_info.dtype), "unit": sig_info.unit}
         streams[name] = {
             "samples": int(len(time)),
             "start_s": float(time[0]),
             "duration_s": float(time[-1] - time[0]),
             "rate_hz": float(1.0 / np.median(dt)) if len(dt) else None,
             "signals": signals,
-            "attrs": {k: _jsonable(v) for k, v in reader.stream_attrs(name).items()},
+            "attrs": jsonable(reader.stream_attrs(name), allow_nan=True),
         }
     groups: dict[str, Any] = {}
     for path, kind, info in reader.walk():
@@ -68,7 +69,7 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
         "file": reader.display_name,
         "format": root.get("robconf_format"),
         "format_version": root.get("robconf_format_version"),
-        "meta": {k: _jsonable(v) for k, v in reader.meta.items()},
+        "meta": jsonable(reader.meta, allow_nan=True),
         "streams": streams,
         "groups": groups,
     }
@@ -133,9 +134,3 @@ def _parent_has_provenance(desc: dict[str, Any], path: str) -> bool:
 def _is_per_component(name: str) -> bool:
     # Datasets indexed by component rather than by time (e.g. /confidence/critical).
     return name in {"critical", "components"}
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return value

@@ -244,3 +244,81 @@ def test_output_template_without_struct_array_is_usage_error(cli, tmp_path):
     scipy.io.savemat(path, {"t": np.arange(4.0), "x": np.arange(4.0)})
     _one_error(cli("import", path, "-o", tmp_path / "x_{record}.h5"), 2, "{record} in -o needs a MATLAB source")
     assert not list(tmp_path.glob("x_*.h5"))
+
+
+def _v73(path: Path, build) -> Path:
+    """A v7.3 file written by ``build(h5)``, with MATLAB's text header in the user block."""
+    import h5py
+
+    with h5py.File(path, "w", userblock_size=512) as h5:
+        build(h5)
+    with open(path, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64".ljust(116))
+    return path
+
+
+def test_v73_cells_chars_logicals_empties_complex_and_unreadable_types(tmp_path):
+    import h5py
+
+    from robconf.importers.mat73 import read_mat73
+
+    def build(h5):
+        def mark(obj, cls):
+            obj.attrs["MATLAB_class"] = np.bytes_(cls)
+            return obj
+
+        refs = h5.create_group("#refs#")
+        mark(h5.create_dataset("name", data=np.array([[ord(c)] for c in "hi!"], dtype=np.uint16)), "char")
+        mark(h5.create_dataset("flags", data=np.array([[1], [0], [1]], dtype=np.uint8)), "logical")
+        empty = mark(h5.create_dataset("nothing", data=np.array([0, 3], dtype=np.uint64)), "double")
+        empty.attrs["MATLAB_empty"] = np.uint8(1)
+        z = np.zeros((2, 1), dtype=[("real", "f8"), ("imag", "f8")])
+        z["real"], z["imag"] = [[1.0], [2.0]], [[-1.0], [0.5]]
+        mark(h5.create_dataset("z", data=z), "double")
+        one = mark(refs.create_dataset("c1", data=np.arange(4.0).reshape(2, 2)), "double")
+        two = mark(refs.create_dataset("c2", data=np.array([[ord("x")]], dtype=np.uint16)), "char")
+        mark(h5.create_dataset("cells", data=np.array([[one.ref], [two.ref]], dtype=h5py.ref_dtype)), "cell")
+        sparse = mark(h5.create_group("sp"), "double")
+        sparse.attrs["MATLAB_sparse"] = np.uint64(3)
+        sparse.create_dataset("data", data=np.ones(2))
+        mark(h5.create_dataset("handle", data=np.zeros((1, 1), dtype=np.uint32)), "function_handle")
+
+    values = read_mat73(_v73(tmp_path / "kinds.mat", build))
+    assert values["name"] == "hi!"
+    assert values["flags"].dtype == bool and values["flags"].tolist() == [[True, False, True]]
+    assert values["nothing"].shape == (0, 3)
+    np.testing.assert_array_equal(values["z"], [[1 - 1j, 2 + 0.5j]])
+    assert values["cells"].shape == (1, 2)
+    np.testing.assert_array_equal(values["cells"][0, 0], np.arange(4.0).reshape(2, 2).T)  # MATLAB's layout
+    assert values["cells"][0, 1] == "x"
+    assert values["sp"] is None and values["handle"] is None
+    assert "#refs#" not in values
+
+
+def test_v73_hostile_content_is_a_data_error(tmp_path, cli):
+    import h5py
+
+    from robconf.exceptions import DataError
+    from robconf.importers.mat73 import read_mat73
+
+    def bad_chars(h5):
+        h5.create_dataset("s", data=np.array([[0x110000]], dtype=np.uint32)).attrs["MATLAB_class"] = np.bytes_("char")
+
+    with pytest.raises(DataError, match="char array holds codes that are not characters"):
+        read_mat73(_v73(tmp_path / "chars.mat", bad_chars))
+
+    def cycle(h5):
+        g = h5.create_group("c")
+        g.create_dataset("f", data=np.array([[g.ref]], dtype=h5py.ref_dtype))
+
+    with pytest.raises(DataError, match="object references form a cycle"):
+        read_mat73(_v73(tmp_path / "cycle.mat", cycle))
+
+    def outside(h5):
+        h5.create_dataset("t", data=np.arange(5.0).reshape(1, 5))
+        h5["x"] = h5py.ExternalLink("/etc/hostname", "/x")
+
+    path = _v73(tmp_path / "link.mat", outside)
+    out = tmp_path / "o.h5"
+    _one_error(cli("import", path, "-o", out), 3, "link points outside the file")
+    assert not out.exists()

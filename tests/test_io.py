@@ -328,3 +328,99 @@ def test_inspect_shows_units_and_rates(simple_log):
     assert "robot: 2500 samples, 250 Hz" in text
     assert "F_H: (2500, 3) float64 [N]" in text  # unit in brackets is not eaten as markup
     assert "pressure: (1000, 8, 16) uint8" in text
+
+
+def test_provenance_and_container_attrs_keep_their_json_conventions(tmp_path):
+    """Parameters are JSON with NaN/Infinity kept (as robconf always wrote them) and numpy values plain."""
+    out_path = tmp_path / "p.h5"
+    params = {"k": np.float32(0.5), "limit": float("nan"), "window": np.arange(3), "spec": Path("t.yaml"), "pair": (1, 2)}
+    with write_result(None, out_path, provenance=Provenance(command=["x"], parameters=params)) as out:
+        out.write_group("g", {"time": np.arange(2.0)}, attrs={"thresholds": {"high": np.inf, "n": np.int64(3)}})
+    with open_log(out_path, validate=False) as r:  # a root without streams: not a log
+        attrs = r.group_attrs("/g")
+    assert attrs["parameters"] == '{"k": 0.5, "limit": NaN, "pair": [1, 2], "spec": "t.yaml", "window": [0, 1, 2]}'
+    assert attrs["thresholds"] == '{"high": Infinity, "n": 3}'
+
+
+def test_tree_file_round_trip(tmp_path, simple_log):
+    from robconf.exceptions import ModelError
+    from robconf.io import read_tree_file, write_tree_file
+
+    tree = {"w": np.arange(6.0).reshape(2, 3), "name": "model", "classes": ["a", "b"], "n": 3,
+            "inner": {"bias": np.array([0.5]), "labels": np.array(["x", "y"], dtype=object)},
+            "table": Table({"on": np.array([1.0, 2.0]), "kind": ["p", "q"]})}
+    path = tmp_path / "m.h5"
+    with open_log(simple_log) as reader:
+        reader.read_signal("robot/speed")
+        write_tree_file(path, "orientation_model", tree, provenance=Provenance(command=["t"]), readers=[reader])
+        with pytest.raises(UsageError, match="output is the input file"):
+            write_tree_file(simple_log, "orientation_model", tree, readers=[reader])
+    back = read_tree_file(path, "orientation_model", "model file")
+    np.testing.assert_array_equal(back["w"], tree["w"])
+    assert back["name"] == "model" and list(back["classes"]) == ["a", "b"] and back["n"] == 3
+    np.testing.assert_array_equal(back["inner"]["bias"], [0.5])
+    assert back["inner"]["labels"].tolist() == ["x", "y"]
+    assert back["table"]["kind"].tolist() == ["p", "q"] and list(back["table"]["columns"]) == ["on", "kind"]
+    assert json.loads(back["inputs"])[0]["datasets"] == [
+        "/streams/grip/time", "/streams/robot/time", "/streams/robot/speed"]
+    with pytest.raises(ModelError, match="not a robconf calibration file"):
+        read_tree_file(path, "sensor_calibration", "calibration file")
+
+
+def _nodes_file(path, build):
+    import h5py
+
+    with h5py.File(path, "w") as h5:
+        build(h5)
+    return path
+
+
+def test_hdf5_nodes_resolve_references_once_and_hide_members(tmp_path):
+    import h5py
+
+    from robconf.io import read_hdf5_nodes
+
+    def build(h5):
+        hidden = h5.create_group("#refs#")
+        target = hidden.create_dataset("a", data=np.arange(3.0))
+        target.attrs["kind"] = np.bytes_("shared")
+        g = h5.create_group("g")
+        g.attrs["n"] = np.int32(2)
+        g.create_dataset("refs", data=np.array([target.ref, target.ref, h5py.Reference()], dtype=h5py.ref_dtype))
+        h5.create_dataset("x", data=np.float64(1.5))
+
+    nodes = read_hdf5_nodes(_nodes_file(tmp_path / "n.h5", build), "test file", hidden="#")
+    assert sorted(nodes) == ["g", "x"]
+    assert nodes["x"].members is None and nodes["x"].value == 1.5
+    refs = nodes["g"].members["refs"]
+    assert nodes["g"].attrs == {"n": 2} and refs.references
+    first, second, null = refs.value
+    assert first is second and null is None  # one node per object, however often referenced
+    assert first.name == "/#refs#/a" and first.attrs == {"kind": "shared"}
+    np.testing.assert_array_equal(first.value, [0.0, 1.0, 2.0])
+
+
+def test_hdf5_nodes_refuse_cycles_links_and_non_hdf5(tmp_path):
+    import h5py
+
+    from robconf.io import read_hdf5_nodes
+
+    def cycle(h5):
+        a = h5.create_group("a")
+        a.create_dataset("self", data=np.array([a.ref], dtype=h5py.ref_dtype))
+
+    with pytest.raises(DataError, match="object references form a cycle"):
+        read_hdf5_nodes(_nodes_file(tmp_path / "c.h5", cycle), "test file")
+
+    def external(h5):
+        h5["outside"] = h5py.ExternalLink("/etc/passwd", "/x")
+
+    with pytest.raises(DataError, match="link points outside the file"):
+        read_hdf5_nodes(_nodes_file(tmp_path / "e.h5", external), "test file")
+
+    junk = tmp_path / "j.mat"
+    junk.write_bytes(b"MATLAB 7.3 MAT-file".ljust(512) + b"not hdf5")
+    with pytest.raises(DataError, match="^test file cannot be read as HDF5"):
+        read_hdf5_nodes(junk, "test file", known_hdf5=True)
+    with pytest.raises(DataError, match="^test file is not an HDF5 file"):
+        read_hdf5_nodes(junk, "test file")

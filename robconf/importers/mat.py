@@ -1,4 +1,4 @@
-"""MATLAB .mat import: v4 to v7 through SciPy, v7.3 (HDF5) through :func:`robconf.io.read_mat73`.
+"""MATLAB .mat import: v4 to v7 through SciPy, v7.3 (HDF5) through :func:`.mat73.read_mat73`.
 
 Numeric variables and the numeric fields of structs (nested fields as ``a.b``) become the
 signals of one stream. ``record`` picks one element of a struct array (0-based: MATLAB's
@@ -47,9 +47,9 @@ def load_mat(path: str | os.PathLike) -> tuple[dict[str, Any], str]:
     if path.stat().st_size == 0:
         raise DataError("MATLAB file is empty", str(path))
     if _is_v73(path):
-        from ..io import read_mat73
+        from .mat73 import read_mat73
 
-        return {k: _reshape73(v) for k, v in read_mat73(path).items()}, "7.3"
+        return read_mat73(path), "7.3"
     import scipy.io
 
     try:
@@ -65,14 +65,6 @@ def load_mat(path: str | os.PathLike) -> tuple[dict[str, Any], str]:
     header = raw.get("__header__", b"")
     version = "5" if isinstance(header, bytes) and header.startswith(b"MATLAB 5.0") else "4"
     return {k: _from_scipy(v) for k, v in raw.items() if not k.startswith("__")}, version
-
-
-def _reshape73(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _reshape73(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_reshape73(v) for v in value]
-    return value
 
 
 def _from_scipy(value: Any) -> Any:
@@ -137,7 +129,7 @@ def record_count(path: str | os.PathLike) -> int | None:
 def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tuple[dict[str, Any], list[str]]:
     """Replace every struct array by its element ``record``."""
     arrays = _struct_arrays(tree)
-    notes = []
+    notes: list[str] = []
     if not arrays:
         if record is not None:
             raise UsageError(f"--record {record} given but {path.name} holds no struct array", "--record",
@@ -153,7 +145,8 @@ def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tupl
         )
     for name, count in arrays.items():
         if record >= count:
-            raise UsageError(f"--record {record} is out of range: {name} has {count} records (0 to {count - 1})", "--record")
+            raise UsageError(f"--record {record} is out of range: {name} has {count} records (0 to {count - 1})",
+                             "--record")
         notes.append(f"record {record} of {count} of struct array {name} (MATLAB {name}({record + 1}))")
 
     def pick(value: Any) -> Any:
@@ -265,7 +258,8 @@ def plan_mat(
         raise DataError(
             "MATLAB file has no numeric variables with more than one sample",
             str(path),
-            "robconf imports numeric arrays and numeric struct fields" + (f"; found: {', '.join(tree)}" if tree else ""),
+            "robconf imports numeric arrays and numeric struct fields"
+            + (f"; found: {', '.join(tree)}" if tree else ""),
         )
     # A struct variable alone in the file: its fields are the signals (pos, not symbol_data.pos).
     tops = {name.split(".", 1)[0] for name in arrays}
@@ -291,7 +285,8 @@ def plan_mat(
             raise UsageError(
                 "no time variable",
                 str(path),
-                "give the sampling rate with --rate HZ (1 ms sample time: --rate 1000), or name the time variable with --time-column",
+                "give the sampling rate with --rate HZ (1 ms sample time: --rate 1000), "
+                "or name the time variable with --time-column",
             )
     if time_key is not None and not _is_vector(arrays[time_key].shape):
         raise DataError(f"time variable {time_key!r} is not a vector (shape {arrays[time_key].shape})", str(path))
@@ -328,7 +323,7 @@ def plan_mat(
     else:
         time = np.arange(length) / rate
         notes.append(f"time = sample / {rate:g} Hz from 0 s")
-    stream_attrs = {"source_format": f"mat v{version}"}
+    stream_attrs: dict[str, Any] = {"source_format": f"mat v{version}"}
     for key, value in attrs.items():
         stream_attrs[f"mat_{signal_name_from(key.split('.', 1)[1] if drop_prefix and '.' in key else key)}"] = value
     if record is not None:

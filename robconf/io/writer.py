@@ -1,0 +1,525 @@
+"""Writing robconf logs and results, atomically (SPEC §1, §8).
+
+A result is written to a temporary file beside the destination and renamed over it only
+when complete, so an interrupted run leaves the old file or the new one, never half;
+``"-"`` writes the finished file to stdout. Every group a step writes records its
+provenance: the command, the parameters, the task spec and what was read from the inputs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import errno
+import json
+import os
+import shutil
+import stat
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from .. import _inputs
+from .._json import jsonable
+from .._version import __version__
+from ..exceptions import DataError, UsageError
+from ..logdata import LogData, Stream, Table
+from ._guards import H5_ERRORS, raised_in_h5py
+from .reader import FORMAT_NAME, FORMAT_VERSION, LogReader
+
+__all__ = [
+    "Provenance",
+    "ResultWriter",
+    "Appender",
+    "MemoryOutput",
+    "check_output_path",
+    "memory_log",
+    "write_log",
+    "write_result",
+]
+
+
+@dataclass
+class Provenance:
+    """What a step records about how a group was made (SPEC §1)."""
+
+    command: list[str] = field(default_factory=lambda: list(sys.argv))
+    parameters: dict[str, Any] = field(default_factory=dict)
+    task_spec: str | None = None
+
+    def attrs(self, inputs: list[dict[str, Any]]) -> dict[str, Any]:
+        """The provenance attributes of a group, given the input records of its readers."""
+        out = {
+            "robconf_version": __version__,
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "command": json.dumps(list(self.command)),
+            "parameters": json.dumps(jsonable(self.parameters, allow_nan=True), sort_keys=True),
+            "inputs": json.dumps(inputs),
+        }
+        if self.task_spec is not None:
+            out["task_spec"] = self.task_spec
+        return out
+
+
+# --------------------------------------------------------------------------- values
+def to_attr(value: Any) -> Any:
+    """An HDF5 attribute value: a list of str as a string array, containers as JSON, None as ""."""
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        return np.array(value, dtype=h5py.string_dtype("utf-8"))
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(jsonable(value, allow_nan=True))
+    if value is None:
+        return ""
+    return value
+
+
+def _as_dataset_value(values: Any) -> np.ndarray:
+    """Dataset content: text (str or object arrays) as UTF-8 strings, None as ""."""
+    arr = np.asarray(values)
+    if arr.dtype.kind in "UO":
+        flat = ["" if v is None else str(v) for v in arr.ravel()]
+        return np.array(flat, dtype=h5py.string_dtype("utf-8")).reshape(arr.shape)
+    return arr
+
+
+def _write_tree(group: h5py.Group, tree: Mapping[str, Any]) -> None:
+    for key, value in tree.items():
+        if isinstance(value, Table):
+            _fill_table(group.create_group(key), value.columns, value.attrs)
+        elif isinstance(value, Mapping):
+            _write_tree(group.create_group(key), value)
+        elif isinstance(value, np.ndarray):
+            group.create_dataset(key, data=_as_dataset_value(value), **({"chunks": True} if value.size > 4096 else {}))
+        else:
+            group.attrs[key] = to_attr(value)
+
+
+def _fill_table(group: h5py.Group, columns: Mapping[str, Any], attrs: Mapping[str, Any] | None) -> None:
+    for key, value in columns.items():
+        group.create_dataset(key, data=_as_dataset_value(np.atleast_1d(value)))
+    group.attrs["columns"] = np.array(list(columns), dtype=h5py.string_dtype("utf-8"))
+    for key, value in (attrs or {}).items():
+        group.attrs[key] = to_attr(value)
+
+
+# --------------------------------------------------------------------------- the writer
+class Appender:
+    """A dataset grown chunk by chunk along its first axis (:meth:`ResultWriter.appender`)."""
+
+    def __init__(self, ds: h5py.Dataset):
+        self._ds = ds
+        self.length = 0
+
+    def append(self, values: np.ndarray) -> None:
+        """Add rows at the end."""
+        values = np.asarray(values)
+        n = len(values)
+        self._ds.resize(self.length + n, axis=0)
+        self._ds[self.length:self.length + n] = values
+        self.length += n
+
+
+class ResultWriter:
+    """The open temporary output of :func:`write_result`; see there."""
+
+    def __init__(self, h5: h5py.File, provenance: Provenance, readers: list[LogReader]):
+        self._h5 = h5
+        self._prov = provenance
+        self._readers = readers
+        self._written: list[str] = []
+        self._prov_of: dict[str, Provenance] = {}
+
+    @contextlib.contextmanager
+    def provenance(self, provenance: Provenance) -> Iterator[None]:
+        """Groups created within the block record ``provenance`` instead of the writer's own."""
+        before, self._prov = self._prov, provenance
+        try:
+            yield
+        finally:
+            self._prov = before
+
+    def _new_group(self, path: str) -> h5py.Group:
+        key = "/" + path.strip("/")
+        if key.strip("/") in self._h5:
+            del self._h5[key]
+        group = self._h5.require_group(key)
+        self._written.append(key)
+        self._prov_of[key] = self._prov
+        return group
+
+    def write_group(
+        self,
+        path: str,
+        datasets: Mapping[str, Any],
+        attrs: Mapping[str, Any] | None = None,
+        units: Mapping[str, str] | None = None,
+    ) -> None:
+        """Write a result group of datasets (replacing a group of the same path)."""
+        group = self._new_group(path)
+        for key, value in datasets.items():
+            if isinstance(value, Table):
+                _fill_table(group.create_group(key), value.columns, value.attrs)
+                continue
+            arr = _as_dataset_value(value)
+            kwargs = {"chunks": True} if arr.ndim and arr.size > 4096 else {}
+            ds = group.create_dataset(key, data=arr, **kwargs)
+            if units and key in units:
+                ds.attrs["unit"] = units[key]
+        for key, value in (attrs or {}).items():
+            group.attrs[key] = to_attr(value)
+
+    def write_table(self, path: str, columns: Mapping[str, Any], attrs: Mapping[str, Any] | None = None) -> None:
+        """Write a table: one 1-D dataset per column and the ``columns`` attribute."""
+        lengths = {len(np.atleast_1d(v)) if np.ndim(v) else 1 for v in columns.values()}
+        if len(lengths) > 1:
+            raise ValueError(f"table {path}: columns differ in length {sorted(lengths)}")
+        _fill_table(self._new_group(path), columns, attrs)
+
+    def set_attrs(self, path: str, attrs: Mapping[str, Any]) -> None:
+        """Set attributes on a group written in this output."""
+        group = self._h5.require_group("/" + path.strip("/"))
+        for key, value in attrs.items():
+            group.attrs[key] = to_attr(value)
+
+    def appender(
+        self,
+        path: str,
+        dtype: Any,
+        inner_shape: tuple[int, ...] = (),
+        unit: str | None = None,
+        chunk_rows: int | None = None,
+        compression: str | None = None,
+    ) -> Appender:
+        """A dataset to fill chunk by chunk (streaming writes); its group must exist.
+
+        The group is created (and its provenance recorded) by the first call for it.
+        """
+        group_path, name = ("/" + path.strip("/")).rsplit("/", 1)
+        if group_path not in self._written and not any(group_path.startswith(w + "/") for w in self._written):
+            self._new_group(group_path)
+        group = self._h5[group_path or "/"]
+        row_bytes = max(1, int(np.prod(inner_shape, dtype=np.int64)) * np.dtype(dtype).itemsize)
+        rows = chunk_rows or max(1, min(65536, (1 << 20) // row_bytes))
+        ds = group.create_dataset(
+            name,
+            shape=(0, *inner_shape),
+            maxshape=(None, *inner_shape),
+            dtype=dtype,
+            chunks=(rows, *inner_shape),
+            compression=compression,
+        )
+        if unit:
+            ds.attrs["unit"] = unit
+        return Appender(ds)
+
+    def write_tree(self, path: str, tree: Mapping[str, Any]) -> None:
+        """Write a nested mapping as group ``path``: an ndarray becomes a dataset, a mapping a
+        subgroup, a :class:`~robconf.logdata.Table` a table, anything else an attribute."""
+        _write_tree(self._new_group(path), tree)
+
+    def finish(self) -> None:
+        """Record the provenance on every group written (the writers call it when done)."""
+        inputs = [r.inputs_record() for r in self._readers]
+        attrs: dict[int, dict[str, Any]] = {}
+        for path in self._written:
+            prov = self._prov_of.get(path, self._prov)
+            group = self._h5[path]
+            for key, value in attrs.setdefault(id(prov), prov.attrs(inputs)).items():
+                group.attrs[key] = value
+
+
+# --------------------------------------------------------------------------- destinations
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_output_path(
+    dest: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (), in_place: bool = False
+) -> None:
+    """Refuse an output path that cannot be written safely (SPEC §8: bad usage, exit 2).
+
+    Raises
+    ------
+    UsageError
+        The folder does not exist, the path is a folder, or it is one of the inputs
+        (without ``in_place``).
+    """
+    if str(dest) == "-":
+        return
+    path = Path(dest)
+    if path.is_dir():
+        raise UsageError("output path is a directory", str(path), "give a file name with -o")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError("output folder does not exist", str(parent), "create it first; robconf does not")
+    if not os.access(parent, os.W_OK):
+        raise UsageError("output folder is not writable", str(parent))
+    if path.exists() and not path.is_file():
+        raise UsageError(
+            "output path is not a regular file", str(path), "robconf replaces files only; use -o - for stdout"
+        )
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UsageError("output file is not writable", str(path))
+    if not in_place:
+        for src in inputs:
+            if str(src) != "-" and _same_file(Path(src), path):
+                raise UsageError("output is the input file", str(path), "use --in-place to update it, or another -o")
+
+
+def _refuse_locked_destination(dest: Path) -> None:
+    """Refuse to replace an HDF5 file that another program is writing (it holds HDF5's lock).
+
+    Renaming over it would succeed, but the other program would go on writing into the
+    replaced file and lose its work.
+    """
+    try:
+        if not dest.is_file() or dest.stat().st_size == 0 or not h5py.is_hdf5(dest):
+            return
+        with h5py.File(dest, "r", locking=True):
+            pass
+    except BlockingIOError as exc:
+        raise UsageError("output file is being written by another program", str(dest),
+                         "wait for it to finish, or choose another -o") from exc
+    except (OSError, ValueError, RuntimeError) as exc:
+        text = str(exc).lower()
+        if "unable to lock" in text or "file locking" in text:
+            raise UsageError("output file is being written by another program", str(dest),
+                             "wait for it to finish, or choose another -o") from exc
+        # an unreadable old file is simply replaced
+
+
+_DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "errno = 27", "errno = 122")
+
+
+def _is_disk_full(exc: BaseException) -> bool:
+    return getattr(exc, "errno", None) in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) or any(
+        k in str(exc).lower() for k in _DISK_FULL
+    )
+
+
+def _disk_full_reason(exc: BaseException) -> str:
+    text = str(exc).lower()
+    if "quota" in text or "errno = 122" in text:
+        return "disk quota exceeded"
+    if "too large" in text or "errno = 27" in text:
+        return "file size limit reached"
+    return "no space left on the device"
+
+
+@contextlib.contextmanager
+def atomic_hdf5(dest: str | os.PathLike, inputs: Sequence[Path] = (), *, in_place: bool = False) -> Iterator[h5py.File]:
+    """A new HDF5 file that replaces ``dest`` (or goes to stdout for ``"-"``) only when complete.
+
+    The destination is checked first (:func:`check_output_path`; not one of ``inputs``
+    unless ``in_place``, nor a file the command read, nor a file another program is
+    writing). On any error the temporary file is removed and ``dest`` is untouched.
+    """
+    if str(dest) != "-" and Path(dest).is_symlink():
+        dest = os.path.realpath(dest)  # replace the file the link points to, not the link
+    check_output_path(dest, inputs, in_place)
+    if str(dest) != "-" and not in_place:
+        _refuse_locked_destination(Path(dest))
+    if str(dest) == "-" and sys.stdout.isatty():
+        raise UsageError("refusing to write a binary HDF5 file to the terminal", "-o -",
+                         "redirect stdout (-o - > out.h5, or | robconf ...) or give -o FILE")
+    if str(dest) != "-":
+        # the other files this command read (task spec, model, calibration) are never replaced
+        for src in _inputs.paths():
+            if not any(_same_file(Path(src), p) for p in inputs) and _same_file(Path(src), Path(dest)):
+                raise UsageError("output is one of the command's input files", str(dest),
+                                 "give -o a new file name")
+    to_stdout = str(dest) == "-"
+    if to_stdout:
+        target_dir = Path(tempfile.gettempdir())
+    else:
+        target_dir = Path(dest).parent if str(Path(dest).parent) else Path(".")
+    name = "stdout" if to_stdout else Path(dest).name
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".robconf-tmp", dir=target_dir)
+    except OSError as exc:
+        raise UsageError("cannot create the output file", str(target_dir), exc.strerror or str(exc)) from exc
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        try:
+            h5 = h5py.File(tmp, "w", locking="best-effort")
+        except OSError as exc:
+            raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
+        with h5:
+            yield h5
+        try:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise UsageError("cannot write the output file", str(dest), exc.strerror or str(exc)) from exc
+        if to_stdout:
+            with open(tmp, "rb") as fh:
+                shutil.copyfileobj(fh, sys.stdout.buffer, 1 << 20)
+            sys.stdout.buffer.flush()
+            tmp.unlink()
+        else:
+            _replace(tmp, Path(dest))
+    except (OSError, RuntimeError) as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if _is_disk_full(exc):
+            raise UsageError("cannot write the output file", str(dest), _disk_full_reason(exc)) from exc
+        raise
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def _replace(tmp: Path, final: Path) -> None:
+    """Rename the finished file over the destination (keeping its mode) and sync the folder."""
+    mode = stat.S_IMODE(final.stat().st_mode) if final.exists() else 0o644
+    try:
+        os.chmod(tmp, mode)
+        os.replace(tmp, final)
+    except OSError as exc:
+        raise UsageError("cannot replace the output file", str(final), exc.strerror or str(exc)) from exc
+    with contextlib.suppress(OSError):
+        dir_fd = os.open(final.parent if str(final.parent) else ".", os.O_RDONLY)
+        os.fsync(dir_fd)
+        os.close(dir_fd)
+
+
+# --------------------------------------------------------------------------- results
+@contextlib.contextmanager
+def write_result(
+    source: LogReader | Sequence[LogReader] | None,
+    dest: str | os.PathLike,
+    *,
+    provenance: Provenance | None = None,
+    in_place: bool = False,
+    replace: Iterable[str] = (),
+) -> Iterator[ResultWriter]:
+    """Write an output log atomically: the input's content plus the groups written.
+
+    Parameters
+    ----------
+    source : LogReader or list of LogReader or None
+        The log whose content is copied (the first one) and whose reads are recorded as
+        provenance (all of them). ``None`` starts a new, empty log.
+    dest : path-like or ``"-"``
+        Destination; ``"-"`` writes the file to stdout once complete.
+    provenance : Provenance
+        Command, parameters and task spec recorded on every group written.
+    in_place : bool
+        Allow ``dest`` to be the input (it is still replaced atomically).
+    replace : list of str
+        Group paths dropped from the copy because this step writes them anew.
+    """
+    readers = [] if source is None else ([source] if isinstance(source, LogReader) else list(source))
+    with atomic_hdf5(dest, [r.path for r in readers if r.path is not None], in_place=in_place) as h5:
+        writer = _start_output(h5, readers, replace, provenance)
+        yield writer
+        writer.finish()
+
+
+def _start_output(h5: h5py.File, readers: list[LogReader], replace: Iterable[str],
+                  provenance: Provenance | None) -> ResultWriter:
+    """Fill a new output with the first input's content (less ``replace``), or a bare log root."""
+    if readers:
+        try:
+            readers[0].copy_to(h5, replace)
+        except H5_ERRORS as exc:
+            if not raised_in_h5py(exc) or _is_disk_full(exc):
+                raise
+            raise DataError(
+                "input cannot be copied to the output (truncated or corrupt HDF5)", readers[0].display_name
+            ) from exc
+    else:
+        h5.attrs["robconf_format"] = FORMAT_NAME
+        h5.attrs["robconf_format_version"] = FORMAT_VERSION
+    return ResultWriter(h5, provenance or Provenance(), readers)
+
+
+class MemoryOutput:
+    """The in-memory counterpart of :func:`write_result`: fill :attr:`writer`, then :meth:`reader`."""
+
+    _count = 0
+
+    def __init__(self, source: LogReader | None, *, replace: Iterable[str] = (), provenance: Provenance | None = None,
+                 name: str = "<memory>"):
+        MemoryOutput._count += 1
+        self.name = name
+        # the core driver keeps the whole file in memory; nothing touches the disk
+        self._h5 = h5py.File(f"robconf-memory-{os.getpid()}-{MemoryOutput._count}.h5", "w", driver="core",
+                             backing_store=False)
+        self.writer = _start_output(self._h5, [source] if source is not None else [], replace, provenance)
+
+    def reader(self) -> LogReader:
+        """Finish the writes and open the result as a validated log."""
+        self.writer.finish()
+        self._h5.flush()
+        return LogReader(self.name, open_file=self._h5)
+
+
+def memory_log(log: LogData, *, name: str = "<memory>", provenance: Provenance | None = None) -> LogReader:
+    """A validated in-memory log (no file) holding :class:`~robconf.logdata.LogData`."""
+    out = MemoryOutput(None, provenance=provenance, name=name)
+    _fill_log(out.writer, log, compression=None)
+    return out.reader()
+
+
+# --------------------------------------------------------------------------- new logs
+def write_log(
+    dest: str | os.PathLike,
+    log: LogData,
+    *,
+    provenance: Provenance | None = None,
+    compression: str | None = None,
+) -> None:
+    """Write a new robconf log from :class:`~robconf.logdata.LogData`, atomically.
+
+    Parameters
+    ----------
+    compression : str, optional
+        HDF5 filter for signals (``"gzip"`` keeps sample logs small).
+    """
+    with write_result(None, dest, provenance=provenance) as out:
+        _fill_log(out, log, compression)
+
+
+def _fill_log(out: ResultWriter, log: LogData, compression: str | None) -> None:
+    h5 = out._h5
+    meta = h5.create_group("meta")
+    for key, value in log.meta.items():
+        meta.attrs[key] = to_attr(value)
+    streams = h5.create_group("streams")
+    for name, stream in log.streams.items():
+        _write_stream(streams.create_group(name), name, stream, compression)
+    if log.truth:
+        _write_tree(h5.create_group("truth"), log.truth)
+    out._written.append("/streams")
+    out._prov_of["/streams"] = out._prov
+
+
+def _write_stream(group: h5py.Group, name: str, stream: Stream, compression: str | None) -> None:
+    time = np.asarray(stream.time, dtype=np.float64)
+    group.create_dataset("time", data=time).attrs["unit"] = "s"
+    for sig, values in stream.signals.items():
+        values = np.asarray(values)
+        if len(values) != len(time):
+            raise ValueError(f"stream {name}: signal {sig} has {len(values)} samples, time has {len(time)}")
+        opts: dict[str, Any] = {}
+        if values.size > 4096:
+            opts["chunks"] = True
+            if compression:
+                opts.update(compression=compression, shuffle=True)
+        ds = group.create_dataset(sig, data=values, **opts)
+        if sig in stream.units:
+            ds.attrs["unit"] = stream.units[sig]
+    for key, value in stream.attrs.items():
+        group.attrs[key] = to_attr(value)
