@@ -57,11 +57,6 @@ class RobconfGroup(TyperGroup):
             # h5py reports failures of object clean-up (e.g. a full disk while closing) through
             # the unraisable hook as tracebacks; the error that matters is reported once below.
             sys.unraisablehook = lambda unraisable: None
-            # numpy's RuntimeWarnings (inf - inf, mean of an empty slice ...) are about values the
-            # library already handles; printed, they would break "stderr is one error line".
-            import warnings
-
-            warnings.simplefilter("ignore", RuntimeWarning)
         try:
             return super().invoke(ctx)
         except (typer.Exit, typer.Abort, SystemExit):

@@ -1,6 +1,6 @@
 """Figures. matplotlib is imported lazily inside each function; each plot returns ``(fig, axes)``
 and never shows. This module holds what every figure shares: the accepted file formats, the
-check of a ``--plot`` path made before any computation, and saving by extension.
+check of a figure path made before any computation, and saving by extension.
 """
 
 from __future__ import annotations
@@ -12,20 +12,22 @@ from ..exceptions import UsageError
 
 __all__ = ["FIGURE_FORMATS", "check_figure_path", "save_figure"]
 
-#: Extensions ``--plot`` accepts; the format follows the extension.
+#: Extensions a figure path may have; the format follows the extension.
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
 
 
 def check_figure_path(path: Any) -> None:
-    """Refuse a ``--plot`` path before anything is computed: unknown extension or missing folder.
+    """Refuse a figure path before anything is computed: unknown extension or missing folder.
 
     Raises
     ------
     UsageError
+        The extension is not one of :data:`FIGURE_FORMATS`, the folder does not exist, or
+        the path is a folder.
     """
     p = Path(str(path))
     if p.suffix.lower() not in FIGURE_FORMATS:
-        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"--plot {path}",
+        raise UsageError(f"unknown figure format {p.suffix or '(none)'!r}", f"figure path {path}",
                          "use a .png, .svg or .pdf file name")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
@@ -36,10 +38,10 @@ def check_figure_path(path: Any) -> None:
 
 def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
     """Save by the file's extension (PNG at ``dpi``), tightly cropped, and close the figure."""
-    import matplotlib.pyplot as plt
-
     import os
     import tempfile
+
+    import matplotlib.pyplot as plt
 
     p = Path(str(path))
     ext = p.suffix.lower().lstrip(".")

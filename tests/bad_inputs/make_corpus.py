@@ -810,6 +810,8 @@ CASES += [
     _c("score-out-unwritable", f"score {{d}}/good.h5 {_T} -o /proc/robconf-corpus.h5", 2, "cannot (create|write)"),
     _c("score-plot-missing-dir", f"score {{d}}/good.h5 {_T} -o {{d}}/o.h5 --plot {{d}}/no/dir/p.png", 2,
        "figure folder does not exist", ["o.h5"]),
+    _c("roles-plot-unknown-format", "roles {d}/confidence-ok.h5 --task {d}/good.yaml -o {d}/o.h5 --plot {d}/p.gif", 2,
+       r"unknown figure format '\.gif' \(figure path .*p\.gif; use a \.png", ["o.h5", "p.gif"]),
     _c("score-stdout-bad-spec", "score {d}/good.h5 --task {d}/spec-import.yaml -o -", 2, "not allowed"),
     _c("score-stdout-stdin-truncated", f"score - {_T} -o -", 3, r"truncated or corrupt", stdin="trunc-half.h5"),
     _c("export-stdout-no-group", "export {d}/good.h5 -g nope -o -", 3, "no group"),
