@@ -42,7 +42,8 @@ _ENVIRONMENT = {errno.ENOENT, errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOT
 class RobconfGroup(TyperGroup):
     """Turns every error raised below the top-level group into SPEC §8's one-line form."""
 
-    def invoke(self, ctx: typer.Context):
+    # typer's Context is the subclass of its (vendored, private) click Context that it passes here
+    def invoke(self, ctx: typer.Context):  # type: ignore[override]
         from robconf import _inputs
 
         _inputs.start()  # outputs must not replace files this command reads
@@ -70,7 +71,7 @@ class RobconfGroup(TyperGroup):
             message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
             _fail(f"{message} ({where}; see --help)", getattr(exc, "exit_code", 2))
         except BrokenPipeError:
-            raise typer.Exit(0)
+            raise typer.Exit(0) from None
         except KeyboardInterrupt:
             _fail("interrupted", 130)
         except OSError as exc:
@@ -144,20 +145,25 @@ app = typer.Typer(
 )
 
 
+def _print_version(value: bool) -> None:
+    # eager: runs while the options are parsed, before the group asks for a command
+    if value:
+        from robconf import __version__
+
+        typer.echo(__version__)
+        raise typer.Exit(0)
+
+
 @app.callback()
 def _root(
     debug: bool = typer.Option(False, "--debug", help="Show the traceback of an error."),
-    version: bool = typer.Option(False, "--version", help="Print the version and exit."),
+    version: bool = typer.Option(False, "--version", help="Print the version and exit.", is_eager=True,
+                                 callback=_print_version),
     verbose: int = typer.Option(0, "--verbose", "-v", count=True,
                                 help="More messages on stderr: -v progress notes, -vv details."),
 ) -> None:
     """Robot confidence and role change for physical human-robot collaboration."""
     _log_to_stderr(verbose)
-    if version:
-        from robconf import __version__
-
-        typer.echo(__version__)
-        raise typer.Exit(0)
 
 
 def _register_commands() -> None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -13,7 +13,7 @@ VerboseOpt = Annotated[bool, typer.Option("--verbose", "-v", help="Print every d
 InPlaceOpt = Annotated[bool, typer.Option("--in-place", help="Update the input file itself (still atomically).")]
 LogArg = Annotated[str, typer.Argument(help="Input robconf log (HDF5); '-' reads it from stdin.", metavar="LOG")]
 OutputOpt = Annotated[
-    Optional[str],
+    str | None,
     typer.Option("--output", "-o", help="Output file; '-' writes it to stdout.", metavar="OUT"),
 ]
 RequiredOutputOpt = Annotated[
@@ -21,15 +21,15 @@ RequiredOutputOpt = Annotated[
     typer.Option("--output", "-o", help="Output file; '-' writes it to stdout.", metavar="OUT"),
 ]
 TaskOpt = Annotated[
-    Optional[Path],
+    Path | None,
     typer.Option("--task", "-t", help="Task spec (YAML). Default: the spec in the log, or configs/<scenario>.yaml."),
 ]
 CalibrationOpt = Annotated[
-    Optional[Path],
+    Path | None,
     typer.Option("--calibration", help="Sensor calibration file to apply on the fly (robconf calibrate fit)."),
 ]
 PlotOpt = Annotated[
-    Optional[Path],
+    Path | None,
     typer.Option("--plot", help="Write a figure; PNG, SVG or PDF by the file's extension."),
 ]
 SeedOpt = Annotated[int, typer.Option("--seed", help="Random seed: the same seed gives the same file.")]

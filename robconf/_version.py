@@ -1,1 +1,3 @@
-__version__ = "0.1.0"
+"""robconf's version, written once: ``pyproject.toml`` reads it (``[tool.setuptools.dynamic]``)."""
+
+__version__ = "0.2.0.dev0"

@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import operator
 import re
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Union
+from typing import Any
 
 import numpy as np
 
@@ -71,27 +72,27 @@ class Name:
 
 @dataclass(frozen=True)
 class Neg:
-    operand: "Node"
+    operand: Node
 
 
 @dataclass(frozen=True)
 class Not:
-    operand: "Node"
+    operand: Node
 
 
 @dataclass(frozen=True)
 class BoolOp:
     op: str  # "and" | "or"
-    operands: tuple["Node", ...]
+    operands: tuple[Node, ...]
 
 
 @dataclass(frozen=True)
 class Compare:
-    operands: tuple["Node", ...]  # len(ops) + 1
+    operands: tuple[Node, ...]  # len(ops) + 1
     ops: tuple[str, ...]
 
 
-Node = Union[Num, Name, Neg, Not, BoolOp, Compare]
+Node = Num | Name | Neg | Not | BoolOp | Compare
 
 
 # --------------------------------------------------------------------------- tokenizer
@@ -117,7 +118,7 @@ def _tokenize(text: str, where: str) -> list[_Tok]:
             ch = text[pos]
             why = _FORBIDDEN.get(ch, f"unexpected character {ch!r}")
             raise _error(text, where, f"{why} (column {pos + 1})")
-        kind = m.lastgroup
+        kind = m.lastgroup or ""  # every alternative of _TOKEN is a named group
         if kind != "ws":
             tok = m.group()
             if kind == "name" and tok in _KEYWORDS:
@@ -339,11 +340,10 @@ class Condition:
     text: str
     tree: Node
     names: tuple[str, ...]
-    compiled: Callable[[Mapping[str, Any]], Any] = field(default=None, compare=False, repr=False)
+    compiled: Callable[[Mapping[str, Any]], Any] = field(init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        if self.compiled is None:
-            object.__setattr__(self, "compiled", _compile_truth(self.tree))
+        object.__setattr__(self, "compiled", _compile_truth(self.tree))
 
     def __reduce__(self):
         # the compiled closures do not pickle; rebuild them from the tree

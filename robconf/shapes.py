@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.special import expit
@@ -90,7 +91,7 @@ def _constant(x, m):
     return np.full(np.shape(x), m, dtype=np.float64)
 
 
-SHAPE_FUNCTIONS = {
+SHAPE_FUNCTIONS: dict[str, Callable[..., Any]] = {
     "linear": _linear,
     "step": _step,
     "exponential": _exponential,

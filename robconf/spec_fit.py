@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import UsageError
-from .spec import TaskSpec, read_spec, parse_yaml
+from .exceptions import ParameterError
+from .spec import TaskSpec, parse_yaml, read_spec
 
 __all__ = ["FitResult", "fit_spec", "write_text_atomic"]
 
@@ -128,8 +128,8 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
 
     Raises
     ------
-    UsageError
-        Bad percentiles.
+    ParameterError
+        ``percentiles`` is not two numbers with 0 <= low < high <= 100.
     DataError
         Signals missing or mis-shaped.
     """
@@ -137,9 +137,12 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
 
     from .observations import compute_observations
 
-    p_lo, p_hi = (float(p) for p in percentiles)
+    try:
+        p_lo, p_hi = (float(p) for p in percentiles)
+    except (TypeError, ValueError):
+        raise ParameterError("percentiles", "two numbers (low, high)", percentiles, "fit_spec") from None
     if not (0 <= p_lo < p_hi <= 100):
-        raise UsageError(f"percentiles must satisfy 0 <= low < high <= 100, got {p_lo:g},{p_hi:g}", "--percentiles")
+        raise ParameterError("percentiles", "0 <= low < high <= 100", (p_lo, p_hi), "fit_spec")
     z = float(norm.ppf(p_hi / 100)) if p_hi < 100 else 3.0
     z = z if z > 0 else 1.0
     obs = compute_observations(spec, source)
@@ -149,7 +152,8 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
         v = values[~np.isnan(values)]
         entry = {"signal": obs.signals[name], "n": int(len(v))}
         if len(v):
-            entry.update(p_low=float(np.percentile(v, p_lo)), median=float(np.median(v)), p_high=float(np.percentile(v, p_hi)))
+            entry.update(p_low=float(np.percentile(v, p_lo)), median=float(np.median(v)),
+                         p_high=float(np.percentile(v, p_hi)))
         result.observations[name] = entry
     n_steps = len(obs.time)
     for cname, comp in spec.components.items():
@@ -177,8 +181,9 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
             result.arcs.append(row)
     import yaml
 
+    origin = getattr(source, "display_name", "arrays")
     header = (
-        f"# Fitted by `robconf spec fit` from a log of normal behaviour ({getattr(source, 'display_name', 'arrays')}):\n"
+        f"# Fitted by `robconf spec fit` from a log of normal behaviour ({origin}):\n"
         f"# expected range = percentiles {p_lo:g}-{p_hi:g} of each observation where its arc applies.\n"
         f"# Started from {spec.source}; comments of the original are not kept.\n"
     )

@@ -233,3 +233,19 @@ def test_risk_preset_in_spec_survives_overrides():
     assert section.with_overrides(0.1, hysteresis=2.0).c_thresh == 0.4
     assert section.with_overrides(0.1, c_thresh=0.7).c_thresh == 0.7
     assert section.with_overrides(0.1, risk="severe").c_thresh == 0.8
+
+
+@pytest.mark.parametrize("percentiles, requirement, got", [
+    ((90, 10), "0 <= low < high <= 100", "(90.0, 10.0)"),
+    ((0, 101), "0 <= low < high <= 100", "(0.0, 101.0)"),
+    ((1, 50, 99), "two numbers (low, high)", "(1, 50, 99)"),
+])
+def test_fit_spec_names_its_percentiles_parameter(percentiles, requirement, got):
+    from robconf.exceptions import ParameterError
+    from robconf.spec_fit import fit_spec
+
+    spec = read_spec(Path(__file__).parents[1] / "configs" / "teleop.yaml")
+    with pytest.raises(ParameterError) as info:
+        fit_spec(spec, {}, percentiles)  # refused before any data is read
+    assert info.value.param == "percentiles"
+    assert str(info.value) == f"percentiles must be {requirement}, got {got} (parameter percentiles of fit_spec)"

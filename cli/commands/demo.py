@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
 from ..options import JsonOpt, QuietOpt
 from ..output import emit, table
 
+OutDirOpt = Annotated[Path, typer.Option("--out", help="Folder for the results and figures (created).")]
+SamplesOpt = Annotated[Path | None, typer.Option("--samples", help="Sample-log folder (default: sample_logs/).")]
+
 
 def demo(
-    out: Annotated[Path, typer.Option("--out", help="Folder for the results and figures (created).")] = Path("demo_out"),
-    samples: Annotated[Optional[Path], typer.Option("--samples", help="Sample-log folder (default: sample_logs/).")] = None,
+    out: OutDirOpt = Path("demo_out"),
+    samples: SamplesOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -35,7 +38,8 @@ def demo(
         console.print(table("Summary: confidence and role changes",
                             ["log", "mean C", "min C", "role changes", "robot in control (s)"], rows))
         if "reactions" in result["summary"]:
-            console.print("reactions detected: " + ", ".join(f"{k} {v}" for k, v in result["summary"]["reactions"].items()))
+            counts = result["summary"]["reactions"]
+            console.print("reactions detected: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
         console.print(f"results and figures in {out}/ ({len(result['steps'])} steps, "
                       f"{sum(s['seconds'] for s in result['steps']):.0f} s)")
 

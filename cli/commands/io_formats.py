@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -19,24 +19,60 @@ def _floats(items: dict[str, str], option: str) -> dict[str, float]:
         try:
             out[key] = float(value)
         except ValueError:
-            raise UsageError(f"{option} {key}={value}: the factor must be a number", option, "e.g. --scale Fz=-1") from None
+            raise UsageError(f"{option} {key}={value}: the factor must be a number", option,
+                             "e.g. --scale Fz=-1") from None
     return out
 
 
+def _option(flag: str, metavar: str, text: str) -> typer.models.OptionInfo:
+    return typer.Option(flag, metavar=metavar, help=text)
+
+
+Sources = Annotated[list[str], typer.Argument(
+    help="CSV files, MATLAB .mat files, ROS 1 .bag files, ROS 2 bag folders.", metavar="SRC...")]
+StreamOpt = Annotated[list[str] | None, _option(
+    "--stream", "NAME", "Stream name of each source, in order (repeat once per source). Default: the file name.")]
+TimeColumnOpt = Annotated[str | None, _option(
+    "--time-column", "COLUMN",
+    "CSV column / MATLAB variable holding time in seconds (default: one named time, t, timestamp).")]
+RateOpt = Annotated[float | None, _option(
+    "--rate", "HZ", "Samples per second, for sources without a time column (time from 0 s).")]
+RecordOpt = Annotated[int | None, _option(
+    "--record", "I", "Element of a MATLAB struct array to import, 0-based (MATLAB s(1) is 0).")]
+TimeAxisOpt = Annotated[str, _option(
+    "--time-axis", "rows|columns|auto", "MATLAB matrices: samples along 'rows', 'columns' (k x T), or 'auto'.")]
+TopicOpt = Annotated[list[str] | None, _option(
+    "--topic", "TOPIC[=STREAM]",
+    "ROS topic to import, TOPIC or TOPIC=STREAM (repeatable; default: every numeric topic).")]
+UnitOpt = Annotated[list[str] | None, _option(
+    "--unit", "SIG=UNIT", "Unit of a signal, SIG=UNIT or STREAM/SIG=UNIT; time=ms converts a time recorded in ms.")]
+ScaleOpt = Annotated[list[str] | None, _option(
+    "--scale", "SIG=FACTOR",
+    "Multiply a signal, SIG=FACTOR, STREAM/SIG=FACTOR or SIG[i]=FACTOR (e.g. Fz=-1 for grip force).")]
+MetaOpt = Annotated[list[str] | None, _option(
+    "--meta", "KEY=VALUE", "Recording metadata for /meta, KEY=VALUE (subject, session, ...; repeatable).")]
+ImportFormatOpt = Annotated[str | None, _option(
+    "--format", "csv|mat|bag", "Format of every source: csv, mat or bag (default: by extension and content).")]
+GroupOpt = Annotated[str, typer.Option(
+    "--group", "-g", metavar="GROUP",
+    help="Group to export: confidence, reactions, roles, roles/changes, a stream name or streams/NAME.")]
+ExportFormatOpt = Annotated[str | None, _option(
+    "--format", "csv|json", "csv or json (default: by the extension of -o, else csv).")]
+
+
 def import_(
-    sources: Annotated[list[str], typer.Argument(help="CSV files, MATLAB .mat files, ROS 1 .bag files, ROS 2 bag folders.",
-                                                   metavar="SRC...")],
+    sources: Sources,
     output: RequiredOutputOpt,
-    stream: Annotated[Optional[list[str]], typer.Option("--stream", metavar="NAME", help="Stream name of each source, in order (repeat once per source). Default: the file name.")] = None,
-    time_column: Annotated[Optional[str], typer.Option("--time-column", metavar="COLUMN", help="CSV column / MATLAB variable holding time in seconds (default: one named time, t, timestamp).")] = None,
-    rate: Annotated[Optional[float], typer.Option("--rate", metavar="HZ", help="Samples per second, for sources without a time column (time from 0 s).")] = None,
-    record: Annotated[Optional[int], typer.Option("--record", metavar="I", help="Element of a MATLAB struct array to import, 0-based (MATLAB s(1) is 0).")] = None,
-    time_axis: Annotated[str, typer.Option("--time-axis", metavar="rows|columns|auto", help="MATLAB matrices: samples along 'rows', 'columns' (k x T), or 'auto'.")] = "auto",
-    topic: Annotated[Optional[list[str]], typer.Option("--topic", metavar="TOPIC[=STREAM]", help="ROS topic to import, TOPIC or TOPIC=STREAM (repeatable; default: every numeric topic).")] = None,
-    unit: Annotated[Optional[list[str]], typer.Option("--unit", metavar="SIG=UNIT", help="Unit of a signal, SIG=UNIT or STREAM/SIG=UNIT; time=ms converts a time recorded in ms.")] = None,
-    scale: Annotated[Optional[list[str]], typer.Option("--scale", metavar="SIG=FACTOR", help="Multiply a signal, SIG=FACTOR, STREAM/SIG=FACTOR or SIG[i]=FACTOR (e.g. Fz=-1 for grip force).")] = None,
-    meta: Annotated[Optional[list[str]], typer.Option("--meta", metavar="KEY=VALUE", help="Recording metadata for /meta, KEY=VALUE (subject, session, ...; repeatable).")] = None,
-    fmt: Annotated[Optional[str], typer.Option("--format", metavar="csv|mat|bag", help="Format of every source: csv, mat or bag (default: by extension and content).")] = None,
+    stream: StreamOpt = None,
+    time_column: TimeColumnOpt = None,
+    rate: RateOpt = None,
+    record: RecordOpt = None,
+    time_axis: TimeAxisOpt = "auto",
+    topic: TopicOpt = None,
+    unit: UnitOpt = None,
+    scale: ScaleOpt = None,
+    meta: MetaOpt = None,
+    fmt: ImportFormatOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -45,7 +81,8 @@ def import_(
     An output name with {record} (-o 'demo_{record}.h5') writes one log per record of a
     MATLAB struct array.
 
-    Example: robconf import Wrench_giver_saved.csv Wrench_taker_saved.csv --stream giver --stream taker --rate 120 --scale Fz=-1 --unit Fz=N -o handover.h5
+    Example: robconf import Wrench_giver_saved.csv Wrench_taker_saved.csv --stream giver
+    --stream taker --rate 120 --scale Fz=-1 --unit Fz=N -o handover.h5
     """
     from robconf.importers import ImportOptions, import_sources
 
@@ -89,9 +126,9 @@ def _render_import(console, summary) -> None:
 
 def export(
     log: LogArg,
-    group: Annotated[str, typer.Option("--group", "-g", metavar="GROUP", help="Group to export: confidence, reactions, roles, roles/changes, a stream name or streams/NAME.")],
+    group: GroupOpt,
     output: RequiredOutputOpt,
-    fmt: Annotated[Optional[str], typer.Option("--format", metavar="csv|json", help="csv or json (default: by the extension of -o, else csv).")] = None,
+    fmt: ExportFormatOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:

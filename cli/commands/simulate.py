@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -12,11 +12,12 @@ from ..output import emit, parse_key_values
 
 def simulate(
     scenario: Annotated[str, typer.Argument(help="Scenario name (robconf simulate --list shows them).")] = "",
-    output: Annotated[Optional[str], typer.Option("--output", "-o", help="Output log; '-' writes to stdout.")] = None,
+    output: Annotated[str | None, typer.Option("--output", "-o", help="Output log; '-' writes to stdout.")] = None,
     seed: SeedOpt = 0,
-    duration: Annotated[Optional[float], typer.Option(help="Length of the recording in seconds.")] = None,
-    operator: Annotated[Optional[str], typer.Option(help="normal or poor (case studies, role-change).")] = None,
-    param: Annotated[Optional[list[str]], typer.Option("--set", help="Other scenario option, KEY=VALUE (repeatable).")] = None,
+    duration: Annotated[float | None, typer.Option(help="Length of the recording in seconds.")] = None,
+    operator: Annotated[str | None, typer.Option(help="normal or poor (case studies, role-change).")] = None,
+    param: Annotated[list[str] | None,
+                     typer.Option("--set", help="Other scenario option, KEY=VALUE (repeatable).")] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -37,8 +38,12 @@ def simulate(
 
     if list_:
         listing = {name: scenario_options(name) for name in SCENARIOS}
-        emit(listing, lambda c: [c.print(f"{n}: " + ", ".join(f"{k}={v!r}" for k, v in o.items())) for n, o in listing.items()],
-             json_out=json_out, quiet=quiet)
+
+        def render_list(console) -> None:
+            for name, opts in listing.items():
+                console.print(f"{name}: " + ", ".join(f"{k}={v!r}" for k, v in opts.items()))
+
+        emit(listing, render_list, json_out=json_out, quiet=quiet)
         return
     if not scenario:
         raise UsageError("missing SCENARIO", "robconf simulate", "one of: " + ", ".join(SCENARIOS))
@@ -63,7 +68,8 @@ def simulate(
         "seed": seed,
         "output": output,
         "streams": {
-            name: {"samples": int(len(s.time)), "duration_s": float(s.time[-1] - s.time[0]), "signals": sorted(s.signals)}
+            name: {"samples": int(len(s.time)), "duration_s": float(s.time[-1] - s.time[0]),
+                   "signals": sorted(s.signals)}
             for name, s in log.streams.items()
         },
     }
@@ -71,7 +77,8 @@ def simulate(
     def render(console):
         console.print(f"wrote {output}: scenario {scenario}, seed {seed}")
         for name, info in summary["streams"].items():
-            console.print(f"  {name}: {info['samples']} samples, {info['duration_s']:.1f} s, {', '.join(info['signals'])}")
+            console.print(f"  {name}: {info['samples']} samples, {info['duration_s']:.1f} s, "
+                          + ", ".join(info["signals"]))
 
     emit(summary, render, json_out=json_out, quiet=quiet, output=output)
 

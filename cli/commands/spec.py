@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Any
 
 import typer
 
@@ -14,12 +14,17 @@ app = typer.Typer(help="Task specs: validate one (check) or fit its expected val
                   no_args_is_help=True)
 
 TaskArg = Annotated[Path, typer.Argument(help="Task spec (YAML).", metavar="TASK")]
+CheckLogOpt = Annotated[str | None, typer.Option(
+    "--log", help="Also check that every signal the spec names exists in this log with a usable shape.")]
+NormalLogArg = Annotated[str, typer.Argument(help="A log of normal behaviour ('-' reads stdin).", metavar="NORMAL_LOG")]
+PercentilesOpt = Annotated[str | None, typer.Option(
+    "--percentiles", metavar="LOW,HIGH", help="Expected range as LOW,HIGH percentiles (default 1,99).")]
 
 
 @app.command("check")
 def check(
     task: TaskArg,
-    log: Annotated[Optional[str], typer.Option("--log", help="Also check that every signal the spec names exists in this log with a usable shape.")] = None,
+    log: CheckLogOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -33,7 +38,7 @@ def check(
     from robconf.spec import read_spec
 
     spec = read_spec(task)
-    summary = {
+    summary: dict[str, Any] = {
         "task_spec": str(task),
         "task": spec.task,
         "valid": True,
@@ -63,8 +68,9 @@ def check(
                       f"{len(spec.components)} components (critical: {', '.join(crit) or 'none'}), "
                       f"t_step {spec.t_step:g} s, τ {spec.tau:g}")
         if log is not None:
-            console.print(f"every signal exists in {log} with a usable shape: " + ", ".join(
-                f"{n} <- {o['signal']} {tuple(o['sample_shape']) or 'scalar'}" for n, o in summary["observations"].items()))
+            shapes = [f"{n} <- {o['signal']} {tuple(o['sample_shape']) or 'scalar'}"
+                      for n, o in summary["observations"].items()]
+            console.print(f"every signal exists in {log} with a usable shape: " + ", ".join(shapes))
 
     emit(summary, render, json_out=json_out, quiet=quiet)
 
@@ -76,17 +82,15 @@ def _percentiles(text: str) -> tuple[float, float]:
         lo, hi = (float(p) for p in text.split(","))
     except ValueError:
         raise UsageError(f"--percentiles expects LOW,HIGH, e.g. 1,99, got {text!r}", "--percentiles") from None
-    if not 0 <= lo < hi <= 100:
-        raise UsageError(f"--percentiles must satisfy 0 <= LOW < HIGH <= 100, got {text!r}", "--percentiles")
-    return lo, hi
+    return lo, hi  # their range is checked by fit_spec
 
 
 @app.command("fit")
 def fit(
     task: TaskArg,
-    normal_log: Annotated[str, typer.Argument(help="A log of normal behaviour ('-' reads stdin).", metavar="NORMAL_LOG")],
+    normal_log: NormalLogArg,
     output: OutputOpt = None,
-    percentiles: Annotated[str, typer.Option("--percentiles", help="Expected range as LOW,HIGH percentiles.")] = "1,99",
+    percentiles: PercentilesOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -101,7 +105,7 @@ def fit(
     from robconf.exceptions import UsageError
     from robconf.io import check_output_path
 
-    pct = _percentiles(percentiles)
+    pct = {} if percentiles is None else {"percentiles": _percentiles(percentiles)}
     if output is not None:
         check_output_path(output, [normal_log])
         if Path(output).exists() and Path(output).resolve() == Path(task).resolve():
@@ -113,7 +117,7 @@ def fit(
 
     spec = read_spec(task)
     with open_log(normal_log) as reader:
-        result = fit_spec(spec, reader, pct)
+        result = fit_spec(spec, reader, **pct)
     if output == "-":
         import sys
 
@@ -121,11 +125,12 @@ def fit(
         sys.stdout.flush()
     elif output is not None:
         write_text_atomic(output, result.text)
-    summary = {"task_spec": str(task), "normal_log": normal_log, "output": output, "percentiles": list(pct),
-               "observations": result.observations, "arcs": result.arcs}
+    summary = {"task_spec": str(task), "normal_log": normal_log, "output": output,
+               "percentiles": list(result.percentiles), "observations": result.observations, "arcs": result.arcs}
 
     def render(console) -> None:
-        console.print(f"expected ranges from {normal_log} (percentiles {pct[0]:g}-{pct[1]:g}):")
+        low, high = result.percentiles
+        console.print(f"expected ranges from {normal_log} (percentiles {low:g}-{high:g}):")
         console.print(table("observations", ["observation", "signal", "steps", "low", "median", "high"],
                             [(n, o["signal"], o["n"], o.get("p_low", float("nan")), o.get("median", float("nan")),
                               o.get("p_high", float("nan"))) for n, o in result.observations.items()]))

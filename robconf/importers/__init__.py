@@ -79,7 +79,7 @@ class SourceRecord:
     def of(cls, path: str | os.PathLike, fmt: str, digest: str | None = None) -> SourceRecord:
         p = Path(path)
         st = p.stat()
-        mtime = _dt.datetime.fromtimestamp(st.st_mtime, _dt.timezone.utc).isoformat(timespec="seconds")
+        mtime = _dt.datetime.fromtimestamp(st.st_mtime, _dt.UTC).isoformat(timespec="seconds")
         return cls(str(path), st.st_size if p.is_file() else _tree_size(p), mtime, digest or "", fmt)
 
     def as_dict(self) -> dict[str, Any]:
@@ -254,9 +254,9 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
         raise UsageError(f"--time-axis must be rows, columns or auto, got {options.time_axis!r}", "--time-axis")
     if options.record is not None and options.record < 0:
         raise UsageError(f"--record must be 0 or more (0 is the first element), got {options.record}", "--record")
-    for name in options.streams:
-        if stream_name_from(name) != name:
-            raise UsageError(f"bad stream name {name!r}", "--stream", "use letters, digits, '_', '-' or '.'")
+    for given in options.streams:
+        if stream_name_from(given) != given:
+            raise UsageError(f"bad stream name {given!r}", "--stream", "use letters, digits, '_', '-' or '.'")
     formats = [detect_format(src, options.format) for src in sources]
     used_by_format = set(formats)
     if options.record is not None and "mat" not in used_by_format:
@@ -293,10 +293,13 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     return planned
 
 
-def _matches(planned: list[SourceStream], key: str, option: str, allow_time: bool = False) -> list[tuple[SourceStream, str, tuple[int, ...]]]:
+def _matches(
+    planned: list[SourceStream], key: str, option: str, allow_time: bool = False
+) -> list[tuple[SourceStream, str, tuple[int, ...]]]:
     stream, sig, idx = _split_target(key)
     if stream is not None and stream not in {s.name for s in planned}:
-        raise UsageError(f"{option} {key}: no stream {stream!r}", option, "streams: " + ", ".join(s.name for s in planned))
+        raise UsageError(f"{option} {key}: no stream {stream!r}", option,
+                         "streams: " + ", ".join(s.name for s in planned))
     found = []
     for s in planned:
         if stream is not None and s.name != stream:
@@ -409,7 +412,9 @@ def write_import(
     return summary
 
 
-def _write_stream(out: Any, s: SourceStream, options: ImportOptions, tick: Callable[[], None] = lambda: None) -> dict[str, Any]:
+def _write_stream(
+    out: Any, s: SourceStream, options: ImportOptions, tick: Callable[[], None] = lambda: None
+) -> dict[str, Any]:
     scales = _resolved(s, options.scale)
     units = dict(s.units)
     time_factor = 1.0
@@ -422,7 +427,8 @@ def _write_stream(out: Any, s: SourceStream, options: ImportOptions, tick: Calla
     appenders: dict[str, Any] = {}
     shapes: dict[str, tuple[int, ...]] = {}
     n = 0
-    first = last = None
+    first: float | None = None
+    last: float | None = None
     for time, values in s.blocks():
         time = np.asarray(time, dtype=np.float64) * time_factor
         if len(time) == 0:
@@ -445,7 +451,8 @@ def _write_stream(out: Any, s: SourceStream, options: ImportOptions, tick: Calla
             for sig in s.signals:
                 arr = np.asarray(values[sig])
                 dtype = np.float64 if (scales and any(sc[0] == sig for sc in scales)) else arr.dtype
-                appenders[sig] = out.appender(f"{base}/{sig}", dtype=dtype, inner_shape=arr.shape[1:], unit=units.get(sig))
+                appenders[sig] = out.appender(f"{base}/{sig}", dtype=dtype, inner_shape=arr.shape[1:],
+                                              unit=units.get(sig))
                 shapes[sig] = arr.shape[1:]
         appenders["time"].append(time)
         for sig in s.signals:
@@ -460,7 +467,8 @@ def _write_stream(out: Any, s: SourceStream, options: ImportOptions, tick: Calla
                     arr = arr.astype(np.float64, copy=True)
                     if idx:
                         if len(idx) > arr.ndim - 1 or any(i >= d for i, d in zip(idx, arr.shape[1:])):
-                            raise UsageError(f"--scale {sig}{list(idx)}: index out of range for shape {arr.shape[1:]}", "--scale")
+                            raise UsageError(f"--scale {sig}{list(idx)}: index out of range for shape {arr.shape[1:]}",
+                                             "--scale")
                         arr[(slice(None),) + idx] *= factor
                     else:
                         arr *= factor
@@ -470,7 +478,7 @@ def _write_stream(out: Any, s: SourceStream, options: ImportOptions, tick: Calla
         last = float(time[-1])
         n += len(time)
         tick()
-    if n == 0:
+    if first is None or last is None:
         raise DataError("source holds no samples", s.source, "a stream needs at least one sample")
     if s.attrs:
         out.set_attrs(base, s.attrs)

@@ -71,10 +71,13 @@ class _Layout:
         if len(sample) == _SAMPLE_BYTES and lines:
             lines = lines[:-1]  # the last line of a cut sample may be partial
         # Leading '#' lines are comments (robconf export writes provenance there).
-        self.header_line = next((i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")), None)
-        if self.header_line is None:
+        header_line = next(
+            (i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")), None
+        )
+        if header_line is None:
             raise DataError("CSV file has no header row", str(path), "expected a header row naming the columns")
-        header = lines[self.header_line]
+        self.header_line = header_line
+        header = lines[header_line]
         # "# units: a=N, b=m/s" is how robconf export records units; read them back.
         self.comment_units: dict[str, str] = {}
         for line in lines[:self.header_line]:
@@ -102,7 +105,7 @@ class _Layout:
             delim = dialect.delimiter
         except _csv.Error:
             counts = {d: header.count(d) for d in _DELIMITERS if d != " "}
-            delim = max(counts, key=counts.get) if any(counts.values()) else ","
+            delim = max(counts, key=lambda d: counts[d]) if any(counts.values()) else ","
         # Space-separated text is split on runs of whitespace.
         return None if delim == " " else delim
 
@@ -157,7 +160,8 @@ def plan_csv(
     keys = [raw or f"column{i + 1}" for i, raw in enumerate(raw_names)]
     dup = next((k for i, k in enumerate(keys) if k in keys[:i]), None)
     if dup is not None:
-        raise DataError(f"duplicate column name {dup!r}", f"{path}:{layout.header_line + 1}", "give every column its own name")
+        raise DataError(f"duplicate column name {dup!r}", f"{path}:{layout.header_line + 1}",
+                        "give every column its own name")
 
     time_index = _time_index(path, raw_names, parsed, time_column, rate)
     notes: list[str] = []
@@ -317,7 +321,8 @@ class _BlockReader:
             else:
                 time = (row + np.arange(len(values))) / self.rate
             row += len(values)
-            yield time, {name: (values[:, cols[0]] if len(cols) == 1 else values[:, cols]) for name, cols in self.signals.items()}
+            yield time, {name: (values[:, cols[0]] if len(cols) == 1 else values[:, cols])
+                         for name, cols in self.signals.items()}
 
     @staticmethod
     def _last_line(line_no: int, text: str) -> int:

@@ -10,7 +10,9 @@ the bag recorded the message; both are seconds since the Unix epoch, as ROS keep
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +83,9 @@ def _parse_topics(topics: list[str]) -> list[tuple[str, str | None]]:
     return out
 
 
-def plan_bag(path: str | os.PathLike, *, stream: str | None = None, topics: list[str] = ()) -> list[SourceStream]:
+def plan_bag(
+    path: str | os.PathLike, *, stream: str | None = None, topics: Sequence[str] = ()
+) -> list[SourceStream]:
     """Plan the import of a ROS 1 or ROS 2 bag: one stream per chosen topic.
 
     Parameters
@@ -115,7 +119,8 @@ def plan_bag(path: str | os.PathLike, *, stream: str | None = None, topics: list
         if wanted:
             for topic, _ in wanted:
                 if topic not in available:
-                    raise DataError(f"bag has no topic {topic!r}", str(path), "topics: " + (", ".join(available) or "none"))
+                    raise DataError(f"bag has no topic {topic!r}", str(path),
+                                    "topics: " + (", ".join(available) or "none"))
             chosen = wanted
         else:
             chosen = [(t, None) for t in available]
@@ -145,7 +150,7 @@ def plan_bag(path: str | os.PathLike, *, stream: str | None = None, topics: list
                 name=name or stream_name_from(topic),
                 source=f"{path}:{topic}",
                 signals=list(signals),
-                blocks=(lambda t=time, s=signals: iter([(t, s)])),
+                blocks=functools.partial(iter, [(time, signals)]),
                 attrs=attrs,
                 skipped=skipped,
                 notes=notes,
@@ -188,7 +193,8 @@ def _read_topic(reader: Any, topic: str, path: Path):
             if isinstance(frame_id, str):
                 frames.add(frame_id)
     except Exception as exc:  # a message that does not deserialise: the bag is damaged
-        raise DataError(f"cannot read the messages of topic {topic}", str(path), f"{type(exc).__name__}: {exc}") from exc
+        raise DataError(f"cannot read the messages of topic {topic}", str(path),
+                        f"{type(exc).__name__}: {exc}") from exc
     if not received:
         return "no messages"
     signals: dict[str, np.ndarray] = {}

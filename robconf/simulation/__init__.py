@@ -77,9 +77,9 @@ def _coerce(scenario: str, key: str, value: Any, default: Any) -> Any:
         expected, label = (type(default),), f"a {type(default).__name__}"
     if isinstance(value, bool) and not isinstance(default, bool) or not isinstance(value, expected):
         raise UsageError(f"scenario {scenario!r} option {key} must be {label}, got {value!r}", "robconf simulate")
-    if isinstance(default, float) and not isinstance(value, bool):
+    if isinstance(default, float) and isinstance(value, (int, float)):  # bools were refused above
         return float(value)
-    if isinstance(default, tuple):
+    if isinstance(default, tuple) and isinstance(value, (list, tuple)):
         return tuple(value)
     return value
 
@@ -118,7 +118,7 @@ def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
     return log
 
 
-def simulate_log(name: str, seed: int = 0, **options: Any) -> "Log":
+def simulate_log(name: str, seed: int = 0, **options: Any) -> Log:
     """:func:`simulate`, as an in-memory :class:`~robconf.Log` (what ``robconf.simulate`` returns)."""
     from ..log import Log
 

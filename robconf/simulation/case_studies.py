@@ -70,7 +70,9 @@ def _bump(t: np.ndarray, start: float, end: float) -> np.ndarray:
     return np.where((t >= start) & (t <= end), rise - fall, 0.0)
 
 
-def _episodes(rng: np.random.Generator, duration: float, kinds: list[str], lead: float) -> list[tuple[float, float, str]]:
+def _episodes(
+    rng: np.random.Generator, duration: float, kinds: list[str], lead: float
+) -> list[tuple[float, float, str]]:
     """Misbehaviour intervals of a poor operator: one per kind, spread over the run."""
     n = len(kinds)
     usable = duration - lead - 2.0
@@ -101,8 +103,8 @@ def _active(t: np.ndarray, episodes, kind: str) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- ANBOT
-def _path_position(s: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Point at arc length s along the polyline, and the unit normal of its segment."""
+def _path_position(s: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point at arc length s along the polyline, the unit normal of its segment, and the segment."""
     seg = np.diff(path, axis=0)
     lengths = np.hypot(seg[:, 0], seg[:, 1])
     cum = np.concatenate(([0.0], np.cumsum(lengths)))
@@ -115,7 +117,9 @@ def _path_position(s: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndar
     return point, normal, i
 
 
-def simulate_anbot_blasting(*, seed: int, duration: float = 60.0, operator: str = "normal", rate: float = 250.0) -> LogData:
+def simulate_anbot_blasting(
+    *, seed: int, duration: float = 60.0, operator: str = "normal", rate: float = 250.0
+) -> LogData:
     """Collaborative grit-blasting with the ANBOT (thesis ch. 4.3.1).
 
     Parameters
@@ -147,7 +151,8 @@ def simulate_anbot_blasting(*, seed: int, duration: float = 60.0, operator: str 
     s = np.maximum.accumulate(np.clip(s, 0, seg_lengths.sum()))
     point, normal, seg = _path_position(s, ANBOT_PATH)
     button = np.isin(seg, blast_segments) & (t > lead) & (t < duration - tail)
-    episodes = _episodes(rng, duration, ["singular_pose", "excess_force", "bad_angle", "off_path"], lead) if operator == "poor" else []
+    kinds = ["singular_pose", "excess_force", "bad_angle", "off_path"]
+    episodes = _episodes(rng, duration, kinds, lead) if operator == "poor" else []
 
     # tracking error perpendicular to the path: a few mm normally, 6-10 cm when straying
     lateral = _smooth_noise(rng, t, 0.004, 0.8) + rng.normal(0, 0.001, len(t))
@@ -178,7 +183,8 @@ def simulate_anbot_blasting(*, seed: int, duration: float = 60.0, operator: str 
             "blast_point": blast_point,
             "blast_button": button.astype(np.uint8),
         },
-        units={"manipulability": "1", "operator_force": "N", "blast_angle": "deg", "blast_point": "m", "blast_button": "1"},
+        units={"manipulability": "1", "operator_force": "N", "blast_angle": "deg", "blast_point": "m",
+               "blast_button": "1"},
         attrs={"device": "ANBOT controller"},
     )
     meta = {"scenario": "anbot-blasting", "robot": "ANBOT", "operator": operator, "subject": f"{operator}-operator",
@@ -207,7 +213,8 @@ def simulate_smart_hoist(*, seed: int, duration: float = 60.0, operator: str = "
     _check(duration, operator, 20.0)
     rng = np.random.default_rng(seed)
     lead = 2.0
-    episodes = _episodes(rng, duration, ["near_wall", "too_fast", "jerky", "excess_force"], lead) if operator == "poor" else []
+    kinds = ["near_wall", "too_fast", "jerky", "excess_force"]
+    episodes = _episodes(rng, duration, kinds, lead) if operator == "poor" else []
 
     # the motion, on a fine 200 Hz base timeline; each sensor samples it on its own clock
     tf = np.arange(0, duration + 0.5, 1 / 200)
@@ -293,7 +300,8 @@ def simulate_teleop(*, seed: int, duration: float = 60.0, operator: str = "norma
     direction = np.c_[np.cos(tf / 3), np.sin(tf / 3), 0.2 * np.sin(tf)]
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     vel = direction * base_speed[:, None] * (1 - stall)[:, None]
-    vel += erratic[:, None] * 0.12 * np.c_[np.sin(2 * np.pi * 2.3 * tf), np.sin(2 * np.pi * 3.1 * tf + 1), np.sin(2 * np.pi * 1.7 * tf)]
+    wobble = np.c_[np.sin(2 * np.pi * 2.3 * tf), np.sin(2 * np.pi * 3.1 * tf + 1), np.sin(2 * np.pi * 1.7 * tf)]
+    vel += erratic[:, None] * 0.12 * wobble
 
     t_arm = _clock(rng, 100.0, duration, 0.002)
     i_arm = np.clip(np.round(t_arm * 1000).astype(int), 0, len(tf) - 1)

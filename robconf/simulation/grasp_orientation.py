@@ -96,7 +96,8 @@ def simulate_grasp_orientation(
                          "simulate grasp-orientation --set recording=...")
     checks = [
         (isinstance(subject, (int, np.integer)) and subject >= 1, "subject must be an integer >= 1"),
-        (isinstance(positions, (int, np.integer)) and 2 <= positions <= cols, f"positions must be an integer in 2..{cols}"),
+        (isinstance(positions, (int, np.integer)) and 2 <= positions <= cols,
+         f"positions must be an integer in 2..{cols}"),
         (duration > 0 and np.isfinite(duration), "duration must be positive"),
         (rate > 0 and np.isfinite(rate), "rate must be positive"),
         (0.2 <= hold <= 60, "hold must be in 0.2..60 s"),

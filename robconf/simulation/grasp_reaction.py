@@ -57,7 +57,9 @@ def _add_pulse(x: np.ndarray, t: np.ndarray, amp: float, start: float, rise: flo
     x[a:b] += amp * _pulse(t[a:b], start, rise, hold, fall)
 
 
-def _slow_noise(rng: np.random.Generator, t: np.ndarray, sd: float, f_lo: float, f_hi: float, n: int = 12) -> np.ndarray:
+def _slow_noise(
+    rng: np.random.Generator, t: np.ndarray, sd: float, f_lo: float, f_hi: float, n: int = 12
+) -> np.ndarray:
     """A band-limited random signal of about ``sd``: a sum of sinusoids with random phases."""
     if sd == 0:
         return np.zeros_like(t)
@@ -215,7 +217,8 @@ def simulate_grasp_reaction(
         "notes": "simulated collaborative blasting: robot misbehaviours (F_R jumps) and human-initiated changes",
     }
     truth = {
-        "reactions": Table(truth_cols, attrs={"description": "events the simulator placed; onset = start of the grip rise"}),
+        "reactions": Table(truth_cols,
+                           attrs={"description": "events the simulator placed; onset = start of the grip rise"}),
         "noise": float(noise),
         "drift": float(drift),
         "baseline": float(base),

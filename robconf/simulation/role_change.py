@@ -20,7 +20,7 @@ blasting that section, 0 otherwise) and attrs ``path`` and ``error_boundary``.
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +66,7 @@ def simulate_role_change(
     duration: float = 60.0,
     operator: str = "normal",
     rate: float = 100.0,
-    stray_sections: Optional[list[int]] = None,
+    stray_sections: list[int] | None = None,
     error_boundary: float = ERROR_BOUNDARY,
 ) -> LogData:
     """Simulate one run of the blasting-path experiment.

@@ -96,7 +96,8 @@ def simulate_sensor_zero(
         # A relaxed hand: a palm-sized patch at 8-25 kPa wrapping half the bar.
         r0, c0 = sensor.rows // 3, int(rng.integers(sensor.cols))
         cols = (c0 + np.arange(sensor.cols // 2)) % sensor.cols
-        load[r0:r0 + sensor.rows // 3][:, cols] = rng.uniform(8.0, 25.0, (len(range(r0, min(sensor.rows, r0 + sensor.rows // 3))), len(cols)))
+        band = len(range(r0, min(sensor.rows, r0 + sensor.rows // 3)))
+        load[r0:r0 + sensor.rows // 3][:, cols] = rng.uniform(8.0, 25.0, (band, len(cols)))
     raw = _chunked_raw(sensor, lambda a, b: np.broadcast_to(load, (b - a, *sensor.shape)), n, rng)
     time = 0.001 + np.arange(n) / float(rate)
     truth = {"sensor": sensor.truth(), "load": {"time": time, "force": np.full(n, float(sensor.true_force(load)))}}
@@ -154,7 +155,9 @@ def simulate_sensor_equilibration(
     )
 
 
-def load_profile(time: np.ndarray, loads: Sequence[float], rest: float = 1.0, ramp: float = 0.5) -> np.ndarray:
+def load_profile(
+    time: np.ndarray, loads: Sequence[float] | np.ndarray, rest: float = 1.0, ramp: float = 0.5
+) -> np.ndarray:
     """Known-load profile (N) over ``time``: rest, then each load held in turn with ramps.
 
     The recording is split evenly between the loads after ``rest`` seconds unloaded at
@@ -217,7 +220,8 @@ def simulate_sensor_load(
     rng = np.random.default_rng([int(seed), 3])
     # Fixed cuff profile: smooth along the band, mild variation around the bar; sums to 1.
     rr = np.arange(sensor.rows)
-    along = np.where((rr >= r0) & (rr < r1), np.clip(np.sin(np.pi * (rr - r0 + 0.5) / (r1 - r0)), 0.0, None) ** 0.5, 0.0)
+    ramp = np.clip(np.sin(np.pi * (rr - r0 + 0.5) / (r1 - r0)), 0.0, None) ** 0.5
+    along = np.where((rr >= r0) & (rr < r1), ramp, 0.0)
     cc = 2 * np.pi * (np.arange(sensor.cols) + 0.5) / sensor.cols
     around = 1.0 + 0.15 * np.cos(cc - rng.uniform(0, 2 * np.pi))
     shape = np.outer(along, around)
