@@ -36,12 +36,14 @@ from typing import Any
 
 import numpy as np
 
+from ._params import Interval, Length, validate_params
 from .exceptions import ParameterError
 from .spec import TaskSpec, parse_yaml, read_spec
 
 __all__ = ["FitResult", "fit_spec", "write_text_atomic"]
 
 MIN_SAMPLES = 20
+_FIT_CONSTRAINTS = {"percentiles": [Length(2, Interval(float, 0, 100))]}
 
 
 @dataclass
@@ -129,7 +131,7 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
     Raises
     ------
     ParameterError
-        ``percentiles`` is not two numbers with 0 <= low < high <= 100.
+        ``percentiles`` is not two numbers in [0, 100], low < high.
     DataError
         Signals missing or mis-shaped.
     """
@@ -137,12 +139,10 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
 
     from .observations import compute_observations
 
-    try:
-        p_lo, p_hi = (float(p) for p in percentiles)
-    except (TypeError, ValueError):
-        raise ParameterError("percentiles", "two numbers (low, high)", percentiles, "fit_spec") from None
-    if not (0 <= p_lo < p_hi <= 100):
-        raise ParameterError("percentiles", "0 <= low < high <= 100", (p_lo, p_hi), "fit_spec")
+    validate_params(_FIT_CONSTRAINTS, {"percentiles": percentiles}, "fit_spec")
+    p_lo, p_hi = (float(p) for p in percentiles)
+    if p_lo >= p_hi:
+        raise ParameterError("percentiles", "low < high", (p_lo, p_hi), "fit_spec")
     z = float(norm.ppf(p_hi / 100)) if p_hi < 100 else 3.0
     z = z if z > 0 else 1.0
     obs = compute_observations(spec, source)

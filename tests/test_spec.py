@@ -236,9 +236,10 @@ def test_risk_preset_in_spec_survives_overrides():
 
 
 @pytest.mark.parametrize("percentiles, requirement, got", [
-    ((90, 10), "0 <= low < high <= 100", "(90.0, 10.0)"),
-    ((0, 101), "0 <= low < high <= 100", "(0.0, 101.0)"),
-    ((1, 50, 99), "two numbers (low, high)", "(1, 50, 99)"),
+    ((90, 10), "low < high", "(90.0, 10.0)"),
+    ((0, 101), "2 values, each a number in [0, 100]", "(0, 101)"),
+    ((1, 50, 99), "2 values, each a number in [0, 100]", "(1, 50, 99)"),
+    ((float("nan"), 99), "2 values, each a number in [0, 100]", "(nan, 99)"),
 ])
 def test_fit_spec_names_its_percentiles_parameter(percentiles, requirement, got):
     from robconf.exceptions import ParameterError
