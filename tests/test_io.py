@@ -424,3 +424,12 @@ def test_hdf5_nodes_refuse_cycles_links_and_non_hdf5(tmp_path):
         read_hdf5_nodes(junk, "test file", known_hdf5=True)
     with pytest.raises(DataError, match="^test file is not an HDF5 file"):
         read_hdf5_nodes(junk, "test file")
+
+
+def test_only_the_io_package_imports_h5py():
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    importing = sorted(str(p.relative_to(root)) for folder in ("robconf", "cli") for p in (root / folder).rglob("*.py")
+                       if re.search(r"^\s*(import h5py|from h5py\b)", p.read_text(), re.M))
+    assert importing and all(p.startswith("robconf/io/") for p in importing), importing

@@ -440,12 +440,11 @@ class LogReader:
         info = self.signal_info(address)
         time = self.time_of(info)
         ds = self._file[info.data_path]
+        row_bytes = max(1, int(np.prod(info.shape[1:], dtype=np.int64)) * ds.dtype.itemsize)
         if chunk is None:
-            row_bytes = max(1, int(np.prod(info.shape[1:], dtype=np.int64)) * ds.dtype.itemsize)
             chunk = max(1, CHUNK_BYTES // row_bytes)
             if ds.chunks:  # whole HDF5 chunks per read
                 chunk = max(ds.chunks[0], chunk // ds.chunks[0] * ds.chunks[0])
-        row_bytes = max(1, int(np.prod(info.shape[1:], dtype=np.int64)) * ds.dtype.itemsize)
         check_read_size(min(chunk, max(info.length, 1)) * row_bytes, self._where(info.data_path), "signal chunk")
         digest = hashlib.sha256()
         for start in range(0, info.length, chunk):
