@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from robconf.log import Log
 from robconf.online import OnlineScorer, iter_samples, run_stream
 from robconf.spec import read_spec
 
@@ -92,7 +93,8 @@ def main() -> None:
     spec = read_spec(SPEC)
     seconds = args.steps * spec.t_step
     sig = signals(seconds)
-    feed = list(iter_samples(sig, sorted(sig)))
+    robot = {"time": sig["robot/mu"][0], **{k.split("/")[1]: v for k, (_, v) in sig.items()}}  # one stream
+    feed = list(iter_samples(Log.from_streams({"robot": robot}), sorted(sig)))
     print(f"spec: {len(spec.components)} components, {sum(len(c.penalties) + len(c.rewards) for c in spec.components.values())} arcs, "
           f"{len(spec.observations)} observations; {args.steps} update steps; load average {os.getloadavg()[0]:.1f}")
 

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Optional
 
 
-def score_stream(task: Optional[Path], quiet: bool = False, **unused: object) -> None:
+def score_stream(task: Path | None, quiet: bool = False, **unused: object) -> None:
     """Run :func:`robconf.online.run_stream` on stdin/stdout with the spec ``task``.
 
     ``unused`` are the other options of ``robconf score`` (LOG, ``-o``, ``--plot`` ...): none

@@ -1,14 +1,14 @@
-"""The performance model, confidence and attribution (SPEC §4.2–4.4).
+"""The ``score`` step: the performance model, confidence and attribution (SPEC §4.2–4.4).
 
-One implementation of each formula, written so the same functions serve an offline run
-over a whole log (numpy arrays of every step) and an online scorer fed one step at a time
-(Python floats, the state carried between calls), with the same values bit for bit:
+:class:`Score` (the step) and :func:`score` (the same as a function) read a log through its
+validated reader and return a :class:`ConfidenceResult`, which writes ``/confidence``, prints
+the summary, gives a DataFrame and draws the figure. Underneath, one implementation of each formula, written so the same
+functions serve an offline run over a whole log (numpy arrays of every step) and an online
+scorer fed one step at a time (Python floats, the state carried between calls), with the
+same values bit for bit:
 
-- :func:`flow_plan` compiles a spec's arcs once (observation, shape with its parameters
-  bound, condition compiled to a closure); :func:`_component_flows` is the flow formula on
-  that plan, called by :func:`arc_flows` (arrays: inflow, outflow and the enabling B of
-  every component at each step) and :meth:`FlowPlan.step` (floats: one step). Dropouts: an
-  arc whose observation is NaN carries no flow;
+- :mod:`robconf.flows` — the arcs of each component compiled once and the flow formula
+  (inflow, outflow and the enabling B at each step);
 - :func:`advance_phi` — φ_k = clip(φ_{k−1} + B_k·(inflow_k − outflow_k), 0, 1) over many
   steps; :func:`phi_step` is the same step on floats;
 - :func:`confidence_from_phi` / :func:`confidence_step` — C_k (SPEC §4.3), and
@@ -28,22 +28,29 @@ O(n) work in O(√n) numpy calls; inside a block the arithmetic is exactly the p
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from .shapes import bind_shape
+from ._params import Interval
+from ._util import true_runs
+from .base import Group, Result, Step
+from .flows import arc_flows
 from .spec import TaskSpec
 
+if TYPE_CHECKING:  # pragma: no cover
+    import os
+
+    import pandas
+
+    from .log import Log
+    from .observations import Observations
+
 __all__ = [
-    "Flows",
     "ConfidenceResult",
-    "ArcPlan",
-    "ComponentPlan",
-    "FlowPlan",
-    "flow_plan",
-    "arc_flows",
     "phi_step",
     "advance_phi",
     "reference_phi",
@@ -52,175 +59,14 @@ __all__ = [
     "confidence_step",
     "confidence_from_phi",
     "loss_from_phi",
-    "score",
+    "compute_confidence",
     "summarize",
-    "score_to_file",
+    "Score",
+    "score",
 ]
 
 #: below this many steps the blocked scan is not worth its set-up
 _PLAIN_BELOW = 512
-
-
-@dataclass
-class Flows:
-    """Per-step flows of every component (columns in the spec's component order).
-
-    Attributes
-    ----------
-    inflow, outflow : ndarray (n, n_components)
-        Σ G·R and Σ G·P at each step (dropped arcs contribute 0).
-    enabled : ndarray of bool (n, n_components)
-        B_A,k.
-    dropouts : dict of str to ndarray of bool (n,)
-        Per arc (``component.penalties[i]``) whether its observation was NaN at that step.
-    """
-
-    inflow: np.ndarray
-    outflow: np.ndarray
-    enabled: np.ndarray
-    dropouts: dict[str, np.ndarray] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ArcPlan:
-    """One arc, compiled: what :func:`arc_flows` needs of it, without the spec.
-
-    Attributes
-    ----------
-    key : str
-        ``component.penalties[i]`` / ``component.rewards[i]`` (the dropout key).
-    reward : bool
-        Whether the arc is an inflow (reward) or an outflow (penalty).
-    observe : str
-        The observation it reads.
-    amount : callable
-        The shape with its maximum and parameters bound (:func:`robconf.shapes.bind_shape`).
-    when : callable or None
-        The compiled ``when`` condition (:attr:`robconf.conditions.Condition.compiled`).
-    """
-
-    key: str
-    reward: bool
-    observe: str
-    amount: Callable[[Any], Any]
-    when: Callable[[Mapping[str, Any]], Any] | None
-
-
-@dataclass(frozen=True)
-class ComponentPlan:
-    """One component, compiled: its ``enabled_when`` and its arcs (penalties, then rewards)."""
-
-    name: str
-    enabled: Callable[[Mapping[str, Any]], Any] | None
-    arcs: tuple[ArcPlan, ...]
-
-
-@dataclass(frozen=True)
-class FlowPlan:
-    """The arcs of a task spec compiled once: observation, bound shape, compiled condition.
-
-    The one implementation of the flow formula (:func:`_component_flows`) runs on this plan
-    with numpy arrays (a whole log, :func:`arc_flows`) or with Python floats (one online
-    step, :meth:`step`); the two give the same values bit for bit.
-    """
-
-    components: tuple[ComponentPlan, ...]
-
-    @property
-    def arc_keys(self) -> list[str]:
-        return [arc.key for comp in self.components for arc in comp.arcs]
-
-    def step(self, values: Mapping[str, float]) -> tuple[list[float], list[float], list[bool], list[str]]:
-        """Inflow, outflow and B of every component at one step, from float observations.
-
-        Returns
-        -------
-        inflow, outflow : list of float
-        enabled : list of bool
-        dropped : list of str
-            The keys of the arcs whose observation was NaN.
-        """
-        ins, outs, ens, dropped = [], [], [], []
-        for comp in self.components:
-            inflow, outflow, enabled = _component_flows(comp, values, dropped)
-            ins.append(inflow)
-            outs.append(outflow)
-            ens.append(bool(enabled))
-        return ins, outs, ens, [key for key, miss in dropped if miss]
-
-
-def flow_plan(spec: TaskSpec) -> FlowPlan:
-    """Compile the arcs of a spec (see :class:`FlowPlan`)."""
-    comps = []
-    for cname, comp in spec.components.items():
-        arcs = []
-        for kind, i, arc in comp.arcs():
-            cond = arc.condition
-            arcs.append(ArcPlan(f"{cname}.{kind}[{i}]", kind == "rewards", arc.observe,
-                                bind_shape(arc.shape, spec.arc_max(arc), arc.params()),
-                                None if cond is None else cond.compiled))
-        enabled = comp.enabled
-        comps.append(ComponentPlan(cname, None if enabled is None else enabled.compiled, tuple(arcs)))
-    return FlowPlan(tuple(comps))
-
-
-def _zero_where(mask: Any, amount: Any) -> Any:
-    if type(amount) is float:
-        return 0.0 if mask else amount
-    return np.where(mask, 0.0, amount)
-
-
-def _component_flows(comp: ComponentPlan, values: Mapping[str, Any], dropped: list) -> tuple[Any, Any, Any]:
-    """Σ G·R, Σ G·P and B of one component (values: floats, or float64 arrays).
-
-    Appends ``(arc key, missing)`` for each arc to ``dropped``. A dropout (NaN amount) and
-    an arc whose ``when`` is false carry no flow.
-    """
-    inflow = outflow = 0.0
-    for arc in comp.arcs:
-        amount = arc.amount(values[arc.observe])
-        missing = amount != amount
-        amount = _zero_where(missing, amount)
-        if arc.when is not None:
-            amount = _zero_where(arc.when(values) ^ True, amount)
-        dropped.append((arc.key, missing))
-        if arc.reward:
-            inflow = inflow + amount
-        else:
-            outflow = outflow + amount
-    enabled = True if comp.enabled is None else comp.enabled(values)
-    return inflow, outflow, enabled
-
-
-def arc_flows(spec: TaskSpec | FlowPlan, values: Mapping[str, np.ndarray]) -> Flows:
-    """Inflow, outflow and enabling of each component from observation values.
-
-    Parameters
-    ----------
-    spec : TaskSpec or FlowPlan
-        The spec, or its plan compiled with :func:`flow_plan`.
-    values : mapping of str to ndarray (n,)
-        Every observation the spec names, at the steps to score (any n).
-    """
-    plan = spec if isinstance(spec, FlowPlan) else flow_plan(spec)
-    values = {k: np.asarray(v, dtype=np.float64) for k, v in values.items()}
-    n = len(next(iter(values.values()))) if values else 0
-    ins, outs, ens = [], [], []
-    dropped: list = []
-    with np.errstate(invalid="ignore"):
-        for comp in plan.components:
-            inflow, outflow, enabled = _component_flows(comp, values, dropped)
-            ins.append(np.broadcast_to(inflow, (n,)))
-            outs.append(np.broadcast_to(outflow, (n,)))
-            ens.append(np.broadcast_to(np.asarray(enabled, dtype=bool), (n,)))
-    dropouts = {key: np.broadcast_to(miss, (n,)).copy() for key, miss in dropped}
-    inflow, outflow, enabled = _columns(ins, n, float), _columns(outs, n, float), _columns(ens, n, bool)
-    return Flows(inflow, outflow, enabled, dropouts)
-
-
-def _columns(cols: list[np.ndarray], n: int, dtype: Any) -> np.ndarray:
-    """(n, len(cols)) from per-component columns (built 1-D: contiguous while accumulating)."""
-    return np.stack(cols, axis=1).astype(dtype, copy=False) if cols else np.zeros((n, 0), dtype=dtype)
 
 
 def _clip01(x: Any) -> Any:
@@ -430,22 +276,6 @@ def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_
     return out.T
 
 
-@dataclass
-class ConfidenceResult:
-    """What ``robconf score`` computes (written to ``/confidence``)."""
-
-    time: np.ndarray
-    C: np.ndarray
-    phi: np.ndarray
-    loss: np.ndarray
-    components: list[str]
-    critical: np.ndarray
-    weights: np.ndarray
-    quality: dict[str, np.ndarray]
-    observations: Any = None
-    enabled: np.ndarray | None = None
-
-
 def _spec_vectors(spec: TaskSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     comps = list(spec.components.values())
     return (
@@ -455,13 +285,124 @@ def _spec_vectors(spec: TaskSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
 
 
-def score(spec: TaskSpec, source: Any) -> ConfidenceResult:
-    """Score a log (or in-memory signals) with a task spec, SPEC §4.
+# --------------------------------------------------------------------------- the step
+@dataclass(eq=False)
+class ConfidenceResult(Result):
+    """What ``score`` computes: φ, C and loss on the update grid, written to ``/confidence``.
+
+    Attributes
+    ----------
+    spec : TaskSpec
+        The spec scored with (its text is recorded as provenance).
+    time : ndarray (K,)
+        The update grid, s.
+    C : ndarray (K,)
+    phi, loss : ndarray (K, n_components)
+    components : list of str
+    critical : ndarray of bool (n_components,)
+    weights : ndarray (n_components,)
+    quality : dict of str to ndarray
+        The ``quality`` table: dropouts per arc.
+    observations : Observations
+        What the robot observed (``/confidence/observations``).
+    enabled : ndarray of bool (K, n_components)
+        B of every component.
+    thresholds : list of float
+        The summary reports the time with C below each (default 0.3, 0.5 and ``roles.c_thresh``).
+    drop_below : float
+        A marked drop is a run of steps with C below this (default ``roles.c_thresh``).
+    log : Log or None
+        The log scored (``roles`` reads its path signal for the path figure).
+    """
+
+    group: ClassVar[str] = "confidence"
+    spec: TaskSpec
+    time: np.ndarray
+    C: np.ndarray
+    phi: np.ndarray
+    loss: np.ndarray
+    components: list[str]
+    critical: np.ndarray
+    weights: np.ndarray
+    quality: dict[str, np.ndarray]
+    observations: Observations
+    enabled: np.ndarray
+    thresholds: list[float] | None = None
+    drop_below: float | None = None
+    log: Log | None = field(default=None, repr=False)
+    parameters: dict[str, Any] = field(init=False)
+    task_spec: str | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        spec = self.spec
+        c_thresh = spec.roles.c_thresh
+        self.thresholds = [0.3, 0.5, c_thresh] if self.thresholds is None else [float(v) for v in self.thresholds]
+        self.drop_below = c_thresh if self.drop_below is None else float(self.drop_below)
+        self.parameters = {"task": spec.task, "spec": spec.source, "t_step": spec.t_step, "tau": spec.tau,
+                           "c_min": spec.confidence.c_min, "drop_below": self.drop_below}
+        self.task_spec = spec.text
+
+    @property
+    def name(self) -> str:
+        """The name of the log scored (``"<memory>"`` for one built in memory)."""
+        return self.log.name if self.log is not None else "<memory>"
+
+    def groups(self) -> dict[str, Group]:
+        """``/confidence`` (time, C, phi, critical, loss, enabled, quality table) and
+        ``/confidence/observations``."""
+        from .logdata import Table
+
+        spec, obs = self.spec, self.observations
+        main = Group(
+            {"time": self.time, "C": self.C, "phi": self.phi, "critical": self.critical, "loss": self.loss,
+             "enabled": self.enabled, "quality": Table(self.quality)},
+            attrs={"components": list(self.components), "task": spec.task, "t_step": spec.t_step, "tau": spec.tau,
+                   "c_min": spec.confidence.c_min, "weights": [float(w) for w in self.weights],
+                   "spec_source": spec.source or ""},
+            units={"time": "s"},
+        )
+        observed = Group({"time": obs.time, **obs.values},
+                         attrs={"signals": [obs.signals[n] for n in obs.values], "observations": list(obs.values)},
+                         units={"time": "s"})
+        return {"confidence": main, "confidence/observations": observed}  # the parent first
+
+    def summary(self) -> dict[str, Any]:
+        """What ``robconf score`` prints: the spec, :func:`summarize`, and the dropouts per arc."""
+        assert self.thresholds is not None and self.drop_below is not None  # set in __post_init__
+        q = self.quality
+        return {"task": self.spec.task, "spec": self.spec.source,
+                **summarize(self, self.spec.t_step, self.thresholds, self.drop_below),
+                "quality": {f"{c}.{a}": int(d) for c, a, d in zip(q["component"], q["arc"], q["dropouts"])}}
+
+    def to_frame(self) -> pandas.DataFrame:
+        """Indexed by time: ``C``, one φ column per component (named by it), ``loss[<component>]``."""
+        import pandas as pd
+
+        columns: dict[str, np.ndarray] = {"C": self.C}
+        columns.update({name: self.phi[:, j] for j, name in enumerate(self.components)})
+        columns.update({f"loss[{name}]": self.loss[:, j] for j, name in enumerate(self.components)})
+        return pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
+
+    def plot(self, **kwargs: Any) -> tuple[Any, Any]:
+        """The confidence figure (thesis Fig 4.14/4.15): :func:`robconf.plotting.confidence.plot_confidence`."""
+        from .plotting.confidence import plot_confidence
+
+        kwargs.setdefault("title", f"{Path(self.name).name}: {self.spec.task}")
+        kwargs.setdefault("drop_below", self.drop_below)
+        return plot_confidence(self, self.spec, **kwargs)
+
+
+def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | None = None,
+                       drop_below: float | None = None) -> ConfidenceResult:
+    """Score a log with a task spec (SPEC §4): observations, flows, φ, C and loss.
 
     Parameters
     ----------
     spec : TaskSpec
-    source : LogReader or ArraySource or mapping of address to (time, values)
+    log : Log
+        Read through its validated, hashing reader (:attr:`robconf.Log.reader`).
+    thresholds, drop_below : optional
+        For the summary (see :class:`ConfidenceResult`).
 
     Returns
     -------
@@ -469,7 +410,7 @@ def score(spec: TaskSpec, source: Any) -> ConfidenceResult:
     """
     from .observations import compute_observations
 
-    obs = compute_observations(spec, source)
+    obs = compute_observations(spec, log)
     initial, critical, weights = _spec_vectors(spec)
     K = len(obs.time)
     flows = arc_flows(spec, obs.values)
@@ -480,7 +421,8 @@ def score(spec: TaskSpec, source: Any) -> ConfidenceResult:
     c_min = spec.confidence.c_min
     C = confidence_from_phi(phi, critical, weights, c_min)
     loss = loss_from_phi(phi, critical, weights, c_min, C)
-    rows: dict[str, list] = {k: [] for k in ("component", "arc", "observation", "signal", "steps", "dropouts", "fraction")}
+    rows: dict[str, list] = {k: [] for k in
+                             ("component", "arc", "observation", "signal", "steps", "dropouts", "fraction")}
     for cname, comp in spec.components.items():
         for kind, i, arc in comp.arcs():
             miss = flows.dropouts[f"{cname}.{kind}[{i}]"][1:]
@@ -491,24 +433,11 @@ def score(spec: TaskSpec, source: Any) -> ConfidenceResult:
             rows["steps"].append(max(K - 1, 0))
             rows["dropouts"].append(int(miss.sum()))
             rows["fraction"].append(float(miss.mean()) if len(miss) else 0.0)
-    quality = {
-        "component": np.array(rows["component"], dtype=object),
-        "arc": np.array(rows["arc"], dtype=object),
-        "observation": np.array(rows["observation"], dtype=object),
-        "signal": np.array(rows["signal"], dtype=object),
-        "steps": np.array(rows["steps"], dtype=np.int64),
-        "dropouts": np.array(rows["dropouts"], dtype=np.int64),
-        "fraction": np.array(rows["fraction"], dtype=np.float64),
-    }
-    return ConfidenceResult(obs.time, C, phi, loss, list(spec.components), critical, weights, quality, obs, flows.enabled)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) index pairs of the True runs of a boolean array."""
-    if not len(mask):
-        return []
-    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
+    dtypes = {"steps": np.int64, "dropouts": np.int64, "fraction": np.float64}
+    quality = {k: np.array(v, dtype=dtypes.get(k, object)) for k, v in rows.items()}
+    return ConfidenceResult(spec=spec, time=obs.time, C=C, phi=phi, loss=loss, components=list(spec.components),
+                            critical=critical, weights=weights, quality=quality, observations=obs,
+                            enabled=flows.enabled, thresholds=thresholds, drop_below=drop_below, log=log)
 
 
 def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], drop_below: float) -> dict[str, Any]:
@@ -550,13 +479,13 @@ def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], 
             "min_phi": float(np.min(result.phi[:, j])),
             "mean_loss": float(np.mean(result.loss[:, j])),
         }
-    for start, stop in _runs(C < drop_below):
-        k = start + int(np.argmin(C[start:stop]))
+    for start, stop in zip(*true_runs(C < drop_below)):
+        k = int(start) + int(np.argmin(C[start:stop]))
         j = int(np.argmax(result.loss[k]))
         summary["drops"].append({
             "start": float(result.time[start]),
             "end": float(result.time[stop - 1]),
-            "duration_s": (stop - start) * t_step,
+            "duration_s": int(stop - start) * t_step,
             "min_C": float(C[k]),
             "t_min": float(result.time[k]),
             "component": result.components[j],
@@ -565,77 +494,89 @@ def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], 
     return summary
 
 
-def score_to_file(
-    log: str,
-    output: str,
-    *,
-    task: Any = None,
-    in_place: bool = False,
-    thresholds: list[float] | None = None,
-    drop_below: float | None = None,
-    plot: Any = None,
-) -> tuple[Any, "ConfidenceResult", dict[str, Any]]:
-    """``robconf score`` as a library call: score a log and write ``/confidence``.
+@dataclass(frozen=True)
+class _NonEmptyListOf:
+    """Constraint (:mod:`robconf._params`): a non-empty list or tuple whose every item satisfies ``each``."""
 
-    The spec is ``task``, else the log's own, else the bundled one of its scenario
-    (:func:`robconf.spec.spec_for_log`). ``/confidence`` gets time, C, phi, critical, loss,
-    enabled and the quality table, ``/confidence/observations`` what the robot observed; the
-    spec text goes into the provenance. The figure (``plot``) is drawn inside the atomic write,
-    so a failing figure leaves no output either.
+    each: Interval
+
+    def is_satisfied_by(self, value: Any) -> bool:
+        return (isinstance(value, (list, tuple, np.ndarray)) and len(value) > 0
+                and all(self.each.is_satisfied_by(v) for v in value))
+
+    def __str__(self) -> str:
+        return f"a non-empty list, each item {self.each}"
+
+
+_UNIT_FRACTION = Interval(numbers.Real, 0, 1, closed="right")
+
+
+class Score(Step):
+    """Score the robot's confidence in its human co-worker from a task spec (SPEC §4).
+
+    Parameters
+    ----------
+    task : path-like or TaskSpec, optional
+        The task spec. None: the log's own (``/meta`` attr ``task_spec``), else the bundled
+        ``configs/<scenario>.yaml`` named by its ``/meta`` attr ``scenario``.
+    thresholds : list of float in (0, 1], optional
+        The summary reports the time with C below each. None: 0.3, 0.5 and ``roles.c_thresh``.
+    drop_below : float in (0, 1], optional
+        A marked drop is a run of steps with C below this. None: ``roles.c_thresh``.
+
+    Examples
+    --------
+    >>> conf = robconf.Score(task="configs/role-change.yaml").compute("run.h5")   # doctest: +SKIP
+    """
+
+    name = "score"
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "task": [None, "path", TaskSpec],
+        "thresholds": [None, _NonEmptyListOf(_UNIT_FRACTION)],
+        "drop_below": [None, _UNIT_FRACTION],
+    }
+
+    def __init__(self, task: str | os.PathLike | TaskSpec | None = None, thresholds: list[float] | None = None,
+                 drop_below: float | None = None):
+        self.task = task
+        self.thresholds = thresholds
+        self.drop_below = drop_below
+
+    def _compute(self, log: Log) -> ConfidenceResult:
+        from .exceptions import DataError
+        from .spec import spec_for_log
+
+        spec = self.task if isinstance(self.task, TaskSpec) else spec_for_log(log.meta, self.task, log.name)
+        result = compute_confidence(spec, log, thresholds=self.thresholds, drop_below=self.drop_below)
+        if len(result.time) == 0:
+            raise DataError("no update step: the streams overlap for less than one t_step", log.name)
+        return result
+
+
+def score(log: Log | str | os.PathLike, spec: TaskSpec | str | os.PathLike | None = None, *,
+          thresholds: list[float] | None = None, drop_below: float | None = None,
+          verbose: Any = None) -> ConfidenceResult:
+    """Score a log: ``Score(task=spec, thresholds=..., drop_below=...).compute(log)``.
+
+    Parameters
+    ----------
+    log : Log or path-like
+    spec : TaskSpec or path-like, optional
+        See :class:`Score` (``task``).
+    thresholds, drop_below : optional
+        See :class:`Score`.
+    verbose : bool or str or int, optional
+        Log level for the call.
 
     Returns
     -------
-    spec, result, summary
-        The spec used, the :class:`ConfidenceResult` and the summary the command prints.
+    ConfidenceResult
+        The same numbers as ``robconf score``.
+
+    Examples
+    --------
+    >>> conf = robconf.score(robconf.read_log("run.h5"))     # doctest: +SKIP
+    >>> conf.to_frame().head()                                 # doctest: +SKIP
     """
-    from pathlib import Path
-
-    from .exceptions import DataError
-    from .io import Provenance, open_log, write_result
-    from .logdata import Table
-    from .spec import spec_for_log
-
-    with open_log(log) as reader:
-        spec = spec_for_log(reader.meta, task, reader.display_name)
-        result = score(spec, reader)
-        if len(result.time) == 0:
-            raise DataError("no update step: the streams overlap for less than one t_step", reader.display_name)
-        c_thresh = spec.roles.c_thresh
-        drop = c_thresh if drop_below is None else drop_below
-        summary = summarize(result, spec.t_step, list(thresholds or [0.3, 0.5, c_thresh]), drop)
-        summary = {"input": log, "output": output, "task": spec.task, "spec": spec.source, **summary,
-                   "quality": {f"{c}.{a}": int(d) for c, a, d in zip(result.quality["component"], result.quality["arc"],
-                                                                   result.quality["dropouts"])}}
-        parameters = {"task": spec.task, "spec": spec.source, "t_step": spec.t_step, "tau": spec.tau,
-                      "c_min": spec.confidence.c_min, "drop_below": drop}
-        obs = result.observations
-        with write_result(reader, output, provenance=Provenance(parameters=parameters, task_spec=spec.text),
-                          in_place=in_place, replace=["confidence"]) as out:
-            out.write_group(
-                "confidence",
-                {
-                    "time": result.time,
-                    "C": result.C,
-                    "phi": result.phi,
-                    "critical": result.critical,
-                    "loss": result.loss,
-                    "enabled": result.enabled,
-                    "quality": Table(result.quality),
-                },
-                attrs={"components": list(result.components), "task": spec.task, "t_step": spec.t_step,
-                       "tau": spec.tau, "c_min": spec.confidence.c_min, "weights": [float(w) for w in result.weights],
-                       "spec_source": spec.source or ""},
-                units={"time": "s"},
-            )
-            out.write_group("confidence/observations", {"time": obs.time, **obs.values},
-                            attrs={"signals": [obs.signals[n] for n in obs.values],
-                                   "observations": list(obs.values)}, units={"time": "s"})
-            if plot is not None:
-                from .plotting import save_figure
-                from .plotting.confidence import plot_confidence
-
-                fig, _ = plot_confidence(result, spec, title=f"{Path(reader.display_name).name}: {spec.task}",
-                                         drop_below=drop)
-                save_figure(fig, plot)
-                summary["figure"] = str(plot)
-    return spec, result, summary
+    step = Score(task=spec, thresholds=thresholds, drop_below=drop_below)
+    return cast(ConfidenceResult, step.compute(log, verbose=verbose))

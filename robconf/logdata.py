@@ -7,9 +7,12 @@ new log holds before :func:`robconf.io.write_log` writes it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas
 
 __all__ = ["Stream", "Table", "LogData"]
 
@@ -45,6 +48,12 @@ class Table:
 
     def __len__(self) -> int:
         return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def to_frame(self) -> pandas.DataFrame:
+        """The table as a pandas DataFrame, one column per column in order (one row per row)."""
+        import pandas as pd
+
+        return pd.DataFrame({name: np.asarray(values) for name, values in self.columns.items()})
 
 
 @dataclass

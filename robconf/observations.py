@@ -25,18 +25,23 @@ Choices where SPEC is silent (also in docs/score.md):
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .exceptions import DataError, UsageError
 from .spec import ObservationSpec, TaskSpec
 
+if TYPE_CHECKING:  # pragma: no cover
+    from .io import LogReader
+    from .log import Log
+
+    #: what observations are read from: a Log, or the validated reader underneath one
+    LogLike = Log | LogReader
+
 __all__ = [
     "Observations",
-    "ArraySource",
     "update_grid",
     "sample_latest",
     "sample_mean",
@@ -46,7 +51,6 @@ __all__ = [
     "compute_observations",
 ]
 
-_ADDR = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
 _SCALAR_OPS = ("value", "abs", "delta", "rate", "deviation", "moving_mean", "moving_std")
 
 
@@ -68,78 +72,6 @@ class Observations:
     values: dict[str, np.ndarray]
     signals: dict[str, str] = field(default_factory=dict)
     nan_steps: dict[str, int] = field(default_factory=dict)
-
-
-class ArraySource:
-    """Signals held in memory, addressed like a log: ``{"robot/F_H": (time, values)}``.
-
-    Used by tests and benchmarks; ``compute_observations`` also accepts a
-    :class:`~robconf.io.LogReader`.
-    """
-
-    def __init__(self, signals: Mapping[str, tuple[np.ndarray, np.ndarray]], name: str = "<arrays>"):
-        self.signals = {k: (np.asarray(t, dtype=np.float64), np.asarray(v)) for k, (t, v) in signals.items()}
-        self.name = name
-
-    def _split(self, address: str) -> tuple[str, tuple[int, ...]]:
-        m = _ADDR.match(address.strip())
-        if not m:
-            raise UsageError(f"bad signal address {address!r}")
-        idx = tuple(int(i) for i in m.group("index").split(",")) if m.group("index") else ()
-        return m.group("path").strip(), idx
-
-    def clock(self, address: str) -> str:
-        path, _ = self._split(address)
-        return path.rsplit("/", 1)[0]
-
-    def element_shape(self, address: str) -> tuple[int, ...]:
-        path, idx = self._split(address)
-        if path not in self.signals:
-            raise DataError(f"missing signal {address!r}", self.name, "signals: " + ", ".join(self.signals))
-        shape = self.signals[path][1].shape[1:]
-        if len(idx) > len(shape) or any(i >= s for i, s in zip(idx, shape)):
-            raise DataError(f"index {list(idx)} out of range for signal of shape {shape}", f"{self.name}:{path}")
-        return shape[len(idx):]
-
-    def read(self, address: str) -> tuple[np.ndarray, np.ndarray]:
-        self.element_shape(address)
-        path, idx = self._split(address)
-        t, v = self.signals[path]
-        return t, (v[(slice(None),) + idx] if idx else v)
-
-    def time_range(self, address: str) -> tuple[float, float]:
-        path, _ = self._split(address)
-        t = self.signals[path][0]
-        return float(t[0]), float(t[-1])
-
-
-class _LogSource:
-    """Adapter of :class:`~robconf.io.LogReader` to the source protocol."""
-
-    def __init__(self, reader):
-        self.reader = reader
-        self.name = str(getattr(reader, "display_name", reader.path))
-
-    def clock(self, address: str) -> str:
-        return self.reader.signal_info(address).time_path
-
-    def element_shape(self, address: str) -> tuple[int, ...]:
-        return self.reader.signal_info(address).element_shape
-
-    def read(self, address: str) -> tuple[np.ndarray, np.ndarray]:
-        return self.reader.read_signal(address)
-
-    def time_range(self, address: str) -> tuple[float, float]:
-        t = self.reader.time_of(self.reader.signal_info(address))
-        return float(t[0]), float(t[-1])
-
-
-def _source(src: Any):
-    if isinstance(src, (ArraySource, _LogSource)):
-        return src
-    if isinstance(src, Mapping):
-        return ArraySource(src)
-    return _LogSource(src)
 
 
 # --------------------------------------------------------------------------- kernels
@@ -171,7 +103,8 @@ def sample_latest(t: np.ndarray, v: np.ndarray, grid: np.ndarray, idx: np.ndarra
     return out
 
 
-def _window_stats(t: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, grid: np.ndarray, std: bool) -> np.ndarray:
+def _window_stats(t: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, grid: np.ndarray,
+                  std: bool) -> np.ndarray:
     """Mean (or population SD) of samples lo..hi-1 per grid step, by cumulative sums.
 
     Values are centred on their overall mean first so the sums stay small (little
@@ -277,12 +210,19 @@ def _obs_error(what: str, name: str, obs: ObservationSpec, hint: str | None = No
     return DataError(what, f"observations.{name}.signal = {obs.signal}", hint)
 
 
-def _check_one(src, name: str, obs: ObservationSpec) -> tuple[int, ...]:
+def _reader(log: LogLike) -> LogReader:
+    """The validated, hashing reader every read goes through (SPEC §1 provenance)."""
+    from .log import Log
+
+    return log.reader if isinstance(log, Log) else log
+
+
+def _check_one(reader: LogReader, name: str, obs: ObservationSpec) -> tuple[int, ...]:
     try:
-        shape = tuple(src.element_shape(obs.signal))
+        shape = reader.signal_info(obs.signal).element_shape
     except DataError as exc:
-        raise DataError(exc.what, f"observations.{name}.signal; {exc.where}" if exc.where else f"observations.{name}.signal",
-                        exc.hint) from None
+        where = f"observations.{name}.signal"
+        raise DataError(exc.what, f"{where}; {exc.where}" if exc.where else where, exc.hint) from None
     except UsageError as exc:
         raise DataError(exc.what, f"observations.{name}.signal", exc.hint) from None
     op = obs.op
@@ -301,16 +241,22 @@ def _check_one(src, name: str, obs: ObservationSpec) -> tuple[int, ...]:
                              name, obs)
         if isinstance(obs.path, str):
             try:
-                pshape = tuple(src.element_shape(obs.path))
+                pshape = reader.signal_info(obs.path).element_shape
             except (DataError, UsageError) as exc:
                 raise DataError(exc.what, f"observations.{name}.path", exc.hint) from None
             if pshape != shape:
-                raise DataError(f"path signal rows have shape {pshape}, the points {shape}", f"observations.{name}.path")
+                raise DataError(f"path signal rows have shape {pshape}, the points {shape}",
+                                f"observations.{name}.path")
     return shape
 
 
-def check_signals(spec: TaskSpec, source: Any) -> dict[str, tuple[int, ...]]:
+def check_signals(spec: TaskSpec, log: LogLike) -> dict[str, tuple[int, ...]]:
     """Check that every signal the spec names exists with a usable shape (no data read).
+
+    Parameters
+    ----------
+    spec : TaskSpec
+    log : Log or LogReader
 
     Returns
     -------
@@ -322,8 +268,8 @@ def check_signals(spec: TaskSpec, source: Any) -> dict[str, tuple[int, ...]]:
     DataError
         A missing signal or stream, or a shape the op cannot use.
     """
-    src = _source(source)
-    return {name: _check_one(src, name, obs) for name, obs in spec.observations.items()}
+    reader = _reader(log)
+    return {name: _check_one(reader, name, obs) for name, obs in spec.observations.items()}
 
 
 def _apply_op(obs: ObservationSpec, x: np.ndarray, t_step: float, path: np.ndarray | None) -> np.ndarray:
@@ -343,39 +289,40 @@ def _apply_op(obs: ObservationSpec, x: np.ndarray, t_step: float, path: np.ndarr
     if op == "deviation":
         return np.abs(x - obs.expected)
     if op == "distance_to_path":
+        assert path is not None  # the caller reads it for this op
         return distance_to_polyline(x, path)
     raise ValueError(op)  # unreachable: ops are validated by the spec
 
 
-def compute_observations(spec: TaskSpec, source: Any) -> Observations:
+def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
     """Every observation of the spec on the update grid.
 
     Parameters
     ----------
     spec : TaskSpec
-    source : LogReader or ArraySource or mapping
-        Where the signals are read from.
+    log : Log or LogReader
+        Where the signals are read from (through the log's validated, hashing reader).
 
     Raises
     ------
     DataError
         Missing or mis-shaped signals, streams that do not overlap in time, an all-NaN signal.
     """
-    src = _source(source)
-    check_signals(spec, src)
+    reader = _reader(log)
+    check_signals(spec, reader)
     names = list(spec.observations)
     cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name in names:
         addr = spec.observations[name].signal
         if addr not in cache:
-            t, v = src.read(addr)
+            t, v = reader.read_signal(addr)
             cache[addr] = (np.asarray(t, dtype=np.float64), np.asarray(v))
     starts = [cache[spec.observations[n].signal][0][0] for n in names]
     ends = [cache[spec.observations[n].signal][0][-1] for n in names]
     t0, t_end = max(starts), min(ends)
     if t_end < t0:
         raise DataError("the streams the observations read do not overlap in time",
-                        getattr(src, "name", None), f"latest start {t0:g} s is after earliest end {t_end:g} s")
+                        reader.display_name, f"latest start {t0:g} s is after earliest end {t_end:g} s")
     grid = update_grid(t0, t_end, spec.t_step)
     latest: dict[int, np.ndarray] = {}  # one search per stream clock, shared by its signals
     values: dict[str, np.ndarray] = {}
@@ -383,6 +330,7 @@ def compute_observations(spec: TaskSpec, source: Any) -> Observations:
         obs = spec.observations[name]
         t, v = cache[obs.signal]
         if obs.op in ("moving_mean", "moving_std"):
+            assert obs.window is not None  # required by the op (checked with the spec)
             x = moving_stats(t, v, grid, obs.window, std=obs.op == "moving_std")
         elif obs.resample == "mean":
             x = sample_mean(t, v, grid, spec.t_step)
@@ -395,7 +343,7 @@ def compute_observations(spec: TaskSpec, source: Any) -> Observations:
         path = None
         if obs.op == "distance_to_path":
             if isinstance(obs.path, str):
-                _, path = src.read(obs.path)
+                _, path = reader.read_signal(obs.path)
                 path = np.asarray(path, dtype=np.float64)
                 if len(path) < 2 or not np.isfinite(path).all():
                     raise DataError("path signal needs at least 2 finite vertices", f"observations.{name}.path")

@@ -10,7 +10,7 @@ cannot drift apart:
   ``sample_mean`` / ``moving_stats`` and the observation op of the offline code;
 - :class:`OnlineScorer` turns one step of observations into arc flows, φ and C with the
   kernels of :mod:`robconf.confidence` on Python floats: the flow plan compiled once from
-  the spec (:func:`robconf.confidence.flow_plan`, the same plan ``arc_flows`` evaluates on
+  the spec (:func:`robconf.flows.flow_plan`, the same plan ``arc_flows`` evaluates on
   whole arrays offline), :func:`~robconf.confidence.phi_step` and
   :func:`~robconf.confidence.confidence_step`;
 - :class:`OnlineRoles` keeps the last n_C confidence values
@@ -34,16 +34,21 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO, cast
 
 import numpy as np
 
 from . import observations as _obs
 from . import role_change as _roles
+from ._json import jsonable
+from ._util import parse_address
 from .exceptions import DataError, UsageError
+from .flows import flow_plan
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .log import Log
 
 __all__ = [
     "ObservationStep",
@@ -55,17 +60,6 @@ __all__ = [
     "iter_samples",
     "run_stream",
 ]
-
-_ADDR = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
-
-
-def _split_address(address: str) -> tuple[str, tuple[int, ...]]:
-    m = _ADDR.match(address.strip())
-    if not m:
-        raise UsageError(f"bad signal address {address!r}", hint="use stream/signal or stream/signal[i]")
-    idx = tuple(int(i) for i in m.group("index").split(",")) if m.group("index") else ()
-    return m.group("path").strip(), idx
-
 
 # --------------------------------------------------------------------------- observations
 @dataclass
@@ -157,7 +151,7 @@ class OnlineObservations:
         self._paths: dict[str, np.ndarray] = {}
         self._signal_of: dict[str, tuple[str, tuple[int, ...]]] = {}
         for name, obs in self._obs.items():
-            self._signal_of[name] = _split_address(obs.signal)
+            self._signal_of[name] = parse_address(obs.signal)
             if obs.op == "distance_to_path":
                 if isinstance(obs.path, str):
                     given = dict(paths or {})
@@ -188,6 +182,7 @@ class OnlineObservations:
     # -- feeding
     def grid_time(self, k: int) -> float:
         """t_k, computed as the offline grid computes it."""
+        assert self.t0 is not None  # known once every signal has delivered a sample
         return float(self.t0 + np.float64(k) * self.t_step)
 
     def update(self, t: float, samples: Mapping[str, Any]) -> list[ObservationStep]:
@@ -224,15 +219,16 @@ class OnlineObservations:
         for key, value in parsed.items():
             self._buf[key].append(t, value)
         self.last_time = t if self.last_time is None else max(self.last_time, t)
-        if self.t0 is None and all(b.first is not None for b in self._buf.values()):
-            self.t0 = max(b.first for b in self._buf.values())
+        firsts = [b.first for b in self._buf.values()]
+        if self.t0 is None and None not in firsts:
+            self.t0 = max(cast(list[float], firsts))
         return self._advance()
 
     def finish(self) -> list[ObservationStep]:
         """The remaining steps up to the earliest last sample (the offline grid's end)."""
         if self.t0 is None:
             return []
-        t_end = min(b.last for b in self._buf.values())
+        t_end = min(self._lasts())
         n = int(np.floor((t_end - self.t0) / self.t_step + 1e-9)) + 1  # as observations.update_grid
         out = []
         while self.k < n:
@@ -259,12 +255,16 @@ class OnlineObservations:
             raise DataError(f"signal {key!r} sample has shape {shape}, earlier ones {ref}", key)
         return value
 
+    def _lasts(self) -> list[float]:
+        """Each signal's last sample time (all are known once t0 is)."""
+        return cast(list[float], [b.last for b in self._buf.values()])
+
     def _advance(self) -> list[ObservationStep]:
         out: list[ObservationStep] = []
         if self.t0 is None:
             return out
-        known = min(b.last for b in self._buf.values())
-        if self.max_delay is not None:
+        known = min(self._lasts())
+        if self.max_delay is not None and self.last_time is not None:
             known = max(known, self.last_time - self.max_delay)
         while self.grid_time(self.k) < known:
             out.append(self._emit())
@@ -413,19 +413,8 @@ class StepResult:
         out["observations"] = dict(self.observations)
         if self.dropouts:
             out["dropouts"] = list(self.dropouts)
-        return _json_safe(out)
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return _json_safe(value.item())
-    return value
+        result: dict[str, Any] = jsonable(out)
+        return result
 
 
 class OnlineScorer:
@@ -433,7 +422,7 @@ class OnlineScorer:
 
     Feed it raw samples with :meth:`update` (results come out as grid steps are crossed) or
     one step of observation values with :meth:`step`. Both use the formulas of the offline
-    code, on floats: the spec's :class:`~robconf.confidence.FlowPlan` (compiled once),
+    code, on floats: the spec's :class:`~robconf.flows.FlowPlan` (compiled once),
     :func:`~robconf.confidence.phi_step`, :func:`~robconf.confidence.confidence_step` (C
     and loss), and :class:`OnlineRoles` for role change.
 
@@ -475,7 +464,7 @@ class OnlineScorer:
         self._names = list(spec.observations)
         self.t_step = float(spec.t_step)
         # compiled once: the per-step path never walks the spec again
-        self._plan = _conf.flow_plan(spec)
+        self._plan = flow_plan(spec)
         self._weights = _conf.confidence_weights(self.critical, self.weights, self.c_min)
         self._initial = [float(v) for v in self.initial]
         self.reset()
@@ -538,19 +527,20 @@ class OnlineScorer:
 
 
 # --------------------------------------------------------------------------- replay and stream
-def iter_samples(source: Any, signals: Iterable[str]) -> Iterable[tuple[float, dict[str, Any]]]:
+def iter_samples(log: Log, signals: Iterable[str]) -> Iterable[tuple[float, dict[str, Any]]]:
     """Replay recorded signals as a robot would see them: ``(t, {signal: value})`` in time order.
 
     Parameters
     ----------
-    source : LogReader or mapping of address to (time, values)
-        A log opened with :func:`robconf.io.open_log`, or in-memory signals.
+    log : Log
+        A log read from disk (:func:`robconf.read_log`) or built in memory
+        (:meth:`robconf.Log.from_streams`); read through its validated reader.
     signals : iterable of str
         Signal paths (``stream/signal``, no index), e.g. ``OnlineObservations.signals``.
     """
     data = {}
     for sig in signals:
-        t, v = source.read_signal(sig) if hasattr(source, "read_signal") else source[sig]
+        t, v = log.reader.read_signal(sig)
         data[sig] = (np.asarray(t, dtype=np.float64), np.asarray(v, dtype=np.float64))
     times = np.unique(np.concatenate([t for t, _ in data.values()])) if data else np.empty(0)
     pos = {sig: np.searchsorted(t, times) for sig, (t, _) in data.items()}

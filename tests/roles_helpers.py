@@ -1,4 +1,5 @@
-"""Helpers for the roles tests: logs with a /confidence group written without `robconf score`."""
+"""Helpers for the confidence, roles and online tests: logs in memory, and logs with a /confidence
+group written without `robconf score`."""
 
 from __future__ import annotations
 
@@ -63,3 +64,19 @@ def score_role_change(sim_path: Path, out: Path) -> Path:
     for i in range(1, len(grid)):
         phi[i] = min(1.0, max(0.0, phi[i - 1] + on[i] * (rew[i] - pen[i])))
     return write_scored(out, grid, phi, components=("blasting_path_accuracy",), base_log=sim_path)
+
+
+def log_of(signals: dict, meta: dict | None = None):
+    """An in-memory :class:`robconf.Log` of ``{"stream/signal": (time, values)}``.
+
+    The signals of one stream must share their time (as in a log file).
+    """
+    from robconf import Log
+
+    streams: dict[str, dict] = {}
+    for address, (time, values) in signals.items():
+        stream, _, name = address.partition("/")
+        content = streams.setdefault(stream, {"time": np.asarray(time, dtype=float)})
+        np.testing.assert_array_equal(content["time"], time, err_msg=f"{address}: one time per stream")
+        content[name] = values
+    return Log.from_streams(streams, meta=meta)

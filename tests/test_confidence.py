@@ -15,18 +15,19 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from roles_helpers import log_of
 
 from robconf.confidence import (
     advance_phi,
-    arc_flows,
+    compute_confidence,
     confidence_from_phi,
     loss_from_phi,
     reference_phi,
     score,
     summarize,
 )
+from robconf.flows import arc_flows
 from robconf.observations import (
-    ArraySource,
     compute_observations,
     distance_to_polyline,
     moving_stats,
@@ -134,7 +135,7 @@ def test_every_op_on_a_small_log():
         "ms": {"signal": "s/x", "op": "moving_std", "window": 0.25},
     }
     spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "v", "shape": "constant"}]}}))
-    res = compute_observations(spec, {"s/x": (t, x), "s/p": (t, vec)})
+    res = compute_observations(spec, log_of({"s/x": (t, x), "s/p": (t, vec)}))
     V = res.values
     np.testing.assert_allclose(res.time, t)
     np.testing.assert_allclose(V["v"], x)
@@ -161,7 +162,7 @@ def test_phi_recursion_hand_computed():
     spec = read_spec(spec_text(obs, comps, tau=0.2))
     t = np.arange(7) * 0.1
     x = np.array([9.0, 9.0, 9.0, 9.0, 1.0, NAN, -1.0])
-    r = score(spec, {"s/x": (t, x)})
+    r = compute_confidence(spec, log_of({"s/x": (t, x)}))
     # k1: 0.5 + 0.1 - 0.2 = 0.4; k2 0.3; k3 0.2; k4: +0.1 -> 0.3; k5 NaN: no flow 0.3; k6 x<0: no reward, no penalty
     np.testing.assert_allclose(r.phi[:, 0], [0.5, 0.4, 0.3, 0.2, 0.3, 0.3, 0.3], atol=1e-12)
     np.testing.assert_allclose(r.C, r.phi[:, 0])
@@ -174,12 +175,12 @@ def test_phi_clips_and_enabling():
                    "rewards": [{"observe": "x", "shape": "constant", "max": 0.3}]}}
     spec = read_spec(spec_text(obs, comps))
     t = np.arange(5) * 0.1
-    r = score(spec, {"s/x": (t, np.zeros(5)), "s/on": (t, np.array([1, 1, 0, 1, 1.0]))})
+    r = compute_confidence(spec, log_of({"s/x": (t, np.zeros(5)), "s/on": (t, np.array([1, 1, 0, 1, 1.0]))}))
     np.testing.assert_allclose(r.phi[:, 0], [0.9, 1.0, 1.0, 1.0, 1.0])
     comps["c"]["penalties"] = [{"observe": "x", "shape": "constant", "max": 0.5}]
     comps["c"]["rewards"] = []
     spec = read_spec(spec_text(obs, comps))
-    r = score(spec, {"s/x": (t, np.zeros(5)), "s/on": (t, np.array([1, 1, 0, 1, 1.0]))})
+    r = compute_confidence(spec, log_of({"s/x": (t, np.zeros(5)), "s/on": (t, np.array([1, 1, 0, 1, 1.0]))}))
     np.testing.assert_allclose(r.phi[:, 0], [0.9, 0.4, 0.4, 0.0, 0.0], atol=1e-12)
 
 
@@ -232,11 +233,13 @@ def test_summary_drops_name_the_component():
     t = np.arange(101) * 0.1
     x = np.where((t > 2) & (t < 4), 1.0, 0.0)
     y = np.where(t > 7, 1.0, 0.0)
-    r = score(spec, {"s/x": (t, x), "s/y": (t, y)})
+    r = score(log_of({"s/x": (t, x), "s/y": (t, y)}), spec, thresholds=[0.5], drop_below=0.5)
     s = summarize(r, 0.1, [0.5], 0.5)
     assert [d["component"] for d in s["drops"]] == ["a"]
     assert s["min_C"] == pytest.approx(r.C.min())
     assert s["below"]["0.5"]["seconds"] == pytest.approx(0.1 * np.sum(r.C < 0.5))
+    # the result's own summary is that, with the spec and the dropouts per arc around it
+    assert r.summary() == {"task": "t", "spec": "spec", **s, "quality": {"a.penalties[0]": 0, "b.penalties[0]": 0}}
 
 
 # --------------------------------------------------------------------------- reference scorer
@@ -526,7 +529,7 @@ def test_score_matches_plain_reference_loop(case):
 
     spec = read_spec(yaml.safe_dump(spec_dict, sort_keys=False))
     try:
-        result = score(spec, ArraySource(signals))
+        result = compute_confidence(spec, log_of(signals))
     except DataError as exc:
         # An observation that is NaN at every step is bad input by design (nothing to observe),
         # outside the formula's domain: such a draw says nothing about the recursion.
@@ -568,13 +571,14 @@ def test_distance_to_path_from_a_signal_and_nan_everywhere_is_a_data_error():
     t = np.arange(3) * 0.1
     pts = np.array([[0.5, 1.0], [2.0, 0.0], [0.0, -2.0]])
     # the path signal's rows are the vertices; its own (short) time does not shape the grid
-    res = compute_observations(spec, {"s/p": (t, pts), "w/vertices": (np.array([100.0, 101.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))})
+    vertices = (np.array([100.0, 101.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))
+    res = compute_observations(spec, log_of({"s/p": (t, pts), "w/vertices": vertices}))
     np.testing.assert_allclose(res.time, t)
     np.testing.assert_allclose(res.values["d"], [1.0, 1.0, 2.0])
     spec = read_spec(spec_text({"x": {"signal": "s/x"}}, {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
     with pytest.raises(DataError, match="NaN at every update step"):
-        compute_observations(spec, {"s/x": (t, np.full(3, NAN))})
+        compute_observations(spec, log_of({"s/x": (t, np.full(3, NAN))}))
     with pytest.raises(DataError, match="do not overlap"):
         spec2 = read_spec(spec_text({"x": {"signal": "s/x"}, "y": {"signal": "u/y"}},
                                     {"c": {"penalties": [{"observe": "x", "shape": "constant"}]}}))
-        compute_observations(spec2, {"s/x": (t, np.zeros(3)), "u/y": (t + 5, np.zeros(3))})
+        compute_observations(spec2, log_of({"s/x": (t, np.zeros(3)), "u/y": (t + 5, np.zeros(3))}))

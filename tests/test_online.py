@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from roles_helpers import log_of
 
-from robconf import confidence, role_change as roles
+from robconf import confidence, flows
+from robconf import role_change as roles
 from robconf.exceptions import DataError, UsageError
 from robconf.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
 from robconf.spec import read_spec
@@ -60,8 +62,8 @@ def make_spec(t_step=0.1, critical="true", initial=1.0, zero=0.4, full=0.1, c_mi
                                       c_min=c_min, t_h=t_h, c_thresh=c_thresh, hyst=hyst, dwell=dwell))
 
 
-def make_signals(seed: int, duration: float, rate_a: float, rate_b: float, off_a: float, off_b: float, nan_frac: float):
-    """Two streams at different rates and starts; random walks with dropouts."""
+def make_log(seed: int, duration: float, rate_a: float, rate_b: float, off_a: float, off_b: float, nan_frac: float):
+    """A log in memory: two streams at different rates and starts; random walks with dropouts."""
     rng = np.random.default_rng(seed)
     ta = off_a + np.arange(0, duration, 1 / rate_a)
     tb = off_b + np.arange(0, duration, 1 / rate_b)
@@ -72,18 +74,18 @@ def make_signals(seed: int, duration: float, rate_a: float, rate_b: float, off_a
     for arr in (x, y):
         arr[rng.random(len(arr)) < nan_frac] = np.nan
     v[rng.random(len(v)) < nan_frac] = np.nan
-    return {"a/x": (ta, x), "a/v": (ta, v), "b/y": (tb, y), "b/on": (tb, on)}
+    return log_of({"a/x": (ta, x), "a/v": (ta, v), "b/y": (tb, y), "b/on": (tb, on)})
 
 
-def feed(scorer: OnlineScorer, signals) -> list:
+def feed(scorer: OnlineScorer, log) -> list:
     out = []
-    for t, sample in iter_samples(signals, scorer.observer.signals):
+    for t, sample in iter_samples(log, scorer.observer.signals):
         out += scorer.update(t, sample)
     return out + scorer.finish()
 
 
-def offline(spec, signals, **overrides):
-    res = confidence.score(spec, signals)
+def offline(spec, log, **overrides):
+    res = confidence.compute_confidence(spec, log)
     params = roles.role_params(spec.roles, spec.t_step, **overrides)
     return res, roles.compute_roles(res.time, res.C, params)
 
@@ -140,25 +142,26 @@ def test_sample_by_sample_equals_offline(seed, duration, rate_a, rate_b, off_a, 
                                          initial, c_min, c_thresh, hyst, dwell):
     spec = make_spec(t_step=t_step, critical=critical, initial=initial, c_min=c_min, t_h=4 * t_step,
                      c_thresh=c_thresh, hyst=hyst, dwell=dwell)
-    signals = make_signals(seed, duration, rate_a, rate_b, off_a, off_b, nan_frac)
-    off, rr = offline(spec, signals)
+    log = make_log(seed, duration, rate_a, rate_b, off_a, off_b, nan_frac)
+    off, rr = offline(spec, log)
     # a decision within rounding of the threshold could go either way; those cases say nothing
     finite = rr.omega[np.isfinite(rr.omega)]
     assume(np.all(np.abs(np.abs(finite) - hyst) > 1e-7))
-    steps = feed(OnlineScorer(spec, loss=True), signals)
+    steps = feed(OnlineScorer(spec, loss=True), log)
     assert_matches(as_arrays(steps, off.components), off, rr)
 
 
 def test_case_study_log_equals_offline(tmp_path):
     """A simulated role-change log, read from disk, replayed through the online scorer."""
-    from robconf.io import open_log, write_log
+    from robconf import read_log
+    from robconf.io import write_log
     from robconf.simulation import simulate
 
     write_log(tmp_path / "rc.h5", simulate("role-change", seed=4, duration=40.0, operator="poor"))
     spec = read_spec("configs/role-change.yaml")
-    with open_log(tmp_path / "rc.h5") as reader:
-        off, rr = offline(spec, reader)
-        steps = feed(OnlineScorer(spec, loss=True), reader)
+    with read_log(tmp_path / "rc.h5") as log:
+        off, rr = offline(spec, log)
+        steps = feed(OnlineScorer(spec, loss=True), log)
     assert len(steps) == len(off.time) > 100
     assert_matches(as_arrays(steps, off.components), off, rr)
     online_changes = [(s.time, s.leader) for s in steps if s.roles.changed]
@@ -181,11 +184,11 @@ components:
     penalties: [{observe: ms, shape: linear, zero: 0.05, full: 0.5}]
     rewards: [{observe: mm, shape: linear, zero: 0.0, full: 1.0}, {observe: m, shape: step, at: 0.7}]
 """)
-    signals = make_signals(7, 20.0, 100.0, 25.0, 0.01, 0.13, 0.01)
-    off, _ = offline(spec, signals)
+    log = make_log(7, 20.0, 100.0, 25.0, 0.01, 0.13, 0.01)
+    off, _ = offline(spec, log)
     obs = OnlineObservations(spec)
     got = []
-    for t, sample in iter_samples(signals, obs.signals):
+    for t, sample in iter_samples(log, obs.signals):
         got += obs.update(t, sample)
     got += obs.finish()
     assert [s.time for s in got] == list(off.time)
@@ -265,7 +268,7 @@ def test_steps_wait_for_every_signal_unless_max_delay():
         sc.update(0.0, {"a/x": 0.5, "a/v": [0, 0], "b/y": 0.5, "b/on": 1})
     for i in range(1, 11):
         patient_out = patient.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
-        hasty_out = hasty.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
+        hasty.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
         assert patient_out == []
     assert hasty.k == 8  # steps t_k < 1.0 − 0.25
     with pytest.raises(DataError, match="was computed"):
@@ -274,9 +277,9 @@ def test_steps_wait_for_every_signal_unless_max_delay():
         OnlineScorer(spec, max_delay=-1)
 
 
-def _stream_lines(signals, signals_used):
+def _stream_lines(log, signals_used):
     lines = []
-    for t, sample in iter_samples(signals, signals_used):
+    for t, sample in iter_samples(log, signals_used):
         obj = {"t": t}
         for k, v in sample.items():
             v = np.asarray(v)
@@ -287,8 +290,8 @@ def _stream_lines(signals, signals_used):
 
 def test_run_stream_skips_bad_lines_and_matches_offline():
     spec = make_spec()
-    signals = make_signals(3, 4.0, 50.0, 25.0, 0.0, 0.02, 0.05)
-    good = _stream_lines(signals, OnlineObservations(spec).signals)
+    log = make_log(3, 4.0, 50.0, 25.0, 0.0, 0.02, 0.05)
+    good = _stream_lines(log, OnlineObservations(spec).signals)
     bad = ["{not json", "[1, 2]", '{"a/x": 1.0}', '{"t": "soon", "a/x": 1}', '{"t": -5.0, "a/x": 1}',
            '{"t": 1e999}', '{"t": 2.0, "b/y": {"v": 1}}']
     mixed = good[:40] + bad[:5] + ["", "   "] + good[40:60] + bad[5:] + good[60:]
@@ -301,7 +304,7 @@ def test_run_stream_skips_bad_lines_and_matches_offline():
     assert "expected a JSON object" in messages[1] and 'no "t"' in messages[2]
     assert "finite number" in messages[3] and "not after its previous" in messages[4]
     rows = [json.loads(line) for line in out.getvalue().splitlines()]
-    off, rr = offline(spec, signals)
+    off, rr = offline(spec, log)
     assert [r["k"] for r in rows] == list(range(len(off.time)))
     np.testing.assert_array_equal([r["C"] for r in rows], off.C)
     np.testing.assert_array_equal([r["leader"] for r in rows], rr.leader)
@@ -311,18 +314,19 @@ def test_run_stream_skips_bad_lines_and_matches_offline():
 
 def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
     """The /confidence and /roles groups written by the commands, against the online replay."""
-    from robconf.io import open_log, write_log
+    from robconf import read_log
+    from robconf.io import write_log
     from robconf.simulation import simulate
 
     write_log(tmp_path / "rc.h5", simulate("role-change", seed=8, duration=30.0, rate=50.0, operator="poor"))
     task = "configs/role-change.yaml"
     assert cli("score", tmp_path / "rc.h5", "--task", task, "-o", tmp_path / "s.h5", "-q").exit_code == 0
     assert cli("roles", tmp_path / "s.h5", "-o", tmp_path / "r.h5", "-q").exit_code == 0
-    with open_log(tmp_path / "r.h5") as reader:
-        conf = reader.read_group("/confidence").datasets
-        rol = reader.read_group("/roles").datasets
-        changes = reader.read_table("/roles/changes")
-        steps = feed(OnlineScorer(read_spec(task), loss=True), reader)
+    with read_log(tmp_path / "r.h5") as log:
+        conf = log.group("/confidence").datasets
+        rol = log.group("/roles").datasets
+        changes = log.table("/roles/changes")
+        steps = feed(OnlineScorer(read_spec(task), loss=True), log)
     on = as_arrays(steps, list(read_spec(task).components))
     np.testing.assert_array_equal(on["time"], conf["time"])
     np.testing.assert_array_equal(on["phi"], conf["phi"])
@@ -416,25 +420,25 @@ def test_flow_plan_step_equals_arc_flows_and_confidence_step_equals_offline(seed
     values["active"] = (rng.random(n) < 0.7).astype(float)
     for name in values:
         values[name][rng.random(n) < p_nan * 0.3] = np.nan
-    plan = confidence.flow_plan(spec)
-    flows = confidence.arc_flows(plan, values)
-    np.testing.assert_array_equal(confidence.arc_flows(spec, values).inflow, flows.inflow)
+    plan = flows.flow_plan(spec)
+    planned = flows.arc_flows(plan, values)
+    np.testing.assert_array_equal(flows.arc_flows(spec, values).inflow, planned.inflow)
     initial, crit, weights = confidence._spec_vectors(spec)
     cw = confidence.confidence_weights(crit, weights, c_min)
     phi = [float(v) for v in initial]
     phis, Cs, losses = [], [], []
     for k in range(n):
         inflow, outflow, enabled, dropped = plan.step({name: float(v[k]) for name, v in values.items()})
-        np.testing.assert_array_equal(inflow, flows.inflow[k])
-        np.testing.assert_array_equal(outflow, flows.outflow[k])
-        np.testing.assert_array_equal(enabled, flows.enabled[k])
-        assert dropped == [key for key, miss in flows.dropouts.items() if miss[k]]
+        np.testing.assert_array_equal(inflow, planned.inflow[k])
+        np.testing.assert_array_equal(outflow, planned.outflow[k])
+        np.testing.assert_array_equal(enabled, planned.enabled[k])
+        assert dropped == [key for key, miss in planned.dropouts.items() if miss[k]]
         phi = [confidence.phi_step(p, i, o, e) for p, i, o, e in zip(phi, inflow, outflow, enabled)]
         C, loss = confidence.confidence_step(phi, cw, loss=True)
         phis.append(phi)
         Cs.append(C)
         losses.append(loss)
-    phi_off = confidence.advance_phi(initial, flows.inflow, flows.outflow, flows.enabled)
+    phi_off = confidence.advance_phi(initial, planned.inflow, planned.outflow, planned.enabled)
     np.testing.assert_array_equal(phis, phi_off)
     C_off = confidence.confidence_from_phi(phi_off, crit, weights, c_min)
     np.testing.assert_array_equal(Cs, C_off)

@@ -23,14 +23,10 @@ def sample_lines(seed: int = 2) -> tuple[list[str], object]:
 
 
 def offline(log):
-    from robconf import confidence, role_change as roles
-    from robconf.spec import read_spec
+    import robconf
 
-    spec = read_spec(TASK)
-    robot = log.streams["robot"]
-    signals = {f"robot/{k}": (robot.time, v) for k, v in robot.signals.items()}
-    res = confidence.score(spec, signals)
-    return res, roles.compute_roles(res.time, res.C, roles.role_params(spec.roles, spec.t_step))
+    res = robconf.score(robconf.Log.from_data(log), TASK)
+    return res, robconf.roles(res).series
 
 
 def test_stream_mode_matches_offline_and_skips_bad_lines(cli):

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import REPO, run_cli
 
 CASES = ["anbot-blasting", "smart-hoist", "teleop"]
@@ -132,18 +131,20 @@ def test_spec_from_meta_and_plot(cli, tmp_path):
 
 
 def test_plot_function_returns_fig_axes(logs):
-    from robconf.confidence import score
-    from robconf.io import open_log
-    from robconf.plotting.confidence import plot_confidence
-    from robconf.spec import spec_for_log
-
-    with open_log(logs["smart-hoist", "poor"]) as r:
-        spec = spec_for_log(r.meta)
-        result = score(spec, r)
-    fig, axes = plot_confidence(result, spec, drop_below=0.4)
-    assert len(axes) == 2 * 4 + 1
     import matplotlib.pyplot as plt
 
+    import robconf
+    from robconf.plotting.confidence import plot_confidence
+
+    with robconf.read_log(logs["smart-hoist", "poor"]) as log:
+        result = robconf.score(log)  # the spec of the log's scenario
+    fig, axes = plot_confidence(result, result.spec, drop_below=0.4)
+    assert len(axes) == 2 * 4 + 1
+    plt.close(fig)
+    fig, axes = result.plot()  # the figure of --plot: C last, with the marked-drop threshold
+    assert len(axes) == 2 * 4 + 1
+    np.testing.assert_array_equal(axes[-1].get_lines()[0].get_ydata(), result.C)
+    assert axes[-1].get_lines()[1].get_ydata()[0] == result.drop_below == result.spec.roles.c_thresh
     plt.close(fig)
 
 
@@ -172,10 +173,12 @@ def _spec_variant(tmp_path: Path, old: str, new: str) -> Path:
 
 BAD_SPECS = [
     ("invalid YAML", "t_step: 0.1 ", "t_step: [0.1 ", 2, "invalid YAML"),
-    ("unknown key", "    critical: true", "    critical: true\n    critcal: true", 2, "unknown key (components.manipulability.critcal"),
+    ("unknown key", "    critical: true", "    critical: true\n    critcal: true", 2,
+     "unknown key (components.manipulability.critcal"),
     ("missing parameter", "shape: linear, zero: 25.0, full: 45.0", "shape: linear, zero: 25.0", 2,
      "is required by shape linear (components.operator_force.penalties[0].full"),
-    ("zero == full", "zero: 25.0, full: 45.0", "zero: 25.0, full: 25.0", 2, "components.operator_force.penalties[0].full"),
+    ("zero == full", "zero: 25.0, full: 45.0", "zero: 25.0, full: 25.0", 2,
+     "components.operator_force.penalties[0].full"),
     ("negative t_step", "t_step: 0.1 ", "t_step: -0.1 ", 2, "must be > 0 (t_step"),
     ("zero t_step", "t_step: 0.1 ", "t_step: 0 ", 2, "must be > 0 (t_step"),
     ("tau <= 0", "tau: 0.02 ", "tau: 0 ", 2, "must be > 0 (tau"),
@@ -184,8 +187,10 @@ BAD_SPECS = [
     ("all weights zero", None, None, 2, "weights of the non-critical components sum to zero"),
     ("unknown observation in condition", 'enabled_when: "blasting > 0.5"', 'enabled_when: "blastin > 0.5"', 2,
      "unknown observation 'blastin'"),
-    ("__import__", 'enabled_when: "blasting > 0.5"', "enabled_when: \"__import__('os')\"", 2, "function calls are not allowed"),
-    ("unknown signal", "signal: robot/blast_angle", "signal: robot/blast_angel", 3, "missing signal 'robot/blast_angel'"),
+    ("__import__", 'enabled_when: "blasting > 0.5"', "enabled_when: \"__import__('os')\"", 2,
+     "function calls are not allowed"),
+    ("unknown signal", "signal: robot/blast_angle", "signal: robot/blast_angel", 3,
+     "missing signal 'robot/blast_angel'"),
     ("vector op on a scalar", "mu: {signal: robot/manipulability}", "mu: {signal: robot/manipulability, op: norm}", 3,
      "op norm needs a vector signal"),
     ("scalar op on a vector", "angle: {signal: robot/blast_angle}", "angle: {signal: robot/operator_force}", 3,
@@ -260,7 +265,8 @@ def test_spec_fit_proposes_ranges_and_writes_a_valid_spec(cli, logs, tmp_path):
     from robconf.spec import read_spec
 
     fitted = tmp_path / "fitted.yaml"
-    res = cli("spec", "fit", REPO / "configs" / "smart-hoist.yaml", logs["smart-hoist", "normal"], "-o", fitted, "--json")
+    res = cli("spec", "fit", REPO / "configs" / "smart-hoist.yaml", logs["smart-hoist", "normal"], "-o", fitted,
+              "--json")
     assert res.exit_code == 0, res.output
     info = json.loads(res.stdout)
     spec = read_spec(fitted)

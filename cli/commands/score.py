@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -10,30 +10,30 @@ from ..options import InPlaceOpt, JsonOpt, OutputOpt, PlotOpt, QuietOpt, TaskOpt
 from ..output import emit, fmt, table
 
 
-def _thresholds(text: Optional[str]) -> Optional[list[float]]:
-    from robconf.exceptions import UsageError
+def _thresholds(text: str | None) -> list[float] | None:
+    """``--below 0.3,0.5`` as numbers (their range is the step's to check)."""
+    from robconf.exceptions import ParameterError
 
     if text is None:
         return None
     try:
-        values = [float(p) for p in text.split(",") if p.strip()]
+        return [float(p) for p in text.split(",") if p.strip()]
     except ValueError:
-        values = []
-    if not values or not all(0 < v <= 1 for v in values):
-        raise UsageError(f"--below expects confidence values in (0, 1], e.g. 0.3,0.5, got {text!r}", "--below")
-    return values
+        raise ParameterError("thresholds", "comma-separated confidence values, e.g. 0.3,0.5", text, "score") from None
 
 
 def score(
-    log: Annotated[Optional[str], typer.Argument(help="Input robconf log (HDF5); '-' reads it from stdin.",
+    log: Annotated[str | None, typer.Argument(help="Input robconf log (HDF5); '-' reads it from stdin.",
                                                  metavar="LOG", show_default=False)] = None,
     output: OutputOpt = None,
     task: TaskOpt = None,
     plot: PlotOpt = None,
-    below: Annotated[Optional[str], typer.Option(
-        "--below", help="Report the time with C below each of these (comma-separated). Default: 0.3, 0.5 and c_thresh.")] = None,
-    drop_below: Annotated[Optional[float], typer.Option(
-        "--drop-below", help="A marked drop is a run of steps with C below this. Default: roles.c_thresh of the spec.")] = None,
+    thresholds: Annotated[str | None, typer.Option(
+        "--below",
+        help="Report the time with C below each of these (comma-separated). Default: 0.3, 0.5 and c_thresh.")] = None,
+    drop_below: Annotated[float | None, typer.Option(
+        "--drop-below",
+        help="A marked drop is a run of steps with C below this. Default: roles.c_thresh of the spec.")] = None,
     in_place: InPlaceOpt = False,
     stream: Annotated[bool, typer.Option(
         "--stream", help="Online: read samples as JSON lines on stdin, print one JSON line per update step "
@@ -56,31 +56,25 @@ def score(
     if stream:  # the online scorer (robconf.online), wired in cli/score_stream.py
         from ..score_stream import score_stream
 
-        return score_stream(task, quiet=quiet, LOG=log, **{"-o": output, "--plot": plot, "--below": below,
+        return score_stream(task, quiet=quiet, LOG=log, **{"-o": output, "--plot": plot, "--below": thresholds,
                                                           "--drop-below": drop_below, "--in-place": in_place,
                                                           "--json": json_out})
     if log is None:
         raise UsageError("missing LOG", "robconf score", "give the log to score (or --stream)")
     if output is None:
         raise UsageError("missing output file", "robconf score", "give -o OUT ('-' writes to stdout)")
-    from robconf.io import check_output_path
+    if plot is not None and str(plot) == "-":
+        raise UsageError("--plot cannot go to stdout", "--plot")
+    from robconf.base import run_step
+    from robconf.confidence import ConfidenceResult, Score
 
-    # everything the options alone can tell, before the log is opened or anything computed
-    thresholds = _thresholds(below)
-    if drop_below is not None and not 0 < drop_below <= 1:
-        raise UsageError(f"--drop-below must be in (0, 1], got {drop_below:g}", "--drop-below")
+    step = Score(task=task, thresholds=_thresholds(thresholds), drop_below=drop_below)
+    result = run_step(step, log, output, in_place=in_place, plot=plot)
+    assert isinstance(result, ConfidenceResult)
+    spec = result.spec
+    summary = {"input": log, "output": output, **result.summary()}
     if plot is not None:
-        from robconf.plotting import check_figure_path
-
-        if str(plot) == "-":
-            raise UsageError("--plot cannot go to stdout", "--plot")
-        check_figure_path(plot)
-    check_output_path(output, [log], in_place)
-
-    from robconf.confidence import score_to_file
-
-    spec, result, summary = score_to_file(log, output, task=task, in_place=in_place, thresholds=thresholds,
-                                          drop_below=drop_below, plot=plot)
+        summary["figure"] = str(plot)
     drop = summary["drop_below"]
 
     def render(console) -> None:
@@ -94,14 +88,16 @@ def score(
                 for n, c in summary["components"].items()]
         console.print(table("components", ["component", "critical", "mean φ", "min φ", "mean loss"], rows))
         if summary["drops"]:
-            console.print(table(f"drops below {drop:g}", ["start s", "end s", "min C", "at s", "most responsible", "loss"],
+            columns = ["start s", "end s", "min C", "at s", "most responsible", "loss"]
+            console.print(table(f"drops below {drop:g}", columns,
                                 [(d["start"], d["end"], d["min_C"], d["t_min"], d["component"], d["loss"])
                                  for d in summary["drops"]]))
         else:
             console.print(f"no drop below {fmt(drop)}")
         dropped = {k: v for k, v in summary["quality"].items() if v}
         if dropped:
-            console.print("dropouts (steps with NaN observations): " + ", ".join(f"{k} {v}" for k, v in dropped.items()))
+            console.print("dropouts (steps with NaN observations): "
+                          + ", ".join(f"{k} {v}" for k, v in dropped.items()))
         if "figure" in summary:
             console.print(f"figure: {summary['figure']}")
 

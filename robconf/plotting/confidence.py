@@ -6,17 +6,14 @@ from typing import Any
 
 import numpy as np
 
+from .._util import true_runs
 
 __all__ = ["plot_confidence"]
 
 
-
-
-def _spans(ax, time: np.ndarray, mask: np.ndarray, t_step: float, **kw) -> None:
-    if mask is None or not mask.any():
-        return
-    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+def _spans(ax: Any, time: np.ndarray, mask: np.ndarray, t_step: float, **kw: Any) -> None:
+    """Shade the runs of ``mask`` (each to its last step plus one step, so one step shows)."""
+    for a, b in zip(*true_runs(mask)):
         ax.axvspan(time[a], time[b - 1] + t_step, **kw)
 
 
