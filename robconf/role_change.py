@@ -6,6 +6,13 @@ the acceleration), ω2 (from the rate) and ω3 (from the level), and sums them i
 control value Ω. It takes control while the human leads and Ω < −h, and gives it back
 while it leads and Ω > +h.
 
+:class:`Roles` (the step) and :func:`roles` (the same as a function) take the confidence that
+``score`` computed (a :class:`~robconf.confidence.ConfidenceResult` in memory, or a log holding
+``/confidence``) and return a :class:`~robconf.role_log.RolesResult`, which writes ``/roles``,
+prints the change points and draws the figures; :mod:`robconf.role_log` holds what lies
+between the kernels and a log (reading ``/confidence``, sweep ranges, the changes table, the
+figures' context, the result).
+
 Every formula lives in exactly one function, written so that the same code serves the
 offline analysis of a whole log and an online controller fed one step at a time:
 
@@ -22,20 +29,34 @@ offline analysis of a whole log and an online controller fed one step at a time:
 from __future__ import annotations
 
 import math
+import numbers
+import os
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from .exceptions import UsageError
+from ._logging import use_log_level
+from ._params import Interval, Length, Options
+from .base import Result, Step
+from .exceptions import ParameterError, SpecError
+from .logdata import Table
+from .role_log import ConfidenceData, RolesResult, changes_table, check_grid, grid_step, read_confidence
+from .role_sweep import check_sweep, parse_sweep, sweep, sweep_overrides
+from .spec import RISK_PRESETS, RolesSection, TaskSpec, read_spec
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .confidence import ConfidenceResult
+    from .log import Log
 
 __all__ = [
     "LN3",
     "RoleParams",
     "LeaderState",
-    "RoleResult",
+    "RoleSeries",
     "role_params",
     "horizon_steps",
     "window_means",
@@ -50,19 +71,9 @@ __all__ = [
     "compute_roles",
     "dominant_terms",
     "robot_time",
-    "parse_sweep",
     "sweep",
-    "sweep_overrides",
-    "SWEEP_PARAMETERS",
-    "ConfidenceData",
-    "read_confidence",
-    "check_grid",
-    "grid_step",
-    "responsible_components",
-    "changes_table",
-    "figure_context",
-    "write_figures",
-    "path_figure_name",
+    "Roles",
+    "roles",
 ]
 
 LN3 = math.log(3.0)
@@ -141,11 +152,12 @@ class RoleParams:
         rate = sens["rate"] if isinstance(sens, Mapping) else sens.rate
         accel = sens["accel"] if isinstance(sens, Mapping) else sens.accel
         c_thresh = section.c_thresh  # the value in force (a risk preset already applied)
+        w1, w2, w3 = section.omega_max
         return cls(
             t_step=float(t_step),
             t_horizon=float(section.t_horizon),
             c_thresh=float(c_thresh),
-            omega_max=tuple(float(v) for v in section.omega_max),
+            omega_max=(float(w1), float(w2), float(w3)),
             sensitivity_rate=float(rate),
             sensitivity_accel=float(accel),
             hysteresis=float(section.hysteresis),
@@ -369,7 +381,8 @@ def leader_update(state: LeaderState, omega: float, time: float, params: RolePar
     No decision is taken where Ω is NaN. Use this online, step by step; the offline
     :func:`decide_leader` gives the same leaders for a whole series.
     """
-    if switch_wanted(state.leader, omega, params.hysteresis) and dwell_elapsed(time, state.last_switch, params.min_dwell):
+    if (switch_wanted(state.leader, omega, params.hysteresis)
+            and dwell_elapsed(time, state.last_switch, params.min_dwell)):
         return LeaderState(ROBOT - state.leader, float(time)), True
     return state, False
 
@@ -437,7 +450,7 @@ def changes_from_leader(time: np.ndarray, leader: np.ndarray, initial: int = HUM
 
 # --------------------------------------------------------------------------- whole log
 @dataclass
-class RoleResult:
+class RoleSeries:
     """Everything the role-change method computes for one confidence series."""
 
     time: np.ndarray
@@ -451,7 +464,6 @@ class RoleResult:
     leader: np.ndarray
     change_index: np.ndarray
     params: RoleParams
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def change_time(self) -> np.ndarray:
@@ -480,7 +492,7 @@ class RoleResult:
         }
 
 
-def compute_roles(time: np.ndarray, C: np.ndarray, params: RoleParams) -> RoleResult:
+def compute_roles(time: np.ndarray, C: np.ndarray, params: RoleParams) -> RoleSeries:
     """Windows, ω terms, Ω and the leader for a whole confidence series.
 
     Parameters
@@ -497,13 +509,13 @@ def compute_roles(time: np.ndarray, C: np.ndarray, params: RoleParams) -> RoleRe
     o1, o2, o3, om = omega_terms(c_mean, c_rate, c_accel, params)
     leader, _ = decide_leader(time, om, params)
     idx = changes_from_leader(time, leader)
-    return RoleResult(time, c_mean, c_rate, c_accel, o1, o2, o3, om, leader, idx, params)
+    return RoleSeries(time, c_mean, c_rate, c_accel, o1, o2, o3, om, leader, idx, params)
 
 
 _TERM_NAMES = np.array(["omega1", "omega2", "omega3"], dtype=object)
 
 
-def dominant_terms(result: RoleResult) -> np.ndarray:
+def dominant_terms(result: RoleSeries) -> np.ndarray:
     """The ω term that pushed hardest towards each change.
 
     For a change to the robot the most negative term, for a change back to the human the
@@ -525,348 +537,172 @@ def robot_time(time: np.ndarray, leader: np.ndarray, t_step: float) -> float:
     return float(np.sum(dt[np.asarray(leader) == ROBOT]))
 
 
-# --------------------------------------------------------------------------- sweep
-#: Parameters ``--sweep`` can vary, and how each maps onto :class:`RoleParams` overrides.
-SWEEP_PARAMETERS = (
-    "t_horizon",
-    "c_thresh",
-    "sensitivity_rate",
-    "sensitivity_accel",
-    "hysteresis",
-    "min_dwell",
-    "omega1_max",
-    "omega2_max",
-    "omega3_max",
-)
+# --------------------------------------------------------------------------- the step
+_POSITIVE = Interval(numbers.Real, 0, None, closed="neither")
+_NON_NEGATIVE = Interval(numbers.Real, 0, None, closed="left")
+#: the parameters that override the spec's ``roles:`` section
+_OVERRIDES = ("t_horizon", "c_thresh", "risk", "omega_max", "sensitivity_rate", "sensitivity_accel", "hysteresis",
+              "min_dwell")
 
 
-def parse_sweep(text: str) -> tuple[str, np.ndarray]:
-    """``"c_thresh=0.2:0.8:0.1"`` -> ``("c_thresh", array([0.2, 0.3, ..., 0.8]))``.
+class Roles(Step):
+    """Suggest when the robot should take control from its human co-worker, or give it back (SPEC §5).
 
-    The stop value is included when it lies on the grid (to 1e-9 of a step). ``-`` in a
-    name is read as ``_`` (``c-thresh`` works too).
+    Every parameter but ``sweep`` defaults to the ``roles:`` section of the task spec (``task``,
+    else the spec ``score`` recorded with the confidence), else to SPEC §5's defaults.
 
-    Raises
-    ------
-    UsageError
-        Not ``NAME=START:STOP:STEP``, an unknown name, a non-positive step, stop < start,
-        or more than 10 000 values.
+    Parameters
+    ----------
+    task : path-like or TaskSpec, optional
+    t_horizon : float > 0, optional
+        Window t_H, s (at least 3·t_step).
+    c_thresh : float in (0, 1), optional
+        C̄_thresh.
+    risk : {"low", "moderate", "high", "severe"}, optional
+        A preset of ``c_thresh`` (0.2, 0.4, 0.6, 0.8); not with ``c_thresh``.
+    omega_max : 3 floats > 0, optional
+        ω1, ω2, ω3 maxima.
+    sensitivity_rate, sensitivity_accel : float > 0, optional
+        λ_Ċ (1/s) and λ_C̈ (1/s²).
+    hysteresis, min_dwell : float ≥ 0, optional
+        h, and the seconds between switches.
+    sweep : list of str, optional
+        ``"PARAM=START:STOP:STEP"`` ranges (:data:`robconf.role_sweep.SWEEP_PARAMETERS`): the
+        summary tabulates changes and robot time for each value.
+
+    Examples
+    --------
+    >>> roles = robconf.Roles(risk="high").compute(conf)    # doctest: +SKIP
     """
-    name, sep, rng = text.partition("=")
-    name = name.strip().replace("-", "_")
-    where = f"--sweep {text}"
-    if not sep:
-        raise UsageError("--sweep expects NAME=START:STOP:STEP", where, "e.g. --sweep c_thresh=0.2:0.8:0.1")
-    if name not in SWEEP_PARAMETERS:
-        raise UsageError(f"--sweep cannot vary {name!r}", where, "one of: " + ", ".join(SWEEP_PARAMETERS))
-    parts = rng.split(":")
-    try:
-        nums = [float(p) for p in parts]
-    except ValueError:
-        nums = []
-    if len(parts) != 3 or len(nums) != 3 or not all(math.isfinite(v) for v in nums):
-        raise UsageError("--sweep range must be START:STOP:STEP with three numbers", where, "e.g. 0.2:0.8:0.1")
-    start, stop, step = nums
-    if step <= 0:
-        raise UsageError("--sweep step must be positive", where)
-    if stop < start:
-        raise UsageError("--sweep stop is below start", where)
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    if count > 10_000:
-        raise UsageError(f"--sweep gives {count} values", where, "at most 10000; use a larger step")
-    values = start + step * np.arange(count)
-    return name, np.round(values, 12)
 
-
-def sweep_overrides(name: str, value: float, base: Mapping[str, Any], params: RoleParams) -> dict[str, Any]:
-    """The option overrides one sweep value stands for, on top of the ``base`` overrides
-    (``params``: the parameters in force without the sweep, for the other two ω maxima)."""
-    out = dict(base)
-    if name.startswith("omega") and name.endswith("_max"):
-        which = int(name[5]) - 1
-        current = list(out.get("omega_max") or params.omega_max)
-        current[which] = float(value)
-        out["omega_max"] = current
-    else:
-        out[name] = float(value)
-        if name == "c_thresh":
-            out.pop("risk", None)  # the swept threshold replaces a --risk preset
-    return out
-
-
-def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) -> list[dict[str, Any]]:
-    """Number of changes and time under robot control for each parameter set.
-
-    The windows depend only on n_C, so they are computed once per distinct horizon.
-    """
-    time = np.asarray(time, dtype=np.float64)
-    C = np.asarray(C, dtype=np.float64)
-    windows: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    rows = []
-    for p in params_list:
-        if p.n_c not in windows:
-            windows[p.n_c] = window_means(C, p.n_c, p.t_step)
-        o1, o2, o3, om = omega_terms(*windows[p.n_c], p)
-        leader, _ = decide_leader(time, om, p)
-        idx = changes_from_leader(time, leader)
-        to_robot = int(np.sum(leader[idx] == ROBOT))
-        rt = robot_time(time, leader, p.t_step)
-        rows.append({
-            "changes": int(len(idx)),
-            "to_robot": to_robot,
-            "to_human": int(len(idx)) - to_robot,
-            "robot_time_s": rt,
-            "robot_fraction": rt / max(len(time) * p.t_step, 1e-300),
-            "first_change_s": float(time[idx[0]]) if len(idx) else None,
-        })
-    return rows
-
-
-def with_values(params: RoleParams, **values: Any) -> RoleParams:
-    """A copy of ``params`` with some fields replaced (no validation)."""
-    return replace(params, **values)
-
-
-# --------------------------------------------------------------------------- log level
-@dataclass
-class ConfidenceData:
-    """What ``roles`` reads from a log's ``/confidence`` group (written by ``robconf score``)."""
-
-    time: np.ndarray
-    C: np.ndarray
-    phi: np.ndarray | None
-    loss: np.ndarray | None
-    components: list[str]
-    enabled: np.ndarray | None
-    task_spec: str | None
-    where: str
-
-
-def _numeric(values: Any, where: str) -> np.ndarray:
-    """A dataset as float64, or a DataError naming it when it holds strings or objects."""
-    from .exceptions import DataError
-
-    arr = np.asarray(values)
-    if arr.dtype.kind not in "biuf":
-        raise DataError(f"dataset must be numeric, got {arr.dtype.kind == 'O' and 'strings' or arr.dtype}", where,
-                        "re-run robconf score")
-    return arr.astype(np.float64, copy=False)
-
-
-def read_confidence(reader: Any) -> ConfidenceData:
-    """Read ``/confidence`` from an open log.
-
-    Raises
-    ------
-    DataError
-        No ``/confidence`` group (the log was not scored), or ``time``/``C`` missing,
-        mis-shaped, or of different lengths.
-    """
-    from .exceptions import DataError
-
-    where = f"{reader.display_name}:/confidence"
-    if not reader.has("/confidence"):
-        raise DataError("log has no /confidence group", where,
-                        f"run robconf score {reader.display_name} -o scored.h5 first")
-    group = reader.read_group("/confidence")
-    data, attrs = group.datasets, group.attrs
-    for key in ("time", "C"):
-        if key not in data:
-            raise DataError(f"/confidence has no {key} dataset", f"{where}/{key}", "re-run robconf score")
-    time = _numeric(data["time"], f"{where}/time")
-    C = _numeric(data["C"], f"{where}/C")
-    if time.ndim != 1 or C.ndim != 1 or len(time) != len(C):
-        raise DataError(f"/confidence time {time.shape} and C {C.shape} must be 1-D of equal length", where)
-    if len(time) and (not np.isfinite(time).all() or (np.diff(time) <= 0).any()):
-        raise DataError("/confidence/time is not finite and strictly increasing", f"{where}/time")
-    valid = C[~np.isnan(C)]
-    if len(valid) and ((valid < 0) | (valid > 1)).any():
-        i = int(np.flatnonzero(~np.isnan(C) & ((C < 0) | (C > 1)))[0])
-        raise DataError(f"confidence must be in [0, 1], got {C[i]}", f"{where}/C[{i}]", "re-run robconf score")
-    comps = attrs.get("components")
-    phi = data.get("phi")
-    components: list[str] = []
-    if phi is not None:
-        phi = _numeric(phi, f"{where}/phi")
-        if phi.ndim == 1:
-            phi = phi[:, None]
-        if phi.shape[0] != len(time):
-            raise DataError(f"/confidence/phi has {phi.shape[0]} rows, time has {len(time)}", f"{where}/phi")
-        components = [str(c) for c in np.atleast_1d(comps)] if comps is not None else []
-        if len(components) != phi.shape[1]:
-            components = [f"component {i + 1}" for i in range(phi.shape[1])]
-    loss = data.get("loss")
-    if loss is not None:
-        loss = _numeric(loss, f"{where}/loss")
-        if loss.ndim == 1:
-            loss = loss[:, None]
-        if phi is None or loss.shape != phi.shape:
-            loss = None  # not usable for attribution; the rest still works
-    enabled = data.get("enabled")
-    if enabled is not None:
-        enabled = np.asarray(enabled).astype(bool)
-        if enabled.ndim == 1:
-            enabled = enabled[:, None]
-        if phi is None or enabled.shape != phi.shape:
-            enabled = None
-    spec_text = attrs.get("task_spec")
-    return ConfidenceData(time, C, phi, loss, components, enabled,
-                          str(spec_text) if spec_text else None, where)
-
-
-def grid_step(time: np.ndarray) -> float | None:
-    """The step of an update grid (median difference), or None with fewer than 2 points."""
-    if len(time) < 2:
-        return None
-    return float(np.median(np.diff(time)))
-
-
-def check_grid(conf: ConfidenceData, t_step: float) -> None:
-    """Refuse a confidence grid whose step is not the spec's t_step (a mismatched --task).
-
-    Raises
-    ------
-    DataError
-    """
-    from .exceptions import DataError
-
-    step = grid_step(conf.time)
-    if step is not None and abs(step - t_step) > 1e-6 * t_step:
-        raise DataError(
-            f"confidence update step {step:g} s differs from the spec's t_step {t_step:g} s",
-            f"{conf.where}/time",
-            "the task spec does not match the one the log was scored with; re-score or fix --task",
-        )
-
-
-def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarray:
-    """For each step index, the component with the largest loss (SPEC §4.4), or ``""``.
-
-    ``""`` where no component costs any confidence (all losses ≤ 0 or NaN) or no loss is stored.
-    """
-    index = np.asarray(index, dtype=np.int64)
-    if conf.loss is None or not conf.components or len(index) == 0:
-        return np.array([""] * len(index), dtype=object)
-    rows = conf.loss[index]
-    filled = np.where(np.isnan(rows), -np.inf, rows)
-    best = np.argmax(filled, axis=1)
-    top = filled[np.arange(len(index)), best]
-    names = np.array(conf.components, dtype=object)[best]
-    return np.where(top > 0, names, "").astype(object)
-
-
-def changes_table(result: RoleResult, conf: ConfidenceData) -> dict[str, np.ndarray]:
-    """The ``/roles/changes`` table: SPEC's ``time``, ``to``, ``omega`` plus ``dominant``
-    (the ω term that pushed hardest) and ``component`` (the largest confidence loss)."""
-    idx = result.change_index
-    return {
-        "time": result.change_time.astype(np.float64),
-        "to": result.change_to,
-        "omega": result.change_omega.astype(np.float64),
-        "dominant": dominant_terms(result),
-        "component": responsible_components(conf, idx),
+    name = "roles"
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "task": [None, "path", TaskSpec],
+        "t_horizon": [None, _POSITIVE],
+        "c_thresh": [None, Interval(numbers.Real, 0, 1, closed="neither")],
+        "risk": [None, Options(*RISK_PRESETS)],
+        "omega_max": [None, Length(3, _POSITIVE)],
+        "sensitivity_rate": [None, _POSITIVE],
+        "sensitivity_accel": [None, _POSITIVE],
+        "hysteresis": [None, _NON_NEGATIVE],
+        "min_dwell": [None, _NON_NEGATIVE],
+        "sweep": [None, list, tuple],
     }
 
+    def __init__(self, task: str | os.PathLike | TaskSpec | None = None, t_horizon: float | None = None,
+                 c_thresh: float | None = None, risk: str | None = None, omega_max: Sequence[float] | None = None,
+                 sensitivity_rate: float | None = None, sensitivity_accel: float | None = None,
+                 hysteresis: float | None = None, min_dwell: float | None = None, sweep: Sequence[str] | None = None):
+        self.task = task
+        self.t_horizon = t_horizon
+        self.c_thresh = c_thresh
+        self.risk = risk
+        self.omega_max = omega_max
+        self.sensitivity_rate = sensitivity_rate
+        self.sensitivity_accel = sensitivity_accel
+        self.hysteresis = hysteresis
+        self.min_dwell = min_dwell
+        self.sweep = sweep
 
-# --------------------------------------------------------------------------- figures
-def path_figure_name(path: Any) -> Any:
-    """Where the path figure (Fig 5.12) goes beside ``--plot FIG``: ``FIG-path.EXT``."""
-    from pathlib import Path
+    def _check(self) -> None:
+        if self.risk is not None and self.c_thresh is not None:
+            raise ParameterError("risk", "unset when c_thresh is given (risk is a preset of c_thresh)", self.risk,
+                                 self.name)
+        each_omega = dict.fromkeys(("omega1_max", "omega2_max", "omega3_max"), [_POSITIVE])
+        for text in self.sweep or ():
+            check_sweep(text, {**self._parameter_constraints, **each_omega}, self.name)
 
-    p = Path(path)
-    return p.with_name(f"{p.stem}-path{p.suffix}")
+    def compute(self, log: ConfidenceResult | Log | str | os.PathLike, *, verbose: Any = None) -> Result:
+        """Role change from a :class:`~robconf.confidence.ConfidenceResult` (in memory, no file)
+        or a log (a :class:`~robconf.Log` or a path) holding ``/confidence``."""
+        from .confidence import ConfidenceResult
+
+        if not isinstance(log, ConfidenceResult):
+            return super().compute(log, verbose=verbose)
+        with use_log_level(verbose):
+            self.check()
+            return self._roles(ConfidenceData.from_result(log), log.log)
+
+    def _compute(self, log: Log) -> RolesResult:
+        return self._roles(None, log)
+
+    def _roles(self, conf: ConfidenceData | None, log: Log | None) -> RolesResult:
+        spec = self._given_spec()
+        if spec is None:
+            source = "defaults (no task spec in the log)"
+        else:
+            source = (spec.source or "the task spec given") if isinstance(self.task, TaskSpec) else str(self.task)
+        if spec is not None:  # a given spec and the overrides are checked before the log is read
+            self._role_params(spec.roles, float(spec.t_step))
+        if conf is None:
+            assert log is not None
+            conf = read_confidence(log.reader)
+        if spec is None and conf.task_spec:
+            spec, source = read_spec(conf.task_spec, source=f"{conf.where} attr task_spec"), "the spec score recorded"
+        t_step = float(spec.t_step) if spec is not None else grid_step(conf.time) or 0.1
+        section = spec.roles if spec is not None else None
+        params = self._role_params(section, t_step)
+        overrides = self._overrides()
+        swept = []
+        for text in self.sweep or ():
+            name, values = parse_sweep(text)
+            swept.append((name, values, [self._role_params(section, t_step, sweep_overrides(name, v, overrides, params),
+                                                           text) for v in values]))
+        if spec is not None:
+            check_grid(conf, t_step)
+        series = compute_roles(conf.time, conf.C, params)
+        rows = [{"parameter": name, "value": float(v), **row}
+                for name, values, plist in swept for v, row in zip(values, sweep(conf.time, conf.C, plist))]
+        return RolesResult(series, Table(changes_table(series, conf)), conf, spec, source, rows, log)
+
+    def _given_spec(self) -> TaskSpec | None:
+        if self.task is None or isinstance(self.task, TaskSpec):
+            return self.task
+        return read_spec(Path(self.task))
+
+    def _overrides(self) -> dict[str, Any]:
+        return {key: getattr(self, key) for key in _OVERRIDES}
+
+    def _role_params(self, section: RolesSection | None, t_step: float, overrides: dict[str, Any] | None = None,
+                     sweep_text: str | None = None) -> RoleParams:
+        """:func:`role_params` with these overrides; a window too short for t_step names its parameter."""
+        values = self._overrides() if overrides is None else overrides
+        horizon = values.get("t_horizon")
+        if horizon is not None:
+            try:
+                RolesSection.model_construct(t_horizon=horizon).check_horizon(t_step)
+            except SpecError:
+                need = f"at least 3·t_step = {3 * t_step:g} s (the window needs three confidence values)"
+                if sweep_text is not None:
+                    raise ParameterError("sweep", f"a range of t_horizon values, each {need}", sweep_text,
+                                         self.name) from None
+                raise ParameterError("t_horizon", need, horizon, self.name) from None
+        return role_params(section, t_step, **values)
 
 
-def figure_context(reader: Any, spec: Any, conf: ConfidenceData) -> dict[str, Any]:
-    """What the figures need from the log besides ``/roles``: enabling spans and the 2-D path.
+def roles(conf: ConfidenceResult | Log | str | os.PathLike, spec: TaskSpec | str | os.PathLike | None = None, *,
+          verbose: Any = None, **overrides: Any) -> RolesResult:
+    """Suggest role-change points: ``Roles(task=spec, **overrides).compute(conf)``.
 
-    ``enabled`` (K,) is true where any component's ``enabled_when`` holds (from
-    ``/confidence/enabled`` when score stored it, else evaluated from the spec's
-    observations); ``path`` is the first ``distance_to_path`` observation on a 2-D signal
-    with an inline path: its raw trace, the polyline, and the point at every grid step.
-    """
-    from .exceptions import DataError
-    from .observations import compute_observations, sample_latest
-
-    ctx: dict[str, Any] = {"enabled": None, "enabled_label": "enabling signal on", "path": None}
-    if spec is None:
-        return ctx
-    K = len(conf.time)
-    conds = [(name, comp.enabled) for name, comp in spec.components.items() if comp.enabled is not None]
-    if conf.enabled is not None:
-        ctx["enabled"] = conf.enabled.any(axis=1)
-    elif conds:
-        try:
-            obs = compute_observations(spec, reader)
-        except DataError:
-            obs = None  # the log lacks a signal the spec reads: the figure goes without shading
-        if obs is not None:
-            mask = np.zeros(len(obs.time), dtype=bool)
-            for _, cond in conds:
-                mask |= np.asarray(cond.evaluate(obs.values, n=len(obs.time)), dtype=bool)
-            # the observation grid is the confidence grid; resample in case a step lost an end
-            if len(obs.time) != K or not np.allclose(obs.time, conf.time):
-                mask = sample_latest(obs.time, mask.astype(float), conf.time) > 0.5
-            ctx["enabled"] = mask
-    if conds:
-        texts = sorted({c.text for _, c in conds})
-        ctx["enabled_label"] = "enabled (" + " or ".join(texts) + ")"
-    for name, obs in spec.observations.items():
-        if obs.op != "distance_to_path" or isinstance(obs.path, str) or obs.path is None:
-            continue
-        try:
-            t, v = reader.read_signal(obs.signal)
-        except DataError:
-            continue  # not in this log: no path figure from it
-        v = np.asarray(v, dtype=np.float64)
-        if v.ndim != 2 or v.shape[1] != 2:
-            continue
-        polyline = np.asarray(obs.path, dtype=np.float64)
-        on_grid = np.stack([sample_latest(t, v[:, 0], conf.time), sample_latest(t, v[:, 1], conf.time)], axis=1)
-        ctx["path"] = {"observation": name, "signal": obs.signal, "time": t, "points": v,
-                       "polyline": polyline, "grid_points": on_grid}
-        break
-    return ctx
-
-
-def write_figures(fig_path: Any, result: RoleResult, conf: ConfidenceData, ctx: dict[str, Any],
-                  title: str | None = None) -> list[str]:
-    """Draw and save the role-change figure and, with a 2-D path, the path figure.
+    Parameters
+    ----------
+    conf : ConfidenceResult or Log or path-like
+        What :func:`robconf.score` returned (used in memory), or a log holding ``/confidence``.
+    spec : TaskSpec or path-like, optional
+        The parameters' spec (default: the one ``score`` used, else SPEC §5 defaults).
+    verbose : bool or str or int, optional
+    **overrides
+        Any parameter of :class:`Roles` (``c_thresh=0.4``, ``risk="high"``, ``sweep=[...]``).
 
     Returns
     -------
-    list of str
-        The files written.
-    """
-    from .observations import sample_latest
-    from .plotting import save_figure
-    from .plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, spans
+    RolesResult
+        The same as ``robconf roles``.
 
-    sections = None
-    path = ctx.get("path")
-    enabled = ctx.get("enabled")
-    # Sections are the presses of the enabling button (thesis ch. 5: one press per section of
-    # the path), named by the path segment they follow. With fewer than two presses there is
-    # nothing to tell apart in time: plain shading, and the path coloured segment by segment.
-    by_runs = enabled is not None and len(spans(conf.time, enabled)) >= 2
-    if path is not None and by_runs:
-        sections = run_sections(enabled, nearest_segment(path["grid_points"], path["polyline"]))
-    fig, _ = plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C, enabled=ctx.get("enabled"),
-                        sections=sections, enabled_label=ctx.get("enabled_label", "enabling signal on"), title=title)
-    save_figure(fig, fig_path)
-    written = [str(fig_path)]
-    if path is not None:
-        # the trace at the robot's rate, coloured by the section of its grid step
-        if by_runs:
-            trace_sections = sample_latest(conf.time, sections.astype(float), path["time"])
-            trace_sections = np.where(np.isnan(trace_sections), -1, trace_sections).astype(np.int64)
-        else:
-            trace_sections = nearest_segment(path["points"], path["polyline"])
-        idx = result.change_index
-        fig, _ = plot_path(path["points"], path=path["polyline"], change_points=path["grid_points"][idx],
-                           change_to=result.change_to, sections=trace_sections,
-                           title=(title + ": path" if title else None))
-        out = path_figure_name(fig_path)
-        save_figure(fig, out)
-        written.append(str(out))
-    return written
+    Examples
+    --------
+    >>> roles = robconf.roles(robconf.score(log), risk="high")   # doctest: +SKIP
+    >>> roles.changes.to_frame()                                  # doctest: +SKIP
+    >>> fig, axes = roles.plot()                                  # doctest: +SKIP
+    """
+    return cast(RolesResult, Roles(task=spec, **overrides).compute(conf, verbose=verbose))

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from robconf.exceptions import ParameterError
 from robconf.role_change import (
     LeaderState,
     RoleParams,
@@ -19,12 +20,10 @@ from robconf.role_change import (
     horizon_steps,
     leader_update,
     omega_terms,
-    parse_sweep,
     robot_time,
-    sweep,
     window_means,
 )
-from robconf.exceptions import UsageError
+from robconf.role_sweep import parse_sweep, sweep
 
 
 # --------------------------------------------------------------------------- plain reference
@@ -289,8 +288,9 @@ def test_parse_sweep_values_and_errors():
     assert parse_sweep("min-dwell=0:1:0.5")[0] == "min_dwell"
     for bad in ("c_thresh", "bogus=0:1:0.1", "c_thresh=0:1", "c_thresh=a:b:c", "c_thresh=0:1:0", "c_thresh=1:0:0.1",
                 "c_thresh=0:1e9:1e-3"):
-        with pytest.raises(UsageError):
+        with pytest.raises(ParameterError) as err:  # a bad value of the parameter sweep, shown as given
             parse_sweep(bad)
+        assert err.value.param == "sweep" and repr(bad) in str(err.value)
 
 
 def test_sweep_counts_match_compute_roles():

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from roles_helpers import SPEC_TEXT, score_role_change, write_scored
 
 from robconf.role_change import RoleParams, compute_roles
-from roles_helpers import SPEC_TEXT, score_role_change, write_scored
 
 
 @pytest.fixture(scope="module")
@@ -200,21 +200,22 @@ def test_sweep_value_errors_are_checked_first(cli, tmp_path):
 
 
 # --------------------------------------------------------------------------- bad input
+# a bad parameter is named by its flag (the library's ParameterError, renamed by the CLI)
 BAD_OPTIONS = [
-    (["--t-horizon", "0.2"], "t_horizon"),
-    (["--c-thresh", "1.5"], "c_thresh"),
-    (["--c-thresh", "0"], "c_thresh"),
-    (["--c-thresh", "1"], "c_thresh"),
-    (["--sensitivity-rate", "0"], "sensitivity.rate"),
-    (["--sensitivity-rate", "-0.1"], "sensitivity.rate"),
-    (["--sensitivity-accel", "0"], "sensitivity.accel"),
-    (["--omega-max", "100,0,100"], "omega_max"),
+    (["--t-horizon", "0.2"], "--t-horizon must be at least 3·t_step = 0.3 s"),
+    (["--c-thresh", "1.5"], "--c-thresh"),
+    (["--c-thresh", "0"], "--c-thresh"),
+    (["--c-thresh", "1"], "--c-thresh"),
+    (["--sensitivity-rate", "0"], "--sensitivity-rate"),
+    (["--sensitivity-rate", "-0.1"], "--sensitivity-rate"),
+    (["--sensitivity-accel", "0"], "--sensitivity-accel"),
+    (["--omega-max", "100,0,100"], "--omega-max"),
     (["--omega-max", "100,100"], "--omega-max"),
     (["--omega-max", "a,b,c"], "--omega-max"),
-    (["--hysteresis", "-1"], "hysteresis"),
-    (["--min-dwell", "-0.5"], "min_dwell"),
+    (["--hysteresis", "-1"], "--hysteresis"),
+    (["--min-dwell", "-0.5"], "--min-dwell"),
     (["--risk", "extreme"], "--risk"),
-    (["--risk", "high", "--c-thresh", "0.3"], "risk"),
+    (["--risk", "high", "--c-thresh", "0.3"], "--risk"),
     (["--plot", "FIG.jpg"], "figure format"),
     (["--plot", "FIG"], "figure format"),
     (["--plot", "nodir/fig.png"], "folder"),
@@ -297,4 +298,7 @@ def test_bad_override_with_task_is_reported_before_the_log_is_read(cli, tmp_path
     task.write_text(SPEC_TEXT)
     # simple_log has no /confidence (exit 3), but the option error comes first (exit 2)
     res = cli("roles", simple_log, "-o", tmp_path / "o.h5", "--task", task, "--c-thresh", "2")
-    assert res.exit_code == 2 and "roles.c_thresh" in res.stderr
+    assert res.exit_code == 2 and "--c-thresh" in res.stderr
+    # and so is one that needs the spec's t_step (0.1 s: the window must be at least 0.3 s)
+    res = cli("roles", simple_log, "-o", tmp_path / "o.h5", "--task", task, "--t-horizon", "0.25")
+    assert res.exit_code == 2 and "--t-horizon must be at least 3·t_step = 0.3 s" in res.stderr

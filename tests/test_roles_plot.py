@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
+from roles_helpers import PATH, score_role_change
 
 from robconf.plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, spans
 from robconf.role_change import RoleParams, compute_roles
-from roles_helpers import PATH, score_role_change
 
 
 def _gid_lines(ax, gid):
@@ -149,18 +148,19 @@ def test_cli_figure_content_from_log(poor_scored, tmp_path):
     """The figure the command draws: shaded blasting sections coloured per section, changes on the path."""
     import matplotlib.pyplot as plt
 
-    from robconf import role_change as R
     from robconf.io import open_log
+    from robconf.role_change import compute_roles, role_params
+    from robconf.role_log import figure_context, read_confidence
     from robconf.spec import read_spec
 
     with open_log(poor_scored) as reader:
-        conf = R.read_confidence(reader)
+        conf = read_confidence(reader)
         spec = read_spec(conf.task_spec)
-        ctx = R.figure_context(reader, spec, conf)
+        ctx = figure_context(reader, spec, conf)
         _, button = reader.read_signal("robot/blast_button")
         sections_truth = reader.read_table("/truth/sections")
     assert ctx["enabled"].any() and ctx["path"] is not None and ctx["path"]["points"].shape[1] == 2
-    result = R.compute_roles(conf.time, conf.C, R.role_params(spec.roles, spec.t_step))
+    result = compute_roles(conf.time, conf.C, role_params(spec.roles, spec.t_step))
     seg = nearest_segment(ctx["path"]["grid_points"], ctx["path"]["polyline"])
     secs = run_sections(ctx["enabled"], seg)
     fig, axes = plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C,

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from roles_helpers import PATH, distance
 
 from robconf.exceptions import UsageError
 from robconf.simulation import simulate
-from roles_helpers import PATH, distance
 
 
 def test_deterministic_and_same_course_for_both_operators():
@@ -15,7 +15,8 @@ def test_deterministic_and_same_course_for_both_operators():
     b = simulate("role-change", seed=4, duration=30.0)
     np.testing.assert_array_equal(a.streams["robot"].signals["blast_point"], b.streams["robot"].signals["blast_point"])
     poor = simulate("role-change", seed=4, duration=30.0, operator="poor")
-    np.testing.assert_array_equal(a.streams["robot"].signals["blast_button"], poor.streams["robot"].signals["blast_button"])
+    np.testing.assert_array_equal(a.streams["robot"].signals["blast_button"],
+                                  poor.streams["robot"].signals["blast_button"])
     assert a.meta["scenario"] == "role-change" and a.meta["operator"] == "normal"
 
 

@@ -5,7 +5,10 @@ C̄ with ω3; and the performance φ of every task component with the confidence
 points are vertical lines on every panel (red: the robot takes control; blue: it gives it
 back) and the spans where an enabling signal is on are shaded (coloured by path section
 when the task has a 2-D path). :func:`plot_path` draws the blasting point's path on the wall
-with the change points as red / blue circles.
+with the change points as red / blue circles. :func:`plot_role_change` and
+:func:`plot_role_path` are the two figures of ``robconf roles --plot`` (what
+``RolesResult.plot()`` and ``save_figures`` draw), from a role-change series, the confidence
+it came from and the log's figure context (:func:`robconf.role_log.figure_context`).
 
 matplotlib is imported inside the functions; both return ``(fig, axes)`` and never show.
 Artists carry a ``gid`` (``change-robot``, ``change-human``, ``enabled``, ``omega``,
@@ -19,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_roles", "plot_path", "spans", "nearest_segment", "run_sections",
-           "SECTION_COLOURS", "ROBOT_COLOUR", "HUMAN_COLOUR"]
+__all__ = ["plot_roles", "plot_path", "plot_role_change", "plot_role_path", "spans", "nearest_segment",
+           "run_sections", "SECTION_COLOURS", "ROBOT_COLOUR", "HUMAN_COLOUR"]
 
 #: Section colours: green, red, blue, purple as in the thesis figures, then more (then repeated).
 SECTION_COLOURS = ("#2ca02c", "#d62728", "#1f77b4", "#9467bd", "#8c564b", "#17becf", "#e377c2", "#bcbd22")
@@ -117,7 +120,7 @@ def plot_roles(
 
     Parameters
     ----------
-    result : robconf.role_change.RoleResult
+    result : robconf.role_change.RoleSeries
         Windows, ω terms, Ω, leader and change points.
     phi : ndarray (K, n_components), optional
         Performance of each component (``/confidence/phi``).
@@ -214,7 +217,7 @@ def plot_roles(
     if len(t):
         axes[-1].set_xlim(t[0], t[-1] + p.t_step)
 
-    handles = [Line2D([], [], color=ROBOT_COLOUR, lw=1.6, label="robot takes control"),
+    handles: list[Any] = [Line2D([], [], color=ROBOT_COLOUR, lw=1.6, label="robot takes control"),
                Line2D([], [], color=HUMAN_COLOUR, lw=1.6, label="robot gives control back"),
                Line2D([], [], color="black", lw=1.2, label="Ω / C̄"),
                Line2D([], [], color=_TERM_COLOUR, lw=1.2, label="ω term (right axis)")]
@@ -228,7 +231,7 @@ def plot_roles(
     fig.legend(handles=handles, loc="upper center", ncol=4, fontsize=8.5, frameon=False,
                bbox_to_anchor=(0.5, 0.995))
     fig.tight_layout(rect=(0, 0, 1, 0.955))
-    fig.roles_twin_axes = twins
+    setattr(fig, "roles_twin_axes", twins)  # noqa: B010 (a Figure declares no such attribute)
     return fig, axes
 
 
@@ -237,7 +240,7 @@ def plot_path(
     *,
     path: np.ndarray | None = None,
     change_points: np.ndarray | None = None,
-    change_to: Sequence[str] = (),
+    change_to: Sequence[str] | np.ndarray = (),
     sections: np.ndarray | None = None,
     unit: str = "m",
     title: str | None = None,
@@ -272,7 +275,7 @@ def plot_path(
 
     points = np.asarray(points, dtype=np.float64)
     fig, ax = plt.subplots(figsize=figsize)
-    handles = []
+    handles: list[Any] = []
     if path is not None:
         path = np.asarray(path, dtype=np.float64)
         ax.plot(path[:, 0], path[:, 1], color="black", ls="--", lw=1.2, gid="reference-path")
@@ -308,3 +311,67 @@ def plot_path(
     ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8.5, frameon=False)
     fig.tight_layout()
     return fig, ax
+
+
+# --------------------------------------------------------------------------- the figures of `robconf roles --plot`
+def _sections(time: np.ndarray, ctx: dict[str, Any]) -> tuple[bool, np.ndarray | None]:
+    """Whether the shading goes by section, and the section of each grid step.
+
+    Sections are the presses of the enabling button (thesis ch. 5: one press per section of
+    the path), named by the path segment they follow. With fewer than two presses there is
+    nothing to tell apart in time: plain shading, and the path coloured segment by segment.
+    """
+    path, enabled = ctx.get("path"), ctx.get("enabled")
+    if enabled is None or len(spans(time, enabled)) < 2:
+        return False, None
+    if path is None:
+        return True, None
+    return True, run_sections(enabled, nearest_segment(path["grid_points"], path["polyline"]))
+
+
+def plot_role_change(result: Any, conf: Any, ctx: dict[str, Any], *, title: str | None = None):
+    """The role-change figure of a log (:func:`plot_roles` with its φ, C and enabling spans).
+
+    Parameters
+    ----------
+    result : robconf.role_change.RoleSeries
+    conf : robconf.role_log.ConfidenceData
+        The confidence the series came from (φ per component, C).
+    ctx : dict
+        :func:`robconf.role_log.figure_context`.
+    title : str, optional
+
+    Returns
+    -------
+    (fig, axes)
+    """
+    _, sections = _sections(conf.time, ctx)
+    return plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C, enabled=ctx.get("enabled"),
+                      sections=sections, enabled_label=ctx.get("enabled_label", "enabling signal on"), title=title)
+
+
+def plot_role_path(result: Any, conf: Any, ctx: dict[str, Any], *, title: str | None = None):
+    """The path figure (Fig 5.12) of a log whose task has a 2-D path, or None.
+
+    The trace is drawn at the robot's rate, coloured by the section of its grid step (or by
+    its nearest path segment), with the point of every role change.
+
+    Returns
+    -------
+    (fig, ax) or None
+    """
+    from ..observations import sample_latest
+
+    path = ctx.get("path")
+    if path is None:
+        return None
+    by_runs, sections = _sections(conf.time, ctx)
+    if by_runs and sections is not None:
+        on_trace = sample_latest(conf.time, sections.astype(float), path["time"])
+        trace_sections = np.where(np.isnan(on_trace), -1, on_trace).astype(np.int64)
+    else:
+        trace_sections = nearest_segment(path["points"], path["polyline"])
+    idx = result.change_index
+    return plot_path(path["points"], path=path["polyline"], change_points=path["grid_points"][idx],
+                     change_to=result.change_to, sections=trace_sections,
+                     title=(title + ": path" if title else None))

@@ -1,0 +1,143 @@
+"""Parameter sweeps of role change: how many changes, how much robot time, per value (SPEC §5).
+
+``robconf roles --sweep c_thresh=0.2:0.8:0.1`` (``Roles(sweep=[...])``) runs the rule of
+:mod:`robconf.role_change` on the same confidence for every value of one parameter, the others
+as given: :func:`parse_sweep` reads a range, :func:`check_sweep` checks its values against the
+parameter's constraints, :func:`sweep_overrides` turns one value into the parameters' overrides
+and :func:`sweep` computes the rows (the windows once per distinct horizon).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ._params import validate_params
+from .exceptions import ParameterError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .role_change import RoleParams
+
+__all__ = ["SWEEP_PARAMETERS", "parse_sweep", "check_sweep", "sweep_overrides", "sweep"]
+
+#: Parameters a sweep can vary (``omegaN_max`` is one element of ``omega_max``).
+SWEEP_PARAMETERS = (
+    "t_horizon",
+    "c_thresh",
+    "sensitivity_rate",
+    "sensitivity_accel",
+    "hysteresis",
+    "min_dwell",
+    "omega1_max",
+    "omega2_max",
+    "omega3_max",
+)
+_SWEEP_FORM = "PARAM=START:STOP:STEP"
+
+
+def parse_sweep(text: str) -> tuple[str, np.ndarray]:
+    """``"c_thresh=0.2:0.8:0.1"`` -> ``("c_thresh", array([0.2, 0.3, ..., 0.8]))``.
+
+    The stop value is included when it lies on the grid (to 1e-9 of a step). ``-`` in a
+    name is read as ``_`` (``c-thresh`` works too).
+
+    Raises
+    ------
+    ParameterError
+        (parameter ``sweep``) Not ``PARAM=START:STOP:STEP``, an unknown name, a non-positive
+        step, stop < start, or more than 10 000 values.
+    """
+    def bad(requirement: str) -> ParameterError:
+        return ParameterError("sweep", requirement, text, "roles")
+
+    name, sep, rng = str(text).partition("=")
+    name = name.strip().replace("-", "_")
+    if not sep:
+        raise bad(f"{_SWEEP_FORM}, e.g. c_thresh=0.2:0.8:0.1")
+    if name not in SWEEP_PARAMETERS:
+        raise bad(f"{_SWEEP_FORM} with PARAM one of " + ", ".join(SWEEP_PARAMETERS))
+    parts = rng.split(":")
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        nums = []
+    if len(parts) != 3 or len(nums) != 3 or not all(math.isfinite(v) for v in nums):
+        raise bad(f"{_SWEEP_FORM} with three numbers, e.g. {name}=0.2:0.8:0.1")
+    start, stop, step = nums
+    if step <= 0:
+        raise bad(f"{_SWEEP_FORM} with a positive STEP")
+    if stop < start:
+        raise bad(f"{_SWEEP_FORM} with STOP at or above START")
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if count > 10_000:
+        raise bad(f"a range of at most 10000 values (this one has {count}; use a larger STEP)")
+    values = start + step * np.arange(count)
+    return name, np.round(values, 12)
+
+
+def sweep_overrides(name: str, value: float, base: Mapping[str, Any], params: RoleParams) -> dict[str, Any]:
+    """The overrides one sweep value stands for, on top of the ``base`` overrides
+    (``params``: the parameters in force without the sweep, for the other two ω maxima)."""
+    out = dict(base)
+    if name.startswith("omega") and name.endswith("_max"):
+        which = int(name[5]) - 1
+        current = list(out.get("omega_max") or params.omega_max)
+        current[which] = float(value)
+        out["omega_max"] = current
+    else:
+        out[name] = float(value)
+        if name == "c_thresh":
+            out.pop("risk", None)  # the swept threshold replaces a risk preset
+    return out
+
+def check_sweep(text: str, constraints: Mapping[str, Sequence[Any]], owner: str = "roles") -> tuple[str, np.ndarray]:
+    """Parse a range and check every value against the constraints of its parameter.
+
+    ``constraints`` maps each name of :data:`SWEEP_PARAMETERS` to its constraints (those of
+    :class:`robconf.role_change.Roles`, and for ``omegaN_max`` those of one ω maximum).
+
+    Raises
+    ------
+    ParameterError
+        (parameter ``sweep``) naming the swept parameter and what each value must be.
+    """
+    name, values = parse_sweep(text)
+    for v in values:
+        try:
+            validate_params({name: [c for c in constraints[name] if c is not None]}, {name: float(v)}, owner)
+        except ParameterError as exc:
+            raise ParameterError("sweep", f"a range of {name} values, each {exc.requirement}", text, owner) from None
+    return name, values
+
+
+def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) -> list[dict[str, Any]]:
+    """Number of changes and time under robot control for each parameter set.
+
+    The windows depend only on n_C, so they are computed once per distinct horizon.
+    """
+    from .role_change import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
+
+    time = np.asarray(time, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    windows: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    rows = []
+    for p in params_list:
+        if p.n_c not in windows:
+            windows[p.n_c] = window_means(C, p.n_c, p.t_step)
+        o1, o2, o3, om = omega_terms(*windows[p.n_c], p)
+        leader, _ = decide_leader(time, om, p)
+        idx = changes_from_leader(time, leader)
+        to_robot = int(np.sum(leader[idx] == ROBOT))
+        rt = robot_time(time, leader, p.t_step)
+        rows.append({
+            "changes": int(len(idx)),
+            "to_robot": to_robot,
+            "to_human": int(len(idx)) - to_robot,
+            "robot_time_s": rt,
+            "robot_fraction": rt / max(len(time) * p.t_step, 1e-300),
+            "first_change_s": float(time[idx[0]]) if len(idx) else None,
+        })
+    return rows
