@@ -15,7 +15,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
@@ -89,11 +89,12 @@ class ObservationSpec(_Model):
     """One observation: a signal, an op and its parameters (SPEC §4.1)."""
 
     signal: str
-    op: Literal["value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean", "moving_std"] = "value"
+    op: Literal["value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean",
+                "moving_std"] = "value"
     resample: Literal["latest", "mean"] = "latest"
-    expected: Optional[Number] = None
-    path: Optional[Union[str, list[list[Number]]]] = None
-    window: Optional[Annotated[Number, Field(gt=0)]] = None
+    expected: Number | None = None
+    path: str | list[list[Number]] | None = None
+    window: Annotated[Number, Field(gt=0)] | None = None
 
 
 class ArcSpec(_Model):
@@ -101,26 +102,26 @@ class ArcSpec(_Model):
 
     observe: str
     shape: Literal["linear", "step", "exponential", "sigmoid", "gaussian", "band", "table", "constant"]
-    max: Optional[Annotated[Number, Field(ge=0)]] = None
-    when: Optional[str] = None
-    zero: Optional[Number] = None
-    full: Optional[Number] = None
-    at: Optional[Number] = None
-    above: Optional[bool] = None
-    mid: Optional[Number] = None
-    width: Optional[Number] = None
-    center: Optional[Number] = None
-    sigma: Optional[Number] = None
-    low: Optional[Number] = None
-    high: Optional[Number] = None
-    margin: Optional[Number] = None
-    x: Optional[list[Number]] = None
-    y: Optional[list[Number]] = None
+    max: Annotated[Number, Field(ge=0)] | None = None
+    when: str | None = None
+    zero: Number | None = None
+    full: Number | None = None
+    at: Number | None = None
+    above: bool | None = None
+    mid: Number | None = None
+    width: Number | None = None
+    center: Number | None = None
+    sigma: Number | None = None
+    low: Number | None = None
+    high: Number | None = None
+    margin: Number | None = None
+    x: list[Number] | None = None
+    y: list[Number] | None = None
 
-    _when: Optional[Condition] = PrivateAttr(default=None)
+    _when: Condition | None = PrivateAttr(default=None)
 
     @property
-    def condition(self) -> Optional[Condition]:
+    def condition(self) -> Condition | None:
         """The parsed ``when`` (None: always open)."""
         return self._when
 
@@ -139,14 +140,14 @@ class ComponentSpec(_Model):
     critical: bool = False
     initial: Annotated[Number, Field(ge=0, le=1)] = 1.0
     weight: Annotated[Number, Field(ge=0)] = 1.0
-    enabled_when: Optional[str] = None
+    enabled_when: str | None = None
     penalties: list[ArcSpec] = Field(default_factory=list)
     rewards: list[ArcSpec] = Field(default_factory=list)
 
-    _enabled: Optional[Condition] = PrivateAttr(default=None)
+    _enabled: Condition | None = PrivateAttr(default=None)
 
     @property
-    def enabled(self) -> Optional[Condition]:
+    def enabled(self) -> Condition | None:
         """The parsed ``enabled_when`` (None: always enabled)."""
         return self._enabled
 
@@ -179,7 +180,7 @@ class RolesSection(_Model):
 
     t_horizon: Annotated[Number, Field(gt=0)] = 2.0
     c_thresh: Annotated[Number, Field(gt=0, lt=1)] = 0.5
-    risk: Optional[Literal["low", "moderate", "high", "severe"]] = None
+    risk: Literal["low", "moderate", "high", "severe"] | None = None
     omega_max: Annotated[list[Annotated[Number, Field(gt=0)]], Field(min_length=3, max_length=3)] = Field(
         default_factory=lambda: [100.0, 100.0, 100.0]
     )
@@ -188,7 +189,7 @@ class RolesSection(_Model):
     min_dwell: Annotated[Number, Field(ge=0)] = 0.0
 
     @model_validator(mode="after")
-    def _risk_preset(self) -> "RolesSection":
+    def _risk_preset(self) -> RolesSection:
         if self.risk is not None:
             if "c_thresh" in self.model_fields_set:
                 raise SpecError("give either risk or c_thresh, not both", "roles.risk",
@@ -202,7 +203,7 @@ class RolesSection(_Model):
             raise SpecError(f"must be at least 3·t_step = {3 * t_step:g} s, got {self.t_horizon:g}", where,
                             "the window needs three confidence values for the second derivative")
 
-    def with_overrides(self, t_step: float, **overrides: Any) -> "RolesSection":
+    def with_overrides(self, t_step: float, **overrides: Any) -> RolesSection:
         """A copy with some values replaced, validated again with the same messages.
 
         Parameters
@@ -266,27 +267,23 @@ class TaskSpec(_Model):
     components: Annotated[dict[str, ComponentSpec], Field(min_length=1)]
     confidence: ConfidenceSection = Field(default_factory=ConfidenceSection)
     roles: RolesSection = Field(default_factory=RolesSection)
-    description: Optional[str] = None
+    description: str | None = None
 
-    _text: Optional[str] = PrivateAttr(default=None)
-    _source: Optional[str] = PrivateAttr(default=None)
+    _text: str | None = PrivateAttr(default=None)
+    _source: str | None = PrivateAttr(default=None)
 
     @property
-    def text(self) -> Optional[str]:
+    def text(self) -> str | None:
         """The YAML text the spec was loaded from (recorded as provenance)."""
         return self._text
 
     @property
-    def source(self) -> Optional[str]:
+    def source(self) -> str | None:
         """Where the spec came from (a path, ``<log>``, ``configs/x.yaml``)."""
         return self._source
 
-    @property
-    def component_names(self) -> list[str]:
-        return list(self.components)
-
     @model_validator(mode="after")
-    def _cross_checks(self) -> "TaskSpec":
+    def _cross_checks(self) -> TaskSpec:
         if not self.task.strip():
             raise SpecError("must not be empty", "task")
         if not self.observations:
@@ -505,7 +502,8 @@ def _resolve_keys(loc: tuple, root: type[BaseModel]) -> list[str] | None:
     return None
 
 
-def spec_error_from_validation(exc: ValidationError, prefix: tuple = (), root: type[BaseModel] | None = None) -> SpecError:
+def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
+                               root: type[BaseModel] | None = None) -> SpecError:
     """ONE SpecError from pydantic's errors: the first, with its dotted place.
 
     Parameters
@@ -561,7 +559,8 @@ def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: b
     return loader.construct_mapping(node, deep=deep)
 
 
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, lambda l, n: _construct_mapping(l, n, True))
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                                 lambda loader, node: _construct_mapping(loader, node, True))
 
 
 def _guard_yaml(text: str, name: str) -> None:
@@ -622,7 +621,7 @@ def parse_yaml(text: str, name: str = "spec") -> dict:
     return data
 
 
-def read_spec(text_or_path: Union[str, os.PathLike], *, source: Optional[str] = None) -> TaskSpec:
+def read_spec(text_or_path: str | os.PathLike, *, source: str | None = None) -> TaskSpec:
     """Load and validate a task spec.
 
     Parameters
@@ -689,7 +688,7 @@ def bundled_spec_names() -> list[str]:
     return sorted(p.name[:-5] for p in files("robconf.configs").iterdir() if p.name.endswith(".yaml"))
 
 
-def bundled_spec_text(name: str) -> Optional[str]:
+def bundled_spec_text(name: str) -> str | None:
     """The YAML text of ``configs/<name>.yaml`` as installed, or None when there is none."""
     from importlib.resources import files
 
@@ -699,7 +698,7 @@ def bundled_spec_text(name: str) -> Optional[str]:
     return res.read_text(encoding="utf-8") if res.is_file() else None
 
 
-def spec_for_log(meta: dict, task: Union[str, os.PathLike, None] = None, log_name: str = "log") -> TaskSpec:
+def spec_for_log(meta: dict, task: str | os.PathLike | None = None, log_name: str = "log") -> TaskSpec:
     """The task spec to score a log with (SPEC §4): ``task``, else the log's ``/meta`` attr
     ``task_spec``, else the bundled ``configs/<scenario>.yaml`` of its ``/meta`` attr ``scenario``.
 
