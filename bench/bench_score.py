@@ -2,9 +2,14 @@
 
 Scores at t_step = 0.1 s (288,000 steps) and 0.01 s (2.88 M steps) and prints seconds for
 
-- end to end from an HDF5 log on disk (open, read, sample, ops, flows, φ, C, loss),
-- the same from arrays in memory,
-- the φ kernel alone (:func:`robconf.confidence.advance_phi`),
+- ``score`` end to end, as the command runs it (:func:`robconf.run_step` with
+  :class:`robconf.Score`: open and validate the log, read and hash the signals, sample, ops,
+  flows, φ, C, loss, then write the output log atomically: copy, ``/confidence``, fsync, rename),
+- this machine's I/O floor measured in the same run: reading the same file with h5py, hashing
+  every dataset with SHA-256 and copying it to a new file (fsync, rename), and the ratio of the
+  two (target: at most 1.5x),
+- the computation alone on a log in memory (:meth:`robconf.Log.from_streams`),
+- the φ kernel alone (:func:`robconf.confidence.advance_phi`, the blocked scan),
 
 and the ratio to a plain per-step Python loop (one pass over the steps doing the sampling,
 ops, shapes, conditions, φ, C and loss of SPEC §4 per step; at 2.88 M steps it is timed on
@@ -14,22 +19,26 @@ the first 10 % and scaled). Usage: ``python bench/bench_score.py [--hours 8]``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
+import os
 import resource
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from robconf.base import run_step  # noqa: E402
 from robconf.conditions import BoolOp, Name, Neg, Not, Num  # noqa: E402
-from robconf.confidence import advance_phi, reference_phi, score  # noqa: E402
+from robconf.confidence import Score, advance_phi, compute_confidence, reference_phi  # noqa: E402
 from robconf.io import open_log, write_log  # noqa: E402
+from robconf.log import Log  # noqa: E402
 from robconf.logdata import LogData, Stream  # noqa: E402
-from robconf.observations import ArraySource  # noqa: E402
 from robconf.spec import read_spec  # noqa: E402
 
 SPEC = """
@@ -197,13 +206,48 @@ def plain_loop(spec, signals: dict, max_steps: int | None = None) -> np.ndarray:
     return out
 
 
+#: runs of the floor and of score end to end, alternately; the best of each is compared
+ROUNDS = 3
+
+
 def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def main() -> None:
-    import os
+def io_floor(src: Path, dest: Path) -> None:
+    """Read every dataset of ``src`` with h5py, SHA-256 it, copy the file to ``dest`` (fsync, rename)."""
+    digest = hashlib.sha256()
+    tmp = dest.with_name(f".{dest.name}.tmp")
+    with h5py.File(src, "r") as f, h5py.File(tmp, "w") as out:
+        def read_hash(name: str, obj: object) -> None:
+            if isinstance(obj, h5py.Dataset):
+                digest.update(np.ascontiguousarray(obj[()]).data)
 
+        f.visititems(read_hash)
+        for key, value in f.attrs.items():
+            out.attrs[key] = value
+        for name in f:
+            f.copy(f[name], out, name=name)
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, dest)
+
+
+def read_signals(path: Path, spec) -> None:
+    """What score reads of the log, through the validated, hashing reader."""
+    with open_log(path) as reader:
+        for address in {o.signal for o in spec.observations.values()}:
+            reader.read_signal(address)
+
+
+def timed(fn, *args, **kwargs):
+    """(wall seconds, CPU seconds, result)."""
+    t, c = time.perf_counter(), time.process_time()
+    out = fn(*args, **kwargs)
+    return time.perf_counter() - t, time.process_time() - c, out
+
+
+def main() -> None:
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (wall times scale with the load)")
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=8.0)
@@ -213,51 +257,52 @@ def main() -> None:
     n = len(signals["robot/manipulability"][0])
     print(f"log: {args.hours:g} h, robot stream at 100 Hz ({n:,} samples; 5 signals), 4 components "
           f"({time.perf_counter() - t:.1f} s to generate)")
+    robot = Stream(signals["robot/manipulability"][0], {k.split("/")[1]: v for k, (_, v) in signals.items()})
+    memory = Log.from_streams({"robot": robot})
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bench.h5"
-        streams = {"robot": Stream(signals["robot/manipulability"][0],
-                                   {k.split("/")[1]: v for k, (_, v) in signals.items()})}
-        write_log(path, LogData(streams, {"scenario": "bench"}))
-        print(f"HDF5 log: {path.stat().st_size / 1e6:.0f} MB")
+        path, out, copy = Path(tmp) / "bench.h5", Path(tmp) / "scored.h5", Path(tmp) / "copy.h5"
+        write_log(path, LogData({"robot": robot}, {"scenario": "bench"}))
+        os.sync()  # the log just written is not flushed while the floor and score are timed
+        print(f"HDF5 log: {path.stat().st_size / 1e6:.0f} MB in {tmp}")
         for t_step in (0.1, 0.01):
             spec = read_spec(SPEC.format(t_step=t_step))
-            t, c = time.perf_counter(), time.process_time()
-            with open_log(path) as reader:
-                res = score(spec, reader)
-            t_file, c_file = time.perf_counter() - t, time.process_time() - c
+            floors, scores = [], []
+            for _ in range(ROUNDS):  # alternately, best of each: the disk's own noise is large
+                floors.append(timed(io_floor, path, copy)[:2])
+                t_file, c_file, res = timed(run_step, Score(task=spec), path, out)
+                scores.append((t_file, c_file))
+            (t_floor, c_floor), (t_file, c_file) = min(floors), min(scores)
             K = len(res.time)
-            t, c = time.perf_counter(), time.process_time()
-            with open_log(path) as reader:
-                for addr in {o.signal for o in spec.observations.values()}:
-                    reader.read_signal(addr)
-            t_io, c_io = time.perf_counter() - t, time.process_time() - c
-            t, c = time.perf_counter(), time.process_time()
-            res2 = score(spec, ArraySource(signals))
-            t_mem, c_mem = time.perf_counter() - t, time.process_time() - c
+            out_mb = out.stat().st_size / 1e6
+            t_io, c_io, _ = timed(read_signals, path, spec)
+            t_mem, c_mem, res2 = timed(compute_confidence, spec, memory)
             d_in, d_out, en = np.zeros((K - 1, 4)), np.zeros((K - 1, 4)), np.ones((K - 1, 4), bool)
             rng = np.random.default_rng(1)
             d_in[:] = rng.uniform(0, 0.02, d_in.shape)
             d_out[:] = rng.uniform(0, 0.02, d_out.shape)
-            t = time.process_time()
-            advance_phi(np.ones(4), d_in, d_out, en)
-            t_kernel = time.process_time() - t
+            _, t_kernel, _ = timed(advance_phi, np.ones(4), d_in, d_out, en)
             sub = K if K <= 300_000 else K // 10
-            t, c = time.perf_counter(), time.process_time()
-            loop_C = plain_loop(spec, signals, max_steps=sub)
-            t_loop, c_loop = (time.perf_counter() - t) * (K / sub), (time.process_time() - c) * (K / sub)
+            t_loop, c_loop, loop_C = timed(plain_loop, spec, signals, max_steps=sub)
+            t_loop, c_loop = t_loop * (K / sub), c_loop * (K / sub)
             assert np.allclose(loop_C, res2.C[:sub], atol=1e-9), "plain loop and score disagree"
-            t = time.process_time()
-            reference_phi(np.ones(4), d_in[:sub], d_out[:sub], en[:sub])
-            t_ref_kernel = (time.process_time() - t) * (K / sub)
+            np.testing.assert_array_equal(res.C, res2.C)  # the log on disk and in memory score alike
+            _, t_ref_kernel, _ = timed(reference_phi, np.ones(4), d_in[:sub], d_out[:sub], en[:sub])
+            t_ref_kernel *= K / sub
             scaled = "" if sub == K else f" (timed on {sub:,} steps, scaled)"
-            print(f"\nt_step {t_step:g} s: {K:,} steps")
-            print(f"  score end to end from HDF5 : {t_file:7.3f} s wall, {c_file:6.3f} s CPU "
+            print(f"\nt_step {t_step:g} s: {K:,} steps, output log {out_mb:.0f} MB")
+            print(f"  (best of {ROUNDS} runs each)")
+            print(f"  score end to end (read, compute, write): {t_file:7.3f} s wall, {c_file:6.3f} s CPU "
                   f"({c_loop / c_file:6.1f}x less CPU than the plain loop)")
-            print(f"    of which reading the log : {t_io:7.3f} s wall, {c_io:6.3f} s CPU (h5py read + SHA-256 provenance)")
-            print(f"  score from arrays in memory: {t_mem:7.3f} s wall, {c_mem:6.3f} s CPU ({c_loop / c_mem:6.1f}x)")
-            print(f"  plain per-step loop        : {t_loop:7.3f} s wall, {c_loop:6.3f} s CPU{scaled}")
-            print(f"  φ kernel advance_phi       : {t_kernel:7.3f} s CPU vs per-step φ loop {t_ref_kernel:.3f} s "
-                  f"({t_ref_kernel / t_kernel:.1f}x){scaled}")
+            print(f"  I/O floor: h5py read + SHA-256 + copy  : {t_floor:7.3f} s wall, {c_floor:6.3f} s CPU "
+                  "(fsync, rename)")
+            print(f"  ratio to the floor                     : {t_file / t_floor:7.2f}x wall (target <= 1.5x), "
+                  f"{c_file / c_floor:.2f}x CPU")
+            print(f"    reading the signals (read + SHA-256)  : {t_io:7.3f} s wall, {c_io:6.3f} s CPU")
+            print(f"  compute on a log in memory             : {t_mem:7.3f} s wall, {c_mem:6.3f} s CPU "
+                  f"({c_loop / c_mem:6.1f}x)")
+            print(f"  plain per-step loop                    : {t_loop:7.3f} s wall, {c_loop:6.3f} s CPU{scaled}")
+            print(f"  φ kernel advance_phi                   : {t_kernel:7.3f} s CPU vs per-step φ loop "
+                  f"{t_ref_kernel:.3f} s ({t_ref_kernel / t_kernel:.1f}x){scaled}")
             print(f"  C agrees with the plain loop to 1e-9; peak RSS so far {peak_mb():.0f} MB")
             del res, res2
 
