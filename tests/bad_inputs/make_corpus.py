@@ -824,9 +824,10 @@ CASES += [
     _c("roles-no-confidence", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5", 3, "no /confidence", ["o.h5"]),
     _c("roles-not-hdf5", "roles {d}/pickle.h5 -o {d}/o.h5", 3, "not an HDF5 file", ["o.h5", "pwned"]),
     _c("roles-spec-import", "roles {d}/good.h5 --task {d}/spec-import.yaml -o {d}/o.h5", 2, "not allowed", ["pwned"]),
-    _c("roles-bad-threshold", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5 --c-thresh 7", 2, "c_thresh"),
+    _c("roles-bad-threshold", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5 --c-thresh 7", 2,
+       r"--c-thresh must be a number in \(0, 1\)"),
     _c("roles-sweep-python", f"roles {{d}}/good.h5 {_T} -o {{d}}/o.h5 --sweep __import__=1:2:0", 2,
-       "cannot vary '__import__'"),
+       r"--sweep must be .*PARAM one of .*got '__import__=1:2:0'"),
     # spec check / fit
     *[_c(f"spec-check-{n}", f"spec check {{d}}/spec-{n}.yaml", 2, m, ["pwned"]) for n, m in [
         ("billion-laughs", "too many YAML aliases"), ("deep", "nested more than"), ("deep-mappings", "nested more than"),
