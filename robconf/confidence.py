@@ -347,6 +347,11 @@ class ConfidenceResult(Result):
         """The name of the log scored (``"<memory>"`` for one built in memory)."""
         return self.log.name if self.log is not None else "<memory>"
 
+    def __repr__(self) -> str:
+        mean = f", mean C {float(np.mean(self.C)):.3f}" if len(self.C) else ""
+        return (f"<ConfidenceResult {self.name!r}, task {self.spec.task!r}: {len(self.time)} steps of "
+                f"{self.spec.t_step:g} s, components {', '.join(self.components)}{mean}>")
+
     def groups(self) -> dict[str, Group]:
         """``/confidence`` (time, C, phi, critical, loss, enabled, quality table) and
         ``/confidence/observations``."""

@@ -293,6 +293,11 @@ class RolesResult(Result):
         """The parameters in force."""
         return self.series.params
 
+    def __repr__(self) -> str:
+        to = list(self.changes.columns["to"]) if len(self.changes) else []
+        return (f"<RolesResult {self.confidence.where.rsplit(':/', 1)[0]!r}: {len(self.series.time)} steps, "
+                f"{len(to)} changes ({to.count('robot')} to the robot), parameters from {self.spec_source}>")
+
     def groups(self) -> dict[str, Group]:
         """``/roles``: the SPEC §1 series and the ``changes`` table."""
         p = self.params

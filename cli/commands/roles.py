@@ -69,9 +69,12 @@ def roles(
         raise UsageError("--plot cannot go to stdout", "--plot")
     result = run_step(step, log, output, plot=plot)
     assert isinstance(result, RolesResult)
-    summary = {"input": log, "output": output, **result.summary(),
-               "figures": result.figure_paths(plot) if plot is not None else []}
-    p, changes, rows = result.params, result.changes.columns, summary.get("sweep", [])
+    summary = {"input": log, "output": output, **result.summary()}
+    rows = summary.pop("sweep", [])
+    summary["figures"] = result.figure_paths(plot) if plot is not None else []
+    if rows:
+        summary["sweep"] = rows  # last, as before the library step
+    p, changes = result.params, result.changes.columns
 
     def render(console) -> None:
         console.print(
