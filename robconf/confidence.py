@@ -535,6 +535,7 @@ class Score(Step):
     """
 
     name = "score"
+    group = "confidence"
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "task": [None, "path", TaskSpec],
         "thresholds": [None, _NonEmptyListOf(_UNIT_FRACTION)],

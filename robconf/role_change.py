@@ -576,6 +576,7 @@ class Roles(Step):
     """
 
     name = "roles"
+    group = "roles"
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "task": [None, "path", TaskSpec],
         "t_horizon": [None, _POSITIVE],

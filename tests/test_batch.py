@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robconf.batch import expand_logs, load_pipeline, parse_pipeline, run_batch, step_argv
+from robconf.batch import expand_logs, load_pipeline, parse_pipeline, run_batch
+from robconf.pipeline import build_step
 from robconf.exceptions import SpecError, UsageError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -62,16 +63,18 @@ def read_groups(path: Path) -> dict[str, np.ndarray]:
 
 
 # --------------------------------------------------------------------------- pipeline file
-def test_pipeline_forms_and_argv(tmp_path):
+def test_pipeline_forms_and_steps(tmp_path):
     pipe = parse_pipeline({"name": "x", "steps": ["score", {"roles": {"risk": "high", "min-dwell": 0.5, "plot": True}}]},
                           base=str(tmp_path))
     assert [s.name for s in pipe.steps] == ["score", "roles"] and pipe.final_group == "/roles"
-    argv = step_argv(pipe.steps[1], "in.h5", "out.h5", pipe, "fig.png")
-    assert argv == ["roles", "in.h5", "-o", "out.h5", "--risk", "high", "--min-dwell", "0.5", "--plot", "fig.png"]
+    assert pipe.steps[1].plot == "png"
+    step = build_step(pipe.steps[1], pipe.base)
+    assert type(step).__name__ == "Roles" and step.risk == "high" and step.min_dwell == 0.5
     spec_file = tmp_path / "t.yaml"
-    spec_file.write_text("task: t\n")
+    spec_file.write_text(TASK.read_text())
     pipe = parse_pipeline({"steps": [{"score": {"task": "t.yaml"}}]}, base=str(tmp_path))
-    assert step_argv(pipe.steps[0], "a", "b", pipe)[-2:] == ["--task", str(tmp_path / "t.yaml")]
+    assert build_step(pipe.steps[0], pipe.base).task == str(tmp_path / "t.yaml")  # relative to the pipeline file
+    assert pipe.input_files() == [tmp_path / "t.yaml"]
 
 
 @pytest.mark.parametrize(
@@ -87,6 +90,9 @@ def test_pipeline_forms_and_argv(tmp_path):
         ({"steps": [{"roles": {"omega_max": {"a": 1}}}]}, "p.yaml:steps[0].roles.omega_max", "scalar"),
         ({"steps": [{"roles": {"plot": "gif"}}]}, "p.yaml:steps[0].plot", "png, svg or pdf"),
         ({"steps": ["score"], "timeout": -1}, "p.yaml:timeout", "positive"),
+        ({"steps": [{"roles": {"c_thresh": 2}}]}, "p.yaml:steps[0].roles.c_thresh", "c_thresh must be a number in (0, 1)"),
+        ({"steps": [{"roles": {"risk": "extreme"}}]}, "p.yaml:steps[0].roles.risk", "risk must be one of"),
+        ({"steps": [{"detect-reactions": {"k": -1}}]}, "p.yaml:steps[0].detect-reactions.k", "k must be"),
         ([1, 2], "p.yaml", "mapping"),
     ],
 )
@@ -285,3 +291,108 @@ def test_summary_figures_of_a_result(tmp_path):
     write_summary_csv([{**row, "status": "ok", "log": "in.h5"}], tmp_path / "summary.csv")
     (back,) = read_summary(tmp_path / "summary.csv")
     assert back["reactions_unexpected"] == "2" and float(back["C_min"]) == pytest.approx(0.2) and back["error"] == ""
+
+
+# --------------------------------------------------------------------------- supervision
+def _misbehave(job):
+    """Stand-in for the steps of one log (forked workers inherit it): hang, crash, or run."""
+    import signal as _signal
+
+    from robconf import batch
+
+    name = Path(job.log).stem
+    if name == "session0":
+        time.sleep(60)
+    elif name == "session1":
+        os.kill(os.getpid(), _signal.SIGSEGV)
+    else:
+        batch._real_run_steps(job)
+
+
+def test_a_hanging_or_crashing_log_fails_alone(tmp_path, monkeypatch):
+    from robconf import batch
+
+    logs = make_logs(tmp_path / "logs", 3)
+    out = tmp_path / "results"
+    out.mkdir()
+    pipeline = parse_pipeline({"steps": [{"score": {"task": str(TASK)}}], "timeout": 3})
+    monkeypatch.setattr(batch, "_real_run_steps", batch._run_steps, raising=False)
+    monkeypatch.setattr(batch, "_run_steps", _misbehave)
+    t0 = time.perf_counter()
+    res = run_batch(pipeline, [str(tmp_path / "logs")], out, jobs=2)
+    rows = {r["result"]: r for r in res.rows}
+    assert rows["S0/session0.h5"]["status"] == "failed" and "timed out after 3 s" in rows["S0/session0.h5"]["error"]
+    assert rows["S1/session1.h5"]["status"] == "failed" and "crashed (signal 11)" in rows["S1/session1.h5"]["error"]
+    assert rows["S2/session2.h5"]["status"] == "ok" and (out / "S2" / "session2.h5").is_file()
+    assert rows["S0/session0.h5"]["subject"] == "S0"  # the failed log's metadata still fills its row
+    assert time.perf_counter() - t0 < 30
+    assert not list(out.rglob(".robconf-batch-*"))
+    assert len(logs) == 3
+
+
+def test_stale_work_folders_of_dead_runs_are_removed(tmp_path):
+    import subprocess
+    import sys
+
+    from robconf.batch import remove_stale_work
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / "S0" / f".robconf-batch-{int(dead.stdout)}-session0"
+    live = tmp_path / f".robconf-batch-{os.getpid()}-session1"
+    for folder in (stale, live):
+        folder.mkdir(parents=True)
+        (folder / "step0.h5").write_bytes(b"partial")
+    assert remove_stale_work(tmp_path) == [stale]
+    assert not stale.exists() and live.exists()
+
+
+SLOW_BATCH = """
+import sys, time
+from robconf import batch
+from robconf.pipeline import parse_pipeline
+
+def slow(job):
+    time.sleep(60)
+
+batch._run_steps = slow
+pipe = parse_pipeline({"steps": ["score"]})
+batch.run_batch(pipe, [sys.argv[1]], sys.argv[2], jobs=2)
+"""
+
+
+def test_sigterm_stops_workers_cleans_up_and_writes_the_summary(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    import psutil
+
+    make_logs(tmp_path / "logs", 3)
+    out = tmp_path / "results"
+    out.mkdir()
+    script = tmp_path / "slow.py"
+    script.write_text(SLOW_BATCH)
+    proc = subprocess.Popen([sys.executable, str(script), str(tmp_path / "logs"), str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    parent = psutil.Process(proc.pid)
+    deadline = time.time() + 20
+    while time.time() < deadline and len(parent.children()) < 2:
+        time.sleep(0.1)
+    workers = parent.children()
+    assert len(workers) == 2
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=20)
+    assert "interrupted by SIGTERM" in err
+    gone, alive = psutil.wait_procs(workers, timeout=5)
+    assert not alive  # no orphan goes on writing results
+    rows = read_summary(out / "summary.csv")
+    assert [r["status"] for r in rows] == ["interrupted"] * 3
+    assert not list(out.rglob(".robconf-batch-*"))
+
+
+def test_batch_command_exit_code_on_sigterm(tmp_path):
+    from robconf.batch import BatchInterrupted
+
+    assert BatchInterrupted(15, "s.csv").exit_code == 143 and BatchInterrupted(2, "s.csv").exit_code == 130
+    assert str(BatchInterrupted(15, "out/summary.csv")).startswith("interrupted by SIGTERM (out/summary.csv;")
