@@ -69,7 +69,8 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
         ),
         DemoStep(
             "Apply the calibration to a grasp recording",
-            ["calibrate", "apply", s("grasp-S1-LF.h5"), "--calibration", o("calibration.h5"), "-o", o("grasp-S1-LF-calibrated.h5")],
+            ["calibrate", "apply", s("grasp-S1-LF.h5"), "--calibration", o("calibration.h5"),
+             "-o", o("grasp-S1-LF-calibrated.h5")],
             ["grasp-S1-LF-calibrated.h5"],
         ),
     ]
@@ -82,12 +83,14 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
         ),
         DemoStep(
             "Predict the hand orientation of a grasp recording",
-            ["predict-orientation", s("grasp-S1-LR.h5"), "--model", o("orientation-model.h5"), "-o", o("grasp-S1-LR-orientation.h5")],
+            ["predict-orientation", s("grasp-S1-LR.h5"), "--model", o("orientation-model.h5"),
+             "-o", o("grasp-S1-LR-orientation.h5")],
             ["grasp-S1-LR-orientation.h5"],
         ),
         DemoStep(
             "Detect the human's reactions to unexpected robot behaviour",
-            ["detect-reactions", s("grasp-reaction.h5"), "--score", "--plot", o("reactions.png"), "-o", o("grasp-reaction-detected.h5")],
+            ["detect-reactions", s("grasp-reaction.h5"), "--score", "--plot", o("reactions.png"),
+             "-o", o("grasp-reaction-detected.h5")],
             ["grasp-reaction-detected.h5", "reactions.png"],
         ),
     ]
@@ -99,7 +102,8 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
         ),
         DemoStep(
             "Fit a task spec's expected values from a log of normal behaviour",
-            ["spec", "fit", str(configs / "smart-hoist.yaml"), s("smart-hoist-normal.h5"), "-o", o("smart-hoist-fitted.yaml")],
+            ["spec", "fit", str(configs / "smart-hoist.yaml"), s("smart-hoist-normal.h5"),
+             "-o", o("smart-hoist-fitted.yaml")],
             ["smart-hoist-fitted.yaml"],
         ),
     ]
@@ -174,7 +178,8 @@ def real_data_steps(out: Path, external: Path = EXTERNAL) -> list[DemoStep]:
             DemoStep(
                 "Detect the taker's grasp in the real handover",
                 ["detect-reactions", str(out / "handover.h5"), "--signal", "taker/Fz", "--robot-force", "giver/Fz",
-                 "--human-force", "none", "--plot", str(out / "reactions-handover.png"), "-o", str(out / "handover-reactions.h5")],
+                 "--human-force", "none", "--plot", str(out / "reactions-handover.png"),
+                 "-o", str(out / "handover-reactions.h5")],
                 ["handover-reactions.h5", "reactions-handover.png"],
             ),
         ]

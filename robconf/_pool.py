@@ -157,7 +157,8 @@ def run_supervised(
                         continue
                     except (EOFError, OSError):
                         pass  # died while sending: handled as a crash below
-                if w.process.sentinel in ready or not w.process.is_alive():
+                if w.conn in ready or w.process.sentinel in ready or not w.process.is_alive():
+                    w.process.join(timeout=5)  # the pipe can close before the exit status is known
                     code = w.process.exitcode
                     why = f"crashed (signal {-code})" if code is not None and code < 0 else f"worker exited ({code})"
                     pool[i] = fail(w, why)

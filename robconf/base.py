@@ -146,7 +146,7 @@ class Step(ABC):
         validate_params(self._parameter_constraints, self.get_params(), self.name)
         self._check()
 
-    def _check(self) -> None:
+    def _check(self) -> None:  # noqa: B027 - a hook with nothing to do by default, not an abstract method
         """Rules that involve several parameters or files (override; default none)."""
 
     def compute(self, log: Log | str | os.PathLike, *, verbose: Any = None) -> Result:

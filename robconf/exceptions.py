@@ -93,6 +93,6 @@ class ParameterError(UsageError):
         where = self.display if display else (f"parameter {param} of {owner}" if owner else f"parameter {param}")
         super().__init__(f"{self.display} must be {requirement}, got {got!r}", where)
 
-    def renamed(self, display: str) -> "ParameterError":
+    def renamed(self, display: str) -> ParameterError:
         """The same error naming ``display`` (e.g. a command-line flag) instead of the parameter."""
         return ParameterError(self.param, self.requirement, self.got, self.owner, display)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import io
 import json
 import math
 import os
@@ -21,7 +20,7 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -39,7 +38,7 @@ _SMALL = 64
 
 
 @contextlib.contextmanager
-def atomic_text_output(dest: str | os.PathLike) -> Iterator[io.TextIOBase]:
+def atomic_text_output(dest: str | os.PathLike) -> Iterator[TextIO]:
     """A text file that appears at ``dest`` only when complete (``"-"``: stdout).
 
     Written to a temporary file beside ``dest`` and renamed over it on success; on error
@@ -184,7 +183,7 @@ def _comment_lines(text: str) -> list[str]:
     return [f"# {line}".rstrip() for line in str(text).splitlines()] or ["#"]
 
 
-def _write_csv(fh: io.TextIOBase, info: dict[str, Any], source: str) -> None:
+def _write_csv(fh: TextIO, info: dict[str, Any], source: str) -> None:
     prov = _provenance(info["provenance_raw"], parse=False)
     lines = [f"# robconf export of {info['path']} ({info['kind']}) from {source}"]
     for key, value in prov.items():
@@ -219,7 +218,7 @@ def _table_rows(columns: list[tuple[str, np.ndarray]]) -> list[dict[str, Any]]:
     return [{name: vals[i] for name, vals in lists} for i in range(n)]
 
 
-def _write_json(fh: io.TextIOBase, info: dict[str, Any], source: str) -> None:
+def _write_json(fh: TextIO, info: dict[str, Any], source: str) -> None:
     doc: dict[str, Any] = {
         "robconf_export": 1,
         "file": source,
@@ -247,7 +246,8 @@ def _write_json(fh: io.TextIOBase, info: dict[str, Any], source: str) -> None:
 
 
 # --------------------------------------------------------------------------- entry point
-def export_group(log: str | os.PathLike, group: str, dest: str | os.PathLike, *, fmt: str | None = None) -> dict[str, Any]:
+def export_group(log: str | os.PathLike, group: str, dest: str | os.PathLike, *,
+                 fmt: str | None = None) -> dict[str, Any]:
     """Write one group of a log as CSV or JSON (``robconf export``).
 
     Parameters

@@ -15,7 +15,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
@@ -347,7 +347,7 @@ def _check_observation(name: str, obs: ObservationSpec) -> None:
         if key not in required + optional and value is not None:
             raise SpecError(f"unknown key for op {obs.op}", f"{base}.{key}",
                             f"{obs.op} takes " + (", ".join(required + optional) or "no parameters"))
-    if obs.op == "deviation" and not math.isfinite(obs.expected):
+    if obs.op == "deviation" and not math.isfinite(cast(float, obs.expected)):  # required: checked above
         raise SpecError("must be a finite number", f"{base}.expected")
     if obs.op == "distance_to_path":
         path = obs.path
@@ -356,6 +356,7 @@ def _check_observation(name: str, obs: ObservationSpec) -> None:
                 raise SpecError(f"bad signal address {path!r}", f"{base}.path",
                                 "give a list of points [[x, y], ...] or a signal whose rows are the vertices")
         else:
+            path = cast(list[list[float]], path)  # required by distance_to_path: checked above
             if len(path) < 2:
                 raise SpecError("a path needs at least 2 points", f"{base}.path")
             dims = {len(p) for p in path}
@@ -391,23 +392,26 @@ def _check_shape(arc: ArcSpec, where: str) -> None:
         raise SpecError("must not be 0", f"{where}.width")
     if s == "gaussian" and arc.sigma == 0:
         raise SpecError("must not be 0", f"{where}.sigma")
+    # the shape's required keys are present (checked above); cast only tells the type checker
     if s == "band":
-        if not arc.margin > 0:
+        low, high, margin = cast(float, arc.low), cast(float, arc.high), cast(float, arc.margin)
+        if not margin > 0:
             raise SpecError("must be > 0", f"{where}.margin")
-        if arc.high < arc.low:
-            raise SpecError(f"must be >= low ({arc.low:g})", f"{where}.high")
+        if high < low:
+            raise SpecError(f"must be >= low ({low:g})", f"{where}.high")
     if s == "table":
-        if len(arc.x) < 2:
+        x, y = cast(list[float], arc.x), cast(list[float], arc.y)
+        if len(x) < 2:
             raise SpecError("a table needs at least 2 points", f"{where}.x")
-        if len(arc.y) != len(arc.x):
-            raise SpecError(f"must have as many values as x ({len(arc.x)}), got {len(arc.y)}", f"{where}.y")
-        for i in range(len(arc.x)):
-            if not math.isfinite(arc.x[i]):
+        if len(y) != len(x):
+            raise SpecError(f"must have as many values as x ({len(x)}), got {len(y)}", f"{where}.y")
+        for i in range(len(x)):
+            if not math.isfinite(x[i]):
                 raise SpecError("must be a finite number", f"{where}.x[{i}]")
-            if i and not arc.x[i] > arc.x[i - 1]:
+            if i and not x[i] > x[i - 1]:
                 raise SpecError("x must be strictly increasing", f"{where}.x[{i}]",
-                                f"{arc.x[i]:g} follows {arc.x[i - 1]:g}")
-            if not 0 <= arc.y[i] <= 1:
+                                f"{x[i]:g} follows {x[i - 1]:g}")
+            if not 0 <= y[i] <= 1:
                 raise SpecError("must be in [0, 1] (the shape is scaled by max)", f"{where}.y[{i}]")
 
 
@@ -520,7 +524,7 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
     union = ("str", "list[list[float]]")
     loc = tuple(p for p in raw_loc if not (isinstance(p, str) and p in union))
     where = _loc_text(prefix + loc) or "spec"
-    what = _message(err)
+    what = _message(dict(err))
     if any(isinstance(p, str) and p in union for p in raw_loc):
         # the path union: one message for both alternatives, not pydantic's two
         errors = [e for e in errors if tuple(p for p in e.get("loc", ()) if p not in union) != loc]

@@ -304,6 +304,9 @@ def _misbehave(job):
     if name == "session0":
         time.sleep(60)
     elif name == "session1":
+        import faulthandler
+
+        faulthandler.disable()  # pytest's dump of the deliberate crash is noise here
         os.kill(os.getpid(), _signal.SIGSEGV)
     else:
         batch._real_run_steps(job)

@@ -20,13 +20,11 @@ def _tool(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", *args], cwd=REPO, capture_output=True, text=True, timeout=900)
 
 
-@pytest.mark.xfail(strict=False, reason="until the library round is merged")
 def test_ruff_is_clean():
     proc = _tool("ruff", "check", "robconf", "cli")
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
 
 
-@pytest.mark.xfail(strict=False, reason="until the library round is merged")
 def test_mypy_is_clean():
     proc = _tool("mypy")  # files and strictness from [tool.mypy]
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]

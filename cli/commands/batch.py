@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -11,11 +11,15 @@ from ..output import emit, fmt, progress, table
 
 
 def batch(
-    pipeline: Annotated[str, typer.Argument(help="Pipeline file (YAML): the steps and their options.", metavar="PIPELINE")],
-    logs: Annotated[list[str], typer.Argument(help="Logs: files, folders or quoted patterns ('logs/**/*.h5').", metavar="LOGS...")],
-    output: Annotated[str, typer.Option("--output", "-o", help="Results folder (must exist): OUT/<relative path>.h5 and OUT/summary.csv.", metavar="DIR")],
+    pipeline: Annotated[str, typer.Argument(help="Pipeline file (YAML): the steps and their options.",
+                                            metavar="PIPELINE")],
+    logs: Annotated[list[str], typer.Argument(help="Logs: files, folders or quoted patterns ('logs/**/*.h5').",
+                                              metavar="LOGS...")],
+    output: Annotated[str, typer.Option("--output", "-o", metavar="DIR",
+                                        help="Results folder (must exist): OUT/<relative path>.h5, OUT/summary.csv.")],
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local worker processes; -1 uses every core.")] = 1,
-    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Run on a Dask distributed cluster, tcp://HOST:PORT.")] = None,
+    scheduler: Annotated[str | None, typer.Option("--scheduler",
+                                                  help="Run on a Dask distributed cluster, tcp://HOST:PORT.")] = None,
     force: Annotated[bool, typer.Option("--force", help="Re-run logs whose results are already complete.")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -59,7 +63,7 @@ def batch(
         c = result.counts
         console.print(
             f"{c['ok']} run, {c['skipped']} skipped (up to date), {c['failed']} failed in {fmt(result.seconds)} s "
-            f"on {result.workers if isinstance(result.workers, str) else str(result.workers) + (' worker' if result.workers == 1 else ' workers')}; "
+            f"on {_workers_text(result.workers)}; "
             f"summary: {result.summary_path}"
         )
 
@@ -71,6 +75,12 @@ def batch(
             first["log"],
             f"first: {first.get('error', '')}; see {result.summary_path}",
         )
+
+
+def _workers_text(workers: int | str) -> str:
+    if isinstance(workers, str):
+        return workers
+    return f"{workers} worker" + ("" if workers == 1 else "s")
 
 
 def register(app: typer.Typer) -> None:

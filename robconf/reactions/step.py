@@ -178,7 +178,8 @@ class DetectReactions(Step):
         cal = Calibration.given(self.calibration)
         if cal is not None and cal.force_model == "none":
             raise ModelError("calibration has no force model, so it gives no force", recorded(self.calibration),
-                             "fit it with a known-load recording (robconf calibrate fit, or fit_calibration with loads)")
+                             "fit it with a known-load recording "
+                             "(robconf calibrate fit, or fit_calibration with loads)")
         reader = log.reader
         detector = ReactionDetector(**{key: getattr(self, key) for key in DETECTOR_CONSTRAINTS})
         if cal is not None:
