@@ -87,10 +87,6 @@ class FlowPlan:
 
     components: tuple[ComponentPlan, ...]
 
-    @property
-    def arc_keys(self) -> list[str]:
-        return [arc.key for comp in self.components for arc in comp.arcs]
-
     def step(self, values: Mapping[str, float]) -> tuple[list[float], list[float], list[bool], list[str]]:
         """Inflow, outflow and B of every component at one step, from float observations.
 
