@@ -22,6 +22,7 @@ SHORT = {
     "smart-hoist": {"duration": 20.0},
     "teleop": {"duration": 20.0},
     "role-change": {"duration": 20.0},
+    "press-task": {"duration": 20.0},
 }
 
 

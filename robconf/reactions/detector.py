@@ -58,10 +58,19 @@ import numpy as np
 from .._params import Interval, validate_params
 from .._util import true_runs
 from ..exceptions import DataError
-from .filters import _as_signal, baseline_noise, condition, lowpass, moving_baseline, robust_sd, sampling_rate
+from .filters import (
+    _as_signal,
+    condition,
+    difference_noise,
+    lowpass,
+    moving_baseline,
+    noise_gain,
+    robust_sd,
+    sampling_rate,
+)
 from .table import COLUMNS, _empty_table, summarize_reactions
 
-__all__ = ["DETECTOR_CONSTRAINTS", "ReactionDetector", "ReactionResult", "detect_reaction_events"]
+__all__ = ["DETECTOR_CONSTRAINTS", "ReactionDetector", "ReactionResult", "detect_reaction_events", "nothing_found"]
 
 def _run_max(x: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     """Maximum of ``x`` over each run ``[start, stop)`` (vectorised with ``reduceat``)."""
@@ -89,6 +98,57 @@ def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: f
         return cross
     flat = np.flatnonzero(dy[:j] <= slope_fraction * steepest)
     return lo + (int(flat[-1]) + 1 if len(flat) else 0)
+
+
+#: The hinge of :func:`_hinge_onset` is fitted up to where the rise is this far up.
+_HINGE_TOP = 0.25
+#: Width, s, of the average the peak is the maximum of.
+_PEAK_WINDOW = 0.1
+
+
+def _centred_mean(y: np.ndarray, m: int) -> np.ndarray:
+    """Mean of ``y`` over a centred window of ``m`` samples (shorter at the ends)."""
+    if m <= 1:
+        return y
+    c = np.concatenate([[0.0], np.cumsum(y)])
+    idx = np.arange(len(y))
+    lo, hi = np.clip(idx - m // 2, 0, len(y)), np.clip(idx - m // 2 + m, 0, len(y))
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def _hinge_onset(y: np.ndarray, lo: int, hi: int, max_points: int = 400) -> int:
+    """Where a rise leaves the baseline: the knee of a hinge fitted to ``y[lo:hi]``.
+
+    The model is ``b + a·max(i − τ, 0)^p`` with ``p`` 1 (a rise that starts at full slope)
+    or 2 (one that leaves the baseline smoothly, as a slow press or a minimum-jerk movement
+    does), least squares over ``b``, ``a > 0``, ``τ`` and ``p``. ``hi`` should be where the rise
+    is about half-way up: the fit uses every sample of the flat part and of the early rise, so
+    a slow ramp under noise gets its start where it visibly leaves the baseline, not where it
+    crossed a threshold. Segments longer than ``max_points`` are thinned evenly (the cost stays
+    at ``max_points²`` per event).
+    """
+    stride = max(1, -(-(hi - lo) // max_points))
+    seg = y[lo:hi:stride]
+    n = len(seg)
+    if n < 5:
+        return lo
+    # the baseline may drift: b + c·i, projected out of the force and of the hinge
+    basis, _ = np.linalg.qr(np.column_stack([np.ones(n), np.arange(n) / n]))
+    yc = seg - basis @ (basis.T @ seg)
+    syy = float(yc @ yc)
+    taus = np.arange(max(1, n // 10), n - 2)
+    u = np.maximum(np.arange(n)[None, :] - taus[:, None], 0).astype(np.float64)
+    best, best_tau = math.inf, 0
+    for power in (1, 2):
+        phi = u ** power
+        phi -= (phi @ basis) @ basis.T
+        cov = phi @ yc
+        var = np.einsum("ij,ij->i", phi, phi)
+        sse = np.where((cov > 0) & (var > 0), syy - cov * cov / np.where(var > 0, var, 1.0), math.inf)
+        i = int(np.argmin(sse))
+        if sse[i] < best:
+            best, best_tau = float(sse[i]), int(taus[i])
+    return lo + best_tau * stride
 
 
 # --------------------------------------------------------------------------- the detector
@@ -136,7 +196,10 @@ _NON_NEGATIVE = Interval(float, 0, None)
 #: accepts: declared once, checked by :func:`robconf._params.validate_params`.
 DETECTOR_CONSTRAINTS: dict[str, list[Any]] = {
     "k": [_POSITIVE],
+    "noise": [_POSITIVE, None],
+    "threshold": [_POSITIVE, None],
     "min_increase": [_NON_NEGATIVE, None],
+    "min_snr": [_POSITIVE],
     "min_increase_pct": [_NON_NEGATIVE],
     "max_latency": [_POSITIVE],
     "baseline_window": [_POSITIVE],
@@ -165,10 +228,19 @@ class ReactionDetector:
     Parameters
     ----------
     k : float
-        Threshold in SDs above the moving baseline (> 0).
+        Candidate threshold in noise SDs above the moving baseline (> 0).
+    noise : float, optional
+        The sensor's noise SD per sample, in the force's unit (> 0); default estimated from
+        the first differences of the signal (:func:`~robconf.reactions.filters.difference_noise`).
+        The thresholds use σ, this noise as it is left after the filters.
+    threshold : float, optional
+        Candidate threshold above the moving baseline, in the force's unit (> 0); default k·σ.
     min_increase : float, optional
-        Smallest increase (peak − baseline) in the force's unit; default k·σ (σ the
-        measured baseline noise).
+        Smallest increase (peak − baseline) in the force's unit; default ``min_snr``·σ.
+    min_snr : float
+        Smallest increase in filtered-noise SDs σ when ``min_increase`` is not given (> 0):
+        small enough for a 3 N press under 1 N of sensor noise, large enough that a clean
+        sensor's 0.1 N wiggles are not presses.
     min_increase_pct : float
         Smallest increase relative to a positive baseline, in %.
     max_latency : float
@@ -219,7 +291,10 @@ class ReactionDetector:
     def __init__(
         self,
         k: float = 4.0,
+        noise: float | None = None,
+        threshold: float | None = None,
         min_increase: float | None = None,
+        min_snr: float = 20.0,
         min_increase_pct: float = 15.0,
         max_latency: float = 0.5,
         baseline_window: float = 1.0,
@@ -241,7 +316,10 @@ class ReactionDetector:
         release_pct: float = 50.0,
     ):
         self.k = k
+        self.noise = noise
+        self.threshold = threshold
         self.min_increase = min_increase
+        self.min_snr = min_snr
         self.min_increase_pct = min_increase_pct
         self.max_latency = max_latency
         self.baseline_window = baseline_window
@@ -376,35 +454,39 @@ class ReactionDetector:
                 name,
                 "give a shorter baseline_window",
             )
+        raw_t, raw_x = t, x
         t, x, fs_in, block = condition(t, x, despike_width=int(self.despike), causal=bool(self.causal),
                                        max_rate=float(self.max_rate))
         fs = sampling_rate(t)
         y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
-        mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
-        sigma = baseline_noise(y - mean, valid, w + g)
+        mean, _, valid = moving_baseline(y, w, g, max(2, w // 2))
+        sensor = float(self.noise) if self.noise is not None else difference_noise(raw_x)
+        gain = noise_gain(fs_in, self._filter_chain(fc)) if sensor > 0 else 0.0
+        sigma = sensor * gain
         notes: list[str] = []
         if nbad:
             notes.append(f"{nbad} non-finite samples of {name} bridged by linear interpolation")
-        if float(np.median(x)) < 0:
-            notes.append(f"{name} is mostly negative: a sensor whose force reads negative needs invert=True")
-        constant = not (math.isfinite(sigma) and sigma > 0)
-        if constant:
-            spread = float(np.nanstd((y - mean)[valid])) if valid.any() else 0.0
-            constant = not spread > 1e-12 * max(1.0, float(np.max(np.abs(y))))
-            sigma = spread
-        min_inc = float(self.min_increase) if self.min_increase is not None else float(self.k) * sigma
+        constant = not float(np.ptp(raw_x)) > 1e-12 * max(1.0, float(np.max(np.abs(raw_x))))
+        level = float(self.threshold) if self.threshold is not None else float(self.k) * sigma
+        min_inc = float(self.min_increase) if self.min_increase is not None else float(self.min_snr) * sigma
         thresholds = {
             **{k_: v for k_, v in self.params().items()},
             "rate_hz": fs_in,
             "working_rate_hz": fs,
             "cutoff_hz_used": fc,
+            "sensor_noise_sd": sensor,
+            "noise_source": "parameter noise" if self.noise is not None else
+            "robust SD of the first differences of the raw signal (1.4826 MAD / sqrt 2)",
+            "noise_gain": gain,
             "noise_sd": sigma,
+            "threshold_used": level,
+            "threshold_source": "parameter threshold" if self.threshold is not None else "k x noise_sd",
             "min_increase_used": min_inc,
-            "min_increase_source": "option" if self.min_increase is not None else "k x noise_sd",
-            "threshold_at_noise": float(self.k) * sigma,
-            "samples": int(len(t)),
+            "min_increase_source": "parameter min_increase" if self.min_increase is not None else
+            "min_snr x noise_sd",
+            "samples": int(len(raw_t)),
             "duration_s": span,
         }
         robot_events = np.zeros(0)
@@ -418,9 +500,9 @@ class ReactionDetector:
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
                                   robot_events, human_events, y, t, notes + ["no reaction found"])
 
-        rows = self._events(t, y, mean, sd, valid, sigma, min_inc, +1)
+        rows = self._events(t, y, mean, valid, level, min_inc, +1)
         if self.releases:
-            rows += self._events(t, -y, -mean, sd, valid, sigma, min_inc, -1)
+            rows += self._events(t, -y, -mean, valid, level, min_inc, -1)
         rows.sort(key=lambda r: r["onset"])
         table = _empty_table()
         if rows:
@@ -428,50 +510,57 @@ class ReactionDetector:
                      for c in COLUMNS}
             self._classify(table, robot_events, human_events)
         else:
-            notes.append("no reaction found")
+            if not self.releases and self._events(t, -y, -mean, valid, level, min_inc, -1, relative=False):
+                notes.append(f"{name} changes downward by more than the minimum increase: a sensor whose "
+                             "force reads negative needs invert=True")
+            notes.append(nothing_found(thresholds))
         return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, t, notes)
 
-    def _events(self, t, y, mean, sd, valid, sigma, min_inc, sign) -> list[dict[str, Any]]:
-        """Events of one direction; ``y`` is the (possibly negated) filtered force."""
+    def _filter_chain(self, fc: float):
+        """The conditioning and low-pass of :meth:`detect` as one function (for :func:`noise_gain`)."""
+        def chain(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+            t, x, _, _ = condition(t, x, despike_width=int(self.despike), causal=bool(self.causal),
+                                   max_rate=float(self.max_rate))
+            return lowpass(x, sampling_rate(t), fc, int(self.order), bool(self.causal))[0]
+        return chain
+
+    def _events(self, t, y, mean, valid, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
+        """Events of one direction; ``y`` is the (possibly negated) filtered force.
+
+        ``relative=False`` leaves out the relative-increase test (to tell whether the force
+        changes the other way at all).
+        """
         fs = sampling_rate(t)
         n = len(y)
-        k = float(self.k)
-        unit_sd = np.where(valid, np.maximum(np.nan_to_num(sd, nan=sigma), sigma), np.inf)
-        mask = valid & (y - mean > k * unit_sd)
+        mask = valid & (y - mean > level)
         starts, _ = true_runs(mask, max(1, int(round(self.merge_gap * fs))))
         w = max(2, int(round(self.baseline_window * fs)))
-        back = max(2, int(round(max(self.max_latency, 0.5) * fs)))
+        g = int(round(self.guard * fs))
         span = max(2, int(round(self.max_duration * fs)))
+        top = _centred_mean(y, max(1, int(round(_PEAK_WINDOW * fs))))
         rows: list[dict[str, Any]] = []
         busy_until = -1
         for s in starts:  # once per candidate
             s = int(s)
             if s <= busy_until:
                 continue
-            b_cross, sd_c = float(mean[s]), float(unit_sd[s])
-            rise_end = self._rise_end(y, s, n, fs)
-            onset = _refine_onset(y, s, max(0, s - back), rise_end, 0.1)
-            base, e, end_t, p, p_time, increase = self._measure(t, y, onset, s, w, span, k * sd_c)
-            if increase <= 0:
+            first = self._measure(t, y, top, s, max(busy_until + 1, s - w - g), s, span)
+            if first[-1] < min_inc:
                 continue
-            # The onset of the main transition: from where the force is half-way up, back along
-            # the steep flank. A slow drift or relaxation that crossed the threshold first (a
-            # grip sagging before the hand lets go) is not where the event starts.
-            mid = s + int(np.argmax(y[s:p + 1] - base >= 0.5 * increase)) if p >= s else s
-            main = _refine_onset(y, mid, max(0, mid - back), p + 1, 0.15)
-            if main > onset:
-                onset = main
-                base, e, end_t, p, p_time, increase = self._measure(t, y, onset, max(s, onset), w, span, k * sd_c)
-                if increase <= 0:
-                    continue
+            # the onset: a hinge fitted to the force from before the crossing up to half-way up
+            base, e, _, p, _, increase = first
+            half = s + int(np.argmax(y[s:p + 1] - base >= _HINGE_TOP * increase)) if p > s else s
+            lo = max(busy_until + 1, s - w - g - 2 * (half - s))
+            onset = _hinge_onset(y, lo, max(half, s) + 1)
+            base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s, span)
             force_base = sign * base
-            if force_base > 0:
+            if force_base > 0 and relative:
                 pct = 100.0 * increase / force_base
                 rel_ok = pct >= float(self.min_increase_pct if sign > 0 else self.release_pct)
             else:  # a rise from rest (no relative test possible); a "fall" below zero is no release
                 pct = math.nan
-                rel_ok = sign > 0
-            if increase < min_inc or not rel_ok:
+                rel_ok = sign > 0 or not relative
+            if increase <= 0 or increase < min_inc or not rel_ok:
                 continue
             if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
                 continue
@@ -484,7 +573,7 @@ class ReactionDetector:
                 "peak_time": float(t[p_time]),
                 "end": end_t,
                 "baseline": sign * base,
-                "peak": sign * float(y[p]),
+                "peak": sign * float(top[p]),
                 "increase": sign * increase,
                 "increase_pct": pct if sign > 0 else -pct,
                 "latency": math.nan,
@@ -494,56 +583,43 @@ class ReactionDetector:
                 "robot_event": math.nan,
                 "human_event": math.nan,
                 "human_latency": math.nan,
-                "threshold": sign * (b_cross + k * sd_c),
+                "threshold": sign * (float(mean[s]) + level),
             })
         return rows
 
-    def _measure(self, t, y, onset, s, w, span, drop):
-        """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``)."""
+    def _measure(self, t, y, top, onset, lo, s, span):
+        """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``).
+
+        The baseline is the mean over ``[lo, onset)``; the event ends where the force is back
+        below baseline + ``end_fraction`` of its highest increase so far (after the crossing);
+        the peak is the maximum up to the end of ``top`` (the force averaged over
+        ``_PEAK_WINDOW``, so the highest noise wiggle on a plateau does not inflate it);
+        ``peak_time`` when the force first comes within 5 % of the increase of it (a flat
+        top's highest point can be anywhere on it).
+        """
         n = len(y)
-        lo = max(0, onset - w)
         base = float(np.mean(y[lo:onset])) if onset > lo else float(y[onset])
         stop = min(n, onset + span)
         seg = y[onset:stop] - base
         run_max = np.maximum.accumulate(seg)
-        # the end: back below end_fraction of the highest increase so far, after the crossing
-        after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset))
+        after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset)
+                               & (run_max > 0))
         if len(after):
             e = onset + int(after[0])
             end_t = float(t[e])
         else:
             e = stop - 1
             end_t = math.nan
-        # the peak: the highest point before the force first turns down by more than k·SD
-        # (a noisy or slowly sagging plateau does not move the peak to its far end)
-        head = seg[: e - onset + 1]
-        turned = np.flatnonzero(head < run_max[: len(head)] - drop)
-        head = head[: turned[0]] if len(turned) and turned[0] > 0 else head
+        head = top[onset:e + 1] - base
         p = onset + int(np.argmax(head))
-        increase = float(y[p] - base)
-        # peak_time: when the force first comes within 5 % of the peak (a flat top's highest
-        # noise wiggle can be anywhere on it)
+        increase = float(top[p] - base)
         p_time = onset + int(np.argmax(head >= 0.95 * increase)) if increase > 0 else p
         return base, e, end_t, p, p_time, increase
-
-    @staticmethod
-    def _rise_end(y: np.ndarray, s: int, n: int, fs: float) -> int:
-        """Index where the rise through crossing ``s`` stops (the first local maximum after it, within 1 s)."""
-        seg = y[s:min(n, s + max(3, int(round(fs))))]
-        down = np.flatnonzero(np.diff(seg) < 0)
-        return s + (int(down[0]) + 1 if len(down) else len(seg))
 
     def _classify(self, table: dict[str, np.ndarray], robot_events: np.ndarray, human_events: np.ndarray) -> None:
         """Fill kind, latency and the cause columns (vectorised over events)."""
         onset = table["onset"]
         L = float(self.max_latency)
-
-        def latest_before(events: np.ndarray) -> np.ndarray:
-            if not len(events):
-                return np.full(len(onset), np.nan)
-            i = np.searchsorted(events, onset, side="right") - 1
-            ev = np.where(i >= 0, events[np.clip(i, 0, None)], np.nan)
-            return np.where(onset - ev <= L, ev, np.nan)
 
         def earliest_in_window(events: np.ndarray) -> np.ndarray:
             if not len(events):
@@ -552,16 +628,42 @@ class ReactionDetector:
             ev = np.where(i < len(events), events[np.clip(i, None, len(events) - 1)], np.nan)
             return np.where(ev <= onset, ev, np.nan)
 
-        r = latest_before(robot_events)
+        r = earliest_in_window(robot_events)
         h = earliest_in_window(human_events)
         has_r, has_h = np.isfinite(r), np.isfinite(h)
+        # the first change in [onset - max_latency, onset] decides (SPEC §6)
         human_first = has_h & (~has_r | (h < r - float(self.order_tolerance)))
-        kind = np.where(has_r & ~human_first, "unexpected", np.where(human_first, "human_initiated", "unknown"))
+        unexpected = has_r & ~human_first
+        kind = np.where(unexpected, "unexpected", np.where(human_first, "human_initiated", "unknown"))
         table["kind"] = kind.astype(object)
         table["robot_event"] = r
         table["human_event"] = h
-        table["latency"] = onset - r
+        table["latency"] = np.where(unexpected, onset - r, np.nan)
         table["human_latency"] = onset - h
+
+
+#: The parameters that set each level of the "nothing found" line, by threshold key.
+_LEVEL_PARAMS = {"noise_sd": ("noise",), "threshold_used": ("threshold", "k"),
+                 "min_increase_used": ("min_increase", "min_snr")}
+
+
+def nothing_found(thresholds: dict[str, Any], name: Any = str) -> str:
+    """The one line that says nothing was found, the levels used and what changes them.
+
+    ``name(parameter)`` spells a parameter (the CLI passes one that gives its flag).
+    """
+    def fmt(v: float) -> str:
+        return f"{v:.3g}"
+
+    def how(key: str) -> str:
+        return " or ".join(name(p) for p in _LEVEL_PARAMS[key])
+
+    th = thresholds
+    return (f"no reaction found: noise SD {fmt(th['noise_sd'])} after the filters (sensor noise "
+            f"{fmt(th['sensor_noise_sd'])}, {th['noise_source']}; set with {how('noise_sd')}), candidate threshold "
+            f"{fmt(th['threshold_used'])} above the baseline ({th['threshold_source']}; {how('threshold_used')}), "
+            f"minimum increase {fmt(th['min_increase_used'])} ({th['min_increase_source']}; "
+            f"{how('min_increase_used')})")
 
 
 def detect_reaction_events(time: Any, force: Any, *, human: tuple[Any, Any] | None = None,

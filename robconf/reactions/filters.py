@@ -14,7 +14,7 @@ import numpy as np
 from ..exceptions import DataError
 
 __all__ = ["sampling_rate", "block_mean", "condition", "lowpass", "despike", "robust_sd", "moving_baseline",
-           "baseline_noise"]
+           "baseline_noise", "difference_noise", "noise_gain"]
 
 _MAD_TO_SD = 1.4826
 
@@ -221,6 +221,38 @@ def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3
             break
         sigma, keep = new, nxt
     return float(sigma)
+
+
+def difference_noise(x: np.ndarray) -> float:
+    """White-noise SD of ``x`` per sample from its first differences: 1.4826·MAD(Δx) / √2.
+
+    A slow force (a press ramping over a second, a drifting baseline) barely changes from one
+    sample to the next, so the differences hold the sensor noise and not the task; the median
+    ignores the few large steps of fast events. Falls back to the plain SD of the differences
+    when more than half of them are zero (a quantised or noise-free signal); 0 for a constant.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if len(x) < 3:
+        return 0.0
+    m = max(1, len(x) // 400_000)  # 200 k differences estimate the MAD as well as millions
+    d = np.diff(x)[::m]
+    sigma = robust_sd(d) / math.sqrt(2.0)
+    if not sigma > 0:
+        sigma = float(np.std(d)) / math.sqrt(2.0)
+    return float(sigma) if math.isfinite(sigma) else 0.0
+
+
+def noise_gain(fs_in: float, chain: Any, n: int = 20_000, seed: int = 0) -> float:
+    """SD of ``chain(white noise of SD 1 at fs_in)``: how much of the sensor noise a filter chain keeps.
+
+    ``chain(time, x) -> y`` is the conditioning and low-pass the detector runs; a fixed-seed
+    white noise of ``n`` working-rate samples goes through it (exact for white noise, a few ms).
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs_in
+    y = chain(t, rng.standard_normal(n))
+    edge = max(1, len(y) // 20)  # the filter's start-up transient is not the steady gain
+    return float(np.std(y[edge:-edge]))
 
 
 def _fill_nan(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int]:

@@ -30,6 +30,7 @@ SCENARIOS: dict[str, str] = {
     "smart-hoist": "case_studies:simulate_smart_hoist",
     "teleop": "case_studies:simulate_teleop",
     "role-change": "role_change:simulate_role_change",
+    "press-task": "press_task:simulate_press_task",
 }
 
 
