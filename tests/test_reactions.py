@@ -209,7 +209,7 @@ def test_single_reaction_values_match_the_known_shape():
     assert start + 0.5 * rise < row["peak_time"] <= start + rise + 0.05
     assert math.isnan(row["latency"])
     assert res.thresholds["noise_sd"] > 0
-    assert res.thresholds["min_increase_used"] == pytest.approx(4.0 * res.thresholds["noise_sd"])
+    assert res.thresholds["min_increase_used"] == pytest.approx(20.0 * res.thresholds["noise_sd"])  # min_snr x noise
 
 
 def test_kind_from_the_order_of_robot_and_human_changes():

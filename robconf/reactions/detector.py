@@ -116,7 +116,7 @@ def _centred_mean(y: np.ndarray, m: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)
 
 
-def _hinge_onset(y: np.ndarray, lo: int, hi: int, max_points: int = 400) -> int:
+def _hinge_onset(y: np.ndarray, lo: int, hi: int, earliest: int, max_points: int = 400) -> int:
     """Where a rise leaves the baseline: the knee of a hinge fitted to ``y[lo:hi]``.
 
     The model is ``b + a·max(i − τ, 0)^p`` with ``p`` 1 (a rise that starts at full slope)
@@ -124,8 +124,9 @@ def _hinge_onset(y: np.ndarray, lo: int, hi: int, max_points: int = 400) -> int:
     does), least squares over ``b``, ``a > 0``, ``τ`` and ``p``. ``hi`` should be where the rise
     is about half-way up: the fit uses every sample of the flat part and of the early rise, so
     a slow ramp under noise gets its start where it visibly leaves the baseline, not where it
-    crossed a threshold. Segments longer than ``max_points`` are thinned evenly (the cost stays
-    at ``max_points²`` per event).
+    crossed a threshold. The knee is searched from ``earliest`` on (the samples before it
+    only fix the baseline). Segments longer than ``max_points`` are thinned evenly (the cost
+    stays at ``max_points²`` per event).
     """
     stride = max(1, -(-(hi - lo) // max_points))
     seg = y[lo:hi:stride]
@@ -136,7 +137,9 @@ def _hinge_onset(y: np.ndarray, lo: int, hi: int, max_points: int = 400) -> int:
     basis, _ = np.linalg.qr(np.column_stack([np.ones(n), np.arange(n) / n]))
     yc = seg - basis @ (basis.T @ seg)
     syy = float(yc @ yc)
-    taus = np.arange(max(1, n // 10), n - 2)
+    taus = np.arange(max(1, -(-(earliest - lo) // stride)), n - 2)
+    if not len(taus):
+        return lo + (n - 3) * stride
     u = np.maximum(np.arange(n)[None, :] - taus[:, None], 0).astype(np.float64)
     best, best_tau = math.inf, 0
     for power in (1, 2):
@@ -550,9 +553,17 @@ class ReactionDetector:
             # the onset: a hinge fitted to the force from before the crossing up to half-way up
             base, e, _, p, _, increase = first
             half = s + int(np.argmax(y[s:p + 1] - base >= _HINGE_TOP * increase)) if p > s else s
-            lo = max(busy_until + 1, s - w - g - 2 * (half - s))
-            onset = _hinge_onset(y, lo, max(half, s) + 1)
-            base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s, span)
+            # the crossing of this rise (the last time it was within 10 % of the increase of the
+            # moving baseline): a wiggle that crossed the threshold earlier and never came back
+            # does not widen the fit back to itself
+            below = np.flatnonzero(y[s:half + 1] - mean[s:half + 1] <= max(level, 0.1 * increase))
+            s = s + int(below[-1]) + 1 if len(below) else s
+            lead = g + 4 * (half - s)  # how far before the crossing the rise can start
+            onset = _hinge_onset(y, max(busy_until + 1, s - w - lead), max(half, s) + 1, max(busy_until + 1, s - lead))
+            # measured again from the onset, within the first measure's end: the event stays
+            # the rise that was found, not a later one that a low baseline would merge into it
+            base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s,
+                                                                e + 1 - onset)
             force_base = sign * base
             if force_base > 0 and relative:
                 pct = 100.0 * increase / force_base
