@@ -58,9 +58,17 @@ def detect_reactions(
         "--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
     release_pct: Annotated[float | None, typer.Option(
         "--release-pct", help="Smallest fall that is a release, % of the baseline (default 50).")] = None,
-    k: Annotated[float | None, typer.Option("--k", help="Onset threshold: baseline + k·SD (default 4).")] = None,
+    k: Annotated[float | None, typer.Option("--k", help="Onset threshold: baseline + k x noise SD (default 4).")] = None,
+    noise: Annotated[float | None, typer.Option(
+        "--noise", help="The sensor's noise SD per sample, in F_G's unit (default: estimated from the first "
+                        "differences, so slow task force is not taken for noise).")] = None,
+    threshold: Annotated[float | None, typer.Option(
+        "--threshold", help="Onset threshold above the moving baseline, in F_G's unit (default k x noise SD).")] = None,
+    min_snr: Annotated[float | None, typer.Option(
+        "--min-snr", help="Smallest increase in filtered-noise SDs when --min-increase is not given (default 20).",
+    )] = None,
     min_increase: Annotated[float | None, typer.Option(
-        "--min-increase", help="Smallest increase, in F_G's unit (default k x measured noise SD).")] = None,
+        "--min-increase", help="Smallest increase, in F_G's unit (default min-snr x noise SD).")] = None,
     min_increase_pct: Annotated[float | None, typer.Option(
         "--min-increase-pct", help="Smallest increase relative to a positive baseline, % (default 15).")] = None,
     max_latency: Annotated[float | None, typer.Option(
@@ -75,8 +83,10 @@ def detect_reactions(
     calibration: CalibrationOpt = None,
     score: Annotated[bool, typer.Option(
         "--score", help="Score against /truth/reactions (simulated logs): precision, recall, onset error.")] = False,
+    truth: Annotated[str | None, typer.Option(
+        "--truth", help="Score against your own labels: a CSV with an onset column (s), optionally kind.")] = None,
     tolerance: Annotated[float | None, typer.Option(
-        "--tolerance", help="Onset tolerance for --score, s (default 0.1).")] = None,
+        "--tolerance", help="Onset tolerance for --score and --truth, s (default 0.1).")] = None,
     plot: PlotOpt = None,
     plot_window: Annotated[str | None, typer.Option(
         "--plot-window", help="Magnify T0:T1 seconds in the figure (like Fig 3.14b).")] = None,
@@ -102,7 +112,8 @@ def detect_reactions(
 
     step = DetectReactions(
         invert=invert, causal=causal, releases=releases, score=score,
-        **given(signal=signal, human_force=human_force, robot_force=robot_force, release_pct=release_pct, k=k,
+        **given(signal=signal, human_force=human_force, robot_force=robot_force, release_pct=release_pct, k=k, noise=noise,
+                threshold=threshold, min_snr=min_snr, truth=truth,
                 min_increase=min_increase, min_increase_pct=min_increase_pct, max_latency=max_latency,
                 baseline_window=baseline_window, cutoff=cutoff, min_duration=min_duration, calibration=calibration,
                 tolerance=tolerance, plot_window=_window(plot_window)),
@@ -126,7 +137,9 @@ def detect_reactions(
             if note != "no reaction found":  # said once, below
                 console.print(f"note: {note}")
         if not events:
-            console.print("no reaction found")
+            from robconf.reactions import nothing_found
+
+            console.print(nothing_found(th, lambda name: "--" + name.replace("_", "-")))
         else:
             cols = ["onset (s)", "kind", "dir", "base", "peak", "incr.", "%", "latency (s)", "rise (s)", "end (s)"]
             show = events if verbose or len(events) <= 30 else events[:30]
@@ -143,7 +156,7 @@ def detect_reactions(
                                  "rise (s)"], srows))
         if scores is not None:
             console.print(
-                f"score vs /truth (±{scores['tolerance_s'] * 1000:.0f} ms): precision {fmt(scores['precision'])}, "
+                f"score vs {truth or '/truth'} (±{scores['tolerance_s'] * 1000:.0f} ms): precision {fmt(scores['precision'])}, "
                 f"recall {fmt(scores['recall'])}, onset error {fmt(scores['onset_error_abs_mean_s'])} s mean |.|, "
                 f"max {fmt(scores['onset_error_abs_max_s'])} s, kind accuracy {fmt(scores['kind_accuracy'])}")
             for name, pk in scores["per_kind"].items():

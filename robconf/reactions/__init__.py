@@ -14,10 +14,21 @@ what caused them:
 
 from __future__ import annotations
 
-from .detector import DETECTOR_CONSTRAINTS, ReactionDetector, ReactionResult, detect_reaction_events
-from .filters import baseline_noise, block_mean, condition, despike, lowpass, moving_baseline, robust_sd, sampling_rate
+from .detector import DETECTOR_CONSTRAINTS, ReactionDetector, ReactionResult, detect_reaction_events, nothing_found
+from .filters import (
+    baseline_noise,
+    block_mean,
+    condition,
+    despike,
+    difference_noise,
+    lowpass,
+    moving_baseline,
+    noise_gain,
+    robust_sd,
+    sampling_rate,
+)
 from .step import DEFAULT_SIGNAL, DetectReactions, Reactions, detect_reactions, resolve_signals
-from .table import COLUMNS, KINDS, score_reactions, summarize_reactions
+from .table import COLUMNS, KINDS, read_truth_csv, score_reactions, summarize_reactions
 
 __all__ = [
     "KINDS",
@@ -32,6 +43,10 @@ __all__ = [
     "detect_reaction_events",
     "summarize_reactions",
     "score_reactions",
+    "read_truth_csv",
+    "nothing_found",
+    "difference_noise",
+    "noise_gain",
     "lowpass",
     "moving_baseline",
     "robust_sd",

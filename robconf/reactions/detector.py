@@ -464,7 +464,7 @@ class ReactionDetector:
         y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
-        mean, _, valid = moving_baseline(y, w, g, max(2, w // 2))
+        mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
         sensor = float(self.noise) if self.noise is not None else difference_noise(raw_x)
         gain = noise_gain(fs_in, self._filter_chain(fc)) if sensor > 0 else 0.0
         sigma = sensor * gain
@@ -503,9 +503,9 @@ class ReactionDetector:
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
                                   robot_events, human_events, y, t, notes + ["no reaction found"])
 
-        rows = self._events(t, y, mean, valid, level, min_inc, +1)
+        rows = self._events(t, y, mean, sd, valid, level, min_inc, +1)
         if self.releases:
-            rows += self._events(t, -y, -mean, valid, level, min_inc, -1)
+            rows += self._events(t, -y, -mean, sd, valid, level, min_inc, -1)
         rows.sort(key=lambda r: r["onset"])
         table = _empty_table()
         if rows:
@@ -513,10 +513,10 @@ class ReactionDetector:
                      for c in COLUMNS}
             self._classify(table, robot_events, human_events)
         else:
-            if not self.releases and self._events(t, -y, -mean, valid, level, min_inc, -1, relative=False):
+            if not self.releases and self._events(t, -y, -mean, sd, valid, level, min_inc, -1, relative=False):
                 notes.append(f"{name} changes downward by more than the minimum increase: a sensor whose "
                              "force reads negative needs invert=True")
-            notes.append(nothing_found(thresholds))
+            notes.append("no reaction found")
         return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, t, notes)
 
     def _filter_chain(self, fc: float):
@@ -527,7 +527,7 @@ class ReactionDetector:
             return lowpass(x, sampling_rate(t), fc, int(self.order), bool(self.causal))[0]
         return chain
 
-    def _events(self, t, y, mean, valid, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
+    def _events(self, t, y, mean, sd, valid, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
         """Events of one direction; ``y`` is the (possibly negated) filtered force.
 
         ``relative=False`` leaves out the relative-increase test (to tell whether the force
@@ -535,7 +535,7 @@ class ReactionDetector:
         """
         fs = sampling_rate(t)
         n = len(y)
-        mask = valid & (y - mean > level)
+        mask = valid & (y - mean > np.maximum(level, float(self.k) * np.nan_to_num(sd, nan=0.0)))
         starts, _ = true_runs(mask, max(1, int(round(self.merge_gap * fs))))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
@@ -552,7 +552,9 @@ class ReactionDetector:
                 continue
             # the onset: a hinge fitted to the force from before the crossing up to half-way up
             base, e, _, p, _, increase = first
-            half = s + int(np.argmax(y[s:p + 1] - base >= _HINGE_TOP * increase)) if p > s else s
+            a = max(busy_until + 1, s - w - g)  # a slow rise may have crossed late: search from before it
+            half = a + int(np.argmax(y[a:p + 1] - base >= _HINGE_TOP * increase)) if p > a else s
+            s = min(s, half)
             # the crossing of this rise (the last time it was within 10 % of the increase of the
             # moving baseline): a wiggle that crossed the threshold earlier and never came back
             # does not widen the fit back to itself

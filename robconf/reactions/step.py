@@ -24,8 +24,8 @@ from .._params import Interval, Length, recorded
 from ..base import Group, Result, Step
 from ..calibration import Calibration
 from ..exceptions import DataError, ModelError, ParameterError, UsageError
-from .detector import DETECTOR_CONSTRAINTS, ReactionDetector, ReactionResult
-from .table import COLUMNS, TOLERANCE, score_reactions
+from .detector import DETECTOR_CONSTRAINTS, ReactionDetector, ReactionResult, nothing_found
+from .table import COLUMNS, TOLERANCE, read_truth_csv, score_reactions
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas
@@ -113,6 +113,9 @@ class DetectReactions(Step):
         Compute the grasp force from the raw cell values on the fly (needs a force model).
     score : bool
         Score the detections against ``/truth/reactions`` (simulated logs).
+    truth : path, optional
+        Score against one's own labels instead: a CSV with an ``onset`` column (s, the log's
+        time) and optionally ``kind`` (:func:`~robconf.reactions.table.read_truth_csv`).
     tolerance : float
         Onset tolerance of the scoring, s (> 0).
     plot_window : (t0, t1), optional
@@ -132,6 +135,7 @@ class DetectReactions(Step):
         "invert": ["boolean"],
         "calibration": [Calibration, "path", None],
         "score": ["boolean"],
+        "truth": ["path", None],
         "tolerance": [TOLERANCE],
         "plot_window": [Length(2, Interval(float, None, None)), None],
         **DETECTOR_CONSTRAINTS,
@@ -146,6 +150,7 @@ class DetectReactions(Step):
         invert: bool = False,
         calibration: Calibration | str | os.PathLike | None = None,
         score: bool = False,
+        truth: str | os.PathLike | None = None,
         tolerance: float = 0.1,
         plot_window: tuple[float, float] | None = None,
         **detector: Any,
@@ -156,6 +161,7 @@ class DetectReactions(Step):
         self.invert = invert
         self.calibration = calibration
         self.score = score
+        self.truth = truth
         self.tolerance = tolerance
         self.plot_window = plot_window
         unknown = sorted(set(detector) - set(DETECTOR_CONSTRAINTS))
@@ -200,7 +206,9 @@ class DetectReactions(Step):
                                     name=where + sources["signal"], human_name=where + str(sources["human_force"]),
                                     robot_name=where + str(sources["robot_force"]))
         scores = None
-        if self.score:
+        if self.truth is not None:
+            scores = score_reactions(detection.table, read_truth_csv(self.truth), self.tolerance)
+        elif self.score:
             if not reader.has(TRUTH):
                 raise DataError(f"no {TRUTH} to score against", f"{reader.display_name}:/truth",
                                 "score=True needs a log from robconf simulate grasp-reaction")
@@ -208,7 +216,7 @@ class DetectReactions(Step):
         unit = reader.signal_info(sources["signal"]).unit if cal is None else "N"
         parameters = {**detector.params(), "signal": sources["signal"], "human_force": sources["human_force"],
                       "robot_force": sources["robot_force"], "invert": self.invert,
-                      "calibration": recorded(self.calibration)}
+                      "calibration": recorded(self.calibration), "truth": recorded(self.truth)}
         return Reactions(detection, sources, series, unit=unit, scores=scores, parameters=parameters,
                          reader=reader, invert=self.invert, plot_window=self.plot_window)
 
@@ -303,6 +311,7 @@ class Reactions(Result):
             "robot_changes": len(d.robot_events),
             "human_changes": len(d.human_events),
             "notes": d.notes,
+            "nothing_found": None if d.found else nothing_found(d.thresholds),
             "score": self.scores,
         }
 

@@ -10,7 +10,7 @@ import numpy as np
 from .._params import Interval, validate_params
 from ..exceptions import DataError
 
-__all__ = ["KINDS", "COLUMNS", "summarize_reactions", "score_reactions"]
+__all__ = ["KINDS", "COLUMNS", "summarize_reactions", "score_reactions", "read_truth_csv"]
 
 KINDS = ("unexpected", "human_initiated", "unknown")
 #: Columns of the ``/reactions`` table: SPEC §6's first, then the extras.
@@ -82,18 +82,19 @@ def score_reactions(table: dict[str, np.ndarray], truth: dict[str, np.ndarray],
     Overall precision = matched / detected, recall = matched / true. Per kind K: recall =
     true events of kind K that were matched / true events of kind K; precision = detections
     labelled K matched to a true event of kind K / detections labelled K. Kind accuracy is over
-    the matched pairs.
+    the matched pairs. Without a ``kind`` column (one's own labels of onsets only) kind
+    accuracy is NaN and there is no per-kind score.
     """
     validate_params({"tolerance": [TOLERANCE]}, {"tolerance": tolerance}, "score_reactions")
-    for col in ("onset", "kind"):
-        if col not in truth:
-            raise DataError(f"truth table has no column {col!r}", "/truth/reactions")
+    if "onset" not in truth:
+        raise DataError("truth table has no column 'onset'", "/truth/reactions")
+    has_kind = "kind" in truth
     direction = np.asarray(table.get("direction", np.full(len(table["onset"]), "rise")), dtype=object)
     rise = direction == "rise"
     p_on = np.asarray(table["onset"], dtype=np.float64)[rise]
     p_kind = np.asarray(table["kind"], dtype=object)[rise].astype(str)
     t_on = np.asarray(truth["onset"], dtype=np.float64)
-    t_kind = np.asarray(truth["kind"], dtype=object).astype(str)
+    t_kind = np.asarray(truth["kind"] if has_kind else np.full(len(t_on), ""), dtype=object).astype(str)
     pairs = _match(p_on, t_on, tolerance)
     pi = np.array([a for a, _ in pairs], dtype=np.int64)
     ti = np.array([b for _, b in pairs], dtype=np.int64)
@@ -112,10 +113,11 @@ def score_reactions(table: dict[str, np.ndarray], truth: dict[str, np.ndarray],
         "onset_error_mean_s": float(np.mean(err)) if len(err) else math.nan,
         "onset_error_abs_mean_s": float(np.mean(np.abs(err))) if len(err) else math.nan,
         "onset_error_abs_max_s": float(np.max(np.abs(err))) if len(err) else math.nan,
-        "kind_accuracy": ratio(int(np.sum(p_kind[pi] == t_kind[ti])) if len(pairs) else 0, len(pairs)),
+        "kind_accuracy": ratio(int(np.sum(p_kind[pi] == t_kind[ti])) if len(pairs) else 0, len(pairs))
+        if has_kind else math.nan,
         "per_kind": {},
     }
-    for k in KINDS[:2]:
+    for k in KINDS[:2] if has_kind else ():
         n_true = int(np.sum(t_kind == k))
         n_pred = int(np.sum(p_kind == k))
         matched_true = int(np.sum(t_kind[ti] == k)) if len(pairs) else 0
@@ -126,4 +128,48 @@ def score_reactions(table: dict[str, np.ndarray], truth: dict[str, np.ndarray],
             "recall": ratio(matched_true, n_true),
             "precision": ratio(both, n_pred),
         }
+    return out
+
+
+def read_truth_csv(path: Any) -> dict[str, np.ndarray]:
+    """One's own labels to score against: a CSV with an ``onset`` column and optionally ``kind``.
+
+    ``onset`` is in seconds on the log's time axis; every value must be a finite number.
+    ``kind`` (when present) is one of :data:`KINDS`. Other columns are ignored.
+
+    Raises
+    ------
+    DataError
+        No ``onset`` column, text or an empty cell in it, an unknown kind, not a CSV.
+    """
+    import csv
+
+    where = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            header = [h.strip() for h in reader.fieldnames or []]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise DataError(f"cannot read the truth CSV: {exc}", where) from None
+    if "onset" not in header:
+        raise DataError("truth CSV has no 'onset' column", where,
+                        "the first line names the columns, e.g. onset,kind")
+    cells = [{k.strip(): (v or "").strip() for k, v in row.items() if k is not None} for row in rows]
+    onsets = []
+    for i, cell in enumerate(cells, start=2):
+        try:
+            value = float(cell["onset"])
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise DataError(f"truth CSV line {i}: onset {cell['onset']!r} is not a number of seconds", where)
+        onsets.append(value)
+    out: dict[str, np.ndarray] = {"onset": np.asarray(onsets, dtype=np.float64)}
+    if "kind" in header:
+        kinds = [cell["kind"] for cell in cells]
+        bad = sorted(set(kinds) - set(KINDS))
+        if bad:
+            raise DataError(f"truth CSV: unknown kind {bad[0]!r}", where, "kinds: " + ", ".join(KINDS))
+        out["kind"] = np.asarray(kinds, dtype=object)
     return out
