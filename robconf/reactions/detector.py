@@ -102,6 +102,8 @@ def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: f
 
 #: The hinge of :func:`_hinge_onset` is fitted up to where the rise is this far up.
 _HINGE_TOP = 0.25
+#: A rise from 20 to 50 % of its increase in at most this, s, is a fast one (see ``_onset``).
+_FAST_RISE = 0.15
 #: Width, s, of the average the peak is the maximum of.
 _PEAK_WINDOW = 0.1
 
@@ -540,6 +542,7 @@ class ReactionDetector:
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
         span = max(2, int(round(self.max_duration * fs)))
+        self._dt = 1.0 / fs
         top = _centred_mean(y, max(1, int(round(_PEAK_WINDOW * fs))))
         rows: list[dict[str, Any]] = []
         busy_until = -1
@@ -550,18 +553,8 @@ class ReactionDetector:
             first = self._measure(t, y, top, s, max(busy_until + 1, s - w - g), s, span)
             if first[-1] < min_inc:
                 continue
-            # the onset: a hinge fitted to the force from before the crossing up to half-way up
             base, e, _, p, _, increase = first
-            a = max(busy_until + 1, s - w - g)  # a slow rise may have crossed late: search from before it
-            half = a + int(np.argmax(y[a:p + 1] - base >= _HINGE_TOP * increase)) if p > a else s
-            s = min(s, half)
-            # the crossing of this rise (the last time it was within 10 % of the increase of the
-            # moving baseline): a wiggle that crossed the threshold earlier and never came back
-            # does not widen the fit back to itself
-            below = np.flatnonzero(y[s:half + 1] - mean[s:half + 1] <= max(level, 0.1 * increase))
-            s = s + int(below[-1]) + 1 if len(below) else s
-            lead = g + 4 * (half - s)  # how far before the crossing the rise can start
-            onset = _hinge_onset(y, max(busy_until + 1, s - w - lead), max(half, s) + 1, max(busy_until + 1, s - lead))
+            onset, s = self._onset(y, s, p, base, increase, busy_until + 1, w + g)
             # measured again from the onset, within the first measure's end: the event stays
             # the rise that was found, not a later one that a low baseline would merge into it
             base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s,
@@ -599,6 +592,36 @@ class ReactionDetector:
                 "threshold": sign * (float(mean[s]) + level),
             })
         return rows
+
+    def _onset(self, y, s, p, base, increase, first, w):
+        """Where the rise through crossing ``s`` to peak ``p`` leaves the baseline; and its crossing.
+
+        ``first`` is the first sample after the previous event; ``w`` the baseline window with
+        its guard, in samples. A fast rise (20 to 50 % of the increase in at most
+        ``_FAST_RISE`` s) is followed back from half-way up along its steep flank to where the
+        slope falls under 15 % of the steepest: a light first contact or a slow sag before the
+        main transition is not its start. A slower rise is a hinge fit
+        (:func:`_hinge_onset`) over the baseline before it and the rise up to ``_HINGE_TOP``
+        of the increase: under noise the slope of a slow ramp says nothing, the fit still does.
+        """
+        fs = 1.0 / self._dt
+        # a slow rise may have crossed late: search from the last time before the crossing that
+        # the force was on (or under) the baseline, within the baseline window
+        a = max(first, s - w)
+        on_base = np.flatnonzero(y[a:s + 1] - base <= 0)
+        a = a + int(on_base[-1]) if len(on_base) else s
+        rise = y[a:p + 1] - base
+        mid = a + int(np.argmax(rise >= 0.5 * increase))
+        under = np.flatnonzero(rise[: mid - a] < 0.2 * increase)
+        start20 = a + (int(under[-1]) + 1 if len(under) else 0)
+        if mid - start20 <= _FAST_RISE * fs:
+            back = max(2, int(round(max(float(self.max_latency), 0.5) * fs)))
+            return _refine_onset(y, mid, max(first, mid - back), p + 1, 0.15), min(s, mid)
+        # the knee lies before the quarter-way point by about three times the quarter-to-half
+        # time (a raised cosine: exactly three); a slow sag or a wiggle well before it is not it
+        quarter = a + int(np.argmax(rise >= _HINGE_TOP * increase))
+        earliest = max(first, mid - 4 * (mid - quarter) - int(round(float(self.guard) * fs)))
+        return _hinge_onset(y, max(first, earliest - w), quarter + 1, earliest), min(s, quarter)
 
     def _measure(self, t, y, top, onset, lo, s, span):
         """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``).
