@@ -64,6 +64,7 @@ from .filters import (
     difference_noise,
     lowpass,
     moving_baseline,
+    moving_trend_sd,
     noise_gain,
     robust_sd,
     sampling_rate,
@@ -81,29 +82,33 @@ def _run_max(x: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray
     return np.maximum.reduceat(np.append(x, -np.inf), idx)[0::2]
 
 
-def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: float = 0.1) -> int:
+def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: float = 0.1, span: int = 1) -> int:
     """Back from ``cross`` to where the rise starts: where the slope returns to the baseline's.
 
-    Walks back from ``cross`` (not below ``lo``) while the sample-to-sample slope exceeds
-    ``slope_fraction`` of the steepest slope of this rise (searched from ``cross`` up to
-    ``hi``). A level test (back to baseline + 1 SD) misses the start of a rise that begins
-    on a noisy or wandering baseline; the slope does not.
+    Walks back from ``cross`` (not below ``lo``) while the slope exceeds ``slope_fraction``
+    of the steepest slope of this rise (searched from ``cross`` up to ``hi``). The slope is
+    taken over ``span`` samples (``(y[i + span] − y[i]) / span``): over one sample on a clean
+    signal, over more where noise would make a single step dip under the threshold in the
+    middle of the rise. A level test (back to baseline + 1 SD) misses the start of a rise that
+    begins on a noisy or wandering baseline; the slope does not.
     """
     if cross <= lo:
         return cross
-    dy = np.diff(y[lo:max(hi, cross + 2)])
-    j = cross - lo
+    seg = y[lo:max(hi, cross + span + 1)]
+    span = max(1, min(int(span), len(seg) - 1))
+    dy = (seg[span:] - seg[:-span]) / span
+    j = max(0, cross - lo - span // 2)
     steepest = float(np.max(dy[j:])) if len(dy) > j else 0.0
     if steepest <= 0:
         return cross
     flat = np.flatnonzero(dy[:j] <= slope_fraction * steepest)
-    return lo + (int(flat[-1]) + 1 if len(flat) else 0)
+    return min(cross, lo + (int(flat[-1]) + (span + 1) // 2 if len(flat) else 0))
 
 
 #: The hinge of :func:`_hinge_onset` is fitted up to where the rise is this far up.
 _HINGE_TOP = 0.25
 #: A rise from 20 to 50 % of its increase in at most this, s, is a fast one (see ``_onset``).
-_FAST_RISE = 0.15
+_FAST_RISE = 0.2
 #: Width, s, of the average the peak is the maximum of.
 _PEAK_WINDOW = 0.1
 
@@ -466,7 +471,8 @@ class ReactionDetector:
         y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
-        mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
+        mean, _, valid = moving_baseline(y, w, g, max(2, w // 2))
+        sd = moving_trend_sd(y, w, g)
         sensor = float(self.noise) if self.noise is not None else difference_noise(raw_x)
         gain = noise_gain(fs_in, self._filter_chain(fc)) if sensor > 0 else 0.0
         sigma = sensor * gain
@@ -505,9 +511,9 @@ class ReactionDetector:
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
                                   robot_events, human_events, y, t, notes + ["no reaction found"])
 
-        rows = self._events(t, y, mean, sd, valid, level, min_inc, +1)
+        rows = self._events(t, y, mean, sd, valid, sigma, level, min_inc, +1)
         if self.releases:
-            rows += self._events(t, -y, -mean, sd, valid, level, min_inc, -1)
+            rows += self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1)
         rows.sort(key=lambda r: r["onset"])
         table = _empty_table()
         if rows:
@@ -515,7 +521,7 @@ class ReactionDetector:
                      for c in COLUMNS}
             self._classify(table, robot_events, human_events)
         else:
-            if not self.releases and self._events(t, -y, -mean, sd, valid, level, min_inc, -1, relative=False):
+            if not self.releases and self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1, relative=False):
                 notes.append(f"{name} changes downward by more than the minimum increase: a sensor whose "
                              "force reads negative needs invert=True")
             notes.append("no reaction found")
@@ -529,7 +535,7 @@ class ReactionDetector:
             return lowpass(x, sampling_rate(t), fc, int(self.order), bool(self.causal))[0]
         return chain
 
-    def _events(self, t, y, mean, sd, valid, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
+    def _events(self, t, y, mean, sd, valid, sigma, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
         """Events of one direction; ``y`` is the (possibly negated) filtered force.
 
         ``relative=False`` leaves out the relative-increase test (to tell whether the force
@@ -537,6 +543,8 @@ class ReactionDetector:
         """
         fs = sampling_rate(t)
         n = len(y)
+        # above the threshold and above k SDs of the baseline window's wiggles (around its own
+        # straight line: a slow ramp or drift in the window does not raise the bar)
         mask = valid & (y - mean > np.maximum(level, float(self.k) * np.nan_to_num(sd, nan=0.0)))
         starts, _ = true_runs(mask, max(1, int(round(self.merge_gap * fs))))
         w = max(2, int(round(self.baseline_window * fs)))
@@ -554,7 +562,7 @@ class ReactionDetector:
             if first[-1] < min_inc:
                 continue
             base, e, _, p, _, increase = first
-            onset, s = self._onset(y, s, p, base, increase, busy_until + 1, w + g)
+            onset, s = self._onset(y, s, p, base, increase, busy_until + 1, w + g, sigma)
             # measured again from the onset, within the first measure's end: the event stays
             # the rise that was found, not a later one that a low baseline would merge into it
             base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s,
@@ -593,11 +601,11 @@ class ReactionDetector:
             })
         return rows
 
-    def _onset(self, y, s, p, base, increase, first, w):
+    def _onset(self, y, s, p, base, increase, first, w, sigma):
         """Where the rise through crossing ``s`` to peak ``p`` leaves the baseline; and its crossing.
 
         ``first`` is the first sample after the previous event; ``w`` the baseline window with
-        its guard, in samples. A fast rise (20 to 50 % of the increase in at most
+        its guard, in samples; ``sigma`` the noise SD of ``y``. A fast rise (20 to 50 % of the increase in at most
         ``_FAST_RISE`` s) is followed back from half-way up along its steep flank to where the
         slope falls under 15 % of the steepest: a light first contact or a slow sag before the
         main transition is not its start. A slower rise is a hinge fit
@@ -616,7 +624,11 @@ class ReactionDetector:
         start20 = a + (int(under[-1]) + 1 if len(under) else 0)
         if mid - start20 <= _FAST_RISE * fs:
             back = max(2, int(round(max(float(self.max_latency), 0.5) * fs)))
-            return _refine_onset(y, mid, max(first, mid - back), p + 1, 0.15), min(s, mid)
+            # the slope over enough samples that the noise of a difference stays under half
+            # the 15 % threshold, and never over more than the rise's own 20-50 % time
+            slope = 0.3 * increase / max(1, mid - start20)
+            span = int(np.clip(math.ceil(math.sqrt(2.0) * sigma / (0.075 * slope)), 1, max(1, mid - start20)))
+            return _refine_onset(y, mid, max(first, mid - back), p + 1, 0.15, span), min(s, mid)
         # the knee lies before the quarter-way point by about three times the quarter-to-half
         # time (a raised cosine: exactly three); a slow sag or a wiggle well before it is not it
         quarter = a + int(np.argmax(rise >= _HINGE_TOP * increase))

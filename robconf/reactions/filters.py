@@ -14,7 +14,7 @@ import numpy as np
 from ..exceptions import DataError
 
 __all__ = ["sampling_rate", "block_mean", "condition", "lowpass", "despike", "robust_sd", "moving_baseline",
-           "baseline_noise", "difference_noise", "noise_gain"]
+           "baseline_noise", "difference_noise", "noise_gain", "moving_trend_sd"]
 
 _MAD_TO_SD = 1.4826
 
@@ -184,6 +184,35 @@ def moving_baseline(x: np.ndarray, window: int, guard: int,
     np.sqrt(s2, out=s2)
     s1 += ref
     return s1, s2, valid
+
+
+def moving_trend_sd(x: np.ndarray, window: int, guard: int) -> np.ndarray:
+    """SD of ``x[i - guard - window : i - guard]`` around its own straight line, for every ``i``.
+
+    Like the SD of :func:`moving_baseline`, but a steady ramp inside the window (a slow press,
+    a drifting baseline) adds nothing to it; wiggles do. Windows clipped at the start use the
+    samples there are; fewer than 3 give NaN. ``x`` is 1-D.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = len(x)
+    xc = x - x[:1]
+    i = np.arange(n, dtype=np.float64)
+    sums = [np.concatenate([[0.0], np.cumsum(v)]) for v in (xc, xc * xc, i * xc)]
+    hi = np.clip(np.arange(n) - guard, 0, n)
+    lo = np.clip(hi - window, 0, n)
+    m = (hi - lo).astype(np.float64)
+    sx, sxx, six = (c[hi] - c[lo] for c in sums)
+    # sums of i and i² over [lo, hi) in closed form
+    si = (hi * (hi - 1.0) - lo * (lo - 1.0)) / 2.0
+    sii = ((hi - 1.0) * hi * (2.0 * hi - 1.0) - (lo - 1.0) * lo * (2.0 * lo - 1.0)) / 6.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cxx = sxx - sx * sx / m
+        cix = six - si * sx / m
+        cii = sii - si * si / m
+        resid = cxx - np.where(cii > 0, cix * cix / cii, 0.0)
+        out = np.sqrt(np.maximum(resid, 0.0) / np.maximum(m - 2.0, 1.0))
+    out[m < 3] = np.nan
+    return out
 
 
 def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3.0, iterations: int = 5) -> float:
