@@ -107,10 +107,22 @@ def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: f
 
 #: The hinge of :func:`_hinge_onset` is fitted up to where the rise is this far up.
 _HINGE_TOP = 0.25
+#: The hinge's power: 1 a rise at full slope from its start, 2 one that leaves the baseline
+#: smoothly (minimum-jerk like); 1.5 is within 0.25 s of both on 3 s ramps under 1 N noise.
+_HINGE_POWER = 1.5
 #: A rise from 20 to 50 % of its increase in at most this, s, is a fast one (see ``_onset``).
 _FAST_RISE = 0.2
 #: Width, s, of the average the peak is the maximum of.
 _PEAK_WINDOW = 0.1
+
+
+def _only_returns(rises: list[dict[str, Any]], falls: list[dict[str, Any]]) -> bool:
+    """True when the force falls and every rise is the way back from a fall (the mirror image of
+    reactions: a sensor that reads the force negative)."""
+    def inside(r: dict[str, Any]) -> bool:
+        return any(f["onset"] <= r["onset"] <= (f["end"] if math.isfinite(f["end"]) else math.inf) for f in falls)
+
+    return bool(falls) and all(inside(r) for r in rises)
 
 
 def _centred_mean(y: np.ndarray, m: int) -> np.ndarray:
@@ -126,12 +138,11 @@ def _centred_mean(y: np.ndarray, m: int) -> np.ndarray:
 def _hinge_onset(y: np.ndarray, lo: int, hi: int, earliest: int, max_points: int = 400) -> int:
     """Where a rise leaves the baseline: the knee of a hinge fitted to ``y[lo:hi]``.
 
-    The model is ``b + a·max(i − τ, 0)^p`` with ``p`` 1 (a rise that starts at full slope)
-    or 2 (one that leaves the baseline smoothly, as a slow press or a minimum-jerk movement
-    does), least squares over ``b``, ``a > 0``, ``τ`` and ``p``. ``hi`` should be where the rise
-    is about half-way up: the fit uses every sample of the flat part and of the early rise, so
-    a slow ramp under noise gets its start where it visibly leaves the baseline, not where it
-    crossed a threshold. The knee is searched from ``earliest`` on (the samples before it
+    The model is ``b + c·i + a·max(i − τ, 0)^p`` (a baseline that may drift, then a rise of
+    power ``p`` = :data:`_HINGE_POWER`), least squares over ``b``, ``c``, ``a > 0`` and ``τ``.
+    ``hi`` should be where the rise is about a quarter of the way up: the fit uses every
+    sample of the flat part and of the early rise, so a slow ramp under noise gets its start
+    where it visibly leaves the baseline, not where it crossed a threshold. The knee is searched from ``earliest`` on (the samples before it
     only fix the baseline). Segments longer than ``max_points`` are thinned evenly (the cost
     stays at ``max_points²`` per event).
     """
@@ -148,17 +159,12 @@ def _hinge_onset(y: np.ndarray, lo: int, hi: int, earliest: int, max_points: int
     if not len(taus):
         return lo + (n - 3) * stride
     u = np.maximum(np.arange(n)[None, :] - taus[:, None], 0).astype(np.float64)
-    best, best_tau = math.inf, 0
-    for power in (1, 2):
-        phi = u ** power
-        phi -= (phi @ basis) @ basis.T
-        cov = phi @ yc
-        var = np.einsum("ij,ij->i", phi, phi)
-        sse = np.where((cov > 0) & (var > 0), syy - cov * cov / np.where(var > 0, var, 1.0), math.inf)
-        i = int(np.argmin(sse))
-        if sse[i] < best:
-            best, best_tau = float(sse[i]), int(taus[i])
-    return lo + best_tau * stride
+    phi = u ** _HINGE_POWER
+    phi -= (phi @ basis) @ basis.T
+    cov = phi @ yc
+    var = np.einsum("ij,ij->i", phi, phi)
+    sse = np.where((cov > 0) & (var > 0), syy - cov * cov / np.where(var > 0, var, 1.0), math.inf)
+    return lo + int(taus[int(np.argmin(sse))]) * stride
 
 
 # --------------------------------------------------------------------------- the detector
@@ -512,6 +518,10 @@ class ReactionDetector:
                                   robot_events, human_events, y, t, notes + ["no reaction found"])
 
         rows = self._events(t, y, mean, sd, valid, sigma, level, min_inc, +1)
+        falls = self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1, relative=False)
+        if _only_returns(rows, falls):
+            notes.append(f"{name} changes downward first and only comes back up: a sensor whose force "
+                         "reads negative needs invert=True")
         if self.releases:
             rows += self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1)
         rows.sort(key=lambda r: r["onset"])
@@ -521,9 +531,6 @@ class ReactionDetector:
                      for c in COLUMNS}
             self._classify(table, robot_events, human_events)
         else:
-            if not self.releases and self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1, relative=False):
-                notes.append(f"{name} changes downward by more than the minimum increase: a sensor whose "
-                             "force reads negative needs invert=True")
             notes.append("no reaction found")
         return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, t, notes)
 
@@ -576,6 +583,8 @@ class ReactionDetector:
                 rel_ok = sign > 0 or not relative
             if increase <= 0 or increase < min_inc or not rel_ok:
                 continue
+            if p >= n - 1 - int(round(_PEAK_WINDOW * fs)):  # still rising when the record stops: no peak to
+                continue                                   # measure (a drift, or a cut-off event)
             if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
                 continue
             rise = y[onset:p + 1] - base
