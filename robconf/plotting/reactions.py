@@ -5,7 +5,8 @@ and filtered), the human's force F_H and the robot's force F_R (the last two whe
 Each detected onset is a vertical dashed line on every panel, coloured by kind (red
 ``unexpected``, blue ``human_initiated``, grey ``unknown``; a release is dotted); each peak
 is a marker on F_G. Changes found in F_R and F_H are small triangles on their panels, and the
-true onsets of a simulated log (``truth``) are black ticks under F_G.
+true onsets of a simulated log (``truth``) are black ticks under F_G. Legends stand right
+of the panels: they never cover the data.
 
 Artists carry a ``gid`` (``force``, ``filtered``, ``onset:<kind>``, ``peak``, ``truth``,
 ``robot-change``, ``human-change``) so tests and users can find them. matplotlib is imported
@@ -125,7 +126,7 @@ def plot_reactions(
             level = np.interp(events, ts, cols[:, 0])
             ax.plot(events, level, "v", color="black", ms=5, gid=gid,
                     label="change found" if key == "robot" else "change found")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend_outside(ax)
 
     onset = np.asarray(table.get("onset", []), dtype=np.float64)
     kinds = np.asarray(table.get("kind", []), dtype=object)
@@ -144,7 +145,7 @@ def plot_reactions(
         t_on = np.asarray(truth["onset"], dtype=np.float64)
         lo = np.nanmin(force) if np.isfinite(force).any() else 0.0
         ax_f.plot(t_on, np.full(len(t_on), lo), "|", color="black", ms=14, mew=2, gid="truth", label="true onset")
-    ax_f.legend(loc="upper right", fontsize=8, ncol=2)
+    _legend_outside(ax_f)
     for ax in axes:
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
@@ -156,3 +157,9 @@ def plot_reactions(
         fig.suptitle(title)
     fig.tight_layout()
     return fig, axes
+
+
+def _legend_outside(ax) -> None:
+    """The panel's legend right of the axes, so it never covers the data (``tight_layout``
+    makes room for it)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, frameon=False)
