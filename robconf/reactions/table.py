@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from .._params import Interval, validate_params
-from ..exceptions import DataError
+from ..exceptions import DataError, UsageError
 
 __all__ = ["KINDS", "COLUMNS", "summarize_reactions", "score_reactions", "read_truth_csv"]
 
@@ -139,12 +139,17 @@ def read_truth_csv(path: Any) -> dict[str, np.ndarray]:
 
     Raises
     ------
+    UsageError
+        The file does not exist.
     DataError
         No ``onset`` column, text or an empty cell in it, an unknown kind, not a CSV.
     """
     import csv
+    from pathlib import Path
 
     where = str(path)
+    if not Path(path).is_file():
+        raise UsageError("truth CSV does not exist", where, "give the path of a CSV with an onset column")
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
