@@ -9,7 +9,8 @@ and the robot force F_R all at 1 kHz (3.6 M samples each), then times
    three signals, detect, write the output log with the /reactions table),
 
 and prints seconds, samples per second, peak memory (RSS high-water mark) and the score
-against the simulator's truth.
+against the simulator's truth; then the detection on one hour of a ``press-task`` F/T
+recording (slow ramps, drifting negative baseline, issue 14).
 
 Run: .venv/bin/python bench/bench_reactions.py [--minutes 60] [--rate 1000]
 """
@@ -92,6 +93,18 @@ def main() -> None:
         print(f"from the log file ({size_mb:.0f} MB): open+validate+read+detect {t_det:.2f} s, "
               f"with writing the output {total:.2f} s wall / {total_cpu:.2f} s CPU ({size_mb / total:.0f} MB/s); "
               f"{len(detected)} events")
+    # issue 14: an hour of a press/wipe/peel F/T recording (slow ramps, negative drifting baseline)
+    press = simulate("press-task", seed=7, duration=duration, rate=args.rate, noise=0.5, offset=-6.0, drift=3.0)
+    ft = press.streams["ft"]
+    best = cpu = float("inf")
+    for _ in range(args.repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = ReactionDetector().detect(ft.time, ft.signals["Fz"])
+        best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+    sc = score_reactions(res.table, press.truth["reactions"].columns, tolerance=0.25)
+    print(f"detect press-task ({len(ft.time):,} samples of F/T Fz): {best:.2f} s wall / {cpu:.2f} s CPU, "
+          f"best of {args.repeat}; {len(res)} events, precision {sc['precision']:.3f}, recall {sc['recall']:.3f}, "
+          f"max |onset error| {sc['onset_error_abs_max_s']:.3f} s")
     print("(wall times include waiting for a shared CPU; on an idle machine wall is about CPU)")
     print(f"peak rss: {peak_rss_mb():.0f} MB")
 

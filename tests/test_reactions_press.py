@@ -14,7 +14,6 @@ from hypothesis import strategies as st
 
 from robconf.exceptions import DataError, UsageError
 from robconf.io import open_log, write_log
-from robconf.logdata import LogData, Stream
 from robconf.reactions import (
     ReactionDetector,
     difference_noise,
@@ -24,7 +23,7 @@ from robconf.reactions import (
     read_truth_csv,
     score_reactions,
 )
-from robconf.reactions.detector import _hinge_onset
+from robconf.reactions.onsets import _hinge_onset
 from robconf.simulation import simulate
 
 

@@ -58,7 +58,8 @@ def detect_reactions(
         "--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
     release_pct: Annotated[float | None, typer.Option(
         "--release-pct", help="Smallest fall that is a release, % of the baseline (default 50).")] = None,
-    k: Annotated[float | None, typer.Option("--k", help="Onset threshold: baseline + k x noise SD (default 4).")] = None,
+    k: Annotated[float | None, typer.Option(
+        "--k", help="Onset threshold: baseline + k x noise SD (default 4).")] = None,
     noise: Annotated[float | None, typer.Option(
         "--noise", help="The sensor's noise SD per sample, in F_G's unit (default: estimated from the first "
                         "differences, so slow task force is not taken for noise).")] = None,
@@ -112,8 +113,8 @@ def detect_reactions(
 
     step = DetectReactions(
         invert=invert, causal=causal, releases=releases, score=score,
-        **given(signal=signal, human_force=human_force, robot_force=robot_force, release_pct=release_pct, k=k, noise=noise,
-                threshold=threshold, min_snr=min_snr, truth=truth,
+        **given(signal=signal, human_force=human_force, robot_force=robot_force, release_pct=release_pct, k=k,
+                noise=noise, threshold=threshold, min_snr=min_snr, truth=truth,
                 min_increase=min_increase, min_increase_pct=min_increase_pct, max_latency=max_latency,
                 baseline_window=baseline_window, cutoff=cutoff, min_duration=min_duration, calibration=calibration,
                 tolerance=tolerance, plot_window=_window(plot_window)),
@@ -156,7 +157,8 @@ def detect_reactions(
                                  "rise (s)"], srows))
         if scores is not None:
             console.print(
-                f"score vs {truth or '/truth'} (±{scores['tolerance_s'] * 1000:.0f} ms): precision {fmt(scores['precision'])}, "
+                f"score vs {truth or '/truth'} (±{scores['tolerance_s'] * 1000:.0f} ms): "
+                f"precision {fmt(scores['precision'])}, "
                 f"recall {fmt(scores['recall'])}, onset error {fmt(scores['onset_error_abs_mean_s'])} s mean |.|, "
                 f"max {fmt(scores['onset_error_abs_max_s'])} s, kind accuracy {fmt(scores['kind_accuracy'])}")
             for name, pk in scores["per_kind"].items():

@@ -11,37 +11,51 @@ what caused them:
    (``sosfiltfilt``) offline or causal (``sosfilt``, started at the first sample's steady
    state) with ``causal=True``. First order: a higher order rings before a sharp step when
    run forward and backward, and the undershoot looks like an early change.
-3. **Moving baseline.** At every sample, the mean and SD of the filtered force over the
+3. **Moving baseline.** At every sample, the mean of the filtered force over the
    ``baseline_window`` seconds that end ``guard`` seconds earlier (so the start of a rise
-   does not leak into its own baseline).
-4. **Noise.** The baseline noise σ is the robust SD (1.4826·MAD) of the filtered force's
-   deviation from that baseline, sigma-clipped (:func:`baseline_noise`); every default
-   threshold is built from it.
-5. **Candidates.** Samples where the force exceeds baseline + k·SD (SD = the window's SD,
-   at least σ). Runs closer than ``merge_gap`` are merged.
-6. **Onset.** Back from the crossing while the slope exceeds 10 % of the rise's steepest;
-   then, for the main transition, back from the half-way point along the steep flank
-   (15 %): the start of the rise, not the threshold crossing, and not a slow drift or light
-   touch that crossed the threshold first.
+   does not leak into its own baseline), and its SD around the window's own straight line
+   (:func:`~robconf.reactions.filters.moving_trend_sd`: wiggles count, a slow ramp does not).
+4. **Noise.** The sensor noise per sample is the robust SD of the raw signal's first
+   differences, 1.4826·MAD(Δx)/√2 (:func:`~robconf.reactions.filters.difference_noise`), or
+   the ``noise`` parameter: a press that ramps over a second changes little from one sample
+   to the next, so the task's own force is not taken for noise. σ, the noise left after the
+   filters, is that times the filters' noise gain (white noise through the same chain,
+   :func:`~robconf.reactions.filters.noise_gain`). Every default level is built from σ.
+5. **Candidates.** Samples where the force exceeds the baseline by ``threshold`` (default
+   k·σ) and by k of the window's SDs. Runs closer than ``merge_gap`` are merged.
+6. **Onset.** A fast rise (20 to 50 % of its increase within 0.2 s) is followed back from
+   half-way up along its steep flank while the slope (over enough samples to be above the
+   noise) exceeds 15 % of the steepest: the start of the main transition, not a light touch
+   or a sag that crossed the threshold first. A slower rise gets a hinge fit
+   (:func:`~robconf.reactions.onsets._hinge_onset`, baseline with drift then a power-1.5 rise)
+   over the baseline and the rise up to a quarter of the increase: the ramp's start where it
+   leaves the baseline, not where it crossed a threshold.
 7. **Peak, end, rise time.** The event lasts until the force falls back below baseline +
    ``end_fraction`` of the highest increase so far (at most ``max_duration``; NaN when it
-   never does). ``peak`` is the maximum before the force first turns down by more than
-   k·SD; ``peak_time`` when it first came within 5 % of it; ``rise_time`` the 10–90 % rise
-   time. The ``baseline`` reported is the mean over the window ending at the onset.
-8. **Accept** when ``increase`` ≥ ``min_increase`` (default k·σ), where the baseline is
-   positive ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %), and the event lasts at
-   least ``min_duration``.
+   never does). ``peak`` is the maximum up to the end of the force averaged over 0.1 s (a
+   plateau's highest noise wiggle does not inflate it); ``peak_time`` when it first came
+   within 5 % of it; ``rise_time`` the 10–90 % rise time. ``baseline`` is the mean over the
+   window ending at the onset (never reaching back into the previous event). An event is
+   measured again from its refined onset but only up to the end first found, so it is never
+   merged with a later one, and events never overlap.
+8. **Accept** when ``increase`` ≥ ``min_increase`` (default ``min_snr``·σ, 20·σ), where the
+   baseline is positive ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %), the event
+   lasts at least ``min_duration`` and its peak is not the record's last samples (a rise cut
+   off by the end of the record, or a drift, has no peak to measure).
 9. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
    way, two-sided and per component, over a short ``change_window`` and at a higher cutoff.
-   An onset is ``unexpected`` when a robot change lies within ``max_latency`` before it and
-   the human force did not change first (earlier than the robot change by more than
-   ``order_tolerance``); ``human_initiated`` when the human force changed within
-   ``max_latency`` before the onset and before any robot change; otherwise ``unknown``.
-   ``latency`` is the onset minus the robot change (NaN without one).
+   The first change in ``[onset − max_latency, onset]`` decides (SPEC §6): a robot change
+   first → ``unexpected``, ``latency`` = onset − that change; a human change first (earlier
+   than the first robot change by more than ``order_tolerance``) → ``human_initiated``;
+   neither → ``unknown``. ``latency`` is NaN unless ``unexpected``.
 
 With ``releases=True`` falls of the grip (a release of the grasp) are found by the same steps
 on the negated force; they carry ``direction = "fall"`` and a negative ``increase``, and must
 fall by at least ``release_pct`` of the baseline.
+
+When nothing is found the note says so, and :func:`nothing_found` spells out the noise level,
+the thresholds used and the parameters that change them. A note suggests ``invert=True`` only
+when the force falls and every rise is the way back from a fall.
 
 Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks);
 Python loops run once per candidate event only.
@@ -69,47 +83,11 @@ from .filters import (
     robust_sd,
     sampling_rate,
 )
+from .onsets import _HINGE_TOP, _centred_mean, _hinge_onset, _refine_onset, _run_max
 from .table import COLUMNS, _empty_table, summarize_reactions
 
 __all__ = ["DETECTOR_CONSTRAINTS", "ReactionDetector", "ReactionResult", "detect_reaction_events", "nothing_found"]
 
-def _run_max(x: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
-    """Maximum of ``x`` over each run ``[start, stop)`` (vectorised with ``reduceat``)."""
-    if not len(starts):
-        return np.zeros(0)
-    idx = np.empty(2 * len(starts), dtype=np.int64)
-    idx[0::2], idx[1::2] = starts, stops
-    return np.maximum.reduceat(np.append(x, -np.inf), idx)[0::2]
-
-
-def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: float = 0.1, span: int = 1) -> int:
-    """Back from ``cross`` to where the rise starts: where the slope returns to the baseline's.
-
-    Walks back from ``cross`` (not below ``lo``) while the slope exceeds ``slope_fraction``
-    of the steepest slope of this rise (searched from ``cross`` up to ``hi``). The slope is
-    taken over ``span`` samples (``(y[i + span] − y[i]) / span``): over one sample on a clean
-    signal, over more where noise would make a single step dip under the threshold in the
-    middle of the rise. A level test (back to baseline + 1 SD) misses the start of a rise that
-    begins on a noisy or wandering baseline; the slope does not.
-    """
-    if cross <= lo:
-        return cross
-    seg = y[lo:max(hi, cross + span + 1)]
-    span = max(1, min(int(span), len(seg) - 1))
-    dy = (seg[span:] - seg[:-span]) / span
-    j = max(0, cross - lo - span // 2)
-    steepest = float(np.max(dy[j:])) if len(dy) > j else 0.0
-    if steepest <= 0:
-        return cross
-    flat = np.flatnonzero(dy[:j] <= slope_fraction * steepest)
-    return min(cross, lo + (int(flat[-1]) + (span + 1) // 2 if len(flat) else 0))
-
-
-#: The hinge of :func:`_hinge_onset` is fitted up to where the rise is this far up.
-_HINGE_TOP = 0.25
-#: The hinge's power: 1 a rise at full slope from its start, 2 one that leaves the baseline
-#: smoothly (minimum-jerk like); 1.5 is within 0.25 s of both on 3 s ramps under 1 N noise.
-_HINGE_POWER = 1.5
 #: A rise from 20 to 50 % of its increase in at most this, s, is a fast one (see ``_onset``).
 _FAST_RISE = 0.2
 #: Width, s, of the average the peak is the maximum of.
@@ -123,48 +101,6 @@ def _only_returns(rises: list[dict[str, Any]], falls: list[dict[str, Any]]) -> b
         return any(f["onset"] <= r["onset"] <= (f["end"] if math.isfinite(f["end"]) else math.inf) for f in falls)
 
     return bool(falls) and all(inside(r) for r in rises)
-
-
-def _centred_mean(y: np.ndarray, m: int) -> np.ndarray:
-    """Mean of ``y`` over a centred window of ``m`` samples (shorter at the ends)."""
-    if m <= 1:
-        return y
-    c = np.concatenate([[0.0], np.cumsum(y)])
-    idx = np.arange(len(y))
-    lo, hi = np.clip(idx - m // 2, 0, len(y)), np.clip(idx - m // 2 + m, 0, len(y))
-    return (c[hi] - c[lo]) / (hi - lo)
-
-
-def _hinge_onset(y: np.ndarray, lo: int, hi: int, earliest: int, max_points: int = 400) -> int:
-    """Where a rise leaves the baseline: the knee of a hinge fitted to ``y[lo:hi]``.
-
-    The model is ``b + c·i + a·max(i − τ, 0)^p`` (a baseline that may drift, then a rise of
-    power ``p`` = :data:`_HINGE_POWER`), least squares over ``b``, ``c``, ``a > 0`` and ``τ``.
-    ``hi`` should be where the rise is about a quarter of the way up: the fit uses every
-    sample of the flat part and of the early rise, so a slow ramp under noise gets its start
-    where it visibly leaves the baseline, not where it crossed a threshold. The knee is searched from ``earliest`` on (the samples before it
-    only fix the baseline). Segments longer than ``max_points`` are thinned evenly (the cost
-    stays at ``max_points²`` per event).
-    """
-    stride = max(1, -(-(hi - lo) // max_points))
-    seg = y[lo:hi:stride]
-    n = len(seg)
-    if n < 5:
-        return lo
-    # the baseline may drift: b + c·i, projected out of the force and of the hinge
-    basis, _ = np.linalg.qr(np.column_stack([np.ones(n), np.arange(n) / n]))
-    yc = seg - basis @ (basis.T @ seg)
-    syy = float(yc @ yc)
-    taus = np.arange(max(1, -(-(earliest - lo) // stride)), n - 2)
-    if not len(taus):
-        return lo + (n - 3) * stride
-    u = np.maximum(np.arange(n)[None, :] - taus[:, None], 0).astype(np.float64)
-    phi = u ** _HINGE_POWER
-    phi -= (phi @ basis) @ basis.T
-    cov = phi @ yc
-    var = np.einsum("ij,ij->i", phi, phi)
-    sse = np.where((cov > 0) & (var > 0), syy - cov * cov / np.where(var > 0, var, 1.0), math.inf)
-    return lo + int(taus[int(np.argmin(sse))]) * stride
 
 
 # --------------------------------------------------------------------------- the detector
