@@ -8,6 +8,7 @@ the flag on the command line (exit 2); ``to_frame()`` and ``plot()`` hold the re
 from __future__ import annotations
 
 import json
+import math
 import tracemalloc
 from pathlib import Path
 
@@ -241,6 +242,31 @@ def test_detect_reactions_library_equals_cli(cli, tmp_path):
     summary = json.loads(r.stdout)
     assert summary["count"] == len(res) == len(out["reactions/onset"]) > 0
     assert summary["score"]["recall"] == res.summary()["score"]["recall"] >= 0.9
+
+
+def test_detect_reactions_truth_csv_and_levels_library_equals_cli(cli, tmp_path):
+    log = robconf.simulate("press-task", seed=3, duration=40.0, noise=0.4, offset=-3.0)
+    path = log.save(tmp_path / "press.h5")
+    labels = tmp_path / "labels.csv"
+    onsets = log.table("/truth/reactions")["onset"]
+    labels.write_text("onset\n" + "".join(f"{float(o)!r}\n" for o in onsets))
+    res = robconf.detect_reactions(log, truth=labels, tolerance=0.25, noise=0.4, threshold=0.3)
+    log.with_results(res).save(tmp_path / "lib.h5")
+    r = cli("detect-reactions", path, "-o", tmp_path / "cli.h5", "--truth", labels, "--tolerance", "0.25",
+            "--noise", "0.4", "--threshold", "0.3", "--json")
+    assert r.exit_code == 0, r.output
+    lib, out = _contents(tmp_path / "lib.h5", "reactions"), _contents(tmp_path / "cli.h5", "reactions")
+    _assert_same(lib, out)
+    params = json.loads(out["reactions@attrs"]["parameters"])
+    assert (params["noise"], params["threshold"], params["truth"]) == (0.4, 0.3, str(labels))
+    score = json.loads(r.stdout)["score"]
+    assert score["kind_accuracy"] is None and math.isnan(res.scores["kind_accuracy"])  # no kind labels
+    assert {k: v for k, v in score.items() if k != "kind_accuracy"} == {
+        k: v for k, v in res.scores.items() if k != "kind_accuracy"}
+    assert score["recall"] >= 0.95
+    for name, value in (("noise", 0.0), ("threshold", -1.0), ("min_snr", 0.0)):
+        with pytest.raises(ParameterError, match=name):
+            DetectReactions(**{name: value}).compute(log)
 
 
 def test_detect_reactions_to_frame_and_plot():
