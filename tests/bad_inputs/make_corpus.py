@@ -652,6 +652,10 @@ _confidence_log("confidence-phi-strings.h5", phi=np.array([[b"x"]] * 20))
 _text("empty.csv", "")
 _text("header-only.csv", "time,force\n")
 _text("text-values.csv", "time,force\n0,abc\n0.1,def\n")
+_text("truth-no-onset.csv", "time,kind\n1.0,unexpected\n")
+_text("truth-text-onset.csv", "onset,kind\n1.0,unknown\nlater,unknown\n")
+_text("truth-bad-kind.csv", "onset,kind\n1.0,surprised\n")
+_text("truth-binary.csv", b"\xff\xfe\x00onset\x00\x80\x81")
 _text("time-backwards.csv", "time,force\n0.0,1\n0.2,2\n0.1,3\n")
 _text("time-duplicate.csv", "time,force\n0.0,1\n0.1,2\n0.1,3\n")
 _text("time-nan.csv", "time,force\n0.0,1\nnan,2\n0.2,3\n")
@@ -887,6 +891,21 @@ CASES += [
        "missing signal"),
     _c("reactions-out-is-input", "detect-reactions {d}/good.h5 --signal robot/speed -o {d}/good.h5", 2,
        "output is the input"),
+    *[_c(f"reactions-{name}", f"detect-reactions {{d}}/good.h5 --signal robot/speed {flag} {value} -o {{d}}/o.h5",
+         2, f"{flag} must be a number > 0", ["o.h5"])
+      for name, flag, value in [("noise-zero", "--noise", "0"), ("noise-negative", "--noise", "-0.1"),
+                                ("threshold-zero", "--threshold", "0"), ("threshold-negative", "--threshold", "-2"),
+                                ("min-snr-zero", "--min-snr", "0")]],
+    _c("reactions-min-increase-negative",
+       "detect-reactions {d}/good.h5 --signal robot/speed --min-increase -1 -o {d}/o.h5", 2,
+       "--min-increase must be a number ≥ 0", ["o.h5"]),
+    *[_c(f"reactions-{name}", f"detect-reactions {{d}}/good.h5 --signal robot/speed --truth {{d}}/{csv} -o {{d}}/o.h5",
+         code, message, ["o.h5"])
+      for name, csv, code, message in [("truth-no-onset", "truth-no-onset.csv", 3, "no 'onset' column"),
+                                       ("truth-text", "truth-text-onset.csv", 3, "line 3: onset 'later' is not a number"),
+                                       ("truth-bad-kind", "truth-bad-kind.csv", 3, "unknown kind 'surprised'"),
+                                       ("truth-binary", "truth-binary.csv", 3, "cannot read the truth CSV"),
+                                       ("truth-missing", "nope.csv", 2, "truth CSV does not exist")]],
     # import: broken sources
     *[_c(f"import-{n}", f"import {{d}}/{n} -o {{d}}/o.h5", code, m, ["o.h5"]) for n, code, m in [
         ("empty.csv", 3, "empty"), ("header-only.csv", 3, "no samples"), ("text-values.csv", 3, "non-numeric cell"),
