@@ -899,13 +899,15 @@ CASES += [
     _c("reactions-min-increase-negative",
        "detect-reactions {d}/good.h5 --signal robot/speed --min-increase -1 -o {d}/o.h5", 2,
        "--min-increase must be a number ≥ 0", ["o.h5"]),
-    *[_c(f"reactions-{name}", f"detect-reactions {{d}}/good.h5 --signal robot/speed --truth {{d}}/{csv} -o {{d}}/o.h5",
+    *[_c(f"reactions-{name}",
+         f"detect-reactions {{d}}/good.h5 --signal robot/speed --truth {{d}}/{csv} -o {{d}}/o.h5",
          code, message, ["o.h5"])
-      for name, csv, code, message in [("truth-no-onset", "truth-no-onset.csv", 3, "no 'onset' column"),
-                                       ("truth-text", "truth-text-onset.csv", 3, "line 3: onset 'later' is not a number"),
-                                       ("truth-bad-kind", "truth-bad-kind.csv", 3, "unknown kind 'surprised'"),
-                                       ("truth-binary", "truth-binary.csv", 3, "cannot read the truth CSV"),
-                                       ("truth-missing", "nope.csv", 2, "truth CSV does not exist")]],
+      for name, csv, code, message in [
+          ("truth-no-onset", "truth-no-onset.csv", 3, "no 'onset' column"),
+          ("truth-text", "truth-text-onset.csv", 3, "line 3: onset 'later' is not a number"),
+          ("truth-bad-kind", "truth-bad-kind.csv", 3, "unknown kind 'surprised'"),
+          ("truth-binary", "truth-binary.csv", 3, "cannot read the truth CSV"),
+          ("truth-missing", "nope.csv", 2, "truth CSV does not exist")]],
     # import: broken sources
     *[_c(f"import-{n}", f"import {{d}}/{n} -o {{d}}/o.h5", code, m, ["o.h5"]) for n, code, m in [
         ("empty.csv", 3, "empty"), ("header-only.csv", 3, "no samples"), ("text-values.csv", 3, "non-numeric cell"),
