@@ -98,12 +98,14 @@ def detect_reactions(
 ) -> None:
     """Find the human's reactions in the grasp force and say what caused them.
 
-    Filters F_G, tracks a moving baseline, marks onsets where F_G rises k SDs above it by
-    at least the minimum absolute and relative increase, refines each onset back to the
-    start of the rise, and classifies it: 'unexpected' when a jump of the robot signal came
-    first (within --max-latency), 'human_initiated' when F_H changed first, else 'unknown'.
+    Filters F_G, tracks a moving baseline, marks onsets where F_G rises above it by the
+    threshold (k x noise SD, or --threshold) and by at least the minimum absolute and relative
+    increase, refines each onset back to where the rise leaves the baseline (slow ramps
+    included), and classifies it: within --max-latency before the onset the first change
+    decides, 'unexpected' for the robot signal, 'human_initiated' for F_H, else 'unknown'.
     Writes the /reactions table and prints a summary per kind like thesis Table 3.7.
-    Thresholds default from the measured baseline noise; --verbose prints every one.
+    The noise is estimated from the first differences (slow task force is not noise) or set
+    with --noise; --verbose prints every threshold. --truth scores against your own labels.
 
     Example: robconf simulate grasp-reaction -o gr.h5 --seed 1 --duration 60 &&
     robconf detect-reactions gr.h5 -o out.h5 --score --plot reactions.png

@@ -117,7 +117,7 @@ class DetectReactions(Step):
         Score against one's own labels instead: a CSV with an ``onset`` column (s, the log's
         time) and optionally ``kind`` (:func:`~robconf.reactions.table.read_truth_csv`).
     tolerance : float
-        Onset tolerance of the scoring, s (> 0).
+        Onset tolerance of the scoring (``score`` and ``truth``), s (> 0).
     plot_window : (t0, t1), optional
         The time span :meth:`Reactions.plot` shows (t0 < t1).
     **detector
@@ -236,7 +236,8 @@ class Reactions(Result):
     unit : str or None
         Unit of the grasp force.
     scores : dict or None
-        Precision, recall, onset error ... against ``/truth/reactions`` (``score=True``).
+        Precision, recall, onset error ... against ``/truth/reactions`` (``score=True``) or
+        one's own labels (``truth``).
     """
 
     group = "reactions"
