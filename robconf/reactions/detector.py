@@ -11,37 +11,51 @@ what caused them:
    (``sosfiltfilt``) offline or causal (``sosfilt``, started at the first sample's steady
    state) with ``causal=True``. First order: a higher order rings before a sharp step when
    run forward and backward, and the undershoot looks like an early change.
-3. **Moving baseline.** At every sample, the mean and SD of the filtered force over the
+3. **Moving baseline.** At every sample, the mean of the filtered force over the
    ``baseline_window`` seconds that end ``guard`` seconds earlier (so the start of a rise
-   does not leak into its own baseline).
-4. **Noise.** The baseline noise σ is the robust SD (1.4826·MAD) of the filtered force's
-   deviation from that baseline, sigma-clipped (:func:`baseline_noise`); every default
-   threshold is built from it.
-5. **Candidates.** Samples where the force exceeds baseline + k·SD (SD = the window's SD,
-   at least σ). Runs closer than ``merge_gap`` are merged.
-6. **Onset.** Back from the crossing while the slope exceeds 10 % of the rise's steepest;
-   then, for the main transition, back from the half-way point along the steep flank
-   (15 %): the start of the rise, not the threshold crossing, and not a slow drift or light
-   touch that crossed the threshold first.
+   does not leak into its own baseline), and its SD around the window's own straight line
+   (:func:`~robconf.reactions.filters.moving_trend_sd`: wiggles count, a slow ramp does not).
+4. **Noise.** The sensor noise per sample is the robust SD of the raw signal's first
+   differences, 1.4826·MAD(Δx)/√2 (:func:`~robconf.reactions.filters.difference_noise`), or
+   the ``noise`` parameter: a press that ramps over a second changes little from one sample
+   to the next, so the task's own force is not taken for noise. σ, the noise left after the
+   filters, is that times the filters' noise gain (white noise through the same chain,
+   :func:`~robconf.reactions.filters.noise_gain`). Every default level is built from σ.
+5. **Candidates.** Samples where the force exceeds the baseline by ``threshold`` (default
+   k·σ) and by k of the window's SDs. Runs closer than ``merge_gap`` are merged.
+6. **Onset.** A fast rise (20 to 50 % of its increase within 0.2 s) is followed back from
+   half-way up along its steep flank while the slope (over enough samples to be above the
+   noise) exceeds 15 % of the steepest: the start of the main transition, not a light touch
+   or a sag that crossed the threshold first. A slower rise gets a hinge fit
+   (:func:`~robconf.reactions.onsets._hinge_onset`, baseline with drift then a power-1.5 rise)
+   over the baseline and the rise up to a quarter of the increase: the ramp's start where it
+   leaves the baseline, not where it crossed a threshold.
 7. **Peak, end, rise time.** The event lasts until the force falls back below baseline +
    ``end_fraction`` of the highest increase so far (at most ``max_duration``; NaN when it
-   never does). ``peak`` is the maximum before the force first turns down by more than
-   k·SD; ``peak_time`` when it first came within 5 % of it; ``rise_time`` the 10–90 % rise
-   time. The ``baseline`` reported is the mean over the window ending at the onset.
-8. **Accept** when ``increase`` ≥ ``min_increase`` (default k·σ), where the baseline is
-   positive ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %), and the event lasts at
-   least ``min_duration``.
+   never does). ``peak`` is the maximum up to the end of the force averaged over 0.1 s (a
+   plateau's highest noise wiggle does not inflate it); ``peak_time`` when it first came
+   within 5 % of it; ``rise_time`` the 10–90 % rise time. ``baseline`` is the mean over the
+   window ending at the onset (never reaching back into the previous event). An event is
+   measured again from its refined onset but only up to the end first found, so it is never
+   merged with a later one, and events never overlap.
+8. **Accept** when ``increase`` ≥ ``min_increase`` (default ``min_snr``·σ, 20·σ), where the
+   baseline is positive ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %), the event
+   lasts at least ``min_duration`` and its peak is not the record's last samples (a rise cut
+   off by the end of the record, or a drift, has no peak to measure).
 9. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
    way, two-sided and per component, over a short ``change_window`` and at a higher cutoff.
-   An onset is ``unexpected`` when a robot change lies within ``max_latency`` before it and
-   the human force did not change first (earlier than the robot change by more than
-   ``order_tolerance``); ``human_initiated`` when the human force changed within
-   ``max_latency`` before the onset and before any robot change; otherwise ``unknown``.
-   ``latency`` is the onset minus the robot change (NaN without one).
+   The first change in ``[onset − max_latency, onset]`` decides (SPEC §6): a robot change
+   first → ``unexpected``, ``latency`` = onset − that change; a human change first (earlier
+   than the first robot change by more than ``order_tolerance``) → ``human_initiated``;
+   neither → ``unknown``. ``latency`` is NaN unless ``unexpected``.
 
 With ``releases=True`` falls of the grip (a release of the grasp) are found by the same steps
 on the negated force; they carry ``direction = "fall"`` and a negative ``increase``, and must
 fall by at least ``release_pct`` of the baseline.
+
+When nothing is found the note says so, and :func:`nothing_found` spells out the noise level,
+the thresholds used and the parameters that change them. A note suggests ``invert=True`` only
+when the force falls and every rise is the way back from a fall.
 
 Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks);
 Python loops run once per candidate event only.
@@ -58,37 +72,35 @@ import numpy as np
 from .._params import Interval, validate_params
 from .._util import true_runs
 from ..exceptions import DataError
-from .filters import _as_signal, baseline_noise, condition, lowpass, moving_baseline, robust_sd, sampling_rate
+from .filters import (
+    _as_signal,
+    condition,
+    difference_noise,
+    lowpass,
+    moving_baseline,
+    moving_trend_sd,
+    noise_gain,
+    robust_sd,
+    sampling_rate,
+)
+from .onsets import _HINGE_TOP, _centred_mean, _hinge_onset, _refine_onset, _run_max
 from .table import COLUMNS, _empty_table, summarize_reactions
 
-__all__ = ["DETECTOR_CONSTRAINTS", "ReactionDetector", "ReactionResult", "detect_reaction_events"]
+__all__ = ["DETECTOR_CONSTRAINTS", "ReactionDetector", "ReactionResult", "detect_reaction_events", "nothing_found"]
 
-def _run_max(x: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
-    """Maximum of ``x`` over each run ``[start, stop)`` (vectorised with ``reduceat``)."""
-    if not len(starts):
-        return np.zeros(0)
-    idx = np.empty(2 * len(starts), dtype=np.int64)
-    idx[0::2], idx[1::2] = starts, stops
-    return np.maximum.reduceat(np.append(x, -np.inf), idx)[0::2]
+#: A rise from 20 to 50 % of its increase in at most this, s, is a fast one (see ``_onset``).
+_FAST_RISE = 0.2
+#: Width, s, of the average the peak is the maximum of.
+_PEAK_WINDOW = 0.1
 
 
-def _refine_onset(y: np.ndarray, cross: int, lo: int, hi: int, slope_fraction: float = 0.1) -> int:
-    """Back from ``cross`` to where the rise starts: where the slope returns to the baseline's.
+def _only_returns(rises: list[dict[str, Any]], falls: list[dict[str, Any]]) -> bool:
+    """True when the force falls and every rise is the way back from a fall (the mirror image of
+    reactions: a sensor that reads the force negative)."""
+    def inside(r: dict[str, Any]) -> bool:
+        return any(f["onset"] <= r["onset"] <= (f["end"] if math.isfinite(f["end"]) else math.inf) for f in falls)
 
-    Walks back from ``cross`` (not below ``lo``) while the sample-to-sample slope exceeds
-    ``slope_fraction`` of the steepest slope of this rise (searched from ``cross`` up to
-    ``hi``). A level test (back to baseline + 1 SD) misses the start of a rise that begins
-    on a noisy or wandering baseline; the slope does not.
-    """
-    if cross <= lo:
-        return cross
-    dy = np.diff(y[lo:max(hi, cross + 2)])
-    j = cross - lo
-    steepest = float(np.max(dy[j:])) if len(dy) > j else 0.0
-    if steepest <= 0:
-        return cross
-    flat = np.flatnonzero(dy[:j] <= slope_fraction * steepest)
-    return lo + (int(flat[-1]) + 1 if len(flat) else 0)
+    return bool(falls) and all(inside(r) for r in rises)
 
 
 # --------------------------------------------------------------------------- the detector
@@ -136,7 +148,10 @@ _NON_NEGATIVE = Interval(float, 0, None)
 #: accepts: declared once, checked by :func:`robconf._params.validate_params`.
 DETECTOR_CONSTRAINTS: dict[str, list[Any]] = {
     "k": [_POSITIVE],
+    "noise": [_POSITIVE, None],
+    "threshold": [_POSITIVE, None],
     "min_increase": [_NON_NEGATIVE, None],
+    "min_snr": [_POSITIVE],
     "min_increase_pct": [_NON_NEGATIVE],
     "max_latency": [_POSITIVE],
     "baseline_window": [_POSITIVE],
@@ -165,10 +180,19 @@ class ReactionDetector:
     Parameters
     ----------
     k : float
-        Threshold in SDs above the moving baseline (> 0).
+        Candidate threshold in noise SDs above the moving baseline (> 0).
+    noise : float, optional
+        The sensor's noise SD per sample, in the force's unit (> 0); default estimated from
+        the first differences of the signal (:func:`~robconf.reactions.filters.difference_noise`).
+        The thresholds use σ, this noise as it is left after the filters.
+    threshold : float, optional
+        Candidate threshold above the moving baseline, in the force's unit (> 0); default k·σ.
     min_increase : float, optional
-        Smallest increase (peak − baseline) in the force's unit; default k·σ (σ the
-        measured baseline noise).
+        Smallest increase (peak − baseline) in the force's unit; default ``min_snr``·σ.
+    min_snr : float
+        Smallest increase in filtered-noise SDs σ when ``min_increase`` is not given (> 0):
+        small enough for a 3 N press under 1 N of sensor noise, large enough that a clean
+        sensor's 0.1 N wiggles are not presses.
     min_increase_pct : float
         Smallest increase relative to a positive baseline, in %.
     max_latency : float
@@ -219,7 +243,10 @@ class ReactionDetector:
     def __init__(
         self,
         k: float = 4.0,
+        noise: float | None = None,
+        threshold: float | None = None,
         min_increase: float | None = None,
+        min_snr: float = 20.0,
         min_increase_pct: float = 15.0,
         max_latency: float = 0.5,
         baseline_window: float = 1.0,
@@ -241,7 +268,10 @@ class ReactionDetector:
         release_pct: float = 50.0,
     ):
         self.k = k
+        self.noise = noise
+        self.threshold = threshold
         self.min_increase = min_increase
+        self.min_snr = min_snr
         self.min_increase_pct = min_increase_pct
         self.max_latency = max_latency
         self.baseline_window = baseline_window
@@ -376,35 +406,40 @@ class ReactionDetector:
                 name,
                 "give a shorter baseline_window",
             )
+        raw_t, raw_x = t, x
         t, x, fs_in, block = condition(t, x, despike_width=int(self.despike), causal=bool(self.causal),
                                        max_rate=float(self.max_rate))
         fs = sampling_rate(t)
         y, fc = lowpass(x, fs, self.cutoff, int(self.order), bool(self.causal))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
-        mean, sd, valid = moving_baseline(y, w, g, max(2, w // 2))
-        sigma = baseline_noise(y - mean, valid, w + g)
+        mean, _, valid = moving_baseline(y, w, g, max(2, w // 2))
+        sd = moving_trend_sd(y, w, g)
+        sensor = float(self.noise) if self.noise is not None else difference_noise(raw_x)
+        gain = noise_gain(fs_in, self._filter_chain(fc)) if sensor > 0 else 0.0
+        sigma = sensor * gain
         notes: list[str] = []
         if nbad:
             notes.append(f"{nbad} non-finite samples of {name} bridged by linear interpolation")
-        if float(np.median(x)) < 0:
-            notes.append(f"{name} is mostly negative: a sensor whose force reads negative needs invert=True")
-        constant = not (math.isfinite(sigma) and sigma > 0)
-        if constant:
-            spread = float(np.nanstd((y - mean)[valid])) if valid.any() else 0.0
-            constant = not spread > 1e-12 * max(1.0, float(np.max(np.abs(y))))
-            sigma = spread
-        min_inc = float(self.min_increase) if self.min_increase is not None else float(self.k) * sigma
+        constant = not float(np.ptp(raw_x)) > 1e-12 * max(1.0, float(np.max(np.abs(raw_x))))
+        level = float(self.threshold) if self.threshold is not None else float(self.k) * sigma
+        min_inc = float(self.min_increase) if self.min_increase is not None else float(self.min_snr) * sigma
         thresholds = {
             **{k_: v for k_, v in self.params().items()},
             "rate_hz": fs_in,
             "working_rate_hz": fs,
             "cutoff_hz_used": fc,
+            "sensor_noise_sd": sensor,
+            "noise_source": "parameter noise" if self.noise is not None else
+            "robust SD of the first differences of the raw signal (1.4826 MAD / sqrt 2)",
+            "noise_gain": gain,
             "noise_sd": sigma,
+            "threshold_used": level,
+            "threshold_source": "parameter threshold" if self.threshold is not None else "k x noise_sd",
             "min_increase_used": min_inc,
-            "min_increase_source": "option" if self.min_increase is not None else "k x noise_sd",
-            "threshold_at_noise": float(self.k) * sigma,
-            "samples": int(len(t)),
+            "min_increase_source": "parameter min_increase" if self.min_increase is not None else
+            "min_snr x noise_sd",
+            "samples": int(len(raw_t)),
             "duration_s": span,
         }
         robot_events = np.zeros(0)
@@ -418,9 +453,13 @@ class ReactionDetector:
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
                                   robot_events, human_events, y, t, notes + ["no reaction found"])
 
-        rows = self._events(t, y, mean, sd, valid, sigma, min_inc, +1)
+        rows = self._events(t, y, mean, sd, valid, sigma, level, min_inc, +1)
+        falls = self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1, relative=False)
+        if _only_returns(rows, falls):
+            notes.append(f"{name} changes downward first and only comes back up: a sensor whose force "
+                         "reads negative needs invert=True")
         if self.releases:
-            rows += self._events(t, -y, -mean, sd, valid, sigma, min_inc, -1)
+            rows += self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1)
         rows.sort(key=lambda r: r["onset"])
         table = _empty_table()
         if rows:
@@ -431,48 +470,57 @@ class ReactionDetector:
             notes.append("no reaction found")
         return ReactionResult(table, summarize_reactions(table), thresholds, robot_events, human_events, y, t, notes)
 
-    def _events(self, t, y, mean, sd, valid, sigma, min_inc, sign) -> list[dict[str, Any]]:
-        """Events of one direction; ``y`` is the (possibly negated) filtered force."""
+    def _filter_chain(self, fc: float):
+        """The conditioning and low-pass of :meth:`detect` as one function (for :func:`noise_gain`)."""
+        def chain(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+            t, x, _, _ = condition(t, x, despike_width=int(self.despike), causal=bool(self.causal),
+                                   max_rate=float(self.max_rate))
+            return lowpass(x, sampling_rate(t), fc, int(self.order), bool(self.causal))[0]
+        return chain
+
+    def _events(self, t, y, mean, sd, valid, sigma, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
+        """Events of one direction; ``y`` is the (possibly negated) filtered force.
+
+        ``relative=False`` leaves out the relative-increase test (to tell whether the force
+        changes the other way at all).
+        """
         fs = sampling_rate(t)
         n = len(y)
-        k = float(self.k)
-        unit_sd = np.where(valid, np.maximum(np.nan_to_num(sd, nan=sigma), sigma), np.inf)
-        mask = valid & (y - mean > k * unit_sd)
+        # above the threshold and above k SDs of the baseline window's wiggles (around its own
+        # straight line: a slow ramp or drift in the window does not raise the bar)
+        mask = valid & (y - mean > np.maximum(level, float(self.k) * np.nan_to_num(sd, nan=0.0)))
         starts, _ = true_runs(mask, max(1, int(round(self.merge_gap * fs))))
         w = max(2, int(round(self.baseline_window * fs)))
-        back = max(2, int(round(max(self.max_latency, 0.5) * fs)))
+        g = int(round(self.guard * fs))
         span = max(2, int(round(self.max_duration * fs)))
+        self._dt = 1.0 / fs
+        top = _centred_mean(y, max(1, int(round(_PEAK_WINDOW * fs))))
         rows: list[dict[str, Any]] = []
         busy_until = -1
         for s in starts:  # once per candidate
             s = int(s)
             if s <= busy_until:
                 continue
-            b_cross, sd_c = float(mean[s]), float(unit_sd[s])
-            rise_end = self._rise_end(y, s, n, fs)
-            onset = _refine_onset(y, s, max(0, s - back), rise_end, 0.1)
-            base, e, end_t, p, p_time, increase = self._measure(t, y, onset, s, w, span, k * sd_c)
-            if increase <= 0:
+            first = self._measure(t, y, top, s, max(busy_until + 1, s - w - g), s, span)
+            if first[-1] < min_inc:
                 continue
-            # The onset of the main transition: from where the force is half-way up, back along
-            # the steep flank. A slow drift or relaxation that crossed the threshold first (a
-            # grip sagging before the hand lets go) is not where the event starts.
-            mid = s + int(np.argmax(y[s:p + 1] - base >= 0.5 * increase)) if p >= s else s
-            main = _refine_onset(y, mid, max(0, mid - back), p + 1, 0.15)
-            if main > onset:
-                onset = main
-                base, e, end_t, p, p_time, increase = self._measure(t, y, onset, max(s, onset), w, span, k * sd_c)
-                if increase <= 0:
-                    continue
+            base, e, _, p, _, increase = first
+            onset, s = self._onset(y, s, p, base, increase, busy_until + 1, w + g, sigma)
+            # measured again from the onset, within the first measure's end: the event stays
+            # the rise that was found, not a later one that a low baseline would merge into it
+            base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s,
+                                                                e + 1 - onset)
             force_base = sign * base
-            if force_base > 0:
+            if force_base > 0 and relative:
                 pct = 100.0 * increase / force_base
                 rel_ok = pct >= float(self.min_increase_pct if sign > 0 else self.release_pct)
             else:  # a rise from rest (no relative test possible); a "fall" below zero is no release
                 pct = math.nan
-                rel_ok = sign > 0
-            if increase < min_inc or not rel_ok:
+                rel_ok = sign > 0 or not relative
+            if increase <= 0 or increase < min_inc or not rel_ok:
                 continue
+            if p >= n - 1 - int(round(_PEAK_WINDOW * fs)):  # still rising when the record stops: no peak to
+                continue                                   # measure (a drift, or a cut-off event)
             if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
                 continue
             rise = y[onset:p + 1] - base
@@ -484,7 +532,7 @@ class ReactionDetector:
                 "peak_time": float(t[p_time]),
                 "end": end_t,
                 "baseline": sign * base,
-                "peak": sign * float(y[p]),
+                "peak": sign * float(top[p]),
                 "increase": sign * increase,
                 "increase_pct": pct if sign > 0 else -pct,
                 "latency": math.nan,
@@ -494,56 +542,77 @@ class ReactionDetector:
                 "robot_event": math.nan,
                 "human_event": math.nan,
                 "human_latency": math.nan,
-                "threshold": sign * (b_cross + k * sd_c),
+                "threshold": sign * (float(mean[s]) + level),
             })
         return rows
 
-    def _measure(self, t, y, onset, s, w, span, drop):
-        """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``)."""
+    def _onset(self, y, s, p, base, increase, first, w, sigma):
+        """Where the rise through crossing ``s`` to peak ``p`` leaves the baseline; and its crossing.
+
+        ``first`` is the first sample after the previous event; ``w`` the baseline window with
+        its guard, in samples; ``sigma`` the noise SD of ``y``. A fast rise (20 to 50 % of the increase in at most
+        ``_FAST_RISE`` s) is followed back from half-way up along its steep flank to where the
+        slope falls under 15 % of the steepest: a light first contact or a slow sag before the
+        main transition is not its start. A slower rise is a hinge fit
+        (:func:`_hinge_onset`) over the baseline before it and the rise up to ``_HINGE_TOP``
+        of the increase: under noise the slope of a slow ramp says nothing, the fit still does.
+        """
+        fs = 1.0 / self._dt
+        # a slow rise may have crossed late: search from the last time before the crossing that
+        # the force was on (or under) the baseline, within the baseline window
+        a = max(first, s - w)
+        on_base = np.flatnonzero(y[a:s + 1] - base <= 0)
+        a = a + int(on_base[-1]) if len(on_base) else s
+        rise = y[a:p + 1] - base
+        mid = a + int(np.argmax(rise >= 0.5 * increase))
+        under = np.flatnonzero(rise[: mid - a] < 0.2 * increase)
+        start20 = a + (int(under[-1]) + 1 if len(under) else 0)
+        if mid - start20 <= _FAST_RISE * fs:
+            back = max(2, int(round(max(float(self.max_latency), 0.5) * fs)))
+            # the slope over enough samples that the noise of a difference stays under half
+            # the 15 % threshold, and never over more than the rise's own 20-50 % time
+            slope = 0.3 * increase / max(1, mid - start20)
+            span = int(np.clip(math.ceil(math.sqrt(2.0) * sigma / (0.075 * slope)), 1, max(1, mid - start20)))
+            return _refine_onset(y, mid, max(first, mid - back), p + 1, 0.15, span), min(s, mid)
+        # the knee lies before the quarter-way point by about three times the quarter-to-half
+        # time (a raised cosine: exactly three); a slow sag or a wiggle well before it is not it
+        quarter = a + int(np.argmax(rise >= _HINGE_TOP * increase))
+        earliest = max(first, mid - 4 * (mid - quarter) - int(round(float(self.guard) * fs)))
+        return _hinge_onset(y, max(first, earliest - w), quarter + 1, earliest), min(s, quarter)
+
+    def _measure(self, t, y, top, onset, lo, s, span):
+        """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``).
+
+        The baseline is the mean over ``[lo, onset)``; the event ends where the force is back
+        below baseline + ``end_fraction`` of its highest increase so far (after the crossing);
+        the peak is the maximum up to the end of ``top`` (the force averaged over
+        ``_PEAK_WINDOW``, so the highest noise wiggle on a plateau does not inflate it);
+        ``peak_time`` when the force first comes within 5 % of the increase of it (a flat
+        top's highest point can be anywhere on it).
+        """
         n = len(y)
-        lo = max(0, onset - w)
         base = float(np.mean(y[lo:onset])) if onset > lo else float(y[onset])
         stop = min(n, onset + span)
         seg = y[onset:stop] - base
         run_max = np.maximum.accumulate(seg)
-        # the end: back below end_fraction of the highest increase so far, after the crossing
-        after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset))
+        after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset)
+                               & (run_max > 0))
         if len(after):
             e = onset + int(after[0])
             end_t = float(t[e])
         else:
             e = stop - 1
             end_t = math.nan
-        # the peak: the highest point before the force first turns down by more than k·SD
-        # (a noisy or slowly sagging plateau does not move the peak to its far end)
-        head = seg[: e - onset + 1]
-        turned = np.flatnonzero(head < run_max[: len(head)] - drop)
-        head = head[: turned[0]] if len(turned) and turned[0] > 0 else head
+        head = top[onset:e + 1] - base
         p = onset + int(np.argmax(head))
-        increase = float(y[p] - base)
-        # peak_time: when the force first comes within 5 % of the peak (a flat top's highest
-        # noise wiggle can be anywhere on it)
+        increase = float(top[p] - base)
         p_time = onset + int(np.argmax(head >= 0.95 * increase)) if increase > 0 else p
         return base, e, end_t, p, p_time, increase
-
-    @staticmethod
-    def _rise_end(y: np.ndarray, s: int, n: int, fs: float) -> int:
-        """Index where the rise through crossing ``s`` stops (the first local maximum after it, within 1 s)."""
-        seg = y[s:min(n, s + max(3, int(round(fs))))]
-        down = np.flatnonzero(np.diff(seg) < 0)
-        return s + (int(down[0]) + 1 if len(down) else len(seg))
 
     def _classify(self, table: dict[str, np.ndarray], robot_events: np.ndarray, human_events: np.ndarray) -> None:
         """Fill kind, latency and the cause columns (vectorised over events)."""
         onset = table["onset"]
         L = float(self.max_latency)
-
-        def latest_before(events: np.ndarray) -> np.ndarray:
-            if not len(events):
-                return np.full(len(onset), np.nan)
-            i = np.searchsorted(events, onset, side="right") - 1
-            ev = np.where(i >= 0, events[np.clip(i, 0, None)], np.nan)
-            return np.where(onset - ev <= L, ev, np.nan)
 
         def earliest_in_window(events: np.ndarray) -> np.ndarray:
             if not len(events):
@@ -552,16 +621,42 @@ class ReactionDetector:
             ev = np.where(i < len(events), events[np.clip(i, None, len(events) - 1)], np.nan)
             return np.where(ev <= onset, ev, np.nan)
 
-        r = latest_before(robot_events)
+        r = earliest_in_window(robot_events)
         h = earliest_in_window(human_events)
         has_r, has_h = np.isfinite(r), np.isfinite(h)
+        # the first change in [onset - max_latency, onset] decides (SPEC §6)
         human_first = has_h & (~has_r | (h < r - float(self.order_tolerance)))
-        kind = np.where(has_r & ~human_first, "unexpected", np.where(human_first, "human_initiated", "unknown"))
+        unexpected = has_r & ~human_first
+        kind = np.where(unexpected, "unexpected", np.where(human_first, "human_initiated", "unknown"))
         table["kind"] = kind.astype(object)
         table["robot_event"] = r
         table["human_event"] = h
-        table["latency"] = onset - r
+        table["latency"] = np.where(unexpected, onset - r, np.nan)
         table["human_latency"] = onset - h
+
+
+#: The parameters that set each level of the "nothing found" line, by threshold key.
+_LEVEL_PARAMS = {"noise_sd": ("noise",), "threshold_used": ("threshold", "k"),
+                 "min_increase_used": ("min_increase", "min_snr")}
+
+
+def nothing_found(thresholds: dict[str, Any], name: Any = str) -> str:
+    """The one line that says nothing was found, the levels used and what changes them.
+
+    ``name(parameter)`` spells a parameter (the CLI passes one that gives its flag).
+    """
+    def fmt(v: float) -> str:
+        return f"{v:.3g}"
+
+    def how(key: str) -> str:
+        return " or ".join(name(p) for p in _LEVEL_PARAMS[key])
+
+    th = thresholds
+    return (f"no reaction found: noise SD {fmt(th['noise_sd'])} after the filters (sensor noise "
+            f"{fmt(th['sensor_noise_sd'])}, {th['noise_source']}; set with {how('noise_sd')}), candidate threshold "
+            f"{fmt(th['threshold_used'])} above the baseline ({th['threshold_source']}; {how('threshold_used')}), "
+            f"minimum increase {fmt(th['min_increase_used'])} ({th['min_increase_source']}; "
+            f"{how('min_increase_used')})")
 
 
 def detect_reaction_events(time: Any, force: Any, *, human: tuple[Any, Any] | None = None,

@@ -14,7 +14,7 @@ import numpy as np
 from ..exceptions import DataError
 
 __all__ = ["sampling_rate", "block_mean", "condition", "lowpass", "despike", "robust_sd", "moving_baseline",
-           "baseline_noise"]
+           "baseline_noise", "difference_noise", "noise_gain", "moving_trend_sd"]
 
 _MAD_TO_SD = 1.4826
 
@@ -186,6 +186,35 @@ def moving_baseline(x: np.ndarray, window: int, guard: int,
     return s1, s2, valid
 
 
+def moving_trend_sd(x: np.ndarray, window: int, guard: int) -> np.ndarray:
+    """SD of ``x[i - guard - window : i - guard]`` around its own straight line, for every ``i``.
+
+    Like the SD of :func:`moving_baseline`, but a steady ramp inside the window (a slow press,
+    a drifting baseline) adds nothing to it; wiggles do. Windows clipped at the start use the
+    samples there are; fewer than 3 give NaN. ``x`` is 1-D.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = len(x)
+    xc = x - x[:1]
+    i = np.arange(n, dtype=np.float64)
+    sums = [np.concatenate([[0.0], np.cumsum(v)]) for v in (xc, xc * xc, i * xc)]
+    hi = np.clip(np.arange(n) - guard, 0, n)
+    lo = np.clip(hi - window, 0, n)
+    m = (hi - lo).astype(np.float64)
+    sx, sxx, six = (c[hi] - c[lo] for c in sums)
+    # sums of i and i² over [lo, hi) in closed form
+    si = (hi * (hi - 1.0) - lo * (lo - 1.0)) / 2.0
+    sii = ((hi - 1.0) * hi * (2.0 * hi - 1.0) - (lo - 1.0) * lo * (2.0 * lo - 1.0)) / 6.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cxx = sxx - sx * sx / m
+        cix = six - si * sx / m
+        cii = sii - si * si / m
+        resid = cxx - np.where(cii > 0, cix * cix / cii, 0.0)
+        out = np.sqrt(np.maximum(resid, 0.0) / np.maximum(m - 2.0, 1.0))
+    out[m < 3] = np.nan
+    return out
+
+
 def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3.0, iterations: int = 5) -> float:
     """Robust SD of the deviation from the moving baseline where the hand is steady.
 
@@ -221,6 +250,38 @@ def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3
             break
         sigma, keep = new, nxt
     return float(sigma)
+
+
+def difference_noise(x: np.ndarray) -> float:
+    """White-noise SD of ``x`` per sample from its first differences: 1.4826·MAD(Δx) / √2.
+
+    A slow force (a press ramping over a second, a drifting baseline) barely changes from one
+    sample to the next, so the differences hold the sensor noise and not the task; the median
+    ignores the few large steps of fast events. Falls back to the plain SD of the differences
+    when more than half of them are zero (a quantised or noise-free signal); 0 for a constant.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if len(x) < 3:
+        return 0.0
+    m = max(1, len(x) // 400_000)  # 200 k differences estimate the MAD as well as millions
+    d = np.diff(x)[::m]
+    sigma = robust_sd(d) / math.sqrt(2.0)
+    if not sigma > 0:
+        sigma = float(np.std(d)) / math.sqrt(2.0)
+    return float(sigma) if math.isfinite(sigma) else 0.0
+
+
+def noise_gain(fs_in: float, chain: Any, n: int = 20_000, seed: int = 0) -> float:
+    """SD of ``chain(white noise of SD 1 at fs_in)``: how much of the sensor noise a filter chain keeps.
+
+    ``chain(time, x) -> y`` is the conditioning and low-pass the detector runs; a fixed-seed
+    white noise of ``n`` working-rate samples goes through it (exact for white noise, a few ms).
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs_in
+    y = chain(t, rng.standard_normal(n))
+    edge = max(1, len(y) // 20)  # the filter's start-up transient is not the steady gain
+    return float(np.std(y[edge:-edge]))
 
 
 def _fill_nan(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int]:
