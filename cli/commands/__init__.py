@@ -15,5 +15,7 @@ COMMANDS = [
     "roles",
     "io_formats",
     "batch",
+    "live",
+    "replay",
     "demo",
 ]

@@ -1,0 +1,22 @@
+"""Live in the lab: score Lab Streaming Layer streams and publish confidence back on LSL.
+
+- :func:`~robconf.live.inlets.open_inlets` resolves the LSL streams a task spec reads and maps
+  their channels to signals (``stream/label``, as the XDF importer names them);
+- :class:`~robconf.live.session.LiveSession` runs :class:`robconf.online.OnlineScorer` on the
+  samples as they arrive and publishes one outlet sample per update step;
+- :func:`~robconf.live.replay.replay` publishes a log's streams on LSL (a source without a
+  robot);
+- :func:`~robconf.live._lsl.write_loopback_config` writes a liblsl configuration that keeps
+  everything on 127.0.0.1 (set ``LSLAPICFG`` to it before :mod:`pylsl` is imported).
+
+Nothing here imports :mod:`pylsl` until a stream is opened.
+"""
+
+from ._lsl import LOOPBACK_CONFIG, write_loopback_config
+from .inlets import Inlet, channel_signals, check_channels, open_inlets, parse_inputs, parse_maps
+from .replay import replay
+from .session import DEFAULT_STALE_AFTER, LiveResult, LiveSession, outlet_channels
+
+__all__ = ["DEFAULT_STALE_AFTER", "LOOPBACK_CONFIG", "Inlet", "LiveResult", "LiveSession", "channel_signals",
+           "check_channels", "open_inlets", "outlet_channels", "parse_inputs", "parse_maps", "replay",
+           "write_loopback_config"]

@@ -1,0 +1,270 @@
+"""A live scoring session: LSL inlets in, :class:`robconf.online.OnlineScorer`, one LSL outlet out.
+
+:class:`LiveSession` polls its inlets, feeds their samples (merged in time order, on the local
+LSL clock) to the online scorer and publishes every update step at once as one sample of its
+outlet (channels ``C``, ``omega``, ``leader``, then ``phi[<component>]`` per component),
+timestamped t_k. A silent inlet does not stall the robot: once it has sent nothing for
+``stale_after`` seconds it is reported and the grid steps on without it (its last value holds,
+the latest-sample rule), driven by the LSL clock. :meth:`LiveSession.recording` returns the
+received samples with the offline score of them (``/confidence``, ``/roles``) and the live
+steps (``/live``), and says whether the two agree.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .._logging import logger
+from ..base import Group, Result
+from ..exceptions import DataError
+from ..online import OnlineScorer, StepResult
+from ._lsl import lsl
+from .inlets import Inlet, open_inlets
+
+__all__ = ["DEFAULT_STALE_AFTER", "LiveSession", "LiveResult", "outlet_channels"]
+
+#: seconds of silence after which an inlet is stale (SPEC §4.1 ``health.stale_after``)
+DEFAULT_STALE_AFTER = 2.0
+
+
+def outlet_channels(components: Sequence[str]) -> list[str]:
+    """The channel labels of the live outlet."""
+    return ["C", "omega", "leader", *(f"phi[{c}]" for c in components)]
+
+
+def _stale_after(spec: Any) -> float:
+    health = getattr(spec, "health", None)
+    value = getattr(health, "stale_after", None)
+    return float(value) if value is not None else DEFAULT_STALE_AFTER
+
+
+@dataclass(eq=False)
+class LiveResult(Result):
+    """The steps a live session computed and published, written to ``/live``.
+
+    ``latency`` is the time from the arrival of the sample that completed a step to the step's
+    publication (s, local clock); ``matches`` says whether the offline score of the recorded
+    samples gave the same steps (None when not checked).
+    """
+
+    group: ClassVar[str] = "live"
+    time: np.ndarray
+    C: np.ndarray
+    phi: np.ndarray
+    omega: np.ndarray
+    leader: np.ndarray
+    latency: np.ndarray
+    components: list[str]
+    inlets: dict[str, dict[str, Any]]
+    matches: bool | None = None
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+    def groups(self) -> dict[str, Group]:
+        attrs = {"components": list(self.components), "inlets": _json(self.inlets),
+                 "matches_offline": "unchecked" if self.matches is None else str(self.matches).lower()}
+        return {"live": Group({"time": self.time, "C": self.C, "phi": self.phi, "omega": self.omega,
+                               "leader": self.leader, "latency": self.latency}, attrs,
+                              {"time": "s", "latency": "s"})}
+
+    def summary(self) -> dict[str, Any]:
+        lat = self.latency[np.isfinite(self.latency)]
+        return {"steps": int(len(self.time)), "matches_offline": self.matches,
+                "latency_ms": {"p50": float(np.percentile(lat, 50) * 1e3) if len(lat) else None,
+                               "p99": float(np.percentile(lat, 99) * 1e3) if len(lat) else None},
+                "inlets": self.inlets}
+
+
+def _json(obj: Any) -> str:
+    import json
+
+    from .._json import jsonable
+
+    return json.dumps(jsonable(obj))
+
+
+class LiveSession:
+    """Score LSL inlets online and publish every update step on one LSL outlet.
+
+    Parameters
+    ----------
+    spec : TaskSpec
+        The validated task spec.
+    out : str
+        Name of the outlet (its type is ``"Confidence"``, source id ``robconf:<name>:<task>``).
+    stale_after : float, optional
+        Seconds of silence after which an inlet is stale; default the spec's
+        ``health.stale_after``, else 2 s.
+    record : bool
+        Keep the received samples (for :meth:`recording`).
+
+    Notes
+    -----
+    The outlet exists from construction on, so consumers can connect before the sources are
+    found; :meth:`open` then resolves the inlets.
+    """
+
+    def __init__(self, spec: Any, out: str = "robconf", *, stale_after: float | None = None, record: bool = True):
+        pylsl = lsl()
+        self.spec, self.record = spec, record
+        self.inlets: list[Inlet] = []
+        self.stale_after = _stale_after(spec) if stale_after is None else float(stale_after)
+        self.scorer = OnlineScorer(spec, roles=True, max_delay=self.stale_after)
+        self.components = list(spec.components)
+        self.clock: Callable[[], float] = pylsl.local_clock
+        info = pylsl.StreamInfo(out, "Confidence", 3 + len(self.components), 1.0 / float(spec.t_step),
+                                pylsl.cf_double64, f"robconf:{out}:{spec.task}")
+        chans = info.desc().append_child("channels")
+        for label in outlet_channels(self.components):
+            ch = chans.append_child("channel")
+            ch.append_child_value("label", label)
+            ch.append_child_value("unit", "1")
+        info.desc().append_child("robconf").append_child_value("task", str(spec.task))
+        self.outlet = pylsl.StreamOutlet(info)
+        self.steps: list[StepResult] = []
+        self.latency: list[float] = []
+        self.late = 0
+        self.pulled = 0  # samples read by the last poll
+
+    def open(self, inputs: Mapping[str, str], maps: Mapping[str, Sequence[str]] | None = None,
+             timeout: float = 10.0) -> LiveSession:
+        """Resolve and open the inlets (:func:`robconf.live.inlets.open_inlets`); returns the session."""
+        self.inlets = open_inlets(self.spec, inputs, maps, timeout)
+        return self
+
+    # -- the loop
+    def poll(self) -> list[StepResult]:
+        """Read every inlet once, score what arrived, publish the steps it completes."""
+        now = self.clock()
+        batch: list[tuple[float, int, dict[str, Any], np.ndarray]] = []
+        for i, inlet in enumerate(self.inlets):
+            batch.extend((t, i, sample, row) for t, sample, row in inlet.pull(now))
+            inlet.check_stale(now, self.stale_after)
+        batch.sort(key=lambda item: (item[0], item[1]))
+        self.pulled = len(batch)
+        done: list[StepResult] = []
+        for t, i, sample, row in batch:
+            try:
+                results = self.scorer.update(t, sample)
+            except DataError as exc:  # a sample older than a step taken without it
+                self.late += 1
+                if self.late == 1:
+                    logger.warning("%s: %s; dropped (counted from now on)", self.inlets[i].where, exc.what)
+                continue
+            if self.record:
+                self.inlets[i].times.append(t)
+                self.inlets[i].rows.append(row)
+            done.extend(self._publish(results, now))
+        if any(inlet.stale for inlet in self.inlets):
+            done.extend(self._publish(self.scorer.update(self._data_clock(now), {}), now))
+        return done
+
+    def run(self, duration: float | None = None, stop: Callable[[], bool] | None = None,
+            on_step: Callable[[StepResult, float], None] | None = None, idle: float = 0.0005) -> None:
+        """Poll until ``duration`` seconds have passed or ``stop()`` is true, read what the inlets
+        still hold, then :meth:`finish`.
+
+        ``on_step(result, lag)`` is called for every published step (lag: local clock minus t_k).
+        """
+        def report(steps: list[StepResult]) -> None:
+            if on_step is not None:
+                for res in steps:
+                    on_step(res, self.clock() - res.time)
+
+        end = math.inf if duration is None else self.clock() + float(duration)
+        while self.clock() < end and not (stop is not None and stop()):
+            steps = self.poll()
+            report(steps)
+            if not steps:
+                _time.sleep(idle)
+        while True:  # the samples that arrived before the end
+            report(self.poll())
+            if not self.pulled:
+                break
+        report(self.finish())
+
+    def finish(self) -> list[StepResult]:
+        """Publish the last steps, up to the earliest last sample (as offline)."""
+        return self._publish(self.scorer.finish(), self.clock())
+
+    def _data_clock(self, now: float) -> float:
+        """The newest sample time, advanced with the local clock since that sample arrived."""
+        return max(inlet.last_t + (now - inlet.last_arrival) for inlet in self.inlets
+                   if inlet.last_t is not None and inlet.last_arrival is not None)
+
+    def _publish(self, results: list[StepResult], arrival: float) -> list[StepResult]:
+        for res in results:
+            leader = math.nan if res.leader is None else float(res.leader)
+            self.outlet.push_sample([res.C, res.omega, leader, *(res.phi[c] for c in self.components)], res.time)
+            self.latency.append(self.clock() - arrival)
+        self.steps.extend(results)
+        return results
+
+    # -- the recording
+    def live_result(self) -> LiveResult:
+        """The published steps as a :class:`LiveResult`."""
+        s = self.steps
+        inlets = {i.name: {"lsl": i.query, "source_id": i.source_id,
+                           "samples": len(i.times), "jumps": len(i.jumps),
+                           "stale": [list(span) for span in i.stale_spans]} for i in self.inlets}
+        return LiveResult(
+            time=np.array([r.time for r in s], dtype=np.float64),
+            C=np.array([r.C for r in s], dtype=np.float64),
+            phi=np.array([[r.phi[c] for c in self.components] for r in s], dtype=np.float64).reshape(
+                len(s), len(self.components)),
+            omega=np.array([r.omega for r in s], dtype=np.float64),
+            leader=np.array([-1 if r.leader is None else r.leader for r in s], dtype=np.int8),
+            latency=np.array(self.latency, dtype=np.float64),
+            components=self.components, inlets=inlets,
+            parameters={"task": self.spec.task, "stale_after": self.stale_after, "late_samples": self.late})
+
+    def recording(self, meta: dict[str, Any] | None = None) -> tuple[Any, list[str]]:
+        """The received samples as a log with the offline score, offline roles and the live steps.
+
+        Returns
+        -------
+        log : Log
+            In memory; ``log.save(path)`` writes it atomically.
+        differences : list of str
+            Where the live steps differ from the offline score of the same samples (empty
+            when they agree bit for bit: time, C, φ and the leader).
+        """
+        from ..confidence import score
+        from ..log import Log
+        from ..role_change import roles
+
+        units = {f"{i.name}/{sig}": unit for i in self.inlets for sig, unit in i.units.items()}
+        log = Log.from_streams({i.name: i.stream() for i in self.inlets}, units=units,
+                               meta={"source": "robconf live", **(meta or {})}, name="<live>")
+        live = self.live_result()
+        results: list[Result] = []
+        if all(len(i.times) for i in self.inlets):
+            conf = score(log, self.spec)
+            rol = roles(conf, self.spec)
+            results = [conf, rol]
+            differences = compare(live, conf.time, conf.C, conf.phi, rol.series.leader)
+        else:
+            differences = ["an inlet delivered no sample: nothing to score offline"]
+        live.matches = not differences
+        return log.with_results(*results, live), differences
+
+
+def compare(live: LiveResult, time: np.ndarray, C: np.ndarray, phi: np.ndarray, leader: np.ndarray) -> list[str]:
+    """Where the live steps differ from an offline score (bit for bit)."""
+    out = []
+    if len(live.time) != len(time):
+        out.append(f"{len(live.time)} live steps, {len(time)} offline")
+    n = min(len(live.time), len(time))
+    for name, a, b in (("time", live.time, time), ("C", live.C, C), ("phi", live.phi, phi),
+                       ("leader", live.leader, leader)):
+        a, b = np.asarray(a[:n]), np.asarray(b[:n])
+        same = (a == b) | (np.isnan(a) & np.isnan(b)) if a.dtype.kind == "f" else a == b
+        bad = np.flatnonzero(~same.reshape(n, -1).all(axis=1))
+        if len(bad):
+            out.append(f"{name} differs at {len(bad)} step(s), first k = {int(bad[0])}")
+    return out
