@@ -99,8 +99,8 @@ def channel_signals(labels: Sequence[str | None], stream: str,
         if sorted(members) == list(range(len(members))) and name not in signals:
             signals[name] = [members[k] for k in range(len(members))]
         else:
-            for k, col in members.items():
-                signals.setdefault(f"{name}_{k}", [col])
+            for k, member in members.items():
+                signals.setdefault(f"{name}_{k}", [member])
     index = {lab.strip(): i for i, lab in enumerate(labels) if lab}
     for address, channels in (maps or {}).items():
         sname, _, signal = address.partition("/")

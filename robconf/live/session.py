@@ -48,8 +48,9 @@ def _stale_after(spec: Any) -> float:
 class LiveResult(Result):
     """The steps a live session computed and published, written to ``/live``.
 
-    ``latency`` is the time from the arrival of the sample that completed a step to the step's
-    publication (s, local clock); ``matches`` says whether the offline score of the recorded
+    ``latency`` is the time from the arrival of the sample that completed a step (the poll that
+    read it) to the step's publication (s); ``published`` the local LSL clock at publication;
+    ``matches`` says whether the offline score of the recorded
     samples gave the same steps (None when not checked).
     """
 
@@ -60,6 +61,7 @@ class LiveResult(Result):
     omega: np.ndarray
     leader: np.ndarray
     latency: np.ndarray
+    published: np.ndarray
     components: list[str]
     inlets: dict[str, dict[str, Any]]
     matches: bool | None = None
@@ -69,8 +71,8 @@ class LiveResult(Result):
         attrs = {"components": list(self.components), "inlets": _json(self.inlets),
                  "matches_offline": "unchecked" if self.matches is None else str(self.matches).lower()}
         return {"live": Group({"time": self.time, "C": self.C, "phi": self.phi, "omega": self.omega,
-                               "leader": self.leader, "latency": self.latency}, attrs,
-                              {"time": "s", "latency": "s"})}
+                               "leader": self.leader, "latency": self.latency,
+                               "published": self.published}, attrs, {"time": "s", "latency": "s", "published": "s"})}
 
     def summary(self) -> dict[str, Any]:
         lat = self.latency[np.isfinite(self.latency)]
@@ -128,6 +130,7 @@ class LiveSession:
         self.outlet = pylsl.StreamOutlet(info)
         self.steps: list[StepResult] = []
         self.latency: list[float] = []
+        self.published: list[float] = []  # local LSL clock at each step's push
         self.late = 0
         self.pulled = 0  # samples read by the last poll
 
@@ -201,7 +204,9 @@ class LiveSession:
         for res in results:
             leader = math.nan if res.leader is None else float(res.leader)
             self.outlet.push_sample([res.C, res.omega, leader, *(res.phi[c] for c in self.components)], res.time)
-            self.latency.append(self.clock() - arrival)
+            sent = self.clock()
+            self.published.append(sent)
+            self.latency.append(sent - arrival)
         self.steps.extend(results)
         return results
 
@@ -220,6 +225,7 @@ class LiveSession:
             omega=np.array([r.omega for r in s], dtype=np.float64),
             leader=np.array([-1 if r.leader is None else r.leader for r in s], dtype=np.int8),
             latency=np.array(self.latency, dtype=np.float64),
+            published=np.array(self.published, dtype=np.float64),
             components=self.components, inlets=inlets,
             parameters={"task": self.spec.task, "stale_after": self.stale_after, "late_samples": self.late})
 
