@@ -336,3 +336,24 @@ def test_end_to_end_replay_live_record_and_rescore(tmp_path):
             trace = (tmp_path / f"{name}.trace").read_text()
             assert re.search(r'sendto\(.*inet_addr\("127\.0\.0\.1"\)', trace), f"{name}: no LSL traffic traced"
             assert network_violations(trace) == [], f"{name} sent packets off the loopback interface"
+
+
+def test_compare_names_what_differs():
+    from robconf.live.session import LiveResult, compare
+
+    t = np.arange(5) * 0.1
+    C = np.array([1.0, 0.9, np.nan, 0.7, 0.6])
+
+    def live(n: int, C_live: np.ndarray) -> LiveResult:
+        return LiveResult(time=t[:n], C=C_live[:n], phi=C_live[:n, None], omega=np.zeros(n), leader=np.zeros(n, int),
+                          latency=np.zeros(n), published=np.zeros(n), components=["a"], inlets={})
+
+    lead = np.zeros(5, int)
+    assert compare(live(5, C), t, C, C[:, None], lead) == []  # NaN == NaN here: bit for bit
+    longer = compare(live(5, C), t[:4], C[:4], C[:4, None], lead[:4])
+    assert longer == ["5 live steps, 4 offline (steps past the earliest last sample, taken while an inlet was "
+                      "silent, have no offline counterpart); the first 4 steps agree"]
+    off = C.copy()
+    off[3] = np.nextafter(off[3], 1)
+    assert compare(live(5, C), t, off, off[:, None], lead) == ["C differs at 1 step(s), first k = 3",
+                                                               "phi differs at 1 step(s), first k = 3"]

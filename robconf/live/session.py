@@ -263,9 +263,10 @@ class LiveSession:
 def compare(live: LiveResult, time: np.ndarray, C: np.ndarray, phi: np.ndarray, leader: np.ndarray) -> list[str]:
     """Where the live steps differ from an offline score (bit for bit)."""
     out = []
-    if len(live.time) != len(time):
-        out.append(f"{len(live.time)} live steps, {len(time)} offline")
     n = min(len(live.time), len(time))
+    if len(live.time) != len(time):
+        out.append(f"{len(live.time)} live steps, {len(time)} offline (steps past the earliest last sample, "
+                   "taken while an inlet was silent, have no offline counterpart)")
     for name, a, b in (("time", live.time, time), ("C", live.C, C), ("phi", live.phi, phi),
                        ("leader", live.leader, leader)):
         a, b = np.asarray(a[:n]), np.asarray(b[:n])
@@ -273,4 +274,6 @@ def compare(live: LiveResult, time: np.ndarray, C: np.ndarray, phi: np.ndarray, 
         bad = np.flatnonzero(~same.reshape(n, -1).all(axis=1))
         if len(bad):
             out.append(f"{name} differs at {len(bad)} step(s), first k = {int(bad[0])}")
+    if len(out) == 1 and len(live.time) != len(time):
+        out[0] += f"; the first {n} steps agree"
     return out
