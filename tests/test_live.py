@@ -357,3 +357,14 @@ def test_compare_names_what_differs():
     off[3] = np.nextafter(off[3], 1)
     assert compare(live(5, C), t, off, off[:, None], lead) == ["C differs at 1 step(s), first k = 3",
                                                                "phi differs at 1 step(s), first k = 3"]
+
+
+def test_an_inlet_that_never_sends_is_reported_and_nothing_is_stepped(caplog):
+    spec = read_spec(SPEC)
+    out = _outlet("robot", ROBOT_CHANNELS)
+    session = _session(spec, stale_after=0.2)
+    assert _poll_for(session, 0.5) == []
+    assert "inlet robot=robot: no sample for" in caplog.text and session.inlets[0].stale
+    with pytest.raises(DataError, match="no sample received from any inlet"):
+        session.recording()
+    del out

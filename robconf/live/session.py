@@ -163,8 +163,9 @@ class LiveSession:
                 self.inlets[i].times.append(t)
                 self.inlets[i].rows.append(row)
             done.extend(self._publish(results, now))
-        if any(inlet.stale for inlet in self.inlets):
-            done.extend(self._publish(self.scorer.update(self._data_clock(now), {}), now))
+        clock = self._data_clock(now) if any(inlet.stale for inlet in self.inlets) else None
+        if clock is not None:
+            done.extend(self._publish(self.scorer.update(clock, {}), now))
         return done
 
     def run(self, duration: float | None = None, stop: Callable[[], bool] | None = None,
@@ -195,10 +196,11 @@ class LiveSession:
         """Publish the last steps, up to the earliest last sample (as offline)."""
         return self._publish(self.scorer.finish(), self.clock())
 
-    def _data_clock(self, now: float) -> float:
-        """The newest sample time, advanced with the local clock since that sample arrived."""
-        return max(inlet.last_t + (now - inlet.last_arrival) for inlet in self.inlets
-                   if inlet.last_t is not None and inlet.last_arrival is not None)
+    def _data_clock(self, now: float) -> float | None:
+        """The newest sample time, advanced with the local clock since that sample arrived
+        (None before any sample)."""
+        return max((inlet.last_t + (now - inlet.last_arrival) for inlet in self.inlets
+                    if inlet.last_t is not None and inlet.last_arrival is not None), default=None)
 
     def _publish(self, results: list[StepResult], arrival: float) -> list[StepResult]:
         for res in results:
@@ -239,23 +241,33 @@ class LiveSession:
         differences : list of str
             Where the live steps differ from the offline score of the same samples (empty
             when they agree bit for bit: time, C, φ and the leader).
+
+        Raises
+        ------
+        DataError
+            No inlet delivered a sample (streams without samples are left out otherwise).
         """
         from ..confidence import score
         from ..log import Log
         from ..role_change import roles
 
-        units = {f"{i.name}/{sig}": unit for i in self.inlets for sig, unit in i.units.items()}
-        log = Log.from_streams({i.name: i.stream() for i in self.inlets}, units=units,
+        received = [i for i in self.inlets if i.times]
+        if not received:
+            raise DataError("no sample received from any inlet: nothing to record",
+                            ", ".join(i.where for i in self.inlets))
+        units = {f"{i.name}/{sig}": unit for i in received for sig, unit in i.units.items()}
+        log = Log.from_streams({i.name: i.stream() for i in received}, units=units,
                                meta={"source": "robconf live", **(meta or {})}, name="<live>")
         live = self.live_result()
         results: list[Result] = []
-        if all(len(i.times) for i in self.inlets):
+        if len(received) == len(self.inlets):
             conf = score(log, self.spec)
             rol = roles(conf, self.spec)
             results = [conf, rol]
             differences = compare(live, conf.time, conf.C, conf.phi, rol.series.leader)
         else:
-            differences = ["an inlet delivered no sample: nothing to score offline"]
+            differences = ["no sample from " + ", ".join(i.where for i in self.inlets if not i.times)
+                           + ": nothing to score offline"]
         live.matches = not differences
         return log.with_results(*results, live), differences
 
