@@ -42,6 +42,7 @@ from robconf.live import (  # noqa: E402
     outlet_channels,
     parse_inputs,
     parse_maps,
+    spec_streams,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -67,6 +68,7 @@ def test_map_by_label_and_number_overrides_the_labels():
 
 
 def test_inputs_and_maps_parse_or_fail_as_usage():
+    assert spec_streams(read_spec(SPEC)) == ["robot"]
     assert parse_inputs(["robot=Kuka"], ["robot", "grip"]) == {"robot": "Kuka", "grip": "grip"}
     assert parse_maps(["robot/F_H=fx, fy,fz"]) == {"robot/F_H": ["fx", "fy", "fz"]}
     for bad in (["robot"], ["=x"], ["a/b=x'"]):

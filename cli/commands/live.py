@@ -43,7 +43,7 @@ def live(
     """
     from robconf.exceptions import UsageError
     from robconf.io import check_output_path
-    from robconf.live import LiveSession, parse_inputs, parse_maps
+    from robconf.live import LiveSession, parse_inputs, parse_maps, spec_streams
     from robconf.spec import read_spec
 
     if record is not None:
@@ -55,9 +55,8 @@ def live(
     if stale_after is not None and not stale_after > 0:
         raise UsageError(f"--stale-after must be positive, got {stale_after:g}", "robconf live")
     spec = read_spec(task)
-    streams = sorted({obs.signal.split("/", 1)[0] for obs in spec.observations.values()})
     session = LiveSession(spec, out, stale_after=stale_after, record=record is not None)
-    session.open(parse_inputs(inputs or [], streams), parse_maps(maps or []), timeout=timeout)
+    session.open(parse_inputs(inputs or [], spec_streams(spec)), parse_maps(maps or []), timeout=timeout)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -30,7 +30,7 @@ from ..importers.csv import _ELEMENT
 from ._lsl import lsl
 
 __all__ = ["JUMP_TOLERANCE", "Inlet", "channel_signals", "check_channels", "open_inlets", "parse_inputs",
-           "parse_maps"]
+           "parse_maps", "spec_streams"]
 
 #: seconds a stream's clock may run ahead of the arrival of its samples before it counts as a jump
 JUMP_TOLERANCE = 1.0
@@ -39,6 +39,11 @@ OFFSET_REFRESH = 5.0
 
 
 # --------------------------------------------------------------------------- mapping (no LSL needed)
+def spec_streams(spec: Any) -> list[str]:
+    """The streams a task spec's observations read (``robot`` of ``robot/F_H[2]``), sorted."""
+    return sorted({parse_address(obs.signal)[0].partition("/")[0] for obs in spec.observations.values()})
+
+
 def parse_inputs(items: Sequence[str], streams: Sequence[str]) -> dict[str, str]:
     """``["robot=KukaState"]`` -> ``{"robot": "KukaState"}``; each stream not given reads the
     LSL stream of its own name."""
