@@ -55,8 +55,9 @@ def live(
     if stale_after is not None and not stale_after > 0:
         raise UsageError(f"--stale-after must be positive, got {stale_after:g}", "robconf live")
     spec = read_spec(task)
+    wanted, channel_maps = parse_inputs(inputs or [], spec_streams(spec)), parse_maps(maps or [])
     session = LiveSession(spec, out, stale_after=stale_after, record=record is not None)
-    session.open(parse_inputs(inputs or [], spec_streams(spec)), parse_maps(maps or []), timeout=timeout)
+    session.open(wanted, channel_maps, timeout=timeout)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

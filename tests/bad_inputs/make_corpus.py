@@ -916,6 +916,16 @@ CASES += [
     _c("batch-alias-bomb", "batch {d}/pipeline-bomb.yaml {d}/good.h5 -o {d}/a-folder", 2, "unknown step|alias"),
     _c("batch-deep", "batch {d}/spec-deep.yaml {d}/good.h5 -o {d}/a-folder", 2, "nested|deep|steps"),
     _c("batch-missing-pipeline", "batch {d}/nope.yaml {d}/good.h5 -o {d}/a-folder", 2, "does not exist"),
+    # live / replay: every case fails before liblsl is loaded (no LSL traffic from this corpus)
+    _c("live-spec-deep", "live --task {d}/spec-deep.yaml", 2, "nested more than"),
+    _c("live-record-no-folder", "live --task {d}/good.yaml --record {d}/no-such-dir/r.h5", 2,
+       "output folder does not exist"),
+    _c("live-bad-map", "live --task {d}/good.yaml --map robot-F_H", 2, "is not STREAM/SIGNAL=CHANNEL"),
+    _c("live-bad-input", "live --task {d}/good.yaml --in robot", 2, "is not NAME=LSL_STREAM"),
+    _c("replay-not-hdf5", "replay {d}/text.h5 --lsl", 3, "not an HDF5 file"),
+    _c("replay-no-lsl", "replay {d}/good.h5", 2, "give --lsl"),
+    _c("replay-bad-speed", "replay {d}/good.h5 --lsl --speed 0", 2, "speed must be a positive number"),
+    _c("replay-no-stream", "replay {d}/good.h5 --lsl --stream nope", 2, "no stream 'nope' in the log"),
     _c("demo-no-samples", "demo --samples {d}/a-folder --out {d}/demo-out", 2, "sample logs|not found|no ",
        ["demo-out"]),
 ]
