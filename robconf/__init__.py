@@ -51,6 +51,9 @@ _LAZY = {
     "score": "confidence",
     "roles": "role_change",
     "simulate": "simulation:simulate_log",
+    # the report (SPEC §11)
+    "build_report": "report",
+    "write_report": "report",
     # logging
     "set_log_level": "_logging",
 }

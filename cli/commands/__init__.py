@@ -15,5 +15,6 @@ COMMANDS = [
     "roles",
     "io_formats",
     "batch",
+    "report",
     "demo",
 ]

@@ -1,4 +1,5 @@
-"""``robconf spec check|fit``: validate a task spec; fit its expected values from normal data."""
+"""``robconf spec check|fit|plot``: validate a task spec; fit its expected values from normal data; draw
+the shape of its arcs and its role-change terms."""
 
 from __future__ import annotations
 
@@ -146,6 +147,32 @@ def fit(
             console.print("(no -o: nothing written)")
 
     emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+FigureOutOpt = Annotated[Path, typer.Option("--output", "-o", metavar="FIG",
+                                           help="The figure; PNG, SVG or PDF by the file's extension.")]
+
+
+@app.command("plot")
+def plot(task: TaskArg, output: FigureOutOpt, quiet: QuietOpt = False) -> None:
+    """Draw the reward/penalty shape of every arc (thesis Fig 4.3, 4.7, 4.9) into FIG, and the
+    ω curves of the spec's roles parameters (thesis Fig 5.1-5.3) into FIG-omega.EXT.
+
+    Example: robconf spec plot configs/anbot-blasting.yaml -o shapes.png
+    """
+    from robconf.plotting import check_figure_path, save_figure
+    from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes
+    from robconf.role_change import RoleParams
+    from robconf.spec import read_spec
+
+    check_figure_path(output)
+    spec = read_spec(task)
+    omega = output.with_name(f"{output.stem}-omega{output.suffix}")
+    save_figure(plot_spec_shapes(spec)[0], output)
+    save_figure(plot_omega_curves(RoleParams.from_section(spec.roles, spec.t_step),
+                                  title=f"Task {spec.task}: role-change terms (thesis Fig 5.1-5.3)")[0], omega)
+    if not quiet:
+        print(f"wrote {output} and {omega}")
 
 
 def register(root: typer.Typer) -> None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_reactions", "KIND_COLOURS", "envelope"]
+__all__ = ["plot_reactions", "plot_force_relation", "KIND_COLOURS", "envelope"]
 
 KIND_COLOURS = {"unexpected": "#d62728", "human_initiated": "#1f77b4", "unknown": "#7f7f7f"}
 _MAX_POINTS = 200_000
@@ -156,3 +156,56 @@ def plot_reactions(
         fig.suptitle(title)
     fig.tight_layout()
     return fig, axes
+
+
+def plot_force_relation(time: np.ndarray, force: np.ndarray, human: tuple[np.ndarray, np.ndarray], *,
+                        labels: tuple[str, str] = ("F_H", "F_G"), unit: str | None = "N", title: str | None = None,
+                        max_points: int = 20000):
+    """The grasp force F_G against the human's force F_H (thesis Fig 3.16), coloured by time.
+
+    F_H (a vector signal: its norm) is sampled at F_G's times by linear interpolation.
+
+    Parameters
+    ----------
+    time, force : ndarray
+        F_G.
+    human : (time, values)
+        F_H.
+    labels : (str, str)
+        Axis names (x, y).
+    unit : str, optional
+    title : str, optional
+    max_points : int
+        At most this many points are drawn (evenly thinned).
+
+    Returns
+    -------
+    (fig, ax)
+        The points carry ``gid="fg-fh"`` (offsets: F_H, F_G).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    th, vh = np.asarray(human[0], dtype=np.float64), np.asarray(human[1], dtype=np.float64)
+    if vh.ndim > 1:
+        vh = np.linalg.norm(vh.reshape(len(vh), -1), axis=1)
+    t = np.asarray(time, dtype=np.float64)
+    fg = np.asarray(force, dtype=np.float64).reshape(len(t), -1)[:, 0]
+    inside = (t >= th[0]) & (t <= th[-1]) if len(th) else np.zeros(len(t), dtype=bool)
+    t, fg = t[inside], fg[inside]
+    fh = np.interp(t, th, vh) if len(t) else np.zeros(0)
+    keep = np.isfinite(fg) & np.isfinite(fh)
+    t, fg, fh = t[keep], fg[keep], fh[keep]
+    stride = max(1, -(-len(t) // max_points))
+    fig, ax = plt.subplots(figsize=(5.6, 4.6))
+    points = ax.scatter(fh[::stride], fg[::stride], c=t[::stride], s=4, cmap="viridis", gid="fg-fh")
+    fig.colorbar(points, ax=ax, label="time (s)")
+    u = f" ({unit})" if unit else ""
+    ax.set_xlabel(labels[0] + u)
+    ax.set_ylabel(labels[1] + u)
+    ax.grid(True, alpha=0.25)
+    ax.set_title(title or f"{labels[1]} against {labels[0]}", loc="left", fontsize=10)
+    fig.tight_layout()
+    return fig, ax

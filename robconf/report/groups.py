@@ -1,0 +1,271 @@
+"""What the report shows of each result group: figures and tables drawn from the log itself.
+
+Each renderer reads a group back from the file (what ``robconf score``, ``roles``,
+``detect-reactions``, ``predict-orientation`` and ``calibrate apply`` wrote) and draws the
+same figures as the command's ``--plot``, plus the figures only the report has room for
+(the task spec's shapes, the ω curves, F_G against F_H, the grip maps). A group no renderer
+knows is listed with its datasets. A renderer that cannot draw (a group written by another
+version, a signal missing) leaves a note and the report goes on.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DataError
+from ..log import Log
+from .html import esc, figure, table
+
+__all__ = ["Rendered", "render_group", "RENDERERS"]
+
+
+@dataclass
+class Rendered:
+    """The HTML of one group and the headline numbers it contributes to the summary table."""
+
+    html: str
+    summary: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def _spec(text: str | None) -> Any:
+    from ..spec import read_spec
+
+    return read_spec(text, source="the log's task spec") if text else None
+
+
+def _json_attr(attrs: dict[str, Any], key: str, default: Any) -> Any:
+    value = attrs.get(key)
+    if isinstance(value, str):
+        try:
+            return json.loads(value)
+        except ValueError:
+            return default
+    return default if value is None else value
+
+
+# --------------------------------------------------------------------------- confidence
+def _confidence(log: Log, name: str) -> Rendered:
+    from types import SimpleNamespace
+
+    from ..observations import compute_observations
+    from ..plotting.confidence import plot_confidence
+    from ..plotting.spec import plot_spec_shapes
+    from ..role_log import read_confidence
+
+    conf = read_confidence(log.reader)
+    spec = _spec(conf.task_spec)
+    parts: list[str] = []
+    notes: list[str] = []
+    if spec is not None and conf.phi is not None and list(spec.components) == conf.components:
+        try:
+            obs = compute_observations(spec, log.reader)
+        except DataError as exc:
+            obs, _ = None, notes.append(f"observations not drawn: {exc}")
+        drawn = SimpleNamespace(components=conf.components, time=conf.time, phi=conf.phi, C=conf.C,
+                                enabled=conf.enabled, observations=obs)
+        fig, _ = plot_confidence(drawn, spec, title=f"{log.name}: confidence")
+        parts.append(figure(fig, "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"))
+        fig, _ = plot_spec_shapes(spec)
+        parts.append(figure(fig, f"Reward and penalty shape of every arc of task {spec.task} (thesis Fig 4.3, 4.7, 4.9)"))
+    rows = []
+    if conf.phi is not None:
+        for j, comp in enumerate(conf.components):
+            loss = conf.loss[:, j] if conf.loss is not None else np.full(len(conf.time), np.nan)
+            rows.append([comp, float(np.nanmean(conf.phi[:, j])), float(np.nanmin(conf.phi[:, j])),
+                         float(np.nanmean(loss)), float(np.nanmax(loss)) if np.isfinite(loss).any() else np.nan])
+        parts.append("<h4>Components and attribution</h4>" + table(
+            ["component", "mean φ", "min φ", "mean loss of C", "max loss of C"], rows))
+    C = conf.C[np.isfinite(conf.C)]
+    summary = {"mean C": float(C.mean()) if len(C) else np.nan, "min C": float(C.min()) if len(C) else np.nan}
+    return Rendered("".join(parts), summary, notes)
+
+
+# --------------------------------------------------------------------------- roles
+def _roles(log: Log, name: str) -> Rendered:
+    from ..plotting.roles import plot_role_change, plot_role_path
+    from ..plotting.spec import plot_omega_curves
+    from ..role_change import RoleParams, RoleSeries, changes_from_leader, robot_time
+    from ..role_log import figure_context, read_confidence
+
+    group = log.group("/roles")
+    d = group.datasets
+    given = _json_attr(group.attrs, "parameters", {})
+    fields = RoleParams.__dataclass_fields__
+    params = RoleParams(**{k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields})
+    time = np.asarray(d["time"], dtype=np.float64)
+    leader = np.asarray(d["leader"])
+    series = RoleSeries(time, *(np.asarray(d[k], dtype=np.float64) for k in
+                                ("C_mean", "C_rate", "C_accel", "omega1", "omega2", "omega3", "omega")),
+                        leader, changes_from_leader(time, leader), params)
+    conf = read_confidence(log.reader)
+    spec = _spec(conf.task_spec)
+    ctx = figure_context(log.reader, spec, conf)
+    parts = []
+    fig, _ = plot_role_change(series, conf, ctx, title=f"{log.name}: role change")
+    parts.append(figure(fig, "Ω, C̄ with each ω term, φ and C; vertical lines: role changes (thesis Fig 5.8/5.11)"))
+    drawn = plot_role_path(series, conf, ctx, title=log.name)
+    if drawn is not None:
+        parts.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
+    fig, _ = plot_omega_curves(params)
+    parts.append(figure(fig, "The ω terms of this parameter set against their inputs (thesis Fig 5.1-5.3)"))
+    changes = log.table("/roles/changes") if log.has("/roles/changes") else {}
+    if changes:
+        cols = list(changes)
+        parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols))))
+    summary = {"role changes": int(len(series.change_index)),
+               "robot control (s)": robot_time(time, leader, params.t_step)}
+    return Rendered("".join(parts), summary)
+
+
+# --------------------------------------------------------------------------- reactions
+def _reactions(log: Log, name: str) -> Rendered:
+    from ..plotting.reactions import plot_force_relation, plot_reactions
+
+    group = log.group("/reactions")
+    attrs = group.attrs
+    events = log.table("/reactions")
+    parts = []
+    notes: list[str] = []
+    signal, human, robot = (str(attrs.get(k) or "") for k in ("signal", "human_force", "robot_force"))
+    invert = bool(int(attrs.get("invert", 0) or 0))
+    unit = str(attrs.get("unit") or "") or None
+    try:
+        t, f = log.reader.read_signal(signal)
+        f = -np.asarray(f, dtype=np.float64) if invert else np.asarray(f, dtype=np.float64)
+        hs = log.reader.read_signal(human) if human else None
+        rs = log.reader.read_signal(robot) if robot else None
+        truth = log.table("/truth/reactions") if log.has("/truth/reactions") else None
+        fig, _ = plot_reactions(t, f, events, human=hs, robot=rs, truth=truth, unit=unit,
+                                human_events=np.asarray(_json_attr(attrs, "human_changes", []), dtype=float),
+                                robot_events=np.asarray(_json_attr(attrs, "robot_changes", []), dtype=float),
+                                labels={"force": ("−" if invert else "") + signal, "human": human or "F_H",
+                                        "robot": robot or "F_R"},
+                                title=f"{log.name}: reactions in {signal}")
+        parts.append(figure(fig, "F_G with onsets and peaks, F_H and F_R (thesis Fig 3.14)"))
+        if hs is not None:
+            fig, _ = plot_force_relation(t, f, hs, labels=(human, signal), unit=unit)
+            parts.append(figure(fig, "Grasp force against the human's force (thesis Fig 3.16)"))
+    except DataError as exc:
+        notes.append(f"reaction figure not drawn: {exc}")
+    rows = _json_attr(attrs, "summary", [])
+    if rows:
+        cols = list(rows[0])
+        parts.append("<h4>Table 3.7: reactions per kind</h4>" + table(cols, ([r.get(c) for c in cols] for r in rows)))
+    if events:
+        cols = list(events)
+        parts.append("<h4>Events</h4>" + table(cols, zip(*(events[c] for c in cols))))
+    score = _json_attr(attrs, "score", None)
+    if isinstance(score, dict):
+        parts.append("<h4>Against the ground truth</h4>" + table(["measure", "value"], score.items()))
+    return Rendered("".join(parts), {"reactions": int(len(next(iter(events.values()), [])))}, notes)
+
+
+# --------------------------------------------------------------------------- orientation
+def _orientation(log: Log, name: str) -> Rendered:
+    from ..plotting.orientation import plot_posterior
+
+    group = log.group("/orientation")
+    d, attrs = group.datasets, group.attrs
+    classes = [str(c) for c in np.atleast_1d(attrs.get("classes", []))]
+    prob = np.asarray(d["probability"], dtype=np.float64)
+    classes = classes if len(classes) == prob.reshape(len(prob), -1).shape[1] else \
+        [str(i) for i in range(prob.reshape(len(prob), -1).shape[1])]
+    fig, _ = plot_posterior(d["time"], prob, classes, np.asarray(d.get("established", []), dtype=bool) if
+                            "established" in d else None, title=f"{log.name}: hand position")
+    parts = [figure(fig, "Posterior probability of every hand position over time (thesis Fig 3.10)")]
+    grasps = log.table("/orientation/grasps") if log.has("/orientation/grasps") else {}
+    if grasps:
+        cols = list(grasps)
+        parts.append("<h4>Established grasps</h4>" + table(cols, zip(*(grasps[c] for c in cols))))
+    parts.append(_grip_figures(log, [(float(a), float(b)) for a, b in zip(grasps.get("start", []), grasps.get("end", []))]))
+    return Rendered("".join(parts), {"grasps": int(len(grasps.get("start", [])))})
+
+
+# --------------------------------------------------------------------------- grip
+def _grip_figures(log: Log, spans: list[tuple[float, float]]) -> str:
+    """Fig 3.6 (pressure map of the peak frame of each grasp) and Fig 3.7 (total, active cells)."""
+    from ..plotting.grip import plot_grip_activity, plot_pressure_map
+
+    if log.has("/calibrated/grip/pressure"):
+        address, total_path, active_path = "/calibrated/grip/pressure", "/calibrated/grip/total", \
+            "/calibrated/grip/active_cells"
+    elif "grip" in log.streams and "pressure" in log.streams["grip"]:
+        address, total_path, active_path = "grip/pressure", None, None
+    else:
+        return ""
+    t, frames = log.reader.read_signal(address)
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim != 3 or not len(frames):
+        return ""
+    total = np.asarray(log.signal(total_path).values, dtype=np.float64) if total_path else frames.sum(axis=(1, 2))
+    active = (np.asarray(log.signal(active_path).values, dtype=np.float64) if active_path
+              else (frames > 25).sum(axis=(1, 2)).astype(float))
+    unit = log.signal(address).unit
+    picks, labels = [], []
+    for k, (a, b) in enumerate(spans[:8] or [(float(t[0]), float(t[-1]))]):
+        sel = np.flatnonzero((t >= a) & (t <= b))
+        if len(sel):
+            picks.append(frames[sel[np.argmax(total[sel])]])
+            labels.append(f"grasp {k + 1} at {t[sel[np.argmax(total[sel])]]:.1f} s" if spans else "peak frame")
+    subject = log.meta.get("subject")
+    parts = []
+    if picks:
+        fig, _ = plot_pressure_map(picks, labels, unit=unit,
+                                   title=f"{log.name}{' (subject ' + str(subject) + ')' if subject else ''}")
+        parts.append(figure(fig, "Pressure unrolled around the bar, peak frame of each grasp (thesis Fig 3.3b/3.6)"))
+    fig, _ = plot_grip_activity(t, total, active, spans, unit=unit)
+    parts.append(figure(fig, "Total pressure and active cells; shaded: established grasps (thesis Fig 3.7)"))
+    return "".join(parts)
+
+
+def _calibrated(log: Log, name: str) -> Rendered:
+    spans = []
+    if log.has("/orientation/grasps"):
+        g = log.table("/orientation/grasps")
+        spans = [(float(a), float(b)) for a, b in zip(g["start"], g["end"])]
+    parts = [_grip_figures(log, spans)]
+    d = log.group("/calibrated/grip").datasets if log.has("/calibrated/grip") else {}
+    if "force" in d:
+        f = np.asarray(d["force"], dtype=np.float64)
+        return Rendered("".join(parts), {"peak grip force": float(np.nanmax(f)) if np.isfinite(f).any() else np.nan})
+    return Rendered("".join(parts))
+
+
+#: top-level group name -> renderer
+RENDERERS: dict[str, Callable[[Log, str], Rendered]] = {
+    "confidence": _confidence,
+    "roles": _roles,
+    "reactions": _reactions,
+    "orientation": _orientation,
+    "calibrated": _calibrated,
+}
+
+
+def render_group(log: Log, name: str, described: dict[str, Any]) -> Rendered:
+    """The group's figures and tables, then its datasets and attributes; a failing figure is a note."""
+    parts = []
+    rendered = Rendered("")
+    renderer = RENDERERS.get(name)
+    if renderer is not None:
+        try:
+            rendered = renderer(log, name)
+        except (DataError, KeyError, ValueError, TypeError) as exc:
+            rendered = Rendered("", notes=[f"figures of /{name} not drawn: {exc}"])
+    parts.append(rendered.html)
+    rows = []
+    for path, info in sorted(described.items()):
+        if path == f"/{name}" or path.startswith(f"/{name}/"):
+            for ds, meta in info["datasets"].items():
+                rows.append([f"{path}/{ds}", "×".join(str(s) for s in meta["shape"]) or "scalar", meta["dtype"],
+                             meta["unit"] or ""])
+    if rows:
+        parts.append("<details><summary>Datasets of the group</summary>"
+                     + table(["dataset", "shape", "dtype", "unit"], rows) + "</details>")
+    notes = "".join(f'<p class="note">{esc(n)}</p>' for n in rendered.notes)
+    return Rendered(notes + "".join(parts), rendered.summary, rendered.notes)

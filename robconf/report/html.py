@@ -1,0 +1,137 @@
+"""The HTML of a report: page skeleton, print-friendly CSS, tables and embedded figures.
+
+Everything the page needs is inside it: figures are PNG data URIs, the style sheet is inline
+and there is no script, so the file opens the same offline, in a mail attachment or printed.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["esc", "table", "figure", "page", "anchor", "fmt"]
+
+CSS = """
+:root { --fg: #1d1d1f; --muted: #5b5b66; --rule: #d7d7de; --band: #f4f4f7; --link: #0b57d0; }
+* { box-sizing: border-box; }
+body { font: 15px/1.45 system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; color: var(--fg);
+       margin: 0; display: grid; grid-template-columns: 17rem minmax(0, 1fr); }
+nav { position: sticky; top: 0; height: 100vh; overflow-y: auto; padding: 1rem; border-right: 1px solid var(--rule);
+      background: var(--band); font-size: 13.5px; }
+nav ol { padding-left: 1.1rem; margin: .3rem 0; }
+nav a { color: var(--link); text-decoration: none; }
+nav a:focus, nav a:hover { text-decoration: underline; outline: 2px solid var(--link); outline-offset: 1px; }
+main { padding: 1rem 2rem 3rem; max-width: 75rem; }
+h1 { font-size: 1.6rem; margin: .4rem 0 .2rem; }
+h2 { font-size: 1.3rem; margin-top: 2.2rem; padding-top: .6rem; border-top: 2px solid var(--rule); }
+h3 { font-size: 1.08rem; margin-top: 1.4rem; }
+h4 { font-size: .98rem; margin: 1rem 0 .3rem; color: var(--muted); }
+.muted, figcaption { color: var(--muted); font-size: 13px; }
+.scroll { overflow-x: auto; max-width: 100%; }
+table { border-collapse: collapse; margin: .4rem 0 .8rem; font-size: 13px; }
+th, td { border: 1px solid var(--rule); padding: .2rem .45rem; text-align: left; vertical-align: top;
+         overflow-wrap: anywhere; max-width: 28rem; }
+th { background: var(--band); }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+figure { margin: .6rem 0 1.2rem; }
+figure img { max-width: 100%; height: auto; border: 1px solid var(--rule); }
+pre { background: var(--band); padding: .5rem; overflow-x: auto; font-size: 12px; white-space: pre-wrap;
+      overflow-wrap: anywhere; }
+.warn { color: #9a3412; }
+.note { border-left: 4px solid #e0a100; padding: .3rem .7rem; background: #fff8e1; }
+details summary { cursor: pointer; color: var(--link); }
+@media (max-width: 900px) { body { display: block; } nav { position: static; height: auto; } }
+@media print {
+  body { display: block; font-size: 11pt; }
+  nav { position: static; height: auto; border: none; background: none; page-break-after: always; }
+  main { max-width: none; padding: 0; }
+  h2 { page-break-before: always; border: none; }
+  figure, table { page-break-inside: avoid; }
+  figure img { max-height: 23cm; border: none; }
+  details { display: block; } details > * { display: block; }
+  a { color: inherit; text-decoration: none; }
+}
+"""
+
+
+def esc(value: Any) -> str:
+    """Text escaped for HTML."""
+    return html.escape(str(value), quote=True)
+
+
+def anchor(*parts: str) -> str:
+    """A stable id from its parts: letters, digits and dashes."""
+    raw = "-".join(parts)
+    return "".join(c if c.isalnum() else "-" for c in raw).strip("-").lower() or "section"
+
+
+def fmt(value: Any) -> str:
+    """A cell value in a few significant digits (numbers), lists joined, NaN as ``–``."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return "–" if not np.isfinite(v) else f"{v:.4g}"
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return ", ".join(fmt(v) for v in value)
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    return "–" if value is None else str(value)
+
+
+def _is_num(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str | None = None,
+          max_rows: int = 200) -> str:
+    """An HTML table (numbers right-aligned); rows past ``max_rows`` are counted, not shown."""
+    rows = list(rows)
+    body = []
+    for row in rows[:max_rows]:
+        cells = "".join(f'<td class="num">{esc(fmt(v))}</td>' if _is_num(v) else f"<td>{esc(fmt(v))}</td>"
+                        for v in row)
+        body.append(f"<tr>{cells}</tr>")
+    more = (f'<p class="muted">{len(rows) - max_rows} more rows not shown (export the group for all).</p>'
+            if len(rows) > max_rows else "")
+    cap = f"<caption>{esc(caption)}</caption>" if caption else ""
+    head = "".join(f"<th>{esc(h)}</th>" for h in header)
+    return f'<div class="scroll"><table>{cap}<thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table></div>{more}'
+
+
+def figure(fig: Any, caption: str, *, dpi: int = 80) -> str:
+    """A matplotlib figure as an embedded PNG (data URI) with its caption; the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    data = base64.b64encode(buf.getvalue()).decode("ascii")
+    return (f'<figure><img src="data:image/png;base64,{data}" alt="{esc(caption)}">'
+            f"<figcaption>{esc(caption)}</figcaption></figure>")
+
+
+def page(title: str, toc: Sequence[tuple[str, str, Sequence[tuple[str, str]]]], body: str, generated: str) -> str:
+    """The whole document: a table of contents (``(id, text, [(id, text), ...])``) and the body."""
+    items = []
+    for ident, text, children in toc:
+        sub = "".join(f'<li><a href="#{esc(c)}">{esc(t)}</a></li>' for c, t in children)
+        items.append(f'<li><a href="#{esc(ident)}">{esc(text)}</a>' + (f"<ol>{sub}</ol>" if sub else "") + "</li>")
+    nav = f'<nav aria-label="Contents"><strong>Contents</strong><ol>{"".join(items)}</ol></nav>'
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+        "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
+        "style-src 'unsafe-inline'\">"
+        f"<title>{esc(title)}</title><style>{CSS}</style></head><body>{nav}"
+        f'<main id="top"><h1>{esc(title)}</h1><p class="muted">{esc(generated)}</p>{body}</main></body></html>\n'
+    )
