@@ -136,7 +136,23 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
         ["batch/summary.csv"],
         inputs={"pipeline.yaml": "steps:\n  - score\n  - roles\n", "batch/.keep": ""},
     ))
-    return steps + real_data_steps(out)
+    steps += real_data_steps(out)
+    return steps + [report_step(steps, out)]
+
+
+def report_step(steps: list[DemoStep], out: Path) -> DemoStep:
+    """The last step: one HTML report over every final result of the steps before (SPEC §11).
+
+    A log is final when no later step reads it (a scored log that ``roles`` went on from is
+    inside the roles log; the calibration and the orientation model are not logs).
+    """
+    finals = []
+    for i, step in enumerate(steps):
+        later = {arg for s in steps[i + 1:] for arg in s.argv}
+        finals += [str(out / name) for name in step.outputs if name.endswith(".h5") and str(out / name) not in later]
+    return DemoStep("One HTML report over every result, to send to a colleague",
+                    ["report", *finals, "-o", str(out / "report.html"), "--title", "robconf demo: every result"],
+                    ["report.html"])
 
 
 #: Real recordings of public pHRC datasets, beside a source checkout (never copied into it).

@@ -381,6 +381,12 @@ class BatchResult:
     def failed(self) -> list[dict[str, Any]]:
         return [r for r in self.rows if r.get("status") == "failed"]
 
+    @property
+    def outputs(self) -> list[str]:
+        """The result files of the logs that ran or were up to date (what a report covers)."""
+        folder = Path(self.summary_path).parent
+        return [str(folder / r["result"]) for r in self.rows if r.get("status") in ("ok", "skipped")]
+
 
 def _check_scheduler(scheduler: Any) -> None:
     schemes = ("tcp://", "tls://", "inproc://", "ucx://", "ws://", "wss://")

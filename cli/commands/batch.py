@@ -21,6 +21,7 @@ def batch(
     scheduler: Annotated[str | None, typer.Option("--scheduler",
                                                   help="Run on a Dask distributed cluster, tcp://HOST:PORT.")] = None,
     force: Annotated[bool, typer.Option("--force", help="Re-run logs whose results are already complete.")] = False,
+    report: Annotated[bool, typer.Option("--report", help="Also write OUT/report.html over the results.")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -39,12 +40,21 @@ def batch(
     pipe = load_pipeline(pipeline)  # every step parameter is checked here, before anything runs
     with progress("batch", quiet=quiet or json_out) as update:
         result = run_batch(pipe, logs, output, jobs=jobs, scheduler=scheduler, force=force, progress=update)
+    report_path = None
+    if report and result.outputs:
+        from pathlib import Path
+
+        from robconf.report import write_report
+
+        report_path = str(Path(output) / "report.html")
+        write_report(result.outputs, report_path, title=f"robconf batch: {pipeline}")
     columns = ["result", "subject", "session", "status", "C_mean", "C_min", "role_changes", "robot_time_s",
                "reactions_unexpected", "reactions_human_initiated", "reactions_unknown"]
     summary = {
         "pipeline": pipeline,
         "output": output,
         "summary_csv": result.summary_path,
+        "report": report_path,
         "workers": result.workers,
         "seconds": result.seconds,
         "counts": result.counts,
@@ -64,7 +74,7 @@ def batch(
         console.print(
             f"{c['ok']} run, {c['skipped']} skipped (up to date), {c['failed']} failed in {fmt(result.seconds)} s "
             f"on {_workers_text(result.workers)}; "
-            f"summary: {result.summary_path}"
+            f"summary: {result.summary_path}" + (f"; report: {report_path}" if report_path else "")
         )
 
     emit(summary, render, json_out=json_out, quiet=quiet)

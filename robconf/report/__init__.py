@@ -163,7 +163,6 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
             log = item if isinstance(item, Log) else read_log(item)
         except (DataError, UsageError) as exc:
             report.skipped[str(item)] = str(exc)
-            logger.warning(f"skipped {item}: {exc}")
             continue
         try:
             ident = anchor("log", Path(log.name).stem)
@@ -182,6 +181,8 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
     if not sections:
         first = next(iter(report.skipped.items()))
         raise DataError("no input is a robconf log", first[0], first[1])
+    for item, why in report.skipped.items():
+        logger.warning(f"skipped {item}: {why}")
     body = []
     if report.skipped:
         body.append('<section id="skipped"><h2>Inputs not read</h2>' + table(

@@ -1,0 +1,223 @@
+"""``robconf report``: the HTML over logs, opened in a real browser (headless Chromium via Playwright).
+
+The browser is Debian's ``chromium`` (``/usr/bin/chromium``); the session installs it with
+apt when it is missing and the tests run as root (as CI does), so ``make test`` passes on a
+fresh machine.
+"""
+
+from __future__ import annotations
+
+import base64
+import fcntl
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+import robconf
+from robconf.exceptions import DataError, UsageError
+from robconf.report import build_report, write_report
+
+from conftest import REPO, make_simple_log
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run"]
+CASE_STUDIES = [f"{s}-{o}" for s in ("anbot-blasting", "smart-hoist", "teleop", "role-change") for o in ("normal", "poor")]
+
+
+def ensure_chromium() -> Path:
+    """Debian's chromium, installed with apt-get (as root, once per machine) when it is missing."""
+    if CHROMIUM.exists():
+        return CHROMIUM
+    if os.geteuid() != 0 or shutil.which("apt-get") is None:
+        pytest.fail("the browser tests need Debian's chromium: sudo apt-get install -y chromium")
+    with open("/tmp/.robconf-chromium-install.lock", "w") as lock:  # one installer at a time
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not CHROMIUM.exists():
+            env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+            subprocess.run(["apt-get", "update", "-q"], check=True, env=env, capture_output=True, timeout=900)
+            subprocess.run(["apt-get", "install", "-y", "-q", "chromium"], check=True, env=env, capture_output=True,
+                           timeout=1800)
+    assert CHROMIUM.exists(), "apt-get installed chromium but /usr/bin/chromium is missing"
+    return CHROMIUM
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    path = ensure_chromium()
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(path), args=FLAGS)
+        yield b
+        b.close()
+
+
+def open_report(browser, path: Path):
+    """Load the report at 1366x768 with every non-file/data request refused; what happened."""
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    errors: list[str] = []
+    foreign: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+
+    def route(r):
+        url = r.request.url
+        if url.startswith(("data:", "file:")):
+            r.continue_()
+        else:
+            foreign.append(url)
+            r.abort()
+
+    page.route("**/*", route)
+    t0 = time.perf_counter()
+    page.goto(path.as_uri(), wait_until="load")
+    seconds = time.perf_counter() - t0
+    return page, errors, foreign, seconds
+
+
+@pytest.fixture(scope="module")
+def case_study_logs(tmp_path_factory) -> list[Path]:
+    """The 8 demo case studies scored and with role changes (what the demo's roles step writes)."""
+    out = tmp_path_factory.mktemp("cases")
+    paths = []
+    for name in CASE_STUDIES:
+        with robconf.read_log(REPO / "sample_logs" / f"{name}.h5") as log:
+            conf = robconf.score(log)
+            paths.append(log.with_results(conf, robconf.roles(conf)).save(out / f"{name}-roles.h5"))
+    return paths
+
+
+@pytest.mark.slow
+def test_report_of_the_case_studies_in_a_browser(browser, case_study_logs, tmp_path):
+    out = tmp_path / "report.html"
+    report = write_report([*case_study_logs, REPO / "sample_logs" / "grasp-reaction.h5"], out, title="Case studies")
+    assert out.stat().st_size < 10e6
+    text = out.read_text()
+    # self-contained: no URL to fetch anything from, no script
+    assert not re.search(r"""(src|href)=["'](?!data:|#)""", text)
+    assert "<script" not in text and "http://" not in text and "https://" not in text
+    page, errors, foreign, seconds = open_report(browser, out)
+    try:
+        assert errors == [] and foreign == []
+        assert seconds < 3.0, f"the report took {seconds:.2f} s to load"
+        widths = page.evaluate("Array.from(document.images).map(i => i.complete ? i.naturalWidth : 0)")
+        # per roles log: confidence, spec shapes, role change, ω curves; blasting and path logs: the path too
+        assert len(widths) >= 8 * 4 and min(widths) > 0
+        targets = page.evaluate("Array.from(document.querySelectorAll('nav a')).map(a => a.getAttribute('href'))")
+        assert len(targets) >= 1 + 8 * 4
+        missing = page.evaluate("hrefs => hrefs.filter(h => !document.getElementById(h.slice(1)))", targets)
+        assert missing == []
+        # keyboard: Tab reaches the first entry of the contents, Enter goes there
+        page.keyboard.press("Tab")
+        assert page.evaluate("document.activeElement.getAttribute('href')") == "#summary"
+        page.keyboard.press("Enter")
+        assert page.evaluate("location.hash") == "#summary"
+        # the summary table comes first and has a row per log
+        rows = page.evaluate("document.querySelectorAll('#summary tbody tr').length")
+        assert rows == len(report.logs) == 9
+        shot = tmp_path / "report-1366x768.png"
+        page.screenshot(path=str(shot))
+        assert shot.stat().st_size > 10_000
+        # printed: the contents do not stay beside the text
+        page.emulate_media(media="print")
+        assert page.evaluate("getComputedStyle(document.querySelector('nav')).position") == "static"
+    finally:
+        page.close()
+
+
+def test_report_content_of_one_log(case_study_logs, tmp_path):
+    report = build_report([case_study_logs[1]])
+    html = report.html
+    for heading in ("Metadata", "Streams", "/confidence", "/roles", "Provenance", "Role changes",
+                    "Components and attribution"):
+        assert heading in html
+    # provenance: the command and the input hashes are shown
+    assert "sha256" in html or "hash" in html
+    assert "robconf report: anbot-blasting-poor-roles.h5" in html
+    # every figure decodes as a PNG
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
+    assert len(images) == 5  # confidence, spec shapes, role change, path, ω curves
+    assert all(base64.b64decode(i).startswith(b"\x89PNG") for i in images)
+
+
+def test_a_log_without_result_groups_is_reported_as_it_is(tmp_path, cli):
+    raw = make_simple_log(tmp_path / "raw.h5")
+    out = tmp_path / "r.html"
+    result = cli("report", raw, "-o", out)
+    assert result.exit_code == 0, result.output
+    html = out.read_text()
+    assert "no result groups yet" in html and "Streams" in html and "robot" in html
+    assert "note: " in result.output and "no result groups" in result.output
+
+
+def test_a_non_log_among_the_inputs_is_noted(tmp_path, cli):
+    raw = make_simple_log(tmp_path / "raw.h5")
+    other = tmp_path / "notes.txt"
+    other.write_text("not a log")
+    out = tmp_path / "r.html"
+    result = cli("report", raw, other, "-o", out, "--json")
+    assert result.exit_code == 0
+    html = out.read_text()
+    assert "Inputs not read" in html and "notes.txt" in html
+    assert "warning: skipped" in result.stderr
+
+
+def test_only_non_logs_is_a_data_error_and_writes_nothing(tmp_path, cli):
+    other = tmp_path / "notes.txt"
+    other.write_text("not a log")
+    out = tmp_path / "r.html"
+    result = cli("report", other, "-o", out)
+    assert result.exit_code == 3 and result.stderr.startswith("error: no input is a robconf log")
+    assert not out.exists()
+    with pytest.raises(DataError):
+        build_report([other])
+
+
+@pytest.mark.parametrize("where", ["missing-folder", "folder", "stdout", "input"])
+def test_unwritable_output_is_a_usage_error_before_reading(tmp_path, cli, where):
+    raw = make_simple_log(tmp_path / "raw.h5")
+    before = raw.read_bytes()
+    dest = {"missing-folder": tmp_path / "nope" / "r.html", "folder": tmp_path, "stdout": "-", "input": raw}[where]
+    result = cli("report", raw, "-o", dest)
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error: ")
+    assert raw.read_bytes() == before
+    assert not (tmp_path / "nope").exists()
+
+
+def test_write_failure_is_a_clear_error(tmp_path, monkeypatch):
+    raw = make_simple_log(tmp_path / "raw.h5")
+
+    def refuse(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr("robconf.spec_fit.write_text_atomic", refuse)
+    with pytest.raises(UsageError, match="cannot write the report: Permission denied"):
+        write_report([raw], tmp_path / "r.html")
+    assert not (tmp_path / "r.html").exists()
+
+
+def test_no_inputs_is_a_usage_error():
+    with pytest.raises(UsageError, match="no logs"):
+        build_report([])
+
+
+def test_batch_report(tmp_path, cli):
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for name in ("teleop-normal", "teleop-poor"):
+        shutil.copy(REPO / "sample_logs" / f"{name}.h5", logs)
+    (tmp_path / "p.yaml").write_text("steps:\n  - score\n  - roles\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    result = cli("batch", tmp_path / "p.yaml", logs, "-o", out, "--report", "--quiet")
+    assert result.exit_code == 0, result.output
+    html = (out / "report.html").read_text()
+    assert "Summary across logs" in html and "teleop-normal.h5" in html and "teleop-poor.h5" in html
+    assert html.count('<section id="log-') == 2
