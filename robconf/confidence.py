@@ -486,17 +486,36 @@ def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], 
         }
     for start, stop in zip(*true_runs(C < drop_below)):
         k = int(start) + int(np.argmin(C[start:stop]))
-        j = int(np.argmax(result.loss[k]))
+        names = responsible_at(result, k)
+        j = list(result.components).index(names[0])
         summary["drops"].append({
             "start": float(result.time[start]),
             "end": float(result.time[stop - 1]),
             "duration_s": int(stop - start) * t_step,
             "min_C": float(C[k]),
             "t_min": float(result.time[k]),
-            "component": result.components[j],
+            "component": " + ".join(names),
+            "components": names,
             "loss": float(result.loss[k, j]),
         })
     return summary
+
+
+def responsible_at(result: ConfidenceResult, k: int) -> list[str]:
+    """The components most responsible for the confidence at step ``k`` (SPEC §4.4).
+
+    The one with the largest loss, or every one sharing it. When no loss is positive while
+    several critical components fail together (each alone would leave C at its floor, so
+    every loss is 0), every component at its floor (φ = 0) is named, critical first.
+    """
+    loss = np.where(np.isnan(result.loss[k]), -np.inf, result.loss[k])
+    names = list(result.components)
+    top = float(np.max(loss))
+    if top > 0:
+        return [names[j] for j in np.flatnonzero(loss >= top - 1e-12 * max(1.0, top))]
+    floor = [j for j in np.flatnonzero(result.phi[k] <= 1e-12)]
+    floor.sort(key=lambda j: not result.critical[j])
+    return [names[j] for j in floor] or [names[int(np.argmax(loss))]]
 
 
 @dataclass(frozen=True)

@@ -191,34 +191,39 @@ def changes_table(result: RoleSeries, conf: ConfidenceData) -> dict[str, np.ndar
 def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: ConfidenceData) -> dict[str, Any]:
     """What the figures need from the log besides ``/roles``: enabling spans and the 2-D path.
 
-    ``enabled`` (K,) is true where any component's ``enabled_when`` holds (from
-    ``/confidence/enabled`` when score stored it, else evaluated from the spec's
-    observations); ``path`` is the first ``distance_to_path`` observation on a 2-D signal
+    ``enabled_by`` maps each component that has an ``enabled_when`` to its own enabled
+    steps (K,) (from ``/confidence/enabled`` when score stored it, else evaluated from the
+    spec's observations; a component always enabled has none); ``enabled`` (K,) is their
+    union, None when no component has a condition; ``path`` is the first ``distance_to_path`` observation on a 2-D signal
     with an inline path: its raw trace, the polyline, and the point at every grid step.
     Without a reader (no log at hand) only what ``conf`` holds is used.
     """
     from .observations import compute_observations, sample_latest
 
-    ctx: dict[str, Any] = {"enabled": None, "enabled_label": "enabling signal on", "path": None}
+    ctx: dict[str, Any] = {"enabled": None, "enabled_by": {}, "enabled_label": "enabling signal on", "path": None}
     if spec is None:
         return ctx
     K = len(conf.time)
+    # only components with an enabled_when have enabled spans: one always enabled shades nothing
     conds = [(name, comp.enabled) for name, comp in spec.components.items() if comp.enabled is not None]
+    by: dict[str, np.ndarray] = {}
     if conf.enabled is not None:
-        ctx["enabled"] = conf.enabled.any(axis=1)
+        by = {name: conf.enabled[:, conf.components.index(name)] for name, _ in conds if name in conf.components}
     elif conds and reader is not None:
         try:
             obs = compute_observations(spec, reader)
         except DataError:
             obs = None  # the log lacks a signal the spec reads: the figure goes without shading
         if obs is not None:
-            mask = np.zeros(len(obs.time), dtype=bool)
-            for _, cond in conds:
-                mask |= np.asarray(cond.evaluate(obs.values, n=len(obs.time)), dtype=bool)
-            # the observation grid is the confidence grid; resample in case a step lost an end
-            if len(obs.time) != K or not np.allclose(obs.time, conf.time):
-                mask = sample_latest(obs.time, mask.astype(float), conf.time) > 0.5
-            ctx["enabled"] = mask
+            for name, cond in conds:
+                mask = np.asarray(cond.evaluate(obs.values, n=len(obs.time)), dtype=bool)
+                # the observation grid is the confidence grid; resample in case a step lost an end
+                if len(obs.time) != K or not np.allclose(obs.time, conf.time):
+                    mask = sample_latest(obs.time, mask.astype(float), conf.time) > 0.5
+                by[name] = mask
+    if by:
+        ctx["enabled_by"] = by
+        ctx["enabled"] = np.logical_or.reduce(list(by.values()))
     if conds:
         texts = sorted({c.text for _, c in conds})
         ctx["enabled_label"] = "enabled (" + " or ".join(texts) + ")"

@@ -346,8 +346,19 @@ def plot_role_change(result: Any, conf: Any, ctx: dict[str, Any], *, title: str 
     (fig, axes)
     """
     _, sections = _sections(conf.time, ctx)
-    return plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C, enabled=ctx.get("enabled"),
-                      sections=sections, enabled_label=ctx.get("enabled_label", "enabling signal on"), title=title)
+    fig, axes = plot_roles(result, phi=conf.phi, components=conf.components, C=conf.C, enabled=ctx.get("enabled"),
+                           sections=sections, enabled_label=ctx.get("enabled_label", "enabling signal on"),
+                           title=title)
+    by = ctx.get("enabled_by") or {}
+    if len(axes) == 5 and len(by) > 1:  # several conditions: each component's own spans, in its colour, on φ
+        import matplotlib.pyplot as plt
+
+        cmap = plt.get_cmap("tab10")
+        for name, mask in by.items():
+            colour = cmap(conf.components.index(name) % 10)
+            for t0, t1, _ in spans(conf.time, mask, t_step=result.params.t_step):
+                axes[4].axvspan(t0, t1, ymin=0, ymax=0.06, color=colour, alpha=0.6, lw=0, gid=f"enabled:{name}")
+    return fig, axes
 
 
 def plot_role_path(result: Any, conf: Any, ctx: dict[str, Any], *, title: str | None = None):

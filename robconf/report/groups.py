@@ -11,6 +11,7 @@ version, a signal missing) leaves a note and the report goes on.
 from __future__ import annotations
 
 import json
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -49,13 +50,31 @@ def _json_attr(attrs: dict[str, Any], key: str, default: Any) -> Any:
     return default if value is None else value
 
 
+@functools.lru_cache(maxsize=16)
+def _spec_shapes_figure(spec_text: str) -> str:
+    """The spec's shapes figure, drawn once per spec (logs of one task share it)."""
+    from ..plotting.spec import plot_spec_shapes
+
+    spec = _spec(spec_text)
+    fig, _ = plot_spec_shapes(spec)
+    return figure(fig, f"Reward and penalty shape of every arc of task {spec.task} (thesis Fig 4.3, 4.7, 4.9)")
+
+
+@functools.lru_cache(maxsize=16)
+def _omega_figure(params: Any) -> str:
+    """The ω curves of a parameter set, drawn once per set."""
+    from ..plotting.spec import plot_omega_curves
+
+    fig, _ = plot_omega_curves(params)
+    return figure(fig, "The ω terms of this parameter set against their inputs (thesis Fig 5.1-5.3)")
+
+
 # --------------------------------------------------------------------------- confidence
 def _confidence(log: Log, name: str) -> Rendered:
     from types import SimpleNamespace
 
     from ..observations import compute_observations
     from ..plotting.confidence import plot_confidence
-    from ..plotting.spec import plot_spec_shapes
     from ..role_log import read_confidence
 
     conf = read_confidence(log.reader)
@@ -71,8 +90,7 @@ def _confidence(log: Log, name: str) -> Rendered:
                                 enabled=conf.enabled, observations=obs)
         fig, _ = plot_confidence(drawn, spec, title=f"{log.name}: confidence")
         parts.append(figure(fig, "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"))
-        fig, _ = plot_spec_shapes(spec)
-        parts.append(figure(fig, f"Reward and penalty shape of every arc of task {spec.task} (thesis Fig 4.3, 4.7, 4.9)"))
+        parts.append(_spec_shapes_figure(conf.task_spec))
     rows = []
     if conf.phi is not None:
         for j, comp in enumerate(conf.components):
@@ -89,7 +107,6 @@ def _confidence(log: Log, name: str) -> Rendered:
 # --------------------------------------------------------------------------- roles
 def _roles(log: Log, name: str) -> Rendered:
     from ..plotting.roles import plot_role_change, plot_role_path
-    from ..plotting.spec import plot_omega_curves
     from ..role_change import RoleParams, RoleSeries, changes_from_leader, robot_time
     from ..role_log import figure_context, read_confidence
 
@@ -112,8 +129,7 @@ def _roles(log: Log, name: str) -> Rendered:
     drawn = plot_role_path(series, conf, ctx, title=log.name)
     if drawn is not None:
         parts.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
-    fig, _ = plot_omega_curves(params)
-    parts.append(figure(fig, "The ω terms of this parameter set against their inputs (thesis Fig 5.1-5.3)"))
+    parts.append(_omega_figure(params))
     changes = log.table("/roles/changes") if log.has("/roles/changes") else {}
     if changes:
         cols = list(changes)
