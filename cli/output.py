@@ -54,16 +54,69 @@ def emit(
     render(console(stdout_taken))
 
 
-def table(title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]]):
-    """A rich table of plain values (floats to 4 significant digits)."""
-    from rich.table import Table
+def table(title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> WrappedTable:
+    """A table of plain values (floats to 4 significant digits) that never cuts a value: when
+    it is wider than the terminal, the columns after the first go on in further blocks below
+    (the first column repeated in each), and long text folds inside its cell."""
+    return WrappedTable(title, [str(c) for c in columns], [[fmt(v) for v in row] for row in rows])
 
-    t = Table(title=title, title_justify="left")
-    for col in columns:
-        t.add_column(str(col))
-    for row in rows:
-        t.add_row(*(fmt(v) for v in row))
-    return t
+
+class WrappedTable:
+    """A rich renderable: one table, or several blocks of columns when the width is short."""
+
+    #: text longer than this folds onto further lines in its cell
+    MAX_TEXT = 32
+
+    def __init__(self, title: str, columns: list[str], cells: list[list[str]]):
+        self.title, self.columns, self.cells = title, columns, cells
+
+    def _width(self, j: int) -> int:
+        values = [r[j] for r in self.cells if j < len(r)]
+        numeric = bool(values) and all(_is_number(v) for v in values)
+        widest = max([len(v) for v in values] + [1])
+        head = max(len(w) for w in self.columns[j].split() or [""])
+        return max(head, widest if numeric else min(widest, self.MAX_TEXT))
+
+    def _block(self, title: str, cols: list[int]) -> Any:
+        from rich import box
+        from rich.table import Table
+
+        t = Table(title=title, title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False)
+        for j in cols:
+            values = [r[j] for r in self.cells if j < len(r)]
+            numeric = bool(values) and all(_is_number(v) for v in values)
+            t.add_column(self.columns[j], justify="right" if numeric else "left", overflow="fold",
+                         min_width=self._width(j), max_width=None if numeric else max(self._width(j), self.MAX_TEXT))
+        for row in self.cells:
+            t.add_row(*(row[j] if j < len(row) else "" for j in cols))
+        return t
+
+    def blocks(self, width: int) -> list[Any]:
+        """The tables to print at ``width`` columns."""
+        widths = [self._width(j) + 3 for j in range(len(self.columns))]
+        if sum(widths) <= width or len(self.columns) < 2:
+            return [self._block(self.title, list(range(len(self.columns))))]
+        groups: list[list[int]] = []
+        current: list[int] = []
+        for j in range(1, len(self.columns)):
+            if current and widths[0] + sum(widths[k] for k in current) + widths[j] > width:
+                groups.append(current)
+                current = []
+            current.append(j)
+        groups.append(current)
+        return [self._block(self.title if i == 0 else f"{self.title} (continued)", [0, *g])
+                for i, g in enumerate(groups)]
+
+    def __rich_console__(self, console: Any, options: Any) -> Iterator[Any]:
+        yield from self.blocks(options.max_width)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return text in ("", "-")
+    return True
 
 
 def fmt(value: Any) -> str:
