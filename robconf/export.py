@@ -106,10 +106,16 @@ def _plain_attr(value: Any) -> Any:
     return value
 
 
-def _expand(name: str, values: np.ndarray) -> list[tuple[str, np.ndarray]]:
-    """A (T, ...) dataset as 1-D columns named like robconf element addresses."""
+def _expand(name: str, values: np.ndarray, labels: list[str] | None = None) -> list[tuple[str, np.ndarray]]:
+    """A (T, ...) dataset as 1-D columns named like robconf element addresses.
+
+    A (T, n) dataset whose n columns have names (``labels``: the group's ``components`` or
+    ``classes``) is named ``phi[manipulability]``; otherwise by index, ``phi[0]``.
+    """
     if values.ndim == 1:
         return [(name, values)]
+    if values.ndim == 2 and labels is not None and len(labels) == values.shape[1]:
+        return [(f"{name}[{label}]", values[:, k]) for k, label in enumerate(labels)]
     inner = values.shape[1:]
     flat = values.reshape(len(values), -1)
     out = []
@@ -146,13 +152,15 @@ def _collect(reader: LogReader, path: str) -> dict[str, Any]:
         )
     time = np.asarray(data["time"])
     out["kind"] = "timeseries"
+    named = next((gd.attrs[k] for k in ("components", "classes") if k in gd.attrs), None)
+    labels = [str(v) for v in np.atleast_1d(named)] if named is not None else None
     columns = [("time", time)]
     for name, values in data.items():
         if name == "time":
             continue
         values = np.asarray(values)
         if values.ndim >= 1 and len(values) == len(time):
-            columns.extend(_expand(name, values))
+            columns.extend(_expand(name, values, labels))
         else:
             out["other"][name] = values
     out["columns"] = columns

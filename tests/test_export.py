@@ -53,7 +53,7 @@ def test_time_series_csv_columns_values_and_provenance(cli, tmp_path, scored_log
     result = cli("export", log, "--group", "confidence", "--format", "csv", "-o", out, "--json")
     assert result.exit_code == 0, result.output
     comments, header, rows = read_csv(out)
-    assert header == ["time", "C", "phi[0]", "phi[1]"]
+    assert header == ["time", "C", "phi[force]", "phi[speed]"]  # named by the group's components
     assert len(rows) == len(expect["time"])
     cols = np.array([[num(c) for c in row] for row in rows])
     np.testing.assert_array_equal(cols[:, 0], expect["time"])  # repr round-trips exactly
@@ -91,11 +91,11 @@ def test_json_time_series_and_tables(cli, tmp_path, scored_log):
     assert doc["provenance"]["command"] == ["robconf", "score", "x"]
     assert doc["provenance"]["parameters"] == {"t_step": 0.1}
     assert doc["provenance"]["task_spec"] == SPEC_TEXT
-    assert doc["columns"] == ["time", "C", "phi[0]", "phi[1]"]
+    assert doc["columns"] == ["time", "C", "phi[force]", "phi[speed]"]
     assert doc["data"]["C"][3] is None
     C = [v for i, v in enumerate(doc["data"]["C"]) if i != 3]
     np.testing.assert_array_equal(C, np.delete(expect["C"], 3))
-    np.testing.assert_array_equal(doc["data"]["phi[1]"], expect["phi"][:, 1])
+    np.testing.assert_array_equal(doc["data"]["phi[speed]"], expect["phi"][:, 1])
     assert doc["tables"]["quality"]["rows"] == [{"component": "force", "nan_steps": 1}, {"component": "speed", "nan_steps": 0}]
     assert doc["other"]["critical"] == [True, False]
     assert doc["units"]["time"] == "s"
