@@ -7,7 +7,7 @@ from typing import Annotated, cast
 
 import typer
 
-from ..options import CalibrationOpt, JsonOpt, LogArg, QuietOpt, RequiredOutputOpt, given
+from ..options import CalibrationOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, given
 from ..output import emit, progress, table
 
 MethodOpt = Annotated[
@@ -179,13 +179,16 @@ def predict_orientation(
     output: RequiredOutputOpt,
     calibration: CalibrationOpt = None,
     chunk: Annotated[int | None, typer.Option("--chunk", help="Frames per chunk read (default 8192).")] = None,
+    plot: PlotOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Identify the hand's orientation in every frame of established grasp; writes /orientation.
 
     /orientation holds time, position (class index; NaN outside an established grasp),
-    probability (T, K; NaN outside), established, grasp; attr classes.
+    probability (T, K; NaN outside), established, grasp; attr classes. --plot FIG draws the
+    position and probability, FIG-posterior.EXT the posterior per position over time (thesis
+    Fig 3.10) and FIG-grip.EXT total pressure and active cells with the grasps (Fig 3.7).
 
     Example: robconf predict-orientation S9-LR.h5 --model orientation.h5 -o S9-oriented.h5
     """
@@ -194,7 +197,7 @@ def predict_orientation(
 
     with progress("predicting", quiet=quiet or json_out) as tick:
         step = PredictOrientation(model, progress=tick, **given(calibration=calibration, chunk=chunk))
-        result = cast(OrientationResult, run_step(step, log, output))
+        result = cast(OrientationResult, run_step(step, log, output, plot=plot))
     summary = {"input": log, "output": output, "model": str(model), "method": result.method, **result.summary()}
 
     def render(console):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, cast
 
 import typer
@@ -108,7 +109,10 @@ def detect_reactions(
                 tolerance=tolerance, plot_window=_window(plot_window)),
     )
     result = cast(Reactions, run_step(step, log, output, in_place=in_place, plot=plot))
-    sources, figures = result.sources, [str(plot)] if plot is not None else []
+    from robconf.plotting import sibling_figure
+
+    relation = sibling_figure(plot, "fg-fh") if plot is not None else None
+    sources, figures = result.sources, [str(p) for p in (plot, relation) if p is not None and Path(p).exists()]
     summary = {"input": log, "output": output, **result.summary(), "figures": figures}
     events, scores = summary["events"], summary["score"]
 

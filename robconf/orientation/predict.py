@@ -136,6 +136,22 @@ class OrientationResult(Result):
         return fig, list(axes)
 
 
+    def save_figures(self, path: str | os.PathLike) -> list[str]:
+        """:meth:`plot` into ``path``; the posterior of every position over time (thesis Fig 3.10)
+        into ``FIG-posterior.EXT``; total pressure and active cells with the established grasps
+        (Fig 3.7) into ``FIG-grip.EXT``."""
+        from ..plotting import save_figure, sibling_figure
+        from ..plotting.grip import plot_grip_activity
+        from ..plotting.orientation import plot_posterior
+
+        save_figure(self.plot()[0], path)
+        posterior, grip = sibling_figure(path, "posterior"), sibling_figure(path, "grip")
+        save_figure(plot_posterior(self.time, self.probability, self.classes, self.established)[0], posterior)
+        spans = list(zip(np.asarray(self.spans["start"], float), np.asarray(self.spans["end"], float)))
+        save_figure(plot_grip_activity(self.time, self.total, self.active, spans)[0], grip)
+        return [str(path), str(posterior), str(grip)]
+
+
 def predict_log(
     reader: Any,
     model: OrientationModel,

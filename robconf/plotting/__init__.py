@@ -10,7 +10,7 @@ from typing import Any
 
 from ..exceptions import UsageError
 
-__all__ = ["FIGURE_FORMATS", "check_figure_path", "save_figure"]
+__all__ = ["FIGURE_FORMATS", "check_figure_path", "save_figure", "sibling_figure"]
 
 #: Extensions a figure path may have; the format follows the extension.
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
@@ -58,3 +58,9 @@ def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
         raise
     finally:
         plt.close(fig)
+
+
+def sibling_figure(path: Any, name: str) -> Path:
+    """Where a command's further figure goes beside ``FIG.EXT``: ``FIG-name.EXT``."""
+    p = Path(str(path))
+    return p.with_name(f"{p.stem}-{name}{p.suffix}")

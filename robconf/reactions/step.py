@@ -339,7 +339,17 @@ class Reactions(Result):
 
         fig, _ = self.plot()
         save_figure(fig, path, dpi=110)
-        return [str(path)]
+        if "human" not in self.series:
+            return [str(path)]
+        from ..plotting import sibling_figure
+        from ..plotting.reactions import plot_force_relation
+
+        time, force = self.series["force"]
+        relation = sibling_figure(path, "fg-fh")  # thesis Fig 3.16: F_G against F_H
+        fig, _ = plot_force_relation(time, force, self.series["human"], unit=self.unit,
+                                     labels=(self.sources["human_force"] or "F_H", self.sources["signal"]))
+        save_figure(fig, relation, dpi=110)
+        return [str(path), str(relation)]
 
 
 def detect_reactions(log: Log | str | os.PathLike, *, verbose: Any = None, **params: Any) -> Reactions:
