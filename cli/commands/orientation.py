@@ -43,6 +43,8 @@ def train_orientation(
     stride: Annotated[int, typer.Option(
         "--stride", help="Use every N-th established-grasp frame (5 per second of grasp at 100 Hz).")] = 20,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel fits during evaluation.")] = 1,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the PCA components kept per training-set size "
+                                              "(thesis Fig 3.8); PNG, SVG or PDF by the extension.")] = None,
     calibration: CalibrationOpt = None,
     active_threshold: ActiveThresholdOpt = None,
     min_active: MinActiveOpt = None,
@@ -82,6 +84,10 @@ def train_orientation(
     detector = GraspDetector(**given(active_threshold=active_threshold, min_active=min_active, level_tol=level_tol,
                                      max_rate=max_rate, min_duration_s=min_duration_s))
     check_output_path(output, list(files))
+    if plot is not None:
+        from robconf.plotting import check_figure_path
+
+        check_figure_path(plot)
     cal = Calibration.given(calibration)
     with progress("reading training logs", quiet=quiet or json_out) as tick:
         data = load_training_data(files, label=label, detector=detector, calibration=cal, stride=stride,
@@ -93,6 +99,13 @@ def train_orientation(
     params = {"method": method, "pca": pca_value, "evaluate": evaluate, "label": label, "stride": stride,
               "calibration": str(calibration) if calibration else None, "grasp_detection": data.detection}
     save_model(model, output, provenance=Provenance(parameters=params), readers=data.readers)
+    if plot is not None:
+        from robconf.orientation.pca_sizes import components_by_size, find_components_by_size
+        from robconf.plotting import save_figure
+        from robconf.plotting.orientation import plot_pca_components
+
+        sizes, comps = find_components_by_size(model.evaluation) or components_by_size(data.X)
+        save_figure(plot_pca_components(sizes, comps)[0], plot)
     summary = {
         "model": output,
         "method": method,

@@ -195,12 +195,33 @@ def _orientation(log: Log, name: str) -> Rendered:
     fig, _ = plot_posterior(d["time"], prob, classes, np.asarray(d.get("established", []), dtype=bool) if
                             "established" in d else None, title=f"{log.name}: hand position")
     parts = [figure(fig, "Posterior probability of every hand position over time (thesis Fig 3.10)")]
+    parts.append(_pca_figure(str(_json_attr(attrs, "parameters", {}).get("model") or "")))
     grasps = log.table("/orientation/grasps") if log.has("/orientation/grasps") else {}
     if grasps:
         cols = list(grasps)
         parts.append("<h4>Established grasps</h4>" + table(cols, zip(*(grasps[c] for c in cols))))
     parts.append(_grip_figures(log, [(float(a), float(b)) for a, b in zip(grasps.get("start", []), grasps.get("end", []))]))
     return Rendered("".join(parts), {"grasps": int(len(grasps.get("start", [])))})
+
+
+def _pca_figure(model_path: str) -> str:
+    """Fig 3.8 from the evaluation of the model the log was predicted with, when it holds it."""
+    from pathlib import Path
+
+    from ..io import read_tree_file
+    from ..orientation.pca_sizes import find_components_by_size
+    from ..plotting.orientation import plot_pca_components
+
+    if not model_path or not Path(model_path).is_file():
+        return ""
+    try:
+        found = find_components_by_size(read_tree_file(model_path, "orientation_model", "orientation model"))
+    except (DataError, OSError):
+        return ""
+    if found is None:
+        return ""
+    fig, _ = plot_pca_components(*found)
+    return figure(fig, f"PCA components for 95 % of the variance per training-set size, {model_path} (thesis Fig 3.8)")
 
 
 # --------------------------------------------------------------------------- grip
