@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import DataError
+from ..exceptions import DataError, RobconfError
 from ..log import Log
 from .html import esc, figure, table
 
@@ -216,8 +216,8 @@ def _pca_figure(model_path: str) -> str:
         return ""
     try:
         found = find_components_by_size(read_tree_file(model_path, "orientation_model", "orientation model"))
-    except (DataError, OSError):
-        return ""
+    except (RobconfError, OSError):
+        return ""  # not a model file (any more): the figure is left out
     if found is None:
         return ""
     fig, _ = plot_pca_components(*found)
