@@ -194,8 +194,9 @@ def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: Confid
     ``enabled_by`` maps each component that has an ``enabled_when`` to its own enabled
     steps (K,) (from ``/confidence/enabled`` when score stored it, else evaluated from the
     spec's observations; a component always enabled has none); ``enabled`` (K,) is their
-    union, None when no component has a condition; ``path`` is the first ``distance_to_path`` observation on a 2-D signal
-    with an inline path: its raw trace, the polyline, and the point at every grid step.
+    union, None when no component has a condition; ``path`` is the first
+    ``distance_to_path`` observation on a 2-D signal with an inline path: its raw trace,
+    the polyline, and the point at every grid step.
     Without a reader (no log at hand) only what ``conf`` holds is used.
     """
     from .observations import compute_observations, sample_latest

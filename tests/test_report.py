@@ -17,17 +17,17 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import REPO, make_simple_log
 
 import robconf
 from robconf.exceptions import DataError, UsageError
 from robconf.report import build_report, write_report
 
-from conftest import REPO, make_simple_log
-
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run"]
-CASE_STUDIES = [f"{s}-{o}" for s in ("anbot-blasting", "smart-hoist", "teleop", "role-change") for o in ("normal", "poor")]
+CASE_STUDIES = [f"{s}-{o}" for s in ("anbot-blasting", "smart-hoist", "teleop", "role-change")
+                for o in ("normal", "poor")]
 
 
 def ensure_chromium() -> Path:

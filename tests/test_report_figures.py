@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
+from conftest import REPO
+from roles_helpers import log_of
 
 from robconf.confidence import score, summarize
 from robconf.plotting.grip import plot_grip_activity, plot_pressure_map
@@ -13,9 +15,6 @@ from robconf.plotting.reactions import plot_force_relation
 from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes, shape_range
 from robconf.role_change import RoleParams
 from robconf.spec import read_spec
-
-from conftest import REPO
-from roles_helpers import log_of
 
 
 @pytest.fixture(autouse=True)

@@ -41,18 +41,16 @@ def components_by_size(X: np.ndarray, sizes: Sequence[int] | None = None, *, var
 
     X = np.asarray(X, dtype=np.float64)
     n = len(X)
-    if sizes is None:
-        lo = min(20, n)
-        sizes = np.unique(np.geomspace(max(lo, 2), max(n, 2), 8).astype(int))
-    sizes = np.asarray([s for s in sizes if 2 <= s <= n], dtype=np.int64)
+    wanted = np.unique(np.geomspace(max(min(20, n), 2), max(n, 2), 8).astype(int)) if sizes is None else sizes
+    chosen = np.asarray([s for s in wanted if 2 <= s <= n], dtype=np.int64)
     rng = np.random.default_rng(seed)
-    out = np.zeros((len(sizes), repeats), dtype=np.int64)
-    for i, size in enumerate(sizes):
+    out = np.zeros((len(chosen), repeats), dtype=np.int64)
+    for i, size in enumerate(chosen):
         for r in range(repeats):
             rows = rng.choice(n, size=int(size), replace=False) if size < n else np.arange(n)
             ratio = PCA().fit(X[rows]).explained_variance_ratio_
             out[i, r] = int(np.searchsorted(np.cumsum(ratio), variance - 1e-12) + 1)
-    return sizes, out
+    return chosen, out
 
 
 def find_components_by_size(tree: Any) -> tuple[np.ndarray, np.ndarray] | None:

@@ -9,7 +9,6 @@ with the established-grasp spans shaded (``gid="established"``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
@@ -40,13 +39,13 @@ def plot_pressure_map(frames: Sequence[np.ndarray], labels: Sequence[str], *, un
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    frames = [np.asarray(f, dtype=np.float64) for f in frames]
-    n = max(1, len(frames))
-    fig, axes = plt.subplots(1, n, figsize=(min(3.0 * n + 1.2, 15), 3.4), squeeze=False)
-    axes = list(axes[0])
-    vmax = max([float(np.nanmax(f)) for f in frames if f.size] + [1e-12])
+    maps = [np.asarray(f, dtype=np.float64) for f in frames]
+    n = max(1, len(maps))
+    fig, grid = plt.subplots(1, n, figsize=(min(3.0 * n + 1.2, 15), 3.4), squeeze=False)
+    axes = list(grid[0])
+    vmax = max([float(np.nanmax(f)) for f in maps if f.size] + [1e-12])
     image = None
-    for ax, frame, label in zip(axes, frames, labels):
+    for ax, frame, label in zip(axes, maps, labels):
         rows, cols = frame.shape
         image = ax.imshow(frame, origin="lower", aspect="auto", cmap="viridis", vmin=0, vmax=vmax,
                           extent=(0, 360, 0, rows), interpolation="nearest", gid="pressure")

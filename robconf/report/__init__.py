@@ -106,7 +106,8 @@ def _log_section(log: Log, ident: str) -> tuple[str, list[tuple[str, str]], dict
     desc = log.describe()
     children: list[tuple[str, str]] = []
     parts = [f'<section id="{ident}"><h2>{esc(Path(log.name).name)}</h2>',
-             f'<p class="muted">{esc(log.name)} · format {esc(desc.get("format"))} v{esc(desc.get("format_version"))}</p>']
+             f'<p class="muted">{esc(log.name)} · format {esc(desc.get("format"))} '
+             f'v{esc(desc.get("format_version"))}</p>']
     meta_rows = [[k, v if not isinstance(v, (dict, list)) else str(v)] for k, v in desc["meta"].items()]
     parts.append(f'<h3 id="{ident}-meta">Metadata</h3>' + (table(["key", "value"], meta_rows) if meta_rows
                                                               else '<p class="muted">No metadata.</p>'))

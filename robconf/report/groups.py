@@ -10,8 +10,8 @@ version, a signal missing) leaves a note and the report goes on.
 
 from __future__ import annotations
 
-import json
 import functools
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -82,14 +82,16 @@ def _confidence(log: Log, name: str) -> Rendered:
     parts: list[str] = []
     notes: list[str] = []
     if spec is not None and conf.phi is not None and list(spec.components) == conf.components:
+        obs = None
         try:
             obs = compute_observations(spec, log.reader)
         except DataError as exc:
-            obs, _ = None, notes.append(f"observations not drawn: {exc}")
+            notes.append(f"observations not drawn: {exc}")
         drawn = SimpleNamespace(components=conf.components, time=conf.time, phi=conf.phi, C=conf.C,
                                 enabled=conf.enabled, observations=obs)
         fig, _ = plot_confidence(drawn, spec, title=f"{log.name}: confidence")
-        parts.append(figure(fig, "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"))
+        parts.append(figure(fig, "Observations, φ per component (grey: disabled) and confidence C "
+                                 "(thesis Fig 4.14/4.15)"))
         parts.append(_spec_shapes_figure(conf.task_spec))
     rows = []
     if conf.phi is not None:
@@ -114,12 +116,14 @@ def _roles(log: Log, name: str) -> Rendered:
     d = group.datasets
     given = _json_attr(group.attrs, "parameters", {})
     fields = RoleParams.__dataclass_fields__
-    params = RoleParams(**{k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields})
+    chosen: dict[str, Any] = {k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields}
+    params = RoleParams(**chosen)
     time = np.asarray(d["time"], dtype=np.float64)
     leader = np.asarray(d["leader"])
-    series = RoleSeries(time, *(np.asarray(d[k], dtype=np.float64) for k in
-                                ("C_mean", "C_rate", "C_accel", "omega1", "omega2", "omega3", "omega")),
-                        leader, changes_from_leader(time, leader), params)
+    arrays = {k: np.asarray(d[k], dtype=np.float64)
+              for k in ("C_mean", "C_rate", "C_accel", "omega1", "omega2", "omega3", "omega")}
+    series = RoleSeries(time=time, **arrays, leader=leader, change_index=changes_from_leader(time, leader),
+                        params=params)
     conf = read_confidence(log.reader)
     spec = _spec(conf.task_spec)
     ctx = figure_context(log.reader, spec, conf)
@@ -200,7 +204,8 @@ def _orientation(log: Log, name: str) -> Rendered:
     if grasps:
         cols = list(grasps)
         parts.append("<h4>Established grasps</h4>" + table(cols, zip(*(grasps[c] for c in cols))))
-    parts.append(_grip_figures(log, [(float(a), float(b)) for a, b in zip(grasps.get("start", []), grasps.get("end", []))]))
+    spans = [(float(a), float(b)) for a, b in zip(grasps.get("start", []), grasps.get("end", []))]
+    parts.append(_grip_figures(log, spans))
     return Rendered("".join(parts), {"grasps": int(len(grasps.get("start", [])))})
 
 

@@ -103,7 +103,8 @@ def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str 
             if len(rows) > max_rows else "")
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""
     head = "".join(f"<th>{esc(h)}</th>" for h in header)
-    return f'<div class="scroll"><table>{cap}<thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table></div>{more}'
+    return (f'<div class="scroll"><table>{cap}<thead><tr>{head}</tr></thead>'
+            f'<tbody>{"".join(body)}</tbody></table></div>{more}')
 
 
 def figure(fig: Any, caption: str, *, dpi: int = 80) -> str:
