@@ -173,7 +173,7 @@ def test_only_non_logs_is_a_data_error_and_writes_nothing(tmp_path, cli):
     other.write_text("not a log")
     out = tmp_path / "r.html"
     result = cli("report", other, "-o", out)
-    assert result.exit_code == 3 and result.stderr.startswith("error: no input is a robconf log")
+    assert result.exit_code == 3 and result.stderr.startswith("error: no input is a readable robconf log")
     assert not out.exists()
     with pytest.raises(DataError):
         build_report([other])

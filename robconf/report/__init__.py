@@ -90,7 +90,7 @@ def _provenance_html(described: dict[str, Any], top: str) -> str:
     params = info.get("parameters") if isinstance(info.get("parameters"), dict) else {}
     inputs = info.get("inputs") if isinstance(info.get("inputs"), list) else []
     rows = [["command", command], ["robconf", info.get("robconf_version")], ["created", info.get("created")]]
-    out = "<h4>Provenance</h4>" + table(["", ""], rows)
+    out = "<h4>Provenance</h4>" + table(["recorded", "value"], rows)
     if params:
         out += "<details><summary>Parameters</summary>" + table(
             ["parameter", "value"], [[k, v if not isinstance(v, (dict, list)) else str(v)] for k, v in params.items()]
@@ -152,7 +152,8 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
     UsageError
         No inputs.
     DataError
-        No input is a readable robconf log.
+        No input is a readable robconf log (a log whose streams cannot be read is noted and
+        skipped like a file that is not a log).
     """
     if not inputs:
         raise UsageError("no logs to report on", "report", "give one or more LOG files")
@@ -169,11 +170,14 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
             ident = anchor("log", Path(log.name).stem)
             while ident in used:
                 ident += "-2"
-            used.add(ident)
             html, children, summary, notes = _log_section(log, ident)
+        except DataError as exc:  # opened, but a stream cannot be read (corrupt, a bomb): noted like a non-log
+            report.skipped[str(item)] = str(exc)
+            continue
         finally:
             if not isinstance(item, Log):
                 log.close()
+        used.add(ident)
         sections.append(html)
         toc.append((ident, Path(log.name).name, children))
         summaries.append((ident, summary))
@@ -181,7 +185,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
         report.notes += notes
     if not sections:
         first = next(iter(report.skipped.items()))
-        raise DataError("no input is a robconf log", first[0], first[1])
+        raise DataError("no input is a readable robconf log", first[0], first[1])
     for item, why in report.skipped.items():
         logger.warning(f"skipped {item}: {why}")
     body = []

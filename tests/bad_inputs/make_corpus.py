@@ -772,6 +772,18 @@ CASES += [
                                      "-o", "{d}/sim.h5"], 2, "python/object|--set", absent=["sim.h5", "pwned"]),
 ]
 
+CASES += [
+    # report: inputs that are not (readable) logs, outputs it cannot write
+    *(_c(f"report-{name}", f"report {{d}}/{name} -o {{d}}/r.html", 3, "no input is a readable robconf log", ["r.html"])
+      for name in ("text.h5", "trunc-half.h5", "gzip-bomb-signal.h5", "external-link.h5", "time-nan.h5")),
+    _c("report-out-missing-dir", "report {d}/good.h5 -o {d}/no/r.html", 2, "output folder does not exist", ["no"]),
+    _c("report-out-dir", "report {d}/good.h5 -o {d}/a-folder", 2, "output path is a directory"),
+    _c("report-out-stdout", "report {d}/good.h5 -o -", 2, "cannot go to stdout"),
+    _c("report-out-is-input", "report {d}/good.h5 -o {d}/good.h5", 2, "output is the input file"),
+    _c("report-out-unwritable", "report {d}/good.h5 -o /proc/robconf-corpus-report.html", 2,
+       "cannot (write|create)|not writable"),
+]
+
 _T = "--task {d}/good.yaml"
 CASES += [
     # score: logs, task specs that are bombs or try to reach Python, outputs
