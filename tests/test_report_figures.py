@@ -253,3 +253,32 @@ def test_detect_reactions_plot_adds_fg_against_fh(cli, tmp_path):
                  "--plot", fig, "--json")
     assert result.exit_code == 0, result.output
     assert (tmp_path / "r-fg-fh.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_peak_frames_pick_the_highest_total_of_each_span():
+    from robconf.plotting.grip import peak_frames
+
+    t = np.arange(10.0)
+    total = np.array([0, 5, 9, 4, 0, 0, 3, 8, 1, 0], dtype=float)
+    assert peak_frames(t, total, [(1, 3), (6, 8)]) == ([2, 7], ["grasp 1 at 2.0 s", "grasp 2 at 7.0 s"])
+    assert peak_frames(t, total, []) == ([2], ["peak frame at 2.0 s"])
+    assert peak_frames(t, total, [(1, 3)] * 9, max_panels=2)[0] == [2, 2]
+
+
+def test_calibrate_apply_plot_draws_the_peak_frames(cli, tmp_path):
+    from robconf.io import open_log
+
+    samples = REPO / "sample_logs"
+    cal = tmp_path / "cal.h5"
+    assert cli("calibrate", "fit", "--zero", samples / "sensor-zero.h5", "--equilibration",
+               samples / "sensor-equilibration.h5", "-o", cal, "-q").exit_code == 0
+    fig = tmp_path / "c.png"
+    out = tmp_path / "o.h5"
+    result = cli("calibrate", "apply", samples / "grasp-S1-LF.h5", "--calibration", cal, "-o", out, "--plot", fig, "-q")
+    assert result.exit_code == 0, result.output
+    for name in ("c.png", "c-map.png", "c-grip.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    with open_log(out) as r:
+        grasps = r.read_table("/truth/orientation/grasps")
+        _, total = r.read_signal("/calibrated/grip/total")
+    assert total.max() > 0 and len(grasps["start"]) >= 8  # eight grasps: the map has a panel for each

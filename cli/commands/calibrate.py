@@ -14,6 +14,7 @@ from ..options import (
     JsonOpt,
     LogArg,
     OutputOpt,
+    PlotOpt,
     QuietOpt,
     RequiredOutputOpt,
     VerboseOpt,
@@ -218,10 +219,15 @@ def apply(
         help="HDF5 filter of the per-cell pressure: none (default, fastest), gzip (deflate level 1, any HDF5 tool "
              "reads it) or lzf (h5py's own). Same values, 2-3x smaller, several times slower to write.",
     )] = None,
+    plot: PlotOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Apply a calibration to a log, writing /calibrated/grip (streamed in chunks).
+
+    --plot FIG draws the per-frame features, FIG-map.EXT the pressure unrolled around the bar
+    at each grasp's peak (thesis Fig 3.6) and FIG-grip.EXT total pressure and active cells with
+    the established grasps (Fig 3.7).
 
     Example: robconf calibrate apply grasp.h5 --calibration cal.h5 -o grasp_cal.h5
     """
@@ -239,7 +245,7 @@ def apply(
         step = ApplyCalibration(calibration, pressure=not no_pressure, progress=tick,
                                 **given(noise_k=noise_k, active_threshold=active_threshold, signal=signal,
                                         chunk=chunk, compression=compression))
-        result = run_step(step, log, output, in_place=in_place)
+        result = run_step(step, log, output, in_place=in_place, plot=plot)
     stats = {**result.summary(), "output": output, "calibration": str(calibration)}
 
     def render(console):

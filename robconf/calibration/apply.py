@@ -279,6 +279,32 @@ class CalibratedGrip(Result):
         return fig, list(axes)
 
 
+    def save_figures(self, path: str | os.PathLike) -> list[str]:
+        """:meth:`plot` into ``path``; the pressure unrolled around the bar at the peak frame of
+        each established grasp (thesis Fig 3.3b/3.6) into ``FIG-map.EXT``; total pressure and
+        active cells with the grasps (Fig 3.7) into ``FIG-grip.EXT``."""
+        from ..grasp import GraspDetector
+        from ..plotting import save_figure, sibling_figure
+        from ..plotting.grip import peak_frames, plot_grip_activity, plot_pressure_map
+
+        save_figure(self.plot()[0], path)
+        data = self._collect(pressure=False)
+        found = GraspDetector(active_threshold=self.calibration.active_threshold).detect(
+            data["time"], data["total"], data["active_cells"])
+        spans = list(zip(np.asarray(found.spans["start"], float), np.asarray(found.spans["end"], float)))
+        picks, labels = peak_frames(data["time"], data["total"], spans)
+        frames, start = [], 0
+        for t, fr in self._chunks(reuse=True):  # copy out only the frames drawn
+            frames += [fr.pressure[i - start].copy() for i in picks if start <= i < start + len(t)]
+            start += len(t)
+        unit = self._units().get("pressure")
+        maps, grip = sibling_figure(path, "map"), sibling_figure(path, "grip")
+        save_figure(plot_pressure_map(frames, labels, unit=unit, title=f"{self.where}: pressure")[0], maps)
+        save_figure(plot_grip_activity(data["time"], data["total"], data["active_cells"], spans,
+                                       unit=self._units().get("total"))[0], grip)
+        return [str(path), str(maps), str(grip)]
+
+
 def apply_calibration(log: Log | str | os.PathLike, calibration: Calibration | str | os.PathLike, *,
                       verbose: Any = None, **params: Any) -> CalibratedGrip:
     """``ApplyCalibration(calibration, **params).compute(log)``: the ``calibrate-apply`` step.

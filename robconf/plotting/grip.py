@@ -12,7 +12,23 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["plot_pressure_map", "plot_grip_activity"]
+__all__ = ["plot_pressure_map", "plot_grip_activity", "peak_frames"]
+
+
+def peak_frames(time: np.ndarray, total: np.ndarray, spans: Sequence[tuple[float, float]],
+                max_panels: int = 8) -> tuple[list[int], list[str]]:
+    """The frame of highest total pressure in each span (the whole recording without spans),
+    at most ``max_panels``: their indices and panel labels (what :func:`plot_pressure_map` shows)."""
+    time, total = np.asarray(time, dtype=np.float64), np.asarray(total, dtype=np.float64)
+    chosen = list(spans[:max_panels]) or ([(float(time[0]), float(time[-1]))] if len(time) else [])
+    picks, labels = [], []
+    for k, (a, b) in enumerate(chosen):
+        sel = np.flatnonzero((time >= a) & (time <= b) & np.isfinite(total))
+        if len(sel):
+            i = int(sel[np.argmax(total[sel])])
+            picks.append(i)
+            labels.append(f"grasp {k + 1} at {time[i]:.1f} s" if spans else f"peak frame at {time[i]:.1f} s")
+    return picks, labels
 
 
 def plot_pressure_map(frames: Sequence[np.ndarray], labels: Sequence[str], *, unit: str | None = None,

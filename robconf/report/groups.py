@@ -232,7 +232,7 @@ def _pca_figure(model_path: str) -> str:
 # --------------------------------------------------------------------------- grip
 def _grip_figures(log: Log, spans: list[tuple[float, float]]) -> str:
     """Fig 3.6 (pressure map of the peak frame of each grasp) and Fig 3.7 (total, active cells)."""
-    from ..plotting.grip import plot_grip_activity, plot_pressure_map
+    from ..plotting.grip import peak_frames, plot_grip_activity, plot_pressure_map
 
     if log.has("/calibrated/grip/pressure"):
         address, total_path, active_path = "/calibrated/grip/pressure", "/calibrated/grip/total", \
@@ -249,16 +249,11 @@ def _grip_figures(log: Log, spans: list[tuple[float, float]]) -> str:
     active = (np.asarray(log.signal(active_path).values, dtype=np.float64) if active_path
               else (frames > 25).sum(axis=(1, 2)).astype(float))
     unit = log.signal(address).unit
-    picks, labels = [], []
-    for k, (a, b) in enumerate(spans[:8] or [(float(t[0]), float(t[-1]))]):
-        sel = np.flatnonzero((t >= a) & (t <= b))
-        if len(sel):
-            picks.append(frames[sel[np.argmax(total[sel])]])
-            labels.append(f"grasp {k + 1} at {t[sel[np.argmax(total[sel])]]:.1f} s" if spans else "peak frame")
+    picks, labels = peak_frames(t, total, spans)
     subject = log.meta.get("subject")
     parts = []
     if picks:
-        fig, _ = plot_pressure_map(picks, labels, unit=unit,
+        fig, _ = plot_pressure_map([frames[i] for i in picks], labels, unit=unit,
                                    title=f"{log.name}{' (subject ' + str(subject) + ')' if subject else ''}")
         parts.append(figure(fig, "Pressure unrolled around the bar, peak frame of each grasp (thesis Fig 3.3b/3.6)"))
     fig, _ = plot_grip_activity(t, total, active, spans, unit=unit)
