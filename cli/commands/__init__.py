@@ -17,5 +17,6 @@ COMMANDS = [
     "batch",
     "live",
     "replay",
+    "report",
     "demo",
 ]

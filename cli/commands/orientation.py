@@ -7,7 +7,7 @@ from typing import Annotated, cast
 
 import typer
 
-from ..options import CalibrationOpt, JsonOpt, LogArg, QuietOpt, RequiredOutputOpt, given
+from ..options import CalibrationOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, given
 from ..output import emit, progress, table
 
 MethodOpt = Annotated[
@@ -43,6 +43,8 @@ def train_orientation(
     stride: Annotated[int, typer.Option(
         "--stride", help="Use every N-th established-grasp frame (5 per second of grasp at 100 Hz).")] = 20,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel fits during evaluation.")] = 1,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the PCA components kept per training-set size "
+                                              "(thesis Fig 3.8); PNG, SVG or PDF by the extension.")] = None,
     calibration: CalibrationOpt = None,
     active_threshold: ActiveThresholdOpt = None,
     min_active: MinActiveOpt = None,
@@ -82,6 +84,10 @@ def train_orientation(
     detector = GraspDetector(**given(active_threshold=active_threshold, min_active=min_active, level_tol=level_tol,
                                      max_rate=max_rate, min_duration_s=min_duration_s))
     check_output_path(output, list(files))
+    if plot is not None:
+        from robconf.plotting import check_figure_path
+
+        check_figure_path(plot)
     cal = Calibration.given(calibration)
     with progress("reading training logs", quiet=quiet or json_out) as tick:
         data = load_training_data(files, label=label, detector=detector, calibration=cal, stride=stride,
@@ -93,6 +99,13 @@ def train_orientation(
     params = {"method": method, "pca": pca_value, "evaluate": evaluate, "label": label, "stride": stride,
               "calibration": str(calibration) if calibration else None, "grasp_detection": data.detection}
     save_model(model, output, provenance=Provenance(parameters=params), readers=data.readers)
+    if plot is not None:
+        from robconf.orientation.pca_sizes import components_by_size, find_components_by_size
+        from robconf.plotting import save_figure
+        from robconf.plotting.orientation import plot_pca_components
+
+        sizes, comps = find_components_by_size(model.evaluation) or components_by_size(data.X)
+        save_figure(plot_pca_components(sizes, comps)[0], plot)
     summary = {
         "model": output,
         "method": method,
@@ -179,13 +192,16 @@ def predict_orientation(
     output: RequiredOutputOpt,
     calibration: CalibrationOpt = None,
     chunk: Annotated[int | None, typer.Option("--chunk", help="Frames per chunk read (default 8192).")] = None,
+    plot: PlotOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Identify the hand's orientation in every frame of established grasp; writes /orientation.
 
     /orientation holds time, position (class index; NaN outside an established grasp),
-    probability (T, K; NaN outside), established, grasp; attr classes.
+    probability (T, K; NaN outside), established, grasp; attr classes. --plot FIG draws the
+    position and probability, FIG-posterior.EXT the posterior per position over time (thesis
+    Fig 3.10) and FIG-grip.EXT total pressure and active cells with the grasps (Fig 3.7).
 
     Example: robconf predict-orientation S9-LR.h5 --model orientation.h5 -o S9-oriented.h5
     """
@@ -194,7 +210,7 @@ def predict_orientation(
 
     with progress("predicting", quiet=quiet or json_out) as tick:
         step = PredictOrientation(model, progress=tick, **given(calibration=calibration, chunk=chunk))
-        result = cast(OrientationResult, run_step(step, log, output))
+        result = cast(OrientationResult, run_step(step, log, output, plot=plot))
     summary = {"input": log, "output": output, "model": str(model), "method": result.method, **result.summary()}
 
     def render(console):
