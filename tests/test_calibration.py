@@ -273,8 +273,8 @@ def _apply(src: Path, cal, dest: Path, **params):
 
 def test_streaming_apply_equals_whole(recordings, fitted, tmp_path):
     out1, out2 = tmp_path / "a.h5", tmp_path / "b.h5"
-    _apply(recordings["heldout"], fitted, out1)
-    _apply(recordings["heldout"], fitted, out2, chunk=37)
+    _apply(recordings["heldout"], fitted, out1, pressure="float32")
+    _apply(recordings["heldout"], fitted, out2, chunk=37, pressure="float32")
     with open_log(out1) as a, open_log(out2) as b, open_log(recordings["heldout"]) as src:
         ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
         _, raw = src.read_signal("grip/pressure")
@@ -325,7 +325,8 @@ def test_cli_fit_and_apply(cli, recordings, tmp_path):
               tmp_path / "cal_nf.h5")
     assert res.exit_code == 0 and "dead cells" in res.stdout
     out = tmp_path / "out.h5"
-    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--json")
+    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--json",
+              "--pressure", "float32")
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["frames"] == 1600
     with open_log(out) as r:
@@ -452,7 +453,7 @@ def test_cell_power_model_independent_of_contact_area(recordings, fitted, tmp_pa
     np.testing.assert_allclose(fr.force, expect, rtol=1e-4)
 
 
-def test_cli_no_pressure_and_load_values(cli, recordings, tmp_path):
+def test_cli_features_by_default_and_load_values(cli, recordings, tmp_path):
     cal = tmp_path / "cal.h5"
     res = cli("calibrate", "fit", "--zero", recordings["zero"], "--load", recordings["load"], "--load",
               recordings["heldout"], "--load-value", "50N", "--load-value", "70N", "--load-value", "80N", "-o", cal)
@@ -464,10 +465,12 @@ def test_cli_no_pressure_and_load_values(cli, recordings, tmp_path):
               recordings["load"], "--load-signal", "robot/F_H", "--model", "linear", "-o", cal, "-q")
     assert res.exit_code == 0 and res.stdout == ""
     out = tmp_path / "o.h5"
-    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--no-pressure", "--json")
+    res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--json")
     assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["pressure"] is None
     with open_log(out) as r:
         assert not r.has("/calibrated/grip/pressure")
+        assert Calibration.from_log(r).force_model == "linear"  # the copy of the calibration used
         assert len(r.read_signal("/calibrated/grip/force")[1]) == 1600
         assert Calibration.load(cal).force_model == "linear"
 
@@ -523,8 +526,8 @@ def test_check_log_for_on_the_fly_use(fitted, recordings, simple_log):
 def test_compressed_pressure_reads_back_identical(recordings, fitted, tmp_path, compression):
     plain, packed = tmp_path / "plain.h5", tmp_path / f"{compression}.h5"
     # 300-frame chunks straddle the 256-frame HDF5 chunks of the pressure dataset.
-    _apply(recordings["heldout"], fitted, plain, chunk=300)
-    _apply(recordings["heldout"], fitted, packed, chunk=300, compression=compression)
+    _apply(recordings["heldout"], fitted, plain, chunk=300, pressure="float32")
+    _apply(recordings["heldout"], fitted, packed, chunk=300, compression=compression, pressure="float32")
     with open_log(plain) as a, open_log(packed) as b, open_log(recordings["heldout"]) as src:
         ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
         assert sorted(ga.datasets) == sorted(gb.datasets)
@@ -551,15 +554,15 @@ def test_compression_bad_values(cli, recordings, fitted, tmp_path):
     before = _digest(recordings["heldout"])
     _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--compression", "zip"),
            2, "--compression must be one of 'none', 'gzip', 'lzf' or None, got 'zip'", out)
-    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--no-pressure",
-               "--compression", "gzip"), 2, "--compression must be None when the pressure is not written", out)
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out,
+               "--compression", "gzip"), 2, "--compression must be None when the pressure cube is not stored", out)
     with pytest.raises(ParameterError, match="compression must be one of"):
         apply_calibration(str(recordings["heldout"]), fitted, compression="zstd")
     with pytest.raises(ParameterError, match=r"compression must be None .* \(parameter compression of calibrate"):
-        _apply(recordings["heldout"], fitted, out, pressure=False, compression="lzf")
+        _apply(recordings["heldout"], fitted, out, compression="lzf")
     assert not out.exists() and _digest(recordings["heldout"]) == before
     res = cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--compression", "gzip",
-              "--json")
+              "--pressure", "float32", "--json")
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["frames"] == 1600
     with open_log(out) as r:

@@ -81,10 +81,10 @@ def sensor_files(tmp_path_factory):
 def test_calibrate_apply_library_equals_cli(cli, sensor_files, tmp_path):
     log = robconf.simulate("sensor-load", seed=3, sensor_seed=11, duration=4.0)
     raw = log.save(tmp_path / "raw.h5")
-    res = robconf.apply_calibration(log, sensor_files["cal"], chunk=150)
+    res = robconf.apply_calibration(log, sensor_files["cal"], chunk=150, pressure="float32")
     log.with_results(res).save(tmp_path / "lib.h5")
     r = cli("calibrate", "apply", raw, "--calibration", sensor_files["cal"], "-o", tmp_path / "cli.h5",
-            "--chunk", "150", "--json")
+            "--chunk", "150", "--pressure", "float32", "--json")
     assert r.exit_code == 0, r.output
     lib, out = _contents(tmp_path / "lib.h5", "calibrated"), _contents(tmp_path / "cli.h5", "calibrated")
     assert out["calibrated/grip/pressure"].shape == (400, 32, 32)
@@ -100,9 +100,9 @@ def test_calibrate_apply_library_equals_cli(cli, sensor_files, tmp_path):
 
 def test_calibrate_apply_to_frame_and_plot(sensor_files):
     log = robconf.simulate("sensor-load", seed=4, sensor_seed=11, duration=2.0)
-    res = ApplyCalibration(sensor_files["cal"], pressure=False).compute(log)
+    res = ApplyCalibration(sensor_files["cal"]).compute(log)
     grip = log.with_results(res).group("/calibrated/grip")
-    assert "pressure" not in grip.datasets and grip.attrs["pressure_written"] == 0
+    assert "pressure" not in grip.datasets and grip.attrs["pressure_dtype"] == "none"
     frame = res.to_frame()
     assert list(frame.columns) == ["time", "total", "force", "active_cells", "contact_area", "cop_axial",
                                    "cop_angle", "saturated_cells"]
@@ -149,7 +149,7 @@ def test_calibrate_apply_streams_in_flat_memory(sensor_files, tmp_path):
     cube_mb = frames * 32 * 32 * 4 / 2**20  # the calibrated pressure: 94 MB
     tracemalloc.start()
     try:
-        res = run_step(ApplyCalibration(sensor_files["cal"], chunk=chunk), path, tmp_path / "out.h5")
+        res = run_step(ApplyCalibration(sensor_files["cal"], chunk=chunk, pressure="float32"), path, tmp_path / "out.h5")
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

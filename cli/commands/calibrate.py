@@ -205,25 +205,26 @@ def apply(
         "--signal",
         help="Raw grip signal (integer counts; default grip/pressure).",
     )] = None,
-    no_pressure: Annotated[bool, typer.Option(
-        "--no-pressure",
-        help="Write the per-frame features only, not the per-cell pressure (T, rows, cols) float32 (4x the raw size).",
-    )] = False,
+    pressure: Annotated[str | None, typer.Option(
+        "--pressure",
+        help="Also store the per-cell calibrated cube (T, rows, cols) as float32 (4x the raw size) or float16 (2x); "
+             "by default only the per-frame features and the calibration are written (steps recompute the cube).",
+    )] = None,
     chunk: Annotated[int | None, typer.Option(
         "--chunk",
         help="Frames per chunk (default: about 8 MB of raw data).",
     )] = None,
     compression: Annotated[str | None, typer.Option(
         "--compression",
-        help="HDF5 filter of the per-cell pressure: none (default, fastest), gzip (deflate level 1, any HDF5 tool "
-             "reads it) or lzf (h5py's own). Same values, 2-3x smaller, several times slower to write.",
+        help="HDF5 filter of the stored cube (with --pressure): none (default, fastest), gzip (deflate level 1, "
+             "any HDF5 tool reads it) or lzf (h5py's own). Same values, 2-3x smaller, several times slower to write.",
     )] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
-    """Apply a calibration to a log, writing /calibrated/grip (streamed in chunks).
+    """Apply a calibration to a log, writing /calibrated/grip: per-frame features and the calibration (streamed).
 
-    Example: robconf calibrate apply grasp.h5 --calibration cal.h5 -o grasp_cal.h5
+    Example: robconf calibrate apply grasp.h5 --calibration cal.h5 -o grasp_cal.h5 [--pressure float16]
     """
     from robconf.base import run_step
     from robconf.calibration import ApplyCalibration
@@ -236,9 +237,9 @@ def apply(
             raise UsageError("--in-place needs a file, not stdin", "robconf calibrate apply")
         output = log
     with progress("calibrating", quiet=quiet or output == "-") as tick:
-        step = ApplyCalibration(calibration, pressure=not no_pressure, progress=tick,
-                                **given(noise_k=noise_k, active_threshold=active_threshold, signal=signal,
-                                        chunk=chunk, compression=compression))
+        step = ApplyCalibration(calibration, progress=tick,
+                                **given(pressure=pressure, noise_k=noise_k, active_threshold=active_threshold,
+                                        signal=signal, chunk=chunk, compression=compression))
         result = run_step(step, log, output, in_place=in_place)
     stats = {**result.summary(), "output": output, "calibration": str(calibration)}
 
@@ -251,6 +252,7 @@ def apply(
             ("empty frames", stats["empty_frames"]),
             ("peak total", stats["total_max"]),
             ("peak force (N)", stats["force_max"]),
+            ("pressure cube", stats["pressure"] or "not stored"),
         ]
         console.print(table(f"/calibrated/grip -> {output}", ["item", "value"], rows))
 

@@ -3,11 +3,16 @@
 Per cell ``p = max(0, raw − offset − k·noise)·gain`` (k default 2), dead and hot cells filled
 from their live neighbours (the wrap axis wraps), and per frame ``total``, ``force``,
 ``active_cells`` (raw > 25), ``contact_area``, ``cop_axial``, ``cop_angle`` and
-``saturated_cells``, written to ``/calibrated/grip``.
+``saturated_cells``, written to ``/calibrated/grip`` with a copy of the calibration used (subgroup
+``calibration``); the per-cell cube ``pressure`` only when asked for (``pressure="float32"`` or
+``"float16"``): any step recomputes it from the raw counts and that copy
+(:func:`robconf.calibration.calibrated_chunks`).
 
 The step streams: :meth:`ApplyCalibration.compute` only checks the calibration against the
 log; the result keeps the log and calibrates it chunk by chunk inside
-:meth:`CalibratedGrip.write`, so memory stays flat in the log's length.
+:meth:`CalibratedGrip.write`, so memory stays flat in the log's length. A reader thread reads
+and hashes the next chunks while the current one is calibrated (a bounded queue of
+:data:`_READ_AHEAD` chunks), and the arithmetic runs in place in one reused float32 buffer.
 
 >>> import robconf
 >>> cal = robconf.Calibration.load("cal.h5")                       # doctest: +SKIP
@@ -18,14 +23,16 @@ log; the result keeps the log and calibrates it chunk by chunk inside
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterator
+import queue
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
 from .._params import Interval, Options, recorded
 from ..base import Group, Result, Step
-from ..exceptions import ParameterError
+from ..exceptions import DataError, ParameterError
 from .cells import CalibratedFrames
 from .model import CALIBRATED_GROUP, CALIBRATED_UNIT, RAW_SIGNAL, Calibration
 
@@ -35,7 +42,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..io import LogReader, ResultWriter
     from ..log import Log
 
-__all__ = ["PRESSURE_COMPRESSION", "ApplyCalibration", "CalibratedGrip", "apply_calibration"]
+__all__ = ["PRESSURE_COMPRESSION", "PRESSURE_DTYPES", "ApplyCalibration", "CalibratedGrip", "apply_calibration",
+           "calibrated_chunks", "read_ahead"]
 
 #: Raw bytes read per chunk when applying a calibration to a log (the float32 output is 4x).
 _APPLY_CHUNK_BYTES = 8 * 1024 * 1024
@@ -43,6 +51,10 @@ _APPLY_CHUNK_BYTES = 8 * 1024 * 1024
 #: int is gzip, deflate, at that level: readable by any HDF5 tool, MATLAB included; lzf is
 #: h5py's own filter, faster but readable only where the lzf plugin is installed).
 PRESSURE_COMPRESSION: dict[str | None, Any] = {None: None, "none": None, "gzip": 1, "lzf": "lzf"}
+#: ``pressure`` choices: the dtype of the stored cube (float16 halves it, at 3 significant digits).
+PRESSURE_DTYPES = ("float32", "float16")
+#: Chunks read ahead of the one being calibrated.
+_READ_AHEAD = 2
 #: The per-frame features, in the order written.
 _FEATURES = ("total", "force", "active_cells", "contact_area", "cop_axial", "cop_angle", "saturated_cells")
 
@@ -60,12 +72,14 @@ class ApplyCalibration(Step):
         Raw value above which a cell is active, ``0..cell_max``; default the calibration's own.
     signal : str
         The raw grip signal (integer counts).
-    pressure : bool
-        Also write the per-cell calibrated ``pressure`` (T, rows, cols) float32 (4x the raw
-        data); ``False`` writes the per-frame features only, for very long logs.
+    pressure : {None, "float32", "float16"}
+        Also store the per-cell calibrated cube ``pressure`` (T, rows, cols) in this dtype
+        (float32 is 4x the raw counts, float16 2x and rounded to float16); ``None`` (default)
+        writes the per-frame features and the calibration only, from which any step
+        recomputes the cube.
     compression : {None, "none", "gzip", "lzf"}
-        HDF5 filter of the ``pressure`` (see :data:`PRESSURE_COMPRESSION`); the values read
-        back are the same. ``None`` (as ``"none"``) is the fastest where the disk keeps up.
+        HDF5 filter of the stored ``pressure`` (see :data:`PRESSURE_COMPRESSION`); the values
+        read back are the same. ``None`` (as ``"none"``) is the fastest where the disk keeps up.
     chunk : int, optional
         Frames per chunk (default: about 8 MB of raw data).
     progress : callable, optional
@@ -79,7 +93,7 @@ class ApplyCalibration(Step):
         "noise_k": [Interval(float, 0, None), None],
         "active_threshold": [Interval(float, 0, None), None],
         "signal": ["string"],
-        "pressure": ["boolean"],
+        "pressure": [Options(*PRESSURE_DTYPES), None],
         "compression": [Options(*(c for c in PRESSURE_COMPRESSION if c is not None)), None],
         "chunk": [Interval(int, 1, None), None],
         "progress": [Callable, None],
@@ -92,7 +106,7 @@ class ApplyCalibration(Step):
         noise_k: float | None = None,
         active_threshold: float | None = None,
         signal: str = RAW_SIGNAL,
-        pressure: bool = True,
+        pressure: str | None = None,
         compression: str | None = None,
         chunk: int | None = None,
         progress: Callable[[int, int], None] | None = None,
@@ -107,8 +121,8 @@ class ApplyCalibration(Step):
         self.progress = progress
 
     def _check(self) -> None:
-        if not self.pressure and self.compression not in (None, "none"):
-            raise ParameterError("compression", "None when the pressure is not written (pressure=False)",
+        if self.pressure is None and self.compression not in (None, "none"):
+            raise ParameterError("compression", "None when the pressure cube is not stored (pressure=None)",
                                  self.compression, self.name)
 
     def _compute(self, log: Log) -> CalibratedGrip:
@@ -120,9 +134,9 @@ class ApplyCalibration(Step):
         parameters = {
             "calibration": recorded(self.calibration),
             "signal": self.signal, "noise_k": cal.noise_k, "active_threshold": cal.active_threshold,
-            "pressure": bool(self.pressure), "compression": self.compression or "none",
+            "pressure": self.pressure or "none", "compression": self.compression or "none",
         }
-        return CalibratedGrip(reader, cal, where, signal=self.signal, pressure=bool(self.pressure),
+        return CalibratedGrip(reader, cal, where, signal=self.signal, pressure=self.pressure,
                               compression=self.compression, chunk=self.chunk, progress=self.progress,
                               parameters=parameters)
 
@@ -136,7 +150,7 @@ class CalibratedGrip(Result):
 
     group = CALIBRATED_GROUP
 
-    def __init__(self, reader: LogReader, calibration: Calibration, where: str, *, signal: str, pressure: bool,
+    def __init__(self, reader: LogReader, calibration: Calibration, where: str, *, signal: str, pressure: str | None,
                  compression: str | None, chunk: int | None, progress: Callable[[int, int], None] | None,
                  parameters: dict[str, Any]):
         self.reader = reader
@@ -155,12 +169,13 @@ class CalibratedGrip(Result):
 
     # ------------------------------------------------------------------ the chunks
     def _chunks(self, reuse: bool) -> Iterator[tuple[np.ndarray, CalibratedFrames]]:
-        """``(time, frames)`` per chunk; with ``reuse`` the pressure is one buffer, overwritten."""
+        """``(time, frames)`` per chunk, read ahead in a thread; with ``reuse`` the pressure is
+        one buffer, overwritten."""
         rows, cols = self.calibration.shape
         buffer = np.empty((min(self.chunk, self.frames), rows, cols), dtype=np.float32) if reuse else None
         done = saturated = max_saturated = empty = 0
         total_max, fmax = 0.0, -np.inf
-        for t, raw in self.reader.iter_signal(self.signal, chunk=self.chunk):
+        for t, raw in read_ahead(self.reader.iter_signal(self.signal, chunk=self.chunk)):
             out = buffer[: len(raw)] if buffer is not None else None
             fr = self.calibration.apply_frames(raw, where=self.where, start=done, out=out)
             done += len(fr)
@@ -175,7 +190,8 @@ class CalibratedGrip(Result):
                 self.progress(done, self.frames)
         self._stats = {"frames": done, "saturated_frames": saturated, "max_saturated": max_saturated,
                        "empty_frames": empty, "force_max": fmax if np.isfinite(fmax) else float("nan"),
-                       "total_max": total_max, "sensor_shape": list(self.calibration.shape)}
+                       "total_max": total_max, "sensor_shape": list(self.calibration.shape),
+                       "pressure": self.pressure}
 
     def _units(self) -> dict[str, str]:
         cal = self.calibration
@@ -194,33 +210,41 @@ class CalibratedGrip(Result):
             "dead_cells": int(cal.dead.sum()),
             "hot_cells": int(cal.hot.sum()),
             "wrap_axis": -1 if cal.wrap_axis is None else cal.wrap_axis,
-            "cell_pitch_m": cal.cell_pitch_m or 0.0,
+            **({"cell_pitch_m": cal.pitch_attr()} if cal.pitch else {}),
             "cop_angle_zero": "column j spans 2*pi*j/cols..2*pi*(j+1)/cols; the wrap seam is at 0 rad",
             "sensor_shape": list(cal.shape),
-            "pressure_written": int(bool(self.pressure)),
+            "pressure_dtype": self.pressure or "none",
         }
 
     # ------------------------------------------------------------------ Result
     def write(self, writer: ResultWriter) -> None:
-        """Calibrate and append chunk by chunk (memory of one chunk, whatever the log's length)."""
+        """Calibrate and append chunk by chunk (memory of a few chunks, whatever the log's length)."""
         base = self.group
         units = self._units()
         dtypes = {"time": "float64", "total": "float32", "force": "float32", "active_cells": "int32",
                   "contact_area": "float32", "cop_axial": "float32", "cop_angle": "float32", "saturated_cells": "int32"}
         ap = {key: writer.appender(f"{base}/{key}", dtype, unit=units[key]) for key, dtype in dtypes.items()}
+        cube = half = None
         if self.pressure:
             # The appender's 1 MB chunks (256 frames of 32x32) fit HDF5's default chunk
             # cache, so reading a few frames of a compressed file inflates one chunk once;
             # 4 MB chunks wrote no faster (bench/bench_calibrate.py).
-            ap["pressure"] = writer.appender(f"{base}/pressure", "float32", self.calibration.shape,
-                                             unit=units["pressure"],
-                                             compression=PRESSURE_COMPRESSION[self.compression])
+            cube = writer.appender(f"{base}/pressure", self.pressure, self.calibration.shape,
+                                   unit=units["pressure"], compression=PRESSURE_COMPRESSION[self.compression])
+            # float16 is rounded to nearest by numpy, into one reused buffer
+            half = np.empty((self.chunk, *self.calibration.shape), np.float16) if self.pressure == "float16" else None
         for t, fr in self._chunks(reuse=True):
             ap["time"].append(t)
             for key, appender in ap.items():
                 if key != "time":
                     appender.append(getattr(fr, key))
+            if cube is not None and half is not None:
+                np.copyto(half[: len(fr)], fr.pressure, casting="same_kind")
+                cube.append(half[: len(fr)])
+            elif cube is not None:
+                cube.append(fr.pressure)
         writer.set_attrs(base, self._attrs())
+        writer.write_tree(f"{base}/calibration", self.calibration.to_tree())
 
     def _collect(self, pressure: bool) -> dict[str, np.ndarray]:
         keys = ("time", *_FEATURES) + (("pressure",) if pressure else ())
@@ -229,12 +253,18 @@ class CalibratedGrip(Result):
             parts["time"].append(t)
             for key in keys[1:]:
                 parts[key].append(getattr(fr, key))
-        return {key: np.concatenate(v) for key, v in parts.items() if v}
+        out = {key: np.concatenate(v) for key, v in parts.items() if v}
+        if pressure and self.pressure == "float16":
+            out["pressure"] = out["pressure"].astype(np.float16)
+        return out
 
     def groups(self) -> dict[str, Group]:
-        """The whole ``/calibrated/grip`` in memory (the per-cell pressure too when asked for)."""
-        datasets = self._collect(self.pressure)
-        return {self.group: Group(datasets, self._attrs(), {k: u for k, u in self._units().items() if k in datasets})}
+        """The whole ``/calibrated/grip`` in memory: the features, the ``calibration`` subgroups,
+        and the per-cell pressure when asked for."""
+        datasets = self._collect(bool(self.pressure))
+        units = {k: u for k, u in self._units().items() if k in datasets}
+        return {self.group: Group(datasets, self._attrs(), units),
+                **_tree_groups(f"{self.group}/calibration", self.calibration.to_tree())}
 
     def summary(self) -> dict[str, Any]:
         """Frames, saturated and empty frames, peak total and force, sensor shape."""
@@ -277,6 +307,103 @@ class CalibratedGrip(Result):
         axes[-1].set_xlabel("time (s)")
         fig.suptitle(f"calibrated grip ({self.signal})")
         return fig, list(axes)
+
+
+def _tree_groups(path: str, tree: dict[str, Any]) -> dict[str, Group]:
+    """A nested tree (arrays, subtrees, attrs) as one :class:`Group` per level."""
+    subtrees = {k: v for k, v in tree.items() if isinstance(v, dict)}
+    datasets = {k: v for k, v in tree.items() if isinstance(v, np.ndarray)}
+    attrs = {k: v for k, v in tree.items() if k not in subtrees and k not in datasets}
+    out = {path: Group(datasets, attrs)}
+    for key, sub in subtrees.items():
+        out.update(_tree_groups(f"{path}/{key}", sub))
+    return out
+
+
+def read_ahead(items: Iterable[Any], depth: int = _READ_AHEAD) -> Iterator[Any]:
+    """The items of ``items``, produced by a thread up to ``depth`` ahead of the consumer.
+
+    Reading and hashing a chunk (h5py, hashlib) and calibrating the previous one (numpy)
+    release the GIL, so the two overlap. An error of the producer is raised here; when the
+    consumer stops early the producer is stopped and joined.
+    """
+    box: queue.Queue[tuple[str, Any]] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def produce() -> None:
+        try:
+            for item in items:
+                while not stop.is_set():
+                    try:
+                        box.put(("item", item), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            box.put(("end", None))
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer, raised there
+            box.put(("error", exc))
+
+    thread = threading.Thread(target=produce, name="robconf-read-ahead", daemon=True)
+    thread.start()
+    try:
+        while True:
+            kind, value = box.get()
+            if kind == "end":
+                return
+            if kind == "error":
+                raise value
+            yield value
+    finally:
+        stop.set()
+        while thread.is_alive():  # unblock a producer waiting on a full queue
+            try:
+                box.get_nowait()
+            except queue.Empty:
+                thread.join(0.05)
+        thread.join()
+
+
+def calibrated_chunks(reader: LogReader, signal: str = RAW_SIGNAL, calibration: Calibration | None = None,
+                      chunk: int | None = None) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """The calibrated cells of a log, chunk by chunk: ``(time, pressure, total, active_cells)``.
+
+    ``pressure`` is float32 (T, rows, cols), ``total`` float32 and ``active_cells`` int32 (T,).
+    They come from, in this order: ``calibration`` applied to the raw ``signal`` on the fly;
+    the cube ``/calibrated/grip/pressure`` stored by ``calibrate apply --pressure`` (float16
+    read as float32) with the stored ``total`` and ``active_cells``; the calibration embedded in
+    ``/calibrated/grip/calibration`` applied to the raw counts on the fly. On the fly and from a
+    float32 cube the values are the same.
+
+    Raises
+    ------
+    DataError
+        No calibration given and the log was not calibrated (or from another signal).
+    ModelError
+        The calibration is for another sensor.
+    """
+    base = f"/{CALIBRATED_GROUP}"
+    stored = reader.has(f"{base}/calibration") and str(reader.group_attrs(base).get("source_signal", "")) == signal
+    chunk = chunk or max(1, _APPLY_CHUNK_BYTES // max(1, int(np.prod(reader.signal_info(signal).shape[1:]))))
+    if calibration is None and stored and reader.has(f"{base}/pressure"):
+        parts = [reader.iter_signal(f"{base}/{key}", chunk=chunk) for key in ("pressure", "total", "active_cells")]
+        for (t, cube), (_, total), (_, active) in zip(*parts):
+            yield t, np.asarray(cube, dtype=np.float32), total, active
+        for rest in parts[1:]:  # run them to their end, where the hash of what was read is recorded
+            next(rest, None)
+        return
+    if calibration is None:
+        if not stored:
+            raise DataError("log has no calibration for its raw grip signal", f"{reader.display_name}:{base}",
+                            "run robconf calibrate apply first, or give --calibration")
+        calibration = Calibration.from_log(reader, f"{base}/calibration")
+    where = calibration.check_log(reader, signal)
+    start = 0
+    for t, raw in read_ahead(reader.iter_signal(signal, chunk=chunk)):
+        fr = calibration.apply_frames(raw, where=where, start=start)
+        start += len(fr)
+        yield t, fr.pressure, fr.total, fr.active_cells
 
 
 def apply_calibration(log: Log | str | os.PathLike, calibration: Calibration | str | os.PathLike, *,

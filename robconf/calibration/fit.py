@@ -28,7 +28,7 @@ from .._json import jsonable
 from .._logging import logger
 from .._params import Interval, Length, Options, validate_params
 from ..exceptions import DataError, ParameterError, UsageError
-from .model import RAW_SIGNAL, Calibration, _raw_signal_info
+from .model import RAW_SIGNAL, Calibration, _raw_signal_info, cell_pitch
 
 __all__ = ["FIT_CONSTRAINTS", "LoadRecording", "parse_force", "fit_offsets", "fit_gains", "fit_force_model",
            "fit_calibration"]
@@ -450,8 +450,7 @@ def fit_calibration(
     cell_max = int(attrs.get("cell_max", 127))
     wrap = attrs.get("wrap_axis", 2)
     wrap = None if wrap is None or int(wrap) < 0 else int(wrap)
-    pitch = attrs.get("cell_pitch_m")
-    pitch = float(pitch) if pitch not in (None, "") and float(pitch) > 0 else None
+    pitch = cell_pitch(attrs.get("cell_pitch_m"), f"{where_z.rsplit('/', 1)[0]} attr cell_pitch_m")
     if not active_threshold <= cell_max:
         raise ParameterError("active_threshold", f"at most the sensor's cell_max {cell_max}", active_threshold,
                              "fit_calibration")

@@ -25,7 +25,7 @@ from ..exceptions import DataError, ModelError
 from .cells import CalibratedFrames, _single_thread_blas, fill_map
 
 __all__ = ["CALIBRATION_GROUP", "CALIBRATED_GROUP", "RAW_SIGNAL", "CALIBRATED_UNIT", "FORCE_FORMULAS",
-           "Calibration"]
+           "Calibration", "cell_pitch"]
 
 #: Group of a calibration file.
 CALIBRATION_GROUP = "sensor_calibration"
@@ -45,6 +45,48 @@ FORCE_FORMULAS = {
 }
 
 
+# --------------------------------------------------------------------------- cell pitch
+def cell_pitch(value: Any, where: str | None = None, error: type[Exception] = DataError) -> tuple[float, float] | None:
+    """A ``cell_pitch_m`` (one number, or a pair [along the bar, around it]) as ``(along, around)`` in m.
+
+    ``None`` (or an absent attr) is an unknown pitch. A pair may come as an array attr or as
+    the JSON text robconf writes for a list (``"[0.005, 0.004]"``).
+
+    Raises
+    ------
+    error (DataError by default)
+        Text that is not a number or a pair, zero, negative or non-finite values, or more
+        than two values.
+    """
+    if value is None or (isinstance(value, str) and not value.strip()):  # robconf writes None as ""
+        return None
+    raw = value
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "replace")
+    if isinstance(value, str):
+        import json
+
+        try:
+            value = json.loads(value)
+        except ValueError:
+            value = None
+        if not isinstance(value, (int, float, list)) or isinstance(value, bool):
+            raise error(f"cell_pitch_m must be a number or a pair [along, around] in m, got {raw!r}", where,
+                        "e.g. 0.004, or [0.005, 0.004] for oblong cells")
+    try:
+        arr = np.asarray(value, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise error(f"cell_pitch_m must be a number or a pair [along, around] in m, got {raw!r}", where,
+                    "e.g. 0.004, or [0.005, 0.004] for oblong cells") from None
+    if arr.size not in (1, 2):
+        raise error(f"cell_pitch_m has {arr.size} values, expected one or a pair [along, around]", where,
+                    "e.g. 0.004, or [0.005, 0.004] for oblong cells")
+    if not (np.isfinite(arr).all() and (arr > 0).all()):
+        raise error(f"cell_pitch_m must be > 0 m, got {arr.tolist() if arr.size > 1 else float(arr[0])}", where,
+                    "the centre-to-centre distance of the cells, e.g. 0.004")
+    return (float(arr[0]), float(arr[-1]))
+
+
 # --------------------------------------------------------------------------- the calibration
 @dataclass
 class Calibration:
@@ -60,8 +102,10 @@ class Calibration:
         Largest valid raw value.
     wrap_axis : int or None
         Axis of the (T, rows, cols) raw array that wraps around the bar (2 = columns).
-    cell_pitch_m : float or None
-        Cell pitch in m (areas and centre of pressure in m when known).
+    cell_pitch_m : float, pair of float or None
+        Cell pitch in m: one number (square cells) or a pair [along the bar, around it]
+        (oblong cells); areas and centre of pressure are in m when it is known. The axis
+        along the bar is the one that does not wrap (the rows when ``wrap_axis`` is 2 or None).
     force_model : {"power", "linear", "cell-power", "none"}
         ``power``: F = a·S^b of the total S; ``linear``: F = a·S; ``cell-power``:
         F = a·Σ p_i^b over the cells (independent of the contact area); ``none``: no force (NaN).
@@ -82,7 +126,7 @@ class Calibration:
     hot: np.ndarray
     cell_max: int = 127
     wrap_axis: int | None = 2
-    cell_pitch_m: float | None = None
+    cell_pitch_m: float | tuple[float, float] | None = None
     force_model: str = "none"
     force_coef: np.ndarray = field(default_factory=lambda: np.array([np.nan, np.nan]))
     noise_k: float = 2.0
@@ -96,6 +140,11 @@ class Calibration:
         self.dead = np.asarray(self.dead, dtype=bool)
         self.hot = np.asarray(self.hot, dtype=bool)
         self.force_coef = np.asarray(self.force_coef, dtype=np.float64)
+        pitch = cell_pitch(self.cell_pitch_m, CALIBRATION_GROUP, ModelError)
+        #: ``(along, around)`` in m, or None
+        self.pitch = pitch
+        if pitch is not None:  # square cells are one number
+            self.cell_pitch_m = pitch[0] if pitch[0] == pitch[1] else pitch
         shapes = {a.shape for a in (self.offset, self.noise, self.gain, self.dead, self.hot)}
         if len(shapes) != 1 or len(next(iter(shapes))) != 2:
             raise ModelError("calibration arrays differ in shape or are not 2-D", CALIBRATION_GROUP)
@@ -129,19 +178,29 @@ class Calibration:
             np.add.at(w, (np.searchsorted(self._fill_sources, sources[rows_k, cols_m]), rows_k),
                       weights[rows_k, cols_m])
             self._fill_weights = w
-        pitch = self.cell_pitch_m if self.cell_pitch_m else 1.0
-        self._row_pos = ((np.arange(rows, dtype=np.float32) + np.float32(0.5)) * np.float32(pitch))
-        self._cell_area = np.float32(pitch * pitch)
+        along, around = self.pitch if self.pitch is not None else (1.0, 1.0)
+        # The bar's axis is the one that does not wrap: rows unless the rows wrap (wrap_axis 1).
+        rows_around = self.wrap_axis == 1
+        n_along, n_around = (cols, rows) if rows_around else (rows, cols)
+        axial = (np.arange(n_along, dtype=np.float64) + 0.5) * along  # cell i spans i..i+1 pitches
+        theta = 2.0 * np.pi * (np.arange(n_around) + 0.5) / n_around
+        self._cell_area = np.float32(along * around)
         self._active_thr = self.active_threshold
         self._live = ~bad.ravel()
-        self._live_f = self._live.astype(np.float32)
-        theta = 2.0 * np.pi * (np.arange(cols) + 0.5) / cols
-        moments = np.empty((rows, cols, 4), dtype=np.float64)
+        moments = np.empty((n_along, n_around, 4), dtype=np.float64)
         moments[..., 0] = 1.0
-        moments[..., 1] = self._row_pos[:, None]
+        moments[..., 1] = axial[:, None]
         moments[..., 2] = np.cos(theta)[None, :]
         moments[..., 3] = np.sin(theta)[None, :]
+        if rows_around:
+            moments = moments.transpose(1, 0, 2)
         self._moments = np.ascontiguousarray(moments.reshape(rows * cols, 4), dtype=np.float32)
+
+    def pitch_attr(self) -> float | np.ndarray:
+        """``cell_pitch_m`` as an HDF5 attribute: one number, or a float64 array [along, around]."""
+        assert self.pitch is not None
+        along, around = self.pitch
+        return along if along == around else np.array(self.pitch)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -151,11 +210,13 @@ class Calibration:
 
     @property
     def area_unit(self) -> str:
-        return "m^2" if self.cell_pitch_m else "cell"
+        """Unit of ``contact_area``: m² with a known pitch, else cells."""
+        return "m^2" if self.pitch else "cell"
 
     @property
     def length_unit(self) -> str:
-        return "m" if self.cell_pitch_m else "cell"
+        """Unit of ``cop_axial``: m with a known pitch, else cells."""
+        return "m" if self.pitch else "cell"
 
     def with_options(self, *, noise_k: float | None = None, active_threshold: float | None = None) -> Calibration:
         """A copy with another noise-floor k or active threshold (None: keep this one's).
@@ -246,6 +307,7 @@ class Calibration:
         stream = info.data_path.split("/")[2] if info.data_path.startswith("/streams/") else None
         attrs = reader.stream_attrs(stream) if stream else {}
         self.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"), wrap_axis=attrs.get("wrap_axis"))
+        cell_pitch(attrs.get("cell_pitch_m"), f"{reader.display_name}:/streams/{stream} attr cell_pitch_m")
         return where
 
     # ------------------------------------------------------------------ applying
@@ -376,7 +438,7 @@ class Calibration:
             "cols": self.shape[1],
             "cell_max": int(self.cell_max),
             "wrap_axis": -1 if self.wrap_axis is None else int(self.wrap_axis),
-            "cell_pitch_m": float(self.cell_pitch_m) if self.cell_pitch_m else 0.0,
+            **({"cell_pitch_m": self.pitch_attr()} if self.pitch else {}),
             "noise_k": float(self.noise_k),
             "active_threshold": float(self.active_threshold),
             "unit": CALIBRATED_UNIT,
@@ -420,10 +482,49 @@ class Calibration:
         from ..io import read_tree_file
 
         tree = read_tree_file(path, CALIBRATION_GROUP, "calibration file")
-        where = f"{path}:/{CALIBRATION_GROUP}"
+        return cls.from_tree(tree, f"{path}:/{CALIBRATION_GROUP}")
+
+    @classmethod
+    def from_log(cls, reader: Any, path: str = f"/{CALIBRATED_GROUP}/calibration") -> Calibration:
+        """The calibration a log was calibrated with: the copy ``calibrate apply`` embeds.
+
+        Parameters
+        ----------
+        reader : LogReader
+            The open log (what is read is hashed for provenance).
+        path : str
+            The embedded copy.
+
+        Raises
+        ------
+        DataError
+            The log has no such group (it was not calibrated).
+        ModelError
+            The copy is incomplete or inconsistent.
+        """
+        if not reader.has(path):
+            raise DataError("log has no calibration", f"{reader.display_name}:{path}",
+                            "run robconf calibrate apply first, or give --calibration")
+        group = reader.read_group(path)
+        tree: dict[str, Any] = {**group.attrs, **group.datasets}
+        for sub in ("force_model", "gain_fit"):  # the subgroups of to_tree()
+            if reader.has(f"{path}/{sub}"):
+                part = reader.read_group(f"{path}/{sub}")
+                tree[sub] = {**part.attrs, **part.datasets}
+        return cls.from_tree(tree, f"{reader.display_name}:{path}")
+
+    @classmethod
+    def from_tree(cls, tree: dict[str, Any], where: str) -> Calibration:
+        """A calibration from the content of a ``/sensor_calibration`` group (:meth:`to_tree`).
+
+        Raises
+        ------
+        ModelError
+            Incomplete or inconsistent content.
+        """
         for key in ("offset", "noise", "gain", "dead", "hot"):
             if key not in tree or not isinstance(tree[key], np.ndarray):
-                raise ModelError(f"calibration file has no {key} dataset", f"{where}/{key}",
+                raise ModelError(f"calibration has no {key} dataset", f"{where}/{key}",
                                  "re-run robconf calibrate fit")
             if tree[key].ndim != 2:
                 raise ModelError(f"calibration {key} must be 2-D, got shape {tree[key].shape}", f"{where}/{key}")
@@ -439,7 +540,10 @@ class Calibration:
         if model != "none" and not np.isfinite(coef).all():
             raise ModelError("force model coefficients are not finite", f"{where}/force_model")
         wrap = int(tree.get("wrap_axis", 2))
-        pitch = float(tree.get("cell_pitch_m", 0.0) or 0.0)
+        # earlier calibration files wrote 0 for an unknown pitch; now it is left out
+        pitch = tree.get("cell_pitch_m")
+        pitch = None if pitch is None or (np.ndim(pitch) == 0 and pitch == 0) else cell_pitch(
+            pitch, f"{where} attr cell_pitch_m", ModelError)
         info = {k: v for k, v in tree.items() if k not in (
             "offset", "noise", "gain", "dead", "hot", "rows", "cols", "cell_max", "wrap_axis", "cell_pitch_m",
             "noise_k", "active_threshold", "unit", "force_model")}
@@ -449,7 +553,7 @@ class Calibration:
                 offset=tree["offset"], noise=tree["noise"], gain=tree["gain"],
                 dead=tree["dead"].astype(bool), hot=tree["hot"].astype(bool),
                 cell_max=int(tree.get("cell_max", 127)), wrap_axis=None if wrap < 0 else wrap,
-                cell_pitch_m=pitch or None, force_model=model, force_coef=coef,
+                cell_pitch_m=pitch, force_model=model, force_coef=coef,
                 noise_k=float(tree.get("noise_k", 2.0)), active_threshold=float(tree.get("active_threshold", 25.0)),
                 info=info,
             )

@@ -9,7 +9,7 @@ step :class:`PredictOrientation`, whose :class:`OrientationResult` writes ``/ori
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, cast
 
@@ -17,11 +17,11 @@ import numpy as np
 
 from .._params import Interval, recorded
 from ..base import Group, Result, Step
-from ..calibration import Calibration
+from ..calibration import CALIBRATED_GROUP, Calibration, calibrated_chunks
 from ..exceptions import ModelError
 from ..grasp import GraspDetector, normalised_features
 from .model import OrientationModel, load_model
-from .training import DEFAULT_FLOOR, _Preprocessor, _sensor_info
+from .training import DEFAULT_FLOOR, _frames_wrap_last, _Preprocessor, _sensor_info
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas
@@ -173,18 +173,15 @@ def predict_log(
         if log_classes != list(model.classes):
             raise ModelError(f"log's reference positions {log_classes} differ from the model's "
                              f"{list(model.classes)}", where, "use a model trained for these positions")
-    if calibration is not None:
-        calibration.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"),
-                                     wrap_axis=attrs.get("wrap_axis"))
+    cells = _calibrated_source(reader, model, calibration, signal)
+    if cells is not None:
+        cells.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"), wrap_axis=attrs.get("wrap_axis"))
     params = dict(model.detection)
     if detector is not None:
         params = detector.parameters()
-    if calibration is not None:
-        params["active_threshold"] = float(calibration.active_threshold)
+    if cells is not None:
+        params["active_threshold"] = float(cells.active_threshold)
     detector = GraspDetector(**params)
-    stuck = model.stuck if calibration is None else None
-    floor = float(model.preprocessing.get("floor_counts") or DEFAULT_FLOOR)
-    pre = _Preprocessor(calibration, floor, stuck, detector.active_threshold, wrap)
     n = info.length
     k = len(model.classes)
     proba = np.full((n, k), np.nan, dtype=np.float32)
@@ -195,9 +192,9 @@ def predict_log(
     pipe = model.pipeline
     cls = np.asarray(pipe.classes_, dtype=np.int64)
     # 8192 frames per chunk keeps the float32 working copies to a few tens of MB.
-    for t_chunk, raw in reader.iter_signal(signal, chunk=chunk or 8192):
+    for t_chunk, p, tot, act in _frames(reader, model, calibration, cells, signal, where, wrap, detector,
+                                        chunk or 8192):
         m = len(t_chunk)
-        p, tot, act = pre(raw, where, start)
         total[start:start + m] = tot
         active[start:start + m] = act
         touching = np.flatnonzero(act >= detector.min_active)
@@ -221,6 +218,41 @@ def predict_log(
                              training_subjects=list(model.training_subjects))
 
 
+def _calibrated_source(reader: Any, model: OrientationModel, calibration: Calibration | None,
+                       signal: str) -> Calibration | None:
+    """The calibration whose cells the model sees, or None for cleaned raw counts.
+
+    ``calibration`` when given; else, for a model trained on calibrated cells, the one
+    ``calibrate apply`` embedded in the log (its stored cube is then read when present, the
+    cells recomputed from the raw counts when not); else None.
+    """
+    if calibration is not None:
+        return calibration
+    embedded = f"/{CALIBRATED_GROUP}/calibration"
+    if model.preprocessing.get("pressure") != "calibrated" or not reader.has(embedded):
+        return None
+    if str(reader.group_attrs(f"/{CALIBRATED_GROUP}").get("source_signal", "")) != signal:
+        return None
+    return Calibration.from_log(reader, embedded)
+
+
+def _frames(reader: Any, model: OrientationModel, calibration: Calibration | None, cells: Calibration | None,
+            signal: str, where: str, wrap: int, detector: GraspDetector,
+            chunk: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(time, pressure with the wrap axis last, total, active cells)`` per chunk."""
+    if cells is not None:
+        # the given calibration on the fly; else the log's stored cube, or its embedded calibration on the fly
+        for t, p, tot, act in calibrated_chunks(reader, signal, calibration, chunk):
+            yield t, _frames_wrap_last(p, wrap), tot.astype(np.float64), act
+        return
+    floor = float(model.preprocessing.get("floor_counts") or DEFAULT_FLOOR)
+    pre = _Preprocessor(None, floor, model.stuck, detector.active_threshold, wrap)
+    start = 0
+    for t, raw in reader.iter_signal(signal, chunk=chunk):
+        yield (t, *pre(raw, where, start))
+        start += len(t)
+
+
 class PredictOrientation(Step):
     """Identify the hand's orientation in every frame of established grasp; writes ``/orientation``.
 
@@ -230,7 +262,11 @@ class PredictOrientation(Step):
         A model from :func:`~robconf.orientation.train_orientation`, or its file
         (``robconf train-orientation``).
     calibration : Calibration or path, optional
-        Calibrate the raw frames on the fly (as the model was trained, or better).
+        Calibrate the raw frames on the fly (as the model was trained, or better). Without it,
+        a model trained on calibrated cells sees the log's own calibrated cells: the cube
+        ``calibrate apply --pressure`` stored, or, when there is none, the cells recomputed
+        from the raw counts and the calibration embedded in ``/calibrated/grip`` (the same
+        values as a float32 cube).
     signal : str, optional
         The raw grip signal; default the one the model was trained on.
     chunk : int, optional
