@@ -162,9 +162,8 @@ class CalibratedGrip(Result):
         self.progress = progress
         self.parameters = parameters
         info = reader.signal_info(signal)
-        rows, cols = calibration.shape
         self.frames = info.length
-        self.chunk = chunk or max(1, _APPLY_CHUNK_BYTES // max(1, rows * cols * info.dtype.itemsize))
+        self.chunk = chunk or _default_chunk(info)
         self._stats: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ the chunks
@@ -309,6 +308,15 @@ class CalibratedGrip(Result):
         return fig, list(axes)
 
 
+def _default_chunk(info: Any) -> int:
+    """Frames per chunk of a raw signal: about :data:`_APPLY_CHUNK_BYTES` of counts.
+
+    The same chunks for ``apply`` and for cells recomputed later, so both compute each frame
+    in the same blocks (the BLAS sums are then bit-for-bit the same).
+    """
+    return max(1, _APPLY_CHUNK_BYTES // max(1, int(np.prod(info.shape[1:])) * info.dtype.itemsize))
+
+
 def _tree_groups(path: str, tree: dict[str, Any]) -> dict[str, Group]:
     """A nested tree (arrays, subtrees, attrs) as one :class:`Group` per level."""
     subtrees = {k: v for k, v in tree.items() if isinstance(v, dict)}
@@ -385,7 +393,7 @@ def calibrated_chunks(reader: LogReader, signal: str = RAW_SIGNAL, calibration: 
     """
     base = f"/{CALIBRATED_GROUP}"
     stored = reader.has(f"{base}/calibration") and str(reader.group_attrs(base).get("source_signal", "")) == signal
-    chunk = chunk or max(1, _APPLY_CHUNK_BYTES // max(1, int(np.prod(reader.signal_info(signal).shape[1:]))))
+    chunk = chunk or _default_chunk(reader.signal_info(signal))
     if calibration is None and stored and reader.has(f"{base}/pressure"):
         parts = [reader.iter_signal(f"{base}/{key}", chunk=chunk) for key in ("pressure", "total", "active_cells")]
         for (t, cube), (_, total), (_, active) in zip(*parts):

@@ -191,9 +191,7 @@ def predict_log(
     start = 0
     pipe = model.pipeline
     cls = np.asarray(pipe.classes_, dtype=np.int64)
-    # 8192 frames per chunk keeps the float32 working copies to a few tens of MB.
-    for t_chunk, p, tot, act in _frames(reader, model, calibration, cells, signal, where, wrap, detector,
-                                        chunk or 8192):
+    for t_chunk, p, tot, act in _frames(reader, model, calibration, cells, signal, where, wrap, detector, chunk):
         m = len(t_chunk)
         total[start:start + m] = tot
         active[start:start + m] = act
@@ -238,8 +236,10 @@ def _calibrated_source(reader: Any, model: OrientationModel, calibration: Calibr
 
 def _frames(reader: Any, model: OrientationModel, calibration: Calibration | None, cells: Calibration | None,
             signal: str, where: str, wrap: int, detector: GraspDetector,
-            chunk: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """``(time, pressure with the wrap axis last, total, active cells)`` per chunk."""
+            chunk: int | None) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(time, pressure with the wrap axis last, total, active cells)`` per chunk (by default
+    calibrated cells in the chunks of ``calibrate apply``, raw ones in 8192 frames: a few tens
+    of MB of float32 working copies)."""
     if cells is not None:
         # the given calibration on the fly; else the log's stored cube, or its embedded calibration on the fly
         for t, p, tot, act in calibrated_chunks(reader, signal, calibration, chunk):
@@ -248,7 +248,7 @@ def _frames(reader: Any, model: OrientationModel, calibration: Calibration | Non
     floor = float(model.preprocessing.get("floor_counts") or DEFAULT_FLOOR)
     pre = _Preprocessor(None, floor, model.stuck, detector.active_threshold, wrap)
     start = 0
-    for t, raw in reader.iter_signal(signal, chunk=chunk):
+    for t, raw in reader.iter_signal(signal, chunk=chunk or 8192):
         yield (t, *pre(raw, where, start))
         start += len(t)
 
@@ -270,7 +270,8 @@ class PredictOrientation(Step):
     signal : str, optional
         The raw grip signal; default the one the model was trained on.
     chunk : int, optional
-        Frames per chunk read (default 8192).
+        Frames per chunk read (default: those of ``calibrate apply`` for calibrated cells,
+        else 8192).
     progress : callable, optional
         ``progress(frames_done, frames)`` as the log is read.
     """

@@ -24,6 +24,7 @@ or :func:`write_orientation_set` from Python.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +68,7 @@ def simulate_grasp_orientation(
     hold: float = 2.0,
     rows: int = 32,
     cols: int = 32,
+    cell_pitch_m: Any = None,
 ) -> LogData:
     """Simulate one recording (LF or LR) of one subject grasping the instrumented handlebar.
 
@@ -90,6 +92,10 @@ def simulate_grasp_orientation(
         Mean duration of the established grasp of each grasp, seconds.
     rows, cols : int
         Sensor cells along and around the bar.
+    cell_pitch_m : float or [along, around], optional
+        The sensor's cell pitch in m; the bar is then ``rows`` pitches long and ``cols``
+        pitches around. Default: a 40 mm bar with 128 mm of sensor along it (4 mm square
+        cells on the 32 x 32 sensor).
     """
     if recording not in RECORDINGS:
         raise UsageError(f"recording must be one of {', '.join(RECORDINGS)}, got {recording!r}",
@@ -109,9 +115,13 @@ def simulate_grasp_orientation(
             raise UsageError(message, "simulate grasp-orientation")
     rng = np.random.default_rng([int(seed), int(subject), 0x0A1E])
     hand = make_subject(int(subject), int(population))
-    sensor = SensorModel(int(sensor_seed), rows=int(rows), cols=int(cols))
-    # Keep the hand the same physical size when the sensor has another grid.
-    bar = BarGeometry(rows=int(rows), cols=int(cols), radius_m=0.02, axial_pitch_m=0.128 / int(rows))
+    sensor = SensorModel(int(sensor_seed), rows=int(rows), cols=int(cols), cell_pitch_m=cell_pitch_m)
+    if cell_pitch_m is None:  # the hand keeps its physical size when the sensor has another grid
+        bar = BarGeometry(rows=int(rows), cols=int(cols), radius_m=0.02, axial_pitch_m=0.128 / int(rows))
+    else:
+        along, around = sensor.pitch
+        bar = BarGeometry(rows=int(rows), cols=int(cols), radius_m=around * int(cols) / (2 * np.pi),
+                          axial_pitch_m=along)
     timing = GraspTiming(hold=float(hold))
     cycle = timing.approach + timing.rise + timing.settle + timing.hold + timing.release
     n_grasps = int(np.ceil(duration / cycle)) + 1

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from ..calibration.model import cell_pitch
+from ..exceptions import UsageError
 from ..logdata import Stream
 
 __all__ = ["SensorModel", "DEFAULT_ROWS", "DEFAULT_COLS", "CELL_MAX", "CELL_PITCH_M"]
@@ -57,8 +59,9 @@ class SensorModel:
         Grid size: ``rows`` along the bar, ``cols`` around it (the wrap axis, axis 2).
     cell_max : int
         Clipping ceiling of the counts.
-    cell_pitch_m : float
-        Cell pitch in metres; a cell's area is ``cell_pitch_m ** 2``.
+    cell_pitch_m : float or (float, float)
+        Cell pitch in metres: one number (square cells) or a pair [along the bar, around it]
+        (oblong cells); a cell's area is their product. Default :data:`CELL_PITCH_M`.
     offset_mean, offset_sd : float
         Resting counts of a live cell, normal, clipped to ``[0, 20]``.
     gain_sd : float
@@ -93,7 +96,7 @@ class SensorModel:
         rows: int = DEFAULT_ROWS,
         cols: int = DEFAULT_COLS,
         cell_max: int = CELL_MAX,
-        cell_pitch_m: float = CELL_PITCH_M,
+        cell_pitch_m: float | tuple[float, float] | None = None,
         offset_mean: float = 4.0,
         offset_sd: float = 1.5,
         gain_sd: float = 0.15,
@@ -113,7 +116,12 @@ class SensorModel:
         self.rows = int(rows)
         self.cols = int(cols)
         self.cell_max = int(cell_max)
-        self.cell_pitch_m = float(cell_pitch_m)
+        pitch = cell_pitch(CELL_PITCH_M if cell_pitch_m is None else cell_pitch_m, "sensor cell_pitch_m", UsageError)
+        assert pitch is not None  # given a value, cell_pitch returns a pair or raises
+        #: ``(along, around)`` in m
+        self.pitch = pitch
+        #: as given: one number for square cells, else the pair
+        self.cell_pitch_m: float | tuple[float, float] = pitch[0] if pitch[0] == pitch[1] else pitch
         self.offset_mean = float(offset_mean)
         self.offset_sd = float(offset_sd)
         self.gain_sd = float(gain_sd)
@@ -150,7 +158,7 @@ class SensorModel:
     @property
     def cell_area_m2(self) -> float:
         """Area of one cell in m²."""
-        return self.cell_pitch_m ** 2
+        return self.pitch[0] * self.pitch[1]
 
     # ------------------------------------------------------------------ physics
     def response(self, pressure_kpa: np.ndarray) -> np.ndarray:
@@ -231,18 +239,22 @@ class SensorModel:
             "exponent": self.exponent,
             "sensor_seed": self.seed,
             "cell_max": self.cell_max,
-            "cell_pitch_m": self.cell_pitch_m,
+            "cell_pitch_m": self._pitch_attr(),
             "rows": self.rows,
             "cols": self.cols,
         }
 
     # ------------------------------------------------------------------ log pieces
+    def _pitch_attr(self) -> float | np.ndarray:
+        """``cell_pitch_m`` for an attribute: one number, or an array [along, around]."""
+        return self.cell_pitch_m if isinstance(self.cell_pitch_m, float) else np.array(self.pitch)
+
     def stream_attrs(self) -> dict[str, Any]:
         """Group attributes of a grip stream recorded with this sensor (SPEC §1)."""
         return {
             "cell_max": self.cell_max,
             "wrap_axis": 2,
-            "cell_pitch_m": self.cell_pitch_m,
+            "cell_pitch_m": self._pitch_attr(),
             "sensor": "thru-mode matrix array (simulated)",
             "sensor_seed": self.seed,
         }

@@ -14,6 +14,7 @@ true offsets, gains, dead and hot cells and response are written under ``/truth/
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -46,10 +47,10 @@ def _levels(values: Sequence[float] | float, name: str, what: str) -> np.ndarray
     return arr
 
 
-def _sensor(sensor_seed: int, name: str) -> SensorModel:
+def _sensor(sensor_seed: int, name: str, cell_pitch_m: Any = None) -> SensorModel:
     if not isinstance(sensor_seed, (int, np.integer)) or isinstance(sensor_seed, bool) or sensor_seed < 0:
         raise UsageError(f"sensor_seed must be an integer >= 0, got {sensor_seed!r}", f"{_WHERE} {name}")
-    return SensorModel(seed=int(sensor_seed))
+    return SensorModel(seed=int(sensor_seed), cell_pitch_m=cell_pitch_m)
 
 
 def _chunked_raw(sensor: SensorModel, field_fn, n: int, rng: np.random.Generator, block: int = 2000) -> np.ndarray:
@@ -72,6 +73,7 @@ def simulate_sensor_zero(
     rate: float = 100.0,
     sensor_seed: int = 0,
     hand_on: bool = False,
+    cell_pitch_m: Any = None,
 ) -> LogData:
     """A zero recording: nothing on the bar (``hand_on=True``: a hand rests on it, a bad zero).
 
@@ -87,9 +89,12 @@ def simulate_sensor_zero(
         Which physical sensor (see module docstring).
     hand_on : bool
         Simulate the mistake of recording the zero with a hand on the bar.
+    cell_pitch_m : float or [along, around], optional
+        The sensor's cell pitch in m (default 4 mm square cells); every recording of one
+        sensor takes the same.
     """
     n = _check(duration, rate, "sensor-zero")
-    sensor = _sensor(sensor_seed, "sensor-zero")
+    sensor = _sensor(sensor_seed, "sensor-zero", cell_pitch_m)
     rng = np.random.default_rng([int(seed), 1])
     load = np.zeros(sensor.shape, dtype=np.float32)
     if hand_on:
@@ -115,6 +120,7 @@ def simulate_sensor_equilibration(
     rate: float = 100.0,
     sensor_seed: int = 0,
     levels_kpa: Sequence[float] = (6.0, 12.0, 20.0, 28.0),
+    cell_pitch_m: Any = None,
 ) -> LogData:
     """An equilibration recording: a bladder presses uniformly at a few pressure steps.
 
@@ -126,10 +132,12 @@ def simulate_sensor_equilibration(
     ----------
     levels_kpa : sequence of float
         Bladder pressures in kPa, held in turn.
+    cell_pitch_m : float or [along, around], optional
+        See :func:`simulate_sensor_zero`.
     """
     n = _check(duration, rate, "sensor-equilibration")
     levels = _levels(levels_kpa, "sensor-equilibration", "levels_kpa")
-    sensor = _sensor(sensor_seed, "sensor-equilibration")
+    sensor = _sensor(sensor_seed, "sensor-equilibration", cell_pitch_m)
     rng = np.random.default_rng([int(seed), 2])
     time = 0.001 + np.arange(n) / float(rate)
     rel = (time - time[0]) / max(time[-1] - time[0], 1e-9)
@@ -187,6 +195,7 @@ def simulate_sensor_load(
     loads_n: Sequence[float] = (20.0, 50.0, 90.0, 140.0, 200.0),
     band_rows: Sequence[int] = (8, 24),
     load_cell_noise_n: float = 0.2,
+    cell_pitch_m: Any = None,
 ) -> LogData:
     """A known-load recording: a cuff over a band of rows presses with known total loads.
 
@@ -203,11 +212,13 @@ def simulate_sensor_load(
         First and one-past-last row the cuff covers.
     load_cell_noise_n : float
         SD of the load cell's noise, N.
+    cell_pitch_m : float or [along, around], optional
+        See :func:`simulate_sensor_zero`.
     """
     n = _check(duration, rate, "sensor-load")
     _check(duration, robot_rate, "sensor-load")
     loads = _levels(loads_n, "sensor-load", "loads_n")
-    sensor = _sensor(sensor_seed, "sensor-load")
+    sensor = _sensor(sensor_seed, "sensor-load", cell_pitch_m)
     try:
         r0, r1 = (int(v) for v in band_rows)
     except (TypeError, ValueError):
