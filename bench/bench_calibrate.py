@@ -1,17 +1,21 @@
-"""Benchmark: apply a grip calibration to large raw logs, streaming (issue 3).
+"""Benchmark: ``calibrate apply`` against this machine's own I/O floor, measured in the same run (issue 18).
 
 For each length in ``--gigabytes`` (default 0.5 and 2 GB of uint8 32x32 frames) writes a raw
-log chunk by chunk in a temporary folder, then times ``robconf calibrate apply`` (full output,
-and ``--no-pressure``) in a subprocess, end to end (copy of the input, calibration, writes,
-fsync and atomic rename): MB/s of raw input, CPU, output size and the child's peak RSS (to
-show memory is flat in the log's length). Then a breakdown on the first length (read + hash,
-arithmetic, the write of the output alone), the disk's own sustained write speed
-(``dd conv=fdatasync`` equivalent, fsync'd), and the ``--compression`` choices on
-``--compression-gigabytes`` (time, size, values identical). Everything is deleted at the end.
+log chunk by chunk in a temporary folder, then times, each in a subprocess, end to end:
 
-    .venv/bin/python bench/bench_calibrate.py [--gigabytes 0.5,2] [--compression-gigabytes 0.2] [--dir D]
+- the **floor**: plain h5py reading the raw counts in chunks with SHA-256, then copying the
+  file with h5py into a temporary file, fsync and rename (what an apply to a new file cannot
+  avoid);
+- ``robconf calibrate apply LOG -o OUT`` (features and the calibration; target <= 1.25x the floor);
+- ``robconf calibrate apply COPY --in-place`` on a copy of the log (target <= 1.25x the floor's
+  read + SHA-256 part alone, as in place copies nothing);
+
+with the child's CPU time and peak RSS (polled; target < 300 MB), and the load average.
+``--cube`` adds ``--pressure float32`` and ``float16`` runs; ``--compression-gigabytes`` the
+``--compression`` table of the cube. Everything is deleted at the end.
+
+    .venv/bin/python bench/bench_calibrate.py [--gigabytes 0.5,2] [--cube] [--compression-gigabytes 0.2] [--dir D]
 """
-
 from __future__ import annotations
 
 import argparse
@@ -22,7 +26,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -80,13 +83,14 @@ def make_calibration(folder: Path) -> Path:
     return path
 
 
-def _run_measured(cmd: list[str]) -> tuple[float, float, int, str]:
-    """Run ``cmd``; wall seconds, peak RSS in MB (polled every 20 ms), exit code, stderr.
+def _run_measured(cmd: list[str]) -> dict:
+    """Run ``cmd``; wall seconds, CPU seconds, peak RSS in MB (polled every 20 ms).
 
     The child's ``ru_maxrss`` is not used: after fork it counts the parent's pages too.
     """
     import psutil
 
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     ps = psutil.Process(proc.pid)
@@ -99,98 +103,103 @@ def _run_measured(cmd: list[str]) -> tuple[float, float, int, str]:
         time.sleep(0.02)
     err = proc.stderr.read() if proc.stderr else ""
     proc.wait()
-    return time.perf_counter() - t0, peak / 2 ** 20, proc.returncode, err
-
-
-def _apply(raw: Path, cal: Path, out: Path, extra: list[str], raw_mb: float, label: str) -> dict:
-    """One ``calibrate apply`` subprocess, end to end; prints and returns its figures."""
-    if out.exists():
-        out.unlink()
-    cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
-           "-o", str(out), "--quiet", *extra]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    wall, peak_mb, code, err = _run_measured(cmd)
+    wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if code != 0:
-        raise SystemExit(f"{label} failed: {err}")
-    user, system = after.ru_utime - before.ru_utime, after.ru_stime - before.ru_stime
-    size = out.stat().st_size / 1e6
-    print(f"  {label:<28} {wall:7.1f} s  {raw_mb / wall:5.0f} MB/s raw  CPU {user:6.1f} s user + {system:5.1f} s sys "
-          f"({raw_mb / max(user + system, 1e-9):4.0f} MB/CPU-s)  output {size:6.0f} MB "
-          f"({size / wall:4.0f} MB/s written)"
-          f"  peak RSS {peak_mb:4.0f} MB", flush=True)
-    return {"wall": wall, "rss": peak_mb, "size": size}
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd[:6])} ... failed: {err}")
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return {"wall": wall, "cpu": cpu, "rss": peak / 2 ** 20, "stderr": err}
 
 
-def disk_write_speed(folder: Path, nbytes: int) -> float:
-    """Sustained write speed of the disk in MB/s: 8 MB blocks, then fsync (as dd conv=fdatasync)."""
-    path = folder / "dd.bin"
-    block = np.random.default_rng(1).integers(0, 256, 8 << 20, dtype=np.uint8).tobytes()
+#: The floor, in a child of its own (its start-up counted, as the apply's is): read + SHA-256 of
+#: the raw counts with h5py, then an h5py copy of the whole file, fsync, rename. Prints the
+#: seconds of each part on stderr.
+_FLOOR = """
+import hashlib, os, sys, time
+t0 = time.perf_counter()
+import h5py
+src, dest, copy = sys.argv[1], sys.argv[2], sys.argv[3] == "copy"
+with h5py.File(src, "r") as f:
+    ds = f["streams/grip/pressure"]
+    h = hashlib.sha256()
+    step = max(ds.chunks[0], (32 << 20) // (ds.shape[1] * ds.shape[2]) // ds.chunks[0] * ds.chunks[0])
+    for i in range(0, ds.shape[0], step):
+        h.update(ds[i:i + step].data)
+    t1 = time.perf_counter()
+    if copy:
+        tmp = dest + ".tmp"
+        with h5py.File(tmp, "w") as out:
+            for key, value in f.attrs.items():
+                out.attrs[key] = value
+            for key in f:
+                f.copy(f[key], out, name=key)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, dest)
+t2 = time.perf_counter()
+print(f"{t1 - t0:.3f} {t2 - t1:.3f}", file=sys.stderr)
+"""
+
+
+def floor(raw: Path, dest: Path, copy: bool) -> dict:
+    """The I/O floor (read + SHA-256, and with ``copy`` the h5py copy + fsync + rename)."""
+    res = _run_measured([sys.executable, "-c", _FLOOR, str(raw), str(dest), "copy" if copy else "read"])
+    read_s, copy_s = (float(x) for x in res["stderr"].split())
+    dest.unlink(missing_ok=True)
+    return {**res, "read": read_s, "copy": copy_s}
+
+
+def apply(raw: Path, cal: Path, out: Path | None, extra: list[str]) -> dict:
+    """One ``calibrate apply`` subprocess (``out`` None: ``--in-place`` on ``raw``)."""
+    target = ["--in-place"] if out is None else ["-o", str(out)]
+    cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
+           *target, "--quiet", *extra]
+    res = _run_measured(cmd)
+    res["size"] = (out or raw).stat().st_size / 1e6
+    if out is not None:
+        out.unlink()
+    return res
+
+
+def _line(label: str, res: dict, raw_mb: float, ref: float | None = None, ref_label: str = "") -> str:
+    ratio = f"  {res['wall'] / ref:4.2f}x {ref_label}" if ref else ""
+    return (f"  {label:<34} {res['wall']:7.2f} s  {raw_mb / res['wall']:5.0f} MB/s raw  CPU {res['cpu']:6.2f} s  "
+            f"peak RSS {res['rss']:4.0f} MB{ratio}")
+
+
+def bench_size(folder: Path, cal: Path, gigabytes: float, cube: bool) -> dict:
+    """Floor, apply, in-place (and the cube) on one raw log; returns the figures."""
+    raw = folder / "raw.h5"
     t0 = time.perf_counter()
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    try:
-        for _ in range(max(1, nbytes // len(block))):
-            os.write(fd, block)
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-    speed = path.stat().st_size / 1e6 / (time.perf_counter() - t0)
-    path.unlink()
-    return speed
-
-
-def _timed(fn: Callable[[], None]) -> tuple[float, float]:
-    t0, c0 = time.perf_counter(), time.process_time()
-    fn()
-    return time.perf_counter() - t0, time.process_time() - c0
-
-
-def breakdown(raw: Path, cal_path: Path, folder: Path, raw_mb: float) -> None:
-    """Where the time of one apply goes, in-process: each stage alone, end to end on the disk."""
-    from robconf.io import open_log
-
-    calib = Calibration.load(cal_path)
-    chunk = 8192
-    rows, cols = calib.shape
-
-    def read_hash() -> None:
-        with open_log(raw) as reader:
-            for _ in reader.iter_signal("grip/pressure", chunk=chunk):
-                pass
-
-    with open_log(raw) as reader:  # a sample of real chunks for the arithmetic alone
-        sample = [v for _, (_, v) in zip(range(8), reader.iter_signal("grip/pressure", chunk=chunk))]
-    buf = np.empty((chunk, rows, cols), np.float32)
-    frames = int(raw_mb * 1e6) // (rows * cols)
-
-    def arithmetic() -> None:
-        done = 0
-        while done < frames:
-            v = sample[(done // chunk) % len(sample)][: frames - done]
-            calib.apply_frames(v, out=buf[: len(v)])
-            done += len(v)
-
-    def copy_only() -> None:
-        with open_log(raw) as reader, write_result(reader, folder / "copy.h5"):
-            pass
-
-    def pressure_write() -> None:
-        with write_result(None, folder / "press.h5") as out:
-            ap = out.appender("calibrated/grip/pressure", "float32", (rows, cols), chunk_rows=256)
-            done = 0
-            while done < frames:
-                m = min(chunk, frames - done)
-                ap.append(buf[:m])
-                done += m
-
-    for label, fn in (("read + sha256", read_hash), ("calibration arithmetic", arithmetic),
-                      ("copy of the input (+fsync)", copy_only), ("float32 pressure write (+fsync)", pressure_write)):
-        wall, cpu = _timed(fn)
-        print(f"  {label:<32} {wall:6.1f} s  {raw_mb / wall:5.0f} MB/s raw (wall)  "
-              f"{raw_mb / max(cpu, 1e-9):5.0f} MB/CPU-s",
-              flush=True)
-    for name in ("copy.h5", "press.h5"):
-        (folder / name).unlink(missing_ok=True)
+    frames = make_raw_log(raw, int(gigabytes * 1e9))
+    raw_mb = frames * 1024 / 1e6
+    print(f"raw log: {frames} frames of 32x32 uint8 = {raw_mb:.0f} MB of counts "
+          f"(file {raw.stat().st_size / 1e6:.0f} MB, made in {time.perf_counter() - t0:.1f} s), "
+          f"load average {os.getloadavg()[0]:.1f}", flush=True)
+    out = folder / "out.h5"
+    fl = floor(raw, folder / "floor.h5", copy=True)
+    print(_line("floor: read + SHA-256 + copy + fsync", fl, raw_mb)
+          + f"  (read + SHA-256 {fl['read']:.2f} s, copy + fsync + rename {fl['copy']:.2f} s)", flush=True)
+    ap = apply(raw, cal, out, [])
+    print(_line("apply -o OUT", ap, raw_mb, fl["wall"], "the floor"), flush=True)
+    rh = floor(raw, folder / "floor.h5", copy=False)
+    print(_line("floor: read + SHA-256 alone", rh, raw_mb), flush=True)
+    copy = folder / "inplace.h5"
+    shutil.copyfile(raw, copy)
+    with open(copy, "rb+") as fh:  # on the disk before the timing, as the raw log is
+        os.fsync(fh.fileno())
+    ip = apply(copy, cal, None, [])
+    print(_line("apply --in-place", ip, raw_mb, rh["wall"], "read + SHA-256"), flush=True)
+    copy.unlink()
+    figures = {"raw_mb": raw_mb, "floor": fl, "apply": ap, "read_hash": rh, "in_place": ip}
+    if cube:
+        for dtype in ("float32", "float16"):
+            res = apply(raw, cal, out, ["--pressure", dtype])
+            print(_line(f"apply --pressure {dtype}", res, raw_mb, fl["wall"], "the floor")
+                  + f"  output {res['size']:.0f} MB", flush=True)
+            figures[dtype] = res
+    raw.unlink()
+    return figures
 
 
 def compression_table(folder: Path, cal: Path, gigabytes: float) -> None:
@@ -204,7 +213,11 @@ def compression_table(folder: Path, cal: Path, gigabytes: float) -> None:
     outs = {}
     for comp in ("none", "gzip", "lzf"):
         outs[comp] = folder / f"out_{comp}.h5"
-        _apply(raw, cal, outs[comp], ["--compression", comp], raw_mb, f"apply --compression {comp}")
+        cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
+               "-o", str(outs[comp]), "--quiet", "--pressure", "float32", "--compression", comp]
+        res = _run_measured(cmd)
+        print(_line(f"apply --compression {comp}", res, raw_mb)
+              + f"  output {outs[comp].stat().st_size / 1e6:.0f} MB", flush=True)
     with open_log(outs["none"]) as ref:
         for comp in ("gzip", "lzf"):
             with open_log(outs[comp]) as other:
@@ -218,8 +231,9 @@ def compression_table(folder: Path, cal: Path, gigabytes: float) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gigabytes", default="0.5,2", help="sizes of the raw pressure data, comma-separated")
-    ap.add_argument("--compression-gigabytes", type=float, default=0.2,
-                    help="log size for the compression table (0: skip)")
+    ap.add_argument("--cube", action="store_true", help="also time --pressure float32 and float16")
+    ap.add_argument("--compression-gigabytes", type=float, default=0.0,
+                    help="log size for the --compression table of the cube (0: skip)")
     ap.add_argument("--dir", default=None, help="folder for the temporary files (default: system temp)")
     args = ap.parse_args()
     sizes = [float(g) for g in args.gigabytes.split(",") if g.strip()]
@@ -227,26 +241,12 @@ def main() -> int:
     try:
         cal = make_calibration(folder)
         print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}", flush=True)
-        first = None
-        for gb in sizes:
-            raw = folder / "raw.h5"
-            t0 = time.perf_counter()
-            frames = make_raw_log(raw, int(gb * 1e9))
-            raw_mb = frames * 1024 / 1e6
-            print(f"raw log: {frames} frames of 32x32 uint8 = {raw_mb:.0f} MB of counts "
-                  f"(file {raw.stat().st_size / 1e6:.0f} MB, made in {time.perf_counter() - t0:.1f} s)", flush=True)
-            out = folder / "out.h5"
-            _apply(raw, cal, out, [], raw_mb, "apply")
-            _apply(raw, cal, out, ["--no-pressure"], raw_mb, "apply --no-pressure")
-            out.unlink()
-            if first is None:
-                first = raw_mb
-                print("breakdown (each stage alone, in-process):", flush=True)
-                breakdown(raw, cal, folder, raw_mb)
-            raw.unlink()
-        dd_bytes = int(max(sizes) * 2e9)
-        print(f"disk: sustained write {disk_write_speed(folder, dd_bytes):.0f} MB/s "
-              f"({dd_bytes / 1e9:.1f} GB, fsync'd; the full apply writes about 5x the raw size)", flush=True)
+        results = {gb: bench_size(folder, cal, gb, args.cube) for gb in sizes}
+        print("targets: apply <= 1.25x floor, --in-place <= 1.25x read + SHA-256, peak RSS < 300 MB")
+        for gb, r in results.items():
+            print(f"  {gb:g} GB: apply {r['apply']['wall'] / r['floor']['wall']:.2f}x, in place "
+                  f"{r['in_place']['wall'] / r['read_hash']['wall']:.2f}x, peak RSS "
+                  f"{max(r['apply']['rss'], r['in_place']['rss']):.0f} MB")
         if args.compression_gigabytes > 0:
             compression_table(folder, cal, args.compression_gigabytes)
         print(f"machine load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")

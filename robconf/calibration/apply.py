@@ -167,16 +167,16 @@ class CalibratedGrip(Result):
         self._stats: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ the chunks
-    def _chunks(self, reuse: bool) -> Iterator[tuple[np.ndarray, CalibratedFrames]]:
+    def _chunks(self, reuse: bool, cells: bool) -> Iterator[tuple[np.ndarray, CalibratedFrames]]:
         """``(time, frames)`` per chunk, read ahead in a thread; with ``reuse`` the pressure is
-        one buffer, overwritten."""
+        one buffer, overwritten; without ``cells`` the per-frame features only."""
         rows, cols = self.calibration.shape
         buffer = np.empty((min(self.chunk, self.frames), rows, cols), dtype=np.float32) if reuse else None
         done = saturated = max_saturated = empty = 0
         total_max, fmax = 0.0, -np.inf
         for t, raw in read_ahead(self.reader.iter_signal(self.signal, chunk=self.chunk)):
             out = buffer[: len(raw)] if buffer is not None else None
-            fr = self.calibration.apply_frames(raw, where=self.where, start=done, out=out)
+            fr = self.calibration.apply_frames(raw, where=self.where, start=done, out=out, cells=cells)
             done += len(fr)
             saturated += int(np.count_nonzero(fr.saturated_cells))
             max_saturated = max(max_saturated, int(fr.saturated_cells.max(initial=0)))
@@ -222,7 +222,9 @@ class CalibratedGrip(Result):
         units = self._units()
         dtypes = {"time": "float64", "total": "float32", "force": "float32", "active_cells": "int32",
                   "contact_area": "float32", "cop_axial": "float32", "cop_angle": "float32", "saturated_cells": "int32"}
-        ap = {key: writer.appender(f"{base}/{key}", dtype, unit=units[key]) for key, dtype in dtypes.items()}
+        rows = max(1, min(self.frames, 65536))  # no 1 MB chunks for a short log
+        ap = {key: writer.appender(f"{base}/{key}", dtype, unit=units[key], chunk_rows=rows)
+              for key, dtype in dtypes.items()}
         cube = half = None
         if self.pressure:
             # The appender's 1 MB chunks (256 frames of 32x32) fit HDF5's default chunk
@@ -232,23 +234,23 @@ class CalibratedGrip(Result):
                                    unit=units["pressure"], compression=PRESSURE_COMPRESSION[self.compression])
             # float16 is rounded to nearest by numpy, into one reused buffer
             half = np.empty((self.chunk, *self.calibration.shape), np.float16) if self.pressure == "float16" else None
-        for t, fr in self._chunks(reuse=True):
+        for t, fr in self._chunks(reuse=True, cells=cube is not None):
             ap["time"].append(t)
             for key, appender in ap.items():
                 if key != "time":
                     appender.append(getattr(fr, key))
-            if cube is not None and half is not None:
-                np.copyto(half[: len(fr)], fr.pressure, casting="same_kind")
-                cube.append(half[: len(fr)])
-            elif cube is not None:
-                cube.append(fr.pressure)
+            if cube is not None:
+                assert fr.pressure is not None  # computed with cells=True
+                if half is not None:
+                    np.copyto(half[: len(fr)], fr.pressure, casting="same_kind")
+                cube.append(fr.pressure if half is None else half[: len(fr)])
         writer.set_attrs(base, self._attrs())
         writer.write_tree(f"{base}/calibration", self.calibration.to_tree())
 
     def _collect(self, pressure: bool) -> dict[str, np.ndarray]:
         keys = ("time", *_FEATURES) + (("pressure",) if pressure else ())
         parts: dict[str, list[np.ndarray]] = {key: [] for key in keys}
-        for t, fr in self._chunks(reuse=False):
+        for t, fr in self._chunks(reuse=False, cells=pressure):
             parts["time"].append(t)
             for key in keys[1:]:
                 parts[key].append(getattr(fr, key))
@@ -268,7 +270,7 @@ class CalibratedGrip(Result):
     def summary(self) -> dict[str, Any]:
         """Frames, saturated and empty frames, peak total and force, sensor shape."""
         if self._stats is None:  # not written yet: one pass over the log for the numbers
-            for _ in self._chunks(reuse=True):
+            for _ in self._chunks(reuse=True, cells=False):
                 pass
         assert self._stats is not None
         return dict(self._stats)
@@ -410,6 +412,7 @@ def calibrated_chunks(reader: LogReader, signal: str = RAW_SIGNAL, calibration: 
     start = 0
     for t, raw in read_ahead(reader.iter_signal(signal, chunk=chunk)):
         fr = calibration.apply_frames(raw, where=where, start=start)
+        assert fr.pressure is not None  # cells=True
         start += len(fr)
         yield t, fr.pressure, fr.total, fr.active_cells
 

@@ -19,8 +19,9 @@ class CalibratedFrames:
 
     Attributes
     ----------
-    pressure : ndarray, float32 (T, rows, cols)
-        Calibrated cell values (``max(0, raw − offset − k·noise)·gain``, dead/hot cells filled).
+    pressure : ndarray, float32 (T, rows, cols), or None
+        Calibrated cell values (``max(0, raw − offset − k·noise)·gain``, dead/hot cells filled);
+        None when only the per-frame features were asked for.
     total : ndarray, float32 (T,)
         Σ pressure.
     force : ndarray, float32 (T,)
@@ -39,7 +40,7 @@ class CalibratedFrames:
         Live cells at ``cell_max``.
     """
 
-    pressure: np.ndarray
+    pressure: np.ndarray | None
     total: np.ndarray
     force: np.ndarray
     active_cells: np.ndarray

@@ -507,9 +507,10 @@ def fit_calibration(
                 cells: list[np.ndarray] | None = [] if model == "cell-power" else None
                 pos = 0
                 for _, chunk in rl.iter_signal(signal):
-                    fr = cal.apply_frames(chunk, where=where_l, start=pos)
+                    fr = cal.apply_frames(chunk, where=where_l, start=pos, cells=cells is not None)
                     S[pos:pos + len(chunk)] = fr.total
                     if cells is not None:
+                        assert fr.pressure is not None  # asked for
                         first = (-pos) % thin
                         cells.append(fr.pressure[first::thin].reshape(-1, fr.pressure[0].size).copy())
                     pos += len(chunk)

@@ -162,10 +162,10 @@ class Calibration:
         bad = self.dead | self.hot
         self._bad = bad
         self._bad_idx = np.flatnonzero(bad)
-        # p = max(0, raw·g − (offset + k·noise)·g): one multiply-subtract per cell.
+        # p = max(0, raw − (offset + k·noise))·g; bad cells have g = 0 (then filled).
         gain = np.where(bad, 0.0, self.gain).astype(np.float32)
         self._g = gain.ravel()
-        self._floor_g = ((self.offset + np.float32(self.noise_k) * self.noise) * gain).astype(np.float32).ravel()
+        self._floor = (self.offset + np.float32(self.noise_k) * self.noise).astype(np.float32).ravel()
         self._fill = fill_map(bad, self.wrap_axis) if bad.any() else None
         if self._fill is not None:
             # The fill as one small dense product: p[:, targets] = p[:, sources] @ weights.
@@ -194,7 +194,14 @@ class Calibration:
         moments[..., 3] = np.sin(theta)[None, :]
         if rows_around:
             moments = moments.transpose(1, 0, 2)
-        self._moments = np.ascontiguousarray(moments.reshape(rows * cols, 4), dtype=np.float32)
+        per_cell = moments.reshape(rows * cols, 4)
+        # The per-frame sums are linear in r = max(0, raw − floor): fold the gains and the fill
+        # of the bad cells (p_t = Σ_s w_ts·p_s) into the weights, so the features need no cube.
+        weights = per_cell * self._g[:, None].astype(np.float64)
+        if self._fill is not None:
+            weights[self._fill_sources] += (self._fill_weights.astype(np.float64) @ per_cell[self._fill_targets]) \
+                * self._g[self._fill_sources, None]
+        self._weights = np.ascontiguousarray(weights, dtype=np.float32)
 
     def pitch_attr(self) -> float | np.ndarray:
         """``cell_pitch_m`` as an HDF5 attribute: one number, or a float64 array [along, around]."""
@@ -312,7 +319,7 @@ class Calibration:
 
     # ------------------------------------------------------------------ applying
     def apply_frames(self, raw: np.ndarray, *, where: str | None = None, start: int = 0,
-                     out: np.ndarray | None = None) -> CalibratedFrames:
+                     out: np.ndarray | None = None, cells: bool = True) -> CalibratedFrames:
         """Calibrate a chunk of raw frames.
 
         Parameters
@@ -324,6 +331,10 @@ class Calibration:
         out : ndarray, float32 (T, rows, cols), optional
             Buffer to write the calibrated pressure into (reused across chunks by streaming
             callers: no fresh pages per chunk). ``CalibratedFrames.pressure`` is then ``out``.
+        cells : bool
+            Compute the per-cell pressure. ``False`` computes the per-frame features only
+            (the same values; about a third less arithmetic) and ``pressure`` is None; ``out``
+            is then scratch space.
 
         Returns
         -------
@@ -350,7 +361,7 @@ class Calibration:
             pressure = out.reshape(T, n)
         else:
             pressure = np.empty((T, n), dtype=np.float32)
-        sums = np.empty((T, 4), dtype=np.float32)  # Σp, Σp·row position, Σp·cos θ, Σp·sin θ
+        sums = np.empty((T, 4), dtype=np.float32)  # Σp, Σp·axial position, Σp·cos θ, Σp·sin θ
         active = np.empty(T, dtype=np.int32)
         saturated = np.zeros(T, dtype=np.int32)
         # Integer raw values: raw > 25.0 is raw > 25, compared in the raw dtype (no casts).
@@ -361,6 +372,7 @@ class Calibration:
         block = self._BLOCK
         mask = np.empty((min(block, T), n), dtype=bool)
         cell_power = self.force_model == "cell-power"
+        cells = cells or cell_power
         if cell_power:
             powered = np.empty((min(block, T), n), dtype=np.float32)
             power_sums = np.empty(T, dtype=np.float32)
@@ -369,29 +381,16 @@ class Calibration:
             for a in range(0, T, block):
                 b = min(T, a + block)
                 blk = flat[a:b]
-                top = blk.max()
-                if top >= self.cell_max:
-                    fmax = blk.max(axis=1)
-                    if top > self.cell_max:
-                        frame = start + a + int(np.argmax(fmax > self.cell_max))
-                        raise DataError(
-                            f"raw value {top} above cell_max {self.cell_max}",
-                            f"{where}[{frame}]" if where else f"frame {frame}",
-                            "wrong cell_max attr or a corrupt recording",
-                        )
-                    hit = fmax >= self.cell_max
-                    saturated[a:b][hit] = np.count_nonzero((blk[hit] >= self.cell_max) & self._live, axis=1)
-                if raw.dtype.kind == "i" and blk.min() < 0:
-                    frame = start + a + int(np.argmax(blk.min(axis=1) < 0))
-                    raise DataError("raw value below 0", f"{where}[{frame}]" if where else f"frame {frame}")
+                self._check_range(blk, a + start, where, saturated[a:b])
                 p = pressure[a:b]
                 np.copyto(p, blk, casting="unsafe")
-                p *= self._g
-                p -= self._floor_g
+                p -= self._floor
                 np.maximum(p, 0.0, out=p)
-                if self._fill is not None:
-                    p[:, self._fill_targets] = np.take(p, self._fill_sources, axis=1) @ self._fill_weights
-                np.matmul(p, self._moments, out=sums[a:b])
+                np.matmul(p, self._weights, out=sums[a:b])
+                if cells:
+                    p *= self._g
+                    if self._fill is not None:
+                        p[:, self._fill_targets] = np.take(p, self._fill_sources, axis=1) @ self._fill_weights
                 if cell_power:
                     pw = powered[: b - a]
                     np.power(p, exponent, out=pw)
@@ -413,7 +412,7 @@ class Calibration:
         cop_angle[empty | vanish] = np.nan
         active_i = active
         return CalibratedFrames(
-            pressure=pressure.reshape(T, rows, cols),
+            pressure=pressure.reshape(T, rows, cols) if cells else None,
             total=np.ascontiguousarray(total),
             force=(np.float32(self.force_coef[0]) * power_sums if cell_power else self.force_from_total(total)),
             active_cells=active_i,
@@ -422,6 +421,24 @@ class Calibration:
             cop_angle=cop_angle,
             saturated_cells=saturated,
         )
+
+    def _check_range(self, blk: np.ndarray, first: int, where: str | None, saturated: np.ndarray) -> None:
+        """Refuse raw values outside ``0..cell_max`` in a block; count the live cells at ``cell_max``."""
+        top = blk.max()
+        if top >= self.cell_max:
+            fmax = blk.max(axis=1)
+            if top > self.cell_max:
+                frame = first + int(np.argmax(fmax > self.cell_max))
+                raise DataError(
+                    f"raw value {top} above cell_max {self.cell_max}",
+                    f"{where}[{frame}]" if where else f"frame {frame}",
+                    "wrong cell_max attr or a corrupt recording",
+                )
+            hit = fmax >= self.cell_max
+            saturated[hit] = np.count_nonzero((blk[hit] >= self.cell_max) & self._live, axis=1)
+        if blk.dtype.kind == "i" and blk.min() < 0:
+            frame = first + int(np.argmax(blk.min(axis=1) < 0))
+            raise DataError("raw value below 0", f"{where}[{frame}]" if where else f"frame {frame}")
 
     # ------------------------------------------------------------------ files
     def to_tree(self) -> dict[str, Any]:
