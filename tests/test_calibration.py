@@ -17,6 +17,7 @@ from robconf.calibration import (
     Calibration,
     LoadRecording,
     apply_calibration,
+    calibrated_chunks,
     circular_cop,
     fill_map,
     fit_calibration,
@@ -216,6 +217,12 @@ def test_apply_frames_matches_reference(seed, T):
     np.testing.assert_allclose(fr.contact_area, active * 0.004 ** 2, rtol=1e-6)
     pos = total > 0
     np.testing.assert_allclose(fr.force[pos], 0.01 * total[pos] ** 1.2, rtol=1e-3)
+    # the features alone (gains and fill folded into the weights): the same, and no cube
+    fe = cal.apply_frames(raw, cells=False)
+    assert fe.pressure is None
+    np.testing.assert_array_equal(fe.total, fr.total)
+    for key in ("active_cells", "saturated_cells", "contact_area", "cop_axial", "cop_angle", "force"):
+        np.testing.assert_array_equal(getattr(fe, key), getattr(fr, key), err_msg=key)
 
 
 def test_fill_respects_wrap_axis():
@@ -567,3 +574,171 @@ def test_compression_bad_values(cli, recordings, fitted, tmp_path):
     assert json.loads(res.stdout)["frames"] == 1600
     with open_log(out) as r:
         assert json.loads(r.group_attrs("/calibrated/grip")["parameters"])["compression"] == "gzip"
+
+
+# --------------------------------------------------------------------------- oblong cells (issue 18)
+def _plain_calibration(rows: int, cols: int, wrap_axis: int | None, pitch) -> Calibration:
+    """Offset 0, noise 0, gain 1, no bad cells: p is the raw count."""
+    zeros = np.zeros((rows, cols))
+    return Calibration(offset=zeros, noise=zeros, gain=np.ones((rows, cols)), dead=zeros.astype(bool),
+                       hot=zeros.astype(bool), wrap_axis=wrap_axis, cell_pitch_m=pitch)
+
+
+def test_pitch_pair_contact_area_and_axial_cop():
+    # rows along the bar (wrap axis 2): cells 5 mm along, 2 mm around
+    cal = _plain_calibration(4, 6, 2, [0.005, 0.002])
+    raw = np.zeros((1, 4, 6), np.uint8)
+    raw[0, 1, 2] = 30  # row 1: centre 1.5 pitches = 7.5 mm
+    raw[0, 3, 4] = 90  # row 3: centre 3.5 pitches = 17.5 mm
+    fr = cal.apply_frames(raw)
+    assert fr.active_cells[0] == 2  # both above 25
+    assert fr.contact_area[0] == pytest.approx(2 * 0.005 * 0.002, rel=1e-6)
+    assert fr.cop_axial[0] == pytest.approx((30 * 0.0075 + 90 * 0.0175) / 120, rel=1e-6)
+    assert cal.pitch == (0.005, 0.002) and cal.area_unit == "m^2" and cal.length_unit == "m"
+    # the rows wrap (wrap axis 1): the columns run along the bar, so the axial CoP is over columns
+    cal1 = _plain_calibration(6, 4, 1, [0.005, 0.002])
+    fr1 = cal1.apply_frames(np.ascontiguousarray(raw.transpose(0, 2, 1)))
+    assert fr1.cop_axial[0] == pytest.approx(fr.cop_axial[0], rel=1e-6)
+    assert fr1.cop_angle[0] == pytest.approx(fr.cop_angle[0], abs=1e-6)
+    assert fr1.contact_area[0] == pytest.approx(fr.contact_area[0], rel=1e-6)
+    # one number is square cells
+    square = _plain_calibration(4, 6, 2, 0.003).apply_frames(raw)
+    assert square.contact_area[0] == pytest.approx(2 * 0.003 ** 2, rel=1e-6)
+    assert square.cop_axial[0] == pytest.approx((30 * 1.5 + 90 * 3.5) / 120 * 0.003, rel=1e-6)
+
+
+def test_pitch_pair_from_the_simulator_through_fit_apply_and_back(tmp_path):
+    pitch = [0.005, 0.004]
+    zero = _write(tmp_path / "zero.h5", "sensor-zero", 1, duration=3.0, cell_pitch_m=pitch)
+    load = _write(tmp_path / "load.h5", "sensor-load", 3, duration=8.0, cell_pitch_m=pitch)
+    with open_log(zero) as r:
+        np.testing.assert_array_equal(r.stream_attrs("grip")["cell_pitch_m"], pitch)
+    cal, _ = fit_calibration(str(zero), None, [LoadRecording(str(load), signal="robot/F_H")])
+    assert cal.pitch == (0.005, 0.004)
+    cal.save(tmp_path / "cal.h5")
+    back = Calibration.load(tmp_path / "cal.h5")
+    assert back.pitch == (0.005, 0.004)
+    out = tmp_path / "out.h5"
+    run_step(ApplyCalibration(back), load, out)
+    with open_log(out) as r:
+        g = r.read_group("/calibrated/grip")
+        np.testing.assert_array_equal(g.attrs["cell_pitch_m"], pitch)
+        active = g.datasets["active_cells"]
+        np.testing.assert_allclose(g.datasets["contact_area"], active * 0.005 * 0.004, rtol=1e-6)
+        assert Calibration.from_log(r).pitch == (0.005, 0.004)
+    # the simulated load is a cuff over rows 8..23: its axial CoP is near the band's middle (row 16)
+    cop = g.datasets["cop_axial"][g.datasets["total"] > 1000]
+    assert np.median(cop) == pytest.approx(16 * 0.005, rel=0.05)
+
+
+@pytest.mark.parametrize(("pitch", "message"), [
+    (0.0, "cell_pitch_m must be > 0 m, got 0.0"),
+    (-0.004, "cell_pitch_m must be > 0 m, got -0.004"),
+    (np.array([0.004, 0.004, 0.004]), "cell_pitch_m has 3 values"),
+    ("4mm", "cell_pitch_m must be a number or a pair [along, around] in m, got '4mm'"),
+])
+def test_bad_pitch_is_refused(cli, recordings, fitted, tmp_path, pitch, message):
+    import h5py
+
+    bad = tmp_path / "zero.h5"
+    bad.write_bytes(recordings["zero"].read_bytes())
+    with h5py.File(bad, "r+") as f:
+        f["streams/grip"].attrs["cell_pitch_m"] = pitch
+    before = _digest(bad)
+    out = tmp_path / "cal.h5"
+    _fails(cli("calibrate", "fit", "--zero", bad, "-o", out), 3, message, out)
+    cal = tmp_path / "good_cal.h5"
+    fitted.save(cal)
+    _fails(cli("calibrate", "apply", bad, "--calibration", cal, "-o", out), 3, message, out)
+    assert _digest(bad) == before
+    with pytest.raises(ModelError, match="cell_pitch_m"):
+        Calibration(offset=fitted.offset, noise=fitted.noise, gain=fitted.gain, dead=fitted.dead, hot=fitted.hot,
+                    cell_pitch_m=pitch)
+    res = cli("simulate", "sensor-zero", "-o", tmp_path / "s.h5", "--set",
+              f"cell_pitch_m={json.dumps(pitch.tolist() if isinstance(pitch, np.ndarray) else pitch)}")
+    _fails(res, 2, "cell_pitch_m", tmp_path / "s.h5")
+
+
+def test_pressure_int8_is_refused(cli, recordings, fitted, tmp_path):
+    cal = tmp_path / "cal.h5"
+    fitted.save(cal)
+    out = tmp_path / "o.h5"
+    _fails(cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", out, "--pressure", "int8"),
+           2, "--pressure must be one of 'float32', 'float16'", out)
+    with pytest.raises(ParameterError, match="pressure must be one of"):
+        apply_calibration(str(recordings["heldout"]), fitted, pressure=True)
+
+
+# --------------------------------------------------------------------------- features by default, the cube on request
+def test_features_and_calibration_by_default_cube_on_request(recordings, fitted, tmp_path):
+    outs = {}
+    for dtype in (None, "float32", "float16"):
+        outs[dtype] = tmp_path / f"{dtype}.h5"
+        run_step(ApplyCalibration(fitted, pressure=dtype), recordings["heldout"], outs[dtype])
+    with open_log(outs[None]) as a, open_log(outs["float32"]) as b, open_log(outs["float16"]) as c:
+        ga, gb, gc = (r.read_group("/calibrated/grip") for r in (a, b, c))
+        assert "pressure" not in ga.datasets and ga.attrs["pressure_dtype"] == "none"
+        for key in _FEATURE_KEYS:  # the features do not depend on whether the cube is stored
+            np.testing.assert_array_equal(ga.datasets[key], gb.datasets[key], err_msg=key)
+            np.testing.assert_array_equal(ga.datasets[key], gc.datasets[key], err_msg=key)
+        # the embedded copy is the calibration used
+        embedded = Calibration.from_log(a)
+        for key in ("offset", "noise", "gain", "dead", "hot", "force_coef"):
+            np.testing.assert_array_equal(getattr(embedded, key), getattr(fitted, key), err_msg=key)
+        assert (embedded.noise_k, embedded.active_threshold, embedded.force_model) == \
+            (fitted.noise_k, fitted.active_threshold, fitted.force_model)
+        f32, f16 = gb.datasets["pressure"], gc.datasets["pressure"]
+        assert f32.dtype == np.float32 and f16.dtype == np.float16
+        # float16 is float32 rounded to nearest: within half a float16 ulp (relative 2^-11)
+        np.testing.assert_array_equal(f16, f32.astype(np.float16))
+        err = np.abs(f16.astype(np.float32) - f32)
+        assert (err <= np.maximum(np.abs(f32) * 2.0 ** -11, 2.0 ** -25)).all()
+        assert (f16 == 0).sum() == (f32 == 0).sum()
+        # cells recomputed from the raw counts and the embedded calibration = the stored float32 cube
+        chunks = list(calibrated_chunks(a))
+        np.testing.assert_array_equal(np.concatenate([p for _, p, _, _ in chunks]), f32)
+        np.testing.assert_array_equal(np.concatenate([t for t, _, _, _ in chunks]), ga.datasets["time"])
+        stored = list(calibrated_chunks(b))  # the cube itself when stored
+        np.testing.assert_array_equal(np.concatenate([p for _, p, _, _ in stored]), f32)
+        np.testing.assert_array_equal(np.concatenate([s for _, _, s, _ in stored]), ga.datasets["total"])
+    size = {k: v.stat().st_size for k, v in outs.items()}
+    assert size["float16"] - size[None] < 0.6 * (size["float32"] - size[None])  # the cube, halved
+    with open_log(recordings["heldout"]) as raw, pytest.raises(DataError, match="log has no calibration"):
+        next(calibrated_chunks(raw))
+
+
+_FEATURE_KEYS = ("time", "total", "force", "active_cells", "contact_area", "cop_axial", "cop_angle",
+                 "saturated_cells")
+
+
+def test_in_place_copies_nothing_and_equals_a_new_file(cli, recordings, fitted, tmp_path):
+    import h5py
+
+    cal = tmp_path / "cal.h5"
+    fitted.save(cal)
+    log = tmp_path / "log.h5"
+    log.write_bytes(recordings["heldout"].read_bytes())
+    with h5py.File(log, "r") as f:
+        where_raw = f["streams/grip/pressure"].id.get_offset()
+    res = cli("calibrate", "apply", log, "--calibration", cal, "--in-place", "-q")
+    assert res.exit_code == 0, res.output
+    new = tmp_path / "new.h5"
+    assert cli("calibrate", "apply", recordings["heldout"], "--calibration", cal, "-o", new, "-q").exit_code == 0
+    with h5py.File(log, "r") as f:  # the raw counts were not rewritten: they sit where they were
+        assert f["streams/grip/pressure"].id.get_offset() == where_raw
+        assert not [k for k in f["calibrated"] if k != "grip"]  # no temporary group left
+    with open_log(log) as a, open_log(new) as b:
+        ga, gb = a.read_group("/calibrated/grip"), b.read_group("/calibrated/grip")
+        for key in _FEATURE_KEYS:
+            np.testing.assert_array_equal(ga.datasets[key], gb.datasets[key], err_msg=key)
+        assert json.loads(ga.attrs["inputs"])[0]["sha256"] == json.loads(gb.attrs["inputs"])[0]["sha256"]
+        assert Calibration.from_log(a).force_model == fitted.force_model
+    assert not list(tmp_path.glob(".log.h5.*"))  # the sidecar is gone
+    # an error leaves the log untouched (here: a calibration for another sensor)
+    before = _digest(log)
+    other = Calibration(offset=np.zeros((4, 4)), noise=np.zeros((4, 4)), gain=np.ones((4, 4)),
+                        dead=np.zeros((4, 4), bool), hot=np.zeros((4, 4), bool))
+    other.save(tmp_path / "other.h5")
+    _fails(cli("calibrate", "apply", log, "--calibration", tmp_path / "other.h5", "--in-place"), 3,
+           "calibration is for a 4x4 sensor")
+    assert _digest(log) == before and not list(tmp_path.glob(".log.h5.*"))

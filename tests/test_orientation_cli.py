@@ -165,7 +165,30 @@ def test_calibration_on_the_fly(cli, files, tmp_path):
     res = cli("predict-orientation", files["S1-LR"], "--model", model, "--calibration", cal_path, "-o", out, "-q")
     assert res.exit_code == 0, res.output
     with open_log(out) as r:
-        pos = r.read_group("/orientation").datasets["position"]
+        on_the_fly = r.read_group("/orientation").datasets
         _, lab = r.read_signal("grip/orientation")
+    pos = on_the_fly["position"]
     both = np.isfinite(pos) & (lab >= 0)
     assert both.sum() > 0.9 * (lab >= 0).sum() and (pos[both] == lab[both]).mean() >= 0.97
+
+    # A log calibrated by `calibrate apply`, without the cube (the default), with a float32 and a
+    # float16 cube: predict-orientation needs no --calibration, and the first two predict the same.
+    predicted = {}
+    for dtype in ("none", "float32", "float16"):
+        calibrated, pred = tmp_path / f"cal-{dtype}.h5", tmp_path / f"pred-{dtype}.h5"
+        extra = [] if dtype == "none" else ["--pressure", dtype]
+        res = cli("calibrate", "apply", files["S1-LR"], "--calibration", cal_path, "-o", calibrated, "-q", *extra)
+        assert res.exit_code == 0, res.output
+        res = cli("predict-orientation", calibrated, "--model", model, "-o", pred, "-q")
+        assert res.exit_code == 0, res.output
+        with open_log(pred) as r:
+            predicted[dtype] = r.read_group("/orientation").datasets
+    for key in ("position", "probability", "established", "grasp"):
+        np.testing.assert_array_equal(predicted["none"][key], predicted["float32"][key], err_msg=key)
+        np.testing.assert_array_equal(predicted["none"][key], on_the_fly[key], err_msg=key)
+    # float16 cells are float32 ones within float16 rounding: the same grasps, probabilities within 1e-2
+    for key in ("established", "grasp"):
+        np.testing.assert_array_equal(predicted["float16"][key], predicted["none"][key], err_msg=key)
+    np.testing.assert_allclose(predicted["float16"]["probability"], predicted["none"]["probability"], atol=1e-2)
+    est = predicted["none"]["established"].astype(bool)
+    assert (predicted["float16"]["position"][est] == predicted["none"]["position"][est]).mean() > 0.99

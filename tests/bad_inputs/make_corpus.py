@@ -542,6 +542,20 @@ def _(p):
     _h5(p, build, robconf=False)
 
 
+def _pitch_log(name: str, pitch):
+    """A good log whose grip stream has a bad ``cell_pitch_m``."""
+    def build(f):
+        _good_log(f)
+        f["streams/grip"].attrs["cell_pitch_m"] = pitch
+
+    FILES[name] = lambda p: _h5(p, build)
+
+
+for _name, _pitch in (("zero", 0.0), ("negative", -0.004), ("three", np.array([0.004, 0.004, 0.004])),
+                      ("text", "4mm")):
+    _pitch_log(f"pitch-{_name}.h5", _pitch)
+
+
 @_file("calibration-strings.h5")
 def _(p):
     import h5py
@@ -855,6 +869,12 @@ CASES += [
        3, "calibration offset"),
     _c("calibrate-apply-nan", "calibrate apply {d}/good.h5 --calibration {d}/calibration-nan.h5 -o {d}/o.h5", 3,
        "non-finite"),
+    *[_c(f"calibrate-fit-pitch-{n}", f"calibrate fit --zero {{d}}/pitch-{n}.h5 -o {{d}}/o.h5", 3, m, ["o.h5"])
+      for n, m in [("zero", "cell_pitch_m must be > 0 m, got 0.0"), ("negative", "cell_pitch_m must be > 0 m"),
+                   ("three", "cell_pitch_m has 3 values"), ("text", "cell_pitch_m must be a number or a pair")]],
+    _c("calibrate-apply-pressure-int8",
+       "calibrate apply {d}/good.h5 --calibration {d}/calibration-nan.h5 -o {d}/o.h5 --pressure int8", 2,
+       "--pressure must be one of 'float32', 'float16'", ["o.h5"]),
     _c("calibrate-apply-truncated-calibration",
        "calibrate apply {d}/good.h5 --calibration {d}/trunc-half.h5 -o {d}/o.h5", 3, "truncated or corrupt"),
     # orientation models: pickles and unknown types are never loaded
