@@ -110,7 +110,7 @@ def test_calibrate_apply_to_frame_and_plot(sensor_files):
         np.testing.assert_array_equal(frame[column].to_numpy(), grip.datasets[column])
     fig, axes = res.plot()
     lines = {line.get_gid(): line for ax in axes for line in ax.get_lines()}
-    assert set(lines) == {"force", "active_cells", "cop_angle"}
+    assert set(lines) == {"force", "active_cells", "cop_axial", "cop_angle"}
     np.testing.assert_array_equal(lines["force"].get_xdata(), grip.datasets["time"])
     np.testing.assert_array_equal(lines["force"].get_ydata(), grip.datasets["force"])
     np.testing.assert_array_equal(lines["active_cells"].get_ydata(), grip.datasets["active_cells"])

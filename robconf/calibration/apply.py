@@ -283,13 +283,14 @@ class CalibratedGrip(Result):
 
     def plot(self, **kwargs: Any) -> tuple[Any, Any]:
         """The per-frame features over time: force (the total without a force model), active
-        cells, and the centre of pressure around the bar.
+        cells, and the centre of pressure along the bar (in m with a known ``cell_pitch_m``,
+        one number or a pair) and around it.
 
         Returns
         -------
         fig, axes
-            Three panels; their lines have gid ``force`` (or ``total``), ``active_cells`` and
-            ``cop_angle``.
+            Four panels; their lines have gid ``force`` (or ``total``), ``active_cells``,
+            ``cop_axial`` and ``cop_angle``.
         """
         import matplotlib
 
@@ -299,12 +300,17 @@ class CalibratedGrip(Result):
         data = self._collect(pressure=False)
         units = self._units()
         first = "force" if self.calibration.force_model != "none" else "total"
-        fig, axes = plt.subplots(3, 1, figsize=(11, 6.5), sharex=True, layout="constrained")
-        for ax, key, style in zip(axes, (first, "active_cells", "cop_angle"), ("-", "-", ".")):
+        keys = (first, "active_cells", "cop_axial", "cop_angle")
+        fig, axes = plt.subplots(len(keys), 1, figsize=(11, 8), sharex=True, layout="constrained")
+        for ax, key in zip(axes, keys):
+            style = "." if key.startswith("cop") else "-"
             ax.plot(data["time"], data[key], style, ms=1.5, lw=0.9, color="#08519c", gid=key)
             ax.set_ylabel(f"{key} ({units[key]})")
             ax.grid(True, alpha=0.3)
-        axes[2].set_ylim(0.0, 2.0 * np.pi)
+        rows, cols = self.calibration.shape
+        along, _ = self.calibration.pitch or (1.0, 1.0)
+        axes[2].set_ylim(0.0, (cols if self.calibration.wrap_axis == 1 else rows) * along)  # the sensor's length
+        axes[3].set_ylim(0.0, 2.0 * np.pi)
         axes[-1].set_xlabel("time (s)")
         fig.suptitle(f"calibrated grip ({self.signal})")
         return fig, list(axes)
