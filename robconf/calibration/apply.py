@@ -210,7 +210,7 @@ class CalibratedGrip(Result):
             "hot_cells": int(cal.hot.sum()),
             "wrap_axis": -1 if cal.wrap_axis is None else cal.wrap_axis,
             **({"cell_pitch_m": cal.pitch_attr()} if cal.pitch else {}),
-            "cop_angle_zero": "column j spans 2*pi*j/cols..2*pi*(j+1)/cols; the wrap seam is at 0 rad",
+            "cop_angle_zero": "cell j of the n around the bar spans 2*pi*j/n..2*pi*(j+1)/n; the wrap seam is at 0 rad",
             "sensor_shape": list(cal.shape),
             "pressure_dtype": self.pressure or "none",
         }
@@ -233,7 +233,8 @@ class CalibratedGrip(Result):
             cube = writer.appender(f"{base}/pressure", self.pressure, self.calibration.shape,
                                    unit=units["pressure"], compression=PRESSURE_COMPRESSION[self.compression])
             # float16 is rounded to nearest by numpy, into one reused buffer
-            half = np.empty((self.chunk, *self.calibration.shape), np.float16) if self.pressure == "float16" else None
+            half = np.empty((min(self.chunk, self.frames), *self.calibration.shape), np.float16) \
+                if self.pressure == "float16" else None
         for t, fr in self._chunks(reuse=True, cells=cube is not None):
             ap["time"].append(t)
             for key, appender in ap.items():
