@@ -9,6 +9,11 @@ groups are copied in under temporary names, the groups they replace unlinked, th
 renamed into place, the file flushed and fsync'd. Only a kill during that graft (a fraction
 of a second for per-frame features) can leave the log damaged; HDF5 does not reuse the space
 of a replaced group across sessions, so each in-place re-run grows the file by the group's size.
+
+HDF5 opens a file for writing only when no other process has it open. When another process
+keeps the log open (another in-place update computing, a viewer) past a short wait, the log is
+rewritten instead, as :func:`write_result` does: a copy of it plus the new groups, renamed over
+it when complete (last writer wins, as with two ``-o`` of the same file).
 """
 
 from __future__ import annotations
@@ -16,19 +21,41 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterable, Iterator
+import time
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 import h5py
 
-from ..exceptions import UsageError
+from ..exceptions import DataError, UsageError
 from ._guards import open_hdf5_file
 from .reader import LogReader
-from .writer import Provenance, ResultWriter, _disk_full_reason, _is_disk_full
+from .writer import Provenance, ResultWriter, _disk_full_reason, _is_disk_full, atomic_hdf5
 
 __all__ = ["update_in_place"]
 
 _NEW = ".robconf-new"
+#: Seconds to wait for another process to close the log before rewriting it instead.
+_LOCK_WAIT = 2.0
+_T = TypeVar("_T")
+
+
+def _locked(exc: BaseException) -> bool:
+    text = str(exc).lower()
+    return isinstance(exc, BlockingIOError) or "unable to lock" in text or "file locking" in text
+
+
+def _retrying(open_file: Callable[[], _T], seconds: float) -> _T:
+    """``open_file()``, retried while another process holds the file's HDF5 lock."""
+    deadline = time.monotonic() + seconds
+    while True:
+        try:
+            return open_file()
+        except (OSError, UsageError, DataError) as exc:
+            if not (_locked(exc) or _locked(exc.__cause__ or exc)) or time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)
 
 
 @contextlib.contextmanager
@@ -64,9 +91,17 @@ def update_in_place(reader: LogReader, replace: Iterable[str] = (), *,
             written = [p for p in writer._written if not any(p.startswith(w + "/") for w in writer._written)]
         reader.close()  # HDF5 opens a file once per process: read-only or read-write
         try:
-            _graft(side, path, written, replace)
+            try:
+                target = _retrying(lambda: h5py.File(path, "r+", locking="best-effort"), _LOCK_WAIT)
+            except (OSError, BlockingIOError) as exc:
+                if not _locked(exc):
+                    raise UsageError("cannot update the log in place", str(path),
+                                     "it is read-only; give -o OUT instead") from exc
+                _rewrite(side, path, written, replace)
+            else:
+                _graft(side, target, written, replace)
         finally:
-            reader._file = open_hdf5_file(path, "log")
+            reader._file = _retrying(lambda: open_hdf5_file(path, "log"), 60.0)
     except (OSError, RuntimeError) as exc:
         if _is_disk_full(exc):
             raise UsageError("cannot write the output file", str(path), _disk_full_reason(exc)) from exc
@@ -76,13 +111,22 @@ def update_in_place(reader: LogReader, replace: Iterable[str] = (), *,
             side.unlink()
 
 
-def _graft(side: Path, dest: Path, written: list[str], replace: Iterable[str]) -> None:
-    """Copy the groups ``written`` of ``side`` into ``dest``, replacing ``replace`` there."""
-    try:
-        h5 = h5py.File(dest, "r+", locking="best-effort")
-    except (OSError, BlockingIOError) as exc:
-        raise UsageError("cannot update the log in place", str(dest),
-                         "it is read-only or open in another program; give -o OUT instead") from exc
+def _rewrite(side: Path, dest: Path, written: list[str], replace: Iterable[str]) -> None:
+    """The log rewritten: a copy of it without ``replace``, plus the groups ``written`` of ``side``."""
+    from .reader import _copy_except
+
+    skip = {"/" + r.strip("/") for r in replace} | set(written)
+    with atomic_hdf5(dest, [dest], in_place=True) as h5:
+        with _retrying(lambda: open_hdf5_file(dest, "log"), 60.0) as log, h5py.File(side, "r") as src:
+            _copy_except(log, h5, skip)
+            for key in written:
+                parent, leaf = key.rsplit("/", 1)
+                src.copy(src[key], h5.require_group(parent or "/"), name=leaf)
+
+
+def _graft(side: Path, h5: h5py.File, written: list[str], replace: Iterable[str]) -> None:
+    """Copy the groups ``written`` of ``side`` into the open log ``h5``, replacing ``replace`` there."""
+    dest = Path(h5.filename)
     with h5, h5py.File(side, "r") as src:
         try:
             for key in written:  # 1. the new groups beside the old ones: nothing lost if this fails
