@@ -333,7 +333,8 @@ class CalibratedGrip(Result):
         picks, labels = peak_frames(data["time"], data["total"], spans)
         frames, start = [], 0
         for t, fr in self._chunks(reuse=True, cells=True):  # copy out only the frames drawn
-            frames += [fr.pressure[i - start].copy() for i in picks if start <= i < start + len(t)]
+            cube = fr.pressure if fr.pressure is not None else np.zeros((len(t), 0, 0), np.float32)  # cells=True
+            frames += [cube[i - start].copy() for i in picks if start <= i < start + len(t)]
             start += len(t)
         unit = self._units().get("pressure")
         maps, grip = sibling_figure(path, "map"), sibling_figure(path, "grip")
