@@ -201,10 +201,12 @@ def run_step(
     with use_log_level(verbose):
         step.check()  # everything the parameters alone can tell, before any file is opened
         source = log.path if isinstance(log, Log) else log
-        if plot is not None:
+        inputs = [source] if source is not None else []
+        if plot is not None:  # a figure is an output like the log: never an input, never the log
             check_figure_path(plot)
+            check_output_path(plot, inputs, what="figure")
         if output is not None:
-            check_output_path(output, [source] if source is not None else [], in_place)
+            check_output_path(output, inputs, in_place)
             if plot is not None and str(output) != "-" and Path(plot).resolve() == Path(output).resolve():
                 from .exceptions import UsageError
 

@@ -35,12 +35,10 @@ from __future__ import annotations
 
 import csv
 import glob
-import io as _io
 import logging
 import math
 import os
 import shutil
-import tempfile
 import time as _time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -48,6 +46,8 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import DataError, ParameterError, RobconfError, UsageError
+from .export import spreadsheet_safe
+from .io.files import atomic_text
 from .pipeline import IMPORT, Pipeline, StepSpec, build_step, load_pipeline, parse_pipeline
 from .progress import ProgressCallback, no_progress
 
@@ -529,22 +529,13 @@ def _cell(value: Any) -> str:
         return ""
     if isinstance(value, float):
         return "" if not math.isfinite(value) else f"{value:.6g}"
-    return str(value)
+    return spreadsheet_safe(str(value))
 
 
 def write_summary_csv(rows: Iterable[dict[str, Any]], path: str | os.PathLike) -> None:
-    """Write the summary rows as CSV (atomically: a temporary file renamed over ``path``)."""
-    buf = _io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(SUMMARY_COLUMNS)
-    for row in rows:
-        writer.writerow([_cell(row.get(c)) for c in SUMMARY_COLUMNS])
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write the summary rows as CSV, atomically; text cells cannot start a spreadsheet formula."""
+    with atomic_text(path) as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(SUMMARY_COLUMNS)
+        for row in rows:
+            writer.writerow([_cell(row.get(c)) for c in SUMMARY_COLUMNS])

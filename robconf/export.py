@@ -16,18 +16,16 @@ import csv
 import json
 import math
 import os
-import sys
-import tempfile
-from collections.abc import Iterator
-from pathlib import Path
+import re
 from typing import Any, TextIO
 
 import numpy as np
 
 from .exceptions import DataError, UsageError
 from .io import LogReader, check_output_path, open_log
+from .io.files import atomic_text
 
-__all__ = ["export_group", "atomic_text_output", "PROVENANCE_KEYS", "FORMATS"]
+__all__ = ["export_group", "spreadsheet_safe", "PROVENANCE_KEYS", "FORMATS"]
 
 FORMATS = ("csv", "json")
 PROVENANCE_KEYS = ("robconf_version", "created", "command", "parameters", "inputs", "task_spec")
@@ -35,35 +33,6 @@ _JSON_KEYS = ("command", "parameters", "inputs")
 _ROWS_PER_WRITE = 50_000
 #: non-time datasets up to this many values are written into the CSV header
 _SMALL = 64
-
-
-@contextlib.contextmanager
-def atomic_text_output(dest: str | os.PathLike) -> Iterator[TextIO]:
-    """A text file that appears at ``dest`` only when complete (``"-"``: stdout).
-
-    Written to a temporary file beside ``dest`` and renamed over it on success; on error
-    the temporary file is removed and ``dest`` is left as it was.
-    """
-    if str(dest) == "-":
-        yield sys.stdout
-        sys.stdout.flush()
-        return
-    final = Path(dest)
-    parent = final.parent if str(final.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".robconf-tmp", dir=parent)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        mode = (final.stat().st_mode & 0o777) if final.exists() else 0o644
-        os.chmod(tmp, mode)
-        os.replace(tmp, final)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
 
 
 # --------------------------------------------------------------------------- reading the group
@@ -101,8 +70,8 @@ def _plain_attr(value: Any) -> Any:
         return [_plain_attr(v) for v in value.tolist()]
     if isinstance(value, np.generic):
         return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
+    if isinstance(value, float):
+        return _json_float(value)
     return value
 
 
@@ -160,6 +129,38 @@ def _collect(reader: LogReader, path: str) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- formatting
+#: What a spreadsheet reads as the start of a formula (OWASP "CSV injection"), tab and CR included.
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+#: Field separators of the spreadsheets' CSV dialects (comma, semicolon in some locales, tab).
+_FIELD_SEPARATORS = re.compile(r"([,;\t])")
+
+
+def spreadsheet_safe(text: str) -> str:
+    """A text cell a spreadsheet shows as text: one that would start a formula gets a ``'`` prefix.
+
+    Cells starting with ``= + - @``, a tab or a carriage return are prefixed with a single
+    quote (as OWASP advises for CSV injection); a plain number such as ``-1.5`` is left as it is.
+    """
+    if not text.startswith(_FORMULA_START):
+        return text
+    try:
+        float(text)
+        return text
+    except ValueError:
+        return "'" + text
+
+
+def _safe_comment(line: str) -> str:
+    """A ``#`` comment line whose every field (between separators) is :func:`spreadsheet_safe`."""
+    parts = _FIELD_SEPARATORS.split(line)
+    return "".join(p if i % 2 or i == 0 else _safe_field(p) for i, p in enumerate(parts))
+
+
+def _safe_field(field: str) -> str:
+    stripped = field.lstrip(" ")
+    return field[:len(field) - len(stripped)] + spreadsheet_safe(stripped)
+
+
 def _csv_cells(values: np.ndarray) -> list[str]:
     if values.dtype.kind == "f":
         return ["" if v != v else repr(v) for v in values.tolist()]
@@ -167,12 +168,21 @@ def _csv_cells(values: np.ndarray) -> list[str]:
         return ["1" if v else "0" for v in values.tolist()]
     if values.dtype.kind in "iu":
         return [str(v) for v in values.tolist()]
-    return ["" if v is None else str(v) for v in values.tolist()]
+    return ["" if v is None else spreadsheet_safe(str(v)) for v in values.tolist()]
+
+
+def _json_float(v: float) -> Any:
+    """A float for JSON: NaN (missing) is null, ±Inf the strings ``"Infinity"``/``"-Infinity"``."""
+    if math.isfinite(v):
+        return v
+    if v != v:
+        return None
+    return "Infinity" if v > 0 else "-Infinity"
 
 
 def _json_values(values: np.ndarray) -> list[Any]:
     if values.dtype.kind == "f":
-        return [v if math.isfinite(v) else None for v in values.tolist()] if values.ndim == 1 else \
+        return [_json_float(v) for v in values.tolist()] if values.ndim == 1 else \
             [_json_values(row) for row in values]
     if values.dtype.kind == "O":
         return [None if v is None else str(v) for v in values.tolist()]
@@ -201,9 +211,9 @@ def _write_csv(fh: TextIO, info: dict[str, Any], source: str) -> None:
         if values.size <= _SMALL:
             lines.extend(_comment_lines(f"{name}: {json.dumps(_plain_attr(values), default=str)}"))
     for line in lines:
-        fh.write(line + "\n")
+        fh.write(_safe_comment(line) + "\n")
     writer = csv.writer(fh, lineterminator="\n")
-    names = [c for c, _ in info["columns"]]
+    names = [spreadsheet_safe(c) for c, _ in info["columns"]]
     writer.writerow(names)
     n = len(info["columns"][0][1]) if info["columns"] else 0
     for start in range(0, n, _ROWS_PER_WRITE):
@@ -290,7 +300,7 @@ def export_group(log: str | os.PathLike, group: str, dest: str | os.PathLike, *,
                      for name in info["tables"]]
         left_out += [f"{info['path']}/{name} (shape {tuple(np.shape(v))}, not one value per time step)"
                      for name, v in info["other"].items() if np.size(v) > _SMALL]
-    with atomic_text_output(dest) as fh:
+    with atomic_text(dest) as fh:
         (_write_csv if fmt == "csv" else _write_json)(fh, info, source)
     return {
         "file": source,

@@ -39,6 +39,7 @@ from ._guards import (
     open_hdf5_file,
     raised_in_h5py,
 )
+from .files import disk_full_reason, is_disk_full, new_temp_file
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "CHUNK_BYTES", "SignalInfo", "GroupData", "LogReader", "open_log"]
 
@@ -89,12 +90,25 @@ _STDIN_SPOOLS: list[str] = []
 
 
 def _spool_stdin() -> Path:
-    """Copy stdin to a temporary file so HDF5 can seek in it."""
-    fd, name = tempfile.mkstemp(prefix="robconf-stdin-", suffix=".h5")
-    with os.fdopen(fd, "wb") as fh:
-        shutil.copyfileobj(sys.stdin.buffer, fh, 1 << 20)
-    _STDIN_SPOOLS.append(name)
-    return Path(name)
+    """Copy stdin to a temporary file so HDF5 can seek in it (removed when the process ends).
+
+    Raises
+    ------
+    UsageError
+        The temporary folder is full (the partial copy is removed).
+    """
+    folder = Path(tempfile.gettempdir())
+    path = new_temp_file(folder, "stdin")
+    _STDIN_SPOOLS.append(str(path))
+    try:
+        with open(path, "wb") as fh:
+            shutil.copyfileobj(sys.stdin.buffer, fh, 1 << 20)
+    except OSError as exc:
+        _cleanup_spools()
+        reason = disk_full_reason(exc) if is_disk_full(exc) else (exc.strerror or str(exc))
+        raise UsageError("cannot copy stdin to a temporary file", str(folder),
+                         f"{reason}; set TMPDIR to a folder with room, or give the log's path") from exc
+    return path
 
 
 def _cleanup_spools() -> None:

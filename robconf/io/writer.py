@@ -10,13 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import errno
 import json
 import os
-import shutil
-import stat
 import sys
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,12 +21,12 @@ from typing import Any
 import h5py
 import numpy as np
 
-from .. import _inputs
 from .._json import jsonable
 from .._version import __version__
 from ..exceptions import DataError, UsageError
 from ..logdata import LogData, Stream, Table
 from ._guards import H5_ERRORS, raised_in_h5py
+from .files import atomic_path, copy_to_stdout, disk_full_reason, is_disk_full, same_file, spool_path
 from .reader import FORMAT_NAME, FORMAT_VERSION, LogReader
 
 __all__ = [
@@ -235,17 +231,13 @@ class ResultWriter:
 
 
 # --------------------------------------------------------------------------- destinations
-def _same_file(a: Path, b: Path) -> bool:
-    try:
-        return a.exists() and b.exists() and os.path.samefile(a, b)
-    except OSError:
-        return False
-
-
 def check_output_path(
-    dest: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (), in_place: bool = False
+    dest: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (), in_place: bool = False, *,
+    what: str = "output",
 ) -> None:
     """Refuse an output path that cannot be written safely (SPEC §8: bad usage, exit 2).
+
+    ``what`` names the output in messages ("output", "figure").
 
     Raises
     ------
@@ -271,8 +263,9 @@ def check_output_path(
         raise UsageError("output file is not writable", str(path))
     if not in_place:
         for src in inputs:
-            if str(src) != "-" and _same_file(Path(src), path):
-                raise UsageError("output is the input file", str(path), "use --in-place to update it, or another -o")
+            if str(src) != "-" and same_file(Path(src), path):
+                hint = "use --in-place to update it, or another -o" if what == "output" else f"give the {what} a new name"
+                raise UsageError(f"{what} is the input file", str(path), hint)
 
 
 def _refuse_locked_destination(dest: Path) -> None:
@@ -297,22 +290,20 @@ def _refuse_locked_destination(dest: Path) -> None:
         # an unreadable old file is simply replaced
 
 
-_DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "errno = 27", "errno = 122")
-
-
-def _is_disk_full(exc: BaseException) -> bool:
-    return getattr(exc, "errno", None) in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) or any(
-        k in str(exc).lower() for k in _DISK_FULL
-    )
-
-
-def _disk_full_reason(exc: BaseException) -> str:
-    text = str(exc).lower()
-    if "quota" in text or "errno = 122" in text:
-        return "disk quota exceeded"
-    if "too large" in text or "errno = 27" in text:
-        return "file size limit reached"
-    return "no space left on the device"
+@contextlib.contextmanager
+def _hdf5_at(tmp: Path, dest: str | os.PathLike) -> Iterator[h5py.File]:
+    """A new HDF5 file at ``tmp``; a failure of HDF5 on a full disk is a clean error."""
+    try:
+        try:
+            h5 = h5py.File(tmp, "w", locking="best-effort")
+        except OSError as exc:
+            raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
+        with h5:
+            yield h5
+    except (OSError, RuntimeError) as exc:
+        if is_disk_full(exc):
+            raise UsageError("cannot write the output file", str(dest), disk_full_reason(exc)) from exc
+        raise
 
 
 @contextlib.contextmanager
@@ -321,77 +312,27 @@ def atomic_hdf5(dest: str | os.PathLike, inputs: Sequence[Path] = (), *, in_plac
 
     The destination is checked first (:func:`check_output_path`; not one of ``inputs``
     unless ``in_place``, nor a file the command read, nor a file another program is
-    writing). On any error the temporary file is removed and ``dest`` is untouched.
+    writing). On any error the temporary file is removed and ``dest`` is untouched
+    (:func:`~robconf.io.files.atomic_path`).
     """
     if str(dest) != "-" and Path(dest).is_symlink():
         dest = os.path.realpath(dest)  # replace the file the link points to, not the link
     check_output_path(dest, inputs, in_place)
     if str(dest) != "-" and not in_place:
         _refuse_locked_destination(Path(dest))
-    if str(dest) == "-" and sys.stdout.isatty():
-        raise UsageError("refusing to write a binary HDF5 file to the terminal", "-o -",
-                         "redirect stdout (-o - > out.h5, or | robconf ...) or give -o FILE")
-    if str(dest) != "-":
-        # the other files this command read (task spec, model, calibration) are never replaced
-        for src in _inputs.paths():
-            if not any(_same_file(Path(src), p) for p in inputs) and _same_file(Path(src), Path(dest)):
-                raise UsageError("output is one of the command's input files", str(dest),
-                                 "give -o a new file name")
-    to_stdout = str(dest) == "-"
-    if to_stdout:
-        target_dir = Path(tempfile.gettempdir())
-    else:
-        target_dir = Path(dest).parent if str(Path(dest).parent) else Path(".")
-    name = "stdout" if to_stdout else Path(dest).name
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".robconf-tmp", dir=target_dir)
-    except OSError as exc:
-        raise UsageError("cannot create the output file", str(target_dir), exc.strerror or str(exc)) from exc
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        try:
-            h5 = h5py.File(tmp, "w", locking="best-effort")
-        except OSError as exc:
-            raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
-        with h5:
-            yield h5
-        try:
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-        except OSError as exc:
-            raise UsageError("cannot write the output file", str(dest), exc.strerror or str(exc)) from exc
-        if to_stdout:
+    if str(dest) == "-":
+        if sys.stdout.isatty():
+            raise UsageError("refusing to write a binary HDF5 file to the terminal", "-o -",
+                             "redirect stdout (-o - > out.h5, or | robconf ...) or give -o FILE")
+        # built in a temporary file (HDF5 needs to seek), then copied out with every write checked
+        with spool_path("stdout") as tmp:
+            with _hdf5_at(tmp, dest) as h5:
+                yield h5
             with open(tmp, "rb") as fh:
-                shutil.copyfileobj(fh, sys.stdout.buffer, 1 << 20)
-            sys.stdout.buffer.flush()
-            tmp.unlink()
-        else:
-            _replace(tmp, Path(dest))
-    except (OSError, RuntimeError) as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        if _is_disk_full(exc):
-            raise UsageError("cannot write the output file", str(dest), _disk_full_reason(exc)) from exc
-        raise
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-
-
-def _replace(tmp: Path, final: Path) -> None:
-    """Rename the finished file over the destination (keeping its mode) and sync the folder."""
-    mode = stat.S_IMODE(final.stat().st_mode) if final.exists() else 0o644
-    try:
-        os.chmod(tmp, mode)
-        os.replace(tmp, final)
-    except OSError as exc:
-        raise UsageError("cannot replace the output file", str(final), exc.strerror or str(exc)) from exc
-    with contextlib.suppress(OSError):
-        dir_fd = os.open(final.parent if str(final.parent) else ".", os.O_RDONLY)
-        os.fsync(dir_fd)
-        os.close(dir_fd)
+                copy_to_stdout(fh)
+        return
+    with atomic_path(dest, allowed_inputs=inputs) as tmp, _hdf5_at(tmp, dest) as h5:
+        yield h5
 
 
 # --------------------------------------------------------------------------- results
@@ -434,7 +375,7 @@ def _start_output(h5: h5py.File, readers: list[LogReader], replace: Iterable[str
         try:
             readers[0].copy_to(h5, replace)
         except H5_ERRORS as exc:
-            if not raised_in_h5py(exc) or _is_disk_full(exc):
+            if not raised_in_h5py(exc) or is_disk_full(exc):
                 raise
             raise DataError(
                 "input cannot be copied to the output (truncated or corrupt HDF5)", readers[0].display_name

@@ -38,23 +38,14 @@ def check_figure_path(path: Any) -> None:
 
 def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
     """Save by the file's extension (PNG at ``dpi``), tightly cropped, and close the figure."""
-    import os
-    import tempfile
-
     import matplotlib.pyplot as plt
+
+    from ..io.files import atomic_path
 
     p = Path(str(path))
     ext = p.suffix.lower().lstrip(".")
-    # Like every robconf output: written beside the destination, renamed over it when complete.
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".robconf-tmp", dir=p.parent if str(p.parent) else ".")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=dpi if ext == "png" else None, format=ext, bbox_inches="tight")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        with atomic_path(p) as tmp:  # like every robconf output: complete or absent
+            fig.savefig(tmp, dpi=dpi if ext == "png" else None, format=ext, bbox_inches="tight")
     finally:
         plt.close(fig)
