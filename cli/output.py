@@ -101,3 +101,20 @@ def parse_key_values(items: Sequence[str], option: str) -> dict[str, str]:
             raise UsageError(f"{option} expects KEY=VALUE, got {item!r}", option)
         out[key.strip()] = value.strip()
     return out
+
+
+def output_of(log: str, output: str | None, in_place: bool, command: str, *, optional: bool = False) -> str | None:
+    """The command's output path: ``-o``, else the log itself with ``--in-place``.
+
+    Raises
+    ------
+    UsageError
+        Neither is given (unless ``optional``), or ``--in-place`` on stdin.
+    """
+    if output is None and in_place:
+        if log == "-":
+            raise UsageError("--in-place needs a file, not stdin", command)
+        return log
+    if output is None and not optional:
+        raise UsageError("missing output file", command, "give -o OUT ('-' writes to stdout) or --in-place")
+    return output

@@ -398,7 +398,7 @@ class ConfidenceResult(Result):
 
 
 def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | None = None,
-                       drop_below: float | None = None) -> ConfidenceResult:
+                       drop_below: float | None = None, max_steps: int | None = None) -> ConfidenceResult:
     """Score a log with a task spec (SPEC §4): observations, flows, φ, C and loss.
 
     Parameters
@@ -408,14 +408,16 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
         Read through its validated, hashing reader (:attr:`robconf.Log.reader`).
     thresholds, drop_below : optional
         For the summary (see :class:`ConfidenceResult`).
+    max_steps : int, optional
+        Refuse an update grid of more steps; None: :data:`robconf.observations.MAX_GRID_STEPS`.
 
     Returns
     -------
     ConfidenceResult
     """
-    from .observations import compute_observations
+    from .observations import MAX_GRID_STEPS, compute_observations
 
-    obs = compute_observations(spec, log)
+    obs = compute_observations(spec, log, max_steps=max_steps or MAX_GRID_STEPS)
     initial, critical, weights = _spec_vectors(spec)
     K = len(obs.time)
     flows = arc_flows(spec, obs.values)
@@ -528,6 +530,9 @@ class Score(Step):
         The summary reports the time with C below each. None: 0.3, 0.5 and ``roles.c_thresh``.
     drop_below : float in (0, 1], optional
         A marked drop is a run of steps with C below this. None: ``roles.c_thresh``.
+    max_steps : int >= 1, optional
+        Refuse (exit 3) an update grid of more steps, before any work. None: 10**7
+        (:data:`robconf.observations.MAX_GRID_STEPS`).
 
     Examples
     --------
@@ -540,20 +545,23 @@ class Score(Step):
         "task": [None, "path", TaskSpec],
         "thresholds": [None, _NonEmptyListOf(_UNIT_FRACTION)],
         "drop_below": [None, _UNIT_FRACTION],
+        "max_steps": [None, Interval(int, 1, None)],
     }
 
     def __init__(self, task: str | os.PathLike | TaskSpec | None = None, thresholds: list[float] | None = None,
-                 drop_below: float | None = None):
+                 drop_below: float | None = None, max_steps: int | None = None):
         self.task = task
         self.thresholds = thresholds
         self.drop_below = drop_below
+        self.max_steps = max_steps
 
     def _compute(self, log: Log) -> ConfidenceResult:
         from .exceptions import DataError
         from .spec import spec_for_log
 
         spec = self.task if isinstance(self.task, TaskSpec) else spec_for_log(log.meta, self.task, log.name)
-        result = compute_confidence(spec, log, thresholds=self.thresholds, drop_below=self.drop_below)
+        result = compute_confidence(spec, log, thresholds=self.thresholds, drop_below=self.drop_below,
+                                    max_steps=self.max_steps)
         if len(result.time) == 0:
             raise DataError("no update step: the streams overlap for less than one t_step", log.name)
         return result

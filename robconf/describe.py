@@ -26,7 +26,8 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
     streams = {}
     for name in reader.streams:
         time = reader.stream_time(name)
-        dt = np.diff(time)
+        with np.errstate(over="ignore"):  # a span beyond float64 is reported as inf
+            dt = np.diff(time)
         signals = {}
         for sig in reader.list_signals(name):
             sig_info = reader.signal_info(f"{name}/{sig}")
@@ -34,7 +35,7 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
         streams[name] = {
             "samples": int(len(time)),
             "start_s": float(time[0]),
-            "duration_s": float(time[-1] - time[0]),
+            "duration_s": float(time[-1]) - float(time[0]),
             "rate_hz": float(1.0 / np.median(dt)) if len(dt) else None,
             "signals": signals,
             "attrs": jsonable(reader.stream_attrs(name), allow_nan=True),

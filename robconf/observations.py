@@ -43,6 +43,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "Observations",
     "update_grid",
+    "grid_steps",
+    "MAX_GRID_STEPS",
     "sample_latest",
     "sample_mean",
     "moving_stats",
@@ -75,12 +77,43 @@ class Observations:
 
 
 # --------------------------------------------------------------------------- kernels
-def update_grid(t0: float, t_end: float, t_step: float) -> np.ndarray:
-    """t_k = t_0 + k·t_step for every k with t_k ≤ t_end (a relative 1e-9·t_step slack
-    keeps a grid point that lands on t_end despite rounding)."""
+#: Most update steps one scoring builds (about 80 MB per value per step; 11.6 days at
+#: t_step 0.1 s, 2.8 hours at 1 ms). A log or spec asking for more is refused before any
+#: work (a time stamp far from the others, or a tiny t_step); ``max_steps`` raises it.
+MAX_GRID_STEPS = 10**7
+
+
+def grid_steps(t0: float, t_end: float, t_step: float, *, max_steps: int | None = MAX_GRID_STEPS,
+               where: str | None = None) -> int:
+    """How many steps :func:`update_grid` makes, refusing a grid beyond ``max_steps``.
+
+    Raises
+    ------
+    DataError
+        The grid would have more than ``max_steps`` steps, or the times are so large that
+        float64 cannot tell t_step apart (consecutive grid times would be equal).
+    """
+    t0, t_end = float(t0), float(t_end)  # Python floats: an overflowing span is inf, silently
     if t_end < t0:
-        return np.empty(0)
-    n = int(np.floor((t_end - t0) / t_step + 1e-9)) + 1
+        return 0
+    steps = (t_end - t0) / t_step
+    if max_steps is not None and not steps < max_steps:  # also an infinite span
+        raise DataError(
+            f"update grid too large: {steps:.3g} steps of {t_step:g} s over {t_end - t0:.6g} s "
+            f"(limit {max_steps:.3g} steps)", where,
+            "a time stamp far from the others, or a tiny t_step? raise max_steps to score it anyway")
+    if not np.isfinite(steps) or np.spacing(max(abs(t0), abs(t_end))) > t_step / 2:
+        raise DataError(f"time stamps too large to resolve t_step {t_step:g} s "
+                        f"(from {t0:.6g} s to {t_end:.6g} s)", where,
+                        "subtract the recording's start time from its time stamps")
+    return int(np.floor(steps + 1e-9)) + 1
+
+
+def update_grid(t0: float, t_end: float, t_step: float, *, max_steps: int | None = MAX_GRID_STEPS,
+                where: str | None = None) -> np.ndarray:
+    """t_k = t_0 + k·t_step for every k with t_k ≤ t_end (a relative 1e-9·t_step slack
+    keeps a grid point that lands on t_end despite rounding); see :func:`grid_steps`."""
+    n = grid_steps(t0, t_end, t_step, max_steps=max_steps, where=where)
     return t0 + np.arange(n, dtype=np.float64) * t_step
 
 
@@ -294,7 +327,7 @@ def _apply_op(obs: ObservationSpec, x: np.ndarray, t_step: float, path: np.ndarr
     raise ValueError(op)  # unreachable: ops are validated by the spec
 
 
-def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
+def compute_observations(spec: TaskSpec, log: LogLike, *, max_steps: int | None = MAX_GRID_STEPS) -> Observations:
     """Every observation of the spec on the update grid.
 
     Parameters
@@ -302,6 +335,8 @@ def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
     spec : TaskSpec
     log : Log or LogReader
         Where the signals are read from (through the log's validated, hashing reader).
+    max_steps : int or None
+        Refuse a grid of more steps (:data:`MAX_GRID_STEPS`); None: no limit.
 
     Raises
     ------
@@ -323,7 +358,7 @@ def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
     if t_end < t0:
         raise DataError("the streams the observations read do not overlap in time",
                         reader.display_name, f"latest start {t0:g} s is after earliest end {t_end:g} s")
-    grid = update_grid(t0, t_end, spec.t_step)
+    grid = update_grid(t0, t_end, spec.t_step, max_steps=max_steps, where=reader.display_name)
     latest: dict[int, np.ndarray] = {}  # one search per stream clock, shared by its signals
     values: dict[str, np.ndarray] = {}
     for name in names:

@@ -19,7 +19,7 @@ from ..options import (
     VerboseOpt,
     given,
 )
-from ..output import emit, progress, table
+from ..output import emit, output_of, progress, table
 
 calibrate_app = typer.Typer(
     name="calibrate",
@@ -227,14 +227,8 @@ def apply(
     """
     from robconf.base import run_step
     from robconf.calibration import ApplyCalibration
-    from robconf.exceptions import UsageError
 
-    if output is None:
-        if not in_place:
-            raise UsageError("missing output file", "robconf calibrate apply", "give -o OUT or --in-place")
-        if log == "-":
-            raise UsageError("--in-place needs a file, not stdin", "robconf calibrate apply")
-        output = log
+    output = output_of(log, output, in_place, "robconf calibrate apply")
     with progress("calibrating", quiet=quiet or output == "-") as tick:
         step = ApplyCalibration(calibration, pressure=not no_pressure, progress=tick,
                                 **given(noise_k=noise_k, active_threshold=active_threshold, signal=signal,

@@ -6,8 +6,8 @@ from typing import Annotated
 
 import typer
 
-from ..options import JsonOpt, LogArg, OutputOpt, PlotOpt, QuietOpt, TaskOpt
-from ..output import emit, table
+from ..options import InPlaceOpt, JsonOpt, LogArg, OutputOpt, PlotOpt, QuietOpt, TaskOpt
+from ..output import emit, output_of, table
 
 
 def _omega_max(text: str | None) -> list[float] | None:
@@ -41,6 +41,7 @@ def roles(
     min_dwell: Annotated[float | None, typer.Option("--min-dwell", help="s ≥ 0 between switches.")] = None,
     sweep: Annotated[list[str] | None, typer.Option(
         "--sweep", help="PARAM=START:STOP:STEP: changes and robot time per value (repeatable).")] = None,
+    in_place: InPlaceOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -63,11 +64,10 @@ def roles(
                  sensitivity_rate=sensitivity_rate, sensitivity_accel=sensitivity_accel, hysteresis=hysteresis,
                  min_dwell=min_dwell, sweep=sweep or None)
     step.check()  # the options first: a bad value is reported before a missing output
-    if output is None and not sweep:
-        raise UsageError("missing output file", "robconf roles", "give -o OUT (optional only with --sweep)")
+    output = output_of(log, output, in_place, "robconf roles", optional=bool(sweep))
     if plot is not None and str(plot) == "-":
         raise UsageError("--plot cannot go to stdout", "--plot")
-    result = run_step(step, log, output, plot=plot)
+    result = run_step(step, log, output, in_place=in_place, plot=plot)
     assert isinstance(result, RolesResult)
     summary = {"input": log, "output": output, **result.summary()}
     rows = summary.pop("sweep", [])

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from ..options import InPlaceOpt, JsonOpt, OutputOpt, PlotOpt, QuietOpt, TaskOpt
-from ..output import emit, fmt, table
+from ..output import emit, fmt, output_of, table
 
 
 def _thresholds(text: str | None) -> list[float] | None:
@@ -34,6 +34,8 @@ def score(
     drop_below: Annotated[float | None, typer.Option(
         "--drop-below",
         help="A marked drop is a run of steps with C below this. Default: roles.c_thresh of the spec.")] = None,
+    max_steps: Annotated[int | None, typer.Option(
+        "--max-steps", help="Refuse a log or spec needing more update steps than this (default 10^7).")] = None,
     in_place: InPlaceOpt = False,
     stream: Annotated[bool, typer.Option(
         "--stream", help="Online: read samples as JSON lines on stdin, print one JSON line per update step "
@@ -61,14 +63,13 @@ def score(
                                                           "--json": json_out})
     if log is None:
         raise UsageError("missing LOG", "robconf score", "give the log to score (or --stream)")
-    if output is None:
-        raise UsageError("missing output file", "robconf score", "give -o OUT ('-' writes to stdout)")
+    output = output_of(log, output, in_place, "robconf score")
     if plot is not None and str(plot) == "-":
         raise UsageError("--plot cannot go to stdout", "--plot")
     from robconf.base import run_step
     from robconf.confidence import ConfidenceResult, Score
 
-    step = Score(task=task, thresholds=_thresholds(thresholds), drop_below=drop_below)
+    step = Score(task=task, thresholds=_thresholds(thresholds), drop_below=drop_below, max_steps=max_steps)
     result = run_step(step, log, output, in_place=in_place, plot=plot)
     assert isinstance(result, ConfidenceResult)
     spec = result.spec

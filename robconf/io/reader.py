@@ -85,6 +85,24 @@ class GroupData:
     attrs: dict[str, Any]
 
 
+#: Names a "missing signal" message lists at most (a file may hold 50,000 signals).
+_NEAREST = 5
+
+
+def nearest_names(name: str, names: list[str], what: str) -> str:
+    """A hint listing the few of ``names`` nearest to ``name`` (all of them when few).
+
+    >>> nearest_names("F_h", ["F_H", "speed", "grip"], "signals")
+    'signals: F_H, speed, grip'
+    """
+    if len(names) <= _NEAREST:
+        return f"{what}: " + ", ".join(names)
+    import difflib
+
+    close = difflib.get_close_matches(name, names, n=_NEAREST, cutoff=0.0)
+    return f"nearest of {len(names)} {what}: " + ", ".join(close)
+
+
 # --------------------------------------------------------------------------- opening files
 _STDIN_SPOOLS: list[str] = []
 
@@ -266,9 +284,10 @@ class LogReader:
             if bad.any():
                 i = start + int(np.argmax(bad))
                 raise DataError(f"time is not finite ({block[i - start]})", self._where(f"{path}[{i}]"))
-            steps = np.diff(np.concatenate(([prev], block)))
-            if (steps <= 0).any():
-                i = start + int(np.argmax(steps <= 0))
+            seq = np.concatenate(([prev], block))
+            backwards = seq[1:] <= seq[:-1]  # compared, not subtracted: a span beyond float64 is no overflow
+            if backwards.any():
+                i = start + int(np.argmax(backwards))
                 raise DataError(
                     "time is not strictly increasing",
                     self._where(f"{path}[{i}]"),
@@ -348,6 +367,11 @@ class LogReader:
             check_link(parent, name, self._where("/" + "/".join(parts[: depth + 1])))
             parent = self._guard(path, parent.get, name)
 
+    def _is_dataset(self, path: str) -> bool:
+        """Whether ``path`` names a dataset (external links are refused, not followed)."""
+        self._check_path(path)
+        return path.strip("/") in self._file and isinstance(self._file[path], h5py.Dataset)
+
     def _require(self, path: str) -> Any:
         key = "/" + path.strip("/")
         self._check_path(key)
@@ -361,9 +385,14 @@ class LogReader:
         """Resolve ``stream/signal``, ``stream/signal[i]`` or ``/group/.../dataset``.
 
         An absolute path reads a dataset of a result group; its time is the ``time`` dataset
-        of the same group.
+        of the same group. A dataset whose name itself holds brackets (``robot/force [N]``,
+        legal in HDF5 and written by importers) is read by its name.
         """
-        path, index = parse_address(address)
+        literal = address if address.startswith("/") else f"/streams/{address}"
+        if "[" in address and self._is_dataset(literal):
+            path, index = address, ()
+        else:
+            path, index = parse_address(address)
         if path.startswith("/"):
             data_path = path
             time_path = path.rsplit("/", 1)[0] + "/time"
@@ -384,10 +413,11 @@ class LogReader:
         self._check_path(time_path)
         if data_path.strip("/") not in self._file:
             group = data_path.rsplit("/", 1)[0]
-            have = ""
+            have = None
             if group.strip("/") in self._file and isinstance(self._file[group], h5py.Group):
-                have = "signals: " + ", ".join(k for k in self._file[group].keys() if k != "time")
-            raise DataError(f"missing signal {address!r}", self._where(data_path), have or None)
+                have = nearest_names(data_path.rsplit("/", 1)[1], [k for k in self._file[group].keys() if k != "time"],
+                                     "signals")
+            raise DataError(f"missing signal {address!r}", self._where(data_path), have)
         ds = self._guard(data_path, operator.getitem, self._file, data_path)
         if not isinstance(ds, h5py.Dataset):
             raise DataError("signal is not a dataset", self._where(data_path))

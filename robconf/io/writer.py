@@ -264,7 +264,7 @@ def check_output_path(
     if not in_place:
         for src in inputs:
             if str(src) != "-" and same_file(Path(src), path):
-                hint = "use --in-place to update it, or another -o" if what == "output" else f"give the {what} a new name"
+                hint = "use --in-place to update it, or another -o" if what == "output" else f"name the {what} anew"
                 raise UsageError(f"{what} is the input file", str(path), hint)
 
 
