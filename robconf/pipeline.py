@@ -274,10 +274,11 @@ def load_pipeline(path: str | os.PathLike) -> Pipeline:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except RecursionError:
         raise SpecError("pipeline is nested too deeply to be a pipeline", str(path)) from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+    except (yaml.YAMLError, ValueError) as exc:  # ValueError: bad UTF-8, or a 4300+ digit integer
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f"{path}:{line + 1}" if line is not None else str(path)
-        raise SpecError("pipeline is not valid YAML", where, str(getattr(exc, "problem", "")) or None) from None
+        problem = getattr(exc, "problem", None) or (None if isinstance(exc, yaml.YAMLError) else str(exc).split(";")[0])
+        raise SpecError("pipeline is not valid YAML", where, problem) from None
     return parse_pipeline(data, where=str(path), base=str(path.parent), source=str(path))
 
 

@@ -46,7 +46,7 @@ from .exceptions import ParameterError, SpecError
 from .logdata import Table
 from .role_log import ConfidenceData, RolesResult, changes_table, check_grid, grid_step, read_confidence
 from .role_sweep import check_sweep, parse_sweep, sweep, sweep_overrides
-from .spec import RISK_PRESETS, RolesSection, TaskSpec, read_spec
+from .spec import MAX_WINDOW_STEPS, RISK_PRESETS, RolesSection, TaskSpec, read_spec
 
 if TYPE_CHECKING:  # pragma: no cover
     from .confidence import ConfidenceResult
@@ -673,7 +673,8 @@ class Roles(Step):
             try:
                 RolesSection.model_construct(t_horizon=horizon).check_horizon(t_step)
             except SpecError:
-                need = f"at least 3·t_step = {3 * t_step:g} s (the window needs three confidence values)"
+                need = (f"at least 3·t_step = {3 * t_step:g} s (the window needs three confidence values) "
+                        f"and at most {MAX_WINDOW_STEPS:.0e}·t_step")
                 if sweep_text is not None:
                     raise ParameterError("sweep", f"a range of t_horizon values, each {need}", sweep_text,
                                          self.name) from None

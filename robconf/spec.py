@@ -68,6 +68,9 @@ OP_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 #: c_thresh of each risk preset (thesis Table 5.1 guidelines, SPEC §5)
 RISK_PRESETS = {"low": 0.2, "moderate": 0.4, "high": 0.6, "severe": 0.8}
 
+#: Most confidence steps a role-change window may span (as many as an update grid holds)
+MAX_WINDOW_STEPS = 10**7
+
 #: YAML bomb guard
 MAX_SPEC_BYTES = 1 << 20
 MAX_ALIASES = 64
@@ -77,11 +80,15 @@ _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _COMPONENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _SIGNAL = re.compile(r"^(?:[^/\[\]\s]+/[^/\[\]\s]+|/[^\[\]\s]+)(?:\[\s*\d+(?:\s*,\s*\d+)*\s*\])?$")
 
+#: A number YAML 1.1 (PyYAML) reads as a string: an exponent without a sign, ``1.0e12``.
+_YAML11_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE]\d+$")
+
 Number = float  # strict mode: int and float accepted, strings and booleans are not
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=False)
+    # every number of a spec is finite: .inf and .nan are refused where they are written
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=False, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- sections
@@ -198,10 +205,14 @@ class RolesSection(_Model):
         return self
 
     def check_horizon(self, t_step: float, where: str = "roles.t_horizon") -> None:
-        """Raise SpecError unless ``t_horizon >= 3·t_step`` (the window needs 3 values for C̈)."""
+        """Raise SpecError unless ``3·t_step <= t_horizon <= MAX_WINDOW_STEPS·t_step`` (the window
+        needs 3 values for C̈, and is held in memory)."""
         if self.t_horizon < 3 * t_step - 1e-12:
             raise SpecError(f"must be at least 3·t_step = {3 * t_step:g} s, got {self.t_horizon:g}", where,
                             "the window needs three confidence values for the second derivative")
+        if not self.t_horizon / t_step <= MAX_WINDOW_STEPS:
+            raise SpecError(f"must be at most {MAX_WINDOW_STEPS:.0e}·t_step = {MAX_WINDOW_STEPS * t_step:g} s, "
+                            f"got {self.t_horizon:g}", where, "a window of more steps than any recording holds")
 
     def with_overrides(self, t_step: float, **overrides: Any) -> RolesSection:
         """A copy with some values replaced, validated again with the same messages.
@@ -305,6 +316,9 @@ class TaskSpec(_Model):
                 if arc.when is not None:
                     arc._when = self._condition(arc.when, f"{where}.when")
         noncritical = [c for c in self.components.values() if not c.critical]
+        if not math.isfinite(sum(c.weight for c in self.components.values())):
+            raise SpecError("the weights of the components sum beyond the largest number", "components",
+                            "use weights of a sensible scale, e.g. 1 to 100")
         if noncritical and sum(c.weight for c in noncritical) <= 0:
             raise SpecError("weights of the non-critical components sum to zero", "components",
                             "give at least one non-critical component a positive weight")
@@ -429,7 +443,9 @@ def _loc_text(loc: tuple) -> str:
 def _message(err: dict) -> str:
     kind = err.get("type", "")
     ctx = err.get("ctx") or {}
-    if kind in ("float_type", "float_parsing", "int_type", "int_parsing", "finite_number"):
+    if kind == "finite_number":
+        return "must be a finite number"
+    if kind in ("float_type", "float_parsing", "int_type", "int_parsing"):
         return "must be a number"
     if kind == "missing":
         return "is required"
@@ -531,6 +547,15 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
         errors.insert(0, err)
         what = "must be a list of points [[x, y], ...] or the address of a signal holding the vertices"
     hint = None
+    given = err.get("input")
+    if err.get("type") == "float_type" and isinstance(given, int) and not isinstance(given, bool):
+        what = "must be a finite number (this integer is beyond the float range)"
+    if err.get("type") == "float_type" and isinstance(given, str) and _YAML11_FLOAT.match(given):
+        mantissa, _, exponent = given.lower().partition("e")
+        hint = f"YAML reads {given} as text; write {mantissa}e+{exponent} (a sign after the e)"
+        if not math.isfinite(float(given)):
+            what = "must be a finite number"
+            hint = None
     if err.get("type") == "extra_forbidden":
         root = root or (RolesSection if prefix == ("roles",) else TaskSpec)
         keys = _resolve_keys(loc, root)
@@ -615,6 +640,8 @@ def parse_yaml(text: str, name: str = "spec") -> dict:
         raise SpecError(exc.what, f"{name} {exc.where}", exc.hint) from None
     except yaml.YAMLError as exc:
         raise _yaml_error(exc, name) from None
+    except ValueError as exc:  # an integer of more than 4300 digits (Python's conversion limit)
+        raise SpecError("a number in the spec is too long to read", name, str(exc).split(";")[0]) from None
     if not isinstance(data, dict):
         got = "empty" if data is None else f"a {type(data).__name__}"
         raise SpecError(f"a task spec must be a YAML mapping, got {got}", name,

@@ -54,8 +54,8 @@ def simulate(
     for key, text in parse_key_values(param or [], "--set").items():
         try:
             options[key] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise UsageError(f"--set {key}: {text!r} is not a plain value", "robconf simulate",
+        except (yaml.YAMLError, ValueError) as exc:  # ValueError: an integer of over 4300 digits
+            raise UsageError(f"--set {key}: {text[:40]!r} is not a plain value", "robconf simulate",
                              "use a number, a string or a [list]") from exc
     for key, value in (("duration", duration), ("operator", operator)):
         if value is not None:

@@ -389,8 +389,9 @@ class LogReader:
         legal in HDF5 and written by importers) is read by its name.
         """
         literal = address if address.startswith("/") else f"/streams/{address}"
+        index: tuple[int, ...] = ()
         if "[" in address and self._is_dataset(literal):
-            path, index = address, ()
+            path = address
         else:
             path, index = parse_address(address)
         if path.startswith("/"):
