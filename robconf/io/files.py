@@ -197,9 +197,9 @@ def atomic_path(dest: str | os.PathLike, *, allowed_inputs: Sequence[str | os.Pa
     except BaseException as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
-        if isinstance(exc, OSError):
-            if is_disk_full(exc):
-                raise UsageError("cannot write the output file", str(final), disk_full_reason(exc)) from exc
+        if isinstance(exc, OSError) and is_disk_full(exc):
+            raise UsageError("cannot write the output file", str(final), disk_full_reason(exc)) from exc
+        if isinstance(exc, OSError) and exc.errno is not None:  # the system refused (EIO, EROFS...)
             raise UsageError("cannot write the output file", str(final), exc.strerror or str(exc)) from exc
         raise
     _sync_folder(parent)

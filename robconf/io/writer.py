@@ -63,6 +63,11 @@ class Provenance:
         return out
 
 
+#: HDF5 file format of robconf's outputs: 1.8's, whose dense attribute storage holds attributes
+#: of any size (a spec of 5000 components lists 5000 names), readable by HDF5 1.8 and later.
+LIBVER = ("v108", "v110")
+
+
 # --------------------------------------------------------------------------- values
 def to_attr(value: Any) -> Any:
     """An HDF5 attribute value: a list of str as a string array, containers as JSON, None as ""."""
@@ -295,7 +300,7 @@ def _hdf5_at(tmp: Path, dest: str | os.PathLike) -> Iterator[h5py.File]:
     """A new HDF5 file at ``tmp``; a failure of HDF5 on a full disk is a clean error."""
     try:
         try:
-            h5 = h5py.File(tmp, "w", locking="best-effort")
+            h5 = h5py.File(tmp, "w", locking="best-effort", libver=LIBVER)
         except OSError as exc:
             raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
         with h5:
@@ -397,7 +402,7 @@ class MemoryOutput:
         self.name = name
         # the core driver keeps the whole file in memory; nothing touches the disk
         self._h5 = h5py.File(f"robconf-memory-{os.getpid()}-{MemoryOutput._count}.h5", "w", driver="core",
-                             backing_store=False)
+                             backing_store=False, libver=LIBVER)
         self.writer = _start_output(self._h5, [source] if source is not None else [], replace, provenance)
 
     def reader(self) -> LogReader:
