@@ -38,4 +38,4 @@ def score_stream(task: Path | None, quiet: bool = False, **unused: object) -> No
     counts = run_stream(spec, lines, sys.stdout, sys.stderr)
     if not quiet:
         print(f"robconf score --stream: {counts['lines']} lines, {counts['steps']} update steps, "
-              f"{counts['skipped']} skipped", file=sys.stderr)
+              f"{counts['skipped']} skipped, {counts['restarts']} restarts after a time jump", file=sys.stderr)

@@ -44,6 +44,7 @@ __all__ = [
     "Observations",
     "update_grid",
     "grid_steps",
+    "check_element_shape",
     "MAX_GRID_STEPS",
     "sample_latest",
     "sample_mean",
@@ -250,14 +251,15 @@ def _reader(log: LogLike) -> LogReader:
     return log.reader if isinstance(log, Log) else log
 
 
-def _check_one(reader: LogReader, name: str, obs: ObservationSpec) -> tuple[int, ...]:
-    try:
-        shape = reader.signal_info(obs.signal).element_shape
-    except DataError as exc:
-        where = f"observations.{name}.signal"
-        raise DataError(exc.what, f"{where}; {exc.where}" if exc.where else where, exc.hint) from None
-    except UsageError as exc:
-        raise DataError(exc.what, f"observations.{name}.signal", exc.hint) from None
+def check_element_shape(name: str, obs: ObservationSpec, shape: tuple[int, ...]) -> None:
+    """Refuse a signal whose samples (after the address's index) do not suit the observation's op.
+
+    Raises
+    ------
+    DataError
+        A scalar op on vector samples, ``norm`` or ``distance_to_path`` on non-vectors, or
+        path points of another dimension than the samples.
+    """
     op = obs.op
     if op in _SCALAR_OPS and shape != ():
         raise _obs_error(f"op {op} needs a scalar signal, got samples of shape {shape}", name, obs,
@@ -272,6 +274,18 @@ def _check_one(reader: LogReader, name: str, obs: ObservationSpec) -> tuple[int,
         if isinstance(obs.path, list) and len(obs.path[0]) != shape[0]:
             raise _obs_error(f"path points have {len(obs.path[0])} coordinates but the signal has {shape[0]}",
                              name, obs)
+
+
+def _check_one(reader: LogReader, name: str, obs: ObservationSpec) -> tuple[int, ...]:
+    try:
+        shape = reader.signal_info(obs.signal).element_shape
+    except DataError as exc:
+        where = f"observations.{name}.signal"
+        raise DataError(exc.what, f"{where}; {exc.where}" if exc.where else where, exc.hint) from None
+    except UsageError as exc:
+        raise DataError(exc.what, f"observations.{name}.signal", exc.hint) from None
+    check_element_shape(name, obs, shape)
+    if obs.op == "distance_to_path":
         if isinstance(obs.path, str):
             try:
                 pshape = reader.signal_info(obs.path).element_shape

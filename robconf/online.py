@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TextIO, cast
 
@@ -50,7 +50,11 @@ from .flows import flow_plan
 if TYPE_CHECKING:  # pragma: no cover
     from .log import Log
 
+#: Seconds a stream's samples may jump past the latest one before it counts as a new recording.
+MAX_GAP = 60.0
+
 __all__ = [
+    "MAX_GAP",
     "ObservationStep",
     "OnlineObservations",
     "RoleStep",
@@ -133,6 +137,10 @@ class OnlineObservations:
         signal has moved past t_k, which reproduces the offline grid exactly; a value lets a
         dead sensor not stall the robot (its last sample is then used, as the latest-sample
         rule says).
+    max_gap : float or None
+        Seconds a sample may jump past the latest one before the stream counts as a new
+        recording (:meth:`gap`; default :data:`MAX_GAP`, 60 s): one glitched time stamp
+        cannot make a live scorer compute millions of steps. ``None``: no bound.
 
     Notes
     -----
@@ -141,10 +149,13 @@ class OnlineObservations:
     means a dropout (NaN).
     """
 
-    def __init__(self, spec: Any, paths: Mapping[str, Any] | None = None, max_delay: float | None = None):
-        if max_delay is not None and not (isinstance(max_delay, (int, float)) and max_delay >= 0):
-            raise UsageError(f"max_delay must be a non-negative number of seconds, got {max_delay!r}", "max_delay")
+    def __init__(self, spec: Any, paths: Mapping[str, Any] | None = None, max_delay: float | None = None,
+                 max_gap: float | None = MAX_GAP):
+        for key, value in (("max_delay", max_delay), ("max_gap", max_gap)):
+            if value is not None and not (isinstance(value, (int, float)) and value >= 0):
+                raise UsageError(f"{key} must be a non-negative number of seconds, got {value!r}", key)
         self.max_delay = None if max_delay is None else float(max_delay)
+        self.max_gap = None if max_gap is None else float(max_gap)
         self.spec = spec
         self.t_step = float(spec.t_step)
         self._obs = dict(spec.observations)
@@ -185,8 +196,21 @@ class OnlineObservations:
         assert self.t0 is not None  # known once every signal has delivered a sample
         return float(self.t0 + np.float64(k) * self.t_step)
 
+    def gap(self, t: float) -> float | None:
+        """How far ``t`` jumps past the latest sample, when that is more than ``max_gap`` (else None)."""
+        if self.max_gap is None or self.last_time is None or not t - self.last_time > self.max_gap:
+            return None
+        return t - self.last_time
+
     def update(self, t: float, samples: Mapping[str, Any]) -> list[ObservationStep]:
         """Feed the samples taken at time ``t``; returns the grid steps this completes.
+
+        See :meth:`iter_update`, which yields each step as it is computed.
+        """
+        return list(self.iter_update(t, samples))
+
+    def iter_update(self, t: float, samples: Mapping[str, Any]) -> Iterator[ObservationStep]:
+        """Feed the samples taken at time ``t``; yields the grid steps this completes, one by one.
 
         Step k is complete when every signal has delivered a sample later than t_k (then
         "the latest sample at or before t_k" is known for all), or, with ``max_delay``, when
@@ -199,9 +223,12 @@ class OnlineObservations:
         DataError
             ``t`` is not finite, a signal's sample is not later than its previous one or
             comes after its step was computed, a value is not a number or has the wrong
-            shape. Nothing is ingested then.
+            shape (also for the observations that read it). Nothing is ingested then.
         """
-        t = float(t)
+        try:
+            t = float(t)
+        except OverflowError:
+            raise DataError(f"sample time is not finite ({t})", "t") from None
         if not math.isfinite(t):
             raise DataError(f"sample time is not finite ({t})", "t")
         parsed: dict[str, Any] = {}
@@ -222,7 +249,7 @@ class OnlineObservations:
         firsts = [b.first for b in self._buf.values()]
         if self.t0 is None and None not in firsts:
             self.t0 = max(cast(list[float], firsts))
-        return self._advance()
+        yield from self._advance()
 
     def finish(self) -> list[ObservationStep]:
         """The remaining steps up to the earliest last sample (the offline grid's end)."""
@@ -248,27 +275,37 @@ class OnlineObservations:
             else:
                 value = math.nan if value is None else float(value)
                 shape = ()
-        except (TypeError, ValueError):
-            raise DataError(f"signal {key!r} sample is not a number: {value!r}", key) from None
+        except (TypeError, ValueError, OverflowError):
+            raise DataError(f"signal {key!r} sample is not a number: {str(value)[:40]!r}", key) from None
         ref = self._buf[key].shape
         if ref is not None and shape != ref:
             raise DataError(f"signal {key!r} sample has shape {shape}, earlier ones {ref}", key)
+        if ref is None:
+            self._check_sample_shape(key, shape)
         return value
+
+    def _check_sample_shape(self, key: str, shape: tuple[int, ...]) -> None:
+        """The first sample of a signal must suit every observation reading it (as offline)."""
+        for name, (sig, idx) in self._signal_of.items():
+            if sig != key:
+                continue
+            if len(idx) > len(shape) or any(i >= s for i, s in zip(idx, shape)):
+                raise DataError(f"signal {key!r} samples of shape {shape} have no element {list(idx)}",
+                                f"observations.{name}.signal")
+            _obs.check_element_shape(name, self._obs[name], shape[len(idx):])
 
     def _lasts(self) -> list[float]:
         """Each signal's last sample time (all are known once t0 is)."""
         return cast(list[float], [b.last for b in self._buf.values()])
 
-    def _advance(self) -> list[ObservationStep]:
-        out: list[ObservationStep] = []
+    def _advance(self) -> Iterator[ObservationStep]:
         if self.t0 is None:
-            return out
+            return
         known = min(self._lasts())
         if self.max_delay is not None and self.last_time is not None:
             known = max(known, self.last_time - self.max_delay)
         while self.grid_time(self.k) < known:
-            out.append(self._emit())
-        return out
+            yield self._emit()
 
     def _emit(self) -> ObservationStep:
         tk = self.grid_time(self.k)
@@ -436,8 +473,9 @@ class OnlineScorer:
         Also compute the attribution ``loss`` of every component at every step (SPEC §4.4).
     paths : mapping, optional
         Polyline vertices for ``distance_to_path`` observations that name a signal.
-    max_delay : float, optional
-        See :class:`OnlineObservations`.
+    max_delay, max_gap : float, optional
+        See :class:`OnlineObservations`. A jump beyond ``max_gap`` ends the recording (its
+        last steps are returned as by :meth:`finish`) and starts a new one (:meth:`reset`).
     **role_overrides
         As the options of ``robconf roles`` (``c_thresh=0.4``, ``risk="high"``, ...).
 
@@ -450,7 +488,7 @@ class OnlineScorer:
     """
 
     def __init__(self, spec: Any, *, roles: bool = True, loss: bool = False, paths: Mapping[str, Any] | None = None,
-                 max_delay: float | None = None, **role_overrides: Any):
+                 max_delay: float | None = None, max_gap: float | None = MAX_GAP, **role_overrides: Any):
         from . import confidence as _conf
 
         self._conf = _conf
@@ -459,7 +497,7 @@ class OnlineScorer:
         self.initial, self.critical, self.weights = _conf._spec_vectors(spec)
         self.c_min = float(spec.confidence.c_min)
         self.with_loss = bool(loss)
-        self.observer = OnlineObservations(spec, paths=paths, max_delay=max_delay)
+        self.observer = OnlineObservations(spec, paths=paths, max_delay=max_delay, max_gap=max_gap)
         self.roles = OnlineRoles.from_spec(spec, **role_overrides) if roles else None
         self._names = list(spec.observations)
         self.t_step = float(spec.t_step)
@@ -517,9 +555,22 @@ class OnlineScorer:
         """Feed the samples taken at time ``t`` (``{"robot/speed": 0.2, "robot/F_H": [..]}``).
 
         Returns the results of the update steps that ``t`` completes (often none, sometimes
-        several when samples are sparse).
+        several when samples are sparse); see :meth:`iter_update`.
         """
-        return [self.step(s.values, s.time) for s in self.observer.update(t, samples)]
+        return list(self.iter_update(t, samples))
+
+    def iter_update(self, t: float, samples: Mapping[str, Any]) -> Iterator[StepResult]:
+        """:meth:`update`, yielding each step's result as soon as it is computed.
+
+        A ``t`` more than ``max_gap`` past the latest sample first yields the last steps
+        of the recording so far (:meth:`finish`), then starts over (:meth:`reset`) with
+        these samples as the first of a new recording.
+        """
+        if self.observer.gap(float(t)) is not None:
+            yield from self.finish()
+            self.reset()
+        for s in self.observer.iter_update(t, samples):
+            yield self.step(s.values, s.time)
 
     def finish(self) -> list[StepResult]:
         """The last steps, up to the earliest last sample (end of a recording)."""
@@ -555,30 +606,32 @@ def iter_samples(log: Log, signals: Iterable[str]) -> Iterable[tuple[float, dict
 
 def run_stream(spec: Any, in_lines: Iterable[str], out: TextIO, err: TextIO, *,
                paths: Mapping[str, Any] | None = None, max_delay: float | None = None,
-               **role_overrides: Any) -> dict[str, int]:
+               max_gap: float | None = MAX_GAP, **role_overrides: Any) -> dict[str, int]:
     """The loop of ``robconf score --stream``: JSON lines of samples in, JSON lines of steps out.
 
     Each input line is an object ``{"t": seconds, "stream/signal": value, ...}`` (a value is
     a number, a list for a vector signal, or ``null`` for a dropout; keys the spec does not
     read are ignored). Each update step the samples complete is written at once as one line
     (:meth:`StepResult.as_dict`) and flushed. A malformed line is reported on ``err`` as
-    ``warning: line N: <why>; skipped`` and changes nothing. At the end of the input the last
-    steps are emitted as offline (up to the earliest last sample).
+    ``warning: line N: <why>; skipped`` and changes nothing. A line whose time jumps more
+    than ``max_gap`` seconds past the latest sample is reported as ``warning: line N: ...;
+    scoring restarts`` and starts a new recording (see :class:`OnlineScorer`). At the end
+    of the input the last steps are emitted as offline (up to the earliest last sample).
 
     Returns
     -------
     dict
         ``lines``, ``skipped`` and ``steps`` counts.
     """
-    scorer = OnlineScorer(spec, roles=True, loss=True, paths=paths, max_delay=max_delay, **role_overrides)
-    counts = {"lines": 0, "skipped": 0, "steps": 0}
+    scorer = OnlineScorer(spec, roles=True, loss=True, paths=paths, max_delay=max_delay, max_gap=max_gap,
+                          **role_overrides)
+    counts = {"lines": 0, "skipped": 0, "steps": 0, "restarts": 0}
 
-    def write(results: list[StepResult]) -> None:
-        for res in results:
+    def write(results: Iterable[StepResult]) -> None:
+        for res in results:  # each step is written and flushed as soon as it is computed
             out.write(json.dumps(res.as_dict(), allow_nan=False) + "\n")
-            counts["steps"] += 1
-        if results:
             out.flush()
+            counts["steps"] += 1
 
     for number, line in enumerate(in_lines, 1):
         if not line.strip():
@@ -586,13 +639,18 @@ def run_stream(spec: Any, in_lines: Iterable[str], out: TextIO, err: TextIO, *,
         counts["lines"] += 1
         try:
             t, samples = _parse_line(line)
-            results = scorer.update(t, samples)
+            gap = scorer.observer.gap(t)
+            if gap is not None:
+                counts["restarts"] += 1
+                err.write(f"warning: line {number}: time jumps {gap:.6g} s past the latest sample "
+                          f"(max_gap {max_gap:g} s); scoring restarts at t = {t:.6g} s\n")
+                err.flush()
+            write(scorer.iter_update(t, samples))
         except (ValueError, DataError) as exc:
             counts["skipped"] += 1
             err.write(f"warning: line {number}: {' '.join(str(exc).split())}; skipped\n")
             err.flush()
             continue
-        write(results)
     write(scorer.finish())
     return counts
 
@@ -602,11 +660,17 @@ def _parse_line(line: str) -> tuple[float, dict[str, Any]]:
         obj = json.loads(line)
     except json.JSONDecodeError as exc:
         raise ValueError(f"not valid JSON ({exc.msg} at column {exc.colno})") from None
+    except RecursionError:
+        raise ValueError("JSON nested too deeply") from None
     if not isinstance(obj, dict):
         raise ValueError(f"expected a JSON object, got {type(obj).__name__}")
     if "t" not in obj:
         raise ValueError('no "t" (sample time in seconds)')
     t = obj.pop("t")
-    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
-        raise ValueError(f'"t" must be a finite number, got {t!r}')
+    try:
+        finite = not isinstance(t, bool) and isinstance(t, (int, float)) and math.isfinite(float(t))
+    except OverflowError:  # an integer of hundreds of digits
+        finite = False
+    if not finite:
+        raise ValueError(f'"t" must be a finite number, got {str(t)[:40]}')
     return float(t), obj
