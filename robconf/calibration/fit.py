@@ -28,7 +28,7 @@ from .._json import jsonable
 from .._logging import logger
 from .._params import Interval, Length, Options, validate_params
 from ..exceptions import DataError, ParameterError, UsageError
-from .model import RAW_SIGNAL, Calibration, _raw_signal_info
+from .model import RAW_SIGNAL, Calibration, _raw_signal_info, sensor_attr
 
 __all__ = ["FIT_CONSTRAINTS", "LoadRecording", "parse_force", "fit_offsets", "fit_gains", "fit_force_model",
            "fit_calibration"]
@@ -447,9 +447,9 @@ def fit_calibration(
     with open_log(zero) as rz:
         _, raw_z, attrs, where_z = _read_raw(rz, signal)
         readers.append(rz)
-    cell_max = int(attrs.get("cell_max", 127))
-    wrap = attrs.get("wrap_axis", 2)
-    wrap = None if wrap is None or int(wrap) < 0 else int(wrap)
+    cell_max = sensor_attr(attrs, "cell_max", 127, where_z)
+    wrap = sensor_attr(attrs, "wrap_axis", 2, where_z)
+    wrap = None if wrap is None or wrap < 0 else wrap
     pitch = attrs.get("cell_pitch_m")
     pitch = float(pitch) if pitch not in (None, "") and float(pitch) > 0 else None
     if not active_threshold <= cell_max:
@@ -565,8 +565,8 @@ def _check_same_sensor(shape: tuple[int, ...], cell_max: int, other_shape: Seque
             where,
             "all calibration recordings must come from the same sensor",
         )
-    other_max = attrs.get("cell_max")
-    if other_max is not None and int(other_max) != cell_max:
+    other_max = sensor_attr(attrs, "cell_max", None, where)
+    if other_max is not None and other_max != cell_max:
         raise DataError(f"recording has cell_max {other_max} but the zero recording has {cell_max}", where,
                         "all calibration recordings must come from the same sensor")
 

@@ -245,7 +245,8 @@ class Calibration:
         info, where = _raw_signal_info(reader, signal, "apply the calibration to raw sensor values")
         stream = info.data_path.split("/")[2] if info.data_path.startswith("/streams/") else None
         attrs = reader.stream_attrs(stream) if stream else {}
-        self.check_compatible(info.shape[1:], where, cell_max=attrs.get("cell_max"), wrap_axis=attrs.get("wrap_axis"))
+        self.check_compatible(info.shape[1:], where, cell_max=sensor_attr(attrs, "cell_max", None, where),
+                              wrap_axis=sensor_attr(attrs, "wrap_axis", None, where))
         return where
 
     # ------------------------------------------------------------------ applying
@@ -438,7 +439,7 @@ class Calibration:
             raise ModelError(f"bad force model {model!r} with coefficients {coef.tolist()}", f"{where}/force_model")
         if model != "none" and not np.isfinite(coef).all():
             raise ModelError("force model coefficients are not finite", f"{where}/force_model")
-        wrap = int(tree.get("wrap_axis", 2))
+        wrap = sensor_attr(tree, "wrap_axis", 2, where, error=ModelError)
         pitch = float(tree.get("cell_pitch_m", 0.0) or 0.0)
         info = {k: v for k, v in tree.items() if k not in (
             "offset", "noise", "gain", "dead", "hot", "rows", "cols", "cell_max", "wrap_axis", "cell_pitch_m",
@@ -448,7 +449,8 @@ class Calibration:
             return cls(
                 offset=tree["offset"], noise=tree["noise"], gain=tree["gain"],
                 dead=tree["dead"].astype(bool), hot=tree["hot"].astype(bool),
-                cell_max=int(tree.get("cell_max", 127)), wrap_axis=None if wrap < 0 else wrap,
+                cell_max=sensor_attr(tree, "cell_max", 127, where, error=ModelError),
+                wrap_axis=None if wrap < 0 else wrap,
                 cell_pitch_m=pitch or None, force_model=model, force_coef=coef,
                 noise_k=float(tree.get("noise_k", 2.0)), active_threshold=float(tree.get("active_threshold", 25.0)),
                 info=info,
@@ -482,3 +484,28 @@ def _raw_signal_info(reader: Any, signal: str, hint: str) -> tuple[Any, str]:
         raise DataError(f"raw grip signal must be integer counts, got dtype {info.dtype}", where, hint)
     return info, where
 
+
+#: Sensor attributes and their allowed range: full scale ≥ 1, wrap axis 1, 2 or -1 (none).
+_SENSOR_ATTRS = {"cell_max": (1, None), "wrap_axis": (-1, 2)}
+
+
+def sensor_attr(attrs: dict[str, Any], key: str, default: Any, where: str | None, *,
+                error: type[DataError] = DataError) -> Any:
+    """A grip stream's (or calibration's) ``cell_max`` or ``wrap_axis`` attribute as an int.
+
+    Raises
+    ------
+    DataError (or ``error``)
+        Not an integer, or out of range (``cell_max`` < 1, ``wrap_axis`` not -1, 1 or 2).
+    """
+    value = attrs.get(key, default)
+    if value is None or value is default:
+        return value
+    lo, hi = _SENSOR_ATTRS[key]
+    ok = isinstance(value, (int, np.integer)) or (isinstance(value, (float, np.floating)) and float(value).is_integer())
+    if not ok or int(value) < lo or (hi is not None and int(value) > hi) or (key == "wrap_axis" and int(value) == 0):
+        allowed = "an integer ≥ 1 (the sensor's full scale)" if key == "cell_max" else \
+            "1 (rows wrap), 2 (columns wrap) or -1 (no wrap)"
+        shown = repr(value[:40]) if isinstance(value, str) else str(value)[:40]
+        raise error(f"attr {key} must be {allowed}, got {shown}", where)
+    return int(value)
