@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_hex
 from roles_helpers import PATH, score_role_change
 
 from robconf.plotting.roles import nearest_segment, plot_path, plot_roles, run_sections, spans
@@ -12,6 +13,10 @@ from robconf.role_change import RoleParams, compute_roles
 
 def _gid_lines(ax, gid):
     return [ln for ln in ax.get_lines() if ln.get_gid() == gid]
+
+
+def _gid_collections(ax, gid):
+    return [c for c in ax.collections if c.get_gid() == gid]
 
 
 def _gid_patches(ax, gid):
@@ -61,11 +66,11 @@ def test_plot_roles_panels_lines_and_spans(drop_result):
     t_human = res.change_time[res.change_to == "human"]
     assert len(t_robot) == 1 and len(t_human) == 1
     for ax in axes:
-        red = _gid_lines(ax, "change-robot")
-        blue = _gid_lines(ax, "change-human")
-        assert [ln.get_xdata()[0] for ln in red] == pytest.approx(list(t_robot))
-        assert [ln.get_xdata()[0] for ln in blue] == pytest.approx(list(t_human))
-        assert all(ln.get_color() == "red" for ln in red) and all(ln.get_color() == "blue" for ln in blue)
+        (red,) = _gid_collections(ax, "change-robot")
+        (blue,) = _gid_collections(ax, "change-human")
+        assert [seg[0][0] for seg in red.get_segments()] == pytest.approx(list(t_robot))
+        assert [seg[0][0] for seg in blue.get_segments()] == pytest.approx(list(t_human))
+        assert to_hex(red.get_color()[0]) == "#ff0000" and to_hex(blue.get_color()[0]) == "#0000ff"
         # one shaded span from 5.1 s to 24.9 s + one step
         (span,) = _gid_patches(ax, "enabled")
         x0, x1 = _span_x(span)

@@ -91,11 +91,69 @@ def run_sections(enabled: np.ndarray, segment: np.ndarray) -> np.ndarray:
     return out
 
 
-def _change_lines(ax, times: np.ndarray, to: Sequence[str]) -> None:
-    for t, who in zip(times, to):
-        robot = str(who) == "robot"
-        ax.axvline(t, color=ROBOT_COLOUR if robot else HUMAN_COLOUR, lw=1.4, ls="-", alpha=0.9, zorder=5,
-                   gid="change-robot" if robot else "change-human")
+#: Change lines drawn at most per panel and direction: about one per pixel column of a wide
+#: figure. More changes than this fall on the same pixels; the first of each column is drawn.
+MAX_CHANGE_LINES = 2000
+
+
+def decimate_times(times: np.ndarray, lo: float, hi: float, n: int = MAX_CHANGE_LINES) -> np.ndarray:
+    """At most one of ``times`` (sorted) per each of ``n`` equal bins of ``[lo, hi]``: the first.
+
+    >>> decimate_times(np.array([0.0, 0.1, 0.2, 5.0]), 0.0, 10.0, n=2)
+    array([0., 5.])
+    """
+    times = np.asarray(times, dtype=np.float64)
+    if len(times) <= n or not hi > lo:
+        return times
+    bins = np.minimum(((times - lo) / (hi - lo) * n).astype(np.int64), n - 1)
+    first = np.ones(len(times), dtype=bool)
+    first[1:] = bins[1:] != bins[:-1]
+    return times[first]
+
+
+#: Points per line beyond which a series is drawn from its per-column extremes (a figure is
+#: ~1500 pixels wide; drawing 10^5 zig-zagging points per line takes seconds and shows nothing more).
+MAX_LINE_POINTS = 3000
+
+
+def decimate_line(t: np.ndarray, y: np.ndarray, n: int = MAX_LINE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """A long series cut to about ``n`` points that draw the same: per block of consecutive
+    samples its first, lowest, highest and last point (and a NaN where the block has one).
+
+    >>> decimate_line(np.arange(8.0), np.array([0, 5, 1, 2, 9, 3, 4, 7.0]), n=4)[1]
+    array([0., 9., 7.])
+    """
+    y = np.asarray(y, dtype=np.float64)
+    if len(y) <= n:
+        return np.asarray(t), y
+    block = -(-len(y) // (n // 4))
+    pad = -len(y) % block
+    yb = np.concatenate((y, np.full(pad, np.nan))).reshape(-1, block)
+    base = np.arange(yb.shape[0]) * block
+    nan = np.isnan(yb)
+    lo = np.argmin(np.where(nan, np.inf, yb), axis=1)
+    hi = np.argmax(np.where(nan, -np.inf, yb), axis=1)
+    last = np.minimum(block - 1, len(y) - 1 - base)
+    picks = [base, base + lo, base + hi, base + last]
+    gap = nan.any(axis=1) & (base + np.argmax(nan, axis=1) < len(y))
+    picks.append((base + np.argmax(nan, axis=1))[gap])
+    idx = np.unique(np.concatenate(picks))
+    return np.asarray(t)[idx], y[idx]
+
+
+def _line(ax, t: np.ndarray, y: np.ndarray, **kwargs: Any) -> None:
+    ax.plot(*decimate_line(t, y), **kwargs)
+
+
+def _change_lines(ax, times: np.ndarray, to: Sequence[str], span: tuple[float, float]) -> None:
+    """The change points as vertical lines, one collection per direction (fast for many changes)."""
+    to = np.asarray([str(v) for v in to])
+    times = np.asarray(times, dtype=np.float64)
+    for who, colour in (("robot", ROBOT_COLOUR), ("human", HUMAN_COLOUR)):
+        sel = decimate_times(times[to == who], *span)
+        if len(sel):
+            ax.vlines(sel, 0, 1, transform=ax.get_xaxis_transform(), colors=colour, lw=1.4, linestyles="-",
+                      alpha=0.9, zorder=5, gid=f"change-{who}")
 
 
 def _shade(ax, shaded: list[tuple[float, float, Any]]) -> None:
@@ -161,7 +219,7 @@ def plot_roles(
 
     # Ω
     ax = axes[0]
-    ax.plot(t, result.omega, color="black", lw=1.2, gid="omega", label="Ω")
+    _line(ax, t, result.omega, color="black", lw=1.2, gid="omega", label="Ω")
     ax.axhline(0.0, color="0.4", lw=0.8, ls=":")
     if p.hysteresis > 0:
         for s in (-1, 1):
@@ -181,11 +239,11 @@ def plot_roles(
              ("omega2", "ω2 (rate term)", result.omega2, f"λ_Ċ = {p.sensitivity_rate:g} /s"),
              ("omega3", "ω3 (confidence term)", result.omega3, f"C̄_thresh = {p.c_thresh:g}"))
     for ax, (gid, label, values, note) in zip(axes[1:4], terms):
-        ax.plot(t, result.C_mean, color="black", lw=1.2, gid="C_mean")
+        _line(ax, t, result.C_mean, color="black", lw=1.2, gid="C_mean")
         ax.set_ylabel("mean confidence C̄")
         ax.set_ylim(-0.05, 1.05)
         tw = ax.twinx()
-        tw.plot(t, values, color=_TERM_COLOUR, lw=1.2, gid=gid)
+        _line(tw, t, values, color=_TERM_COLOUR, lw=1.2, gid=gid)
         wmax = p.omega_max[int(gid[-1]) - 1]
         tw.set_ylim(-1.08 * wmax, 1.08 * wmax)
         tw.set_ylabel(label, color=_TERM_COLOUR)
@@ -202,16 +260,17 @@ def plot_roles(
         names = list(components) or [f"component {i + 1}" for i in range(phi.shape[1])]
         cmap = plt.get_cmap("tab10")
         for i, name in enumerate(names):
-            ax.plot(t, phi[:, i], lw=1.2, color=cmap(i % 10), gid=f"phi:{name}", label=f"φ {name}")
+            _line(ax, t, phi[:, i], lw=1.2, color=cmap(i % 10), gid=f"phi:{name}", label=f"φ {name}")
         if C is not None:
-            ax.plot(t, C, color="black", lw=1.0, ls="--", gid="C", label="confidence C")
+            _line(ax, t, C, color="black", lw=1.0, ls="--", gid="C", label="confidence C")
         ax.set_ylabel("performance φ")
         ax.set_ylim(-0.05, 1.05)
         ax.legend(loc="lower left", fontsize=8, ncol=min(4, len(names) + 1), framealpha=0.85)
 
+    span = (float(t[0]), float(t[-1]) + p.t_step) if len(t) else (0.0, 1.0)
     for ax in axes:
         _shade(ax, shaded)
-        _change_lines(ax, ch_t, ch_to)
+        _change_lines(ax, ch_t, ch_to, span)
         ax.grid(True, alpha=0.25)
     axes[-1].set_xlabel("time (s)")
     if len(t):
