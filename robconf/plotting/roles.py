@@ -147,10 +147,10 @@ def _line(ax, t: np.ndarray, y: np.ndarray, **kwargs: Any) -> None:
 
 def _change_lines(ax, times: np.ndarray, to: Sequence[str], span: tuple[float, float]) -> None:
     """The change points as vertical lines, one collection per direction (fast for many changes)."""
-    to = np.asarray([str(v) for v in to])
+    who_to = np.asarray([str(v) for v in to])
     times = np.asarray(times, dtype=np.float64)
     for who, colour in (("robot", ROBOT_COLOUR), ("human", HUMAN_COLOUR)):
-        sel = decimate_times(times[to == who], *span)
+        sel = decimate_times(times[who_to == who], *span)
         if len(sel):
             ax.vlines(sel, 0, 1, transform=ax.get_xaxis_transform(), colors=colour, lw=1.4, linestyles="-",
                       alpha=0.9, zorder=5, gid=f"change-{who}")
