@@ -222,6 +222,48 @@ def archive_types(blob: bytes) -> list[str]:
     return sorted(found)
 
 
+#: Most bytes a model archive may inflate to (robconf's pipelines are a few MB): a member
+#: declaring more (a padded schema.json, an .npy header claiming GBs) is refused before reading.
+MAX_ARCHIVE_BYTES = 256 * 1024 * 1024
+
+
+def check_archive_sizes(blob: bytes, where: str, limit: int = MAX_ARCHIVE_BYTES) -> None:
+    """Refuse a skops archive whose members declare more than ``limit`` bytes in all, or whose
+    ``.npy`` member declares an array larger than the member holds.
+
+    Raises
+    ------
+    ModelError
+    """
+    import io as _io
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(_io.BytesIO(blob)) as zf:
+            members = zf.infolist()
+            total = sum(m.file_size for m in members)
+            if total > limit:
+                raise ModelError(f"model archive inflates to {total / 1e6:.0f} MB (limit {limit // (1 << 20)} MB)",
+                                 where, "retrain with robconf train-orientation")
+            for m in members:
+                if m.filename.endswith(".npy"):
+                    with zf.open(m) as fh:
+                        major, _ = np.lib.format.read_magic(fh)
+                        read_header = (np.lib.format.read_array_header_1_0 if major == 1
+                                       else np.lib.format.read_array_header_2_0)
+                        shape, _, dtype = read_header(fh)  # the header only, nothing inflated
+                    declared = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize
+                    if declared > m.file_size:
+                        raise ModelError(f"model array {m.filename} declares {declared / 1e6:.3g} MB "
+                                         f"but holds {m.file_size / 1e6:.3g} MB", where,
+                                         "the file is damaged or forged; retrain with robconf train-orientation")
+    except ModelError:
+        raise
+    except Exception as exc:  # a corrupt archive: zipfile and numpy raise many kinds
+        raise ModelError(f"model pipeline cannot be read ({type(exc).__name__})", where,
+                         "retrain with robconf train-orientation") from exc
+
+
 def _loads_pipeline(blob: bytes, where: str):
     import skops.io as sio
 
@@ -230,6 +272,7 @@ def _loads_pipeline(blob: bytes, where: str):
                          "retrain with robconf train-orientation")
     if not blob.startswith(b"PK"):
         raise ModelError("model pipeline is not a skops archive", where, "retrain with robconf train-orientation")
+    check_archive_sizes(blob, where)
     try:
         untrusted = set(sio.get_untrusted_types(data=blob)) | set(archive_types(blob))
     except Exception as exc:  # a corrupt archive: skops and zipfile raise many kinds
@@ -304,5 +347,21 @@ def load_model(path: str) -> OrientationModel:
     n_classes = len(getattr(pipe, "classes_", []))
     if n_classes and n_classes > len(classes):
         raise ModelError("model pipeline has more classes than the file lists", where)
+    _probe(pipe, shape, where + "/pipeline")
     return model
+
+
+def _probe(pipe: Any, shape: tuple[int, int], where: str) -> None:
+    """Refuse a pipeline whose arrays do not fit the sensor (wrong shapes): one frame must predict."""
+    from ..grasp import normalised_features
+
+    frame = np.ones((1, *shape), dtype=np.float32)
+    try:
+        proba = np.asarray(pipe.predict_proba(normalised_features(frame)))
+    except Exception as exc:  # sklearn raises ValueError, IndexError, TypeError ... on mismatched arrays
+        raise ModelError(f"model pipeline does not fit its {shape[0]}x{shape[1]} sensor "
+                         f"({type(exc).__name__}: {' '.join(str(exc).split())[:120]})", where,
+                         "the file is damaged or forged; retrain with robconf train-orientation") from exc
+    if proba.ndim != 2 or proba.shape[0] != 1:
+        raise ModelError(f"model pipeline gives probabilities of shape {proba.shape} for one frame", where)
 
