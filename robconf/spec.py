@@ -205,12 +205,12 @@ class RolesSection(_Model):
         return self
 
     def check_horizon(self, t_step: float, where: str = "roles.t_horizon") -> None:
-        """Raise SpecError unless ``3·t_step <= t_horizon <= MAX_WINDOW_STEPS·t_step`` (the window
-        needs 3 values for C̈, and is held in memory)."""
+        """Raise SpecError unless ``3·t_step <= t_horizon``, and a given t_horizon is at most
+        ``MAX_WINDOW_STEPS·t_step`` (the window needs 3 values for C̈, and is held in memory)."""
         if self.t_horizon < 3 * t_step - 1e-12:
             raise SpecError(f"must be at least 3·t_step = {3 * t_step:g} s, got {self.t_horizon:g}", where,
                             "the window needs three confidence values for the second derivative")
-        if not self.t_horizon / t_step <= MAX_WINDOW_STEPS:
+        if "t_horizon" in self.model_fields_set and not self.t_horizon / t_step <= MAX_WINDOW_STEPS:
             raise SpecError(f"must be at most {MAX_WINDOW_STEPS:.0e}·t_step = {MAX_WINDOW_STEPS * t_step:g} s, "
                             f"got {self.t_horizon:g}", where, "a window of more steps than any recording holds")
 

@@ -921,6 +921,181 @@ CASES += [
 ]
 
 
+# --------------------------------------------------------------------------- issue 20 (reliability round 2)
+def _two_samples(times):
+    def build(f):
+        f.create_group("meta")
+        g = f.require_group("streams/robot")
+        g["time"] = np.asarray(times, dtype=np.float64)
+        g["speed"] = np.full(len(times), 0.2)
+        g["F_H"] = np.ones((len(times), 3))
+
+    return build
+
+
+for _name, _times in (("time-jump-1e7.h5", [0.0, 1e7]), ("time-1e300.h5", [1e300, 1.0000001e300]),
+                      ("time-full-range.h5", [-1.7e308, 1.7e308])):
+    FILES[_name] = (lambda times: lambda p: _h5(p, _two_samples(times)))(_times)
+
+
+def _mat73(p, build):
+    import h5py
+
+    with h5py.File(p, "w", userblock_size=512) as f:
+        f.create_dataset("t", data=np.arange(10.0)[None, :]).attrs["MATLAB_class"] = np.bytes_("double")
+        build(f)
+    with open(p, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  1 00:00:00 2024 HDF5 schema 1.00 .")
+
+
+@_file("external-storage.mat")
+def _(p):
+    # A v7.3 file whose variable's bytes live in /etc/passwd: importing it must not read them.
+    def build(f):
+        ds = f.create_dataset("leak", shape=(1, 500), dtype="u1", external=[("/etc/passwd", 0, 500)])
+        ds.attrs["MATLAB_class"] = np.bytes_("uint8")
+
+    _mat73(p, build)
+
+
+@_file("external-link.mat")
+def _(p):
+    import h5py
+
+    _mat73(p, lambda f: f.__setitem__("leak", h5py.ExternalLink("/etc/passwd", "/x")))
+
+
+def _skops_model(p, members):
+    """A model file whose skops archive is ``members`` (name -> bytes), with declared sizes patched."""
+    import io
+    import struct
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        for name, (data, _) in members.items():
+            zf.writestr(name, data)
+    blob = bytearray(buf.getvalue())
+    for name, (_, declared) in members.items():
+        if declared is not None:  # the central directory's uncompressed size of this member
+            at = blob.index(b"PK\x01\x02" + blob[blob.index(b"PK\x01\x02") + 4:][:0])
+            while blob[at + 46:at + 46 + len(name)] != name.encode():
+                at = blob.index(b"PK\x01\x02", at + 4)
+            struct.pack_into("<I", blob, at + 24, declared)
+
+    def build(f):
+        g = f.create_group("orientation_model")
+        g.attrs.update({"format": "robconf-orientation-model", "format_version": 1, "serialisation": "skops"})
+        g["pipeline"] = np.frombuffer(bytes(blob), dtype=np.uint8)
+
+    _h5(p, build, robconf=False)
+
+
+@_file("model-schema-bomb.h5")
+def _(p):
+    # schema.json declared 1.5 GiB (a padded schema would inflate to that)
+    _skops_model(p, {"schema.json": (b'{"__class__": "Pipeline"}', 3 << 29)})
+
+
+@_file("model-npy-bomb.h5")
+def _(p):
+    # an .npy member whose header declares a 1.6 GB array in a few bytes
+    header = np.lib.format.header_data_from_array_1_0(np.zeros(1))
+    header["shape"] = (200_000_000,)
+    import io
+
+    out = io.BytesIO()
+    np.lib.format.write_array_header_1_0(out, header)
+    _skops_model(p, {"schema.json": (b"{}", None), "a.npy": (out.getvalue(), None)})
+
+
+_BIG_INT = "1" * 5001
+_text("spec-inf.yaml", GOOD_SPEC.replace("t_step: 0.1", "t_step: .inf"))
+_text("spec-weight-inf.yaml", GOOD_SPEC.replace("weight: 1.0", "weight: .inf"))
+_text("spec-weight-overflow.yaml", GOOD_SPEC.replace(
+    "penalties:", "penalties:").replace("components:\n", "components:\n  other:\n    weight: 1.0e+308\n"
+                                        "    penalties:\n      - {observe: speed, shape: linear, zero: 0.3, full: 0.5}\n"
+                                        ).replace("  motion:\n    weight: 1.0", "  motion:\n    weight: 1.0e+308"))
+_text("spec-t-horizon-inf.yaml", GOOD_SPEC + "roles:\n  t_horizon: .inf\n")
+_text("spec-big-int.yaml", GOOD_SPEC.replace("tau: 0.02", "tau: " + _BIG_INT))
+_text("spec-yaml11-float.yaml", GOOD_SPEC.replace("t_step: 0.1", "t_step: 1.0e12"))
+_text("spec-tiny-step.yaml", GOOD_SPEC.replace("t_step: 0.1", "t_step: 1.0e-7"))
+_text("pipeline-big-int.yaml", "steps:\n  - score\ntimeout: " + _BIG_INT + "\n")
+
+
+def _grip_attr(key, value):
+    def build(f):
+        _good_log(f)
+        f["streams/grip"].attrs[key] = value
+
+    return build
+
+
+FILES["grip-wrap-x.h5"] = lambda p: _h5(p, _grip_attr("wrap_axis", "x"))
+FILES["grip-cell-max-0.h5"] = lambda p: _h5(p, _grip_attr("cell_max", 0))
+FILES["good-copy.png"] = lambda p: _h5(p, _good_log)  # a log with a figure's name
+
+
+def _quiet_grip(f):
+    _robot_stream(f)
+    g = _grip_stream(f)
+    del g["pressure"]
+    g["pressure"] = np.random.default_rng(2).integers(0, 3, (200, 8, 16)).astype(np.uint8)
+
+
+FILES["grip-zero.h5"] = lambda p: _h5(p, _quiet_grip)
+
+
+@_file("good-calibration.h5")
+def _(p):
+    from robconf.calibration.fit import fit_calibration
+
+    zero = p.parent / "grip-zero.h5"
+    if not zero.exists():
+        FILES["grip-zero.h5"](zero)
+    cal, _ = fit_calibration(str(zero))
+    cal.save(p)
+
+CASES += [
+    _c("import-mat73-external-storage", "import {d}/external-storage.mat -o {d}/o.h5", 3, "outside the file.*leak",
+       ["o.h5"]),
+    _c("import-mat73-external-link", "import {d}/external-link.mat -o {d}/o.h5", 3, "outside the file.*leak", ["o.h5"]),
+    *[_c(f"score-{n}", f"score {{d}}/{n}.h5 {_T} -o {{d}}/o.h5", 3, m, ["o.h5"]) for n, m in [
+        ("time-jump-1e7", r"update grid too large: 1e\+08 steps .*limit 1e\+07"),
+        ("time-1e300", "update grid too large"), ("time-full-range", "update grid too large: inf steps")]],
+    _c("score-spec-tiny-step", "score {d}/good.h5 --task {d}/spec-tiny-step.yaml -o {d}/o.h5", 3,
+       r"update grid too large: 2e\+07 steps of 1e-07 s", ["o.h5"]),
+    *[_c(f"spec-check-{n}", f"spec check {{d}}/spec-{n}.yaml", 2, m) for n, m in [
+        ("inf", r"must be a finite number \(t_step"), ("weight-inf", r"must be a finite number \(components.motion"),
+        ("weight-overflow", "weights of the components sum beyond"),
+        ("t-horizon-inf", r"must be a finite number \(roles.t_horizon"),
+        ("big-int", "number in the spec is too long"),
+        ("yaml11-float", r"must be a number \(t_step; YAML reads 1.0e12 as text; write 1.0e\+12")]],
+    _c("batch-pipeline-big-int", "batch {d}/pipeline-big-int.yaml {d}/good.h5 -o {d}/a-folder", 2,
+       "pipeline is not valid YAML.*4300 digits"),
+    _c("simulate-set-big-int", f"simulate anbot-blasting --set duration={_BIG_INT} -o {{d}}/sim.h5", 2,
+       "--set duration: .* is not a plain value", ["sim.h5"]),
+    _c("roles-t-horizon-huge", "roles {d}/confidence-ok.h5 --task {d}/good.yaml -o {d}/o.h5 --t-horizon 1e300", 2,
+       r"--t-horizon must be .*at most 1e\+07·t_step", ["o.h5"]),
+    _c("roles-t-horizon-inf", "roles {d}/confidence-ok.h5 --task {d}/good.yaml -o {d}/o.h5 --t-horizon inf", 2,
+       "--t-horizon", ["o.h5"]),
+    _c("score-plot-is-input", f"score {{d}}/good-copy.png {_T} -o {{d}}/o.h5 --plot {{d}}/good-copy.png", 2,
+       r"figure is the input file \(.*good-copy.png", ["o.h5"]),
+    _c("score-plot-is-task-spec", f"score {{d}}/good.h5 {_T} -o {{d}}/o.h5 --plot {{d}}/good.yaml", 2,
+       "unknown figure format", ["o.h5"]),
+    _c("score-plot-is-output", f"score {{d}}/good.h5 {_T} -o {{d}}/both.png --plot {{d}}/both.png", 2,
+       "the figure and the output log are the same file", ["both.png"]),
+    _c("calibrate-apply-wrap-axis-x", "calibrate apply {d}/grip-wrap-x.h5 --calibration {d}/good-calibration.h5 "
+       "-o {d}/o.h5", 3, r"attr wrap_axis must be 1 .* got 'x'", ["o.h5"]),
+    _c("calibrate-fit-cell-max-0", "calibrate fit --zero {d}/grip-cell-max-0.h5 -o {d}/o.h5", 3,
+       r"attr cell_max must be an integer ≥ 1 .*got 0", ["o.h5"]),
+    _c("predict-model-schema-bomb", "predict-orientation {d}/good.h5 --model {d}/model-schema-bomb.h5 -o {d}/o.h5", 3,
+       r"model archive inflates to 1611 MB \(limit 256 MB\)", ["o.h5"]),
+    _c("predict-model-npy-bomb", "predict-orientation {d}/good.h5 --model {d}/model-npy-bomb.h5 -o {d}/o.h5", 3,
+       r"model array a.npy declares 1.6e\+03 MB", ["o.h5"]),
+]
+
+
 def cases_for(commands: set[str] | None = None) -> list[Case]:
     """The cases, optionally only those of the given top-level commands."""
     return [c for c in CASES if commands is None or c.command in commands]
