@@ -978,7 +978,7 @@ def _skops_model(p, members):
     blob = bytearray(buf.getvalue())
     for name, (_, declared) in members.items():
         if declared is not None:  # the central directory's uncompressed size of this member
-            at = blob.index(b"PK\x01\x02" + blob[blob.index(b"PK\x01\x02") + 4:][:0])
+            at = blob.index(b"PK\x01\x02")
             while blob[at + 46:at + 46 + len(name)] != name.encode():
                 at = blob.index(b"PK\x01\x02", at + 4)
             struct.pack_into("<I", blob, at + 24, declared)
@@ -1012,10 +1012,9 @@ def _(p):
 _BIG_INT = "1" * 5001
 _text("spec-inf.yaml", GOOD_SPEC.replace("t_step: 0.1", "t_step: .inf"))
 _text("spec-weight-inf.yaml", GOOD_SPEC.replace("weight: 1.0", "weight: .inf"))
-_text("spec-weight-overflow.yaml", GOOD_SPEC.replace(
-    "penalties:", "penalties:").replace("components:\n", "components:\n  other:\n    weight: 1.0e+308\n"
-                                        "    penalties:\n      - {observe: speed, shape: linear, zero: 0.3, full: 0.5}\n"
-                                        ).replace("  motion:\n    weight: 1.0", "  motion:\n    weight: 1.0e+308"))
+_OTHER = "  other:\n    weight: 1.0e+308\n    penalties:\n      - {observe: speed, shape: linear, zero: 0.3, full: 0.5}\n"
+_text("spec-weight-overflow.yaml", GOOD_SPEC.replace("components:\n", "components:\n" + _OTHER).replace(
+    "  motion:\n    weight: 1.0", "  motion:\n    weight: 1.0e+308"))
 _text("spec-t-horizon-inf.yaml", GOOD_SPEC + "roles:\n  t_horizon: .inf\n")
 _text("spec-big-int.yaml", GOOD_SPEC.replace("tau: 0.02", "tau: " + _BIG_INT))
 _text("spec-yaml11-float.yaml", GOOD_SPEC.replace("t_step: 0.1", "t_step: 1.0e12"))
