@@ -349,3 +349,53 @@ def test_roles_figure_with_many_changes_is_decimated():
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+# --------------------------------------------------------------------------- item 14: batch on SIGTERM, via the command
+SLOW_CLI = """
+import sys, time
+from robconf import batch
+
+def slow(job):
+    time.sleep(60)
+
+batch._run_steps = slow
+sys.argv = ["robconf", *sys.argv[1:]]
+from robconf_cli.main import main
+main()
+"""
+
+
+def test_batch_command_on_sigterm_exits_143_cleanly_and_a_later_run_removes_stale_work(tmp_path):
+    import signal
+    import time
+
+    import psutil
+    from test_batch import make_logs, read_summary
+
+    make_logs(tmp_path / "logs", 3)
+    out = tmp_path / "results"
+    stale = out / "S0" / f".robconf-batch-{_dead_pid()}-session0"  # left by an earlier killed run
+    stale.mkdir(parents=True)
+    (stale / "step0.h5").write_bytes(b"partial")
+    (tmp_path / "pipe.yaml").write_text("steps:\n  - score\n")
+    (tmp_path / "slow.py").write_text(SLOW_CLI)
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "slow.py"), "batch", str(tmp_path / "pipe.yaml"),
+                             str(tmp_path / "logs"), "-o", str(out), "--jobs", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    parent = psutil.Process(proc.pid)
+    deadline = time.time() + 30
+    while time.time() < deadline and len(parent.children()) < 2:
+        time.sleep(0.1)
+    workers = parent.children()
+    assert len(workers) == 2
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143
+    assert err.startswith("error: interrupted by SIGTERM"), err
+    assert "resource_tracker" not in err and "Traceback" not in err and "leaked" not in err
+    _, alive = psutil.wait_procs(workers, timeout=5)
+    assert not alive
+    assert [r["status"] for r in read_summary(out / "summary.csv")] == ["interrupted"] * 3
+    assert not list(out.rglob(".robconf-batch-*"))  # the stale folder of the earlier run too
