@@ -363,31 +363,37 @@ batch.run_batch(pipe, [sys.argv[1]], sys.argv[2], jobs=2)
 """
 
 
-def test_sigterm_stops_workers_cleans_up_and_writes_the_summary(tmp_path):
+def sigterm_once_two_workers_run(argv: list[str], timeout: float = 30) -> tuple[int, str, list]:
+    """Start ``argv``, send SIGTERM once it runs two workers; its exit code, stderr and surviving workers."""
     import signal
     import subprocess
-    import sys
 
     import psutil
 
-    make_logs(tmp_path / "logs", 3)
-    out = tmp_path / "results"
-    out.mkdir()
-    script = tmp_path / "slow.py"
-    script.write_text(SLOW_BATCH)
-    proc = subprocess.Popen([sys.executable, str(script), str(tmp_path / "logs"), str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     parent = psutil.Process(proc.pid)
-    deadline = time.time() + 20
+    deadline = time.time() + timeout
     while time.time() < deadline and len(parent.children()) < 2:
         time.sleep(0.1)
     workers = parent.children()
     assert len(workers) == 2
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=20)
+    _, err = proc.communicate(timeout=timeout)
+    _, alive = psutil.wait_procs(workers, timeout=5)
+    return proc.returncode, err, alive
+
+
+def test_sigterm_stops_workers_cleans_up_and_writes_the_summary(tmp_path):
+    import sys
+
+    make_logs(tmp_path / "logs", 3)
+    out = tmp_path / "results"
+    out.mkdir()
+    script = tmp_path / "slow.py"
+    script.write_text(SLOW_BATCH)
+    _, err, alive = sigterm_once_two_workers_run([sys.executable, str(script), str(tmp_path / "logs"), str(out)])
     assert "interrupted by SIGTERM" in err
-    gone, alive = psutil.wait_procs(workers, timeout=5)
     assert not alive  # no orphan goes on writing results
     rows = read_summary(out / "summary.csv")
     assert [r["status"] for r in rows] == ["interrupted"] * 3

@@ -367,11 +367,7 @@ main()
 
 
 def test_batch_command_on_sigterm_exits_143_cleanly_and_a_later_run_removes_stale_work(tmp_path):
-    import signal
-    import time
-
-    import psutil
-    from test_batch import make_logs, read_summary
+    from test_batch import make_logs, read_summary, sigterm_once_two_workers_run
 
     make_logs(tmp_path / "logs", 3)
     out = tmp_path / "results"
@@ -380,22 +376,12 @@ def test_batch_command_on_sigterm_exits_143_cleanly_and_a_later_run_removes_stal
     (stale / "step0.h5").write_bytes(b"partial")
     (tmp_path / "pipe.yaml").write_text("steps:\n  - score\n")
     (tmp_path / "slow.py").write_text(SLOW_CLI)
-    proc = subprocess.Popen([sys.executable, str(tmp_path / "slow.py"), "batch", str(tmp_path / "pipe.yaml"),
-                             str(tmp_path / "logs"), "-o", str(out), "--jobs", "2"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    parent = psutil.Process(proc.pid)
-    deadline = time.time() + 30
-    while time.time() < deadline and len(parent.children()) < 2:
-        time.sleep(0.1)
-    workers = parent.children()
-    assert len(workers) == 2
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 143
+    code, err, alive = sigterm_once_two_workers_run(
+        [sys.executable, str(tmp_path / "slow.py"), "batch", str(tmp_path / "pipe.yaml"), str(tmp_path / "logs"),
+         "-o", str(out), "--jobs", "2"])
+    assert code == 143
     assert err.startswith("error: interrupted by SIGTERM"), err
     assert "resource_tracker" not in err and "Traceback" not in err and "leaked" not in err
-    _, alive = psutil.wait_procs(workers, timeout=5)
-    assert not alive
+    assert not alive  # no orphaned worker goes on writing
     assert [r["status"] for r in read_summary(out / "summary.csv")] == ["interrupted"] * 3
     assert not list(out.rglob(".robconf-batch-*"))  # the stale folder of the earlier run too
