@@ -385,3 +385,21 @@ def test_batch_command_on_sigterm_exits_143_cleanly_and_a_later_run_removes_stal
     assert not alive  # no orphaned worker goes on writing
     assert [r["status"] for r in read_summary(out / "summary.csv")] == ["interrupted"] * 3
     assert not list(out.rglob(".robconf-batch-*"))  # the stale folder of the earlier run too
+
+
+# --------------------------------------------------------------------------- item 10: a model that does not fit its sensor
+def test_a_model_pipeline_of_the_wrong_shape_is_a_model_error():
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    from robconf.exceptions import ModelError
+    from robconf.orientation.model import _probe
+
+    rng = np.random.default_rng(0)
+    pipe = make_pipeline(StandardScaler(), LogisticRegression()).fit(rng.random((20, 5)), [0, 1] * 10)
+    with pytest.raises(ModelError, match=r"model pipeline does not fit its 8x16 sensor \(ValueError: ") as info:
+        _probe(pipe, (8, 16), "m.h5:/orientation_model/pipeline")
+    assert info.value.exit_code == 3
+    fitting = make_pipeline(StandardScaler(), LogisticRegression()).fit(rng.random((20, 128)), [0, 1] * 10)
+    _probe(fitting, (8, 16), "m.h5:/orientation_model/pipeline")  # one frame of its sensor predicts
