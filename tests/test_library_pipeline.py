@@ -209,7 +209,7 @@ def test_top_level_names():
     from robconf.role_change import Roles, roles
 
     assert (robconf.Score, robconf.Roles, robconf.score, robconf.roles) == (Score, Roles, score, roles)
-    assert Score().get_params() == {"task": None, "thresholds": None, "drop_below": None}
+    assert Score().get_params() == {"task": None, "thresholds": None, "drop_below": None, "max_steps": None}
     assert set(Roles().get_params()) == {"task", "t_horizon", "c_thresh", "risk", "omega_max", "sensitivity_rate",
                                          "sensitivity_accel", "hysteresis", "min_dwell", "sweep"}
     from robconf.base import step_class
