@@ -30,8 +30,9 @@ import h5py
 
 from ..exceptions import DataError, UsageError
 from ._guards import open_hdf5_file
+from .files import disk_full_reason, is_disk_full
 from .reader import LogReader
-from .writer import Provenance, ResultWriter, _disk_full_reason, _is_disk_full, atomic_hdf5
+from .writer import Provenance, ResultWriter, atomic_hdf5
 
 __all__ = ["update_in_place"]
 
@@ -103,8 +104,8 @@ def update_in_place(reader: LogReader, replace: Iterable[str] = (), *,
         finally:
             reader._file = _retrying(lambda: open_hdf5_file(path, "log"), 60.0)
     except (OSError, RuntimeError) as exc:
-        if _is_disk_full(exc):
-            raise UsageError("cannot write the output file", str(path), _disk_full_reason(exc)) from exc
+        if is_disk_full(exc):
+            raise UsageError("cannot write the output file", str(path), disk_full_reason(exc)) from exc
         raise
     finally:
         with contextlib.suppress(OSError):
