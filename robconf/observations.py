@@ -18,6 +18,16 @@ Choices where SPEC is silent (also in docs/score.md):
   windows hold what was recorded since the stream began.
 - ``distance_to_path`` with ``path`` naming a signal reads that signal's rows as the
   polyline's vertices (its time is ignored and it does not shape the grid).
+- ``age {tol}`` reads the raw samples: a sample *changes* the signal when it differs by more
+  than ``tol`` (any element of a vector) from the value at the signal's last change (a
+  deadband, so a slow drift in steps below ``tol`` still counts once it adds up; with
+  ``tol`` 0, any difference). NaN equals NaN (a dropout run does not change the signal);
+  a NaN after a number, or a number after a NaN, is a change. The age at t_k is t_k minus
+  the time of the last change at or before the latest sample at or before t_k, counted from
+  the signal's first sample; it is never NaN, and ``resample`` does not apply.
+- Stale spans (``health``): the maximal runs of samples with no change (``tol`` 0) whose
+  first and last sample are more than ``health.stale_after`` apart; a span is given by the
+  times of its first and last sample.
 - Signal problems (missing signal, op that needs a vector given a scalar, wrong number of
   coordinates, a signal NaN at every update step) are data errors (exit 3) naming the
   observation.
@@ -47,6 +57,11 @@ __all__ = [
     "sample_mean",
     "moving_stats",
     "distance_to_polyline",
+    "ChangeState",
+    "change_times",
+    "sample_age",
+    "stale_spans",
+    "health_signals",
     "check_signals",
     "compute_observations",
 ]
@@ -66,12 +81,16 @@ class Observations:
         The signal address each observation reads.
     nan_steps : dict of str to int
         Steps at which each observation is NaN.
+    stale : dict of str to ndarray (n, 2)
+        The stale spans (start, end), s, of every signal the spec reads and does not exempt
+        in ``health.ignore`` (SPEC §4.1 sensor health), in the spec's order.
     """
 
     time: np.ndarray
     values: dict[str, np.ndarray]
     signals: dict[str, str] = field(default_factory=dict)
     nan_steps: dict[str, int] = field(default_factory=dict)
+    stale: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- kernels
@@ -168,6 +187,95 @@ def moving_stats(t: np.ndarray, v: np.ndarray, grid: np.ndarray, window: float, 
     hi = np.searchsorted(t, grid, side="right")
     lo = np.searchsorted(t, grid - window, side="right")
     return _window_stats(t, v, lo, hi, grid, std=std)
+
+
+@dataclass
+class ChangeState:
+    """Where :func:`change_times` left off: the value at the last change and its time."""
+
+    ref: np.ndarray
+    time: float
+
+
+def _moved(x: np.ndarray, ref: np.ndarray, tol: float) -> bool:
+    """Whether a sample (flat) differs from the reference by more than ``tol`` (NaN equals NaN)."""
+    nan_x, nan_r = np.isnan(x), np.isnan(ref)
+    if (nan_x != nan_r).any():
+        return True
+    with np.errstate(invalid="ignore"):
+        return bool((np.abs(x - ref) > tol).any())
+
+
+def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
+                 state: ChangeState | None = None) -> tuple[np.ndarray, ChangeState]:
+    """The time of the signal's last change at or before each sample (the ``age`` op).
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+    v : ndarray (n, ...)
+    tol : float
+        A sample changes the signal when an element differs by more than this from the
+        value at the last change (NaN equals NaN; NaN against a number is a change).
+    state : ChangeState, optional
+        Carried from the samples before these (online); None: ``t[0]`` is the first sample
+        and counts as a change.
+
+    Returns
+    -------
+    times : ndarray (n,)
+    state : ChangeState
+        To pass with the next samples.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    n = len(t)
+    flat = np.asarray(v, dtype=np.float64).reshape(n, -1)
+    if n == 0:
+        assert state is not None, "no samples and no state"
+        return np.empty(0), state
+    if state is None:
+        state = ChangeState(flat[0].copy(), float(t[0]))
+    if tol == 0:
+        prev = np.concatenate((state.ref[None], flat[:-1]))
+        same = (flat == prev) | (np.isnan(flat) & np.isnan(prev))
+        changed = ~same.all(axis=1)
+        last = np.maximum.accumulate(np.where(changed, np.arange(n), -1))
+        times = np.where(last >= 0, t[np.maximum(last, 0)], state.time)
+        return times, ChangeState(flat[-1].copy(), float(times[-1]))
+    times = np.empty(n)
+    ref, t_ref = state.ref, state.time
+    for i in range(n):  # a deadband is sequential: each change moves the reference
+        if _moved(flat[i], ref, tol):
+            ref, t_ref = flat[i], float(t[i])
+        times[i] = t_ref
+    return times, ChangeState(ref.copy(), t_ref)
+
+
+def sample_age(t: np.ndarray, changes: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """t_k minus the last change time of each grid time's latest sample (NaN before the first)."""
+    idx = latest_index(t, grid)
+    out = grid - changes[np.maximum(idx, 0)]
+    if len(idx) and idx[0] < 0:
+        out[idx < 0] = np.nan
+    return out
+
+
+def stale_spans(t: np.ndarray, v: np.ndarray, stale_after: float) -> np.ndarray:
+    """(start, end) of every run of unchanged samples longer than ``stale_after`` s.
+
+    The run's first sample (the one that changed the signal) to its last; NaN runs count.
+
+    Returns
+    -------
+    ndarray (n_spans, 2)
+    """
+    t = np.asarray(t, dtype=np.float64)
+    if len(t) == 0:
+        return np.empty((0, 2))
+    changes, _ = change_times(t, v)
+    last = np.flatnonzero(np.r_[changes[1:] != changes[:-1], True])  # each run's last sample
+    spans = np.column_stack((changes[last], t[last]))
+    return spans[spans[:, 1] - spans[:, 0] > stale_after]
 
 
 def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -291,7 +399,7 @@ def _apply_op(obs: ObservationSpec, x: np.ndarray, t_step: float, path: np.ndarr
     if op == "distance_to_path":
         assert path is not None  # the caller reads it for this op
         return distance_to_polyline(x, path)
-    raise ValueError(op)  # unreachable: ops are validated by the spec
+    raise ValueError(op)  # unreachable: ops are validated by the spec, age is computed on raw samples
 
 
 def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
@@ -329,6 +437,9 @@ def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
     for name in names:
         obs = spec.observations[name]
         t, v = cache[obs.signal]
+        if obs.op == "age":
+            values[name] = sample_age(t, change_times(t, v, obs.tol or 0.0)[0], grid)
+            continue
         if obs.op in ("moving_mean", "moving_std"):
             assert obs.window is not None  # required by the op (checked with the spec)
             x = moving_stats(t, v, grid, obs.window, std=obs.op == "moving_std")
@@ -356,4 +467,11 @@ def compute_observations(spec: TaskSpec, log: LogLike) -> Observations:
         values=values,
         signals={n: spec.observations[n].signal for n in names},
         nan_steps={n: int(np.isnan(values[n]).sum()) for n in names},
+        stale={addr: stale_spans(*cache[addr], spec.health.stale_after) for addr in health_signals(spec)},
     )
+
+
+def health_signals(spec: TaskSpec) -> list[str]:
+    """The signals whose health ``score`` reports: every one the spec reads, less ``health.ignore``."""
+    addrs = dict.fromkeys(obs.signal for obs in spec.observations.values())
+    return [a for a in addrs if a not in spec.health.ignore]

@@ -178,6 +178,9 @@ class OnlineObservations:
         self.last_time: float | None = None
         self._prev_x: dict[str, Any] = {}
         self._prev_grid: float | None = None
+        # age observations: where change_times left off, and the last sample it has seen
+        self._age_state: dict[str, _obs.ChangeState | None] = {}
+        self._age_upto: dict[str, float] = {}
 
     # -- feeding
     def grid_time(self, k: int) -> float:
@@ -294,6 +297,8 @@ class OnlineObservations:
                 raise DataError(f"index {list(idx)} out of range for samples of shape {v.shape[1:]}",
                                 f"observations.{name}.signal = {obs.signal}")
             v = v[(slice(None),) + idx]
+        if obs.op == "age":
+            return self._age(name, obs.tol or 0.0, t, v, float(grid[-1]))
         if obs.op in ("moving_mean", "moving_std"):
             x = _obs.moving_stats(t, v, grid[-1:], obs.window, std=obs.op == "moving_std")
         elif obs.resample == "mean":
@@ -307,6 +312,16 @@ class OnlineObservations:
         self._prev_x[name] = x
         y = np.asarray(_obs._apply_op(obs, pair, self.t_step, self._paths.get(name)), dtype=np.float64)
         return float(y[-1])
+
+    def _age(self, name: str, tol: float, t: np.ndarray, v: np.ndarray, tk: float) -> float:
+        """The ``age`` observation at ``tk``: the offline kernel run on the samples since the last step."""
+        lo = int(np.searchsorted(t, self._age_upto[name], side="right")) if name in self._age_upto else 0
+        hi = int(np.searchsorted(t, tk, side="right"))
+        if hi > lo:
+            _, self._age_state[name] = _obs.change_times(t[lo:hi], v[lo:hi], tol, self._age_state.get(name))
+            self._age_upto[name] = float(t[hi - 1])
+        state = self._age_state.get(name)
+        return math.nan if state is None else tk - state.time
 
     def _trim(self, tk: float) -> None:
         for sig, buf in self._buf.items():

@@ -34,13 +34,15 @@ __all__ = [
     "ConfidenceSection",
     "SensitivitySection",
     "RolesSection",
+    "HealthSection",
     "TaskSpec",
     "read_spec",
     "parse_yaml",
     "spec_error_from_validation",
 ]
 
-OPS = ("value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean", "moving_std")
+OPS = ("value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean", "moving_std",
+       "age")
 #: each shape's parameters: (required, optional)
 SHAPE_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "linear": (("zero", "full"), ()),
@@ -64,6 +66,7 @@ OP_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "distance_to_path": (("path",), ()),
     "moving_mean": (("window",), ()),
     "moving_std": (("window",), ()),
+    "age": ((), ("tol",)),
 }
 #: c_thresh of each risk preset (thesis Table 5.1 guidelines, SPEC §5)
 RISK_PRESETS = {"low": 0.2, "moderate": 0.4, "high": 0.6, "severe": 0.8}
@@ -90,11 +93,12 @@ class ObservationSpec(_Model):
 
     signal: str
     op: Literal["value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean",
-                "moving_std"] = "value"
+                "moving_std", "age"] = "value"
     resample: Literal["latest", "mean"] = "latest"
     expected: Number | None = None
     path: str | list[list[Number]] | None = None
     window: Annotated[Number, Field(gt=0)] | None = None
+    tol: Annotated[Number, Field(ge=0, allow_inf_nan=False)] | None = None
 
 
 class ArcSpec(_Model):
@@ -257,6 +261,17 @@ class RolesSection(_Model):
         return out
 
 
+class HealthSection(_Model):
+    """Sensor health (SPEC §4.1): when a signal the spec reads counts as stale.
+
+    ``ignore`` lists signals that hold their value by design (buttons, switches, modes):
+    they are left out of ``/confidence/health`` and its warning.
+    """
+
+    stale_after: Annotated[Number, Field(gt=0, allow_inf_nan=False)] = 2.0
+    ignore: list[str] = Field(default_factory=list)
+
+
 class TaskSpec(_Model):
     """A whole task spec (SPEC §4.1)."""
 
@@ -267,6 +282,7 @@ class TaskSpec(_Model):
     components: Annotated[dict[str, ComponentSpec], Field(min_length=1)]
     confidence: ConfidenceSection = Field(default_factory=ConfidenceSection)
     roles: RolesSection = Field(default_factory=RolesSection)
+    health: HealthSection = Field(default_factory=HealthSection)
     description: str | None = None
 
     _text: str | None = PrivateAttr(default=None)
@@ -309,6 +325,11 @@ class TaskSpec(_Model):
             raise SpecError("weights of the non-critical components sum to zero", "components",
                             "give at least one non-critical component a positive weight")
         self.roles.check_horizon(self.t_step)
+        read = [obs.signal for obs in self.observations.values()]
+        for i, addr in enumerate(self.health.ignore):
+            if addr not in read:
+                raise SpecError(f"{addr!r} is not a signal the spec reads", f"health.ignore[{i}]",
+                                "signals read: " + ", ".join(dict.fromkeys(read)))
         return self
 
     def _condition(self, text: str, where: str) -> Condition:
@@ -340,13 +361,16 @@ def _check_observation(name: str, obs: ObservationSpec) -> None:
         raise SpecError(f"bad signal address {obs.signal!r}", f"{base}.signal",
                         "use stream/signal, stream/signal[i] or /group/dataset")
     required, optional = OP_PARAMS[obs.op]
-    for key in ("expected", "path", "window"):
+    for key in ("expected", "path", "window", "tol"):
         value = getattr(obs, key)
         if key in required and value is None:
             raise SpecError(f"is required by op {obs.op}", f"{base}.{key}")
         if key not in required + optional and value is not None:
             raise SpecError(f"unknown key for op {obs.op}", f"{base}.{key}",
                             f"{obs.op} takes " + (", ".join(required + optional) or "no parameters"))
+    if obs.op == "age" and obs.resample != "latest":
+        raise SpecError("does not apply to op age", f"{base}.resample",
+                        "age reads the raw samples: the time since the last change")
     if obs.op == "deviation" and not math.isfinite(cast(float, obs.expected)):  # required: checked above
         raise SpecError("must be a finite number", f"{base}.expected")
     if obs.op == "distance_to_path":

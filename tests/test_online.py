@@ -29,6 +29,8 @@ observations:
   dev:    {{signal: b/y, op: deviation, expected: 0.5}}
   dist:   {{signal: a/v, op: distance_to_path, path: [[0, 0], [1, 0], [1, 1]]}}
   active: {{signal: b/on}}
+  held:   {{signal: a/s, op: age}}
+  v_age:  {{signal: a/v, op: age, tol: 0.05}}
 components:
   level:
     critical: {critical}
@@ -49,6 +51,8 @@ components:
     weight: 1.0
     penalties:
       - {{observe: dev, shape: band, low: 0.0, high: 0.2, margin: 0.3}}
+      - {{observe: held, shape: linear, zero: 0.3, full: 1.0}}
+      - {{observe: v_age, shape: step, at: 0.2, max: 0.01}}
     rewards:
       - {{observe: dev, shape: constant, max: 0.005}}
 confidence: {{c_min: {c_min}}}
@@ -74,7 +78,8 @@ def make_log(seed: int, duration: float, rate_a: float, rate_b: float, off_a: fl
     for arr in (x, y):
         arr[rng.random(len(arr)) < nan_frac] = np.nan
     v[rng.random(len(v)) < nan_frac] = np.nan
-    return log_of({"a/x": (ta, x), "a/v": (ta, v), "b/y": (tb, y), "b/on": (tb, on)})
+    held = np.round(x * 3) / 3  # a coarse copy of x: it holds for a while, NaN runs included
+    return log_of({"a/x": (ta, x), "a/v": (ta, v), "a/s": (ta, held), "b/y": (tb, y), "b/on": (tb, on)})
 
 
 def feed(scorer: OnlineScorer, log) -> list:
@@ -222,7 +227,8 @@ def test_online_roles_exactly_offline(C, n_c, c_thresh, hyst, dwell):
 def test_step_api_and_errors():
     spec = make_spec()
     scorer = OnlineScorer(spec, roles=False)
-    values = {"x": 0.9, "x_rate": 0.0, "speed": 0.1, "dev": 0.1, "dist": 0.0, "active": 1.0}
+    values = {"x": 0.9, "x_rate": 0.0, "speed": 0.1, "dev": 0.1, "dist": 0.0, "active": 1.0,
+              "held": 0.0, "v_age": 0.0}
     first = scorer.step(values)
     assert first.phi == {"level": 1.0, "motion": 1.0, "steady": 1.0} and first.roles is None
     # hand-computed second step: level gets reward 0.02·(0.9−0.4)/(1−0.4) (already at 1: stays 1);
@@ -252,23 +258,23 @@ def test_step_api_and_errors():
 def test_steps_wait_for_every_signal_unless_max_delay():
     spec = make_spec(t_step=0.1)
     scorer = OnlineScorer(spec)
-    assert scorer.update(0.0, {"a/x": 0.5, "a/v": [0, 0]}) == []
-    assert scorer.update(0.5, {"a/x": 0.5, "a/v": [0, 0]}) == []   # b not seen yet: no grid
+    assert scorer.update(0.0, {"a/x": 0.5, "a/s": 0.5, "a/v": [0, 0]}) == []
+    assert scorer.update(0.5, {"a/x": 0.5, "a/s": 0.5, "a/v": [0, 0]}) == []   # b not seen yet: no grid
     assert scorer.update(0.55, {"b/y": 0.5, "b/on": 1}) == []       # t_0 = 0.55
-    assert scorer.update(0.8, {"a/x": 0.6, "a/v": [0, 0]}) == []    # b has not moved past t_0
+    assert scorer.update(0.8, {"a/x": 0.6, "a/s": 0.5, "a/v": [0, 0]}) == []    # b has not moved past t_0
     out = scorer.update(0.95, {"b/y": 0.5, "b/on": 1})              # every signal past 0.55 .. 0.75
     assert [s.k for s in out] == [0, 1, 2] and out[0].time == 0.55
     assert [s.observations["x"] for s in out] == [0.5, 0.5, 0.5]
     assert math.isnan(out[0].observations["x_rate"]) and out[2].observations["x_rate"] == 0.0
-    out = scorer.update(0.9, {"a/x": 0.6, "a/v": [0, 0]})          # a past 0.85 too; x = 0.6 there
+    out = scorer.update(0.9, {"a/x": 0.6, "a/s": 0.5, "a/v": [0, 0]})          # a past 0.85 too; x = 0.6 there
     assert [s.k for s in out] == [3] and out[0].observations["x_rate"] == pytest.approx(1.0)
     # a dead signal stalls the default scorer; max_delay lets the others carry on
     patient, hasty = OnlineScorer(spec), OnlineScorer(spec, max_delay=0.25)
     for sc in (patient, hasty):
-        sc.update(0.0, {"a/x": 0.5, "a/v": [0, 0], "b/y": 0.5, "b/on": 1})
+        sc.update(0.0, {"a/x": 0.5, "a/s": 0.5, "a/v": [0, 0], "b/y": 0.5, "b/on": 1})
     for i in range(1, 11):
-        patient_out = patient.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
-        hasty.update(i * 0.1, {"a/x": 0.5, "a/v": [0, 0]})
+        patient_out = patient.update(i * 0.1, {"a/x": 0.5, "a/s": 0.5, "a/v": [0, 0]})
+        hasty.update(i * 0.1, {"a/x": 0.5, "a/s": 0.5, "a/v": [0, 0]})
         assert patient_out == []
     assert hasty.k == 8  # steps t_k < 1.0 − 0.25
     with pytest.raises(DataError, match="was computed"):
@@ -470,7 +476,8 @@ def test_step_does_not_read_the_spec_after_construction():
     scorer = OnlineScorer(spec, loss=True)
     ref = OnlineScorer(make_spec(), loss=True)
     scorer.spec = None
-    values = {"x": 0.3, "x_rate": 2.5, "speed": 1.1, "dev": 0.4, "dist": 0.1, "active": 1.0}
+    values = {"x": 0.3, "x_rate": 2.5, "speed": 1.1, "dev": 0.4, "dist": 0.1, "active": 1.0, "held": 1.5,
+              "v_age": 0.1}
     for k in range(5):
         a, b = scorer.step(values, k * 0.1), ref.step(values, k * 0.1)
         assert (a.C, a.phi, a.loss, a.dropouts) == (b.C, b.phi, b.loss, b.dropouts)
