@@ -25,6 +25,9 @@ observations:
   mu: {signal: robot/manipulability}
   # |F_H|, the magnitude of the operator's force on the handlebar (N)
   force: {signal: robot/operator_force, op: norm}
+  # seconds since the force sensor's reading last changed (its health: a live, noisy sensor
+  # changes at every sample; a frozen one grows old)
+  force_age: {signal: robot/operator_force, op: age}
   # angle between the nozzle axis and the wall normal (deg)
   angle: {signal: robot/blast_angle}
   # distance (m) of the blasting point from the serpentine path: three 1.2 m passes joined
@@ -73,8 +76,23 @@ components:
     rewards:
       - {observe: path_dev, shape: linear, zero: 0.03, full: 0.015, max: 0.005}
 
+  force_sensing:
+    critical: true          # a robot must not trust a human it can no longer feel
+    penalties:
+      # the force sensor has not changed for more than health.stale_after (2 s): frozen or
+      # stuck, the robot is blind to the operator; fully penalised 0.5 s later (φ empties in
+      # about half a second, so the robot takes over before it acts on a dead reading)
+      - {observe: force_age, shape: linear, zero: 2.0, full: 2.5, max: 0.25}
+    rewards:
+      # a live sensor changes at every sample; confidence in it returns over 10 s
+      - {observe: force_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
+
 confidence:
   c_min: 0.3        # a perfect critical component with every other one failing leaves C = 0.3
+
+health:
+  stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
+  ignore: [robot/blast_button]   # a button holds its value by design
 
 roles:
   t_horizon: 2.0

@@ -21,6 +21,8 @@ tau: 0.02                   # largest reward or penalty in one step
 observations:
   # magnitude of the operator's force, mean over each 100 ms step (smooths sensor noise)
   force: {signal: robot/F, op: norm, resample: mean}
+  # seconds since the force/torque sensor's reading last changed (its health)
+  force_age: {signal: robot/F, op: age}
   # end-effector speed, mean over each step
   speed: {signal: robot/vel, op: norm, resample: mean}
 
@@ -53,4 +55,18 @@ components:
       # moving again (above 1 cm/s)
       - {observe: speed, shape: step, at: 0.01, max: 0.005}
 
+  force_sensing:
+    critical: true          # a robot must not trust a human it can no longer feel
+    penalties:
+      # the force sensor has not changed for more than health.stale_after (2 s): frozen or
+      # stuck, the robot is blind to the operator; fully penalised 0.5 s later (φ empties in
+      # about half a second, so the robot takes over before it acts on a dead reading)
+      - {observe: force_age, shape: linear, zero: 2.0, full: 2.5, max: 0.25}
+    rewards:
+      # a live sensor changes at every sample; confidence in it returns over 10 s
+      - {observe: force_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
+
 confidence: {c_min: 0.3}    # confidence with every non-critical component at zero
+
+health:
+  stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health

@@ -22,6 +22,8 @@ observations:
   accel: {signal: base/acceleration, op: norm, resample: mean}
   # |force| (N) on the handle
   push: {signal: handle/force, op: norm}
+  # seconds since the handle force sensor's reading last changed (its health)
+  push_age: {signal: handle/force, op: age}
 
 components:
   clearance:
@@ -55,8 +57,22 @@ components:
     rewards:
       - {observe: push, shape: linear, zero: 30.0, full: 22.0, max: 0.005}
 
+  force_sensing:
+    critical: true          # a robot must not trust a human it can no longer feel
+    penalties:
+      # the force sensor has not changed for more than health.stale_after (2 s): frozen or
+      # stuck, the robot is blind to the operator; fully penalised 0.5 s later (φ empties in
+      # about half a second, so the robot takes over before it acts on a dead reading)
+      - {observe: push_age, shape: linear, zero: 2.0, full: 2.5, max: 0.25}
+    rewards:
+      # a live sensor changes at every sample; confidence in it returns over 10 s
+      - {observe: push_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
+
 confidence:
   c_min: 0.3
+
+health:
+  stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
 
 roles:
   risk: moderate      # c_thresh 0.4

@@ -17,6 +17,8 @@ observations:
   progress_rate: {signal: arm/progress, op: rate, resample: mean}
   # contact force at the end-effector (N), the tactile feedback
   contact: {signal: arm/contact_force}
+  # seconds since the contact force sensor's reading last changed (its health)
+  contact_age: {signal: arm/contact_force, op: age}
   # stylus speed (m/s), averaged over each step
   stylus_speed: {signal: omni/velocity, op: norm, resample: mean}
   # unsteadiness of the input: SD of the vertical stylus velocity over the last 0.5 s of raw samples
@@ -51,8 +53,22 @@ components:
     rewards:
       - {observe: stylus_speed, shape: linear, zero: 0.07, full: 0.05, max: 0.005, when: "stylus_jitter < 0.02"}
 
+  force_sensing:
+    critical: true          # a robot must not trust a human it can no longer feel
+    penalties:
+      # the force sensor has not changed for more than health.stale_after (2 s): frozen or
+      # stuck, the robot is blind to the operator; fully penalised 0.5 s later (φ empties in
+      # about half a second, so the robot takes over before it acts on a dead reading)
+      - {observe: contact_age, shape: linear, zero: 2.0, full: 2.5, max: 0.25}
+    rewards:
+      # a live sensor changes at every sample; confidence in it returns over 10 s
+      - {observe: contact_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
+
 confidence:
   c_min: 0.3
+
+health:
+  stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
 
 roles:
   risk: moderate

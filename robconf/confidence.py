@@ -302,7 +302,9 @@ class ConfidenceResult(Result):
     critical : ndarray of bool (n_components,)
     weights : ndarray (n_components,)
     quality : dict of str to ndarray
-        The ``quality`` table: dropouts per arc.
+        The ``quality`` table: dropouts and stale time (``stale_s``) per arc.
+    health : dict of str to ndarray
+        The ``health`` table: ``signal``, ``start``, ``end`` of every stale span.
     observations : Observations
         What the robot observed (``/confidence/observations``).
     enabled : ndarray of bool (K, n_components)
@@ -325,6 +327,7 @@ class ConfidenceResult(Result):
     critical: np.ndarray
     weights: np.ndarray
     quality: dict[str, np.ndarray]
+    health: dict[str, np.ndarray]
     observations: Observations
     enabled: np.ndarray
     thresholds: list[float] | None = None
@@ -353,14 +356,14 @@ class ConfidenceResult(Result):
                 f"{self.spec.t_step:g} s, components {', '.join(self.components)}{mean}>")
 
     def groups(self) -> dict[str, Group]:
-        """``/confidence`` (time, C, phi, critical, loss, enabled, quality table) and
+        """``/confidence`` (time, C, phi, critical, loss, enabled, quality and health tables) and
         ``/confidence/observations``."""
         from .logdata import Table
 
         spec, obs = self.spec, self.observations
         main = Group(
             {"time": self.time, "C": self.C, "phi": self.phi, "critical": self.critical, "loss": self.loss,
-             "enabled": self.enabled, "quality": Table(self.quality)},
+             "enabled": self.enabled, "quality": Table(self.quality), "health": Table(self.health)},
             attrs={"components": list(self.components), "task": spec.task, "t_step": spec.t_step, "tau": spec.tau,
                    "c_min": spec.confidence.c_min, "weights": [float(w) for w in self.weights],
                    "spec_source": spec.source or ""},
@@ -372,12 +375,14 @@ class ConfidenceResult(Result):
         return {"confidence": main, "confidence/observations": observed}  # the parent first
 
     def summary(self) -> dict[str, Any]:
-        """What ``robconf score`` prints: the spec, :func:`summarize`, and the dropouts per arc."""
+        """What ``robconf score`` prints: the spec, :func:`summarize`, the dropouts per arc and the
+        stale spans (``health``: ``[signal, start, end]`` rows)."""
         assert self.thresholds is not None and self.drop_below is not None  # set in __post_init__
-        q = self.quality
+        q, h = self.quality, self.health
         return {"task": self.spec.task, "spec": self.spec.source,
                 **summarize(self, self.spec.t_step, self.thresholds, self.drop_below),
-                "quality": {f"{c}.{a}": int(d) for c, a, d in zip(q["component"], q["arc"], q["dropouts"])}}
+                "quality": {f"{c}.{a}": int(d) for c, a, d in zip(q["component"], q["arc"], q["dropouts"])},
+                "health": [[str(a), float(b), float(e)] for a, b, e in zip(h["signal"], h["start"], h["end"])]}
 
     def to_frame(self) -> pandas.DataFrame:
         """Indexed by time: ``C``, one φ column per component (named by it), ``loss[<component>]``."""
@@ -426,8 +431,9 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     c_min = spec.confidence.c_min
     C = confidence_from_phi(phi, critical, weights, c_min)
     loss = loss_from_phi(phi, critical, weights, c_min, C)
-    rows: dict[str, list] = {k: [] for k in
-                             ("component", "arc", "observation", "signal", "steps", "dropouts", "fraction")}
+    stale_steps = {addr: _within(obs.time[1:], spans) for addr, spans in obs.stale.items()}
+    rows: dict[str, list] = {k: [] for k in ("component", "arc", "observation", "signal", "steps", "dropouts",
+                                             "fraction", "stale_s")}
     for cname, comp in spec.components.items():
         for kind, i, arc in comp.arcs():
             miss = flows.dropouts[f"{cname}.{kind}[{i}]"][1:]
@@ -438,11 +444,42 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
             rows["steps"].append(max(K - 1, 0))
             rows["dropouts"].append(int(miss.sum()))
             rows["fraction"].append(float(miss.mean()) if len(miss) else 0.0)
-    dtypes = {"steps": np.int64, "dropouts": np.int64, "fraction": np.float64}
+            signal = spec.observations[arc.observe].signal
+            rows["stale_s"].append(int(stale_steps[signal].sum()) * spec.t_step if signal in stale_steps else 0.0)
+    dtypes = {"steps": np.int64, "dropouts": np.int64, "fraction": np.float64, "stale_s": np.float64}
     quality = {k: np.array(v, dtype=dtypes.get(k, object)) for k, v in rows.items()}
+    health = _health_table(obs.stale)
+    _warn_stale(obs.stale, spec.health.stale_after, log.name)
     return ConfidenceResult(spec=spec, time=obs.time, C=C, phi=phi, loss=loss, components=list(spec.components),
-                            critical=critical, weights=weights, quality=quality, observations=obs,
+                            critical=critical, weights=weights, quality=quality, health=health, observations=obs,
                             enabled=flows.enabled, thresholds=thresholds, drop_below=drop_below, log=log)
+
+
+def _within(times: np.ndarray, spans: np.ndarray) -> np.ndarray:
+    """Whether each time lies in one of the (start, end) spans (sorted, disjoint)."""
+    i = np.searchsorted(spans[:, 0], times, side="right") - 1
+    return (i >= 0) & (times <= spans[np.maximum(i, 0), 1]) if len(spans) else np.zeros(len(times), dtype=bool)
+
+
+def _health_table(stale: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The ``health`` table: one row per stale span, signal by signal in the spec's order."""
+    return {
+        "signal": np.array([addr for addr, spans in stale.items() for _ in spans], dtype=object),
+        "start": np.array([s for spans in stale.values() for s in spans[:, 0]], dtype=np.float64),
+        "end": np.array([e for spans in stale.values() for e in spans[:, 1]], dtype=np.float64),
+    }
+
+
+def _warn_stale(stale: dict[str, np.ndarray], stale_after: float, name: str, shown: int = 5) -> None:
+    """One warning per stale signal, naming its spans (the first few of many)."""
+    from ._logging import logger
+
+    for addr, spans in stale.items():
+        if len(spans):
+            text = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in spans[:shown])
+            more = f" and {len(spans) - shown} more" if len(spans) > shown else ""
+            logger.warning("%s: signal %s did not change for more than %g s over %s%s (a frozen or stuck sensor?)",
+                           name, addr, stale_after, text, more)
 
 
 def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], drop_below: float) -> dict[str, Any]:

@@ -16,10 +16,17 @@
   ``contact_force``; Omni (500 Hz): stylus ``velocity`` (T, 3), the operator's control input.
   A poor operator stalls, presses hard into the surface and makes erratic inputs.
 
+Operators are human: every operator, normal or poor, has brief, mild lapses (four a minute,
+1.2–2 s each: a push a little too hard, a pose a little too close to a singularity, a pass a
+little off the path ...). Each lapse goes just past the spec's penalty threshold, so
+confidence dips a few hundredths to about a tenth and recovers, without a role change; a poor
+operator's misbehaviour is far larger and longer.
+
 Each log holds the streams at realistic, unrelated rates with small clock jitter and sensor
 noise (and, for the hoist, laser dropouts as NaN). Ground truth in ``/truth``: attr
 ``operator``, table ``misbehaviour`` (``start``, ``end``, ``kind``) of the intervals where the
-poor operator misbehaves (empty for a normal one), and for ANBOT the ``path`` on the wall.
+poor operator misbehaves (empty for a normal one), table ``lapses`` (the same columns) of the
+brief lapses, and for ANBOT the ``path`` on the wall.
 The specs in ``configs/<scenario>.yaml`` score these logs.
 """
 
@@ -30,7 +37,8 @@ import numpy as np
 from ..exceptions import UsageError
 from ..logdata import LogData, Stream, Table
 
-__all__ = ["simulate_anbot_blasting", "simulate_smart_hoist", "simulate_teleop", "ANBOT_PATH"]
+__all__ = ["simulate_anbot_blasting", "simulate_smart_hoist", "simulate_teleop", "ANBOT_PATH", "lapses",
+           "episode_table"]
 
 #: The serpentine blasting path on the wall (m), the same polyline as configs/anbot-blasting.yaml.
 ANBOT_PATH = np.array([[0.0, 0.0], [1.2, 0.0], [1.2, 0.25], [0.0, 0.25], [0.0, 0.5], [1.2, 0.5]])
@@ -85,13 +93,36 @@ def _episodes(
     return out
 
 
-def _truth(operator: str, episodes: list[tuple[float, float, str]], **extra) -> dict:
-    table = Table({
+def lapses(rng: np.random.Generator, duration: float, kinds: list[str], lead: float,
+           per_minute: float = 4.0) -> list[tuple[float, float, str]]:
+    """A human's brief, mild lapses: ``per_minute`` of them (at least one), 1.2–2 s each.
+
+    One per slot of equal length after ``lead``, at a random place in it; the kinds follow a
+    random order of ``kinds`` (repeated), so every kind appears once there are as many slots.
+    """
+    n = max(1, int(round(per_minute * duration / 60.0)))
+    slot = (duration - lead - 1.0) / n
+    order = [kinds[i] for i in rng.permutation(len(kinds))]
+    out = []
+    for i in range(n):
+        length = min(rng.uniform(1.2, 2.0), 0.8 * slot)
+        start = lead + i * slot + rng.uniform(0.0, slot - length)
+        out.append((float(start), float(start + length), order[i % len(order)]))
+    return out
+
+
+def episode_table(episodes: list[tuple[float, float, str]]) -> Table:
+    """A ``start``, ``end``, ``kind`` table of episodes."""
+    return Table({
         "start": np.array([e[0] for e in episodes], dtype=np.float64),
         "end": np.array([e[1] for e in episodes], dtype=np.float64),
         "kind": np.array([e[2] for e in episodes], dtype=object),
     })
-    return {"operator": operator, "misbehaviour": table, **extra}
+
+
+def _truth(operator: str, episodes: list[tuple[float, float, str]], slips: list[tuple[float, float, str]],
+           **extra) -> dict:
+    return {"operator": operator, "misbehaviour": episode_table(episodes), "lapses": episode_table(slips), **extra}
 
 
 def _active(t: np.ndarray, episodes, kind: str) -> np.ndarray:
@@ -153,25 +184,31 @@ def simulate_anbot_blasting(
     button = np.isin(seg, blast_segments) & (t > lead) & (t < duration - tail)
     kinds = ["singular_pose", "excess_force", "bad_angle", "off_path"]
     episodes = _episodes(rng, duration, kinds, lead) if operator == "poor" else []
+    slips = lapses(rng, duration, ["near_singular", "hard_push", "tilt", "wander"], lead)
 
-    # tracking error perpendicular to the path: a few mm normally, 6-10 cm when straying
+    # tracking error perpendicular to the path: a few mm normally, 6-10 cm when straying,
+    # 4-5 cm in a lapse
     lateral = _smooth_noise(rng, t, 0.004, 0.8) + rng.normal(0, 0.001, len(t))
     lateral += rng.uniform(0.06, 0.10) * _active(t, episodes, "off_path")
+    lateral += rng.uniform(0.042, 0.05) * _active(t, slips, "wander")
     blast_point = point + lateral[:, None] * normal
 
     # manipulability: ~0.10 in the working poses, down to 0.02-0.03 when pushed towards a singularity
     mu = 0.10 + 0.012 * np.sin(2 * np.pi * s / 1.2) + _smooth_noise(rng, t, 0.004, 2.0)
     mu -= rng.uniform(0.07, 0.08) * _active(t, episodes, "singular_pose")
+    mu -= rng.uniform(0.05, 0.055) * _active(t, slips, "near_singular")
     mu = np.clip(mu + rng.normal(0, 0.0005, len(t)), 0.005, None)
 
     # operator force on the handlebar: 8-15 N guiding, 40-60 N shoving
     direction = np.c_[normal[:, 1], -normal[:, 0], np.zeros(len(t))]  # along the path (the tangent)
     magnitude = 11.0 + _smooth_noise(rng, t, 2.0, 1.0) + rng.uniform(35, 45) * _active(t, episodes, "excess_force")
+    magnitude += rng.uniform(22, 26) * _active(t, slips, "hard_push")
     force = direction * magnitude[:, None] + rng.normal(0, 1.0, (len(t), 3))
     force[:, 2] += 4.0 + _smooth_noise(rng, t, 1.0, 2.0)  # pressing the bar slightly down
 
     # blasting angle between the nozzle axis and the wall normal, deg: < 10 normally, 30-40 tilted
     angle = 5.0 + _smooth_noise(rng, t, 2.0, 1.5) + rng.uniform(28, 35) * _active(t, episodes, "bad_angle")
+    angle += rng.uniform(14, 17) * _active(t, slips, "tilt")
     angle = np.abs(angle + rng.normal(0, 0.3, len(t)))
 
     robot = Stream(
@@ -189,7 +226,7 @@ def simulate_anbot_blasting(
     )
     meta = {"scenario": "anbot-blasting", "robot": "ANBOT", "operator": operator, "subject": f"{operator}-operator",
             "notes": "simulated collaborative grit-blasting (thesis ch. 4.3.1)"}
-    return LogData({"robot": robot}, meta, _truth(operator, episodes, path=ANBOT_PATH.copy()))
+    return LogData({"robot": robot}, meta, _truth(operator, episodes, slips, path=ANBOT_PATH.copy()))
 
 
 # --------------------------------------------------------------------------- Smart Hoist
@@ -215,13 +252,14 @@ def simulate_smart_hoist(*, seed: int, duration: float = 60.0, operator: str = "
     lead = 2.0
     kinds = ["near_wall", "too_fast", "jerky", "excess_force"]
     episodes = _episodes(rng, duration, kinds, lead) if operator == "poor" else []
+    slips = lapses(rng, duration, ["close_pass", "hurry", "shove"], lead)
 
     # the motion, on a fine 200 Hz base timeline; each sensor samples it on its own clock
     tf = np.arange(0, duration + 0.5, 1 / 200)
     start_ramp = np.clip((tf - 1.0) / 2.0, 0, 1)
     stop_ramp = np.clip((duration - 1.0 - tf) / 2.0, 0, 1)
     cruise = 0.35 + 0.08 * np.sin(2 * np.pi * tf / 17.0) + _smooth_noise(rng, tf, 0.03, 2.0)
-    cruise += 0.55 * _active(tf, episodes, "too_fast")
+    cruise += 0.55 * _active(tf, episodes, "too_fast") + rng.uniform(0.38, 0.45) * _active(tf, slips, "hurry")
     jerk = _active(tf, episodes, "jerky")
     cruise += jerk * 0.25 * np.sign(np.sin(2 * np.pi * tf / 1.2))  # stop-and-go
     speed = np.clip(cruise * start_ramp * stop_ramp, 0, None)
@@ -234,9 +272,11 @@ def simulate_smart_hoist(*, seed: int, duration: float = 60.0, operator: str = "
     clearance = 0.8 + 0.25 * np.sin(2 * np.pi * tf / 11.0) + _smooth_noise(rng, tf, 0.05, 3.0)
     near = _active(tf, episodes, "near_wall")
     clearance = (1 - near) * clearance + near * (0.12 + 0.02 * np.sin(2 * np.pi * tf / 2.0))  # brushing the wall
+    close = _active(tf, slips, "close_pass")
+    clearance = (1 - close) * clearance + close * rng.uniform(0.27, 0.3)  # a corner taken a little tight
     clearance = np.clip(clearance, 0.05, None)
     push = 14.0 + 10.0 * np.linalg.norm(acc, axis=1) + _smooth_noise(rng, tf, 2.0, 1.0)
-    push += 40.0 * _active(tf, episodes, "excess_force")
+    push += 40.0 * _active(tf, episodes, "excess_force") + rng.uniform(24, 28) * _active(tf, slips, "shove")
 
     def sample(rate: float, offset: float) -> tuple[np.ndarray, np.ndarray]:
         t = _clock(rng, rate, duration, offset)
@@ -261,7 +301,7 @@ def simulate_smart_hoist(*, seed: int, duration: float = 60.0, operator: str = "
     }
     meta = {"scenario": "smart-hoist", "robot": "Smart Hoist", "operator": operator, "subject": f"{operator}-operator",
             "notes": "simulated patient-lifter manoeuvring (thesis ch. 4.3.2)"}
-    return LogData(streams, meta, _truth(operator, episodes))
+    return LogData(streams, meta, _truth(operator, episodes, slips))
 
 
 # --------------------------------------------------------------------------- teleoperation
@@ -285,16 +325,17 @@ def simulate_teleop(*, seed: int, duration: float = 60.0, operator: str = "norma
     rng = np.random.default_rng(seed)
     lead = 2.0
     episodes = _episodes(rng, duration, ["stall", "hard_contact", "erratic"], lead) if operator == "poor" else []
+    slips = lapses(rng, duration, ["hesitate", "press", "shaky"], lead)
 
     tf = np.arange(0, duration + 0.5, 1 / 1000)
-    stall = _active(tf, episodes, "stall")
-    erratic = _active(tf, episodes, "erratic")
+    stall = np.maximum(_active(tf, episodes, "stall"), 0.8 * _active(tf, slips, "hesitate"))
+    erratic = np.maximum(_active(tf, episodes, "erratic"), 0.4 * _active(tf, slips, "shaky"))
     # the task takes about 50 s at the operator's usual pace (a short run ends before it is done)
     pace = 0.02 * (1 + 0.15 * _smooth_noise(rng, tf, 1.0, 3.0))
     pace = np.clip(pace, 0, None) * (1 - stall) * (tf > lead)
     progress = np.clip(np.cumsum(pace) / 1000, 0, 1)
     contact = 3.0 + 0.8 * np.sin(2 * np.pi * tf / 5.0) + _smooth_noise(rng, tf, 0.5, 1.0)
-    contact += 16.0 * _active(tf, episodes, "hard_contact")
+    contact += 16.0 * _active(tf, episodes, "hard_contact") + rng.uniform(7.5, 9.0) * _active(tf, slips, "press")
     contact = np.clip(contact, 0, None) * (tf > lead - 0.5)
     base_speed = 0.03 + 0.01 * np.sin(2 * np.pi * tf / 7.0)
     direction = np.c_[np.cos(tf / 3), np.sin(tf / 3), 0.2 * np.sin(tf)]
@@ -318,4 +359,4 @@ def simulate_teleop(*, seed: int, duration: float = 60.0, operator: str = "norma
                   {"velocity": "m/s"}, {"device": "Phantom Omni"})
     meta = {"scenario": "teleop", "robot": "remote arm + Phantom Omni", "operator": operator,
             "subject": f"{operator}-operator", "notes": "simulated teleoperated contact task (thesis ch. 4.3.3)"}
-    return LogData({"arm": arm, "omni": omni}, meta, _truth(operator, episodes))
+    return LogData({"arm": arm, "omni": omni}, meta, _truth(operator, episodes, slips))
