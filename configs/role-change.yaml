@@ -24,6 +24,9 @@ observations:
     path: [[0.0, 0.5], [0.8, 0.5], [0.8, 0.0], [0.0, 0.0], [0.0, 0.5]]
   # The blast button B_b (1 while pressed).
   blasting: {signal: robot/blast_button}
+  # Seconds since the handlebar force sensor's reading last changed (its health: a live,
+  # noisy sensor changes at every sample; a frozen one grows old).
+  force_age: {signal: robot/operator_force, op: age}
 
 components:
   blasting_path_accuracy:
@@ -39,7 +42,22 @@ components:
       # (at most 0.005 a step, i.e. 20 s from 0 to 1), fully at 1 cm or closer.
       - {observe: path_dev, shape: linear, zero: 0.03, full: 0.01, max: 0.005}
 
-confidence: {c_min: 0.0}              # one critical component: C = φ
+  force_sensing:
+    critical: true          # a robot must not trust a human it can no longer feel
+    penalties:
+      # the force sensor has not changed for more than health.stale_after (2 s): frozen or
+      # stuck, the robot is blind to the operator; fully penalised 0.5 s later (φ empties in
+      # about half a second, so the robot takes over before it acts on a dead reading)
+      - {observe: force_age, shape: linear, zero: 2.0, full: 2.5, max: 0.25}
+    rewards:
+      # a live sensor changes at every sample; confidence in it returns over 10 s
+      - {observe: force_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
+
+confidence: {c_min: 0.0}              # critical components only: C = φ_accuracy · φ_force_sensing
+
+health:
+  stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
+  ignore: [robot/blast_button]   # a button holds its value by design
 
 roles:
   # The thesis defaults (SPEC §5, Fig 5.1-5.3): 2 s horizon (n_C = 20), C̄_thresh 0.5,

@@ -18,6 +18,9 @@ def simulate(
     operator: Annotated[str | None, typer.Option(help="normal or poor (case studies, role-change).")] = None,
     param: Annotated[list[str] | None,
                      typer.Option("--set", help="Other scenario option, KEY=VALUE (repeatable).")] = None,
+    fault: Annotated[list[str] | None,
+                     typer.Option("--fault", help="A sensor fault, repeatable: frozen|stuck|dropout=STREAM/SIGNAL@"
+                                                  "START:END or drift=STREAM:RATE (s per s); in /truth/faults.")] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -28,6 +31,7 @@ def simulate(
     grasp recording per subject and recording: --set subject=3 --set recording=LR.
 
     Example: robconf simulate grasp-reaction -o reaction.h5 --seed 3 --duration 60
+    Example: robconf simulate anbot-blasting -o dead.h5 --fault frozen=robot/operator_force@20:35
     """
     import yaml
 
@@ -60,13 +64,15 @@ def simulate(
     for key, value in (("duration", duration), ("operator", operator)):
         if value is not None:
             options[key] = value
-    log = run(scenario, seed=seed, **options)
-    write_log(output, log, provenance=Provenance(parameters={"scenario": scenario, "seed": seed, **options}),
-              compression="gzip")
+    faults = list(fault or [])
+    log = run(scenario, seed=seed, faults=faults, **options)
+    parameters = {"scenario": scenario, "seed": seed, **options, **({"faults": faults} if faults else {})}
+    write_log(output, log, provenance=Provenance(parameters=parameters), compression="gzip")
     summary = {
         "scenario": scenario,
         "seed": seed,
         "output": output,
+        "faults": faults,
         "streams": {
             name: {"samples": int(len(s.time)), "duration_s": float(s.time[-1] - s.time[0]),
                    "signals": sorted(s.signals)}

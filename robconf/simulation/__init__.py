@@ -3,12 +3,14 @@
 Each scenario is a function ``fn(seed: int, **options) -> LogData`` in one module of this
 package; :data:`SCENARIOS` maps the scenario name to ``"module:function"`` so a module is
 imported only when its scenario is asked for. Same seed, same options: same log.
+Sensor faults (:mod:`robconf.simulation.faults`) apply to every scenario.
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from ..exceptions import UsageError
@@ -16,6 +18,7 @@ from ..logdata import LogData
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..log import Log
+    from .faults import Fault
 
 __all__ = ["SCENARIOS", "simulate", "simulate_log", "scenario_options"]
 
@@ -84,8 +87,8 @@ def _coerce(scenario: str, key: str, value: Any, default: Any) -> Any:
     return value
 
 
-def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
-    """Simulate one scenario.
+def simulate(name: str, seed: int = 0, faults: Sequence[Fault | str] = (), **options: Any) -> LogData:
+    """Simulate one scenario, with sensor faults if asked.
 
     Parameters
     ----------
@@ -93,6 +96,9 @@ def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
         A key of :data:`SCENARIOS`.
     seed : int
         Random seed; the same seed and options give the same log.
+    faults : sequence of Fault or str
+        Sensor faults applied to the simulated log, in order (``"frozen=robot/operator_force@10:20"``,
+        see :mod:`robconf.simulation.faults`), recorded in ``/truth/faults``.
     **options
         Scenario options (``duration``, ``subjects``, ``operator`` ...); see
         :func:`scenario_options`.
@@ -100,8 +106,11 @@ def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
     Raises
     ------
     UsageError
-        Unknown scenario or option, or an option value out of range.
+        Unknown scenario or option, an option value out of range, or a bad fault.
     """
+    from .faults import Fault, parse_fault
+
+    parsed = [f if isinstance(f, Fault) else parse_fault(f) for f in faults]  # before the work
     fn = _resolve(name)
     allowed = scenario_options(name)
     unknown = sorted(set(options) - set(allowed))
@@ -113,13 +122,17 @@ def simulate(name: str, seed: int = 0, **options: Any) -> LogData:
         )
     options = {key: _coerce(name, key, value, allowed[key]) for key, value in options.items()}
     log = fn(seed=seed, **options)
+    if parsed:
+        from .faults import apply_faults
+
+        apply_faults(log, parsed)
     log.meta.setdefault("scenario", name)
     log.meta.setdefault("seed", int(seed))
     return log
 
 
-def simulate_log(name: str, seed: int = 0, **options: Any) -> Log:
+def simulate_log(name: str, seed: int = 0, faults: Sequence[Fault | str] = (), **options: Any) -> Log:
     """:func:`simulate`, as an in-memory :class:`~robconf.Log` (what ``robconf.simulate`` returns)."""
     from ..log import Log
 
-    return Log.from_data(simulate(name, seed, **options), name=f"<simulated {name}, seed {seed}>")
+    return Log.from_data(simulate(name, seed, faults, **options), name=f"<simulated {name}, seed {seed}>")

@@ -11,11 +11,25 @@ follows the path with a small, slowly varying tracking error (hand tremor plus a
 lateral offset) that stays inside the error boundary of the accuracy spec (default 0.03 m;
 the red line of thesis Fig 5.10). A poor operator does the same except in some sections
 where they stray: the spot drifts outwards off the path by 7–12 cm over 3.5–5 s and comes back.
+Every operator is human: once in each section the spot slips briefly (1.2–2 s) and mildly
+(4–4.8 cm at its peak) outwards, just past the boundary, and comes back (``/truth/lapses``).
+
+``robot/operator_force`` (T, 3), N, is the force the person applies to the handlebar: about
+8 N along the direction of travel while moving, pressing the bar slightly down, with sensor
+noise (the signal whose health the spec watches).
+
+``path`` picks the path on the wall (thesis Fig 5.4b): 1, the 0.8 m x 0.5 m rectangle of
+Experiment 1 (the blue path); 2, the path of Experiment 2 (the dashed black path; the thesis
+text is not available, so its shape here is our choice: a 0.5 m x 0.8 m upright rectangle,
+also clockwise from its top-left corner, four sections). The log of path 2 carries the task
+spec with its polyline in ``/meta`` attr ``task_spec``, so ``robconf score`` scores it
+against the path followed.
 
 Ground truth under ``/truth``: table ``stray`` (``start``, ``end``: when the spot is outside
 the error boundary, ``section``, ``peak_deviation`` m), table ``sections`` (``section``,
-``start``, ``end`` of each blasting span), dataset ``section`` (per robot sample: 1–4 while
-blasting that section, 0 otherwise) and attrs ``path`` and ``error_boundary``.
+``start``, ``end`` of each blasting span), table ``lapses`` (``start``, ``end``, ``kind``),
+dataset ``section`` (per robot sample: 1–4 while blasting that section, 0 otherwise) and
+attrs ``path`` and ``error_boundary``.
 """
 
 from __future__ import annotations
@@ -26,12 +40,15 @@ import numpy as np
 
 from ..exceptions import UsageError
 from ..logdata import LogData, Stream, Table
+from .case_studies import episode_table
 
-__all__ = ["simulate_role_change", "PATH", "ERROR_BOUNDARY"]
+__all__ = ["simulate_role_change", "PATH", "PATHS", "ERROR_BOUNDARY"]
 
 #: The reference path on the wall, m: clockwise from the top-left corner, four sections.
 #: configs/role-change.yaml carries the same polyline.
 PATH = np.array([[0.0, 0.5], [0.8, 0.5], [0.8, 0.0], [0.0, 0.0], [0.0, 0.5]])
+#: The paths of the two experiments (thesis Fig 5.4b): 1 is :data:`PATH`; 2 is our choice.
+PATHS = {1: PATH, 2: np.array([[0.0, 0.8], [0.5, 0.8], [0.5, 0.0], [0.0, 0.0], [0.0, 0.8]])}
 #: Distance from the path within which the blasting is accurate enough, m.
 ERROR_BOUNDARY = 0.03
 
@@ -68,6 +85,7 @@ def simulate_role_change(
     rate: float = 100.0,
     stray_sections: list[int] | None = None,
     error_boundary: float = ERROR_BOUNDARY,
+    path: int = 1,
 ) -> LogData:
     """Simulate one run of the blasting-path experiment.
 
@@ -84,7 +102,9 @@ def simulate_role_change(
     stray_sections : list of int, optional
         Sections (1–4) where a poor operator strays; default two picked by the seed.
     error_boundary : float
-        Tracking error a normal operator stays within, m.
+        Tracking error a normal operator stays within outside its lapses, m.
+    path : {1, 2}
+        The path of Experiment 1 or 2 (:data:`PATHS`).
 
     Raises
     ------
@@ -100,6 +120,9 @@ def simulate_role_change(
         raise UsageError(f"rate must be 20–1000 Hz, got {rate!r}", where)
     if not (isinstance(error_boundary, (int, float)) and 0.005 <= error_boundary <= 0.2):
         raise UsageError(f"error_boundary must be 0.005–0.2 m, got {error_boundary!r}", where)
+    if path not in PATHS or isinstance(path, bool):
+        raise UsageError(f"path must be 1 or 2, got {path!r}", where, "the two paths of thesis Fig 5.4b")
+    polyline = PATHS[path]
     rng = np.random.default_rng(seed)
     if stray_sections is None:
         stray_sections = sorted(rng.choice([1, 2, 3, 4], size=2, replace=False).tolist())
@@ -113,7 +136,7 @@ def simulate_role_change(
     dt = 1.0 / rate
     t = np.arange(0.0, duration, dt)
     n = len(t)
-    seg = np.diff(PATH, axis=0)
+    seg = np.diff(polyline, axis=0)
     lengths = np.hypot(seg[:, 0], seg[:, 1])
     blast_total = duration - _LEAD_IN - _TAIL - 3 * _PAUSE
     # Each section takes time in proportion to its length, with a little person-to-person
@@ -134,7 +157,7 @@ def simulate_role_change(
         section[(t >= starts[i]) & (t < ends[i])] = i + 1
     idx = np.minimum(np.floor(s).astype(int), 3)
     frac = s - idx
-    along = PATH[idx] + frac[:, None] * seg[idx]
+    along = polyline[idx] + frac[:, None] * seg[idx]
     unit = seg / lengths[:, None]
     normal = np.stack([-unit[:, 1], unit[:, 0]], axis=1)  # left of the direction of travel
 
@@ -167,13 +190,24 @@ def simulate_role_change(
             stray_rows["section"].append(sec)
             stray_rows["peak_deviation"].append(float(np.max(np.abs(lateral[k]))))
 
+    # one brief, mild lapse in each section (outwards, just past the boundary)
+    slips = []
+    for i in range(4):
+        dur = min(rng.uniform(1.2, 2.0), 0.5 * sec_time[i])
+        t0 = starts[i] + rng.uniform(0.1, 0.9) * (sec_time[i] - dur)
+        lateral = lateral + rng.uniform(0.04, 0.048) * _excursion((t - t0) / dur)
+        slips.append((float(t0), float(t0 + dur), "slip"))
+
     point = along + lateral[:, None] * normal[idx] + jitter[:, None] * unit[idx]
     button = (section > 0).astype(np.uint8)
+    moving = np.gradient(s, dt) > 1e-3  # between the corner pauses
+    magnitude = np.where(moving, 8.0, 1.5) + _ou(rng, n, dt, tau=0.8, sd=1.5)
+    force = np.c_[unit[idx] * magnitude[:, None], np.full(n, -3.0)] + rng.normal(0.0, 0.5, (n, 3))
 
     robot = Stream(
         time=t,
-        signals={"blast_point": point, "blast_button": button},
-        units={"blast_point": "m", "blast_button": "1"},
+        signals={"blast_point": point, "blast_button": button, "operator_force": force},
+        units={"blast_point": "m", "blast_button": "1", "operator_force": "N"},
     )
     truth = {
         "stray": Table({
@@ -187,16 +221,31 @@ def simulate_role_change(
             "start": starts,
             "end": ends,
         }),
+        "lapses": episode_table(slips),
         "section": section,
-        "path": PATH.copy(),
+        "path": polyline.copy(),
         "error_boundary": float(error_boundary),
         "operator": operator,
         "stray_sections": [int(s) for s in stray_sections] or "none",
     }
+    width, height = np.ptp(polyline, axis=0)
     meta = {
         "subject": f"S{seed}",
         "operator": operator,
-        "experiment": "blasting path (thesis ch. 5)",
-        "notes": "blasting point moved clockwise around a 0.8 m x 0.5 m rectangle, four sections",
+        "experiment": f"blasting path (thesis ch. 5), path {path}",
+        "notes": f"blasting point moved clockwise around a {width:g} m x {height:g} m rectangle, four sections",
     }
+    if path != 1:
+        meta["task_spec"] = path_spec(polyline)
     return LogData(streams={"robot": robot}, meta=meta, truth=truth)
+
+
+def path_spec(polyline: np.ndarray) -> str:
+    """The text of ``configs/role-change.yaml`` with its path replaced by ``polyline``."""
+    from ..spec import bundled_spec_text
+
+    text = bundled_spec_text("role-change")
+    old = "path: " + str(PATH.tolist())
+    assert text is not None and old in text, "configs/role-change.yaml no longer carries PATH"
+    head = "# Experiment 2's path (simulated): the polyline of path_dev replaces Experiment 1's rectangle.\n"
+    return head + text.replace(old, "path: " + str(np.asarray(polyline).tolist()))
