@@ -1,4 +1,11 @@
-"""What is in a log (``robconf inspect``) and whether it is well-formed (``robconf validate``)."""
+"""What is in a log (``robconf inspect``) and whether it is well-formed (``robconf validate``).
+
+Both report dead sensors as warnings (SPEC §4.1 sensor health), which never make a log
+invalid: a signal is *frozen* when every sample equals the first (NaN equals NaN; at least two
+samples), *stuck* when it is a floating-point signal with fewer than :data:`STUCK_DISTINCT`
+distinct values (rows, for a vector) over more than :data:`STUCK_SAMPLES` samples. Integer and
+boolean signals (buttons, labels, modes) are discrete by design and are not called stuck.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +15,54 @@ from typing import Any
 import numpy as np
 
 from ._json import jsonable
+from ._logging import logger
 from .exceptions import DataError
 from .io import LogReader
 
-__all__ = ["describe_log", "validate_log", "PROVENANCE_ATTRS"]
+__all__ = ["describe_log", "validate_log", "signal_health", "PROVENANCE_ATTRS", "STUCK_DISTINCT", "STUCK_SAMPLES"]
+
+#: a float signal with fewer distinct values than this over more than STUCK_SAMPLES samples is stuck
+STUCK_DISTINCT = 20
+STUCK_SAMPLES = 1000
 
 PROVENANCE_ATTRS = ("robconf_version", "created", "command", "parameters", "inputs")
 _BASE_GROUPS = {"streams", "meta"}
+
+
+def signal_health(reader: LogReader) -> list[dict[str, Any]]:
+    """The frozen and stuck signals of a log (see the module docstring), one warning each.
+
+    Returns
+    -------
+    list of dict
+        ``signal``, ``kind`` (``frozen`` / ``stuck``), ``samples``, ``distinct`` and ``message``;
+        each message is also logged as a warning.
+    """
+    out = []
+    for stream in reader.streams:
+        for sig in reader.list_signals(stream):
+            addr = f"{stream}/{sig}"
+            _, values = reader.read_signal(addr)
+            flat = np.asarray(values).reshape(len(values), -1)
+            n = len(flat)
+            if n < 2:
+                continue
+            same = (flat == flat[0]) | (np.isnan(flat) & np.isnan(flat[0])) if flat.dtype.kind == "f" \
+                else flat == flat[0]
+            if same.all():
+                kind, distinct = "frozen", 1
+                message = f"{addr} is frozen: all {n} samples are the same (a dead sensor?)"
+            elif flat.dtype.kind == "f" and n > STUCK_SAMPLES:
+                distinct = len(np.unique(flat, axis=0))
+                if distinct >= STUCK_DISTINCT:
+                    continue
+                kind = "stuck"
+                message = f"{addr} is stuck: {distinct} distinct values over {n} samples (a stuck sensor?)"
+            else:
+                continue
+            logger.warning("%s: %s", reader.display_name, message)
+            out.append({"signal": addr, "kind": kind, "samples": n, "distinct": distinct, "message": message})
+    return out
 
 
 def describe_log(reader: LogReader) -> dict[str, Any]:
@@ -22,6 +70,7 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
 
     Streams report their sample count, duration and median rate; signals their shape,
     dtype and unit. Result groups report their datasets and provenance attributes.
+    ``warnings`` lists the frozen and stuck signals (:func:`signal_health`).
     """
     streams = {}
     for name in reader.streams:
@@ -72,6 +121,7 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
         "meta": jsonable(reader.meta, allow_nan=True),
         "streams": streams,
         "groups": groups,
+        "warnings": signal_health(reader),
     }
 
 
@@ -85,7 +135,8 @@ def validate_log(reader: LogReader) -> dict[str, Any]:
     Returns
     -------
     dict
-        Counts of what was checked.
+        Counts of what was checked, and ``warnings``: the frozen and stuck signals (these do
+        not make a log invalid).
 
     Raises
     ------
@@ -119,6 +170,7 @@ def validate_log(reader: LogReader) -> dict[str, Any]:
         "streams": len(desc["streams"]),
         "result_groups": len([g for g in desc["groups"] if not g.startswith("/truth")]),
         "tables": checked_tables,
+        "warnings": desc["warnings"],
     }
 
 

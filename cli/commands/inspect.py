@@ -9,7 +9,8 @@ from ..output import emit, printable
 
 
 def inspect(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
-    """Show what is in a log: streams (rate, duration, signals), result groups, provenance.
+    """Show what is in a log: streams (rate, duration, signals), result groups, provenance;
+    frozen and stuck signals are warned about (exit 0).
 
     Example: robconf inspect sample_logs/anbot-blasting-normal.h5
     """
@@ -28,6 +29,7 @@ def _render(console, desc) -> None:
     def escape(text):  # neither rich markup nor terminal control characters from the file
         return _escape_markup(printable(text))
 
+    health = {w["signal"]: w["kind"] for w in desc["warnings"]}
     tree = Tree(f"[bold]{escape(desc['file'])}[/] ({desc['format']} v{desc['format_version']})")
     if desc["meta"]:
         meta = tree.add("meta")
@@ -40,7 +42,9 @@ def _render(console, desc) -> None:
         node = streams.add(f"[bold]{escape(name)}[/]: {s['samples']} samples, {rate}, {s['duration_s']:.3f} s")
         for sig, info in s["signals"].items():
             unit = f" [{info['unit']}]" if info["unit"] else ""
-            node.add(escape(f"{sig}: {tuple(info['shape'])} {info['dtype']}{unit}"))
+            flag = health.get(f"{name}/{sig}")
+            node.add(escape(f"{sig}: {tuple(info['shape'])} {info['dtype']}{unit}")
+                     + (f"  [bold yellow]{flag}[/]" if flag else ""))
     for path, group in desc["groups"].items():
         label = path
         prov = group.get("provenance")
@@ -58,6 +62,9 @@ def _render(console, desc) -> None:
 def validate(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
     """Check that a log is a well-formed robconf log; exit 3 naming the first problem if not.
 
+    Frozen signals (every sample the same) and stuck ones (fewer than 20 distinct values over
+    more than 1000 samples) are warnings: the log is still valid (exit 0).
+
     Example: robconf validate run.h5 && echo ok
     """
     from robconf.describe import validate_log
@@ -69,7 +76,8 @@ def validate(log: LogArg, json_out: JsonOpt = False, quiet: QuietOpt = False) ->
         report,
         lambda c: c.print(
             f"{report['file']}: valid robconf log ({report['streams']} streams, "
-            f"{report['result_groups']} result groups, {report['tables']} tables)"
+            f"{report['result_groups']} result groups, {report['tables']} tables"
+            + (f"; {len(report['warnings'])} signal warning(s))" if report["warnings"] else ")")
         ),
         json_out=json_out,
         quiet=quiet,
