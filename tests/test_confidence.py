@@ -239,7 +239,10 @@ def test_summary_drops_name_the_component():
     assert s["min_C"] == pytest.approx(r.C.min())
     assert s["below"]["0.5"]["seconds"] == pytest.approx(0.1 * np.sum(r.C < 0.5))
     # the result's own summary is that, with the spec and the dropouts per arc around it
-    assert r.summary() == {"task": "t", "spec": "spec", **s, "quality": {"a.penalties[0]": 0, "b.penalties[0]": 0}}
+    # ... and the stale spans: x holds 0 over 0-2 s (not longer than 2 s), then 0 again from 4 s
+    health = [["s/x", 4.0, 10.0], ["s/y", 0.0, 7.0], ["s/y", pytest.approx(7.1), 10.0]]
+    assert r.summary() == {"task": "t", "spec": "spec", **s, "quality": {"a.penalties[0]": 0, "b.penalties[0]": 0},
+                           "health": health}
 
 
 # --------------------------------------------------------------------------- reference scorer

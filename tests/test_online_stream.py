@@ -17,7 +17,8 @@ def sample_lines(seed: int = 2) -> tuple[list[str], object]:
     log = simulate("role-change", seed=seed, duration=20.0, rate=25.0, operator="poor")
     robot = log.streams["robot"]
     lines = [json.dumps({"t": float(t), "robot/blast_point": robot.signals["blast_point"][i].tolist(),
-                         "robot/blast_button": float(robot.signals["blast_button"][i]), "robot/other": 1})
+                         "robot/blast_button": float(robot.signals["blast_button"][i]),
+                         "robot/operator_force": robot.signals["operator_force"][i].tolist(), "robot/other": 1})
              for i, t in enumerate(robot.time)]
     return lines, log
 

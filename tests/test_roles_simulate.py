@@ -26,8 +26,18 @@ def test_normal_operator_stays_within_error_boundary(seed):
     r = log.streams["robot"]
     on = r.signals["blast_button"] > 0
     d = distance(r.signals["blast_point"])
-    assert d[on].max() < log.truth["error_boundary"]
+    boundary = log.truth["error_boundary"]
+    lapse = _in_spans(r.time, log.truth["lapses"])
+    # outside its lapses the spot stays inside the error boundary ...
+    assert d[on & ~lapse].max() < boundary
     assert len(log.truth["stray"]) == 0
+    # ... and each lapse (one per section) is brief and mild: just past the boundary, under 6 cm
+    lapses = log.truth["lapses"].columns
+    assert len(lapses["start"]) == 4
+    for start, end in zip(lapses["start"], lapses["end"]):
+        inside = (r.time >= start) & (r.time <= end)
+        assert 1.0 <= end - start <= 2.0
+        assert boundary < d[inside].max() < 0.06
     # the four sections, pressed in order, each along its own edge of the path
     sec = log.truth["section"]
     assert set(np.unique(sec[on])) == {1, 2, 3, 4}
@@ -57,7 +67,15 @@ def test_poor_operator_strays_in_the_truth_intervals(seed):
     in_any = np.zeros(len(r.time), bool)
     for s, e in zip(stray["start"], stray["end"]):
         in_any |= (r.time >= s - 0.05) & (r.time <= e + 0.05)
-    assert not out[~in_any].any()
+    assert not out[~(in_any | _in_spans(r.time, log.truth["lapses"]))].any()
+
+
+def _in_spans(time, table):
+    """Whether each time is inside one of the table's (start, end) rows."""
+    inside = np.zeros(len(time), bool)
+    for s, e in zip(table.columns["start"], table.columns["end"]):
+        inside |= (time >= s) & (time <= e)
+    return inside
 
 
 def test_chosen_stray_sections_and_option_errors(cli, tmp_path):

@@ -55,7 +55,8 @@ def test_poor_operator_gets_clearly_lower_confidence(cli, logs, tmp_path, scenar
         out[op] = json.loads(res.stdout)
         assert out[op]["spec"] == f"configs/{scenario}.yaml"
     normal, poor = out["normal"], out["poor"]
-    assert normal["min_C"] > 0.9 and normal["mean_C"] > 0.95
+    # a normal operator's brief lapses dip confidence a little (issue 16: min C in [0.75, 0.98])
+    assert 0.75 <= normal["min_C"] <= 0.98 and normal["mean_C"] > 0.95
     assert poor["mean_C"] < normal["mean_C"] - 0.1
     assert poor["min_C"] < 0.6
     assert poor["drops"], "the poor operator should cause at least one marked drop"
@@ -81,18 +82,20 @@ def test_confidence_group_contents_and_provenance(cli, logs, tmp_path):
     K = len(d["time"])
     assert K == int(DURATION / 0.1) + 1
     np.testing.assert_allclose(np.diff(d["time"]), 0.1, atol=1e-9)
-    assert d["phi"].shape == (K, 4) and d["loss"].shape == (K, 4) and d["enabled"].shape == (K, 4)
-    assert list(attrs["components"]) == ["manipulability", "operator_force", "blasting_angle", "path_variation"]
-    assert d["critical"].tolist() == [True, False, False, False]
+    assert d["phi"].shape == (K, 5) and d["loss"].shape == (K, 5) and d["enabled"].shape == (K, 5)
+    assert list(attrs["components"]) == ["manipulability", "operator_force", "blasting_angle", "path_variation",
+                                         "force_sensing"]
+    assert d["critical"].tolist() == [True, False, False, False, True]
     spec = read_spec(REPO / "configs" / "anbot-blasting.yaml")
     assert attrs["task_spec"] == spec.text
     assert json.loads(attrs["parameters"])["task"] == spec.task
     # C recomputed from phi by SPEC §4.3, loss by §4.4
     phi = d["phi"]
-    bracket = 0.3 + 0.7 * phi[:, 1:].mean(axis=1)
-    np.testing.assert_allclose(d["C"], phi[:, 0] * bracket, atol=1e-12)
-    np.testing.assert_allclose(d["loss"][:, 0], bracket - d["C"], atol=1e-12)
-    assert set(q) >= {"component", "arc", "dropouts"}
+    bracket = 0.3 + 0.7 * phi[:, 1:4].mean(axis=1)
+    np.testing.assert_allclose(d["C"], phi[:, 0] * phi[:, 4] * bracket, atol=1e-12)
+    np.testing.assert_allclose(d["loss"][:, 0], phi[:, 4] * bracket - d["C"], atol=1e-12)
+    assert set(q) >= {"component", "arc", "dropouts", "stale_s"}
+    assert (q["stale_s"] == 0).all()  # a live force sensor; the button is exempt (health.ignore)
     assert set(o.datasets) >= {"mu", "force", "angle", "path_dev", "blasting"}
     # the human summary names the drop's component
     res = cli("score", src, "-o", tmp_path / "again.h5")
@@ -139,10 +142,10 @@ def test_plot_function_returns_fig_axes(logs):
     with robconf.read_log(logs["smart-hoist", "poor"]) as log:
         result = robconf.score(log)  # the spec of the log's scenario
     fig, axes = plot_confidence(result, result.spec, drop_below=0.4)
-    assert len(axes) == 2 * 4 + 1
+    assert len(axes) == 2 * 5 + 1
     plt.close(fig)
     fig, axes = result.plot()  # the figure of --plot: C last, with the marked-drop threshold
-    assert len(axes) == 2 * 4 + 1
+    assert len(axes) == 2 * 5 + 1
     np.testing.assert_array_equal(axes[-1].get_lines()[0].get_ydata(), result.C)
     assert axes[-1].get_lines()[1].get_ydata()[0] == result.drop_below == result.spec.roles.c_thresh
     plt.close(fig)
