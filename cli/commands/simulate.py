@@ -18,9 +18,9 @@ def simulate(
     operator: Annotated[str | None, typer.Option(help="normal or poor (case studies, role-change).")] = None,
     param: Annotated[list[str] | None,
                      typer.Option("--set", help="Other scenario option, KEY=VALUE (repeatable).")] = None,
-    fault: Annotated[list[str] | None,
-                     typer.Option("--fault", help="A sensor fault, repeatable: frozen|stuck|dropout=STREAM/SIGNAL@"
-                                                  "START:END or drift=STREAM:RATE (s per s); in /truth/faults.")] = None,
+    fault: Annotated[list[str] | None, typer.Option(
+        "--fault", help="A sensor fault, repeatable: frozen|stuck|dropout=STREAM/SIGNAL@START:END or "
+                        "drift=STREAM:RATE (s per s); recorded in /truth/faults.")] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,13 +136,13 @@ def _apply(log: LogData, fault: Fault) -> None:
     stream.signals[signal] = values
 
 
-def apply_faults(log: LogData, faults: list[Fault | str]) -> LogData:
+def apply_faults(log: LogData, faults: Sequence[Fault | str]) -> LogData:
     """Apply faults in order (in place) and record them in ``log.truth["faults"]``.
 
     Parameters
     ----------
     log : LogData
-    faults : list of Fault or str
+    faults : sequence of Fault or str
         Faults, or their text (:func:`parse_fault`).
 
     Raises

@@ -492,6 +492,12 @@ _text("spec-empty.yaml", "")
 _text("spec-huge.yaml", "task: x\nnotes: '" + "a" * (3 << 20) + "'\n")
 _text("spec-duplicate-keys.yaml", GOOD_SPEC + "tau: 0.5\n")
 _text("spec-nan.yaml", GOOD_SPEC.replace("tau: 0.02", "tau: .nan"))
+# sensor health (issue 16): the age op and the health section
+_SPEED = "{signal: robot/speed}"
+_text("spec-age-resample.yaml", GOOD_SPEC.replace(_SPEED, "{signal: robot/speed, op: age, resample: mean}"))
+_text("spec-age-tol-nan.yaml", GOOD_SPEC.replace(_SPEED, "{signal: robot/speed, op: age, tol: .nan}"))
+_text("spec-health-stale-inf.yaml", GOOD_SPEC + "health: {stale_after: .inf}\n")
+_text("spec-health-ignore-unread.yaml", GOOD_SPEC + "health: {ignore: [robot/__import__]}\n")
 _text("spec-unknown-signal.yaml", GOOD_SPEC.replace("robot/speed", "robot/nope"))
 
 
@@ -768,6 +774,19 @@ CASES += [
     _c("simulate-out-fifo", "simulate anbot-blasting --duration 20 -o {d}/fifo", 2, "not a regular file"),
     _c("simulate-bad-option", "simulate anbot-blasting --duration -5 -o {d}/sim.h5", 2, "duration", absent=["sim.h5"]),
     _c("simulate-unknown-scenario", "simulate __import__ -o {d}/sim.h5", 2, "unknown scenario", absent=["sim.h5"]),
+    # simulate: sensor faults that cannot be applied (issue 16)
+    *[_c(f"simulate-fault-{n}", f"simulate teleop --duration 20 --fault {fault} -o {{d}}/sim.h5", 2, m, ["sim.h5"])
+      for n, fault, m in [
+          ("unknown-kind", "melt=arm/contact_force@1:2", "unknown fault kind 'melt'"),
+          ("no-signal", "frozen=arm/__import__@1:2", "stream 'arm' has no signal '__import__'"),
+          ("no-stream", "drift=../../etc:0.1", "the log has no stream"),
+          ("empty-span", "stuck=arm/contact_force@500:600", "no sample of arm/contact_force in 500-600 s"),
+          ("reversed", "frozen=arm/contact_force@5:1", "must be after its start"),
+          ("nan-span", "frozen=arm/contact_force@nan:1", "STREAM/SIGNAL@START:END"),
+          ("huge-drift", "drift=arm:1e308", "drift rate must be between"),
+          ("no-equals", "frozen", "a fault is KIND=")]],
+    _c("simulate-fault-dropout-integer", "simulate anbot-blasting --duration 20 --fault dropout=robot/blast_button@1:2 "
+       "-o {d}/sim.h5", 2, "a dropout needs a floating-point signal", absent=["sim.h5"]),
     _c("simulate-set-yaml-object", ["simulate", "anbot-blasting", "--set", "duration=!!python/object/apply:os.system [touch {d}/pwned]",
                                      "-o", "{d}/sim.h5"], 2, "python/object|--set", absent=["sim.h5", "pwned"]),
 ]
@@ -837,7 +856,10 @@ CASES += [
         ("class", "attribute access"), ("call", "function calls"), ("dunder-name", "unknown observation '__builtins__'"),
         ("lambda", "unexpected character"), ("not-utf8", "not UTF-8"), ("binary", "not UTF-8"),
         ("list", "must be a YAML mapping"), ("empty", "must be a YAML mapping"), ("huge", "larger than"),
-        ("duplicate-keys", "duplicate key 'tau'"), ("nan", "tau")]],
+        ("duplicate-keys", "duplicate key 'tau'"), ("nan", "tau"),
+        ("age-resample", r"does not apply to op age \(observations.speed.resample"),
+        ("age-tol-nan", r"observations.speed.tol"), ("health-stale-inf", r"health.stale_after"),
+        ("health-ignore-unread", r"not a signal the spec reads \(health.ignore\[0\]")]],
     _c("spec-check-missing", "spec check {d}/nope.yaml", 2, "does not exist"),
     _c("spec-check-bad-log", "spec check {d}/good.yaml --log {d}/trunc-2k.h5", 3, "truncated or corrupt"),
     _c("spec-fit-bad-log", "spec fit {d}/good.yaml {d}/text.h5 -o {d}/o.yaml", 3, "not an HDF5 file", ["o.yaml"]),
