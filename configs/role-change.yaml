@@ -9,7 +9,8 @@
 # control (and when to hand it back).
 #
 # `robconf simulate role-change` writes logs that match this spec (robot/blast_point,
-# robot/blast_button, the same path).
+# robot/blast_button, robot/operator_force, the same path; `--set path=2` writes the second
+# path of the experiment with this spec, its polyline replaced, in /meta attr task_spec).
 task: blasting-path-accuracy
 description: Thesis ch. 5 role-change experiment; one critical component on the distance of the blasting point to its path.
 t_step: 0.1          # s, confidence update period (thesis: 100 ms)

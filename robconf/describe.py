@@ -19,11 +19,14 @@ from ._logging import logger
 from .exceptions import DataError
 from .io import LogReader
 
-__all__ = ["describe_log", "validate_log", "signal_health", "PROVENANCE_ATTRS", "STUCK_DISTINCT", "STUCK_SAMPLES"]
+__all__ = ["describe_log", "validate_log", "signal_health", "PROVENANCE_ATTRS", "STUCK_DISTINCT", "STUCK_SAMPLES",
+           "HEALTH_MAX_BYTES"]
 
 #: a float signal with fewer distinct values than this over more than STUCK_SAMPLES samples is stuck
 STUCK_DISTINCT = 20
 STUCK_SAMPLES = 1000
+#: signals declaring more bytes than this are not scanned for health
+HEALTH_MAX_BYTES = 1 << 28
 
 PROVENANCE_ATTRS = ("robconf_version", "created", "command", "parameters", "inputs")
 _BASE_GROUPS = {"streams", "meta"}
@@ -31,6 +34,10 @@ _BASE_GROUPS = {"streams", "meta"}
 
 def signal_health(reader: LogReader) -> list[dict[str, Any]]:
     """The frozen and stuck signals of a log (see the module docstring), one warning each.
+
+    Signals are read in chunks (bounded memory) and a scan stops as soon as a signal is known
+    to be healthy; signals declaring more than :data:`HEALTH_MAX_BYTES`, or whose data cannot
+    be read, are not checked (opening and validating the file is not about their data).
 
     Returns
     -------
@@ -42,27 +49,45 @@ def signal_health(reader: LogReader) -> list[dict[str, Any]]:
     for stream in reader.streams:
         for sig in reader.list_signals(stream):
             addr = f"{stream}/{sig}"
-            _, values = reader.read_signal(addr)
-            flat = np.asarray(values).reshape(len(values), -1)
-            n = len(flat)
-            if n < 2:
+            info = reader.signal_info(addr)
+            if info.length < 2 or int(np.prod(info.shape, dtype=np.int64)) * info.dtype.itemsize > HEALTH_MAX_BYTES:
                 continue
-            same = (flat == flat[0]) | (np.isnan(flat) & np.isnan(flat[0])) if flat.dtype.kind == "f" \
-                else flat == flat[0]
-            if same.all():
-                kind, distinct = "frozen", 1
-                message = f"{addr} is frozen: all {n} samples are the same (a dead sensor?)"
-            elif flat.dtype.kind == "f" and n > STUCK_SAMPLES:
-                distinct = len(np.unique(flat, axis=0))
-                if distinct >= STUCK_DISTINCT:
-                    continue
-                kind = "stuck"
-                message = f"{addr} is stuck: {distinct} distinct values over {n} samples (a stuck sensor?)"
-            else:
+            try:
+                kind, distinct = _scan(reader, addr, info.dtype.kind == "f" and info.length > STUCK_SAMPLES)
+            except DataError:
+                logger.info("%s: %s not checked for health (its data cannot be read)", reader.display_name, addr)
                 continue
+            if kind is None:
+                continue
+            n = info.length
+            message = (f"{addr} is frozen: all {n} samples are the same (a dead sensor?)" if kind == "frozen" else
+                       f"{addr} is stuck: {distinct} distinct values over {n} samples (a stuck sensor?)")
             logger.warning("%s: %s", reader.display_name, message)
             out.append({"signal": addr, "kind": kind, "samples": n, "distinct": distinct, "message": message})
     return out
+
+
+def _scan(reader: LogReader, addr: str, count: bool) -> tuple[str | None, int]:
+    """``("frozen", 1)``, ``("stuck", distinct)`` or ``(None, 0)``, reading only as far as needed."""
+    first: np.ndarray | None = None
+    frozen = True
+    rows: set[bytes] = set()
+    for _, chunk in reader.iter_signal(addr):
+        flat = np.ascontiguousarray(chunk).reshape(len(chunk), -1)
+        if first is None:
+            first = flat[0].copy()
+        if frozen:
+            same = flat == first
+            if flat.dtype.kind == "f":
+                same |= np.isnan(flat) & np.isnan(first)
+            frozen = bool(same.all())
+        if count and len(rows) < STUCK_DISTINCT:
+            rows.update(r.tobytes() for r in np.unique(flat, axis=0))
+        if not frozen and not (count and len(rows) < STUCK_DISTINCT):
+            return None, 0
+    if frozen:
+        return "frozen", 1
+    return ("stuck", len(rows)) if count and len(rows) < STUCK_DISTINCT else (None, 0)
 
 
 def describe_log(reader: LogReader) -> dict[str, Any]:

@@ -168,6 +168,10 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
             old = arc.params()
             row: dict[str, Any] = {"where": where, "observe": arc.observe, "shape": arc.shape, "n": int(len(v)),
                                    "old": {k: val for k, val in old.items() if val is not None}, "new": {}, "note": ""}
+            if spec.observations[arc.observe].op == "age":  # a sensor's health, not the human's behaviour
+                row["note"] = "sensor health (op age): kept as written"
+                result.arcs.append(row)
+                continue
             if len(v) < MIN_SAMPLES:
                 row["note"] = f"only {len(v)} steps where the arc applies: kept as written"
                 result.arcs.append(row)
