@@ -30,7 +30,8 @@ def test_score_guided_motion_on_panda_logs(cli, external_data, tmp_path):
             np.testing.assert_allclose(np.diff(time), 0.1, atol=1e-9)
             assert time[0] == 0.0 and time[-1] <= (T - 1) / 1000 < time[-1] + 0.1
             assert np.all((C >= 0) & (C <= 1)) and np.all((phi >= 0) & (phi <= 1))
-            assert phi.shape == (len(time), 3)
+            assert phi.shape == (len(time), 4)
+            np.testing.assert_array_equal(phi[:, 3], 1.0)  # force_sensing: the real F/T sensor is never stale
             force = np.linalg.norm(mat[0, record]["F"], axis=0)
             if force.max() < 8.0:  # below the penalty's zero: the critical component stays perfect
                 np.testing.assert_array_equal(phi[:, 0], 1.0)

@@ -120,7 +120,9 @@ def test_in_memory_log_scores_as_the_same_log_on_disk(tmp_path):
     point[(t > 12) & (t < 15)] += [0.0, 0.12]  # a stray from the path
     point[::97] = np.nan  # dropouts
     button = (np.sin(t / 4) > -0.6).astype(np.uint8)
-    memory = robconf.Log.from_streams({"robot": {"time": t, "blast_point": point, "blast_button": button}},
+    force = np.random.default_rng(0).normal(0, 1, (len(t), 3))  # the handlebar force (configs/role-change.yaml)
+    memory = robconf.Log.from_streams({"robot": {"time": t, "blast_point": point, "blast_button": button,
+                                                 "operator_force": force}},
                                       meta={"scenario": "role-change"}, units={"robot/blast_point": "m"})
     in_memory = robconf.score(memory)
     memory.save(tmp_path / "saved.h5")
@@ -139,13 +141,15 @@ def test_in_memory_log_scores_as_the_same_log_on_disk(tmp_path):
 def test_frames(both):
     conf, roles = both["conf"], both["roles"]
     frame = conf.to_frame()
-    assert list(frame.columns) == ["C", "blasting_path_accuracy", "loss[blasting_path_accuracy]"]
+    assert list(frame.columns) == ["C", "blasting_path_accuracy", "force_sensing", "loss[blasting_path_accuracy]",
+                                   "loss[force_sensing]"]
+    np.testing.assert_array_equal(frame["force_sensing"].to_numpy(), 1.0)  # a live force sensor
     assert frame.index.name == "time"
     np.testing.assert_array_equal(frame.index.to_numpy(), conf.time)
     np.testing.assert_array_equal(frame["C"].to_numpy(), conf.C)
     np.testing.assert_array_equal(frame["blasting_path_accuracy"].to_numpy(), conf.phi[:, 0])
     np.testing.assert_array_equal(frame["loss[blasting_path_accuracy]"].to_numpy(), conf.loss[:, 0])
-    # one critical component: C is its φ and the loss is what it cost
+    # the force sensor is healthy: C is the accuracy φ and the loss is what it cost
     np.testing.assert_allclose(frame["loss[blasting_path_accuracy]"], 1.0 - frame["C"], atol=1e-15)
 
     changes = roles.changes.to_frame()
