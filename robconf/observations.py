@@ -197,13 +197,12 @@ class ChangeState:
     time: float
 
 
-def _moved(x: np.ndarray, ref: np.ndarray, tol: float) -> bool:
-    """Whether a sample (flat) differs from the reference by more than ``tol`` (NaN equals NaN)."""
-    nan_x, nan_r = np.isnan(x), np.isnan(ref)
-    if (nan_x != nan_r).any():
-        return True
-    with np.errstate(invalid="ignore"):
-        return bool((np.abs(x - ref) > tol).any())
+def _moved(x: list[float], ref: list[float], tol: float) -> bool:
+    """Whether a sample differs from the reference by more than ``tol`` in any element (NaN equals NaN)."""
+    for a, b in zip(x, ref):
+        if (a != a) != (b != b) or abs(a - b) > tol:  # NaN against a number, or a step beyond tol
+            return True
+    return False
 
 
 def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
@@ -237,18 +236,21 @@ def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
         state = ChangeState(flat[0].copy(), float(t[0]))
     if tol == 0:
         prev = np.concatenate((state.ref[None], flat[:-1]))
-        same = (flat == prev) | (np.isnan(flat) & np.isnan(prev))
+        same = flat == prev
+        if flat.dtype.kind == "f" and np.isnan(flat).any():
+            same |= np.isnan(flat) & np.isnan(prev)
         changed = ~same.all(axis=1)
         last = np.maximum.accumulate(np.where(changed, np.arange(n), -1))
         times = np.where(last >= 0, t[np.maximum(last, 0)], state.time)
         return times, ChangeState(flat[-1].copy(), float(times[-1]))
-    times = np.empty(n)
-    ref, t_ref = state.ref, state.time
-    for i in range(n):  # a deadband is sequential: each change moves the reference
-        if _moved(flat[i], ref, tol):
-            ref, t_ref = flat[i], float(t[i])
-        times[i] = t_ref
-    return times, ChangeState(ref.copy(), t_ref)
+    # a deadband is sequential (each change moves the reference): a loop on Python floats
+    times_list = []
+    ref, t_ref = state.ref.tolist(), state.time
+    for ti, row in zip(t.tolist(), flat.tolist()):
+        if _moved(row, ref, tol):
+            ref, t_ref = row, ti
+        times_list.append(t_ref)
+    return np.array(times_list, dtype=np.float64), ChangeState(np.array(ref, dtype=np.float64), t_ref)
 
 
 def sample_age(t: np.ndarray, changes: np.ndarray, grid: np.ndarray) -> np.ndarray:
