@@ -239,6 +239,13 @@ def test_faults_dropout_drift_and_errors(cli, tmp_path):
 
     with open_log(out) as r:
         assert r.read_table("/truth/faults")["kind"].tolist() == ["stuck", "drift"]
+    # the command line prints the stale warning and writes the health table
+    res = cli("score", out, "-o", tmp_path / "scored.h5", "--json")
+    assert res.exit_code == 0, res.output
+    warnings = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
+    assert len(warnings) == 1 and "signal robot/operator_force did not change for more than 2 s" in warnings[0]
+    (sig, start, end), = json.loads(res.stdout)["health"]
+    assert sig == "robot/operator_force" and abs(start - 3) <= 0.1 and abs(end - 9) <= 0.1
     for bad in ("melted=robot/operator_force@1:2", "frozen=robot/nothing@1:2", "frozen=robot/operator_force@5:2",
                 "frozen=robot/operator_force@100:200", "dropout=robot/blast_button@1:2", "drift=robot:2",
                 "frozen=robot/operator_force"):
