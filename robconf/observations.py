@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._util import true_runs
 from .exceptions import DataError, UsageError
 from .spec import ObservationSpec, TaskSpec
 
@@ -235,11 +236,13 @@ def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
     if state is None:
         state = ChangeState(flat[0].copy(), float(t[0]))
     if tol == 0:
-        prev = np.concatenate((state.ref[None], flat[:-1]))
-        same = flat == prev
-        if flat.dtype.kind == "f" and np.isnan(flat).any():
-            same |= np.isnan(flat) & np.isnan(prev)
-        changed = ~same.all(axis=1)
+        changed = np.empty(n, dtype=bool)
+        changed[0] = _moved(flat[0].tolist(), state.ref.tolist(), 0.0)
+        same = flat[1:] == flat[:-1]
+        nan = np.isnan(flat)
+        if nan.any():
+            same |= nan[1:] & nan[:-1]
+        np.logical_not(same.all(axis=1), out=changed[1:])
         last = np.maximum.accumulate(np.where(changed, np.arange(n), -1))
         times = np.where(last >= 0, t[np.maximum(last, 0)], state.time)
         return times, ChangeState(flat[-1].copy(), float(times[-1]))
@@ -266,17 +269,23 @@ def stale_spans(t: np.ndarray, v: np.ndarray, stale_after: float) -> np.ndarray:
     """(start, end) of every run of unchanged samples longer than ``stale_after`` s.
 
     The run's first sample (the one that changed the signal) to its last; NaN runs count.
+    Found from the runs of samples equal to their predecessor, compared in the signal's own
+    dtype (a live, noisy sensor has none, and costs one comparison).
 
     Returns
     -------
     ndarray (n_spans, 2)
     """
     t = np.asarray(t, dtype=np.float64)
-    if len(t) == 0:
-        return np.empty((0, 2))
-    changes, _ = change_times(t, v)
-    last = np.flatnonzero(np.r_[changes[1:] != changes[:-1], True])  # each run's last sample
-    spans = np.column_stack((changes[last], t[last]))
+    v = np.asarray(v)
+    flat = v.reshape(len(v), -1)
+    same = flat[1:] == flat[:-1]
+    if flat.dtype.kind in "fc":
+        nan = np.isnan(flat)
+        if nan.any():
+            same |= nan[1:] & nan[:-1]
+    starts, stops = true_runs(same.all(axis=1))  # diffs starts..stops-1: samples starts..stops equal
+    spans = np.column_stack((t[starts], t[stops]))
     return spans[spans[:, 1] - spans[:, 0] > stale_after]
 
 
