@@ -1,4 +1,11 @@
-"""What is in a log (``robconf inspect``) and whether it is well-formed (``robconf validate``)."""
+"""What is in a log (``robconf inspect``) and whether it is well-formed (``robconf validate``).
+
+Both report dead sensors as warnings (SPEC §4.1 sensor health), which never make a log
+invalid: a signal is *frozen* when every sample equals the first (NaN equals NaN; at least two
+samples), *stuck* when it is a floating-point signal with fewer than :data:`STUCK_DISTINCT`
+distinct values (rows, for a vector) over more than :data:`STUCK_SAMPLES` samples. Integer and
+boolean signals (buttons, labels, modes) are discrete by design and are not called stuck.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +15,79 @@ from typing import Any
 import numpy as np
 
 from ._json import jsonable
+from ._logging import logger
 from .exceptions import DataError
 from .io import LogReader
 
-__all__ = ["describe_log", "validate_log", "PROVENANCE_ATTRS"]
+__all__ = ["describe_log", "validate_log", "signal_health", "PROVENANCE_ATTRS", "STUCK_DISTINCT", "STUCK_SAMPLES",
+           "HEALTH_MAX_BYTES"]
+
+#: a float signal with fewer distinct values than this over more than STUCK_SAMPLES samples is stuck
+STUCK_DISTINCT = 20
+STUCK_SAMPLES = 1000
+#: signals declaring more bytes than this are not scanned for health
+HEALTH_MAX_BYTES = 1 << 28
 
 PROVENANCE_ATTRS = ("robconf_version", "created", "command", "parameters", "inputs")
 _BASE_GROUPS = {"streams", "meta"}
+
+
+def signal_health(reader: LogReader) -> list[dict[str, Any]]:
+    """The frozen and stuck signals of a log (see the module docstring), one warning each.
+
+    Signals are read in chunks (bounded memory) and a scan stops as soon as a signal is known
+    to be healthy; signals declaring more than :data:`HEALTH_MAX_BYTES`, or whose data cannot
+    be read, are not checked (opening and validating the file is not about their data).
+
+    Returns
+    -------
+    list of dict
+        ``signal``, ``kind`` (``frozen`` / ``stuck``), ``samples``, ``distinct`` and ``message``;
+        each message is also logged as a warning.
+    """
+    out = []
+    for stream in reader.streams:
+        for sig in reader.list_signals(stream):
+            addr = f"{stream}/{sig}"
+            info = reader.signal_info(addr)
+            if info.length < 2 or int(np.prod(info.shape, dtype=np.int64)) * info.dtype.itemsize > HEALTH_MAX_BYTES:
+                continue
+            try:
+                kind, distinct = _scan(reader, addr, info.dtype.kind == "f" and info.length > STUCK_SAMPLES)
+            except DataError:
+                logger.info("%s: %s not checked for health (its data cannot be read)", reader.display_name, addr)
+                continue
+            if kind is None:
+                continue
+            n = info.length
+            message = (f"{addr} is frozen: all {n} samples are the same (a dead sensor?)" if kind == "frozen" else
+                       f"{addr} is stuck: {distinct} distinct values over {n} samples (a stuck sensor?)")
+            logger.warning("%s: %s", reader.display_name, message)
+            out.append({"signal": addr, "kind": kind, "samples": n, "distinct": distinct, "message": message})
+    return out
+
+
+def _scan(reader: LogReader, addr: str, count: bool) -> tuple[str | None, int]:
+    """``("frozen", 1)``, ``("stuck", distinct)`` or ``(None, 0)``, reading only as far as needed."""
+    first: np.ndarray | None = None
+    frozen = True
+    rows: set[bytes] = set()
+    for _, chunk in reader.iter_signal(addr):
+        flat = np.ascontiguousarray(chunk).reshape(len(chunk), -1)
+        if first is None:
+            first = flat[0].copy()
+        if frozen:
+            same = flat == first
+            if flat.dtype.kind == "f":
+                same |= np.isnan(flat) & np.isnan(first)
+            frozen = bool(same.all())
+        if count and len(rows) < STUCK_DISTINCT:
+            rows.update(r.tobytes() for r in np.unique(flat, axis=0))
+        if not frozen and not (count and len(rows) < STUCK_DISTINCT):
+            return None, 0
+    if frozen:
+        return "frozen", 1
+    return ("stuck", len(rows)) if count and len(rows) < STUCK_DISTINCT else (None, 0)
 
 
 def describe_log(reader: LogReader) -> dict[str, Any]:
@@ -22,6 +95,7 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
 
     Streams report their sample count, duration and median rate; signals their shape,
     dtype and unit. Result groups report their datasets and provenance attributes.
+    ``warnings`` lists the frozen and stuck signals (:func:`signal_health`).
     """
     streams = {}
     for name in reader.streams:
@@ -73,6 +147,7 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
         "meta": jsonable(reader.meta, allow_nan=True),
         "streams": streams,
         "groups": groups,
+        "warnings": signal_health(reader),
     }
 
 
@@ -86,7 +161,8 @@ def validate_log(reader: LogReader) -> dict[str, Any]:
     Returns
     -------
     dict
-        Counts of what was checked.
+        Counts of what was checked, and ``warnings``: the frozen and stuck signals (these do
+        not make a log invalid).
 
     Raises
     ------
@@ -120,6 +196,7 @@ def validate_log(reader: LogReader) -> dict[str, Any]:
         "streams": len(desc["streams"]),
         "result_groups": len([g for g in desc["groups"] if not g.startswith("/truth")]),
         "tables": checked_tables,
+        "warnings": desc["warnings"],
     }
 
 
