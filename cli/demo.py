@@ -136,54 +136,45 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
         ["batch/summary.csv"],
         inputs={"pipeline.yaml": "steps:\n  - score\n  - roles\n", "batch/.keep": ""},
     ))
-    return steps + real_data_steps(out)
+    return steps + real_data_steps(out, samples / "external")
 
 
-#: Real recordings of public pHRC datasets, beside a source checkout (never copied into it).
-EXTERNAL = REPO.parent / "shared" / "data" / "external"
-
-
-def real_data_steps(out: Path, external: Path = EXTERNAL) -> list[DemoStep]:
-    """Import and analyse the real recordings when ``../shared/data/external`` is present."""
+def real_data_steps(out: Path, external: Path) -> list[DemoStep]:
+    """Import and analyse the real recordings shipped in ``sample_logs/external``."""
     from importlib.resources import files
 
     panda = external / "panda-comanipulation" / "symbol_data_17.mat"
     kth = external / "kth-handover"
-    steps = []
-    if panda.exists():
-        spec = str(files("robconf.configs") / "guided-motion.yaml")
-        steps += [
-            DemoStep(
-                "Import a real recording: Panda co-manipulation, record 0 (1 kHz)",
-                ["import", str(panda), "--record", "0", "--rate", "1000", "--time-axis", "columns", "--stream", "robot",
-                 "--unit", "pos=m", "--unit", "vel=m/s", "--unit", "F=N", "-o", str(out / "panda_0.h5")],
-                ["panda_0.h5"],
-            ),
-            DemoStep(
-                "Score the real guided motion (operator force, speed, pauses)",
-                ["score", str(out / "panda_0.h5"), "--task", spec, "--plot", str(out / "confidence-panda_0.png"),
-                 "-o", str(out / "panda_0-scored.h5")],
-                ["panda_0-scored.h5", "confidence-panda_0.png"],
-            ),
-        ]
-    if kth.is_dir():
-        csvs = [str(kth / f"Wrench_{who}_saved.csv") for who in ("giver", "taker", "interaction")]
-        steps += [
-            DemoStep(
-                "Import a real recording: KTH human-to-human handover (120 Hz)",
-                ["import", *csvs, "--stream", "giver", "--stream", "taker", "--stream", "interaction", "--rate", "120",
-                 "--scale", "giver/Fz=-1", "--scale", "taker/Fz=-1", "--unit", "Fz=N", "-o", str(out / "handover.h5")],
-                ["handover.h5"],
-            ),
-            DemoStep(
-                "Detect the taker's grasp in the real handover",
-                ["detect-reactions", str(out / "handover.h5"), "--signal", "taker/Fz", "--robot-force", "giver/Fz",
-                 "--human-force", "none", "--plot", str(out / "reactions-handover.png"),
-                 "-o", str(out / "handover-reactions.h5")],
-                ["handover-reactions.h5", "reactions-handover.png"],
-            ),
-        ]
-    return steps
+    spec = str(files("robconf.configs") / "guided-motion.yaml")
+    csvs = [str(kth / f"Wrench_{who}_saved.csv") for who in ("giver", "taker", "interaction")]
+    return [
+        DemoStep("List what a real MATLAB file holds before importing it", ["import", "--list", str(panda)]),
+        DemoStep(
+            "Import a real recording: Panda co-manipulation, record 0 (1 kHz)",
+            ["import", str(panda), "--record", "0", "--rate", "1000", "--time-axis", "columns", "--stream", "robot",
+             "--unit", "pos=m", "--unit", "vel=m/s", "--unit", "F=N", "-o", str(out / "panda_0.h5")],
+            ["panda_0.h5"],
+        ),
+        DemoStep(
+            "Score the real guided motion (operator force, speed, pauses)",
+            ["score", str(out / "panda_0.h5"), "--task", spec, "--plot", str(out / "confidence-panda_0.png"),
+             "-o", str(out / "panda_0-scored.h5")],
+            ["panda_0-scored.h5", "confidence-panda_0.png"],
+        ),
+        DemoStep(
+            "Import a real recording: KTH human-to-human handover (120 Hz)",
+            ["import", *csvs, "--stream", "giver", "--stream", "taker", "--stream", "interaction", "--rate", "120",
+             "--scale", "giver/Fz=-1", "--scale", "taker/Fz=-1", "--unit", "Fz=N", "-o", str(out / "handover.h5")],
+            ["handover.h5"],
+        ),
+        DemoStep(
+            "Detect the taker's grasp in the real handover",
+            ["detect-reactions", str(out / "handover.h5"), "--signal", "taker/Fz", "--robot-force", "giver/Fz",
+             "--human-force", "none", "--plot", str(out / "reactions-handover.png"),
+             "-o", str(out / "handover-reactions.h5")],
+            ["handover-reactions.h5", "reactions-handover.png"],
+        ),
+    ]
 
 
 def run_demo(

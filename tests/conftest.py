@@ -11,15 +11,13 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
-EXTERNAL = SHARED / "data" / "external"
+EXTERNAL = REPO / "sample_logs" / "external"
 
 
 @pytest.fixture
 def external_data() -> Path:
-    """The real recordings of ../shared/data/external (skipped when absent)."""
-    if not EXTERNAL.is_dir():
-        pytest.skip(f"real recordings not found at {EXTERNAL} (../shared is not beside this checkout)")
+    """The real recordings shipped in sample_logs/external (never skipped: they are in the repository)."""
+    assert EXTERNAL.is_dir(), f"real recordings missing from the checkout: {EXTERNAL}"
     return EXTERNAL
 
 
