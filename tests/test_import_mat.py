@@ -242,7 +242,7 @@ def test_one_log_per_record_with_output_template(cli, tmp_path, panda_like):
 def test_output_template_without_struct_array_is_usage_error(cli, tmp_path):
     path = tmp_path / "x.mat"
     scipy.io.savemat(path, {"t": np.arange(4.0), "x": np.arange(4.0)})
-    _one_error(cli("import", path, "-o", tmp_path / "x_{record}.h5"), 2, "{record} in -o needs a MATLAB source")
+    _one_error(cli("import", path, "-o", tmp_path / "x_{record}.h5"), 2, "{record} in the output name needs a MATLAB source")
     assert not list(tmp_path.glob("x_*.h5"))
 
 

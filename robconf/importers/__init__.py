@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import DataError, UsageError
+from ..exceptions import DataError, ParameterError, UsageError
 from ..io import Provenance, check_output_path, write_result
+from .errors import OptionError
 
 __all__ = [
     "FORMATS",
@@ -33,6 +34,7 @@ __all__ = [
     "plan_import",
     "write_import",
     "import_sources",
+    "describe_sources",
     "stream_name_from",
     "signal_name_from",
 ]
@@ -41,10 +43,13 @@ __all__ = [
 FORMATS = {
     "csv": "CSV / TSV text with a header row",
     "mat": "MATLAB .mat, v4 to v7 (SciPy) and v7.3 (HDF5)",
-    "bag": "ROS 1 .bag file or ROS 2 bag folder (rosbags)",
+    "bag": "ROS 1 .bag file, ROS 2 bag folder or its .db3 / .mcap file (rosbags)",
+    "xdf": "Lab Streaming Layer recording, .xdf (pyxdf)",
+    "npz": "NumPy .npz archive of arrays",
 }
 
-_EXTENSIONS = {".csv": "csv", ".tsv": "csv", ".txt": "csv", ".mat": "mat", ".bag": "bag", ".db3": "bag", ".mcap": "bag"}
+_EXTENSIONS = {".csv": "csv", ".tsv": "csv", ".txt": "csv", ".mat": "mat", ".bag": "bag", ".db3": "bag", ".mcap": "bag",
+               ".xdf": "xdf", ".xdfz": "xdf", ".npz": "npz"}
 
 #: seconds per unit, for ``--unit time=ms`` and CSV time columns recorded in other units
 TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "min": 60.0}
@@ -139,35 +144,64 @@ class SourceStream:
     #: work units of this stream for the progress bar (bytes for CSV), and how many are done
     work: int = 1
     done: Callable[[], int] | None = None
+    #: samples the stream holds (or an upper bound), when known before reading: sizes the chunks
+    samples: int | None = None
+    #: a table (``/NAME``, e.g. XDF markers as ``/events``): one block of columns, ``time`` first
+    table: bool = False
 
 
 @dataclass
 class ImportOptions:
-    """The options of ``robconf import`` (see the command's help)."""
+    """The options of ``robconf import`` (see the command's help; each field is the option
+    of the same name, and errors name the field).
+
+    Attributes
+    ----------
+    streams : list of str
+        Stream name of each source, in order.
+    time_column : str, optional
+        CSV column (or MATLAB variable) holding time.
+    rate : float, optional
+        Samples per second for sources without a time base.
+    record : int, optional
+        Element of a MATLAB struct or cell array of records (0-based).
+    time_axis : {"auto", "rows", "columns"}
+        Along which axis of a MATLAB matrix samples run.
+    time_field, dt_field : str, optional
+        MATLAB variable or field holding each record's time vector / sample time (s).
+    rows : str, optional
+        Names of the rows of a MATLAB matrix record (``x,y,z`` or ``pos=0:3,F=6:9``).
+    topics : list of str
+        ROS topics (``TOPIC`` or ``TOPIC=STREAM``).
+    units, scale, meta : dict
+        Units and factors per signal; recording metadata.
+    format : str, optional
+        Format of every source (default: by extension and content).
+    synchronize_clocks, dejitter_timestamps : bool
+        XDF: apply the recorded clock offsets / smooth the time stamps of regular streams
+        (pyxdf's options of the same names).
+    """
 
     streams: list[str] = field(default_factory=list)
     time_column: str | None = None
     rate: float | None = None
     record: int | None = None
     time_axis: str = "auto"
+    time_field: str | None = None
+    dt_field: str | None = None
+    rows: str | None = None
     topics: list[str] = field(default_factory=list)
     units: dict[str, str] = field(default_factory=dict)
     scale: dict[str, float] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
     format: str | None = None
+    synchronize_clocks: bool = True
+    dejitter_timestamps: bool = True
 
     def as_parameters(self) -> dict[str, Any]:
-        return {
-            "streams": list(self.streams),
-            "time_column": self.time_column,
-            "rate": self.rate,
-            "record": self.record,
-            "time_axis": self.time_axis,
-            "topics": list(self.topics),
-            "units": dict(self.units),
-            "scale": dict(self.scale),
-            "format": self.format,
-        }
+        from dataclasses import asdict
+
+        return {k: v for k, v in asdict(self).items() if k != "meta"}
 
 
 # --------------------------------------------------------------------------- format detection
@@ -184,7 +218,7 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
     p = Path(path)
     if explicit is not None:
         if explicit not in FORMATS:
-            raise UsageError(f"unknown import format {explicit!r}", "--format", "one of: " + ", ".join(FORMATS))
+            raise OptionError("format", f"unknown import format {explicit!r}", "{format}", "one of: " + ", ".join(FORMATS))
     if not p.exists():
         raise UsageError("source does not exist", str(p))
     if explicit is not None:
@@ -202,6 +236,10 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
         return "mat"
     if head.startswith(b"#ROSBAG"):
         return "bag"
+    if head.startswith(b"XDF:"):
+        return "xdf"
+    if head.startswith(b"PK\x03\x04") and ext == ".npz":
+        return "npz"
     if head.startswith(b"\x89HDF"):
         raise DataError(
             "source is an HDF5 file, not a lab recording robconf imports",
@@ -211,16 +249,17 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
     raise DataError(
         f"unknown format of {p.name!r}",
         str(p),
-        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat and ROS bags; name the format with --format csv|mat|bag",
+        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat, ROS bags, XDF and .npz; name the format with "
+        "--format " + "|".join(FORMATS),
     )
 
 
 # --------------------------------------------------------------------------- planning
-def _split_target(key: str) -> tuple[str | None, str, tuple[int, ...]]:
+def _split_target(key: str, option: str = "units") -> tuple[str | None, str, tuple[int, ...]]:
     """``stream/sig[i]`` -> (stream, sig, (i,)); stream None when not given."""
     m = re.match(r"^(?:(?P<stream>[^/\[\]]+)/)?(?P<sig>[^/\[\]]+)(?:\[(?P<idx>[0-9,\s]+)\])?$", key.strip())
     if not m:
-        raise UsageError(f"bad signal name {key!r}", hint="use SIGNAL, STREAM/SIGNAL or SIGNAL[i]")
+        raise OptionError(option, f"bad signal name {key!r}", f"{{{option}}}", "use SIGNAL, STREAM/SIGNAL or SIGNAL[i]")
     idx = tuple(int(i) for i in m.group("idx").split(",")) if m.group("idx") else ()
     return m.group("stream"), m.group("sig").strip(), idx
 
@@ -231,75 +270,95 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     Returns
     -------
     list of SourceStream
-        In source order; a bag gives one stream per topic.
+        In source order; a bag or XDF file gives one stream per topic or stream.
 
     Raises
     ------
-    UsageError
-        Bad option values or options that match nothing in the sources.
+    ParameterError
+        Bad option values or options that match nothing in the sources (naming the
+        :class:`ImportOptions` field).
     DataError
         A source that cannot be read.
     """
     if not sources:
-        raise UsageError("no source given", "robconf import", "give one or more CSV, .mat or bag files")
-    if len(options.streams) > len(sources):
-        raise UsageError(
-            f"{len(options.streams)} --stream names for {len(sources)} sources",
-            "--stream",
-            "give one --stream NAME per source, in the order of the sources",
-        )
-    if options.rate is not None and not (np.isfinite(options.rate) and options.rate > 0):
-        raise UsageError(f"--rate must be a positive number of samples per second, got {options.rate}", "--rate")
-    if options.time_axis not in ("auto", "rows", "columns"):
-        raise UsageError(f"--time-axis must be rows, columns or auto, got {options.time_axis!r}", "--time-axis")
-    if options.record is not None and options.record < 0:
-        raise UsageError(f"--record must be 0 or more (0 is the first element), got {options.record}", "--record")
-    for given in options.streams:
-        if stream_name_from(given) != given:
-            raise UsageError(f"bad stream name {given!r}", "--stream", "use letters, digits, '_', '-' or '.'")
+        raise UsageError("no source given", "robconf import", "give one or more files to import")
+    _check_options(options, len(sources))
     formats = [detect_format(src, options.format) for src in sources]
-    used_by_format = set(formats)
-    if options.record is not None and "mat" not in used_by_format:
-        raise UsageError("--record applies to MATLAB struct arrays, but no source is a .mat file", "--record")
-    if options.topics and "bag" not in used_by_format:
-        raise UsageError("--topic applies to ROS bags, but no source is a bag", "--topic")
+    for name, applies_to in (("record", "mat"), ("rows", "mat"), ("time_field", "mat"), ("dt_field", "mat"),
+                             ("topics", "bag")):
+        if getattr(options, name) not in (None, []) and applies_to not in formats:
+            what = {"mat": "MATLAB struct arrays", "bag": "ROS bags"}[applies_to]
+            raise OptionError(name, f"{{{name}}} applies to {what}, but no source is a {applies_to} file",
+                              "{" + name + "}")
     planned: list[SourceStream] = []
     for i, (src, fmt) in enumerate(zip(sources, formats)):
         name = options.streams[i] if i < len(options.streams) else None
-        if fmt == "csv":
-            from .csv import plan_csv
-
-            planned.append(plan_csv(src, name or stream_name_from(Path(src).stem), time_column=options.time_column,
-                                    rate=options.rate))
-        elif fmt == "mat":
-            from .mat import plan_mat
-
-            planned.append(plan_mat(src, name or stream_name_from(Path(src).stem), record=options.record,
-                                    time_axis=options.time_axis, time_variable=options.time_column, rate=options.rate))
-        else:
-            from .rosbag import plan_bag
-
-            planned.extend(plan_bag(src, stream=name, topics=options.topics))
+        planned.extend(_plan_one(src, fmt, name, options))
     seen: dict[str, str] = {}
     for s in planned:
         if s.name in seen:
-            raise UsageError(
+            raise OptionError(
+                "streams",
                 f"two sources give the stream {s.name!r}",
                 f"{seen[s.name]} and {s.source}",
-                "name each source's stream with --stream NAME (one per source, in order)",
+                "name each source's stream with {streams} NAME (one per source, in order)",
             )
         seen[s.name] = s.source
     _check_targets(planned, options)
     return planned
 
 
+def _check_options(options: ImportOptions, n_sources: int) -> None:
+    if len(options.streams) > n_sources:
+        raise OptionError("streams", f"{len(options.streams)} {{streams}} names for {n_sources} sources", "{streams}",
+                          "give one {streams} NAME per source, in the order of the sources")
+    if options.rate is not None and not (np.isfinite(options.rate) and options.rate > 0):
+        raise ParameterError("rate", "a positive number of samples per second", options.rate)
+    if options.time_axis not in ("auto", "rows", "columns"):
+        raise ParameterError("time_axis", "rows, columns or auto", options.time_axis)
+    if options.record is not None and options.record < 0:
+        raise ParameterError("record", "0 or more (0 is the first element)", options.record)
+    if options.time_field is not None and options.time_column is not None:
+        raise OptionError("time_field", "give either {time_field} or {time_column}, not both")
+    for given in options.streams:
+        if stream_name_from(given) != given:
+            raise OptionError("streams", f"bad stream name {given!r}", "{streams}", "use letters, digits, '_', '-' or '.'")
+
+
+def _plan_one(src: str | os.PathLike, fmt: str, name: str | None, options: ImportOptions) -> list[SourceStream]:
+    """The stream(s) of one source."""
+    default = name or stream_name_from(Path(src).stem)
+    if fmt == "csv":
+        from .csv import plan_csv
+
+        return [plan_csv(src, default, time_column=options.time_column, rate=options.rate)]
+    if fmt == "mat":
+        from .mat import plan_mat
+
+        return [plan_mat(src, default, record=options.record, time_axis=options.time_axis,
+                         time_variable=options.time_field or options.time_column, dt_field=options.dt_field,
+                         rate=options.rate, rows=options.rows)]
+    if fmt == "npz":
+        from .npz import plan_npz
+
+        return [plan_npz(src, default, time_variable=options.time_column, rate=options.rate)]
+    if fmt == "xdf":
+        from .xdf import plan_xdf
+
+        return plan_xdf(src, stream=name, synchronize_clocks=options.synchronize_clocks,
+                        dejitter_timestamps=options.dejitter_timestamps)
+    from .rosbag import plan_bag
+
+    return plan_bag(src, stream=name, topics=options.topics)
+
+
 def _matches(
     planned: list[SourceStream], key: str, option: str, allow_time: bool = False
 ) -> list[tuple[SourceStream, str, tuple[int, ...]]]:
-    stream, sig, idx = _split_target(key)
+    stream, sig, idx = _split_target(key, option)
     if stream is not None and stream not in {s.name for s in planned}:
-        raise UsageError(f"{option} {key}: no stream {stream!r}", option,
-                         "streams: " + ", ".join(s.name for s in planned))
+        raise OptionError(option, f"{{{option}}} {key}: no stream {stream!r}", f"{{{option}}}",
+                          "streams: " + ", ".join(s.name for s in planned))
     found = []
     for s in planned:
         if stream is not None and s.name != stream:
@@ -308,29 +367,31 @@ def _matches(
             found.append((s, sig, idx))
     if not found:
         have = "; ".join(f"{s.name}: {', '.join(s.signals)}" for s in planned)
-        raise UsageError(f"{option} {key}: no imported signal {sig!r}", option, f"signals: {have}")
+        raise OptionError(option, f"{{{option}}} {key}: no imported signal {sig!r}", f"{{{option}}}",
+                          f"signals: {have}")
     return found
 
 
 def _check_targets(planned: list[SourceStream], options: ImportOptions) -> None:
     for key, value in options.scale.items():
         if not np.isfinite(value):
-            raise UsageError(f"--scale {key}: factor must be a finite number, got {value}", "--scale")
-        _matches(planned, key, "--scale")
+            raise OptionError("scale", f"{{scale}} {key}: factor must be a finite number, got {value}", "{scale}")
+        _matches(planned, key, "scale")
     for key, unit in options.units.items():
-        for _s, sig, idx in _matches(planned, key, "--unit", allow_time=True):
+        for s, sig, idx in _matches(planned, key, "units", allow_time=True):
             if idx:
-                raise UsageError(f"--unit {key}: a unit belongs to a whole signal, not an element", "--unit")
+                raise OptionError("units", f"{{units}} {key}: a unit belongs to a whole signal, not an element",
+                                  "{units}")
             if sig == "time" and unit not in TIME_UNITS:
-                raise UsageError(
-                    f"--unit {key}={unit}: unknown time unit",
-                    "--unit",
-                    "time is stored in seconds; give the unit it was recorded in: " + ", ".join(TIME_UNITS),
-                )
+                raise OptionError("units", f"{{units}} {key}={unit}: unknown time unit", "{units}",
+                                  "time is stored in seconds; give the unit it was recorded in: " + ", ".join(TIME_UNITS))
+            if sig == "time" and s.units.get("time") not in (None, unit):
+                raise OptionError("units", f"{{units}} {key}={unit}: the source says time is in {s.units['time']}",
+                                  s.source, "its time is converted to s already; leave out the time unit")
 
 
 def _resolved(planned_stream: SourceStream, mapping: Mapping[str, Any]) -> list[tuple[str, tuple[int, ...], Any]]:
-    """The (signal, index, value) entries of ``--scale``/``--unit`` that hit this stream."""
+    """The (signal, index, value) entries of ``scale``/``units`` that hit this stream."""
     out = []
     for key, value in mapping.items():
         stream, sig, idx = _split_target(key)
@@ -398,7 +459,10 @@ def write_import(
                 if progress is not None:
                     progress(base + min(s.work, s.done() if s.done else 0), total)
 
-            summary["streams"][s.name] = _write_stream(out, s, options, tick)
+            if s.table:
+                summary.setdefault("tables", {})[s.name] = _write_table(out, s)
+            else:
+                summary["streams"][s.name] = _write_stream(out, s, options, tick)
             done += max(1, s.work)
             if progress is not None:
                 progress(done, total)
@@ -412,6 +476,49 @@ def write_import(
     return summary
 
 
+def _write_table(out: Any, s: SourceStream) -> dict[str, Any]:
+    time, columns = next(iter(s.blocks()))
+    out.write_table(s.name, {"time": np.asarray(time, dtype=np.float64), **columns}, s.attrs)
+    return {"source": s.source, "rows": len(time), "columns": ["time", *columns], "notes": list(s.notes)}
+
+
+def _check_time(time: np.ndarray, last: float | None, n: int, s: SourceStream) -> None:
+    """Refuse a block of times that is not finite or not strictly increasing (after ``last``)."""
+    bad = ~np.isfinite(time)
+    if bad.any():
+        i = n + int(np.argmax(bad))
+        raise DataError(f"time is not finite ({time[i - n]})", f"{s.source}: stream {s.name}, sample {i}")
+    steps = np.diff(time) if last is None else np.diff(np.concatenate(([last], time)))
+    if (steps <= 0).any():
+        k = int(np.argmax(steps <= 0))
+        i = n + k + (0 if last is not None else 1)
+        raise DataError(
+            "time is not strictly increasing",
+            f"{s.source}: stream {s.name}, sample {i}",
+            "duplicate or backwards timestamps in the source",
+        )
+
+
+def _check_stream(s: SourceStream) -> None:
+    """Read every block of a planned stream and check its time (before anything is written)."""
+    last: float | None = None
+    n = 0
+    for time, _values in s.blocks():
+        time = np.asarray(time, dtype=np.float64)
+        if len(time):
+            _check_time(time, last, n, s)
+            last, n = float(time[-1]), n + len(time)
+
+
+def _chunk_rows(s: SourceStream, arr: np.ndarray) -> int | None:
+    """Chunk rows sized to the data when the stream's length is known (a short record or a
+    wide CSV must not get 65,536-row chunks per signal); None for the writer's default."""
+    if s.samples is None:
+        return None
+    row_bytes = max(1, int(np.prod(arr.shape[1:], dtype=np.int64)) * arr.dtype.itemsize)
+    return max(1, min(s.samples, 65536, (1 << 20) // row_bytes))
+
+
 def _write_stream(
     out: Any, s: SourceStream, options: ImportOptions, tick: Callable[[], None] = lambda: None
 ) -> dict[str, Any]:
@@ -419,8 +526,8 @@ def _write_stream(
     units = dict(s.units)
     time_factor = 1.0
     for sig, _idx, unit in _resolved(s, options.units):
-        if sig == "time":
-            time_factor = TIME_UNITS[unit]
+        if sig == "time":  # a source that gave time in its own unit has converted it already
+            time_factor = TIME_UNITS[unit] if s.units.get("time") is None else 1.0
         else:
             units[sig] = unit
     base = f"streams/{s.name}"
@@ -433,26 +540,15 @@ def _write_stream(
         time = np.asarray(time, dtype=np.float64) * time_factor
         if len(time) == 0:
             continue
-        bad = ~np.isfinite(time)
-        if bad.any():
-            i = n + int(np.argmax(bad))
-            raise DataError(f"time is not finite ({time[i - n]})", f"{s.source}: stream {s.name}, sample {i}")
-        steps = np.diff(time) if last is None else np.diff(np.concatenate(([last], time)))
-        if (steps <= 0).any():
-            k = int(np.argmax(steps <= 0))
-            i = n + k + (0 if last is not None else 1)
-            raise DataError(
-                "time is not strictly increasing",
-                f"{s.source}: stream {s.name}, sample {i}",
-                "duplicate or backwards timestamps in the source",
-            )
+        _check_time(time, last, n, s)
         if not appenders:
-            appenders["time"] = out.appender(f"{base}/time", dtype="float64", unit="s")
+            appenders["time"] = out.appender(f"{base}/time", dtype="float64", unit="s",
+                                             chunk_rows=_chunk_rows(s, time))
             for sig in s.signals:
                 arr = np.asarray(values[sig])
                 dtype = np.float64 if (scales and any(sc[0] == sig for sc in scales)) else arr.dtype
                 appenders[sig] = out.appender(f"{base}/{sig}", dtype=dtype, inner_shape=arr.shape[1:],
-                                              unit=units.get(sig))
+                                              unit=units.get(sig), chunk_rows=_chunk_rows(s, arr))
                 shapes[sig] = arr.shape[1:]
         appenders["time"].append(time)
         for sig in s.signals:
@@ -467,8 +563,8 @@ def _write_stream(
                     arr = arr.astype(np.float64, copy=True)
                     if idx:
                         if len(idx) > arr.ndim - 1 or any(i >= d for i, d in zip(idx, arr.shape[1:])):
-                            raise UsageError(f"--scale {sig}{list(idx)}: index out of range for shape {arr.shape[1:]}",
-                                             "--scale")
+                            raise OptionError("scale", f"{{scale}} {sig}{list(idx)}: index out of range for shape "
+                                              f"{arr.shape[1:]}", "{scale}")
                         arr[(slice(None),) + idx] *= factor
                     else:
                         arr *= factor
@@ -528,6 +624,37 @@ def import_sources(
     return write_import(planned, dest, options, command=command, progress=progress)
 
 
+def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOptions | None = None) -> dict[str, Any]:
+    """What each source holds, for ``robconf import --list``: MATLAB variables, records,
+    fields and shapes; for other formats the streams and signals an import would give.
+
+    Returns
+    -------
+    dict
+        ``{"sources": [{"source", "format", "items": [{"name", "kind", "depth"}]}]}``.
+    """
+    options = options or ImportOptions()
+    out = []
+    for src in sources:
+        fmt = detect_format(src, options.format)
+        if fmt == "mat":
+            from .mat import describe_mat
+
+            items = describe_mat(src)
+        else:
+            from dataclasses import replace
+
+            needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
+            items = []
+            for s in _plan_one(src, fmt, None, replace(options, rate=1.0) if needs_time else options):
+                kind = "table" if s.table else "stream"
+                count = f", {s.samples} samples" if s.samples is not None else ""
+                items.append({"name": s.name, "kind": f"{kind} of {len(s.signals)} signals{count}", "depth": 0})
+                items += [{"name": sig, "kind": s.units.get(sig) or "", "depth": 1} for sig in s.signals]
+        out.append({"source": str(src), "format": fmt, "items": items})
+    return {"sources": out}
+
+
 #: placeholder in the output path for one log per record of a MATLAB struct array
 RECORD_FIELD = "{record}"
 
@@ -551,17 +678,23 @@ def _import_per_record(
         mats = [src for src in sources if detect_format(src, options.format) == "mat"]
         counts = {c for c in (record_count(src) for src in mats) if c is not None}
         if not counts:
-            raise UsageError(f"{RECORD_FIELD} in -o needs a MATLAB source with a struct array", dest,
-                             "give one output file, without {record}")
+            raise UsageError(f"{RECORD_FIELD} in the output name needs a MATLAB source with a struct array "
+                             "or a cell array of records", dest, "give one output file, without {record}")
         if len(counts) > 1:
-            raise UsageError("the .mat sources hold struct arrays of different lengths", dest, "import them one by one")
+            raise UsageError("the .mat sources hold arrays of records of different lengths", dest,
+                             "import them one by one")
         records = list(range(counts.pop()))
     outputs = [dest.replace(RECORD_FIELD, str(i)) for i in records]
     for out in outputs:
         check_output_path(out, list(sources))
-    # Plan every record before writing any, so a bad record leaves no log behind.
+    # Plan and check every record before writing any, so a bad record leaves no log behind
+    # (nor replaces an existing one).
     plans = [(out, plan_import(sources, replace(options, record=i)), replace(options, record=i))
              for out, i in zip(outputs, records)]
+    for _out, planned, _opts in plans:
+        for s in planned:
+            if not s.table:
+                _check_stream(s)
     logs = []
     for k, (out, planned, opts) in enumerate(plans):
         logs.append(write_import(planned, out, opts, command=command))

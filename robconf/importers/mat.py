@@ -16,13 +16,18 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import DataError, UsageError
+from .._logging import logger
+from ..exceptions import DataError
 from . import SourceRecord, SourceStream, file_sha256, signal_name_from
+from .errors import OptionError
+from .mat_records import check_cells, kind_of, parse_rows, pick_record, record_arrays, records_of, split_rows
 
-__all__ = ["plan_mat", "load_mat", "record_count", "TIME_VARIABLES"]
+__all__ = ["plan_mat", "load_mat", "record_count", "describe_mat", "TIME_VARIABLES", "DT_VARIABLES"]
 
 #: variable / field names (case-insensitive) taken as time when none is named
 TIME_VARIABLES = ("t", "time", "timestamp", "timestamps")
+#: variable / field names (case-insensitive) taken as the sample time in seconds when none is named
+DT_VARIABLES = ("dt", "ts", "sample_time", "sampling_time")
 
 
 def _is_v73(path: Path) -> bool:
@@ -91,72 +96,52 @@ def _from_scipy(value: Any) -> Any:
     return None
 
 
-def _struct_arrays(tree: dict[str, Any]) -> dict[str, int]:
-    """Dotted name -> number of records of every struct array in a file's tree."""
-    arrays: dict[str, int] = {}
-
-    def find(value: Any, name: str) -> None:
-        if isinstance(value, list):
-            arrays[name] = len(value)
-            for field, sub in value[0].items():
-                find(sub, f"{name}.{field}")
-        elif isinstance(value, dict):
-            for field, sub in value.items():
-                find(sub, f"{name}.{field}" if name else field)
-
-    find(tree, "")
-    return arrays
-
-
 def record_count(path: str | os.PathLike) -> int | None:
-    """How many records the struct array(s) of a .mat file hold (None: no struct array).
+    """How many records the struct or cell array(s) of a .mat file hold (None: none).
 
     Raises
     ------
-    UsageError
-        Struct arrays of different lengths (one ``--record`` cannot pick from all).
+    DataError
+        Arrays of records of different lengths (one record index cannot pick from all).
     """
-    arrays = _struct_arrays(load_mat(path)[0])
+    arrays = record_arrays(load_mat(path)[0])
     if not arrays:
         return None
-    counts = set(arrays.values())
+    counts = {len(v) for v in arrays.values()}
     if len(counts) > 1:
-        raise UsageError("struct arrays of different lengths", str(path),
-                         ", ".join(f"{k}: {v}" for k, v in arrays.items()) + "; import them with --record i")
+        raise DataError("arrays of records of different lengths", str(path),
+                        ", ".join(f"{k}: {len(v)}" for k, v in arrays.items()) + "; import them one record at a time")
     return counts.pop()
 
 
-def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tuple[dict[str, Any], list[str]]:
-    """Replace every struct array by its element ``record``."""
-    arrays = _struct_arrays(tree)
-    notes: list[str] = []
+def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tuple[dict[str, Any], set[str], list[str]]:
+    """Replace every record array by its element ``record``; (tree, matrix records, notes)."""
+    arrays = record_arrays(tree)
     if not arrays:
         if record is not None:
-            raise UsageError(f"--record {record} given but {path.name} holds no struct array", "--record",
-                             "variables: " + ", ".join(tree))
-        return tree, notes
+            raise OptionError("record", f"{{record}} {record} given but {path.name} holds no struct or cell array "
+                              "of records", str(path), "variables: " + ", ".join(tree))
+        return tree, set(), []
+    check_cells(arrays, str(path))
+    name, items = next(iter(arrays.items()))
+    kind = "struct array" if isinstance(tree.get(name.split(".")[0]), (list, dict)) else "cell array"
     if record is None:
-        name, count = next(iter(arrays.items()))
-        raise UsageError(
-            f"{name} is a struct array of {count} records",
+        first = "{{1}}" if kind == "cell array" else "(1)"
+        raise OptionError(
+            "record",
+            f"{name} is a {kind} of {len(items)} records",
             str(path),
-            f"pick one with --record i (0 to {count - 1}; 0 is MATLAB's {name}(1)), "
-            "or write one log per record with -o 'name_{record}.h5'",
+            f"pick one with {{record}} i (0 to {len(items) - 1}; 0 is MATLAB's {name}{first}), "
+            "or write one log per record with an output name holding {{record}}, e.g. 'name_{{record}}.h5'",
         )
-    for name, count in arrays.items():
-        if record >= count:
-            raise UsageError(f"--record {record} is out of range: {name} has {count} records (0 to {count - 1})",
-                             "--record")
-        notes.append(f"record {record} of {count} of struct array {name} (MATLAB {name}({record + 1}))")
-
-    def pick(value: Any) -> Any:
-        if isinstance(value, list):
-            return pick(value[record])
-        if isinstance(value, dict):
-            return {k: pick(v) for k, v in value.items()}
-        return value
-
-    return pick(tree), notes
+    notes = []
+    for name, items in arrays.items():
+        if record >= len(items):
+            raise OptionError("record", f"{{record}} {record} is out of range: {name} has {len(items)} records "
+                              f"(0 to {len(items) - 1})", str(path))
+        notes.append(f"record {record} of {len(items)} of {name}")
+    picked, matrices = pick_record(tree, record)
+    return picked, matrices, notes
 
 
 def _flatten(tree: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any], list[tuple[str, str]]]:
@@ -174,7 +159,7 @@ def _flatten(tree: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any
         elif value is None:
             skipped.append((name, "MATLAB type robconf does not read (sparse, object, function handle)"))
         elif isinstance(value, np.ndarray) and value.dtype == object:
-            skipped.append((name, "cell array (not numeric)"))
+            skipped.append((name, kind_of(value)))
         elif isinstance(value, np.ndarray):
             if value.dtype.kind == "c":
                 skipped.append((name, "complex values"))
@@ -222,9 +207,11 @@ def plan_mat(
     record: int | None = None,
     time_axis: str = "auto",
     time_variable: str | None = None,
+    dt_field: str | None = None,
     rate: float | None = None,
+    rows: str | None = None,
 ) -> SourceStream:
-    """Plan the import of one .mat file as one stream.
+    """Plan the import of one .mat file (one record of it) as one stream.
 
     Parameters
     ----------
@@ -233,113 +220,224 @@ def plan_mat(
     stream : str
         The stream name.
     record : int, optional
-        Element of the struct array(s) to import (0-based); required when there is one.
+        Element of the struct or cell array(s) of records to import (0-based); required
+        when there is one.
     time_axis : {"auto", "rows", "columns"}
         Along which axis of a MATLAB matrix samples run.
     time_variable : str, optional
         Variable or field holding time in seconds (dotted for a field, ``data.t``);
-        default one named ``t``/``time``/``timestamp``, else ``rate`` is needed.
+        default one named ``t``/``time``/``timestamp``.
+    dt_field : str, optional
+        Variable or field holding the record's sample time in seconds (a scalar per
+        record, or a vector with one value per record); default one named ``dt``/``Ts``.
     rate : float, optional
-        Samples per second (time = sample / rate from 0).
+        Samples per second (time = sample / rate from 0), for files without a time base;
+        a warning names a record whose own time base disagrees with it.
+    rows : str, optional
+        Names of the rows of a matrix record, see :func:`.mat_records.parse_rows`.
 
     Raises
     ------
-    UsageError
-        Struct array without ``record`` (or out of range), no time and no rate, a named
-        time variable that is not there.
+    ParameterError
+        A record array without ``record`` (or out of range), no time base, a named time
+        variable that is not there, ``rows`` that do not fit the matrix.
     DataError
-        Not a readable .mat file, or one without numeric variables.
+        Not a readable .mat file, one without numeric variables, a ragged cell array.
     """
     path = Path(path)
+    row_names = parse_rows(rows)
+    if time_variable is not None and (rate is not None or dt_field is not None):
+        other = "rate" if rate is not None else "dt_field"
+        raise OptionError(other, f"give either {{time_field}} or {{{other}}}, not both")
     tree, version = load_mat(path)
-    tree, notes = _select_record(tree, record, path)
+    tree, matrix_records, notes = _select_record(tree, record, path)
     arrays, attrs, skipped = _flatten(tree)
     if not arrays:
+        found = "; ".join(f"{w}: {why}" for w, why in skipped) or ", ".join(tree)
         raise DataError(
             "MATLAB file has no numeric variables with more than one sample",
             str(path),
-            "robconf imports numeric arrays and numeric struct fields"
-            + (f"; found: {', '.join(tree)}" if tree else ""),
+            "robconf imports numeric arrays, numeric struct fields and struct or cell arrays of records"
+            + (f"; found: {found}" if found else ""),
         )
     # A struct variable alone in the file: its fields are the signals (pos, not symbol_data.pos).
     tops = {name.split(".", 1)[0] for name in arrays}
     drop_prefix = len(tops) == 1 and all("." in name for name in arrays)
+    short = (lambda k: k.split(".", 1)[1] if drop_prefix and "." in k else k)  # noqa: E731
 
-    time_key = None
-    if time_variable is not None:
-        if rate is not None:
-            raise UsageError("give either --time-column or --rate, not both", "robconf import")
-        candidates = [k for k in arrays if k == time_variable or (drop_prefix and k.split(".", 1)[1] == time_variable)]
-        if not candidates:
-            raise UsageError(f"no numeric variable {time_variable!r}", str(path), "variables: " + ", ".join(arrays))
-        time_key = candidates[0]
-    else:
-        auto = [k for k in arrays if k.rsplit(".", 1)[-1].lower() in TIME_VARIABLES and _is_vector(arrays[k].shape)]
-        if auto and rate is None:
-            time_key = auto[0]
-        elif auto:
-            for k in auto:
-                skipped.append((k, f"time comes from --rate {rate:g}"))
-                del arrays[k]
-        elif rate is None:
-            raise UsageError(
-                "no time variable",
-                str(path),
-                "give the sampling rate with --rate HZ (1 ms sample time: --rate 1000), "
-                "or name the time variable with --time-column",
-            )
-    if time_key is not None and not _is_vector(arrays[time_key].shape):
-        raise DataError(f"time variable {time_key!r} is not a vector (shape {arrays[time_key].shape})", str(path))
+    ready: dict[str, np.ndarray] = {}  # signals already samples-first (named rows)
+    if row_names:
+        targets = sorted(matrix_records) or [k for k, a in arrays.items() if a.ndim == 2 and not _is_vector(a.shape)]
+        if len(targets) != 1:
+            raise OptionError("rows", f"{{rows}} names the rows of one matrix, but {path.name} holds "
+                              f"{len(targets)} ({', '.join(targets) or 'none'})", str(path),
+                              "give a cell array of matrices, or a file holding one matrix")
+        split, row_notes = split_rows(arrays.pop(targets[0]), row_names, targets[0], str(path), time_axis)
+        ready.update(split)
+        notes += row_notes
 
+    time, own, time_key = _time_base(path, arrays, attrs, time_variable, dt_field, rate, record, short, skipped)
     # The number of samples: the time variable's length, else the length most arrays share.
-    if time_key is not None:
-        length = max(arrays[time_key].shape)
+    lengths = [len(a) for a in ready.values()]
+    if time is not None:
+        length = len(time)
+    elif lengths:
+        length = Counter(lengths).most_common(1)[0][0]
     else:
         votes = Counter(n for arr in arrays.values() for n in _length_options(arr.shape, time_axis))
         length = max(votes, key=lambda n: (votes[n], n))
     signals: dict[str, np.ndarray] = {}
     along_columns = []
+    for name, arr in ready.items():
+        if len(arr) == length:
+            signals[name] = arr
+        else:
+            skipped.append((name, f"{len(arr)} samples, the stream has {length}"))
     for name, arr in arrays.items():
-        if name == time_key:
-            continue
         oriented = _orient(arr, length, time_axis)
         if oriented is None:
             where = {"rows": "rows", "columns": "columns"}.get(time_axis, "rows or columns")
             skipped.append((name, f"shape {'x'.join(map(str, arr.shape))} has no {length} samples along {where}"
-                           + ("" if time_axis != "rows" else "; try --time-axis columns")))
+                           + ("" if time_axis != "rows" else "; samples may run along the columns (time_axis)")))
             continue
         if not _is_vector(arr.shape) and oriented.shape[0] != arr.shape[0]:
             along_columns.append(name)
-        key = name.split(".", 1)[1] if drop_prefix else name
-        signals[signal_name_from(key)] = oriented
+        signals[signal_name_from(short(name))] = oriented
     if not signals:
         raise DataError("MATLAB file has no numeric signals of a common length", str(path),
                         "; ".join(f"{w}: {why}" for w, why in skipped) or None)
     if along_columns:
         notes.append("samples along columns (MATLAB k x T) for " + ", ".join(along_columns))
-    if time_key is not None:
-        time = np.asarray(arrays[time_key], dtype=np.float64).ravel()
-        notes.append(f"time from variable {time_key!r}")
-    else:
+    if time is None and rate is None:
+        assert own is not None  # _time_base refused a file without a time base
+        time = np.arange(length) * own[1]
+        notes.append(f"time from the {own[0]}")
+    elif time is None:
         time = np.arange(length) / rate
         notes.append(f"time = sample / {rate:g} Hz from 0 s")
+        if own is not None:
+            _warn_rate(path, record, rate, length, own)
+    else:
+        notes.append(f"time from {time_key}")
     stream_attrs: dict[str, Any] = {"source_format": f"mat v{version}"}
     for key, value in attrs.items():
-        stream_attrs[f"mat_{signal_name_from(key.split('.', 1)[1] if drop_prefix and '.' in key else key)}"] = value
+        stream_attrs[f"mat_{signal_name_from(short(key))}"] = value
     if record is not None:
         stream_attrs["mat_record"] = int(record)
     record_info = SourceRecord.of(path, f"mat v{version}", file_sha256(path))
+    final_time = time
 
     def blocks():
-        yield time, signals
+        yield final_time, signals
 
     return SourceStream(
         name=stream,
-        source=str(path),
+        source=str(path) if record is None else f"{path} record {record}",
         signals=list(signals),
         blocks=blocks,
         attrs=stream_attrs,
         skipped=skipped,
         notes=notes,
         record=record_info,
+        samples=length,
     )
+
+
+def _named(keys: Any, wanted: str | None, auto: tuple[str, ...], short: Any) -> list[str]:
+    """Keys equal to ``wanted`` (its last part, or the key without the struct's prefix), or
+    whose last part is one of ``auto`` (case-insensitive) when nothing is wanted."""
+    if wanted is not None:
+        return [k for k in keys if wanted in (k, short(k))]
+    return [k for k in keys if k.rsplit(".", 1)[-1].lower() in auto]
+
+
+def _time_base(path: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any], time_variable: str | None,
+               dt_field: str | None, rate: float | None, record: int | None, short: Any,
+               skipped: list[tuple[str, str]]) -> tuple[np.ndarray | None, tuple[str, float] | None, str]:
+    """(time vector or None; the record's own time base as (what, duration or sample time)
+    or None; what a time vector comes from). Without a time vector, time comes from the
+    rate, else from the sample time in the second item. Time variables are removed from
+    ``arrays``, a sample time from ``attrs``."""
+    vectors = {k: a for k, a in arrays.items() if _is_vector(a.shape)}
+    times = _named(vectors, time_variable, TIME_VARIABLES, short)
+    if time_variable is not None and not times:
+        raise OptionError("time_field", f"no numeric vector {time_variable!r} for {{time_field}}", str(path),
+                          "vectors: " + (", ".join(vectors) or "none"))
+    steps: dict[str, float] = {}
+    for k in _named(attrs, dt_field, DT_VARIABLES, short):
+        if isinstance(attrs[k], (int, float)) and not isinstance(attrs[k], bool):
+            steps[k] = float(attrs.pop(k))
+    for k in _named(vectors, dt_field, DT_VARIABLES, short):
+        if record is not None and vectors[k].size > record and k not in times:
+            steps[k] = float(arrays.pop(k).ravel()[record])  # one sample time per record
+    if dt_field is not None and not steps:
+        raise OptionError("dt_field", f"no numeric scalar {dt_field!r} for {{dt_field}}", str(path),
+                          "a sample time in seconds per record (a scalar field, or a vector of one value per record)")
+    for k, dt in steps.items():
+        if not (np.isfinite(dt) and dt > 0):
+            raise DataError(f"sample time {k} = {dt:g} is not a positive number of seconds", str(path))
+    own: tuple[str, float] | None = None
+    if times:
+        key = times[0]
+        t = np.asarray(arrays.pop(key), dtype=np.float64).ravel()
+        if rate is None or time_variable is not None:
+            return t, None, f"variable {key!r}"
+        skipped.append((key, f"time comes from the rate {rate:g} Hz"))
+        own = (f"time variable {key!r}", float(t[-1] - t[0]))
+    elif steps:
+        key, dt = next(iter(steps.items()))
+        if rate is None:
+            return None, (f"sample time {key} = {dt:g} s", dt), ""
+        own = (f"sample time {key} = {dt:g} s", dt)
+    elif rate is None:
+        raise OptionError(
+            "rate",
+            "no time variable",
+            str(path),
+            "give the sampling rate with {rate} HZ (1 ms sample time: {rate} 1000), or name the time vector with "
+            "{time_field} or the sample time with {dt_field}",
+        )
+    return None, own, ""
+
+
+def _warn_rate(path: Path, record: int | None, rate: float, length: int, own: tuple[str, float]) -> None:
+    """Warn when the given rate gives a record another duration than its own time base."""
+    what, value = own
+    given = (length - 1) / rate
+    theirs = value * (length - 1) if what.startswith("sample time") else value
+    if theirs > 0 and abs(given - theirs) > max(0.01 * theirs, 1.0 / rate):
+        where = f"{path.name}" + (f" record {record}" if record is not None else "")
+        logger.warning(
+            f"{where}: the given rate {rate:g} Hz makes it {given:.4g} s long, but its own {what} gives "
+            f"{theirs:.4g} s ({abs(given - theirs) / theirs:.0%} apart); the given rate is used"
+        )
+
+
+def describe_mat(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """What a .mat file holds, for ``import --list``: one item per variable, field and record
+    array (``name``, ``kind``, ``depth``), the fields of a record array with the shape of
+    that field in every record."""
+    tree, _version = load_mat(path)
+    items: list[dict[str, Any]] = []
+
+    def shape(value: Any) -> str:
+        return "x".join(map(str, value.shape)) if isinstance(value, np.ndarray) else kind_of(value)
+
+    def walk(value: Any, name: str, depth: int) -> None:
+        items.append({"name": name, "kind": kind_of(value), "depth": depth})
+        records = None if isinstance(value, dict) else records_of(value)
+        if records is not None and isinstance(records[0], dict):
+            for field in records[0]:
+                shapes = [shape(r.get(field)) for r in records]
+                kind = kind_of(records[0][field])
+                more = "" if len(set(shapes)) == 1 else " (per record: " + ", ".join(shapes) + ")"
+                items.append({"name": field, "kind": kind + more, "depth": depth + 1})
+        elif records is not None:
+            items.append({"name": "cells", "kind": ", ".join(shape(r) for r in records), "depth": depth + 1})
+        elif isinstance(value, dict):
+            for field, sub in value.items():
+                walk(sub, field, depth + 1)
+
+    for name, value in tree.items():
+        walk(value, name, 0)
+    return items
