@@ -29,6 +29,8 @@ TIME_NAMES = ("time", "t", "timestamp", "time_s", "seconds", "sec", "stamp")
 #: bytes parsed per block (about 100 000 rows of a typical sensor CSV)
 BLOCK_BYTES = 8 * 1024 * 1024
 _SAMPLE_BYTES = 64 * 1024
+#: the longest header row read (a CSV of many thousands of columns)
+_MAX_HEADER_BYTES = 64 * 1024 * 1024
 _DELIMITERS = ",;\t| "
 _UNIT = re.compile(r"^(?P<name>.*?)\s*[\[(](?P<unit>[^\])]*)[\])]\s*$")
 _ELEMENT = re.compile(r"^(?P<name>.+?)\[(?P<i>\d+)\]$")
@@ -43,15 +45,16 @@ def _is_number(text: str) -> bool:
 
 
 def _parse_header_name(raw: str) -> tuple[str, str | None, int | None]:
-    """``"F[2]"`` -> ("F", None, 2); ``"Fx [N]"`` -> ("Fx", "N", None); ``"Fx"`` -> ("Fx", None, None)."""
+    """``"F[2] [N]"`` -> ("F", "N", 2); ``"Fx [N]"`` -> ("Fx", "N", None); ``"Fx"`` -> ("Fx", None, None)."""
     text = raw.strip()
-    m = _ELEMENT.match(text)
-    if m:
-        return m.group("name").strip(), None, int(m.group("i"))
+    unit = None
     m = _UNIT.match(text)
     if m and m.group("name").strip() and not m.group("unit").strip().isdigit():
-        return m.group("name").strip(), m.group("unit").strip() or None, None
-    return text, None, None
+        text, unit = m.group("name").strip(), m.group("unit").strip() or None
+    m = _ELEMENT.match(text)
+    if m:
+        return m.group("name").strip(), unit, int(m.group("i"))
+    return text, unit, None
 
 
 class _Layout:
@@ -59,8 +62,14 @@ class _Layout:
 
     def __init__(self, path: Path):
         self.path = path
+        # Read enough to hold the header and a few rows, however wide the header is.
+        size = _SAMPLE_BYTES
         with open(path, "rb") as fh:
-            sample = fh.read(_SAMPLE_BYTES)
+            sample = fh.read(size)
+            while len(sample) == size and sample.count(b"\n") < 3 and size < _MAX_HEADER_BYTES:
+                size *= 4
+                fh.seek(0)
+                sample = fh.read(size)
         if not sample.strip():
             raise DataError("CSV file is empty", str(path), "expected a header row and data rows")
         if b"\x00" in sample:
@@ -68,7 +77,7 @@ class _Layout:
         self.bom = sample.startswith(b"\xef\xbb\xbf")
         text = sample.decode("utf-8-sig", errors="replace")
         lines = text.splitlines()
-        if len(sample) == _SAMPLE_BYTES and lines:
+        if len(sample) == size and lines:
             lines = lines[:-1]  # the last line of a cut sample may be partial
         # Leading '#' lines are comments (robconf export writes provenance there).
         header_line = next(
@@ -156,7 +165,7 @@ def plan_csv(
     parsed = []
     for i, raw in enumerate(raw_names):
         name, unit, element = _parse_header_name(raw)
-        parsed.append((signal_name_from(name) if name else f"column{i + 1}", unit, element))
+        parsed.append((signal_name_from(name) if name.strip("._ ") else f"column{i + 1}", unit, element))
     keys = [raw or f"column{i + 1}" for i, raw in enumerate(raw_names)]
     dup = next((k for i, k in enumerate(keys) if k in keys[:i]), None)
     if dup is not None:
@@ -178,24 +187,37 @@ def plan_csv(
         use_time = None
 
     # Signals: plain columns, and name[0], name[1], ... columns gathered into one vector.
+    # A vector takes one unit: name[i] [UNIT] columns with the same unit (or none).
     signals: dict[str, list[int]] = {}
     units: dict[str, str] = {}
     elements: dict[str, dict[int, int]] = {}
+    where = f"{path}:{layout.header_line + 1}"
+
+    def add(name: str, cols: list[int], unit: str | None) -> None:
+        if name in signals:
+            a, b = raw_names[signals[name][0]], raw_names[cols[0]]
+            raise DataError(f"columns {a!r} and {b!r} both become the signal {name!r}", where,
+                            "rename one of the columns")
+        signals[name] = cols
+        if unit:
+            units[name] = unit
+
     for i, (name, unit, element) in enumerate(parsed):
         if i == time_index:
             continue
         if element is not None:
-            elements.setdefault(name, {})[element] = i
-            continue
-        signals[name] = [i]
-        if unit:
-            units[name] = unit
+            if element in elements.setdefault(name, {}):
+                add(name, [elements[name][element]], None)  # a repeated name[i]: refused as a collision
+            elements[name][element] = i
+        else:
+            add(name, [i], unit)
     for name, members in elements.items():
-        if sorted(members) == list(range(len(members))) and name not in signals:
-            signals[name] = [members[k] for k in range(len(members))]
+        member_units = {parsed[c][1] for c in members.values()}
+        if sorted(members) == list(range(len(members))) and name not in signals and len(member_units) == 1:
+            add(name, [members[k] for k in range(len(members))], member_units.pop())
         else:
             for k, col in members.items():
-                signals[f"{name}_{k}"] = [col]
+                add(f"{name}_{k}", [col], parsed[col][1])
     for name, unit in layout.comment_units.items():
         if name in signals:
             units.setdefault(name, unit)
@@ -226,13 +248,15 @@ def plan_csv(
         source=str(path),
         signals=list(signals),
         blocks=reader.blocks,
-        units=units,
+        units={**units, **({"time": time_unit} if time_unit else {})},
         attrs={"source_format": "csv", "delimiter": layout.delimiter or "whitespace"},
         skipped=skipped,
         notes=notes,
         record=record,
         work=max(1, path.stat().st_size),
         done=lambda: reader.bytes_read,
+        # at most this many rows: every row has at least one byte per cell
+        samples=max(1, (path.stat().st_size - layout.data_offset) // max(1, len(raw_names))),
     )
 
 
