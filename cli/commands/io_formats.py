@@ -127,7 +127,8 @@ def import_(
             emit(listing, lambda c: _render_listing(c, listing), json_out=json_out, quiet=quiet)
             return
         if output is None:
-            raise UsageError("missing output file", "robconf import", "give -o LOG.h5, or --list to see what a file holds")
+            raise UsageError("missing output file", "robconf import",
+                             "give -o LOG.h5, or --list to see what a file holds")
         with progress("importing", quiet=quiet) as report:
             summary = import_sources(sources, output, options, command=["robconf", *sys.argv[1:]], progress=report)
     except OptionError as exc:

@@ -218,7 +218,8 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
     p = Path(path)
     if explicit is not None:
         if explicit not in FORMATS:
-            raise OptionError("format", f"unknown import format {explicit!r}", "{format}", "one of: " + ", ".join(FORMATS))
+            raise OptionError("format", f"unknown import format {explicit!r}", "{format}",
+                              "one of: " + ", ".join(FORMATS))
     if not p.exists():
         raise UsageError("source does not exist", str(p))
     if explicit is not None:
@@ -284,12 +285,12 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
         raise UsageError("no source given", "robconf import", "give one or more files to import")
     _check_options(options, len(sources))
     formats = [detect_format(src, options.format) for src in sources]
-    for name, applies_to in (("record", "mat"), ("rows", "mat"), ("time_field", "mat"), ("dt_field", "mat"),
+    for field_name, applies_to in (("record", "mat"), ("rows", "mat"), ("time_field", "mat"), ("dt_field", "mat"),
                              ("topics", "bag")):
-        if getattr(options, name) not in (None, []) and applies_to not in formats:
+        if getattr(options, field_name) not in (None, []) and applies_to not in formats:
             what = {"mat": "MATLAB struct arrays", "bag": "ROS bags"}[applies_to]
-            raise OptionError(name, f"{{{name}}} applies to {what}, but no source is a {applies_to} file",
-                              "{" + name + "}")
+            raise OptionError(field_name, f"{{{field_name}}} applies to {what}, but no source is a {applies_to} file",
+                              "{" + field_name + "}")
     planned: list[SourceStream] = []
     for i, (src, fmt) in enumerate(zip(sources, formats)):
         name = options.streams[i] if i < len(options.streams) else None
@@ -322,7 +323,8 @@ def _check_options(options: ImportOptions, n_sources: int) -> None:
         raise OptionError("time_field", "give either {time_field} or {time_column}, not both")
     for given in options.streams:
         if stream_name_from(given) != given:
-            raise OptionError("streams", f"bad stream name {given!r}", "{streams}", "use letters, digits, '_', '-' or '.'")
+            raise OptionError("streams", f"bad stream name {given!r}", "{streams}",
+                              "use letters, digits, '_', '-' or '.'")
 
 
 def _plan_one(src: str | os.PathLike, fmt: str, name: str | None, options: ImportOptions) -> list[SourceStream]:
@@ -384,7 +386,8 @@ def _check_targets(planned: list[SourceStream], options: ImportOptions) -> None:
                                   "{units}")
             if sig == "time" and unit not in TIME_UNITS:
                 raise OptionError("units", f"{{units}} {key}={unit}: unknown time unit", "{units}",
-                                  "time is stored in seconds; give the unit it was recorded in: " + ", ".join(TIME_UNITS))
+                                  "time is stored in seconds; give the unit it was recorded in: "
+                                  + ", ".join(TIME_UNITS))
             if sig == "time" and s.units.get("time") not in (None, unit):
                 raise OptionError("units", f"{{units}} {key}={unit}: the source says time is in {s.units['time']}",
                                   s.source, "its time is converted to s already; leave out the time unit")

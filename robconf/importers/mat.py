@@ -312,7 +312,7 @@ def plan_mat(
         assert own is not None  # _time_base refused a file without a time base
         time = np.arange(length) * own[1]
         notes.append(f"time from the {own[0]}")
-    elif time is None:
+    elif time is None and rate is not None:
         time = np.arange(length) / rate
         notes.append(f"time = sample / {rate:g} Hz from 0 s")
         if own is not None:

@@ -18,7 +18,9 @@ import numpy as np
 from ..exceptions import DataError, ParameterError
 from . import signal_name_from
 
-__all__ = ["RowName", "parse_rows", "records_of", "record_arrays", "pick_record", "check_cells", "split_rows", "kind_of"]
+__all__ = [
+    "RowName", "parse_rows", "records_of", "record_arrays", "pick_record", "check_cells", "split_rows", "kind_of",
+]
 
 
 @dataclass(frozen=True)

@@ -34,8 +34,9 @@ def _headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
                 if not info.filename.endswith(".npy"):
                     continue
                 with zf.open(info) as fh:
-                    version = np.lib.format.read_magic(fh)
-                    shape, _fortran, dtype = np.lib.format._read_array_header(fh, version)  # type: ignore[attr-defined]
+                    major, _minor = np.lib.format.read_magic(fh)
+                    read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+                    shape, _fortran, dtype = read(fh)
                 out[info.filename[:-4]] = (tuple(shape), dtype)
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
         raise DataError("not a readable NumPy .npz archive", str(path), f"{type(exc).__name__}: {exc}") from exc
