@@ -383,12 +383,12 @@ def _time_base(path: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any],
         if rate is None or time_variable is not None:
             return t, None, f"variable {key!r}"
         skipped.append((key, f"time comes from the rate {rate:g} Hz"))
-        own = (f"time variable {key!r}", float(t[-1] - t[0]))
+        own = (f"time variable {short(key)!r}", float(t[-1] - t[0]))
     elif steps:
         key, dt = next(iter(steps.items()))
         if rate is None:
-            return None, (f"sample time {key} = {dt:g} s", dt), ""
-        own = (f"sample time {key} = {dt:g} s", dt)
+            return None, (f"sample time {short(key)} = {dt:.4g} s", dt), ""
+        own = (f"sample time {short(key)} = {dt:.4g} s", dt)
     elif rate is None:
         raise OptionError(
             "rate",
