@@ -18,6 +18,7 @@ import numpy as np
 
 from .._logging import logger
 from ..exceptions import DataError
+from ..io._guards import check_read_size
 from . import SourceRecord, SourceStream, file_sha256, signal_name_from
 from .errors import OptionError
 from .mat_records import check_cells, kind_of, parse_rows, pick_record, record_arrays, records_of, split_rows
@@ -57,6 +58,7 @@ def load_mat(path: str | os.PathLike) -> tuple[dict[str, Any], str]:
         return read_mat73(path), "7.3"
     import scipy.io
 
+    _check_v5_sizes(path)
     try:
         raw = scipy.io.loadmat(path, squeeze_me=False, struct_as_record=False, chars_as_strings=True)
     except NotImplementedError as exc:  # an HDF5 file without the v7.3 text header
@@ -70,6 +72,49 @@ def load_mat(path: str | os.PathLike) -> tuple[dict[str, Any], str]:
     header = raw.get("__header__", b"")
     version = "5" if isinstance(header, bytes) and header.startswith(b"MATLAB 5.0") else "4"
     return {k: _from_scipy(v) for k, v in raw.items() if not k.startswith("__")}, version
+
+
+#: a compressed variable may inflate to this many bytes whatever its ratio ...
+MAX_INFLATED_BYTES = 256 * 1024 * 1024
+#: ... and beyond that, to at most this many times its compressed size (sensor data: 2-10)
+MAX_INFLATE_RATIO = 100
+
+
+def _check_v5_sizes(path: Path) -> None:
+    """Refuse a v5 variable whose declared inflated size is a zip bomb, before inflating it.
+
+    Each compressed variable (``miCOMPRESSED``) starts, once inflated, with the tag of its
+    matrix, which says how many bytes it holds; only those first bytes are inflated here.
+    """
+    import struct
+    import zlib
+
+    with open(path, "rb") as fh:
+        header = fh.read(128)
+        if len(header) < 128 or header[:4] == b"\x00\x00\x00\x00":  # v4 files have no compression
+            return
+        order = "<" if header[126:128] == b"IM" else ">"
+        offset = 128
+        while True:
+            tag = fh.read(8)
+            if len(tag) < 8:
+                return
+            kind, nbytes = struct.unpack(order + "II", tag)
+            if kind == 15:  # miCOMPRESSED
+                head = zlib.decompressobj().decompress(fh.read(min(nbytes, 4096)), 8)
+                if len(head) == 8:
+                    declared = struct.unpack(order + "II", head)[1]
+                    check_read_size(declared, f"{path}: variable at byte {offset}", "compressed variable")
+                    if declared > max(MAX_INFLATED_BYTES, MAX_INFLATE_RATIO * nbytes):
+                        raise DataError(
+                            f"compressed variable inflates to {declared / 1e6:.0f} MB from {nbytes / 1e6:.2g} MB "
+                            f"(more than {MAX_INFLATE_RATIO} times, above {MAX_INFLATED_BYTES >> 20} MB)",
+                            f"{path}: variable at byte {offset}",
+                            "a MATLAB file this compressible is refused as a zip bomb; save it with -v7.3 or "
+                            "without compression (-v6)",
+                        )
+            offset += 8 + nbytes + (-nbytes % 8 if kind != 15 else 0)
+            fh.seek(offset)
 
 
 def _from_scipy(value: Any) -> Any:

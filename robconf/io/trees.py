@@ -212,10 +212,20 @@ class _NodeReader:
             else:
                 refs = np.asarray(data)
                 targets = np.empty(refs.shape, dtype=object)
+                # Resolve each distinct target once (by its address): 100,000 references to
+                # one object took 20 s when each was resolved on its own.
+                keys = np.arange(refs.size).reshape(refs.shape)
+                if h5py.check_dtype(ref=obj.dtype) is h5py.Reference and refs.size:
+                    keys = np.empty(refs.shape, dtype=np.uint64)
+                    obj.id.read(h5py.h5s.ALL, h5py.h5s.ALL, keys, mtype=h5py.h5t.STD_REF_OBJ)
+                resolved: dict[int, H5Node | None] = {}
                 for idx in np.ndindex(refs.shape):
-                    target = self._h5[refs[idx]] if refs[idx] else None
-                    if isinstance(target, (h5py.Group, h5py.Dataset)):
-                        targets[idx] = self.node(target, depth + 1)
+                    key = int(keys[idx])
+                    if key not in resolved:
+                        target = self._h5[refs[idx]] if refs[idx] else None
+                        is_data = isinstance(target, (h5py.Group, h5py.Dataset))
+                        resolved[key] = self.node(target, depth + 1) if is_data else None
+                    targets[idx] = resolved[key]
                 node = H5Node(name, attrs, value=targets, references=True)
         self._open.discard(name)
         self._done[name] = node
