@@ -675,6 +675,97 @@ def _(p):
         fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  1 00:00:00 2024 HDF5 schema 1.00 .")
 
 
+def _mat73_header(p: Path) -> None:
+    with open(p, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  1 00:00:00 2024 HDF5 schema 1.00 .")
+
+
+def _cells(*items) -> np.ndarray:
+    out = np.empty((1, len(items)), dtype=object)
+    for i, item in enumerate(items):
+        out[0, i] = item
+    return out
+
+
+def _savemat(name: str, variables: Callable[[], dict]) -> None:
+    @_file(name)
+    def _(p):
+        import scipy.io
+
+        scipy.io.savemat(p, variables())
+
+
+_savemat("cells-strings.mat", lambda: {"names": _cells("Fx", "Fy", "Fz")})
+_savemat("cells-ragged.mat", lambda: {"demos": _cells(np.ones((26, 100)), np.ones((25, 90)))})
+_savemat("cells-matrices.mat", lambda: {"demos": _cells(np.ones((6, 100)), np.ones((6, 80)))})
+_savemat("record-backwards.mat", lambda: {"rec": _cells(
+    {"t": np.arange(5.0), "x": np.arange(5.0)}, {"t": np.arange(5.0), "x": np.arange(5.0)},
+    {"t": np.array([0.0, 1.0, 0.5, 2.0, 3.0]), "x": np.arange(5.0)})})
+_text("csv-collide.csv", "time,Fx [N],Fx [lbf]\n0,1,2\n1,2,3\n")
+_text("csv-time-ms.csv", "time [ms],x\n0,1\n10,2\n")
+
+
+@_file("mat5-zip-bomb.mat")
+def _(p):
+    # v5: one compressed variable whose matrix tag declares 2 GB (the zeros are left out: the
+    # declared size alone must be refused before anything is inflated).
+    body = zlib.compress(struct.pack("<II", 14, 2 << 30) + bytes(4096))
+    header = b"MATLAB 5.0 MAT-file, Platform: GLNXA64".ljust(116) + bytes(8) + struct.pack("<H", 0x0100) + b"IM"
+    p.write_bytes(header + struct.pack("<II", 15, len(body)) + body)
+
+
+@_file("mat73-big-chunk.mat")
+def _(p):
+    import h5py
+
+    with h5py.File(p, "w", userblock_size=512) as f:
+        f.create_dataset("x", shape=(1, 1 << 28), dtype="f8", chunks=(1, 1 << 28),
+                         compression="gzip").attrs["MATLAB_class"] = np.bytes_("double")
+    _mat73_header(p)
+
+
+@_file("mat73-real-string.mat")
+def _(p):
+    import h5py
+
+    with h5py.File(p, "w", userblock_size=512) as f:
+        dt = np.dtype([("real", "f8"), ("imag", "S4")])
+        f.create_dataset("z", data=np.array([(1.0, b"ab"), (2.0, b"cd")], dtype=dt).reshape(1, 2)).attrs[
+            "MATLAB_class"] = np.bytes_("double")
+    _mat73_header(p)
+
+
+@_file("mat73-100k-cells.mat")
+def _(p):
+    import h5py
+
+    with h5py.File(p, "w", userblock_size=512) as f:
+        target = f.create_group("#refs#").create_dataset("a", data=np.zeros((1, 1)))
+        target.attrs["MATLAB_class"] = np.bytes_("double")
+        ds = f.create_dataset("c", data=np.full((1, 100_000), target.ref, dtype=h5py.ref_dtype))
+        ds.attrs["MATLAB_class"] = np.bytes_("cell")
+    _mat73_header(p)
+
+
+@_file("cut.xdf")
+def _(p):
+    data = (Path(__file__).parents[1] / "data" / "xdf" / "minimal.xdf").read_bytes()
+    p.write_bytes(data[: len(data) // 2])
+
+
+@_file("bag-text")
+def _(p):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    msg = store.types["std_msgs/msg/String"]
+    with Writer(p, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        for k in range(5):
+            writer.write(conn, 10**9 + k, store.serialize_cdr(msg(data=f"hello {k}"), "std_msgs/msg/String"))
+
+
 _text("pipeline-bomb.yaml", "steps: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"s{i}: &s{i} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
     for i, p in enumerate(["a"] + [f"s{j}" for j in range(7)])))
@@ -896,6 +987,29 @@ CASES += [
         ("garbage.bag", 3, "not a readable ROS bag"), ("text.h5", 3, "unknown format"),
         ("cycle.mat", 3, "cannot be read|cycle|recursi")]],
     _c("import-out-is-input", "import {d}/values-inf.csv -o {d}/values-inf.csv", 2, "output is the input"),
+    # import: what lab pipelines write, gone wrong (issues 15 and 20)
+    _c("import-cells-strings", "import {d}/cells-strings.mat --rate 10 -o {d}/o.h5", 3,
+       "no numeric variables.*cell array of 3 strings", ["o.h5"]),
+    _c("import-cells-ragged", "import {d}/cells-ragged.mat --rate 10 -o {d}/o_{record}.h5", 3,
+       "cell array demos is ragged", ["o_0.h5", "o_1.h5"]),
+    _c("import-rows-length", "import {d}/cells-matrices.mat --rate 10 --rows x,y,z -o {d}/o_{record}.h5", 2,
+       "--rows must be 6 names, one per row of demos", ["o_0.h5", "o_1.h5"]),
+    _c("import-record-backwards", "import {d}/record-backwards.mat -o {d}/log_{record}.h5", 3,
+       "time is not strictly increasing", ["log_0.h5", "log_1.h5", "log_2.h5"]),
+    _c("import-csv-collide", "import {d}/csv-collide.csv -o {d}/o.h5", 3, "both become the signal 'Fx'", ["o.h5"]),
+    _c("import-csv-time-unit-twice", "import {d}/csv-time-ms.csv --unit time=s -o {d}/o.h5", 2,
+       "the source says time is in ms", ["o.h5"]),
+    _c("import-mat5-zip-bomb", "import {d}/mat5-zip-bomb.mat --rate 10 -o {d}/o.h5", 3,
+       "compressed variable (inflates to|too large to read)", ["o.h5"]),
+    _c("import-mat73-big-chunk", "import {d}/mat73-big-chunk.mat --rate 10 -o {d}/o.h5", 3, "chunk too large",
+       ["o.h5"]),
+    _c("import-mat73-real-string", "import {d}/mat73-real-string.mat --rate 10 -o {d}/o.h5", 3,
+       "no numeric", ["o.h5"]),
+    _c("import-mat73-100k-cells", "import {d}/mat73-100k-cells.mat --rate 10 -o {d}/o.h5", 3, "no numeric",
+       ["o.h5"]),
+    _c("import-xdf-cut", "import {d}/cut.xdf -o {d}/o.h5", 3, "XDF file is truncated", ["o.h5"]),
+    _c("import-bag-no-numbers", "import {d}/bag-text -o {d}/o.h5", 3, "no topic of the bag has numeric fields",
+       ["o.h5"]),
     _c("import-out-missing-dir", "import {d}/values-inf.csv -o {d}/no/dir/o.h5", 2, "output folder does not exist"),
     # export
     _c("export-not-hdf5", "export {d}/text.h5 -g robot -o {d}/o.csv", 3, "not an HDF5 file", ["o.csv"]),
