@@ -1,12 +1,14 @@
-"""Benchmark ``robconf import`` of a large CSV: MB/s and peak memory (issue 8).
+"""Benchmark ``robconf import`` of a large CSV or ROS 2 bag: MB/s and peak memory (issues 8, 15).
 
-Generates a CSV of about ``--size-mb`` MB (default 1024: a 1 GB file, 8 columns of a
-1 kHz force/position recording, time column included) in a temporary folder, imports it
-in a fresh process (so the peak RSS is the import's alone), prints throughput, peak RSS
-and the output size, then deletes everything.
+Generates a source of about ``--size-mb`` MB (default 1024: a 1 GB file) in a temporary
+folder, imports it in a fresh process (so the peak RSS is the import's alone), prints
+throughput, peak RSS and the output size, then deletes everything. ``--format csv``: 8
+columns of a 1 kHz force/position recording; ``--format bag``: a ROS 2 MCAP bag of
+``std_msgs/Float64MultiArray`` messages of 1000 values (a 1 kHz, 1000-channel sensor), which
+must import with a peak RSS under 500 MB (the values are read in batches, not whole).
 
-    .venv/bin/python bench/bench_import.py            # 1 GB
-    .venv/bin/python bench/bench_import.py --size-mb 100
+    .venv/bin/python bench/bench_import.py            # 1 GB CSV
+    .venv/bin/python bench/bench_import.py --format bag --size-mb 1024
 """
 
 from __future__ import annotations
@@ -28,9 +30,31 @@ CHILD = """
 import sys, time
 from robconf.importers import ImportOptions, import_sources
 t0, c0 = time.perf_counter(), time.process_time()
-summary = import_sources([sys.argv[1]], sys.argv[2], ImportOptions(streams=["robot"], units={"Fz": "N"}))
+options = ImportOptions(streams=["robot"], units={"Fz": "N"} if sys.argv[1].endswith(".csv") else {})
+summary = import_sources([sys.argv[1]], sys.argv[2], options)
 print(time.perf_counter() - t0, time.process_time() - c0, summary["streams"]["robot"]["samples"])
 """
+BAG_VALUES = 1000
+
+
+def generate_bag(path: Path, size_mb: float, seed: int = 0) -> int:
+    """Write a ROS 2 MCAP bag of about ``size_mb`` MB; returns the number of messages."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types = store.types
+    msgtype = "std_msgs/msg/Float64MultiArray"
+    layout = types["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+    rng = np.random.default_rng(seed)
+    count = int(size_mb * 1024 * 1024 / (BAG_VALUES * 8))
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/sensor", msgtype, typestore=store)
+        block = rng.normal(size=(100, BAG_VALUES))
+        for k in range(count):
+            msg = types[msgtype](layout=layout, data=block[k % 100])
+            writer.write(conn, 10**18 + k * 1_000_000, store.serialize_cdr(msg, msgtype))
+    return count
 
 
 def generate(path: Path, size_mb: float, seed: int = 0) -> int:
@@ -52,13 +76,14 @@ def generate(path: Path, size_mb: float, seed: int = 0) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size-mb", type=float, default=1024.0)
+    parser.add_argument("--format", choices=["csv", "bag"], default="csv")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="robconf-bench-import-"))
     try:
-        src, dest = tmp / "big.csv", tmp / "big.h5"
+        src, dest = tmp / ("big.csv" if args.format == "csv" else "big_bag"), tmp / "big.h5"
         t0 = time.perf_counter()
-        rows = generate(src, args.size_mb)
-        size = src.stat().st_size
+        rows = (generate if args.format == "csv" else generate_bag)(src, args.size_mb)
+        size = sum(f.stat().st_size for f in src.rglob("*")) if src.is_dir() else src.stat().st_size
         print(f"generated {size / 1e6:.0f} MB, {rows} rows, in {time.perf_counter() - t0:.1f} s")
         start = time.perf_counter()
         proc = subprocess.run([sys.executable, "-c", CHILD, str(src), str(dest)], capture_output=True, text=True)
@@ -69,10 +94,10 @@ def main() -> None:
         seconds, cpu = float(seconds), float(cpu)
         peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # KiB on Linux
         print(f"imported {int(samples)} samples in {seconds:.1f} s ({wall:.1f} s with interpreter start)")
-        print(f"throughput: {size / 1e6 / seconds:.1f} MB/s of CSV (wall clock), "
+        print(f"throughput: {size / 1e6 / seconds:.1f} MB/s of {args.format} (wall clock), "
               f"{size / 1e6 / cpu:.1f} MB/s per CPU second ({cpu:.1f} s CPU; the difference is other load)")
         print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-        print(f"peak RSS of the import process: {peak_mb:.0f} MB (CSV {size / 1e6:.0f} MB)")
+        print(f"peak RSS of the import process: {peak_mb:.0f} MB ({args.format} {size / 1e6:.0f} MB)")
         print(f"output log: {dest.stat().st_size / 1e6:.0f} MB")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

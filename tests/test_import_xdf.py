@@ -225,3 +225,19 @@ def test_bag_with_no_numeric_fields_is_one_line_data_error(cli, tmp_path):
             writer.write(conn, 10**9 + k, store.serialize_cdr(String(data=f"hello {k}"), "std_msgs/msg/String"))
     one_line_error(cli("import", path, "-o", tmp_path / "o.h5"), 3, "no topic of the bag has numeric fields")
     assert not (tmp_path / "o.h5").exists()
+
+
+def test_wide_csv_gets_chunks_sized_to_its_rows_and_long_headers_are_read(tmp_path):
+    import h5py
+
+    rows = np.random.default_rng(0).normal(size=(5, 2000))
+    rows[:, 0] = np.arange(5)
+    path = tmp_path / "wide.csv"
+    header = "time," + ",".join(f"a_rather_long_column_name_{i}" for i in range(1999))  # 70 KB, over 64 KiB
+    path.write_text(header + "\n" + "\n".join(",".join(f"{v:.6g}" for v in r) for r in rows) + "\n")
+    import_sources([path], tmp_path / "w.h5")
+    assert (tmp_path / "w.h5").stat().st_size < 20e6  # was 1 GB: 65,536-row chunks per signal
+    with h5py.File(tmp_path / "w.h5") as h5:
+        ds = h5["streams/wide/a_rather_long_column_name_1998"]
+        assert ds.chunks[0] <= 64
+        np.testing.assert_allclose(ds[()], rows[:, 1999], rtol=1e-5)
