@@ -53,3 +53,23 @@ def test_missing_samples_is_usage_error(tmp_path, cli):
         find_samples(tmp_path)
     result = cli("demo", "--samples", tmp_path / "none", "--out", tmp_path / "out")
     assert result.exit_code == 2 and result.stderr.startswith("error: sample logs not found")
+
+
+def test_demo_runs_the_real_recordings_shipped_in_sample_logs(tmp_path, cli):
+    """The real-data steps read sample_logs/external on every machine (no ../shared, no skip)."""
+    from robconf_cli.demo import real_data_steps
+
+    steps = real_data_steps(tmp_path, SAMPLE_DIR / "external")
+    assert demo_steps(SAMPLE_DIR, tmp_path)[-len(steps):] == steps
+    assert steps[0].argv[:2] == ["import", "--list"]
+    for arg in (a for s in steps for a in s.argv if "external" in a):
+        assert arg.startswith(str(SAMPLE_DIR / "external")) and (SAMPLE_DIR / "external").joinpath(
+            arg[len(str(SAMPLE_DIR / "external")) + 1:]).exists(), arg
+    for step in steps:
+        result = cli(*step.argv, "--quiet") if step.argv[:2] != ["import", "--list"] else cli(*step.argv)
+        assert result.exit_code == 0, (step.argv, result.output)
+        for name in step.outputs:
+            assert (tmp_path / name).exists(), name
+    assert "symbol_data: struct array of 6 records" in cli(*steps[0].argv).stdout
+    with open_log(tmp_path / "handover.h5") as log:
+        assert sorted(log.streams) == ["giver", "interaction", "taker"] and len(log.stream_time("taker")) == 801
