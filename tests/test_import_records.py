@@ -10,7 +10,8 @@ import pytest
 import scipy.io
 
 from robconf.exceptions import ParameterError
-from robconf.importers import ImportOptions, describe_sources, import_sources
+from robconf.importers import ImportOptions, import_sources
+from robconf.importers.listing import describe_sources
 from robconf.importers.errors import OptionError
 from robconf.importers.mat_records import parse_rows
 from robconf.io import open_log

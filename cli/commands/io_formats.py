@@ -110,8 +110,9 @@ def import_(
     Example: robconf import demos.mat --rows 'pos=0:3,F=6:9' --dt-field dt -o 'demo_{record}.h5'
     """
     from robconf.exceptions import UsageError
-    from robconf.importers import ImportOptions, describe_sources, import_sources
+    from robconf.importers import ImportOptions, import_sources
     from robconf.importers.errors import OptionError
+    from robconf.importers.listing import describe_sources
 
     try:
         options = ImportOptions(

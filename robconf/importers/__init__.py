@@ -32,9 +32,9 @@ __all__ = [
     "SourceRecord",
     "detect_format",
     "plan_import",
+    "plan_source",
     "write_import",
     "import_sources",
-    "describe_sources",
     "stream_name_from",
     "signal_name_from",
 ]
@@ -294,7 +294,7 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     planned: list[SourceStream] = []
     for i, (src, fmt) in enumerate(zip(sources, formats)):
         name = options.streams[i] if i < len(options.streams) else None
-        planned.extend(_plan_one(src, fmt, name, options))
+        planned.extend(plan_source(src, fmt, name, options))
     seen: dict[str, str] = {}
     for s in planned:
         if s.name in seen:
@@ -327,8 +327,9 @@ def _check_options(options: ImportOptions, n_sources: int) -> None:
                               "use letters, digits, '_', '-' or '.'")
 
 
-def _plan_one(src: str | os.PathLike, fmt: str, name: str | None, options: ImportOptions) -> list[SourceStream]:
-    """The stream(s) of one source."""
+def plan_source(src: str | os.PathLike, fmt: str, name: str | None, options: ImportOptions) -> list[SourceStream]:
+    """The stream(s) of one source of format ``fmt`` (a bag or XDF file may give several);
+    ``name`` is the stream name given for it, if any."""
     default = name or stream_name_from(Path(src).stem)
     if fmt == "csv":
         from .csv import plan_csv
@@ -625,37 +626,6 @@ def import_sources(
     check_output_path(dest, list(sources))
     planned = plan_import(sources, options)
     return write_import(planned, dest, options, command=command, progress=progress)
-
-
-def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOptions | None = None) -> dict[str, Any]:
-    """What each source holds, for ``robconf import --list``: MATLAB variables, records,
-    fields and shapes; for other formats the streams and signals an import would give.
-
-    Returns
-    -------
-    dict
-        ``{"sources": [{"source", "format", "items": [{"name", "kind", "depth"}]}]}``.
-    """
-    options = options or ImportOptions()
-    out = []
-    for src in sources:
-        fmt = detect_format(src, options.format)
-        if fmt == "mat":
-            from .mat import describe_mat
-
-            items = describe_mat(src)
-        else:
-            from dataclasses import replace
-
-            needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
-            items = []
-            for s in _plan_one(src, fmt, None, replace(options, rate=1.0) if needs_time else options):
-                kind = "table" if s.table else "stream"
-                count = f", {s.samples} samples" if s.samples is not None else ""
-                items.append({"name": s.name, "kind": f"{kind} of {len(s.signals)} signals{count}", "depth": 0})
-                items += [{"name": sig, "kind": s.units.get(sig) or "", "depth": 1} for sig in s.signals]
-        out.append({"source": str(src), "format": fmt, "items": items})
-    return {"sources": out}
 
 
 #: placeholder in the output path for one log per record of a MATLAB struct array

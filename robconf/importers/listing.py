@@ -1,0 +1,41 @@
+"""What import sources hold, for ``robconf import --list`` (before choosing what to import)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+from . import ImportOptions, detect_format, plan_source
+
+__all__ = ["describe_sources"]
+
+
+def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOptions | None = None) -> dict[str, Any]:
+    """What each source holds, for ``robconf import --list``: MATLAB variables, records,
+    fields and shapes; for other formats the streams and signals an import would give.
+
+    Returns
+    -------
+    dict
+        ``{"sources": [{"source", "format", "items": [{"name", "kind", "depth"}]}]}``.
+    """
+    options = options or ImportOptions()
+    out = []
+    for src in sources:
+        fmt = detect_format(src, options.format)
+        if fmt == "mat":
+            from .mat import describe_mat
+
+            items = describe_mat(src)
+        else:
+            needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
+            items = []
+            for s in plan_source(src, fmt, None, replace(options, rate=1.0) if needs_time else options):
+                kind = "table" if s.table else "stream"
+                count = f", {s.samples} samples" if s.samples is not None else ""
+                items.append({"name": s.name, "kind": f"{kind} of {len(s.signals)} signals{count}", "depth": 0})
+                items += [{"name": sig, "kind": s.units.get(sig) or "", "depth": 1} for sig in s.signals]
+        out.append({"source": str(src), "format": fmt, "items": items})
+    return {"sources": out}
