@@ -15,7 +15,8 @@ from robconf.io import open_log
 def write_mat73(path: Path, variables: dict) -> Path:
     """A v7.3 .mat as MATLAB writes it: a 512-byte user block with the text header, arrays
     stored transposed (column-major), MATLAB_class attributes, chars as uint16, a struct
-    as a group, a struct array as one array of object references per field into #refs#."""
+    as a group, a struct array as one array of object references per field into #refs#,
+    a cell array (a tuple here) as an array of object references into #refs#."""
     import h5py
 
     def mark(obj, cls):
@@ -42,6 +43,14 @@ def write_mat73(path: Path, variables: dict) -> Path:
                         targets.append(put(refs, f"e{count[0]}", element[field]).ref)
                     g.create_dataset(field, data=np.array(targets, dtype=h5py.ref_dtype).reshape(len(value), 1))
                 return g
+            if isinstance(value, tuple):  # a 1xN cell array: references into #refs#
+                targets = []
+                for element in value:
+                    count[0] += 1
+                    targets.append(put(refs, f"c{count[0]}", element).ref)
+                ds = group.create_dataset(name, data=np.array(targets, dtype=h5py.ref_dtype).reshape(len(value), 1))
+                mark(ds, "cell")
+                return ds
             if isinstance(value, str):
                 ds = group.create_dataset(name, data=np.array([[ord(c)] for c in value], dtype=np.uint16))
                 mark(ds, "char")

@@ -208,3 +208,24 @@ def test_library_errors_name_option_fields_and_the_cli_its_flags(cli, demos, tmp
     line = one_line_error(cli("import", path, "-o", tmp_path / "o.h5"), 2, "proc_data is a cell array of 3 records")
     assert "pick one with --record i (0 to 2; 0 is MATLAB's proc_data{1})" in line
     assert "'name_{record}.h5'" in line
+
+
+def test_v73_cell_arrays_the_same_way(cli, tmp_path):
+    from test_import_mat import write_mat73
+
+    rng = np.random.default_rng(5)
+    recs = [{"F": rng.normal(size=(3, n)), "dt": dt} for n, dt in ((300, 0.01), (200, 1 / 74))]
+    mats = (rng.normal(size=(6, 90)), rng.normal(size=(6, 60)))
+    path = write_mat73(tmp_path / "v73.mat", {"demos": tuple(recs)})
+    result = cli("import", path, "--time-axis", "columns", "-o", tmp_path / "d_{record}.h5")
+    assert result.exit_code == 0, result.output
+    for i, rec in enumerate(recs):
+        with open_log(tmp_path / f"d_{i}.h5") as log:
+            np.testing.assert_array_equal(log.read_signal("v73/F")[1], rec["F"].T)
+            assert log.stream_time("v73")[-1] == pytest.approx((rec["F"].shape[1] - 1) * rec["dt"])
+    result = cli("import", path, "--rate", "100", "--record", "1", "-o", tmp_path / "r.h5")
+    assert result.exit_code == 0 and "v73.mat record 1: the given rate 100 Hz makes it 1.99 s long" in result.stderr
+    path = write_mat73(tmp_path / "m73.mat", {"arms": mats})
+    import_sources([path], tmp_path / "m.h5", ImportOptions(record=1, rows="pos=0:3,F=3:6", rate=50))
+    with open_log(tmp_path / "m.h5") as log:
+        np.testing.assert_array_equal(log.read_signal("m73/F")[1], mats[1][3:6].T)
