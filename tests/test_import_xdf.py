@@ -241,3 +241,15 @@ def test_wide_csv_gets_chunks_sized_to_its_rows_and_long_headers_are_read(tmp_pa
         ds = h5["streams/wide/a_rather_long_column_name_1998"]
         assert ds.chunks[0] <= 64
         np.testing.assert_allclose(ds[()], rows[:, 1999], rtol=1e-5)
+
+
+def test_list_shows_the_streams_of_an_xdf_file_and_the_signals_of_a_csv(cli, tmp_path):
+    csv = tmp_path / "v.csv"
+    csv.write_text("time,F[0] [N],F[1] [N]\n0,1,2\n1,2,3\n")
+    result = cli("import", "--list", XDF / "minimal.xdf", csv)
+    assert result.exit_code == 0, result.output
+    lines = [line.strip() for line in result.stdout.splitlines()]
+    assert "SendDataC: stream of 1 signals, 9 samples" in lines
+    assert "events: table of 3 columns, 9 samples" in lines
+    assert "F: signal [N]" in lines
+    assert not list(tmp_path.glob("*.h5"))

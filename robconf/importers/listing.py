@@ -33,9 +33,11 @@ def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOption
             needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
             items = []
             for s in plan_source(src, fmt, None, replace(options, rate=1.0) if needs_time else options):
-                kind = "table" if s.table else "stream"
-                count = f", {s.samples} samples" if s.samples is not None else ""
-                items.append({"name": s.name, "kind": f"{kind} of {len(s.signals)} signals{count}", "depth": 0})
-                items += [{"name": sig, "kind": s.units.get(sig) or "", "depth": 1} for sig in s.signals]
+                kind = f"table of {len(s.signals) + 1} columns" if s.table else f"stream of {len(s.signals)} signals"
+                # a CSV's sample count is only known once it is read (its plan holds a bound)
+                count = f", {s.samples} samples" if s.samples is not None and fmt != "csv" else ""
+                items.append({"name": s.name, "kind": kind + count, "depth": 0})
+                items += [{"name": sig, "kind": "column" if s.table else "signal" + (
+                    f" [{s.units[sig]}]" if s.units.get(sig) else ""), "depth": 1} for sig in s.signals]
         out.append({"source": str(src), "format": fmt, "items": items})
     return {"sources": out}
