@@ -111,7 +111,7 @@ def import_(
     """
     from robconf.exceptions import UsageError
     from robconf.importers import ImportOptions, import_sources
-    from robconf.importers.errors import OptionError
+    from robconf.importers.errors import OptionError, SourceError
     from robconf.importers.listing import describe_sources
 
     try:
@@ -132,7 +132,7 @@ def import_(
                              "give -o LOG.h5, or --list to see what a file holds")
         with progress("importing", quiet=quiet) as report:
             summary = import_sources(sources, output, options, command=["robconf", *sys.argv[1:]], progress=report)
-    except OptionError as exc:
+    except (OptionError, SourceError) as exc:
         raise exc.with_names(_flags(import_)) from None
     emit(summary, lambda c: _render_import(c, summary), json_out=json_out, quiet=quiet, output=output)
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..exceptions import DataError, ParameterError, UsageError
 from ..io import Provenance, check_output_path, write_result
-from .errors import OptionError
+from .errors import OptionError, SourceError
 
 __all__ = [
     "FORMATS",
@@ -247,11 +247,11 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
             str(p),
             "a robconf log needs no import; other HDF5 files: export them to CSV or .mat first",
         )
-    raise DataError(
+    raise SourceError(
         f"unknown format of {p.name!r}",
         str(p),
         "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat, ROS bags, XDF and .npz; name the format with "
-        "--format " + "|".join(FORMATS),
+        "{format} " + "|".join(FORMATS),
     )
 
 

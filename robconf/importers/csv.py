@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import DataError, UsageError
+from ..exceptions import DataError
 from . import TIME_UNITS, SourceRecord, SourceStream, signal_name_from
+from .errors import OptionError, SourceError
 
 __all__ = ["plan_csv", "TIME_NAMES", "BLOCK_BYTES"]
 
@@ -73,7 +74,8 @@ class _Layout:
         if not sample.strip():
             raise DataError("CSV file is empty", str(path), "expected a header row and data rows")
         if b"\x00" in sample:
-            raise DataError("file is binary, not CSV text", str(path), "name the format with --format if it is not CSV")
+            raise SourceError("file is binary, not CSV text", str(path),
+                              "name the format with {format} if it is not CSV")
         self.bom = sample.startswith(b"\xef\xbb\xbf")
         text = sample.decode("utf-8-sig", errors="replace")
         lines = text.splitlines()
@@ -148,7 +150,7 @@ def plan_csv(
 
     Raises
     ------
-    UsageError
+    OptionError
         No time column and no rate; both given; a named time column that is not there.
     DataError
         Empty file, no header, a header that is numbers, duplicate column names.
@@ -176,7 +178,7 @@ def plan_csv(
     notes: list[str] = []
     skipped: list[tuple[str, str]] = []
     if time_index is not None and rate is not None:
-        skipped.append((f"column {raw_names[time_index]!r}", f"time comes from --rate {rate:g}"))
+        skipped.append((f"column {raw_names[time_index]!r}", f"time comes from the rate {rate:g} Hz"))
         notes.append(f"time = row / {rate:g} Hz from 0 s")
         use_time = None
     elif time_index is not None:
@@ -222,10 +224,10 @@ def plan_csv(
         if name in signals:
             units.setdefault(name, unit)
     if "time" in signals:
-        raise DataError(
+        raise SourceError(
             "a column is named 'time' but is not the time column",
             f"{path}:{layout.header_line + 1}",
-            "rename it, or make it the time column with --time-column time",
+            "rename it, or make it the time column with {time_column} time",
         )
     if not signals:
         raise DataError("CSV file has no signal columns besides time", str(path))
@@ -263,19 +265,20 @@ def plan_csv(
 def _time_index(path: Path, raw: list[str], parsed: list, time_column: str | None, rate: float | None) -> int | None:
     if time_column is not None:
         if rate is not None:
-            raise UsageError("give either --time-column or --rate, not both", "robconf import")
+            raise OptionError("rate", "give either {time_column} or {rate}, not both", "robconf import")
         for i, (r, p) in enumerate(zip(raw, parsed)):
             if time_column in (r, p[0]):
                 return i
         if time_column.isdigit() and int(time_column) < len(raw):
             return int(time_column)
-        raise UsageError(f"no column {time_column!r}", str(path), "columns: " + ", ".join(raw))
+        raise OptionError("time_column", f"no column {time_column!r}", str(path), "columns: " + ", ".join(raw))
     found = next((i for i, p in enumerate(parsed) if p[0].lower() in TIME_NAMES), None)
     if found is None and rate is None:
-        raise UsageError(
+        raise OptionError(
+            "rate",
             "no time column",
             str(path),
-            "name it with --time-column COLUMN, or give the sampling rate with --rate HZ",
+            "name it with {time_column} COLUMN, or give the sampling rate with {rate} HZ",
         )
     return found
 

@@ -9,16 +9,12 @@ whose options have the fields' names, shows its flags (``--record``) through
 
 from __future__ import annotations
 
-import re
 import string
 from collections.abc import Mapping
 
-from ..exceptions import ParameterError, UsageError
+from ..exceptions import DataError, ParameterError, UsageError
 
-__all__ = ["OptionError"]
-
-_FIELD = re.compile(r"\{(\w+)\}")
-
+__all__ = ["OptionError", "SourceError"]
 
 class _Names(dict):
     def __missing__(self, key: str) -> str:
@@ -48,15 +44,7 @@ class OptionError(ParameterError):
         self.parts = (what, where, hint)
         self.names = _Names(names or {})
         self.display = self.names[param]
-        formatter = string.Formatter()
-        what_, where_, hint_ = (None if p is None else formatter.vformat(p, (), self.names) for p in self.parts)
-        UsageError.__init__(self, what_ or "", where_, hint_)
-
-    @property
-    def fields(self) -> list[str]:
-        """The option fields the message mentions."""
-        return sorted({m for p in self.parts if p for m in _FIELD.findall(p.replace("{{", "").replace("}}", ""))}
-                      | {self.param})
+        UsageError.__init__(self, *_formatted(self.parts, self.names))
 
     def with_names(self, names: Mapping[str, str]) -> OptionError:
         """The same error showing ``names`` (field -> e.g. a flag) for the fields."""
@@ -65,3 +53,24 @@ class OptionError(ParameterError):
     def renamed(self, display: str) -> OptionError:
         """The same error showing ``display`` for the field at fault."""
         return self.with_names({self.param: display})
+
+
+class SourceError(DataError):
+    """Bad input data whose hint names import options as ``{field}`` (exit code 3),
+    e.g. ``"name the format with {format}"``; see :class:`OptionError`."""
+
+    def __init__(self, what: str, where: str | None = None, hint: str | None = None,
+                 names: Mapping[str, str] | None = None):
+        self.parts = (what, where, hint)
+        self.names = _Names(names or {})
+        super().__init__(*_formatted(self.parts, self.names))
+
+    def with_names(self, names: Mapping[str, str]) -> SourceError:
+        """The same error showing ``names`` (field -> e.g. a flag) for the fields."""
+        return SourceError(*self.parts, names={**self.names, **names})
+
+
+def _formatted(parts: tuple[str | None, ...], names: Mapping[str, str]) -> tuple[str, str | None, str | None]:
+    formatter = string.Formatter()
+    what, where, hint = (None if p is None else formatter.vformat(p, (), names) for p in parts)
+    return what or "", where, hint
