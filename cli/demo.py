@@ -136,7 +136,9 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
         ["batch/summary.csv"],
         inputs={"pipeline.yaml": "steps:\n  - score\n  - roles\n", "batch/.keep": ""},
     ))
-    return steps + real_data_steps(out, samples / "external")
+    # The real recordings: those beside the given sample logs, else the ones shipped in the checkout.
+    external = samples / "external" if (samples / "external").is_dir() else REPO / "sample_logs" / "external"
+    return steps + real_data_steps(out, external)
 
 
 def real_data_steps(out: Path, external: Path) -> list[DemoStep]:

@@ -229,3 +229,15 @@ def test_v73_cell_arrays_the_same_way(cli, tmp_path):
     import_sources([path], tmp_path / "m.h5", ImportOptions(record=1, rows="pos=0:3,F=3:6", rate=50))
     with open_log(tmp_path / "m.h5") as log:
         np.testing.assert_array_equal(log.read_signal("m73/F")[1], mats[1][3:6].T)
+
+
+def test_a_cell_array_nested_in_a_struct_is_named_as_a_cell_array(cli, tmp_path):
+    path = tmp_path / "n.mat"
+    scipy.io.savemat(path, {"data": {"demos": cells({"x": np.arange(5.0)}, {"x": np.arange(6.0)}), "fs": 100}})
+    line = one_line_error(cli("import", path, "--rate", "100", "-o", tmp_path / "o.h5"), 2,
+                          "data.demos is a cell array of 2 records")
+    assert "0 is MATLAB's data.demos{1}" in line
+    result = cli("import", path, "--rate", "100", "--record", "1", "-o", tmp_path / "o.h5")
+    assert result.exit_code == 0, result.output
+    with open_log(tmp_path / "o.h5") as log:
+        np.testing.assert_array_equal(log.read_signal("n/demos.x")[1], np.arange(6.0))

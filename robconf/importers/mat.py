@@ -169,9 +169,9 @@ def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tupl
         return tree, set(), []
     check_cells(arrays, str(path))
     name, items = next(iter(arrays.items()))
-    kind = "struct array" if isinstance(tree.get(name.split(".")[0]), (list, dict)) else "cell array"
     if record is None:
-        first = "{{1}}" if kind == "cell array" else "(1)"
+        is_struct_array = isinstance(items, list) and any(items is v for v in _values(tree))
+        kind, first = ("struct array", "(1)") if is_struct_array else ("cell array", "{{1}}")
         raise OptionError(
             "record",
             f"{name} is a {kind} of {len(items)} records",
@@ -187,6 +187,17 @@ def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tupl
         notes.append(f"record {record} of {len(items)} of {name}")
     picked, matrices = pick_record(tree, record)
     return picked, matrices, notes
+
+
+def _values(tree: Any) -> list[Any]:
+    """Every value of a tree of structs (and of the first record of struct arrays in it)."""
+    out = []
+    for value in tree.values():
+        out.append(value)
+        first = value[0] if isinstance(value, list) and value else value
+        if isinstance(first, dict):
+            out += _values(first)
+    return out
 
 
 def _flatten(tree: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any], list[tuple[str, str]]]:

@@ -112,13 +112,14 @@ def kind_of(value: Any) -> str:
 
 
 def record_arrays(tree: dict[str, Any]) -> dict[str, list[Any]]:
-    """Dotted name -> records of every struct or cell array of records in a file's tree."""
+    """Dotted name -> records of every struct or cell array of records in a file's tree
+    (a struct array's records are the list itself, a cell array's a new list)."""
     arrays: dict[str, list[Any]] = {}
 
     def find(value: Any, name: str) -> None:
         items = records_of(value) if name else None
         if items is not None:
-            arrays[name] = items
+            arrays[name] = value if isinstance(value, list) else items
             if isinstance(items[0], dict):
                 for field, sub in items[0].items():
                     find(sub, f"{name}.{field}")
