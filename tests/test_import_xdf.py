@@ -253,3 +253,12 @@ def test_list_shows_the_streams_of_an_xdf_file_and_the_signals_of_a_csv(cli, tmp
     assert "events: table of 3 columns, 9 samples" in lines
     assert "F: signal [N]" in lines
     assert not list(tmp_path.glob("*.h5"))
+
+
+def test_an_all_nan_column_is_named_in_a_warning(cli, tmp_path):
+    path = tmp_path / "n.csv"
+    path.write_text("time,a,b\n0,,1\n1,,2\n2,,nan\n")
+    result = cli("import", path, "-o", tmp_path / "n.h5")
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
+    assert warnings == [f"warning: {path}: signal n/a is all NaN (every value missing)"]

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._logging import logger
 from ..exceptions import DataError, ParameterError, UsageError
 from ..io import Provenance, check_output_path, write_result
 from .errors import OptionError, SourceError
@@ -537,6 +538,7 @@ def _write_stream(
     base = f"streams/{s.name}"
     appenders: dict[str, Any] = {}
     shapes: dict[str, tuple[int, ...]] = {}
+    all_nan = set(s.signals)  # signals without a value yet: named in a warning at the end
     n = 0
     first: float | None = None
     last: float | None = None
@@ -573,6 +575,8 @@ def _write_stream(
                     else:
                         arr *= factor
             appenders[sig].append(arr)
+            if sig in all_nan and (arr.dtype.kind != "f" or not np.isnan(arr).all()):
+                all_nan.discard(sig)
         if first is None:
             first = float(time[0])
         last = float(time[-1])
@@ -580,6 +584,8 @@ def _write_stream(
         tick()
     if first is None or last is None:
         raise DataError("source holds no samples", s.source, "a stream needs at least one sample")
+    for sig in sorted(all_nan):
+        logger.warning(f"{s.source}: signal {s.name}/{sig} is all NaN (every value missing)")
     if s.attrs:
         out.set_attrs(base, s.attrs)
     duration = last - first
