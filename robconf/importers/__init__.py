@@ -145,7 +145,7 @@ class SourceStream:
     #: work units of this stream for the progress bar (bytes for CSV), and how many are done
     work: int = 1
     done: Callable[[], int] | None = None
-    #: samples the stream holds (or an upper bound), when known before reading: sizes the chunks
+    #: samples the stream holds (or an estimate), when known before reading: sizes the chunks
     samples: int | None = None
     #: a table (``/NAME``, e.g. XDF markers as ``/events``): one block of columns, ``time`` first
     table: bool = False

@@ -99,6 +99,8 @@ class _Layout:
                     if sep and key.strip() and unit.strip():
                         self.comment_units[key.strip()] = unit.strip()
         data = [line for line in lines[self.header_line + 1:self.header_line + 50] if line.strip()]
+        #: bytes of a data row, from the first rows (sizes the chunks of the log: an estimate)
+        self.row_bytes = max(1, sum(len(line.encode()) + 1 for line in data) // max(1, len(data)))
         self.delimiter = self._sniff(header, data)
         self.names = self._split(header)
         # Byte offset of the first data line.
@@ -257,8 +259,8 @@ def plan_csv(
         record=record,
         work=max(1, path.stat().st_size),
         done=lambda: reader.bytes_read,
-        # at most this many rows: every row has at least one byte per cell
-        samples=max(1, (path.stat().st_size - layout.data_offset) // max(1, len(raw_names))),
+        # about this many rows (the chunks of the log are sized to it)
+        samples=max(1, (path.stat().st_size - layout.data_offset) // layout.row_bytes),
     )
 
 
