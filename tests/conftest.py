@@ -1,4 +1,4 @@
-"""Shared fixtures: small logs, the CLI runners, and the real data in ../shared."""
+"""Shared fixtures: small logs, the CLI runners, and the real recordings of sample_logs/external."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The real recordings of ../shared/data/external import correctly (skipped when absent)."""
+"""The real recordings shipped in sample_logs/external import correctly (never skipped)."""
 
 from __future__ import annotations
 
