@@ -318,3 +318,110 @@ def test_circular_method_recognises_positions_it_never_saw():
     assert clf.classes_.tolist() == list(range(8))
     assert (clf.predict(X) == y).mean() == 1.0
     np.testing.assert_allclose(np.diff(clf.class_shift_), 4.0, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- issue 19: the thesis's methods
+def test_gaussian_bayes_posterior_matches_a_per_class_reference():
+    """Posterior = prior x Gaussian likelihood (shrunk covariance), normalised; hand-built with scipy."""
+    from scipy.stats import multivariate_normal
+
+    from robconf.orientation import GaussianBayesClassifier
+
+    rng = np.random.default_rng(3)
+    X = np.concatenate([rng.normal(0, 1, (30, 3)), rng.normal(2, 0.5, (10, 3)) @ np.diag([1, 2, 0.5])])
+    y = np.r_[np.zeros(30, int), np.ones(10, int)]
+    reg = 0.2
+    clf = GaussianBayesClassifier(reg=reg).fit(X, y)
+    ref = []
+    for k in (0, 1):
+        S = np.cov(X[y == k].T)
+        S = (1 - reg) * S + reg * np.trace(S) / 3 * np.eye(3)
+        ref.append(np.mean(y == k) * multivariate_normal(X[y == k].mean(axis=0), S).pdf(X))
+    ref = np.array(ref).T
+    np.testing.assert_allclose(clf.predict_proba(X), ref / ref.sum(axis=1, keepdims=True), rtol=1e-6, atol=1e-12)
+    # Above max_full features the covariance is diagonal: the same shrinkage floors each variance.
+    diag = GaussianBayesClassifier(reg=reg, max_full=2).fit(X, y)
+    var = X[y == 1].var(axis=0, ddof=1)
+    np.testing.assert_allclose(diag.variances_[1], (1 - reg) * var + reg * var.mean())
+    with pytest.raises(ValueError, match="two classes"):
+        GaussianBayesClassifier().fit(X, np.zeros(len(X)))
+
+
+def test_hyper_parameters_are_chosen_by_grouped_cv_over_the_training_subjects(small_data):
+    from robconf.orientation import GroupTunedClassifier, tune
+
+    g = small_data.subject
+    three = np.isin(g, ["S1", "S2", "S3"])
+    res = tune("svm", 0.95, small_data.X[three], small_data.y[three], g[three], small_data.sensor_shape)
+    assert res["tuned"] and res["folds"] == 3 and res["subjects"] == 3
+    assert len(res["grid"]) == len(res["cv_accuracy"]) == 6
+    best = res["grid"][int(np.argmax(res["cv_accuracy"]))]
+    assert res["params"] == best and res["best_cv_accuracy"] == max(res["cv_accuracy"])
+    # Two subjects are too few to tune: the defaults, said so.
+    two = np.isin(g, ["S1", "S2"])
+    res = tune("bayes", None, small_data.X[two], small_data.y[two], g[two], small_data.sensor_shape)
+    assert not res["tuned"] and res["params"] == {"reg": 0.1} and res["subjects"] == 2
+    est = GroupTunedClassifier("bayes", 0.95, small_data.sensor_shape).fit(small_data.X, small_data.y, groups=g)
+    assert est.search_["tuned"] and set(est.search_["params"]) == {"reg"}
+    np.testing.assert_allclose(est.predict_proba(small_data.X[:5]).sum(axis=1), 1.0)
+
+
+def _loso_reference(data, pipe) -> float:
+    """Mean over subjects of leave-one-subject-out accuracy of a plain scikit-learn pipeline."""
+    from sklearn.model_selection import LeaveOneGroupOut, cross_val_predict
+
+    pred = cross_val_predict(pipe, data.X, data.y, groups=data.subject, cv=LeaveOneGroupOut())
+    return float(np.mean([(pred[data.subject == s] == data.y[data.subject == s]).mean() for s in data.subjects]))
+
+
+def _assert_thesis_methods_match_the_baseline(data):
+    from sklearn.naive_bayes import GaussianNB
+    from sklearn.pipeline import make_pipeline as sk_pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import SVC
+
+    configs = [("svm", None), ("svm", 0.95), ("bayes", None), ("bayes", 0.95), ("baseline", None)]
+    ev = evaluate(data, configs, n_jobs=2)
+    loso = {name: res["loso_mean"] for name, res in ev["configs"].items()}
+    # The baseline row is exactly the five-line scikit-learn pipeline.
+    assert loso["baseline"] == pytest.approx(_loso_reference(data, sk_pipeline(StandardScaler(), SVC())))
+    for name in ("svm", "svm+pca0.95", "bayes+pca0.95"):
+        assert loso[name] >= loso["baseline"] - 0.01, (name, loso)
+    assert loso["bayes"] >= _loso_reference(data, sk_pipeline(StandardScaler(), GaussianNB())), loso
+    return ev
+
+
+@pytest.fixture(scope="module")
+def second_hand_data(tmp_path_factory):
+    """Six subjects of another hand model on a 12 x 28 sensor (tests/orientation_hand.py)."""
+    import orientation_hand
+
+    files = orientation_hand.write_set(tmp_path_factory.mktemp("second-hand"), subjects=6, grasps=16)
+    return load_training_data([str(p) for p in files])
+
+
+def test_thesis_methods_match_the_plain_pipeline_on_another_hand_and_sensor(second_hand_data):
+    assert second_hand_data.sensor_shape == (12, 28) and second_hand_data.cell_max == 255
+    ev = _assert_thesis_methods_match_the_baseline(second_hand_data)
+    curve = ev["pca_components"]
+    assert curve["variance"] == 0.95 and curve["frames"][-1] == len(second_hand_data.y)
+    assert curve["frames"] == sorted(curve["frames"]) and all(1 <= c <= 336 for c in curve["components"])
+
+
+def test_thesis_methods_match_the_plain_pipeline_on_simulated_subjects(tmp_path_factory):
+    files = write_orientation_set(tmp_path_factory.mktemp("six"), subjects=6, seed=2, **SMALL)
+    _assert_thesis_methods_match_the_baseline(load_training_data([str(p) for p in files], stride=10))
+
+
+def test_pca_components_against_a_plain_pca():
+    from sklearn.decomposition import PCA
+    from sklearn.preprocessing import StandardScaler
+
+    from robconf.orientation import pca_components
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(400, 5)) @ rng.normal(size=(5, 40)) + 0.01 * rng.normal(size=(400, 40))
+    curve = pca_components(X, sizes=4)
+    assert curve["frames"] == [50, 100, 200, 400]
+    full = PCA(0.95).fit(StandardScaler().fit_transform(X)).n_components_
+    assert curve["components"][-1] == full <= 5

@@ -11,7 +11,8 @@ from ..options import CalibrationOpt, JsonOpt, LogArg, QuietOpt, RequiredOutputO
 from ..output import emit, progress, table
 
 MethodOpt = Annotated[
-    str | None, typer.Option("--method", help="circular (default, wrap-aware), svm or bayes.")]
+    str | None, typer.Option("--method", help="circular (default, wrap-aware), svm or bayes (Gaussian class "
+                                              "likelihoods and priors).")]
 PcaOpt = Annotated[
     str | None, typer.Option("--pca", help="PCA before svm/bayes: a variance fraction (0.95) or none (default).")]
 ActiveThresholdOpt = Annotated[
@@ -36,8 +37,9 @@ def train_orientation(
     output: RequiredOutputOpt,
     method: MethodOpt = None,
     pca: PcaOpt = None,
-    evaluate: Annotated[str, typer.Option("--evaluate", help="all (every method x PCA on/off), method (the one "
-                                                             "trained) or none.")] = "method",
+    evaluate: Annotated[str, typer.Option("--evaluate", help="all (every method x PCA on/off and the plain "
+                                                             "scikit-learn baseline), method (the one trained) or "
+                                                             "none; needs two or more subjects.")] = "method",
     label: Annotated[str, typer.Option(
         "--label", help="Label signal (int per frame, -1 unlabeled).")] = "grip/orientation",
     stride: Annotated[int, typer.Option(
@@ -56,6 +58,8 @@ def train_orientation(
 
     Scenario 1: same subject, train on one recording, test on the other (both ways).
     Scenario 2: train on subject Y, test on X (every pair), and leave-one-subject-out.
+    With three or more subjects, svm's C and gamma and bayes's covariance shrinkage are
+    chosen by grouped cross-validation over the subjects (printed and stored in the model).
 
     Example: robconf train-orientation S*-L?.h5 -o orientation.h5 --evaluate all
     """
@@ -101,6 +105,7 @@ def train_orientation(
         "sensor_shape": list(model.sensor_shape),
         "training_subjects": model.training_subjects,
         "training_frames": model.info["training_frames"],
+        "tuning": model.info["tuning"],
         "files": model.info["training_files"],
         "grasp_detection": data.detection,
         "preprocessing": data.preprocessing,
@@ -121,6 +126,13 @@ def _render_training(console, model) -> None:
     console.print(f"trained {model.name} on {model.info['training_frames']} frames of "
                   f"{len(model.training_subjects)} subjects ({', '.join(model.training_subjects)}); "
                   f"{len(model.classes)} positions {', '.join(model.classes)}")
+    tuning = model.info["tuning"]
+    if tuning["params"]:
+        chosen = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in tuning["params"].items())
+        how = (f"grouped {tuning['folds']}-fold cross-validation over {tuning['subjects']} subjects, "
+               f"{tuning['frames']} frames, CV accuracy {_pct(tuning['best_cv_accuracy'])} %"
+               if tuning["tuned"] else f"defaults: {tuning['subjects']} subjects, 3 needed to tune")
+        console.print(f"hyper-parameters: {chosen} ({how})")
     det = model.detection
     console.print("established grasp: active cell > {active_threshold:g} counts, >= {min_active} active cells, "
                   "total within {level_tol:g} of plateau, |rate| <= {max_rate:g}/s, "
@@ -161,6 +173,10 @@ def _render_training(console, model) -> None:
             console.print(table(f"{model.name} - confusion matrix, {title} (rows true, columns predicted)",
                                 ["true"] + list(model.classes),
                                 [[model.classes[i]] + [int(v) for v in conf[i]] for i in range(k)]))
+    curve = ev["pca_components"]
+    console.print(table(f"PCA components keeping {_pct(curve['variance'], 0)} % of the variance of the standardised "
+                        "features, per training-set size (thesis Fig 3.8)", ["frames", "components"],
+                        [[n, c] for n, c in zip(curve["frames"], curve["components"])]))
     s = ev["summary"]
     rows = []
     for i, c in enumerate(s["config"]):

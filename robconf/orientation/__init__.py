@@ -5,7 +5,8 @@ per subject and recording (``/meta`` attrs ``subject`` and ``recording``). Featu
 cell pressures normalised by the frame's total.
 
 - :mod:`.classifier`: the methods (``circular``, the default and wrap-aware; ``svm``; ``bayes``)
-  as scikit-learn pipelines;
+  and the plain scikit-learn ``baseline`` as pipelines, their hyper-parameters chosen by
+  grouped cross-validation over subjects (:class:`GroupTunedClassifier`);
 - :mod:`.training`: :func:`load_training_data`;
 - :mod:`.evaluation`: Scenario 1 and 2 of the thesis, :func:`evaluate`;
 - :mod:`.model`: :func:`train_orientation` and the model file (skops, never pickle);
@@ -16,26 +17,44 @@ cell pressures normalised by the frame's total.
 from __future__ import annotations
 
 from .classifier import (
+    BASELINE,
     DEFAULT_METHOD,
+    DEFAULT_PARAMS,
     DEFAULT_PCA,
     METHODS,
     CircularTemplateClassifier,
+    GaussianBayesClassifier,
+    GroupTunedClassifier,
     check_method,
     make_pipeline,
     parse_pca,
+    tune,
 )
-from .evaluation import OneSubjectSplit, WithinSubjectSplit, circular_error, configs_for, evaluate
+from .evaluation import (
+    PCA_CURVE_VARIANCE,
+    OneSubjectSplit,
+    WithinSubjectSplit,
+    circular_error,
+    configs_for,
+    evaluate,
+    pca_components,
+)
 from .model import TRUSTED_TYPES, OrientationModel, archive_types, load_model, save_model, train_orientation
 from .predict import OrientationResult, PredictOrientation, predict_log, predict_orientation
 from .training import DEFAULT_FLOOR, TrainingData, load_training_data
 
 __all__ = [
     "METHODS",
+    "BASELINE",
     "DEFAULT_METHOD",
+    "DEFAULT_PARAMS",
+    "PCA_CURVE_VARIANCE",
     "DEFAULT_PCA",
     "DEFAULT_FLOOR",
     "TRUSTED_TYPES",
     "CircularTemplateClassifier",
+    "GaussianBayesClassifier",
+    "GroupTunedClassifier",
     "WithinSubjectSplit",
     "OneSubjectSplit",
     "TrainingData",
@@ -47,6 +66,8 @@ __all__ = [
     "parse_pca",
     "load_training_data",
     "evaluate",
+    "tune",
+    "pca_components",
     "configs_for",
     "train_orientation",
     "save_model",

@@ -1,15 +1,23 @@
-"""The orientation classifiers (SPEC §3): the wrap-aware :class:`CircularTemplateClassifier`
-and the scikit-learn pipelines of every method (:func:`make_pipeline`).
+"""The orientation classifiers (SPEC §3): the wrap-aware :class:`CircularTemplateClassifier`,
+the Gaussian :class:`GaussianBayesClassifier`, the scikit-learn pipelines of every method
+(:func:`make_pipeline`) and their hyper-parameters chosen by grouped cross-validation over
+subjects (:class:`GroupTunedClassifier`, :func:`tune`).
+
+Every pixel-wise pipeline standardises the normalised features first and, with PCA, fits the
+PCA on the standardised features (PCA before the scaler would blow the low-variance noise
+components up to unit variance, which cost ``svm + PCA`` up to 9 points; docs/orientation.md).
 
 ``svm``
-    (PCA) + StandardScaler + RBF support vector machine with Platt-scaled probabilities.
+    StandardScaler + (PCA) + RBF support vector machine (C and gamma by grouped CV) with
+    Platt-scaled probabilities.
 ``bayes``
-    (PCA) + linear discriminant analysis with Ledoit-Wolf shrinkage: Gaussian class-conditional
-    likelihoods with a shared covariance and the class priors, giving the posterior of every
-    reference position (thesis Fig 3.10). A shared, shrunk covariance rather than naive Bayes
-    (cells under one pad are strongly correlated, so independence makes the posteriors wildly
-    over-confident) or QDA (a 1024 x 1024 covariance per class from a few hundred frames is
-    singular).
+    StandardScaler + (PCA) + :class:`GaussianBayesClassifier`: Gaussian class-conditional
+    likelihoods with regularised covariances (shrinkage chosen by grouped CV) and the class
+    priors, giving the posterior of every reference position (thesis Fig 3.10), calibrated by
+    temperature scaling.
+``baseline`` (evaluation only)
+    ``make_pipeline(StandardScaler(), SVC())`` with scikit-learn's defaults, so the tables show
+    at once whether a method is worth its name.
 ``circular`` (beyond the thesis, the default)
     Turning the hand on the bar shifts its pattern around the circumference. The method sums
     the frame over the bar's axis (so where along the bar a person holds does not matter),
@@ -31,11 +39,18 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from .._params import Interval, Options
 from ..exceptions import ParameterError
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_PCA", "CircularTemplateClassifier", "parse_pca", "check_method",
-           "make_pipeline"]
+__all__ = ["METHODS", "BASELINE", "DEFAULT_METHOD", "DEFAULT_PCA", "DEFAULT_PARAMS", "MIN_TUNING_GROUPS",
+           "CircularTemplateClassifier", "GaussianBayesClassifier", "GroupTunedClassifier", "parse_pca",
+           "check_method", "make_pipeline", "tune"]
 
 #: Classifier names (the ``method`` of a model).
 METHODS = ("circular", "svm", "bayes")
+#: The plain scikit-learn pipeline evaluated next to the methods (not a method of a model).
+BASELINE = "baseline"
+#: Hyper-parameters used when they are not tuned (fewer than MIN_TUNING_GROUPS subjects).
+DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"svm": {"C": 10.0, "gamma": "scale"}, "bayes": {"reg": 0.1}}
+#: Training subjects needed to choose hyper-parameters by grouped cross-validation.
+MIN_TUNING_GROUPS = 3
 #: The default method: it wins across subjects (docs/orientation.md).
 DEFAULT_METHOD = "circular"
 #: The default PCA setting of svm and bayes (fraction of variance kept, or None).
@@ -200,6 +215,99 @@ class CircularTemplateClassifier(ClassifierMixin, BaseEstimator):
         return self.classes_[np.argmax(self._scores(self._profiles(X)) * self.temperature_ + self.log_prior_, axis=1)]
 
 
+# --------------------------------------------------------------------------- Bayesian inference
+class GaussianBayesClassifier(ClassifierMixin, BaseEstimator):
+    """Bayes' rule with a Gaussian likelihood per class and the class priors (thesis Fig 3.10).
+
+    Each class ``k`` has its mean and its own covariance, shrunk towards its average
+    variance: ``(1 - reg) * S_k + reg * trace(S_k) / p * I``. With at most ``max_full``
+    features (e.g. after PCA) the covariance is full; above that it is diagonal with the same
+    shrinkage, which floors every cell's variance at ``reg`` times the class's mean variance
+    (a full 1024 x 1024 covariance per class from a few hundred frames costs more than it
+    brings). The posterior is ``prior_k * N(x; mu_k, Sigma_k)`` normalised over the classes.
+
+    Parameters
+    ----------
+    reg : float
+        Shrinkage in [0, 1].
+    max_full : int
+        Most features for which the covariance is full.
+
+    Attributes
+    ----------
+    classes_, class_prior_ : ndarray (K,)
+    means_ : ndarray (K, p)
+    variances_ : ndarray (K, p)
+        Eigenvalues of each class's covariance (its variances when diagonal).
+    rotations_ : ndarray (K, p, p) or (K, 0, 0)
+        Eigenvectors of each class's covariance; empty when diagonal.
+    """
+
+    def __init__(self, reg: float = 0.1, max_full: int = 128):
+        self.reg = reg
+        self.max_full = max_full
+
+    def fit(self, X: np.ndarray, y: np.ndarray) -> GaussianBayesClassifier:
+        X = np.asarray(X, dtype=np.float64)
+        self.classes_, yi = np.unique(np.asarray(y), return_inverse=True)
+        if len(self.classes_) < 2:
+            raise ValueError("need at least two classes")
+        n, p = X.shape
+        reg = float(self.reg)
+        full = p <= int(self.max_full)
+        counts = np.bincount(yi)
+        self.class_prior_ = counts / counts.sum()
+        floor = 1e-9 * float(X.var(axis=0).mean()) + 1e-12
+        means, variances, rotations = [], [], []
+        for k in range(len(self.classes_)):
+            Xk = X[yi == k]
+            mu = Xk.mean(axis=0)
+            D = Xk - mu
+            dof = max(len(Xk) - 1, 1)
+            if full:
+                S = D.T @ D / dof
+                target = max(float(np.trace(S)) / p, floor)
+                w, V = np.linalg.eigh((1.0 - reg) * S + reg * target * np.eye(p))
+                rotations.append(V)
+            else:
+                w = (D * D).sum(axis=0) / dof
+                target = max(float(w.mean()), floor)
+                w = (1.0 - reg) * w + reg * target
+            means.append(mu)
+            variances.append(np.maximum(w, floor))
+        self.means_ = np.stack(means)
+        self.variances_ = np.stack(variances)
+        self.rotations_ = np.stack(rotations) if full else np.zeros((len(self.classes_), 0, 0))
+        self.n_features_in_ = p
+        return self
+
+    def _joint_log_likelihood(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
+        out = np.empty((len(X), len(self.classes_)))
+        for k in range(len(self.classes_)):
+            Z = X - self.means_[k]
+            if self.rotations_.shape[1]:
+                Z = Z @ self.rotations_[k]
+            w = self.variances_[k]
+            out[:, k] = -0.5 * ((Z * Z / w).sum(axis=1) + np.log(w).sum() + len(w) * np.log(2 * np.pi))
+        return out + np.log(self.class_prior_)
+
+    def predict_log_proba(self, X: np.ndarray) -> np.ndarray:
+        z = self._joint_log_likelihood(X)
+        z -= z.max(axis=1, keepdims=True)
+        return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        return np.exp(self.predict_log_proba(X))
+
+    def decision_function(self, X: np.ndarray) -> np.ndarray:
+        """Log posteriors (what temperature scaling rescales)."""
+        return self.predict_log_proba(X)
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return self.classes_[np.argmax(self._joint_log_likelihood(X), axis=1)]
+
+
 # --------------------------------------------------------------------------- pipelines
 _PCA_TEXT = "'none' or a variance fraction in (0, 1]"
 
@@ -247,11 +355,20 @@ def _config_name(method: str, pca: float | None) -> str:
 
 
 def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int], random_state: int = 0,
-                  n_positions: int | None = None):
-    """The scikit-learn pipeline of a method.
+                  n_positions: int | None = None, params: dict[str, Any] | None = None, calibrated: bool = True):
+    """The scikit-learn pipeline of a method (or of :data:`BASELINE`).
 
-    ``n_positions`` (the number of equally spaced reference positions) lets the circular
-    method recognise positions absent from the training frames.
+    Parameters
+    ----------
+    n_positions : int, optional
+        The number of equally spaced reference positions: lets the circular method recognise
+        positions absent from the training frames.
+    params : dict, optional
+        Hyper-parameters of the classifier step ``clf`` (``C``, ``gamma`` of svm; ``reg`` of
+        bayes); :data:`DEFAULT_PARAMS` fill the others.
+    calibrated : bool
+        Wrap svm and bayes in their probability calibration (False: the bare classifier,
+        what the hyper-parameter search scores).
 
     Raises
     ------
@@ -260,31 +377,127 @@ def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int],
     """
     from sklearn.calibration import CalibratedClassifierCV
     from sklearn.decomposition import PCA
-    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import SVC
 
+    if method == BASELINE:
+        return Pipeline([("scale", StandardScaler()), ("clf", SVC())])
     check_method(method, pca)
-    steps: list[tuple[str, Any]] = []
     if method == "circular":
         rows, cols = (int(s) for s in sensor_shape)
         return Pipeline([("circular", CircularTemplateClassifier(shape=(rows, cols), n_positions=n_positions))])
+    steps: list[tuple[str, Any]] = [("scale", StandardScaler())]
     if pca is not None:
         steps.append(("pca", PCA(n_components=pca if pca < 1.0 else None, svd_solver="covariance_eigh",
                                  random_state=random_state)))
+    chosen = {**DEFAULT_PARAMS[method], **(params or {})}
+    clf: Any
     if method == "svm":
+        clf = SVC(kernel="rbf", C=float(chosen["C"]), gamma=chosen["gamma"], random_state=random_state)
         # Platt scaling of the SVM's decision values, fitted out-of-fold (what SVC's
         # deprecated probability=True did internally).
-        svc = SVC(kernel="rbf", C=10.0, gamma="scale", random_state=random_state)
-        steps += [("scale", StandardScaler()),
-                  ("svc", CalibratedClassifierCV(svc, method="sigmoid", cv=3, ensemble=False))]
+        calibration = "sigmoid"
     else:
-        steps.append(("lda", LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto")))
-    return Pipeline(steps)
+        clf = GaussianBayesClassifier(reg=float(chosen["reg"]))
+        # One temperature for all log posteriors: keeps the Bayes decision, tempers the
+        # over-confidence of many correlated cells.
+        calibration = "temperature"
+    if calibrated:
+        clf = CalibratedClassifierCV(clf, method=calibration, cv=3, ensemble=False)
+    return Pipeline(steps + [("clf", clf)])
 
 
+def _grid(method: str, pipe: Any, X: np.ndarray) -> dict[str, list[Any]]:
+    """Candidate hyper-parameters; gamma around scikit-learn's ``scale`` of the preprocessed frames."""
+    if method == "bayes":
+        return {"reg": [0.001, 0.003, 0.01, 0.03, 0.1, 0.3]}
+    Z = pipe[:-1].fit_transform(X)
+    scale = 1.0 / max(Z.shape[1] * float(Z.var()), 1e-12)
+    return {"C": [1.0, 10.0], "gamma": [scale / 3.0, scale, scale * 3.0]}
 
-# Model files name the class by its public place (skops records ``__module__``; TRUSTED_TYPES
-# lists it), not by this submodule: files written before the package split still load.
+
+def tune(method: str, pca: float | None, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None,
+         sensor_shape: tuple[int, int], *, n_splits: int = 3, max_frames: int = 1200) -> dict[str, Any]:
+    """Hyper-parameters of svm / bayes by grouped cross-validation over subjects.
+
+    ``GridSearchCV`` with ``GroupKFold`` (at most ``n_splits`` folds, no subject in two folds)
+    scores the bare classifier's accuracy on at most ``max_frames`` evenly spaced frames.
+    With fewer than :data:`MIN_TUNING_GROUPS` subjects (or for circular) nothing is
+    searched and the defaults are used.
+
+    Returns
+    -------
+    dict
+        ``params`` (the choice), ``tuned`` (bool), ``subjects``, ``folds``, ``frames``, and
+        when tuned ``grid`` (every candidate) with its mean CV accuracy ``cv_accuracy``.
+    """
+    from sklearn.model_selection import GridSearchCV, GroupKFold
+
+    n_groups = 0 if groups is None else len(np.unique(groups))
+    out: dict[str, Any] = {"params": dict(DEFAULT_PARAMS.get(method, {})), "tuned": False, "subjects": n_groups,
+                           "folds": 0, "frames": 0}
+    if method not in DEFAULT_PARAMS or n_groups < MIN_TUNING_GROUPS:
+        return out
+    step = max(1, int(np.ceil(len(y) / max_frames)))
+    Xs, ys, gs = X[::step], y[::step], np.asarray(groups)[::step]
+    pipe = make_pipeline(method, pca, sensor_shape, calibrated=False)
+    grid = {f"clf__{k}": v for k, v in _grid(method, pipe, Xs).items()}
+    folds = min(int(n_splits), n_groups)
+    search = GridSearchCV(pipe, grid, cv=GroupKFold(n_splits=folds), n_jobs=1, refit=False, error_score="raise")
+    search.fit(Xs, ys, groups=gs)
+    candidates = [{k.removeprefix("clf__"): _plain(v) for k, v in c.items()} for c in search.cv_results_["params"]]
+    out.update({
+        "params": {k.removeprefix("clf__"): _plain(v) for k, v in search.best_params_.items()},
+        "tuned": True, "folds": folds, "frames": int(len(ys)),
+        "grid": candidates, "cv_accuracy": [float(a) for a in search.cv_results_["mean_test_score"]],
+        "best_cv_accuracy": float(search.best_score_),
+    })
+    return out
+
+
+def _plain(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
+
+
+class GroupTunedClassifier(ClassifierMixin, BaseEstimator):
+    """A method's pipeline whose hyper-parameters :func:`tune` chooses on the training frames.
+
+    ``fit(X, y, groups=subject)``: the search runs over the training subjects only, so in a
+    leave-one-subject-out evaluation the left-out subject never influences the choice. Used by
+    the evaluation and by :func:`~robconf.orientation.train_orientation`, which stores the
+    fitted ``pipeline_`` (a plain Pipeline) in the model file.
+
+    Attributes
+    ----------
+    pipeline_ : sklearn Pipeline
+    search_ : dict
+        What :func:`tune` returned.
+    classes_ : ndarray
+    """
+
+    def __init__(self, method: str = "svm", pca: float | None = None, sensor_shape: tuple[int, int] = (32, 32),
+                 n_positions: int | None = None):
+        self.method = method
+        self.pca = pca
+        self.sensor_shape = sensor_shape
+        self.n_positions = n_positions
+
+    def fit(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None) -> GroupTunedClassifier:
+        self.search_ = tune(self.method, self.pca, X, y, groups, self.sensor_shape)
+        self.pipeline_ = make_pipeline(self.method, self.pca, self.sensor_shape, n_positions=self.n_positions,
+                                       params=self.search_["params"]).fit(X, y)
+        self.classes_ = self.pipeline_.classes_
+        return self
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return self.pipeline_.predict(X)
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        return self.pipeline_.predict_proba(X)
+
+
+# Model files name the classes by their public place (skops records ``__module__``; TRUSTED_TYPES
+# lists them), not by this submodule: files written before the package split still load.
 CircularTemplateClassifier.__module__ = "robconf.orientation"
+GaussianBayesClassifier.__module__ = "robconf.orientation"

@@ -18,11 +18,15 @@ import numpy as np
 from sklearn.model_selection import BaseCrossValidator
 
 from .._params import Options
-from ..exceptions import ParameterError
-from .classifier import _config_name, make_pipeline
+from ..exceptions import DataError, ParameterError
+from .classifier import BASELINE, GroupTunedClassifier, _config_name
 from .training import TrainingData
 
-__all__ = ["WithinSubjectSplit", "OneSubjectSplit", "circular_error", "evaluate", "configs_for"]
+__all__ = ["WithinSubjectSplit", "OneSubjectSplit", "circular_error", "evaluate", "configs_for", "pca_components",
+           "PCA_CURVE_VARIANCE"]
+
+#: Variance fraction of the thesis's Fig 3.8 (components needed per training-set size).
+PCA_CURVE_VARIANCE = 0.95
 
 #: What ``configs_for`` accepts: every method x PCA on/off, the trained one, or none.
 EVALUATE = Options("all", "method", "none")
@@ -89,14 +93,15 @@ class OneSubjectSplit(BaseCrossValidator):
 
 
 def _fold_predictions(pipe: Any, X: np.ndarray, y: np.ndarray, groups: np.ndarray, cv: BaseCrossValidator,
-                      n_jobs: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Fit every fold with scikit-learn's cross_validate; predict each fold's test frames in one batch."""
+                      n_jobs: int, subject: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Fit every fold with scikit-learn's cross_validate (each fit gets its frames' ``subject``
+    for the grouped hyper-parameter search); predict each fold's test frames in one batch."""
     from sklearn.model_selection import cross_validate
 
     if cv.get_n_splits(X, y, groups) == 0:
         return []
     res = cross_validate(pipe, X, y, groups=groups, cv=cv, return_estimator=True, return_indices=True,
-                         n_jobs=n_jobs, scoring=None)
+                         n_jobs=n_jobs, scoring=None, params={"groups": subject})
     return [(tr, te, est.predict(X[te])) for est, tr, te in zip(res["estimator"], res["indices"]["train"],
                                                                 res["indices"]["test"])]
 
@@ -118,8 +123,29 @@ def _stats(values: Sequence[float]) -> tuple[float, float]:
     return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0
 
 
-def _proba_to_pred(proba: np.ndarray, classes_seen: np.ndarray) -> np.ndarray:
-    return classes_seen[np.argmax(proba, axis=1)]
+def pca_components(X: np.ndarray, variance: float = PCA_CURVE_VARIANCE, sizes: int = 8,
+                   seed: int = 0) -> dict[str, Any]:
+    """Components a PCA of the standardised features needs to keep ``variance``, per training-set size.
+
+    The data of the thesis's Fig 3.8: ``sizes`` geometrically spaced frame counts from
+    ``min(50, N)`` to all ``N`` frames, each a random subset (``seed``) of ``X``.
+
+    Returns
+    -------
+    dict
+        ``variance``, ``frames`` (list of int) and ``components`` (list of int).
+    """
+    from sklearn.decomposition import PCA
+    from sklearn.preprocessing import StandardScaler
+
+    n = len(X)
+    counts = np.unique(np.round(np.geomspace(min(50, n), n, sizes)).astype(int)) if n >= 2 else np.array([], int)
+    order = np.random.default_rng(seed).permutation(n)
+    comps = []
+    for m in counts:
+        Z = StandardScaler().fit_transform(X[order[:m]])
+        comps.append(int(PCA(n_components=variance, svd_solver="covariance_eigh").fit(Z).n_components_))
+    return {"variance": float(variance), "frames": [int(m) for m in counts], "components": comps}
 
 
 def evaluate(
@@ -131,15 +157,28 @@ def evaluate(
 ) -> dict[str, Any]:
     """Scenario 1 and 2 of the thesis for every (method, pca) configuration.
 
+    The hyper-parameters of svm and bayes are chosen inside every training fold, over that
+    fold's subjects only (:class:`~robconf.orientation.GroupTunedClassifier`).
+
     Returns
     -------
     dict
         ``configs``: name -> per-configuration results (``scenario1`` rows per subject and
         test recording, ``pairs`` accuracy matrix train x test, ``loso`` rows per subject,
         confusion matrices, summary numbers, seconds); ``summary``: one row per configuration;
-        ``subjects``, ``classes``.
+        ``pca_components`` (Fig 3.8 data, :func:`pca_components`); ``subjects``, ``classes``.
+
+    Raises
+    ------
+    DataError
+        Fewer than two subjects: Scenario 2 (across subjects) cannot be evaluated.
     """
     from threadpoolctl import threadpool_limits
+
+    if configs and len(data.subjects) < 2:
+        raise DataError(f"the evaluation across subjects needs two or more subjects, the training frames are all "
+                        f"subject {data.subjects[0]}", ", ".join(f["file"] for f in data.files[:3]),
+                        "add another subject's logs, or skip the evaluation (evaluate 'none')")
 
     # One BLAS thread per fit: the many small fits of the evaluation run several times faster
     # than with BLAS threads competing for the cores (parallelism comes from n_jobs instead).
@@ -160,15 +199,14 @@ def _evaluate(data: TrainingData, configs: Sequence[tuple[str, float | None]], *
     r_code = np.array([recs.index(r) for r in data.recording])
     X, y = data.X, data.y
     n_subj = len(subjects)
-    out: dict[str, Any] = {"subjects": subjects, "classes": data.classes, "configs": {}}
+    out: dict[str, Any] = {"subjects": subjects, "classes": data.classes, "configs": {},
+                           "pca_components": pca_components(X)}
     steps = len(configs) * 3
     done = 0
-    # cross_val_predict label-encodes y; position indices survive that only if all are present.
-    n_positions = k if len(np.unique(y)) == k else None
     for method, pca in configs:
         name = _config_name(method, pca)
         t0 = _time.perf_counter()
-        pipe = make_pipeline(method, pca, data.sensor_shape, n_positions=n_positions)
+        pipe = GroupTunedClassifier(method, pca, data.sensor_shape, n_positions=k)
         res: dict[str, Any] = {"method": method, "pca": "none" if pca is None else pca}
         # Scenario 1: same subject, across recordings.
         s1_rows: dict[str, list[Any]] = {key: [] for key in (
@@ -176,7 +214,7 @@ def _evaluate(data: TrainingData, configs: Sequence[tuple[str, float | None]], *
         conf1 = np.zeros((k, k), dtype=np.int64)
         s1_subject_acc = [math.nan] * n_subj
         groups = np.stack([s_code, r_code], axis=1)
-        folds = _fold_predictions(pipe, X, y, groups, WithinSubjectSplit(), n_jobs)
+        folds = _fold_predictions(pipe, X, y, groups, WithinSubjectSplit(), n_jobs, s_code)
         tested = np.zeros(len(y), dtype=bool)
         pred_all = np.zeros(len(y), dtype=np.int64)
         for _, te, pred in folds:
@@ -204,34 +242,30 @@ def _evaluate(data: TrainingData, configs: Sequence[tuple[str, float | None]], *
         pairs = np.full((n_subj, n_subj), math.nan)
         pair_err = np.full((n_subj, n_subj), math.nan)
         conf2 = np.zeros((k, k), dtype=np.int64)
-        if n_subj >= 2:
-            for train_idx, test_idx, pred in _fold_predictions(pipe, X, y, s_code, OneSubjectSplit(), n_jobs):
-                ytr = s_code[train_idx[0]]
-                yt = y[test_idx]
-                conf2 += _confusion(yt, pred, k)
-                for xi in np.unique(s_code[test_idx]):
-                    m = s_code[test_idx] == xi
-                    pairs[ytr, xi] = float((pred[m] == yt[m]).mean())
-                    pair_err[ytr, xi] = float(circular_error(pred[m], yt[m], k).mean())
+        for train_idx, test_idx, pred in _fold_predictions(pipe, X, y, s_code, OneSubjectSplit(), n_jobs, s_code):
+            ytr = s_code[train_idx[0]]
+            yt = y[test_idx]
+            conf2 += _confusion(yt, pred, k)
+            for xi in np.unique(s_code[test_idx]):
+                m = s_code[test_idx] == xi
+                pairs[ytr, xi] = float((pred[m] == yt[m]).mean())
+                pair_err[ytr, xi] = float(circular_error(pred[m], yt[m], k).mean())
         done += 1
         progress(done, steps)
         # Scenario 2b: leave one subject out.
         loso_rows: dict[str, list[Any]] = {key: [] for key in (
             "subject", "frames", "accuracy", "error_positions", "error_deg")}
-        conf3 = np.zeros((k, k), dtype=np.int64)
-        if n_subj >= 2:
-            proba = cross_val_predict(pipe, X, y, groups=s_code, cv=LeaveOneGroupOut(), method="predict_proba",
-                                      n_jobs=n_jobs)
-            pred = _proba_to_pred(proba, np.unique(y))
-            conf3 = _confusion(y, pred, k)
-            for si in range(n_subj):
-                m = s_code == si
-                err = circular_error(pred[m], y[m], k)
-                loso_rows["subject"].append(subjects[si])
-                loso_rows["frames"].append(int(m.sum()))
-                loso_rows["accuracy"].append(float((pred[m] == y[m]).mean()))
-                loso_rows["error_positions"].append(float(err.mean()))
-                loso_rows["error_deg"].append(float(err.mean() * spacing))
+        pred = cross_val_predict(pipe, X, y, groups=s_code, cv=LeaveOneGroupOut(), n_jobs=n_jobs,
+                                 params={"groups": s_code})
+        conf3 = _confusion(y, pred, k)
+        for si in range(n_subj):
+            m = s_code == si
+            err = circular_error(pred[m], y[m], k)
+            loso_rows["subject"].append(subjects[si])
+            loso_rows["frames"].append(int(m.sum()))
+            loso_rows["accuracy"].append(float((pred[m] == y[m]).mean()))
+            loso_rows["error_positions"].append(float(err.mean()))
+            loso_rows["error_deg"].append(float(err.mean() * spacing))
         done += 1
         progress(done, steps)
         pair_test_mean = [float(np.nanmean(pairs[:, xi])) if np.isfinite(pairs[:, xi]).any() else math.nan
@@ -269,8 +303,9 @@ def _evaluate(data: TrainingData, configs: Sequence[tuple[str, float | None]], *
 
 
 def configs_for(evaluate: str, method: str, pca: float | None) -> list[tuple[str, float | None]]:
-    """The configurations to evaluate: ``"all"`` (every method x PCA on/off, and the trained
-    one), ``"method"`` (the trained one) or ``"none"``.
+    """The configurations to evaluate: ``"all"`` (every method x PCA on/off, the trained one,
+    and the plain scikit-learn :data:`~robconf.orientation.BASELINE`), ``"method"`` (the
+    trained one) or ``"none"``.
 
     Raises
     ------
@@ -289,4 +324,5 @@ def configs_for(evaluate: str, method: str, pca: float | None) -> list[tuple[str
             out.append((m, p))
     if (method, pca) not in out:
         out.append((method, pca))
+    out.append((BASELINE, None))
     return out

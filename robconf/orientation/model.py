@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DataError, ModelError
-from .classifier import DEFAULT_METHOD, DEFAULT_PCA, _config_name, make_pipeline
+from .classifier import DEFAULT_METHOD, DEFAULT_PCA, GroupTunedClassifier, _config_name
 from .evaluation import evaluate
 from .training import TrainingData
 
@@ -28,6 +28,7 @@ MODEL_VERSION = 1
 #: Every type a model file's pipeline may contain; nothing else is loaded.
 TRUSTED_TYPES = [
     "robconf.orientation.CircularTemplateClassifier",
+    "robconf.orientation.GaussianBayesClassifier",
     "sklearn.pipeline.Pipeline",
     "sklearn.preprocessing._data.StandardScaler",
     "sklearn.decomposition._pca.PCA",
@@ -35,7 +36,8 @@ TRUSTED_TYPES = [
     "sklearn.calibration.CalibratedClassifierCV",
     "sklearn.calibration._CalibratedClassifier",
     "sklearn.calibration._SigmoidCalibration",
-    "sklearn.discriminant_analysis.LinearDiscriminantAnalysis",
+    "sklearn.calibration._TemperatureScaling",
+    "sklearn.discriminant_analysis.LinearDiscriminantAnalysis",  # bayes of model files before issue 19
     "numpy.ndarray",
     "numpy.dtype",
     "numpy.float64",
@@ -119,16 +121,19 @@ def train_orientation(
     Returns
     -------
     OrientationModel
-        Save it with :func:`save_model`.
+        Save it with :func:`save_model`; ``info["tuning"]`` holds the hyper-parameters chosen
+        by grouped cross-validation over the subjects (:func:`~robconf.orientation.tune`).
     """
     from threadpoolctl import threadpool_limits
 
-    pipe = make_pipeline(method, pca, data.sensor_shape, n_positions=len(data.classes))
+    est = GroupTunedClassifier(method, pca, data.sensor_shape, n_positions=len(data.classes))
     evaluation = evaluate(data, evaluate_configs, n_jobs=n_jobs, progress=progress) if evaluate_configs else None
     t0 = _time.perf_counter()
     with threadpool_limits(limits=1):
-        pipe.fit(data.X, data.y)
+        est.fit(data.X, data.y, groups=data.subject)
+    pipe = est.pipeline_
     info = {
+        "tuning": est.search_,
         "training_files": [{k: v for k, v in f.items()} for f in data.files],
         "training_frames": int(len(data.y)),
         "fit_seconds": _time.perf_counter() - t0,
@@ -144,9 +149,13 @@ def train_orientation(
 def _evaluation_tree(ev: dict) -> dict:
     from ..logdata import Table
 
+    curve = ev["pca_components"]
     tree: dict[str, Any] = {
         "summary": Table({k: np.asarray(v) for k, v in ev["summary"].items()}),
         "subjects": list(ev["subjects"]),
+        "pca_components": Table({"frames": np.asarray(curve["frames"], dtype=np.int64),
+                                 "components": np.asarray(curve["components"], dtype=np.int64)}),
+        "pca_components_variance": float(curve["variance"]),
     }
     for name, res in ev["configs"].items():
         tree[name.replace("+", "_")] = {

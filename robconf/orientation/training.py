@@ -162,7 +162,7 @@ def load_training_data(
         ``stride`` below 1, or a ``label`` outside the grip ``signal``'s stream.
     DataError
         Missing ``subject``/``recording``/labels, mismatched sensors or classes, labels out
-        of range, a single class, a subject with no labeled established grasp.
+        of range or all -1, a single class, a subject with no labeled established grasp.
     """
     from ..io import open_log
 
@@ -230,6 +230,9 @@ def load_training_data(
             if bad.any():
                 raise DataError(f"label {int(lab[bad][0])} is not a class index (-1..{len(classes) - 1})",
                                 f"{where}:{label}[{int(np.argmax(bad))}]")
+            if not (lab >= 0).any():
+                raise DataError("every label is -1 (no frame is labeled)", f"{where}:{label}",
+                                "label each grasp's frames with the index of its reference position")
             pre = _Preprocessor(calibration, floor, None, detector.active_threshold, wrap)
             p, total, active = pre(raw, f"{where}:{signal}")
             det = detector.detect(t, total, active)

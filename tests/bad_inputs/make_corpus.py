@@ -542,6 +542,32 @@ def _(p):
     _h5(p, build, robconf=False)
 
 
+def _grasp_log(p, relabel: Callable[[np.ndarray], np.ndarray]) -> None:
+    """A short simulated grasp recording of subject 1 whose labels ``relabel`` rewrites."""
+    from robconf.io import write_log
+    from robconf.simulation import simulate
+
+    log = simulate("grasp-orientation", seed=3, subject=1, recording="LF", duration=8.0, hold=1.0)
+    g = log.streams["grip"]
+    g.signals["orientation"] = relabel(g.signals["orientation"]).astype(np.int16)
+    write_log(p, log)
+
+
+@_file("grasp-one-subject.h5")
+def _(p):
+    _grasp_log(p, lambda lab: lab)
+
+
+@_file("grasp-unlabelled.h5")
+def _(p):
+    _grasp_log(p, lambda lab: np.full_like(lab, -1))
+
+
+@_file("grasp-one-class.h5")
+def _(p):
+    _grasp_log(p, lambda lab: np.where(lab >= 0, 2, -1))
+
+
 @_file("calibration-strings.h5")
 def _(p):
     import h5py
@@ -873,6 +899,12 @@ CASES += [
     _c("train-not-hdf5", "train-orientation {d}/text.h5 -o {d}/o.h5", 3, "not an HDF5 file", ["o.h5"]),
     _c("train-unlabelled", "train-orientation {d}/good.h5 -o {d}/o.h5", 3, "recording", ["o.h5"]),
     _c("train-out-dir", "train-orientation {d}/good.h5 -o {d}/a-folder", 2, "output path is a directory"),
+    _c("train-evaluate-one-subject", "train-orientation {d}/grasp-one-subject.h5 --evaluate all -o {d}/o.h5", 3,
+       "needs two or more subjects", ["o.h5"]),
+    _c("train-labels-all-unlabelled", "train-orientation {d}/grasp-unlabelled.h5 -o {d}/o.h5", 3,
+       r"every label is -1 \(no frame is labeled\)", ["o.h5"]),
+    _c("train-one-class", "train-orientation {d}/grasp-one-class.h5 --evaluate none -o {d}/o.h5", 3,
+       r"single class \(P3\)", ["o.h5"]),
     # detect-reactions
     _c("reactions-no-force", "detect-reactions {d}/good.h5 -o {d}/o.h5", 2, "no grasp-force signal", ["o.h5"]),
     _c("reactions-all-nan", "detect-reactions {d}/values-all-nan.h5 --signal robot/speed -o {d}/o.h5", 3,
