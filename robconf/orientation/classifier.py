@@ -41,7 +41,7 @@ from ..exceptions import ParameterError
 
 __all__ = ["METHODS", "BASELINE", "DEFAULT_METHOD", "DEFAULT_PCA", "DEFAULT_PARAMS", "MIN_TUNING_GROUPS",
            "CircularTemplateClassifier", "GaussianBayesClassifier", "GroupTunedClassifier", "parse_pca",
-           "check_method", "make_pipeline", "tune"]
+           "check_method", "make_pipeline", "make_pca", "tune"]
 
 #: Classifier names (the ``method`` of a model).
 METHODS = ("circular", "svm", "bayes")
@@ -376,7 +376,6 @@ def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int],
         Unknown method, or PCA asked of the circular method (:func:`check_method`).
     """
     from sklearn.calibration import CalibratedClassifierCV
-    from sklearn.decomposition import PCA
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import SVC
@@ -389,8 +388,7 @@ def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int],
         return Pipeline([("circular", CircularTemplateClassifier(shape=(rows, cols), n_positions=n_positions))])
     steps: list[tuple[str, Any]] = [("scale", StandardScaler())]
     if pca is not None:
-        steps.append(("pca", PCA(n_components=pca if pca < 1.0 else None, svd_solver="covariance_eigh",
-                                 random_state=random_state)))
+        steps.append(("pca", make_pca(pca, random_state)))
     chosen = {**DEFAULT_PARAMS[method], **(params or {})}
     clf: Any
     if method == "svm":
@@ -406,6 +404,14 @@ def make_pipeline(method: str, pca: float | None, sensor_shape: tuple[int, int],
     if calibrated:
         clf = CalibratedClassifierCV(clf, method=calibration, cv=3, ensemble=False)
     return Pipeline(steps + [("clf", clf)])
+
+
+def make_pca(variance: float, random_state: int = 0):
+    """PCA keeping the fraction ``variance`` (all components at 1); scikit-learn picks the solver
+    (a full SVD for a few hundred frames of 1024 cells, the covariance for many frames of few)."""
+    from sklearn.decomposition import PCA
+
+    return PCA(n_components=variance if variance < 1.0 else None, random_state=random_state)
 
 
 def _grid(method: str, pipe: Any, X: np.ndarray) -> dict[str, list[Any]]:
@@ -432,6 +438,9 @@ def tune(method: str, pca: float | None, X: np.ndarray, y: np.ndarray, groups: n
         ``params`` (the choice), ``tuned`` (bool), ``subjects``, ``folds``, ``frames``, and
         when tuned ``grid`` (every candidate) with its mean CV accuracy ``cv_accuracy``.
     """
+    import tempfile
+
+    from joblib import Memory
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
     n_groups = 0 if groups is None else len(np.unique(groups))
@@ -444,8 +453,12 @@ def tune(method: str, pca: float | None, X: np.ndarray, y: np.ndarray, groups: n
     pipe = make_pipeline(method, pca, sensor_shape, calibrated=False)
     grid = {f"clf__{k}": v for k, v in _grid(method, pipe, Xs).items()}
     folds = min(int(n_splits), n_groups)
-    search = GridSearchCV(pipe, grid, cv=GroupKFold(n_splits=folds), n_jobs=1, refit=False, error_score="raise")
-    search.fit(Xs, ys, groups=gs)
+    with tempfile.TemporaryDirectory(prefix="robconf-tune-") as cache:
+        # Only the classifier's parameters vary: each fold's scaler and PCA are fitted once.
+        pipe.memory = Memory(cache, verbose=0)
+        search = GridSearchCV(pipe, grid, cv=GroupKFold(n_splits=folds), n_jobs=1, refit=False,
+                              error_score="raise")
+        search.fit(Xs, ys, groups=gs)
     candidates = [{k.removeprefix("clf__"): _plain(v) for k, v in c.items()} for c in search.cv_results_["params"]]
     out.update({
         "params": {k.removeprefix("clf__"): _plain(v) for k, v in search.best_params_.items()},

@@ -19,7 +19,7 @@ from sklearn.model_selection import BaseCrossValidator
 
 from .._params import Options
 from ..exceptions import DataError, ParameterError
-from .classifier import BASELINE, GroupTunedClassifier, _config_name
+from .classifier import BASELINE, GroupTunedClassifier, _config_name, make_pca
 from .training import TrainingData
 
 __all__ = ["WithinSubjectSplit", "OneSubjectSplit", "circular_error", "evaluate", "configs_for", "pca_components",
@@ -135,7 +135,6 @@ def pca_components(X: np.ndarray, variance: float = PCA_CURVE_VARIANCE, sizes: i
     dict
         ``variance``, ``frames`` (list of int) and ``components`` (list of int).
     """
-    from sklearn.decomposition import PCA
     from sklearn.preprocessing import StandardScaler
 
     n = len(X)
@@ -144,7 +143,7 @@ def pca_components(X: np.ndarray, variance: float = PCA_CURVE_VARIANCE, sizes: i
     comps = []
     for m in counts:
         Z = StandardScaler().fit_transform(X[order[:m]])
-        comps.append(int(PCA(n_components=variance, svd_solver="covariance_eigh").fit(Z).n_components_))
+        comps.append(int(make_pca(variance).fit(Z).n_components_))
     return {"variance": float(variance), "frames": [int(m) for m in counts], "components": comps}
 
 
