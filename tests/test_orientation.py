@@ -253,19 +253,37 @@ def test_all_methods_with_and_without_pca_are_evaluated_and_stored(tmp_path, sma
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     configs = summary["evaluation"]["summary"]["config"]
-    assert configs == ["circular", "svm", "svm+pca0.95", "bayes", "bayes+pca0.95"]
+    assert configs == ["circular", "svm", "svm+pca0.95", "bayes", "bayes+pca0.95", "baseline"]
     model = load_model(str(out))
     stored = model.evaluation
     assert list(stored["summary"]["config"]) == configs
-    for name in ("svm", "svm_pca0.95", "bayes", "bayes_pca0.95", "circular"):
+    # Fig 3.8 data: PCA components per training-set size, in the output and the model file.
+    curve = summary["evaluation"]["pca_components"]
+    assert list(stored["pca_components"]["frames"]) == curve["frames"]
+    assert curve["frames"][-1] == summary["training_frames"]
+    assert list(stored["pca_components"]["components"]) == curve["components"]
+    assert stored["pca_components_variance"] == 0.95
+    for name in ("svm", "svm_pca0.95", "bayes", "bayes_pca0.95", "circular", "baseline"):
         assert stored[name]["confusion_loso"].shape == (8, 8)
         assert len(stored[name]["scenario1"]["accuracy"]) == 4  # 2 subjects x 2 test recordings
     human = cli("train-orientation", *small_set[:4], "-o", tmp_path / "m2.h5", "--method", "bayes", "--pca", "0.95",
                 "--stride", "20")
     assert human.exit_code == 0, human.output
-    for text in ("Scenario 1", "Scenario 2", "confusion matrix", "combined results", "bayes+pca0.95"):
+    for text in ("Scenario 1", "Scenario 2", "confusion matrix", "combined results", "bayes+pca0.95",
+                 "hyper-parameters: reg=", "(thesis Fig 3.8)"):
         assert text in human.stdout
-    assert load_model(str(tmp_path / "m2.h5")).name == "bayes+pca0.95"
+    m2 = load_model(str(tmp_path / "m2.h5"))
+    assert m2.name == "bayes+pca0.95" and m2.pipeline[-1].estimator.__class__.__name__ == "GaussianBayesClassifier"
+    assert "reg=0.1 (defaults: 2 subjects, 3 needed to tune)" in human.stdout
+    assert m2.info["tuning"] == {"params": {"reg": 0.1}, "tuned": False, "subjects": 2, "folds": 0, "frames": 0}
+    # Four training subjects: the shrinkage is chosen by grouped CV, printed and stored.
+    tuned = cli("train-orientation", *small_set, "-o", tmp_path / "m4.h5", "--method", "bayes", "--stride", "20",
+                "--evaluate", "none")
+    assert tuned.exit_code == 0, tuned.output
+    tuning = load_model(str(tmp_path / "m4.h5")).info["tuning"]
+    assert tuning["tuned"] and tuning["subjects"] == 4 and tuning["folds"] == 3
+    assert tuning["params"]["reg"] in [g["reg"] for g in tuning["grid"]]
+    assert f"reg={tuning['params']['reg']:.4g} (grouped 3-fold cross-validation over 4 subjects" in tuned.stdout
     svm = cli("train-orientation", *small_set[:4], "-o", tmp_path / "svm.h5", "--method", "svm", "--stride", "20",
               "--evaluate", "none", "-q")
     assert svm.exit_code == 0, svm.output
@@ -350,18 +368,22 @@ def test_gaussian_bayes_posterior_matches_a_per_class_reference():
 def test_hyper_parameters_are_chosen_by_grouped_cv_over_the_training_subjects(small_data):
     from robconf.orientation import GroupTunedClassifier, tune
 
-    g = small_data.subject
+    X, y, g = small_data.X[::4], small_data.y[::4], small_data.subject[::4]
     three = np.isin(g, ["S1", "S2", "S3"])
-    res = tune("svm", 0.95, small_data.X[three], small_data.y[three], g[three], small_data.sensor_shape)
+    res = tune("svm", 0.95, X[three], y[three], g[three], small_data.sensor_shape)
     assert res["tuned"] and res["folds"] == 3 and res["subjects"] == 3
-    assert len(res["grid"]) == len(res["cv_accuracy"]) == 6
-    best = res["grid"][int(np.argmax(res["cv_accuracy"]))]
-    assert res["params"] == best and res["best_cv_accuracy"] == max(res["cv_accuracy"])
+    assert len(res["grid"]) == len(res["cv_accuracy"]) == len(res["cv_standard_error"]) == 6
+    assert {"C": 1.0, "gamma": "scale"} in res["grid"]
+    # The default stays unless the best candidate beats it by more than one standard error.
+    acc, se = np.array(res["cv_accuracy"]), np.array(res["cv_standard_error"])
+    best, default = int(np.argmax(acc)), res["grid"].index({"C": 1.0, "gamma": "scale"})
+    expected = best if acc[best] - acc[default] > se[best] else default
+    assert res["params"] == res["grid"][expected] and res["best_cv_accuracy"] == acc[expected]
     # Two subjects are too few to tune: the defaults, said so.
     two = np.isin(g, ["S1", "S2"])
-    res = tune("bayes", None, small_data.X[two], small_data.y[two], g[two], small_data.sensor_shape)
+    res = tune("bayes", None, X[two], y[two], g[two], small_data.sensor_shape)
     assert not res["tuned"] and res["params"] == {"reg": 0.1} and res["subjects"] == 2
-    est = GroupTunedClassifier("bayes", 0.95, small_data.sensor_shape).fit(small_data.X, small_data.y, groups=g)
+    est = GroupTunedClassifier("bayes", 0.95, small_data.sensor_shape).fit(X, y, groups=g)
     assert est.search_["tuned"] and set(est.search_["params"]) == {"reg"}
     np.testing.assert_allclose(est.predict_proba(small_data.X[:5]).sum(axis=1), 1.0)
 

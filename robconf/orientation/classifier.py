@@ -48,7 +48,8 @@ METHODS = ("circular", "svm", "bayes")
 #: The plain scikit-learn pipeline evaluated next to the methods (not a method of a model).
 BASELINE = "baseline"
 #: Hyper-parameters used when they are not tuned (fewer than MIN_TUNING_GROUPS subjects).
-DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"svm": {"C": 10.0, "gamma": "scale"}, "bayes": {"reg": 0.1}}
+#: They are scikit-learn's SVC defaults; the search leaves them only for a clear gain.
+DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"svm": {"C": 1.0, "gamma": "scale"}, "bayes": {"reg": 0.1}}
 #: Training subjects needed to choose hyper-parameters by grouped cross-validation.
 MIN_TUNING_GROUPS = 3
 #: The default method: it wins across subjects (docs/orientation.md).
@@ -415,12 +416,13 @@ def make_pca(variance: float, random_state: int = 0):
 
 
 def _grid(method: str, pipe: Any, X: np.ndarray) -> dict[str, list[Any]]:
-    """Candidate hyper-parameters; gamma around scikit-learn's ``scale`` of the preprocessed frames."""
+    """Candidate hyper-parameters (the defaults among them); gamma around scikit-learn's
+    ``scale`` (1 / (features x variance)) of the preprocessed frames."""
     if method == "bayes":
         return {"reg": [0.001, 0.003, 0.01, 0.03, 0.1, 0.3]}
     Z = pipe[:-1].fit_transform(X)
     scale = 1.0 / max(Z.shape[1] * float(Z.var()), 1e-12)
-    return {"C": [1.0, 10.0], "gamma": [scale / 3.0, scale, scale * 3.0]}
+    return {"C": [1.0, 10.0], "gamma": [scale / 3.0, "scale", scale * 3.0]}
 
 
 def tune(method: str, pca: float | None, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None,
@@ -429,8 +431,11 @@ def tune(method: str, pca: float | None, X: np.ndarray, y: np.ndarray, groups: n
 
     ``GridSearchCV`` with ``GroupKFold`` (at most ``n_splits`` folds, no subject in two folds)
     scores the bare classifier's accuracy on at most ``max_frames`` evenly spaced frames.
-    With fewer than :data:`MIN_TUNING_GROUPS` subjects (or for circular) nothing is
-    searched and the defaults are used.
+    The best candidate replaces the :data:`DEFAULT_PARAMS` only when it beats them by more
+    than one standard error of its fold scores: with a handful of subjects the folds are
+    noisy, and a lucky candidate generalises worse than the default. With fewer than
+    :data:`MIN_TUNING_GROUPS` subjects (or for circular) nothing is searched and the defaults
+    are used.
 
     Returns
     -------
@@ -460,11 +465,14 @@ def tune(method: str, pca: float | None, X: np.ndarray, y: np.ndarray, groups: n
                               error_score="raise")
         search.fit(Xs, ys, groups=gs)
     candidates = [{k.removeprefix("clf__"): _plain(v) for k, v in c.items()} for c in search.cv_results_["params"]]
+    score = search.cv_results_["mean_test_score"]
+    se = search.cv_results_["std_test_score"] / np.sqrt(folds)
+    best, default = int(search.best_index_), candidates.index(DEFAULT_PARAMS[method])
+    chosen = best if score[best] - score[default] > se[best] else default
     out.update({
-        "params": {k.removeprefix("clf__"): _plain(v) for k, v in search.best_params_.items()},
-        "tuned": True, "folds": folds, "frames": int(len(ys)),
-        "grid": candidates, "cv_accuracy": [float(a) for a in search.cv_results_["mean_test_score"]],
-        "best_cv_accuracy": float(search.best_score_),
+        "params": candidates[chosen], "tuned": True, "folds": folds, "frames": int(len(ys)),
+        "grid": candidates, "cv_accuracy": [float(a) for a in score], "cv_standard_error": [float(e) for e in se],
+        "best_cv_accuracy": float(score[chosen]),
     })
     return out
 
