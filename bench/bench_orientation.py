@@ -1,8 +1,9 @@
 """Benchmark of hand-orientation identification (issue 4).
 
 Prints:
-- training plus full evaluation (every method x PCA on/off, Scenario 1 and 2) on 10 simulated
-  subjects x 2 recordings x 40 s, with 2 jobs (target: under 2 minutes on 2 cores);
+- training plus full evaluation (every method x PCA on/off and the baseline, Scenario 1 and 2,
+  hyper-parameters tuned inside every fold) on 10 simulated subjects x 2 recordings x 40 s,
+  with 2 jobs (target: under 2 minutes on 2 cores), with the load average;
 - predict-orientation frames/s on a one-hour 100 Hz 32x32 log with the default model
   (target: >= 20,000 frames/s), for the library call and for the whole command (which also
   copies the input into the output file), and the peak memory of each.
@@ -92,7 +93,8 @@ def main() -> None:
         save_model(model, str(tmp / "model.h5"))
         total = time.perf_counter() - t0
         cpu = _cpu_s() - cpu0
-        print(f"train + full evaluation (5 configurations, 2 jobs): {total:.1f} s wall, {cpu:.1f} s CPU "
+        print(f"train + full evaluation ({len(model.evaluation['configs'])} configurations, 2 jobs): "
+              f"{total:.1f} s wall, {cpu:.1f} s CPU "
               f"incl. worker processes, i.e. about {cpu / 2:.0f} s on 2 free cores "
               f"(reading {t_load:.1f} s, {len(data.y)} training frames); target < 120 s; load average "
               f"{os.getloadavg()[0]:.1f}")

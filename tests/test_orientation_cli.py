@@ -38,6 +38,10 @@ def files(tmp_path_factory):
     lab = log.streams["grip"].signals["orientation"]
     log.streams["grip"].signals["orientation"] = np.where(lab >= 0, 0, -1).astype(lab.dtype)
     out["one-class"] = _write(d / "oneclass.h5", log)
+    log = simulate("grasp-orientation", seed=12, subject=6, **SMALL)
+    lab = log.streams["grip"].signals["orientation"]
+    log.streams["grip"].signals["orientation"] = np.full_like(lab, -1)
+    out["all-unlabelled"] = _write(d / "unlabelled.h5", log)
     log = simulate("grasp-orientation", seed=9, subject=4, **SMALL)
     raw = log.streams["grip"].signals["pressure"]
     log.streams["grip"].signals["pressure"] = np.repeat(raw[:1], len(raw), axis=0)  # hand never on the bar
@@ -88,12 +92,26 @@ def _check_error(result, code: int, words: str, out: Path, inputs: list[Path], b
     ("one-class", 3, "single class"),
     ("no-grasp", 3, "no labeled frame of an established grasp"),
     ("no-subject", 3, "no /meta attr 'subject'"),
+    ("all-unlabelled", 3, "every label is -1 (no frame is labeled)"),
 ])
 def test_train_bad_data(cli, files, tmp_path, case, code, words):
     inputs = [files["S1-LF"], files[case]] if case != "one-class" else [files[case]]
     before = [p.read_bytes() for p in inputs]
     out = tmp_path / "m.h5"
     _check_error(cli("train-orientation", *inputs, "-o", out, "--evaluate", "none"), code, words, out, inputs, before)
+
+
+@pytest.mark.parametrize("evaluate", ["all", "method"])
+def test_evaluation_of_a_single_subject_is_refused(cli, files, tmp_path, evaluate):
+    """Scenario 2 needs two subjects; one subject's two recordings train fine without evaluation."""
+    inputs = [files["S1-LF"], files["S1-LR"]]
+    before = [p.read_bytes() for p in inputs]
+    out = tmp_path / "m.h5"
+    _check_error(cli("train-orientation", *inputs, "-o", out, "--evaluate", evaluate, "--method", "svm"), 3,
+                 "the evaluation across subjects needs two or more subjects, the training frames are all subject S1",
+                 out, inputs, before)
+    ok = cli("train-orientation", *inputs, "-o", out, "--evaluate", "none", "--method", "svm", "-q")
+    assert ok.exit_code == 0 and out.exists()
 
 
 @pytest.mark.parametrize("args, words", [
