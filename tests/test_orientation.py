@@ -350,17 +350,18 @@ def test_gaussian_bayes_posterior_matches_a_per_class_reference():
     y = np.r_[np.zeros(30, int), np.ones(10, int)]
     reg = 0.2
     clf = GaussianBayesClassifier(reg=reg).fit(X, y)
+    # Shrinkage target: the within-class variance pooled over both classes, per feature.
+    pooled = sum(((X[y == k] - X[y == k].mean(axis=0)) ** 2).sum() for k in (0, 1)) / (40 - 2) / 3
     ref = []
     for k in (0, 1):
-        S = np.cov(X[y == k].T)
-        S = (1 - reg) * S + reg * np.trace(S) / 3 * np.eye(3)
+        S = (1 - reg) * np.cov(X[y == k].T) + reg * pooled * np.eye(3)
         ref.append(np.mean(y == k) * multivariate_normal(X[y == k].mean(axis=0), S).pdf(X))
     ref = np.array(ref).T
     np.testing.assert_allclose(clf.predict_proba(X), ref / ref.sum(axis=1, keepdims=True), rtol=1e-6, atol=1e-12)
     # Above max_full features the covariance is diagonal: the same shrinkage floors each variance.
     diag = GaussianBayesClassifier(reg=reg, max_full=2).fit(X, y)
     var = X[y == 1].var(axis=0, ddof=1)
-    np.testing.assert_allclose(diag.variances_[1], (1 - reg) * var + reg * var.mean())
+    np.testing.assert_allclose(diag.variances_[1], (1 - reg) * var + reg * pooled)
     with pytest.raises(ValueError, match="two classes"):
         GaussianBayesClassifier().fit(X, np.zeros(len(X)))
 

@@ -220,12 +220,13 @@ class CircularTemplateClassifier(ClassifierMixin, BaseEstimator):
 class GaussianBayesClassifier(ClassifierMixin, BaseEstimator):
     """Bayes' rule with a Gaussian likelihood per class and the class priors (thesis Fig 3.10).
 
-    Each class ``k`` has its mean and its own covariance, shrunk towards its average
-    variance: ``(1 - reg) * S_k + reg * trace(S_k) / p * I``. With at most ``max_full``
-    features (e.g. after PCA) the covariance is full; above that it is diagonal with the same
-    shrinkage, which floors every cell's variance at ``reg`` times the class's mean variance
-    (a full 1024 x 1024 covariance per class from a few hundred frames costs more than it
-    brings). The posterior is ``prior_k * N(x; mu_k, Sigma_k)`` normalised over the classes.
+    Each class ``k`` has its mean and its own covariance, shrunk towards the variance pooled
+    over all classes, ``s2 = sum_k trace(S_k (n_k - 1)) / ((n - K) p)``:
+    ``(1 - reg) * S_k + reg * s2 * I``. With at most ``max_full`` features (e.g. after PCA)
+    the covariance is full; above that it is diagonal with the same shrinkage, which floors
+    every cell's variance at ``reg * s2`` (a full 1024 x 1024 covariance per class from a few
+    hundred frames costs more than it brings). The posterior is ``prior_k * N(x; mu_k, Sigma_k)``
+    normalised over the classes.
 
     Parameters
     ----------
@@ -258,25 +259,24 @@ class GaussianBayesClassifier(ClassifierMixin, BaseEstimator):
         full = p <= int(self.max_full)
         counts = np.bincount(yi)
         self.class_prior_ = counts / counts.sum()
+        means = np.stack([X[yi == k].mean(axis=0) for k in range(len(self.classes_))])
+        D = X - means[yi]
+        # The shrinkage target is the variance pooled over all classes: a class seen in one
+        # grasp only has a tiny spread of its own, which would make every other grasp of it
+        # look impossible.
         floor = 1e-9 * float(X.var(axis=0).mean()) + 1e-12
-        means, variances, rotations = [], [], []
+        target = max(float((D * D).sum()) / max(n - len(self.classes_), 1) / p, floor)
+        variances, rotations = [], []
         for k in range(len(self.classes_)):
-            Xk = X[yi == k]
-            mu = Xk.mean(axis=0)
-            D = Xk - mu
-            dof = max(len(Xk) - 1, 1)
+            Dk = D[yi == k]
+            dof = max(len(Dk) - 1, 1)
             if full:
-                S = D.T @ D / dof
-                target = max(float(np.trace(S)) / p, floor)
-                w, V = np.linalg.eigh((1.0 - reg) * S + reg * target * np.eye(p))
+                w, V = np.linalg.eigh((1.0 - reg) * (Dk.T @ Dk / dof) + reg * target * np.eye(p))
                 rotations.append(V)
             else:
-                w = (D * D).sum(axis=0) / dof
-                target = max(float(w.mean()), floor)
-                w = (1.0 - reg) * w + reg * target
-            means.append(mu)
+                w = (1.0 - reg) * (Dk * Dk).sum(axis=0) / dof + reg * target
             variances.append(np.maximum(w, floor))
-        self.means_ = np.stack(means)
+        self.means_ = means
         self.variances_ = np.stack(variances)
         self.rotations_ = np.stack(rotations) if full else np.zeros((len(self.classes_), 0, 0))
         self.n_features_in_ = p
