@@ -253,19 +253,37 @@ def test_all_methods_with_and_without_pca_are_evaluated_and_stored(tmp_path, sma
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     configs = summary["evaluation"]["summary"]["config"]
-    assert configs == ["circular", "svm", "svm+pca0.95", "bayes", "bayes+pca0.95"]
+    assert configs == ["circular", "svm", "svm+pca0.95", "bayes", "bayes+pca0.95", "baseline"]
     model = load_model(str(out))
     stored = model.evaluation
     assert list(stored["summary"]["config"]) == configs
-    for name in ("svm", "svm_pca0.95", "bayes", "bayes_pca0.95", "circular"):
+    # Fig 3.8 data: PCA components per training-set size, in the output and the model file.
+    curve = summary["evaluation"]["pca_components"]
+    assert list(stored["pca_components"]["frames"]) == curve["frames"]
+    assert curve["frames"][-1] == summary["training_frames"]
+    assert list(stored["pca_components"]["components"]) == curve["components"]
+    assert stored["pca_components_variance"] == 0.95
+    for name in ("svm", "svm_pca0.95", "bayes", "bayes_pca0.95", "circular", "baseline"):
         assert stored[name]["confusion_loso"].shape == (8, 8)
         assert len(stored[name]["scenario1"]["accuracy"]) == 4  # 2 subjects x 2 test recordings
     human = cli("train-orientation", *small_set[:4], "-o", tmp_path / "m2.h5", "--method", "bayes", "--pca", "0.95",
                 "--stride", "20")
     assert human.exit_code == 0, human.output
-    for text in ("Scenario 1", "Scenario 2", "confusion matrix", "combined results", "bayes+pca0.95"):
+    for text in ("Scenario 1", "Scenario 2", "confusion matrix", "combined results", "bayes+pca0.95",
+                 "hyper-parameters: reg=", "(thesis Fig 3.8)"):
         assert text in human.stdout
-    assert load_model(str(tmp_path / "m2.h5")).name == "bayes+pca0.95"
+    m2 = load_model(str(tmp_path / "m2.h5"))
+    assert m2.name == "bayes+pca0.95" and m2.pipeline[-1].estimator.__class__.__name__ == "GaussianBayesClassifier"
+    assert "reg=0.1 (defaults: 2 subjects, 3 needed to tune)" in human.stdout
+    assert m2.info["tuning"] == {"params": {"reg": 0.1}, "tuned": False, "subjects": 2, "folds": 0, "frames": 0}
+    # Four training subjects: the shrinkage is chosen by grouped CV, printed and stored.
+    tuned = cli("train-orientation", *small_set, "-o", tmp_path / "m4.h5", "--method", "bayes", "--stride", "20",
+                "--evaluate", "none")
+    assert tuned.exit_code == 0, tuned.output
+    tuning = load_model(str(tmp_path / "m4.h5")).info["tuning"]
+    assert tuning["tuned"] and tuning["subjects"] == 4 and tuning["folds"] == 3
+    assert tuning["params"]["reg"] in [g["reg"] for g in tuning["grid"]]
+    assert f"reg={tuning['params']['reg']:.4g} (grouped 3-fold cross-validation over 4 subjects" in tuned.stdout
     svm = cli("train-orientation", *small_set[:4], "-o", tmp_path / "svm.h5", "--method", "svm", "--stride", "20",
               "--evaluate", "none", "-q")
     assert svm.exit_code == 0, svm.output
@@ -318,3 +336,115 @@ def test_circular_method_recognises_positions_it_never_saw():
     assert clf.classes_.tolist() == list(range(8))
     assert (clf.predict(X) == y).mean() == 1.0
     np.testing.assert_allclose(np.diff(clf.class_shift_), 4.0, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- issue 19: the thesis's methods
+def test_gaussian_bayes_posterior_matches_a_per_class_reference():
+    """Posterior = prior x Gaussian likelihood (shrunk covariance), normalised; hand-built with scipy."""
+    from scipy.stats import multivariate_normal
+
+    from robconf.orientation import GaussianBayesClassifier
+
+    rng = np.random.default_rng(3)
+    X = np.concatenate([rng.normal(0, 1, (30, 3)), rng.normal(2, 0.5, (10, 3)) @ np.diag([1, 2, 0.5])])
+    y = np.r_[np.zeros(30, int), np.ones(10, int)]
+    reg = 0.2
+    clf = GaussianBayesClassifier(reg=reg).fit(X, y)
+    # Shrinkage target: the within-class variance pooled over both classes, per feature.
+    pooled = sum(((X[y == k] - X[y == k].mean(axis=0)) ** 2).sum() for k in (0, 1)) / (40 - 2) / 3
+    ref = []
+    for k in (0, 1):
+        S = (1 - reg) * np.cov(X[y == k].T) + reg * pooled * np.eye(3)
+        ref.append(np.mean(y == k) * multivariate_normal(X[y == k].mean(axis=0), S).pdf(X))
+    ref = np.array(ref).T
+    np.testing.assert_allclose(clf.predict_proba(X), ref / ref.sum(axis=1, keepdims=True), rtol=1e-6, atol=1e-12)
+    # Above max_full features the covariance is diagonal: the same shrinkage floors each variance.
+    diag = GaussianBayesClassifier(reg=reg, max_full=2).fit(X, y)
+    var = X[y == 1].var(axis=0, ddof=1)
+    np.testing.assert_allclose(diag.variances_[1], (1 - reg) * var + reg * pooled)
+    with pytest.raises(ValueError, match="two classes"):
+        GaussianBayesClassifier().fit(X, np.zeros(len(X)))
+
+
+def test_hyper_parameters_are_chosen_by_grouped_cv_over_the_training_subjects(small_data):
+    from robconf.orientation import GroupTunedClassifier, tune
+
+    X, y, g = small_data.X[::4], small_data.y[::4], small_data.subject[::4]
+    three = np.isin(g, ["S1", "S2", "S3"])
+    res = tune("svm", 0.95, X[three], y[three], g[three], small_data.sensor_shape)
+    assert res["tuned"] and res["folds"] == 3 and res["subjects"] == 3
+    assert len(res["grid"]) == len(res["cv_accuracy"]) == len(res["cv_standard_error"]) == 6
+    assert {"C": 1.0, "gamma": "scale"} in res["grid"]
+    # The default stays unless the best candidate beats it by more than one standard error.
+    acc, se = np.array(res["cv_accuracy"]), np.array(res["cv_standard_error"])
+    best, default = int(np.argmax(acc)), res["grid"].index({"C": 1.0, "gamma": "scale"})
+    expected = best if acc[best] - acc[default] > se[best] else default
+    assert res["params"] == res["grid"][expected] and res["best_cv_accuracy"] == acc[expected]
+    # Two subjects are too few to tune: the defaults, said so.
+    two = np.isin(g, ["S1", "S2"])
+    res = tune("bayes", None, X[two], y[two], g[two], small_data.sensor_shape)
+    assert not res["tuned"] and res["params"] == {"reg": 0.1} and res["subjects"] == 2
+    est = GroupTunedClassifier("bayes", 0.95, small_data.sensor_shape).fit(X, y, groups=g)
+    assert est.search_["tuned"] and set(est.search_["params"]) == {"reg"}
+    np.testing.assert_allclose(est.predict_proba(small_data.X[:5]).sum(axis=1), 1.0)
+
+
+def _loso_reference(data, pipe) -> float:
+    """Mean over subjects of leave-one-subject-out accuracy of a plain scikit-learn pipeline."""
+    from sklearn.model_selection import LeaveOneGroupOut, cross_val_predict
+
+    pred = cross_val_predict(pipe, data.X, data.y, groups=data.subject, cv=LeaveOneGroupOut())
+    return float(np.mean([(pred[data.subject == s] == data.y[data.subject == s]).mean() for s in data.subjects]))
+
+
+def _assert_thesis_methods_match_the_baseline(data):
+    from sklearn.naive_bayes import GaussianNB
+    from sklearn.pipeline import make_pipeline as sk_pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import SVC
+
+    configs = [("svm", None), ("svm", 0.95), ("bayes", None), ("bayes", 0.95), ("baseline", None)]
+    ev = evaluate(data, configs, n_jobs=2)
+    loso = {name: res["loso_mean"] for name, res in ev["configs"].items()}
+    # The baseline row is exactly the five-line scikit-learn pipeline.
+    assert loso["baseline"] == pytest.approx(_loso_reference(data, sk_pipeline(StandardScaler(), SVC())))
+    for name in ("svm", "svm+pca0.95", "bayes+pca0.95"):
+        assert loso[name] >= loso["baseline"] - 0.01, (name, loso)
+    assert loso["bayes"] >= _loso_reference(data, sk_pipeline(StandardScaler(), GaussianNB())), loso
+    return ev
+
+
+@pytest.fixture(scope="module")
+def second_hand_data(tmp_path_factory):
+    """Six subjects of another hand model on a 12 x 28 sensor (tests/orientation_hand.py)."""
+    import orientation_hand
+
+    files = orientation_hand.write_set(tmp_path_factory.mktemp("second-hand"), subjects=6, grasps=16)
+    return load_training_data([str(p) for p in files])
+
+
+def test_thesis_methods_match_the_plain_pipeline_on_another_hand_and_sensor(second_hand_data):
+    assert second_hand_data.sensor_shape == (12, 28) and second_hand_data.cell_max == 255
+    ev = _assert_thesis_methods_match_the_baseline(second_hand_data)
+    curve = ev["pca_components"]
+    assert curve["variance"] == 0.95 and curve["frames"][-1] == len(second_hand_data.y)
+    assert curve["frames"] == sorted(curve["frames"]) and all(1 <= c <= 336 for c in curve["components"])
+
+
+def test_thesis_methods_match_the_plain_pipeline_on_simulated_subjects(tmp_path_factory):
+    files = write_orientation_set(tmp_path_factory.mktemp("six"), subjects=6, seed=2, **SMALL)
+    _assert_thesis_methods_match_the_baseline(load_training_data([str(p) for p in files], stride=10))
+
+
+def test_pca_components_against_a_plain_pca():
+    from sklearn.decomposition import PCA
+    from sklearn.preprocessing import StandardScaler
+
+    from robconf.orientation import pca_components
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(400, 5)) @ rng.normal(size=(5, 40)) + 0.01 * rng.normal(size=(400, 40))
+    curve = pca_components(X, sizes=4)
+    assert curve["frames"] == [50, 100, 200, 400]
+    full = PCA(0.95).fit(StandardScaler().fit_transform(X)).n_components_
+    assert curve["components"][-1] == full <= 5
