@@ -60,7 +60,9 @@ def test_demo_runs_the_real_recordings_shipped_in_sample_logs(tmp_path, cli):
     from robconf_cli.demo import real_data_steps
 
     steps = real_data_steps(tmp_path, SAMPLE_DIR / "external")
-    assert demo_steps(SAMPLE_DIR, tmp_path)[-len(steps):] == steps
+    everything = demo_steps(SAMPLE_DIR, tmp_path)
+    assert everything[-len(steps) - 1:-1] == steps  # then the report over every result closes the demo
+    assert everything[-1].argv[0] == "report" and everything[-1].outputs == ["report.html"]
     assert steps[0].argv[:2] == ["import", "--list"]
     for arg in (a for s in steps for a in s.argv if "external" in a):
         assert arg.startswith(str(SAMPLE_DIR / "external")) and (SAMPLE_DIR / "external").joinpath(

@@ -47,7 +47,7 @@ from robconf.live import (  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = REPO / "configs" / "role-change.yaml"
-ROBOT_CHANNELS = ["blast_button", "blast_point[0]", "blast_point[1]"]
+ROBOT_CHANNELS = ["blast_button", "blast_point[0]", "blast_point[1]", "operator_force"]
 
 
 # --------------------------------------------------------------------------- mapping, no LSL
@@ -83,9 +83,9 @@ def test_channel_count_checked_against_the_spec():
     spec = read_spec(SPEC)
     check_channels(spec, "robot", channel_signals(ROBOT_CHANNELS, "robot"), "here")  # fits
     with pytest.raises(DataError, match=r"has 3 channel\(s\) but observation 'path_dev' measures .* 2-D path"):
-        check_channels(spec, "robot", {"blast_point": [0, 1, 2], "blast_button": [3]}, "here")
+        check_channels(spec, "robot", {"blast_point": [0, 1, 2], "blast_button": [3], "operator_force": [4]}, "here")
     with pytest.raises(DataError, match=r"no channel for robot/blast_button.*signals found: blast_point"):
-        check_channels(spec, "robot", {"blast_point": [0, 1]}, "here")
+        check_channels(spec, "robot", {"blast_point": [0, 1], "operator_force": [2]}, "here")
 
 
 # --------------------------------------------------------------------------- helpers
@@ -99,8 +99,8 @@ def _outlet(name: str, labels: list[str], source_id: str | None = None, rate: fl
 
 
 def _on_path(k: int) -> list[float]:
-    """A blasting sample on the path's top edge, button pressed."""
-    return [1.0, 0.001 * (k % 800), 0.5]
+    """A blasting sample on the path's top edge, button pressed, a live (changing) handlebar force."""
+    return [1.0, 0.001 * (k % 800), 0.5, 10.0 + 0.01 * (k % 7)]
 
 
 def _session(spec, stale_after: float = 5.0) -> LiveSession:
@@ -182,11 +182,11 @@ def test_cli_no_such_stream_names_what_was_found(cli):
 
 
 def test_cli_channel_count_mismatch_is_bad_data(cli, tmp_path):
-    out = _outlet("kuka", ["blast_button", "blast_point[0]", "blast_point[1]", "blast_point[2]"])
+    out = _outlet("kuka", ["blast_button", "blast_point[0]", "blast_point[1]", "blast_point[2]", "operator_force"])
     res = cli("live", "--task", SPEC, "--in", "robot=kuka", "--timeout", "3", "--record", tmp_path / "r.h5")
     assert res.exit_code == 3, res.output
     assert "has 3 channel(s) but observation 'path_dev' measures the distance to a 2-D path" in res.output
-    assert "4 channels: blast_button, blast_point[0]" in res.output
+    assert "5 channels: blast_button, blast_point[0]" in res.output
     assert not (tmp_path / "r.h5").exists()
     # an explicit map picks two of the three
     res = cli("live", "--task", SPEC, "--in", "robot=kuka", "--map", "robot/blast_point=1,9", "--timeout", "3")
@@ -268,8 +268,8 @@ def test_end_to_end_replay_live_record_and_rescore(tmp_path):
     while not ch.empty():
         labels.append(ch.child_value("label"))
         ch = ch.next_sibling("channel")
-    assert labels == outlet_channels(["blasting_path_accuracy"]) == ["C", "omega", "leader",
-                                                                     "phi[blasting_path_accuracy]"]
+    assert labels == outlet_channels(["blasting_path_accuracy", "force_sensing"]) == [
+        "C", "omega", "leader", "phi[blasting_path_accuracy]", "phi[force_sensing]"]
     inlet.open_stream(timeout=5)
     stop = threading.Event()
 
