@@ -64,13 +64,15 @@ def test_two_simulations_into_one_file(tmp_path):
 def test_two_scores_into_one_file_and_two_in_place_updates(raw, tmp_path):
     dest = tmp_path / "scored.h5"
     procs = [_start("score", raw, "-o", dest, "-q") for _ in range(2)]
-    assert all(code == 0 for code, _ in map(_finish, procs))
+    results = [_finish(p) for p in procs]
+    assert all(code == 0 for code, _ in results), results
     with open_log(dest) as r:
         assert r.has("/confidence") and r.streams
     same = tmp_path / "inplace.h5"
     same.write_bytes(raw.read_bytes())
     procs = [_start("score", same, "--in-place", "-o", same, "-q") for _ in range(2)]
-    assert all(code == 0 for code, _ in map(_finish, procs))
+    results = [_finish(p) for p in procs]
+    assert all(code == 0 for code, _ in results), results
     with open_log(same) as r:
         assert r.has("/confidence") and r.has("/streams")
     _no_temps(tmp_path)

@@ -38,7 +38,7 @@ __all__ = ["update_in_place"]
 
 _NEW = ".robconf-new"
 #: Seconds to wait for another process to close the log before rewriting it instead.
-_LOCK_WAIT = 2.0
+_LOCK_WAIT = 10.0  # s: another in-place writer grafting under heavy load can hold the lock this long
 _T = TypeVar("_T")
 
 
