@@ -256,24 +256,19 @@ class Log:
         path : path-like or ``"-"``
             Destination (``"-"``: stdout).
         in_place : bool
-            Allow ``path`` to be the file this log was read from: the results are then grafted
-            into it without copying it (:func:`robconf.io.update_in_place`).
+            Allow ``path`` to be the file this log was read from (it is still replaced
+            atomically: a kill leaves the old file or the new one).
         overwrite : bool
             Allow replacing an existing file other than the input.
         figures : mapping of path to Result, optional
             Figures drawn by ``result.save_figures(path)`` inside the atomic write, so a failing
             figure leaves no output either.
         """
-        from .io import update_in_place, write_result
+        from .io import write_result
 
         if not overwrite and str(path) != "-" and Path(path).exists():
             raise UsageError("output exists", str(path), "give overwrite=True or another name")
-        source = self._base.path
-        if in_place and source is not None and str(path) != "-" and Path(path).exists() \
-                and os.path.samefile(source, path):  # the groups grafted into the file: nothing copied
-            target = update_in_place(self._base, self._replaced())
-        else:
-            target = write_result(self._base, path, in_place=in_place, replace=self._replaced())
+        target = write_result(self._base, path, in_place=in_place, replace=self._replaced())
         with target as out:
             for result in self._pending:
                 with out.provenance(result.provenance()):

@@ -7,15 +7,13 @@ written to a temporary file beside the destination and renamed over it only when
 so an interrupted run leaves the old file or the new one, never half.
 
 Modules: :mod:`.reader` (:func:`open_log`, :class:`LogReader`), :mod:`.writer`
-(:func:`write_result`, :func:`write_log`, :class:`MemoryOutput`), :mod:`.inplace`
-(:func:`update_in_place`: results grafted into a log without copying it), :mod:`.trees` (model and
+(:func:`write_result`, :func:`write_log`, :class:`MemoryOutput`), :mod:`.trees` (model and
 calibration files, foreign HDF5 files as plain values).
 """
 
 from __future__ import annotations
 
 from ._guards import MAX_CHUNK_BYTES, open_hdf5_file
-from .inplace import update_in_place
 from .reader import CHUNK_BYTES, FORMAT_NAME, FORMAT_VERSION, GroupData, LogReader, SignalInfo, open_log
 from .trees import H5Node, read_hdf5_nodes, read_tree_file, write_tree_file
 from .writer import (
@@ -42,7 +40,6 @@ __all__ = [
     "Appender",
     "open_log",
     "write_result",
-    "update_in_place",
     "write_log",
     "memory_log",
     "MemoryOutput",
