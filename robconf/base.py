@@ -215,7 +215,7 @@ def run_step(
         opened = not isinstance(log, Log)
         lg = log if isinstance(log, Log) else read_log(log)
         try:
-            result = step.compute(lg)
+            result = step._compute(lg)  # parameters were checked above, before anything was opened
             if output is not None:
                 lg.with_results(result).save(output, in_place=in_place,
                                              figures={plot: result} if plot is not None else None)

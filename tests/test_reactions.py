@@ -14,7 +14,6 @@ from robconf.exceptions import DataError, UsageError
 from robconf.reactions import (
     COLUMNS,
     ReactionDetector,
-    baseline_noise,
     block_mean,
     despike,
     detect_reaction_events,
@@ -160,16 +159,6 @@ def test_robust_sd_of_gaussian_noise_is_its_sd():
     x = np.random.default_rng(0).normal(3.0, 0.7, 200_000)
     assert robust_sd(x) == pytest.approx(0.7, rel=0.02)
     assert math.isnan(robust_sd(np.array([np.nan])))
-
-
-def test_baseline_noise_ignores_transitions():
-    """Mostly transitions (a short handover): the sigma-clipped MAD is the steady parts' noise."""
-    rng = np.random.default_rng(0)
-    dev = rng.normal(0.0, 0.1, 3000)
-    dev[:1800] += np.tile(np.linspace(-10.0, 10.0, 100), 18)  # transitions over 60 % of the record
-    valid = np.ones(3000, dtype=bool)
-    assert robust_sd(dev) > 1.0
-    assert baseline_noise(dev, valid, lag=2) == pytest.approx(0.1, rel=0.2)
 
 
 def test_lowpass_zero_phase_keeps_timing_and_causal_delays():

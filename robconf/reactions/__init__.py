@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from .detector import DETECTOR_CONSTRAINTS, ReactionDetector, ReactionResult, detect_reaction_events, nothing_found
 from .filters import (
-    baseline_noise,
     block_mean,
     condition,
     despike,
@@ -52,7 +51,6 @@ __all__ = [
     "lowpass",
     "moving_baseline",
     "robust_sd",
-    "baseline_noise",
     "despike",
     "block_mean",
     "condition",

@@ -14,7 +14,7 @@ import numpy as np
 from ..exceptions import DataError
 
 __all__ = ["sampling_rate", "block_mean", "condition", "lowpass", "despike", "robust_sd", "moving_baseline",
-           "baseline_noise", "difference_noise", "noise_gain", "moving_trend_sd"]
+           "difference_noise", "noise_gain", "moving_trend_sd"]
 
 _MAD_TO_SD = 1.4826
 
@@ -213,43 +213,6 @@ def moving_trend_sd(x: np.ndarray, window: int, guard: int) -> np.ndarray:
         out = np.sqrt(np.maximum(resid, 0.0) / np.maximum(m - 2.0, 1.0))
     out[m < 3] = np.nan
     return out
-
-
-def baseline_noise(dev: np.ndarray, valid: np.ndarray, lag: int, clip: float = 3.0, iterations: int = 5) -> float:
-    """Robust SD of the deviation from the moving baseline where the hand is steady.
-
-    Starts from 1.4826·MAD over every valid sample, then sigma-clips: samples deviating by
-    more than ``clip`` SDs, and the ``lag`` samples after each (the moving baseline trails an
-    event by its window), are left out and the MAD is taken again, until it stops shrinking.
-    A record that is mostly transitions (a short handover) still gets the noise of its steady
-    parts rather than the size of its transitions.
-    """
-    dev = np.asarray(dev, dtype=np.float64)
-    keep = np.asarray(valid, dtype=bool) & np.isfinite(dev)
-    # every m-th sample: the filtered deviation is smooth, so 200 k samples estimate its MAD
-    # as well as 3.6 M do, at a fraction of the cost of the medians
-    m = max(1, len(dev) // 200_000)
-    if m > 1:
-        dev, keep, lag = dev[::m], keep[::m], max(1, lag // m)
-    sigma = robust_sd(dev[keep])
-    if not (math.isfinite(sigma) and sigma > 0):
-        return sigma
-    floor = max(10, int(0.1 * keep.sum()))
-    idx = np.arange(len(dev))
-    for _ in range(iterations):
-        med = np.median(dev[keep])
-        out = keep & (np.abs(dev - med) > clip * sigma)
-        c = np.concatenate([[0], np.cumsum(out)])
-        near = c[idx + 1] - c[np.clip(idx - lag, 0, None)] > 0  # an outlier within the last ``lag`` samples
-        nxt = keep & ~near
-        if nxt.sum() < floor:
-            break
-        new = robust_sd(dev[nxt])
-        if not (new > 0) or new >= 0.98 * sigma:
-            sigma = min(sigma, new) if new > 0 else sigma
-            break
-        sigma, keep = new, nxt
-    return float(sigma)
 
 
 def difference_noise(x: np.ndarray) -> float:
