@@ -36,8 +36,8 @@ os.environ["LSLAPICFG"] = str(CFG)  # before anything imports pylsl
 
 from robconf.io import write_log  # noqa: E402
 from robconf.live import LiveSession  # noqa: E402
+from robconf.scoring.spec import read_spec  # noqa: E402
 from robconf.simulation import simulate  # noqa: E402
-from robconf.spec import read_spec  # noqa: E402
 
 SPEC = Path(__file__).resolve().parents[1] / "configs" / "role-change.yaml"
 

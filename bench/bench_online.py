@@ -24,8 +24,8 @@ import time
 import numpy as np
 
 from robconf.log import Log
-from robconf.online import OnlineScorer, iter_samples, run_stream
-from robconf.spec import read_spec
+from robconf.scoring.online import OnlineScorer, iter_samples, run_stream
+from robconf.scoring.spec import read_spec
 
 SPEC = """
 task: bench-4
@@ -115,7 +115,7 @@ def main() -> None:
         print(f"{'':10s} CPU  {stats(cpu[50:])}")
 
     # where a step's time goes: the kernels it calls, each timed alone on the same steps
-    from robconf import confidence as conf
+    from robconf.scoring import confidence as conf
 
     sc = OnlineScorer(spec, loss=True)
     plan, cw = sc._plan, sc._weights

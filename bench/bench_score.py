@@ -9,10 +9,10 @@ Scores at t_step = 0.1 s (288,000 steps) and 0.01 s (2.88 M steps) and prints se
   every dataset with SHA-256 and copying it to a new file (fsync, rename), and the ratio of the
   two (target: at most 1.5x),
 - the computation alone on a log in memory (:meth:`robconf.Log.from_streams`),
-- the φ kernel alone (:func:`robconf.confidence.advance_phi`, the blocked scan),
+- the φ kernel alone (:func:`robconf.scoring.confidence.advance_phi`, the blocked scan),
 
 and the ratio to a plain per-step Python loop (one pass over the steps doing the sampling,
-ops, shapes, conditions, φ, C and loss of SPEC §4 per step; at 2.88 M steps it is timed on
+ops, shapes, conditions, φ, C and loss of docs/method.md §4 per step; at 2.88 M steps it is timed on
 the first 10 % and scaled). Usage: ``python bench/bench_score.py [--hours 8]``.
 """
 
@@ -34,12 +34,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from robconf.base import run_step  # noqa: E402
-from robconf.conditions import BoolOp, Name, Neg, Not, Num  # noqa: E402
-from robconf.confidence import Score, advance_phi, compute_confidence, reference_phi  # noqa: E402
 from robconf.io import open_log, write_log  # noqa: E402
 from robconf.log import Log  # noqa: E402
 from robconf.logdata import LogData, Stream  # noqa: E402
-from robconf.spec import read_spec  # noqa: E402
+from robconf.scoring.conditions import BoolOp, Name, Neg, Not, Num  # noqa: E402
+from robconf.scoring.confidence import Score, advance_phi, compute_confidence, reference_phi  # noqa: E402
+from robconf.scoring.spec import read_spec  # noqa: E402
 
 SPEC = """
 task: bench
@@ -133,7 +133,7 @@ def _shape(shape, x, m, p):
 
 
 def plain_loop(spec, signals: dict, max_steps: int | None = None) -> np.ndarray:
-    """A straightforward per-step implementation of SPEC §4 (latest-sample ops used by the bench spec)."""
+    """A straightforward per-step implementation of docs/method.md §4 (latest-sample ops used by the bench spec)."""
     obs = spec.observations
     # plain Python lists: the loop should not pay numpy's per-element overhead
     signals = {o.signal: (signals[o.signal][0].tolist(), signals[o.signal][1].tolist()) for o in obs.values()}

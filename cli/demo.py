@@ -143,7 +143,7 @@ def demo_steps(samples: Path, out: Path) -> list[DemoStep]:
 
 
 def report_step(steps: list[DemoStep], out: Path) -> DemoStep:
-    """The last step: one HTML report over every final result of the steps before (SPEC §11).
+    """The last step: one HTML report over every final result of the steps before (docs/method.md §11).
 
     A log is final when no later step reads it (a scored log that ``roles`` went on from is
     inside the roles log; the calibration and the orientation model are not logs).

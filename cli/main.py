@@ -40,7 +40,7 @@ _ENVIRONMENT = {errno.ENOENT, errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOT
 
 
 class RobconfGroup(TyperGroup):
-    """Turns every error raised below the top-level group into SPEC §8's one-line form."""
+    """Turns every error raised below the top-level group into docs/method.md §8's one-line form."""
 
     # typer's Context is the subclass of its (vendored, private) click Context that it passes here
     def invoke(self, ctx: typer.Context):  # type: ignore[override]

@@ -1,4 +1,4 @@
-"""Option types shared by every command, declared once (SPEC §8)."""
+"""Option types shared by every command, declared once (docs/method.md §8)."""
 
 from __future__ import annotations
 

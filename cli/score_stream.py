@@ -11,7 +11,7 @@ from pathlib import Path
 
 
 def score_stream(task: Path | None, quiet: bool = False, **unused: object) -> None:
-    """Run :func:`robconf.online.run_stream` on stdin/stdout with the spec ``task``.
+    """Run :func:`robconf.scoring.online.run_stream` on stdin/stdout with the spec ``task``.
 
     ``unused`` are the other options of ``robconf score`` (LOG, ``-o``, ``--plot`` ...): none
     of them applies to a stream, so giving one is bad usage rather than silently ignored.
@@ -23,8 +23,8 @@ def score_stream(task: Path | None, quiet: bool = False, **unused: object) -> No
         for an invalid spec.
     """
     from robconf.exceptions import UsageError
-    from robconf.online import run_stream
-    from robconf.spec import read_spec
+    from robconf.scoring.online import run_stream
+    from robconf.scoring.spec import read_spec
 
     # --json is what the stream mode prints anyway; everything else needs a log
     given = [name for name, value in unused.items() if value not in (None, False) and name.lstrip("-") != "json"]

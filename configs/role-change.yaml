@@ -5,7 +5,7 @@
 # while blasting. The robot's confidence in the person rests on one critical component,
 # the accuracy of the blasting path: the distance from the spot to the path is penalised
 # beyond the error boundary and rewarded inside it (the reward R_a and penalty P_a(a) of
-# Fig 5.5). The role-change method (SPEC §5) then suggests when the robot should take
+# Fig 5.5). The role-change method (docs/method.md §5) then suggests when the robot should take
 # control (and when to hand it back).
 #
 # `robconf simulate role-change` writes logs that match this spec (robot/blast_point,
@@ -61,7 +61,7 @@ health:
   ignore: [robot/blast_button]   # a button holds its value by design
 
 roles:
-  # The thesis defaults (SPEC §5, Fig 5.1-5.3): 2 s horizon (n_C = 20), C̄_thresh 0.5,
+  # The thesis defaults (docs/method.md §5, Fig 5.1-5.3): 2 s horizon (n_C = 20), C̄_thresh 0.5,
   # ω_max 100 for each term (order ω1, ω2, ω3), λ_Ċ = 0.15 /s (β ≈ -7.33),
   # λ_C̈ = 3.0 /s² (α ≈ -0.366); no hysteresis or dwell (the thesis's behaviour).
   t_horizon: 2.0

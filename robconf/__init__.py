@@ -1,6 +1,6 @@
 """robconf: robot confidence in its human co-worker, and role change, for pHRC.
 
-Everything a command does is a library call (SPEC §10)::
+Everything a command does is a library call (docs/method.md §10)::
 
     import robconf
     log = robconf.read_log("run.h5")
@@ -34,13 +34,13 @@ _LAZY = {
     "Result": "base",
     "run_step": "base",
     # task specs
-    "read_spec": "spec",
-    "TaskSpec": "spec",
-    # the pipeline steps as objects (SPEC §10) and as functions
+    "read_spec": "scoring.spec",
+    "TaskSpec": "scoring.spec",
+    # the pipeline steps as objects (docs/method.md §10) and as functions
     "ApplyCalibration": "calibration",
     "PredictOrientation": "orientation",
     "DetectReactions": "reactions",
-    "Score": "confidence",
+    "Score": "scoring.confidence",
     "Roles": "role_change",
     "Calibration": "calibration",
     "fit_calibration": "calibration",
@@ -48,10 +48,10 @@ _LAZY = {
     "train_orientation": "orientation",
     "predict_orientation": "orientation",
     "detect_reactions": "reactions",
-    "score": "confidence",
+    "score": "scoring.confidence",
     "roles": "role_change",
     "simulate": "simulation:simulate_log",
-    # the report (SPEC §11)
+    # the report (docs/method.md §11)
     "build_report": "report",
     "write_report": "report",
     # logging

@@ -1,4 +1,4 @@
-"""The one shape of every pipeline step (SPEC §10): :class:`Step`, :class:`Result`, :func:`run_step`.
+"""The one shape of every pipeline step (docs/method.md §10): :class:`Step`, :class:`Result`, :func:`run_step`.
 
 A step is an object whose constructor only stores its parameters (as in scikit-learn);
 ``_parameter_constraints`` declares what each accepts and :meth:`Step.check` validates them in
@@ -232,7 +232,7 @@ STEPS: Mapping[str, str] = {
     "calibrate-apply": "robconf.calibration:ApplyCalibration",
     "predict-orientation": "robconf.orientation:PredictOrientation",
     "detect-reactions": "robconf.reactions:DetectReactions",
-    "score": "robconf.confidence:Score",
+    "score": "robconf.scoring.confidence:Score",
     "roles": "robconf.role_change:Roles",
 }
 

@@ -1,6 +1,6 @@
 """What is in a log (``robconf inspect``) and whether it is well-formed (``robconf validate``).
 
-Both report dead sensors as warnings (SPEC §4.1 sensor health), which never make a log
+Both report dead sensors as warnings (docs/method.md §4.1 sensor health), which never make a log
 invalid: a signal is *frozen* when every sample equals the first (NaN equals NaN; at least two
 samples), *stuck* when it is a floating-point signal with fewer than :data:`STUCK_DISTINCT`
 distinct values (rows, for a vector) over more than :data:`STUCK_SAMPLES` samples. Integer and

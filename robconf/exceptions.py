@@ -2,7 +2,7 @@
 
 Every error a user can cause is a :class:`RobconfError` whose message reads
 ``what (where; hint)``; the command line prints it on one line as ``error: ...`` and
-exits with :attr:`RobconfError.exit_code` (SPEC §8: 2 bad usage or spec, 3 bad data).
+exits with :attr:`RobconfError.exit_code` (docs/method.md §8: 2 bad usage or spec, 3 bad data).
 """
 
 from __future__ import annotations

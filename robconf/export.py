@@ -1,4 +1,4 @@
-"""Export one group of a log as CSV or JSON for spreadsheets and statistics packages (SPEC §9).
+"""Export one group of a log as CSV or JSON for spreadsheets and statistics packages (docs/method.md §9).
 
 A time-series group (one with a ``time`` dataset: a stream, ``/confidence``, ``/roles``,
 ``/calibrated/grip`` ...) becomes one row per time step: ``time`` first, then every dataset

@@ -1,4 +1,4 @@
-"""Established-grasp detection and grasp-pattern features (SPEC §3, thesis Fig 3.7).
+"""Established-grasp detection and grasp-pattern features (docs/method.md §3, thesis Fig 3.7).
 
 A hand closing on the handlebar shows as a rise of the total pressure and of the number of
 active cells (cells reading over 25 counts, thesis Fig 3.7); once both have risen and
@@ -8,7 +8,7 @@ total pressure and active-cell count, and marks the frames where both are within
 of their plateau and the total pressure changes slowly. Every threshold is a parameter of
 :class:`GraspDetector` and reported with the result.
 
-Features (SPEC §3): cell pressures normalised by the frame's total, so a firm and a light
+Features (docs/method.md §3): cell pressures normalised by the frame's total, so a firm and a light
 grip of the same hand at the same place look alike.
 """
 

@@ -1,4 +1,4 @@
-"""The :class:`Log`: one robconf recording, lazy over its file or held in memory (SPEC §1, §10).
+"""The :class:`Log`: one robconf recording, lazy over its file or held in memory (docs/method.md §1, §10).
 
 Modelled on MNE-Python's ``Raw``: a log read from disk keeps its file open and reads a signal
 only when asked (every read is validated and hashed for provenance, through
@@ -301,7 +301,7 @@ def read_log(path: str | os.PathLike, *, verbose: Any = None) -> Log:
     UsageError
         The path does not exist or is a folder.
     DataError
-        Not a valid robconf log (SPEC §1).
+        Not a valid robconf log (docs/method.md §1).
     """
     from .io import open_log
 

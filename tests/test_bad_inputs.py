@@ -19,7 +19,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from bad_inputs.make_corpus import CASES, FILES, write_corpus
 
 #: A refusal must be quick: no case may take longer than this (seconds, wall clock).
@@ -200,12 +199,11 @@ def test_output_never_replaces_a_model_or_calibration_the_command_read(tmp_path)
     """A command's output over its model/calibration/spec file is refused, not written."""
     import numpy as np
     import pytest as _pytest
+    from conftest import make_simple_log
 
     from robconf import _inputs
     from robconf.exceptions import UsageError
     from robconf.io import open_log, read_tree_file, write_result, write_tree_file
-
-    from conftest import make_simple_log
 
     log = make_simple_log(tmp_path / "log.h5", duration=0.5)
     model = tmp_path / "model.h5"

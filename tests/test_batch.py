@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from robconf.batch import expand_logs, load_pipeline, parse_pipeline, run_batch
-from robconf.pipeline import build_step
 from robconf.exceptions import SpecError, UsageError
+from robconf.pipeline import build_step
 
 REPO = Path(__file__).resolve().parents[1]
 TASK = REPO / "configs" / "role-change.yaml"

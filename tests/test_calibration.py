@@ -1,4 +1,4 @@
-"""Grip sensor model, calibration fit/apply and `robconf calibrate` (SPEC §2, issue 3)."""
+"""Grip sensor model, calibration fit/apply and `robconf calibrate` (docs/method.md §2, issue 3)."""
 
 from __future__ import annotations
 
@@ -152,7 +152,7 @@ def test_linear_model_and_constant_load(recordings, tmp_path, caplog):
 
 # --------------------------------------------------------------------------- apply
 def _reference_apply(raw, cal):
-    """Plain per-cell, per-frame reference of SPEC §2's formulas."""
+    """Plain per-cell, per-frame reference of docs/method.md §2's formulas."""
     T, rows, cols = raw.shape
     bad = cal.dead | cal.hot
     p = np.zeros((T, rows, cols))

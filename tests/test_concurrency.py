@@ -16,10 +16,9 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 
 from robconf.io import open_log
-
-from conftest import run_cli
 
 
 def _start(*args) -> subprocess.Popen:

@@ -1,4 +1,4 @@
-"""The restricted condition evaluator (SPEC §4.1): grammar, precedence, NaN semantics, safety."""
+"""The restricted condition evaluator (docs/method.md §4.1): grammar, precedence, NaN semantics, safety."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robconf.conditions import parse_condition
 from robconf.exceptions import SpecError
+from robconf.scoring.conditions import parse_condition
 
 NAN = float("nan")
 ENV = {"a": np.array([0.0, 1.0, NAN, 2.0, -1.0]), "b": np.array([1.0, 0.0, 1.0, NAN, 3.0])}

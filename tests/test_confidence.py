@@ -1,7 +1,7 @@
-"""Shapes, observation ops, the φ/C/loss recursion (SPEC §4.1-4.4).
+"""Shapes, observation ops, the φ/C/loss recursion (docs/method.md §4.1-4.4).
 
 Hand-computed cases, then hypothesis property tests against a plain per-step reference
-scorer written from SPEC §4.1-4.4 below (scalar Python, bisect, math), on random specs and
+scorer written from docs/method.md §4.1-4.4 below (scalar Python, bisect, math), on random specs and
 random logs with streams at unrelated rates, jittered timestamps and NaN dropouts.
 """
 
@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from roles_helpers import log_of
 
-from robconf.confidence import (
+from robconf.scoring.confidence import (
     advance_phi,
     compute_confidence,
     confidence_from_phi,
@@ -26,8 +26,8 @@ from robconf.confidence import (
     score,
     summarize,
 )
-from robconf.flows import arc_flows
-from robconf.observations import (
+from robconf.scoring.flows import arc_flows
+from robconf.scoring.observations import (
     compute_observations,
     distance_to_polyline,
     moving_stats,
@@ -35,8 +35,8 @@ from robconf.observations import (
     sample_mean,
     update_grid,
 )
-from robconf.shapes import evaluate_shape
-from robconf.spec import read_spec
+from robconf.scoring.shapes import evaluate_shape
+from robconf.scoring.spec import read_spec
 
 NAN = float("nan")
 
@@ -247,7 +247,7 @@ def test_summary_drops_name_the_component():
 
 # --------------------------------------------------------------------------- reference scorer
 def _ref_shape(shape: str, x: float, m: float, p: dict) -> float:
-    """SPEC §4.1 shapes, scalar math."""
+    """docs/method.md §4.1 shapes, scalar math."""
     if math.isnan(x):
         return NAN
     if shape == "linear":
@@ -344,7 +344,7 @@ def _seg_dist(p, a, b):
 
 
 def reference_score(spec_dict: dict, conds: dict, signals: dict):
-    """A plain per-step scorer written from SPEC §4.1-4.4 (no numpy on the hot path)."""
+    """A plain per-step scorer written from docs/method.md §4.1-4.4 (no numpy on the hot path)."""
     t_step = spec_dict["t_step"]
     obs = spec_dict["observations"]
     t0 = max(signals[o["signal"].split("[")[0]][0][0] for o in obs.values())

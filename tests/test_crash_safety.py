@@ -22,10 +22,9 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 
 from robconf.io import open_log
-
-from conftest import run_cli
 
 TRIALS = 2  # per writer; 7 writers
 

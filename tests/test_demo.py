@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import REPO
 
-from robconf_cli.demo import demo_steps, find_samples
 from robconf.exceptions import UsageError
 from robconf.io import open_log
 from robconf.simulation import simulate
 from robconf.simulation.samples import SAMPLES
-
-from conftest import REPO
+from robconf_cli.demo import demo_steps, find_samples
 
 SAMPLE_DIR = REPO / "sample_logs"
 

@@ -10,7 +10,6 @@ counts are bounded so the file runs in well under a minute.
 from __future__ import annotations
 
 import atexit
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -18,12 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import REPO
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from robconf.exceptions import RobconfError, SpecError
-
-from conftest import REPO
 
 FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
                 database=None)
@@ -162,7 +160,7 @@ def _bundled_specs() -> list[str]:
 
 
 def _load(text: str) -> None:
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     try:
         read_spec(text + "\n")  # a newline: always text, never a path
@@ -247,7 +245,7 @@ def test_spec_loader_mutated_bundled_specs(text):
 ])
 def test_spec_loader_hostile_documents(text, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     with pytest.raises(SpecError):
         read_spec(text + "\n")
@@ -261,7 +259,7 @@ _COND_ALPHABET = st.sampled_from(list("abxyz_019.()<>=!+-*/%&|~^[]{},'\" \t\n@:;
 
 
 def _parse(text: str):
-    from robconf.conditions import parse_condition
+    from robconf.scoring.conditions import parse_condition
 
     try:
         return parse_condition(text, "components.c.enabled_when")
@@ -302,7 +300,7 @@ def _expressions():
 @FUZZ
 @given(_expressions(), st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=8))
 def test_condition_valid_grammar_parses_and_evaluates(text, values):
-    from robconf.conditions import parse_condition
+    from robconf.scoring.conditions import parse_condition
 
     cond = parse_condition(text)
     env = {name: np.array(values) for name in cond.names}
@@ -336,7 +334,7 @@ def test_condition_valid_grammar_parses_and_evaluates(text, values):
 ])
 def test_condition_refuses_python(text, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    from robconf.conditions import parse_condition
+    from robconf.scoring.conditions import parse_condition
 
     with pytest.raises(SpecError):
         cond = parse_condition(text)

@@ -1,4 +1,4 @@
-"""Sensor health (SPEC §4.1, issue 16): the ``age`` op, ``/confidence/health``, the stale warning,
+"""Sensor health (docs/method.md §4.1, issue 16): the ``age`` op, ``/confidence/health``, the stale warning,
 simulated sensor faults, frozen/stuck signals in validate/inspect, and operators with lapses."""
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from roles_helpers import log_of
 
 import robconf
 from robconf.exceptions import SpecError, UsageError
-from robconf.observations import compute_observations
-from robconf.online import OnlineScorer, iter_samples, run_stream
+from robconf.scoring.observations import compute_observations
+from robconf.scoring.online import OnlineScorer, iter_samples, run_stream
+from robconf.scoring.spec import read_spec
 from robconf.simulation import simulate
-from robconf.spec import read_spec
 
 #: the force signal each scenario's bundled config watches with an age penalty
 FORCE = {"anbot-blasting": "robot/operator_force", "smart-hoist": "handle/force", "teleop": "arm/contact_force",

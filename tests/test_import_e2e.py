@@ -7,10 +7,9 @@ import io
 
 import numpy as np
 import scipy.io
+from test_import_real import import_handover, import_panda
 
 from robconf.io import open_log
-
-from test_import_real import import_handover, import_panda
 
 REPO_CONFIGS = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs"
 

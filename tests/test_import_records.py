@@ -8,15 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.io
+from test_import_csv import one_line_error
 
 from robconf.exceptions import ParameterError
 from robconf.importers import ImportOptions, import_sources
-from robconf.importers.listing import describe_sources
 from robconf.importers.errors import OptionError
+from robconf.importers.listing import describe_sources
 from robconf.importers.mat_records import parse_rows
 from robconf.io import open_log
-
-from test_import_csv import one_line_error
 
 
 def cells(*items) -> np.ndarray:

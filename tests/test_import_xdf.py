@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_import_csv import one_line_error
 
 from robconf.importers import ImportOptions, import_sources
 from robconf.io import open_log
-from test_import_csv import one_line_error
 
 XDF = Path(__file__).parent / "data" / "xdf"  # the xdf-modules example files (MIT, LICENSE beside them)
 

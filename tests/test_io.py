@@ -7,18 +7,16 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import make_simple_log, run_cli
 
 from robconf.exceptions import DataError, UsageError
 from robconf.io import Provenance, open_log, write_log, write_result
 from robconf.logdata import LogData, Stream, Table
-
-from conftest import make_simple_log, run_cli
 
 
 def _raw_h5(path: Path, build) -> Path:

@@ -3,7 +3,7 @@
 ``robconf simulate role-change ... && robconf score ... && robconf roles ... && robconf export ...``
 is ``robconf.simulate`` -> ``robconf.score`` -> ``robconf.roles`` -> ``Log.with_results(...).save``
 -> ``robconf.export.export_group``; every dataset the two write, and every exported row, must be
-the same. Then the library's own promises (SPEC §10): a log in memory scores as the same log on
+the same. Then the library's own promises (docs/method.md §10): a log in memory scores as the same log on
 disk, DataFrames, the figure, and parameter errors that name the parameter (the flag on the CLI).
 """
 
@@ -209,8 +209,8 @@ def test_parameter_errors_name_the_parameter_or_the_flag(both, cli, tmp_path):
 
 
 def test_top_level_names():
-    from robconf.confidence import Score, score
     from robconf.role_change import Roles, roles
+    from robconf.scoring.confidence import Score, score
 
     assert (robconf.Score, robconf.Roles, robconf.score, robconf.roles) == (Score, Roles, score, roles)
     assert Score().get_params() == {"task": None, "thresholds": None, "drop_below": None, "max_steps": None}

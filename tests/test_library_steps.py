@@ -1,4 +1,4 @@
-"""calibrate-apply, predict-orientation and detect-reactions as library steps (SPEC §10).
+"""calibrate-apply, predict-orientation and detect-reactions as library steps (docs/method.md §10).
 
 For each step: the library on a :class:`robconf.Log` in memory writes exactly what the command
 writes for the same log saved to disk; a bad parameter names the parameter in the library and

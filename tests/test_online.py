@@ -1,4 +1,4 @@
-"""robconf.online: fed sample by sample it gives the offline /confidence and /roles."""
+"""robconf.scoring.online: fed sample by sample it gives the offline /confidence and /roles."""
 
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from roles_helpers import log_of
 
-from robconf import confidence, flows
-from robconf import role_change as roles
 from robconf.exceptions import DataError, UsageError
-from robconf.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
-from robconf.spec import read_spec
+from robconf.role_change import step as roles
+from robconf.scoring import confidence, flows
+from robconf.scoring.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
+from robconf.scoring.spec import read_spec
 
 SPEC_TEXT = """
 task: online-test
@@ -346,8 +346,8 @@ def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
 
 # --------------------------------------------------------------------------- float kernels == array kernels
 # The online step runs the offline formulas on Python floats; each must give the array value bit for bit.
-from robconf.conditions import parse_condition  # noqa: E402
-from robconf.shapes import bind_shape  # noqa: E402
+from robconf.scoring.conditions import parse_condition  # noqa: E402
+from robconf.scoring.shapes import bind_shape  # noqa: E402
 
 _EDGE_X = [math.nan, -math.inf, math.inf, -1e300, 1e300, 0.0, -0.0, 1e-300]
 _finite = st.floats(-50, 50, allow_nan=False)

@@ -1,4 +1,4 @@
-"""Hand-orientation identification (SPEC §3): detection, the classifiers, evaluation, model files."""
+"""Hand-orientation identification (docs/method.md §3): detection, the classifiers, evaluation, model files."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reaction detection (SPEC §6): building blocks against plain references, hand-made
+"""Reaction detection (docs/method.md §6): building blocks against plain references, hand-made
 signals with known onsets and causes, the simulated grasp-reaction scenario, bad inputs."""
 
 from __future__ import annotations

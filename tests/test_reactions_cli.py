@@ -173,7 +173,7 @@ def test_invert_for_a_sensor_reading_negative(cli, tmp_path):
 
 
 def test_default_signal_is_calibrated_grip_force(cli, tmp_path):
-    """/calibrated/grip/force wins over the /meta attr (SPEC default)."""
+    """/calibrated/grip/force wins over the /meta attr (the documented default)."""
     from robconf.io import Provenance, write_result
 
     log = force_log(tmp_path / "raw.h5", np.full(1200, 2.0))

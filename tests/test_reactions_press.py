@@ -1,5 +1,5 @@
 """Reactions on force recordings like real ones (issue 14): the noise estimate that ignores slow
-task force, --noise/--threshold/--min-snr, slow-ramp onsets, peaks up to the end, SPEC §6's kind
+task force, --noise/--threshold/--min-snr, slow-ramp onsets, peaks up to the end, docs/method.md §6's kind
 rule, scoring against one's own CSV labels, the press-task scenario and the bad inputs."""
 
 from __future__ import annotations
@@ -181,7 +181,7 @@ def test_bad_levels_are_usage_errors(param, value):
         ReactionDetector(**{param: value}).detect(t, np.sin(t))
 
 
-# --------------------------------------------------------------------------- the kind rule (SPEC §6)
+# --------------------------------------------------------------------------- the kind rule (docs/method.md §6)
 def test_first_change_in_the_window_decides():
     # robot jumps at 9.6 and 9.9 s, the human changes at 9.75 s, the grip rises at 10.0 s
     fs = 250.0

@@ -216,7 +216,7 @@ def test_grid_bound_names_the_size_and_max_steps_raises_it(tmp_path, spec):
     from robconf.exceptions import DataError
     from robconf.io import write_log
     from robconf.logdata import LogData, Stream
-    from robconf.observations import grid_steps
+    from robconf.scoring.observations import grid_steps
 
     write_log(tmp_path / "long.h5", LogData(streams={"robot": Stream(
         time=np.array([0.0, 2000.0]), signals={"speed": np.array([0.2, 0.2])})}))
@@ -229,13 +229,13 @@ def test_grid_bound_names_the_size_and_max_steps_raises_it(tmp_path, spec):
 
 # --------------------------------------------------------------------------- item 9: the stream
 def _stream_spec():
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     return read_spec(SPEC.replace("robot/speed", "a/x"))
 
 
 def test_stream_restarts_after_a_jump_beyond_max_gap_and_emits_each_step_at_once():
-    from robconf.online import run_stream
+    from robconf.scoring.online import run_stream
 
     out, err = io.StringIO(), io.StringIO()
     seen_before_line: dict[int, int] = {}
@@ -258,7 +258,7 @@ def test_stream_restarts_after_a_jump_beyond_max_gap_and_emits_each_step_at_once
 
 
 def test_stream_bad_lines_are_warnings():
-    from robconf.online import run_stream
+    from robconf.scoring.online import run_stream
 
     lines = [json.dumps({"t": 0.0, "a/x": [0.1, 0.2]}),  # a vector for a scalar observation
              '{"t": 0.1, "a/x": ' + "1" * 400 + "}",

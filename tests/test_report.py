@@ -197,7 +197,7 @@ def test_write_failure_is_a_clear_error(tmp_path, monkeypatch):
     def refuse(*a, **k):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr("robconf.spec_fit.write_text_atomic", refuse)
+    monkeypatch.setattr("robconf.scoring.spec_fit.write_text_atomic", refuse)
     with pytest.raises(UsageError, match="cannot write the report: Permission denied"):
         write_report([raw], tmp_path / "r.html")
     assert not (tmp_path / "r.html").exists()

@@ -8,13 +8,13 @@ import yaml
 from conftest import REPO
 from roles_helpers import log_of
 
-from robconf.confidence import score, summarize
 from robconf.plotting.grip import plot_grip_activity, plot_pressure_map
 from robconf.plotting.orientation import plot_pca_components, plot_posterior
 from robconf.plotting.reactions import plot_force_relation
 from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes, shape_range
 from robconf.role_change import RoleParams
-from robconf.spec import read_spec
+from robconf.scoring.confidence import score, summarize
+from robconf.scoring.spec import read_spec
 
 
 @pytest.fixture(autouse=True)
@@ -169,7 +169,7 @@ def _enabled_spec(with_condition: bool) -> str:
 def test_roles_shade_only_each_components_own_enabled_spans(with_condition):
     from robconf.plotting.roles import plot_role_change
     from robconf.role_change import compute_roles
-    from robconf.role_log import ConfidenceData, figure_context
+    from robconf.role_change.results import ConfidenceData, figure_context
 
     t = np.arange(100) / 10
     on = ((t >= 2) & (t < 5)).astype(float)

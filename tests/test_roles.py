@@ -1,4 +1,4 @@
-"""SPEC §5 formulas: windows, ω terms, Ω and the leader rule, against hand computations
+"""docs/method.md §5 formulas: windows, ω terms, Ω and the leader rule, against hand computations
 and a plain per-step reference."""
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ from robconf.role_change import (
     robot_time,
     window_means,
 )
-from robconf.role_sweep import parse_sweep, sweep
+from robconf.role_change.sweep import parse_sweep, sweep
 
 
 # --------------------------------------------------------------------------- plain reference
 def ref_ratio(coef: float, x: float) -> float:
-    """(1 − e^{coef·x}) / (1 + e^{coef·x}) as SPEC writes it, without tanh."""
+    """(1 − e^{coef·x}) / (1 + e^{coef·x}) as docs/method.md §5 writes it, without tanh."""
     z = coef * x
     if z > 700:
         return -1.0
@@ -37,7 +37,7 @@ def ref_ratio(coef: float, x: float) -> float:
 
 
 def reference(time, C, p: RoleParams):
-    """Per-step, loop-only implementation of SPEC §5 written from the text."""
+    """Per-step, loop-only implementation of docs/method.md §5 written from the text."""
     n = int(round(p.t_horizon / p.t_step + 1e-9))
     beta = -math.log(3) / p.sensitivity_rate
     alpha = -math.log(3) / p.sensitivity_accel

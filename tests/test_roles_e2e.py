@@ -50,7 +50,7 @@ def test_normal_operator_no_change(cli, tmp_path, seed):
 
 
 def test_shell_pipe_simulate_score_roles(tmp_path):
-    """SPEC §8: steps chain with | as well as with files."""
+    """docs/method.md §8: steps chain with | as well as with files."""
     import subprocess
     import sys
 

@@ -155,8 +155,8 @@ def test_cli_figure_content_from_log(poor_scored, tmp_path):
 
     from robconf.io import open_log
     from robconf.role_change import compute_roles, role_params
-    from robconf.role_log import figure_context, read_confidence
-    from robconf.spec import read_spec
+    from robconf.role_change.results import figure_context, read_confidence
+    from robconf.scoring.spec import read_spec
 
     with open_log(poor_scored) as reader:
         conf = read_confidence(reader)

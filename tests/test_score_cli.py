@@ -1,4 +1,4 @@
-"""``robconf score`` and ``robconf spec check|fit`` from the command line (SPEC §4, §8)."""
+"""``robconf score`` and ``robconf spec check|fit`` from the command line (docs/method.md §4, §8)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def test_poor_operator_gets_clearly_lower_confidence(cli, logs, tmp_path, scenar
 
 def test_confidence_group_contents_and_provenance(cli, logs, tmp_path):
     from robconf.io import open_log
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     src = logs["anbot-blasting", "poor"]
     before = _digest(src)
@@ -89,7 +89,7 @@ def test_confidence_group_contents_and_provenance(cli, logs, tmp_path):
     spec = read_spec(REPO / "configs" / "anbot-blasting.yaml")
     assert attrs["task_spec"] == spec.text
     assert json.loads(attrs["parameters"])["task"] == spec.task
-    # C recomputed from phi by SPEC §4.3, loss by §4.4
+    # C recomputed from phi by docs/method.md §4.3, loss by §4.4
     phi = d["phi"]
     bracket = 0.3 + 0.7 * phi[:, 1:4].mean(axis=1)
     np.testing.assert_allclose(d["C"], phi[:, 0] * phi[:, 4] * bracket, atol=1e-12)
@@ -116,7 +116,7 @@ def test_quality_counts_laser_dropouts(cli, logs, tmp_path):
 
 
 def test_spec_from_meta_and_plot(cli, tmp_path):
-    from robconf.spec import bundled_spec_text
+    from robconf.scoring.spec import bundled_spec_text
 
     text = bundled_spec_text("teleop").replace("c_min: 0.3", "c_min: 0.5")
     log = _write(tmp_path / "t.h5", "teleop", "poor", scenario="no-spec-for-this", task_spec=text)
@@ -265,7 +265,7 @@ def test_spec_check_ok(cli, logs):
 
 
 def test_spec_fit_proposes_ranges_and_writes_a_valid_spec(cli, logs, tmp_path):
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     fitted = tmp_path / "fitted.yaml"
     res = cli("spec", "fit", REPO / "configs" / "smart-hoist.yaml", logs["smart-hoist", "normal"], "-o", fitted,

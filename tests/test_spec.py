@@ -1,4 +1,4 @@
-"""Task-spec loading and validation (SPEC §4.1, §5): one SpecError naming the place."""
+"""Task-spec loading and validation (docs/method.md §4.1, §5): one SpecError naming the place."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from robconf.exceptions import SpecError, UsageError
-from robconf.spec import RISK_PRESETS, RolesSection, TaskSpec, bundled_spec_names, read_spec, spec_for_log
+from robconf.scoring.spec import RISK_PRESETS, RolesSection, TaskSpec, bundled_spec_names, read_spec, spec_for_log
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -225,7 +225,7 @@ def test_model_dump_round_trip():
 
 def test_risk_preset_in_spec_survives_overrides():
     """A spec with `risk:` (c_thresh derived from it) takes other overrides, and a c_thresh override."""
-    from robconf.spec import RolesSection
+    from robconf.scoring.spec import RolesSection
 
     section = RolesSection.model_validate({"risk": "moderate"})
     assert section.c_thresh == 0.4
@@ -243,7 +243,7 @@ def test_risk_preset_in_spec_survives_overrides():
 ])
 def test_fit_spec_names_its_percentiles_parameter(percentiles, requirement, got):
     from robconf.exceptions import ParameterError
-    from robconf.spec_fit import fit_spec
+    from robconf.scoring.spec_fit import fit_spec
 
     spec = read_spec(Path(__file__).parents[1] / "configs" / "teleop.yaml")
     with pytest.raises(ParameterError) as info:

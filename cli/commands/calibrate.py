@@ -1,4 +1,4 @@
-"""``robconf calibrate fit`` and ``robconf calibrate apply`` (SPEC §2)."""
+"""``robconf calibrate fit`` and ``robconf calibrate apply`` (docs/method.md §2)."""
 
 from __future__ import annotations
 

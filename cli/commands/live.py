@@ -44,7 +44,7 @@ def live(
     from robconf.exceptions import UsageError
     from robconf.io import check_output_path
     from robconf.live import LiveSession, parse_inputs, parse_maps, spec_streams
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     if record is not None:
         if record == "-":

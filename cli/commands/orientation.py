@@ -1,4 +1,4 @@
-"""``robconf train-orientation`` and ``robconf predict-orientation`` (SPEC §3)."""
+"""``robconf train-orientation`` and ``robconf predict-orientation`` (docs/method.md §3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``robconf detect-reactions``: the human's reactions in the grasp force (SPEC §6)."""
+"""``robconf detect-reactions``: the human's reactions in the grasp force (docs/method.md §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``robconf report LOG... -o report.html``: one self-contained HTML file over some logs (SPEC §11)."""
+"""``robconf report LOG... -o report.html``: one self-contained HTML file over some logs (docs/method.md §11)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``robconf roles``: suggest role-change points from confidence (SPEC §5)."""
+"""``robconf roles``: suggest role-change points from confidence (docs/method.md §5)."""
 
 from __future__ import annotations
 
@@ -58,7 +58,7 @@ def roles(
     from robconf.base import run_step
     from robconf.exceptions import UsageError
     from robconf.role_change import Roles
-    from robconf.role_log import RolesResult
+    from robconf.role_change.results import RolesResult
 
     step = Roles(task=task, t_horizon=t_horizon, c_thresh=c_thresh, risk=risk, omega_max=_omega_max(omega_max),
                  sensitivity_rate=sensitivity_rate, sensitivity_accel=sensitivity_accel, hysteresis=hysteresis,

@@ -1,4 +1,4 @@
-"""``robconf score``: the robot's confidence in its human co-worker from a task spec (SPEC §4)."""
+"""``robconf score``: the robot's confidence in its human co-worker from a task spec (docs/method.md §4)."""
 
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def score(
     """
     from robconf.exceptions import UsageError
 
-    if stream:  # the online scorer (robconf.online), wired in cli/score_stream.py
+    if stream:  # the online scorer (robconf.scoring.online), wired in cli/score_stream.py
         from ..score_stream import score_stream
 
         return score_stream(task, quiet=quiet, LOG=log, **{"-o": output, "--plot": plot, "--below": thresholds,
@@ -67,7 +67,7 @@ def score(
     if plot is not None and str(plot) == "-":
         raise UsageError("--plot cannot go to stdout", "--plot")
     from robconf.base import run_step
-    from robconf.confidence import ConfidenceResult, Score
+    from robconf.scoring.confidence import ConfidenceResult, Score
 
     step = Score(task=task, thresholds=_thresholds(thresholds), drop_below=drop_below, max_steps=max_steps)
     result = run_step(step, log, output, in_place=in_place, plot=plot)

@@ -36,7 +36,7 @@ def check(
 
     Example: robconf spec check configs/anbot-blasting.yaml --log run.h5
     """
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     spec = read_spec(task)
     summary: dict[str, Any] = {
@@ -55,7 +55,7 @@ def check(
     }
     if log is not None:
         from robconf.io import open_log
-        from robconf.observations import check_signals
+        from robconf.scoring.observations import check_signals
 
         with open_log(log) as reader:
             shapes = check_signals(spec, reader)
@@ -113,8 +113,8 @@ def fit(
             raise UsageError("output is the task spec being fitted", output, "write the fitted spec to another file")
 
     from robconf.io import open_log
-    from robconf.spec import read_spec
-    from robconf.spec_fit import fit_spec, write_text_atomic
+    from robconf.scoring.spec import read_spec
+    from robconf.scoring.spec_fit import fit_spec, write_text_atomic
 
     spec = read_spec(task)
     with open_log(normal_log) as reader:
@@ -163,7 +163,7 @@ def plot(task: TaskArg, output: FigureOutOpt, quiet: QuietOpt = False) -> None:
     from robconf.plotting import check_figure_path, save_figure
     from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes
     from robconf.role_change import RoleParams
-    from robconf.spec import read_spec
+    from robconf.scoring.spec import read_spec
 
     check_figure_path(output)
     spec = read_spec(task)

@@ -1,4 +1,4 @@
-"""Grip sensor calibration (SPEC §2): fit from recordings, apply to logs chunk by chunk.
+"""Grip sensor calibration (docs/method.md §2): fit from recordings, apply to logs chunk by chunk.
 
 - :mod:`.fit`: :func:`fit_calibration` from a zero, an equilibration and known-load recordings;
 - :mod:`.model`: the fitted :class:`Calibration`, its file, and

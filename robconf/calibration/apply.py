@@ -1,4 +1,4 @@
-"""Applying a calibration to a log (SPEC §2): the ``calibrate-apply`` step.
+"""Applying a calibration to a log (docs/method.md §2): the ``calibrate-apply`` step.
 
 Per cell ``p = max(0, raw − offset − k·noise)·gain`` (k default 2), dead and hot cells filled
 from their live neighbours (the wrap axis wraps), and per frame ``total``, ``force``,

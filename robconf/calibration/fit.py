@@ -1,4 +1,4 @@
-"""Fitting a calibration from recordings (SPEC §2): :func:`fit_calibration`.
+"""Fitting a calibration from recordings (docs/method.md §2): :func:`fit_calibration`.
 
 Up to three kinds of recording of the same sensor:
 

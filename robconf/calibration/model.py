@@ -1,4 +1,4 @@
-"""The fitted grip-sensor calibration (SPEC §2): :class:`Calibration`, its file, and applying it
+"""The fitted grip-sensor calibration (docs/method.md §2): :class:`Calibration`, its file, and applying it
 to a chunk of raw frames.
 
 Other steps apply a calibration on the fly with the stable public API::

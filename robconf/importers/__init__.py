@@ -1,4 +1,4 @@
-"""Readers that turn what labs record (CSV, MATLAB, ROS bags) into robconf logs (SPEC §9).
+"""Readers that turn what labs record (CSV, MATLAB, ROS bags) into robconf logs (docs/method.md §9).
 
 Every reader turns one source file into one or more :class:`SourceStream` objects: the
 stream's name, the signals it will hold and a ``blocks()`` generator yielding

@@ -1,4 +1,4 @@
-"""CSV import: a header row, a sniffed delimiter, a time column or a fixed rate (SPEC §9).
+"""CSV import: a header row, a sniffed delimiter, a time column or a fixed rate (docs/method.md §9).
 
 The file is read in blocks of bytes cut at line ends; each block is parsed by numpy's C
 parser and appended to the log, so a file of any size is imported with bounded memory. When

@@ -1,4 +1,4 @@
-"""Reading and writing robconf logs (format version 1, SPEC §1) and robconf's other HDF5 files.
+"""Reading and writing robconf logs (format version 1, docs/method.md §1) and robconf's other HDF5 files.
 
 This package is the only place that imports h5py. Reading validates the layout and raises
 one :class:`~robconf.exceptions.DataError` per problem, naming the file and dataset; every

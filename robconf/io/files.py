@@ -1,4 +1,4 @@
-"""Output files of every kind, written the one safe way (SPEC §8, ``docs/safety.md``).
+"""Output files of every kind, written the one safe way (docs/method.md §8, ``docs/safety.md``).
 
 Every file robconf writes (logs, model and calibration files, CSV/JSON exports, fitted
 specs, figures, batch summaries) is first written to a hidden temporary file

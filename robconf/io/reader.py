@@ -1,4 +1,4 @@
-"""Reading robconf logs (format version 1, SPEC §1): :func:`open_log` and :class:`LogReader`.
+"""Reading robconf logs (format version 1, docs/method.md §1): :func:`open_log` and :class:`LogReader`.
 
 Opening validates the layout and raises one :class:`~robconf.exceptions.DataError` per
 problem, naming the file and dataset. Every dataset read is hashed as it is read, so a
@@ -149,7 +149,7 @@ class LogReader:
         The log file (``"-"``: stdin, spooled to a temporary file); with ``open_file``, the
         name the log is known by in messages.
     validate : bool
-        Check the layout on opening (SPEC §1).
+        Check the layout on opening (docs/method.md §1).
     open_file : h5py.File, optional
         An HDF5 file already open (an in-memory log, see :class:`~robconf.io.MemoryOutput`).
     """
@@ -309,7 +309,7 @@ class LogReader:
 
     @corruption_as_data_error
     def inputs_record(self) -> dict[str, Any]:
-        """Size, modification time and SHA-256 of the datasets read so far (SPEC §1)."""
+        """Size, modification time and SHA-256 of the datasets read so far (docs/method.md §1)."""
         if self.path is None:
             return {"file": self.display_name, "in_memory": True, "sha256": self._hash.hexdigest(),
                     "datasets": list(self._hashed)}

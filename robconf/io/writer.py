@@ -1,4 +1,4 @@
-"""Writing robconf logs and results, atomically (SPEC §1, §8).
+"""Writing robconf logs and results, atomically (docs/method.md §1, §8).
 
 A result is written to a temporary file beside the destination and renamed over it only
 when complete, so an interrupted run leaves the old file or the new one, never half;
@@ -43,7 +43,7 @@ __all__ = [
 
 @dataclass
 class Provenance:
-    """What a step records about how a group was made (SPEC §1)."""
+    """What a step records about how a group was made (docs/method.md §1)."""
 
     command: list[str] = field(default_factory=lambda: list(sys.argv))
     parameters: dict[str, Any] = field(default_factory=dict)
@@ -240,7 +240,7 @@ def check_output_path(
     dest: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (), in_place: bool = False, *,
     what: str = "output",
 ) -> None:
-    """Refuse an output path that cannot be written safely (SPEC §8: bad usage, exit 2).
+    """Refuse an output path that cannot be written safely (docs/method.md §8: bad usage, exit 2).
 
     ``what`` names the output in messages ("output", "figure").
 

@@ -2,7 +2,7 @@
 
 - :func:`~robconf.live.inlets.open_inlets` resolves the LSL streams a task spec reads and maps
   their channels to signals (``stream/label``, as the XDF importer names them);
-- :class:`~robconf.live.session.LiveSession` runs :class:`robconf.online.OnlineScorer` on the
+- :class:`~robconf.live.session.LiveSession` runs :class:`robconf.scoring.online.OnlineScorer` on the
   samples as they arrive and publishes one outlet sample per update step;
 - :func:`~robconf.live.replay.replay` publishes a log's streams on LSL (a source without a
   robot);

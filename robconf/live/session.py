@@ -1,4 +1,4 @@
-"""A live scoring session: LSL inlets in, :class:`robconf.online.OnlineScorer`, one LSL outlet out.
+"""A live scoring session: LSL inlets in, :class:`robconf.scoring.online.OnlineScorer`, one LSL outlet out.
 
 :class:`LiveSession` polls its inlets, feeds their samples (merged in time order, on the local
 LSL clock) to the online scorer and publishes every update step at once as one sample of its
@@ -23,13 +23,13 @@ import numpy as np
 from .._logging import logger
 from ..base import Group, Result
 from ..exceptions import DataError
-from ..online import OnlineScorer, StepResult
+from ..scoring.online import OnlineScorer, StepResult
 from ._lsl import lsl
 from .inlets import Inlet, open_inlets
 
 __all__ = ["DEFAULT_STALE_AFTER", "LiveSession", "LiveResult", "outlet_channels"]
 
-#: seconds of silence after which an inlet is stale (SPEC §4.1 ``health.stale_after``)
+#: seconds of silence after which an inlet is stale (docs/method.md §4.1 ``health.stale_after``)
 DEFAULT_STALE_AFTER = 2.0
 
 
@@ -247,9 +247,9 @@ class LiveSession:
         DataError
             No inlet delivered a sample (streams without samples are left out otherwise).
         """
-        from ..confidence import score
         from ..log import Log
         from ..role_change import roles
+        from ..scoring.confidence import score
 
         received = [i for i in self.inlets if i.times]
         if not received:

@@ -1,4 +1,4 @@
-"""Hand orientation on the handlebar from the grasp pattern (SPEC §3, thesis ch. 3.2).
+"""Hand orientation on the handlebar from the grasp pattern (docs/method.md §3, thesis ch. 3.2).
 
 Training data are labeled grip frames of an established grasp (:mod:`robconf.grasp`), one log
 per subject and recording (``/meta`` attrs ``subject`` and ``recording``). Features are the

@@ -1,4 +1,4 @@
-"""The orientation classifiers (SPEC §3): the wrap-aware :class:`CircularTemplateClassifier`,
+"""The orientation classifiers (docs/method.md §3): the wrap-aware :class:`CircularTemplateClassifier`,
 the Gaussian :class:`GaussianBayesClassifier`, the scikit-learn pipelines of every method
 (:func:`make_pipeline`) and their hyper-parameters chosen by grouped cross-validation over
 subjects (:class:`GroupTunedClassifier`, :func:`tune`).

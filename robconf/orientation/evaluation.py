@@ -1,4 +1,4 @@
-"""Evaluation of orientation models like the thesis (SPEC §3): Scenario 1 (same subject, train
+"""Evaluation of orientation models like the thesis (docs/method.md §3): Scenario 1 (same subject, train
 on one recording, test on the other, both ways), Scenario 2 (train on subject Y, test on X for
 every pair; and leave-one-subject-out), with per-subject accuracy, mean ± SD over subjects,
 confusion matrices and the mean circular position error, using scikit-learn's grouped

@@ -1,4 +1,4 @@
-"""Orientation models (SPEC §3): :func:`train_orientation` and the model file.
+"""Orientation models (docs/method.md §3): :func:`train_orientation` and the model file.
 
 Model files (``/orientation_model``) hold the fitted pipeline serialised with skops (no pickle:
 loading cannot run code) and are loaded only with :data:`TRUSTED_TYPES`, plus classes, sensor

@@ -1,4 +1,4 @@
-"""Orientation of a log's grasps (SPEC §3): :func:`predict_log` and the ``predict-orientation``
+"""Orientation of a log's grasps (docs/method.md §3): :func:`predict_log` and the ``predict-orientation``
 step :class:`PredictOrientation`, whose :class:`OrientationResult` writes ``/orientation``.
 
 >>> import robconf

@@ -1,4 +1,4 @@
-"""Training data for the orientation models (SPEC §3): the labeled frames of an established
+"""Training data for the orientation models (docs/method.md §3): the labeled frames of an established
 grasp (:mod:`robconf.grasp`) of one log per subject and recording (``/meta`` attrs ``subject``
 and ``recording``), as features normalised by the frame's total.
 """

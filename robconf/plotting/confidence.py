@@ -26,8 +26,8 @@ def plot_confidence(result: Any, spec: Any, *, title: str | None = None, drop_be
 
     Parameters
     ----------
-    result : robconf.confidence.ConfidenceResult
-    spec : robconf.spec.TaskSpec
+    result : robconf.scoring.confidence.ConfidenceResult
+    spec : robconf.scoring.spec.TaskSpec
     title : str, optional
     drop_below : float, optional
         Draw this threshold on the C panel.

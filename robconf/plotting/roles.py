@@ -8,7 +8,7 @@ when the task has a 2-D path). :func:`plot_path` draws the blasting point's path
 with the change points as red / blue circles. :func:`plot_role_change` and
 :func:`plot_role_path` are the two figures of ``robconf roles --plot`` (what
 ``RolesResult.plot()`` and ``save_figures`` draw), from a role-change series, the confidence
-it came from and the log's figure context (:func:`robconf.role_log.figure_context`).
+it came from and the log's figure context (:func:`robconf.role_change.results.figure_context`).
 
 matplotlib is imported inside the functions; both return ``(fig, axes)`` and never show.
 Artists carry a ``gid`` (``change-robot``, ``change-human``, ``enabled``, ``omega``,
@@ -394,10 +394,10 @@ def plot_role_change(result: Any, conf: Any, ctx: dict[str, Any], *, title: str 
     Parameters
     ----------
     result : robconf.role_change.RoleSeries
-    conf : robconf.role_log.ConfidenceData
+    conf : robconf.role_change.results.ConfidenceData
         The confidence the series came from (φ per component, C).
     ctx : dict
-        :func:`robconf.role_log.figure_context`.
+        :func:`robconf.role_change.results.figure_context`.
     title : str, optional
 
     Returns
@@ -430,7 +430,7 @@ def plot_role_path(result: Any, conf: Any, ctx: dict[str, Any], *, title: str | 
     -------
     (fig, ax) or None
     """
-    from ..observations import sample_latest
+    from ..scoring.observations import sample_latest
 
     path = ctx.get("path")
     if path is None:

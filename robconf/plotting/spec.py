@@ -46,7 +46,7 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
 
     Parameters
     ----------
-    spec : robconf.spec.TaskSpec
+    spec : robconf.scoring.spec.TaskSpec
     n : int
         Points per curve.
     title : str, optional
@@ -62,7 +62,7 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..shapes import evaluate_shape
+    from ..scoring.shapes import evaluate_shape
 
     names = list(spec.components)
     cols = min(3, len(names))

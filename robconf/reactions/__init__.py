@@ -1,4 +1,4 @@
-"""Reaction events in the grasp force (SPEC §6, thesis ch. 3.3).
+"""Reaction events in the grasp force (docs/method.md §6, thesis ch. 3.3).
 
 A human surprised by the robot tightens the grip: the grasp force F_G rises sharply a
 fraction of a second after the robot's misbehaviour. This package finds those rises and says

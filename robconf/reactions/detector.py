@@ -1,4 +1,4 @@
-"""The reaction detector on arrays: :class:`ReactionDetector` (SPEC §6, thesis ch. 3.3).
+"""The reaction detector on arrays: :class:`ReactionDetector` (docs/method.md §6, thesis ch. 3.3).
 
 A human surprised by the robot tightens the grip: the grasp force F_G rises sharply a
 fraction of a second after the robot's misbehaviour. This module finds those rises and says
@@ -44,7 +44,7 @@ what caused them:
    off by the end of the record, or a drift, has no peak to measure).
 9. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
    way, two-sided and per component, over a short ``change_window`` and at a higher cutoff.
-   The first change in ``[onset − max_latency, onset]`` decides (SPEC §6): a robot change
+   The first change in ``[onset − max_latency, onset]`` decides (docs/method.md §6): a robot change
    first → ``unexpected``, ``latency`` = onset − that change; a human change first (earlier
    than the first robot change by more than ``order_tolerance``) → ``human_initiated``;
    neither → ``unknown``. ``latency`` is NaN unless ``unexpected``.
@@ -624,7 +624,7 @@ class ReactionDetector:
         r = earliest_in_window(robot_events)
         h = earliest_in_window(human_events)
         has_r, has_h = np.isfinite(r), np.isfinite(h)
-        # the first change in [onset - max_latency, onset] decides (SPEC §6)
+        # the first change in [onset - max_latency, onset] decides (docs/method.md §6)
         human_first = has_h & (~has_r | (h < r - float(self.order_tolerance)))
         unexpected = has_r & ~human_first
         kind = np.where(unexpected, "unexpected", np.where(human_first, "human_initiated", "unknown"))

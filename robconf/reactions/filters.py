@@ -1,4 +1,4 @@
-"""Conditioning, filtering and the moving baseline of force signals (SPEC §6, steps 1–4 of
+"""Conditioning, filtering and the moving baseline of force signals (docs/method.md §6, steps 1–4 of
 :mod:`robconf.reactions.detector`).
 
 Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks).

@@ -1,4 +1,4 @@
-"""Reactions in a log: the ``detect-reactions`` step (SPEC §6).
+"""Reactions in a log: the ``detect-reactions`` step (docs/method.md §6).
 
 :class:`DetectReactions` reads the grasp force (and F_H, F_R) of a log, runs the
 :class:`~robconf.reactions.detector.ReactionDetector` on them and returns :class:`Reactions`:
@@ -291,7 +291,7 @@ class Reactions(Result):
         return {self.group: Group(self.table, {**self._attrs(), "columns": list(COLUMNS)})}
 
     def write(self, writer: ResultWriter) -> None:
-        """Write ``/reactions`` as a table (SPEC §1)."""
+        """Write ``/reactions`` as a table (docs/method.md §1)."""
         writer.write_table(self.group, self.table, attrs=self._attrs())
 
     def summary(self) -> dict[str, Any]:

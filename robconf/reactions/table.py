@@ -13,7 +13,7 @@ from ..exceptions import DataError, UsageError
 __all__ = ["KINDS", "COLUMNS", "summarize_reactions", "score_reactions", "read_truth_csv"]
 
 KINDS = ("unexpected", "human_initiated", "unknown")
-#: Columns of the ``/reactions`` table: SPEC §6's first, then the extras.
+#: Columns of the ``/reactions`` table: docs/method.md §6's first, then the extras.
 COLUMNS = (
     "onset", "peak_time", "end", "baseline", "peak", "increase", "increase_pct", "latency", "kind",
     "rise_time", "direction", "robot_event", "human_event", "human_latency", "threshold",

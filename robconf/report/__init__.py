@@ -1,4 +1,4 @@
-"""``robconf report``: one self-contained HTML file over one or more logs (SPEC §11).
+"""``robconf report``: one self-contained HTML file over one or more logs (docs/method.md §11).
 
 For each log: its metadata, the provenance of every result group (command, parameters, input
 hashes), a stream overview (samples, rate, duration, signals and units, with health warnings)
@@ -220,7 +220,7 @@ def write_report(inputs: Sequence[str | os.PathLike | Log], output: str | os.Pat
         ``output`` cannot be written (folder missing or not writable, a folder, an input).
     """
     from ..io import check_output_path
-    from ..spec_fit import write_text_atomic
+    from ..scoring.spec_fit import write_text_atomic
 
     if str(output) == "-":
         raise UsageError("a report cannot go to stdout", "-o -", "give a file name such as report.html")

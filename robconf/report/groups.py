@@ -35,7 +35,7 @@ class Rendered:
 
 
 def _spec(text: str | None) -> Any:
-    from ..spec import read_spec
+    from ..scoring.spec import read_spec
 
     return read_spec(text, source="the log's task spec") if text else None
 
@@ -73,9 +73,9 @@ def _omega_figure(params: Any) -> str:
 def _confidence(log: Log, name: str) -> Rendered:
     from types import SimpleNamespace
 
-    from ..observations import compute_observations
     from ..plotting.confidence import plot_confidence
-    from ..role_log import read_confidence
+    from ..role_change.results import read_confidence
+    from ..scoring.observations import compute_observations
 
     conf = read_confidence(log.reader)
     spec = _spec(conf.task_spec)
@@ -110,7 +110,7 @@ def _confidence(log: Log, name: str) -> Rendered:
 def _roles(log: Log, name: str) -> Rendered:
     from ..plotting.roles import plot_role_change, plot_role_path
     from ..role_change import RoleParams, RoleSeries, changes_from_leader, robot_time
-    from ..role_log import figure_context, read_confidence
+    from ..role_change.results import figure_context, read_confidence
 
     group = log.group("/roles")
     d = group.datasets

@@ -1,4 +1,4 @@
-"""Realistic synthetic logs for every scenario of SPEC §7, with ground truth in ``/truth``.
+"""Realistic synthetic logs for every scenario of docs/method.md §7, with ground truth in ``/truth``.
 
 Each scenario is a function ``fn(seed: int, **options) -> LogData`` in one module of this
 package; :data:`SCENARIOS` maps the scenario name to ``"module:function"`` so a module is

@@ -1,6 +1,6 @@
 """Sensor faults applied to a simulated log (any scenario), recorded in ``/truth/faults``.
 
-Real recordings have dead sensors; a robot must notice them (SPEC §4.1 sensor health). A fault
+Real recordings have dead sensors; a robot must notice them (docs/method.md §4.1 sensor health). A fault
 is written ``KIND=SIGNAL@START:END`` (``frozen``, ``stuck``, ``dropout``) or
 ``drift=STREAM:RATE``:
 

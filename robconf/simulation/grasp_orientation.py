@@ -2,7 +2,7 @@
 
 Thesis ch. 3.2 records, per subject, a *fixed* recording (LF-SX: the subject grasps the bar at
 one reference position after another) and a *random* one (LR-SX: the positions in random
-order). One log holds one recording of one subject, as SPEC §3 expects of training files:
+order). One log holds one recording of one subject, as docs/method.md §3 expects of training files:
 ``/meta`` has ``subject`` and ``recording``; the grip stream holds raw counts
 ``grip/pressure`` (through :class:`~robconf.simulation.sensor.SensorModel`) and the labels
 ``grip/orientation`` (index of the reference position during the established grasp, -1

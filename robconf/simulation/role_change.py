@@ -242,7 +242,7 @@ def simulate_role_change(
 
 def path_spec(polyline: np.ndarray) -> str:
     """The text of ``configs/role-change.yaml`` with its path replaced by ``polyline``."""
-    from ..spec import bundled_spec_text
+    from ..scoring.spec import bundled_spec_text
 
     text = bundled_spec_text("role-change")
     old = "path: " + str(PATH.tolist())

@@ -3,7 +3,7 @@
 The sensor is a grid of ``rows`` cells along the handlebar by ``cols`` cells around its
 circumference (the columns wrap: column 0 and column ``cols - 1`` are neighbours). Each cell
 turns the true pressure on it into an integer count through a chain that calibration has
-to undo (SPEC §2):
+to undo (docs/method.md §2):
 
 ``counts = clip(round(offset + sensitivity · full_scale · (p / p_ref) ** exponent + noise), 0, cell_max)``
 
@@ -250,7 +250,7 @@ class SensorModel:
         return self.cell_pitch_m if isinstance(self.cell_pitch_m, float) else np.array(self.pitch)
 
     def stream_attrs(self) -> dict[str, Any]:
-        """Group attributes of a grip stream recorded with this sensor (SPEC §1)."""
+        """Group attributes of a grip stream recorded with this sensor (docs/method.md §1)."""
         return {
             "cell_max": self.cell_max,
             "wrap_axis": 2,

@@ -1,4 +1,4 @@
-"""The three recordings that calibrate a grip sensor (SPEC §2), simulated.
+"""The three recordings that calibrate a grip sensor (docs/method.md §2), simulated.
 
 * ``sensor-zero``: nothing on the bar; the sensor reads its offsets plus noise.
 * ``sensor-equilibration``: a bladder presses uniformly on every cell at a few pressure

@@ -43,10 +43,11 @@ def _preload() -> None:
     import yaml  # noqa: F401
 
     import robconf_cli.main  # noqa: F401
-    from robconf import io, spec  # noqa: F401
+    from robconf import io  # noqa: F401
+    from robconf.scoring import spec  # noqa: F401
 
     for name in ("robconf.calibration", "robconf.orientation", "robconf.reactions", "robconf.role_change",
-                 "robconf.confidence", "robconf.export", "robconf.importers", "robconf.batch",
+                 "robconf.scoring.confidence", "robconf.export", "robconf.importers", "robconf.batch",
                  "matplotlib.pyplot"):
         try:
             __import__(name)

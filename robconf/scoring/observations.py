@@ -1,4 +1,4 @@
-"""Observations on the update grid (SPEC §4.1).
+"""Observations on the update grid (docs/method.md §4.1).
 
 The grid is t_k = t_0 + k·t_step for every k with t_k ≤ t_end, where t_0 is the latest
 start and t_end the earliest end of the streams the observations read. A signal's value at
@@ -7,7 +7,7 @@ the robot knew then) or the mean of its samples in (t_{k−1}, t_k] (``resample:
 Then the op is applied. A NaN sample gives a NaN observation; the last valid value is not
 held.
 
-Choices where SPEC is silent (also in docs/score.md):
+Choices beyond the formulas of docs/method.md (also in docs/score.md):
 
 - ``resample: mean`` over an interval with no sample uses the latest sample at or before
   t_k; at k = 0 the interval is (t_0 − t_step, t_0].
@@ -40,13 +40,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._util import true_runs
-from .exceptions import DataError, UsageError
+from .._util import true_runs
+from ..exceptions import DataError, UsageError
 from .spec import ObservationSpec, TaskSpec
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .io import LogReader
-    from .log import Log
+    from ..io import LogReader
+    from ..log import Log
 
     #: what observations are read from: a Log, or the validated reader underneath one
     LogLike = Log | LogReader
@@ -87,7 +87,7 @@ class Observations:
         Steps at which each observation is NaN.
     stale : dict of str to ndarray (n, 2)
         The stale spans (start, end), s, of every signal the spec reads and does not exempt
-        in ``health.ignore`` (SPEC §4.1 sensor health), in the spec's order.
+        in ``health.ignore`` (docs/method.md §4.1 sensor health), in the spec's order.
     """
 
     time: np.ndarray
@@ -364,8 +364,8 @@ def _obs_error(what: str, name: str, obs: ObservationSpec, hint: str | None = No
 
 
 def _reader(log: LogLike) -> LogReader:
-    """The validated, hashing reader every read goes through (SPEC §1 provenance)."""
-    from .log import Log
+    """The validated, hashing reader every read goes through (docs/method.md §1 provenance)."""
+    from ..log import Log
 
     return log.reader if isinstance(log, Log) else log
 

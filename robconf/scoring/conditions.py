@@ -1,4 +1,4 @@
-"""A restricted evaluator for the conditions of a task spec (SPEC §4.1).
+"""A restricted evaluator for the conditions of a task spec (docs/method.md §4.1).
 
 ``enabled_when`` and ``when`` are boolean expressions over observation names and numbers:
 comparisons (``<``, ``<=``, ``>``, ``>=``, ``==``, ``!=``, chained as in Python), ``and``,
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import SpecError
+from ..exceptions import SpecError
 
 __all__ = ["Condition", "parse_condition"]
 
@@ -285,7 +285,7 @@ def _compile_value(node: Node) -> Callable[[Mapping[str, Any]], Any]:
 
 
 def _compile_truth(node: Node) -> Callable[[Mapping[str, Any]], Any]:
-    """Boolean value of a node, with the NaN semantics of SPEC §4.1."""
+    """Boolean value of a node, with the NaN semantics of docs/method.md §4.1."""
     if isinstance(node, (Num, Name, Neg)):
         value = _compile_value(node)
         return lambda env: _nonzero(value(env))

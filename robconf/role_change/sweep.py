@@ -1,4 +1,4 @@
-"""Parameter sweeps of role change: how many changes, how much robot time, per value (SPEC §5).
+"""Parameter sweeps of role change: how many changes, how much robot time, per value (docs/method.md §5).
 
 ``robconf roles --sweep c_thresh=0.2:0.8:0.1`` (``Roles(sweep=[...])``) runs the rule of
 :mod:`robconf.role_change` on the same confidence for every value of one parameter, the others
@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._params import validate_params
-from .exceptions import ParameterError
+from .._params import validate_params
+from ..exceptions import ParameterError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .role_change import RoleParams
+    from .step import RoleParams
 
 __all__ = ["SWEEP_PARAMETERS", "parse_sweep", "check_sweep", "sweep_overrides", "sweep"]
 
@@ -118,7 +118,7 @@ def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) ->
 
     The windows depend only on n_C, so they are computed once per distinct horizon.
     """
-    from .role_change import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
+    from .step import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
 
     time = np.asarray(time, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)

@@ -6,13 +6,13 @@ state between steps and CALL THE OFFLINE KERNELS for every formula, so online an
 cannot drift apart:
 
 - :class:`OnlineObservations` buffers raw samples per signal and, when the grid time t_k is
-  crossed, evaluates each observation with :func:`robconf.observations.sample_latest` /
+  crossed, evaluates each observation with :func:`robconf.scoring.observations.sample_latest` /
   ``sample_mean`` / ``moving_stats`` and the observation op of the offline code;
 - :class:`OnlineScorer` turns one step of observations into arc flows, φ and C with the
-  kernels of :mod:`robconf.confidence` on Python floats: the flow plan compiled once from
-  the spec (:func:`robconf.flows.flow_plan`, the same plan ``arc_flows`` evaluates on
-  whole arrays offline), :func:`~robconf.confidence.phi_step` and
-  :func:`~robconf.confidence.confidence_step`;
+  kernels of :mod:`robconf.scoring.confidence` on Python floats: the flow plan compiled once from
+  the spec (:func:`robconf.scoring.flows.flow_plan`, the same plan ``arc_flows`` evaluates on
+  whole arrays offline), :func:`~robconf.scoring.confidence.phi_step` and
+  :func:`~robconf.scoring.confidence.confidence_step`;
 - :class:`OnlineRoles` keeps the last n_C confidence values
   (:class:`robconf.role_change.WindowState`, which calls :func:`robconf.role_change.window_terms`, the
   formula of ``window_means``) and calls :func:`robconf.role_change.omega_terms` and
@@ -40,15 +40,15 @@ from typing import TYPE_CHECKING, Any, TextIO, cast
 
 import numpy as np
 
+from .._json import jsonable
+from .._util import parse_address
+from ..exceptions import DataError, UsageError
+from ..role_change import step as _roles
 from . import observations as _obs
-from . import role_change as _roles
-from ._json import jsonable
-from ._util import parse_address
-from .exceptions import DataError, UsageError
 from .flows import flow_plan
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .log import Log
+    from ..log import Log
 
 #: Seconds a stream's samples may jump past the latest one before it counts as a new recording.
 MAX_GAP = 60.0
@@ -128,7 +128,7 @@ class OnlineObservations:
     Parameters
     ----------
     spec : TaskSpec
-        The validated task spec (:func:`robconf.spec.read_spec`).
+        The validated task spec (:func:`robconf.scoring.spec.read_spec`).
     paths : mapping of str to array_like, optional
         Vertices of the polylines that ``distance_to_path`` observations name by signal
         (``path: robot/planned_path``): online there is no log to read them from.
@@ -474,8 +474,8 @@ class OnlineScorer:
 
     Feed it raw samples with :meth:`update` (results come out as grid steps are crossed) or
     one step of observation values with :meth:`step`. Both use the formulas of the offline
-    code, on floats: the spec's :class:`~robconf.flows.FlowPlan` (compiled once),
-    :func:`~robconf.confidence.phi_step`, :func:`~robconf.confidence.confidence_step` (C
+    code, on floats: the spec's :class:`~robconf.scoring.flows.FlowPlan` (compiled once),
+    :func:`~robconf.scoring.confidence.phi_step`, :func:`~robconf.scoring.confidence.confidence_step` (C
     and loss), and :class:`OnlineRoles` for role change.
 
     Parameters
@@ -485,7 +485,7 @@ class OnlineScorer:
     roles : bool
         Also run the role-change rule (the spec's ``roles:`` section with ``role_overrides``).
     loss : bool
-        Also compute the attribution ``loss`` of every component at every step (SPEC §4.4).
+        Also compute the attribution ``loss`` of every component at every step (docs/method.md §4.4).
     paths : mapping, optional
         Polyline vertices for ``distance_to_path`` observations that name a signal.
     max_delay, max_gap : float, optional

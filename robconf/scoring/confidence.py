@@ -1,4 +1,4 @@
-"""The ``score`` step: the performance model, confidence and attribution (SPEC §4.2–4.4).
+"""The ``score`` step: the performance model, confidence and attribution (docs/method.md §4.2–4.4).
 
 :class:`Score` (the step) and :func:`score` (the same as a function) read a log through its
 validated reader and return a :class:`ConfidenceResult`, which writes ``/confidence``, prints
@@ -7,12 +7,12 @@ functions serve an offline run over a whole log (numpy arrays of every step) and
 scorer fed one step at a time (Python floats, the state carried between calls), with the
 same values bit for bit:
 
-- :mod:`robconf.flows` — the arcs of each component compiled once and the flow formula
+- :mod:`robconf.scoring.flows` — the arcs of each component compiled once and the flow formula
   (inflow, outflow and the enabling B at each step);
 - :func:`advance_phi` — φ_k = clip(φ_{k−1} + B_k·(inflow_k − outflow_k), 0, 1) over many
   steps; :func:`phi_step` is the same step on floats;
-- :func:`confidence_from_phi` / :func:`confidence_step` — C_k (SPEC §4.3), and
-  :func:`loss_from_phi` / ``confidence_step(..., loss=True)`` — loss[k, A] (SPEC §4.4),
+- :func:`confidence_from_phi` / :func:`confidence_step` — C_k (docs/method.md §4.3), and
+  :func:`loss_from_phi` / ``confidence_step(..., loss=True)`` — loss[k, A] (docs/method.md §4.4),
   both on the component-by-component formulas :func:`_confidence` and :func:`_loss`.
 
 The clipped recursion is sequential, but each step is the clamp map
@@ -35,9 +35,9 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from ._params import Interval
-from ._util import true_runs
-from .base import Group, Result, Step
+from .._params import Interval
+from .._util import true_runs
+from ..base import Group, Result, Step
 from .flows import arc_flows
 from .spec import TaskSpec
 
@@ -46,7 +46,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     import pandas
 
-    from .log import Log
+    from ..log import Log
     from .observations import Observations
 
 __all__ = [
@@ -147,7 +147,7 @@ def advance_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enabled:
 
 
 def reference_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enabled: np.ndarray) -> np.ndarray:
-    """The plain per-step loop of SPEC §4.2 (scalar Python arithmetic), for tests and bench."""
+    """The plain per-step loop of docs/method.md §4.2 (scalar Python arithmetic), for tests and bench."""
     inflow = np.asarray(inflow, dtype=np.float64)
     outflow = np.asarray(outflow, dtype=np.float64)
     enabled = np.asarray(enabled, dtype=bool)
@@ -164,7 +164,7 @@ def reference_phi(phi_prev: Any, inflow: np.ndarray, outflow: np.ndarray, enable
 
 @dataclass(frozen=True)
 class ConfidenceWeights:
-    """What SPEC §4.3 needs of the components, prepared once.
+    """What docs/method.md §4.3 needs of the components, prepared once.
 
     Attributes
     ----------
@@ -240,7 +240,7 @@ def confidence_step(phi: list[float], cw: ConfidenceWeights, loss: bool = False)
 
 
 def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_min: float) -> np.ndarray:
-    """C_k = Π_critical φ · (C_min + (1 − C_min) · Σ_non-critical γ̂ φ)  (SPEC §4.3).
+    """C_k = Π_critical φ · (C_min + (1 − C_min) · Σ_non-critical γ̂ φ)  (docs/method.md §4.3).
 
     Parameters
     ----------
@@ -258,7 +258,7 @@ def confidence_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarr
 
 def loss_from_phi(phi: np.ndarray, critical: np.ndarray, weights: np.ndarray, c_min: float,
                   C: np.ndarray | None = None) -> np.ndarray:
-    """loss[k, A] = C_k with φ_A,k replaced by 1, minus C_k  (SPEC §4.4).
+    """loss[k, A] = C_k with φ_A,k replaced by 1, minus C_k  (docs/method.md §4.4).
 
     Evaluated directly rather than by re-running :func:`confidence_from_phi` per component:
     for a critical A the product without φ_A times the bracket; for a non-critical A the
@@ -358,7 +358,7 @@ class ConfidenceResult(Result):
     def groups(self) -> dict[str, Group]:
         """``/confidence`` (time, C, phi, critical, loss, enabled, quality and health tables) and
         ``/confidence/observations``."""
-        from .logdata import Table
+        from ..logdata import Table
 
         spec, obs = self.spec, self.observations
         main = Group(
@@ -395,7 +395,7 @@ class ConfidenceResult(Result):
 
     def plot(self, **kwargs: Any) -> tuple[Any, Any]:
         """The confidence figure (thesis Fig 4.14/4.15): :func:`robconf.plotting.confidence.plot_confidence`."""
-        from .plotting.confidence import plot_confidence
+        from ..plotting.confidence import plot_confidence
 
         kwargs.setdefault("title", f"{Path(self.name).name}: {self.spec.task}")
         kwargs.setdefault("drop_below", self.drop_below)
@@ -404,7 +404,7 @@ class ConfidenceResult(Result):
 
 def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | None = None,
                        drop_below: float | None = None, max_steps: int | None = None) -> ConfidenceResult:
-    """Score a log with a task spec (SPEC §4): observations, flows, φ, C and loss.
+    """Score a log with a task spec (docs/method.md §4): observations, flows, φ, C and loss.
 
     Parameters
     ----------
@@ -414,7 +414,7 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     thresholds, drop_below : optional
         For the summary (see :class:`ConfidenceResult`).
     max_steps : int, optional
-        Refuse an update grid of more steps; None: :data:`robconf.observations.MAX_GRID_STEPS`.
+        Refuse an update grid of more steps; None: :data:`robconf.scoring.observations.MAX_GRID_STEPS`.
 
     Returns
     -------
@@ -474,7 +474,7 @@ def _health_table(stale: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 def _warn_stale(stale: dict[str, np.ndarray], stale_after: float, name: str, shown: int = 5) -> None:
     """One warning per stale signal, naming its spans (the first few of many)."""
-    from ._logging import logger
+    from .._logging import logger
 
     for addr, spans in stale.items():
         if len(spans):
@@ -541,7 +541,7 @@ def summarize(result: ConfidenceResult, t_step: float, thresholds: list[float], 
 
 
 def responsible_at(result: ConfidenceResult, k: int) -> list[str]:
-    """The components most responsible for the confidence at step ``k`` (SPEC §4.4).
+    """The components most responsible for the confidence at step ``k`` (docs/method.md §4.4).
 
     The one with the largest loss, or every one sharing it. When no loss is positive while
     several critical components fail together (each alone would leave C at its floor, so
@@ -575,7 +575,7 @@ _UNIT_FRACTION = Interval(numbers.Real, 0, 1, closed="right")
 
 
 class Score(Step):
-    """Score the robot's confidence in its human co-worker from a task spec (SPEC §4).
+    """Score the robot's confidence in its human co-worker from a task spec (docs/method.md §4).
 
     Parameters
     ----------
@@ -588,7 +588,7 @@ class Score(Step):
         A marked drop is a run of steps with C below this. None: ``roles.c_thresh``.
     max_steps : int >= 1, optional
         Refuse (exit 3) an update grid of more steps, before any work. None: 10**7
-        (:data:`robconf.observations.MAX_GRID_STEPS`).
+        (:data:`robconf.scoring.observations.MAX_GRID_STEPS`).
 
     Examples
     --------
@@ -612,7 +612,7 @@ class Score(Step):
         self.max_steps = max_steps
 
     def _compute(self, log: Log) -> ConfidenceResult:
-        from .exceptions import DataError
+        from ..exceptions import DataError
         from .spec import spec_for_log
 
         spec = self.task if isinstance(self.task, TaskSpec) else spec_for_log(log.meta, self.task, log.name)

@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from ._params import Interval, Length, validate_params
-from .exceptions import ParameterError
+from .._params import Interval, Length, validate_params
+from ..exceptions import ParameterError
 from .spec import TaskSpec, parse_yaml, read_spec
 
 __all__ = ["FitResult", "fit_spec", "write_text_atomic"]
@@ -197,7 +197,7 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
 
 def write_text_atomic(dest: str | os.PathLike, text: str) -> None:
     """Write a text file atomically (temporary file beside it, then rename)."""
-    from .io.files import atomic_text
+    from ..io.files import atomic_text
 
     with atomic_text(dest) as fh:
         fh.write(text)

@@ -1,4 +1,4 @@
-"""Reward and penalty shapes: an observation x to an amount in [0, m] (SPEC §4.1).
+"""Reward and penalty shapes: an observation x to an amount in [0, m] (docs/method.md §4.1).
 
 Every shape maps NaN to NaN (a dropout: the arc carries no flow at that step, counted in
 ``quality``), so callers can tell "no flow because of the shape" from "no data".

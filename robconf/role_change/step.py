@@ -1,4 +1,4 @@
-"""Confidence-based role change (SPEC §5, thesis ch. 5).
+"""Confidence-based role change (docs/method.md §5, thesis ch. 5).
 
 The robot watches the window means of its confidence in the human, of the confidence's
 rate and of its acceleration over the horizon t_H, turns them into three terms ω1 (from
@@ -7,9 +7,9 @@ control value Ω. It takes control while the human leads and Ω < −h, and give
 while it leads and Ω > +h.
 
 :class:`Roles` (the step) and :func:`roles` (the same as a function) take the confidence that
-``score`` computed (a :class:`~robconf.confidence.ConfidenceResult` in memory, or a log holding
-``/confidence``) and return a :class:`~robconf.role_log.RolesResult`, which writes ``/roles``,
-prints the change points and draws the figures; :mod:`robconf.role_log` holds what lies
+``score`` computed (a :class:`~robconf.scoring.confidence.ConfidenceResult` in memory, or a log holding
+``/confidence``) and return a :class:`~robconf.role_change.results.RolesResult`, which writes ``/roles``,
+prints the change points and draws the figures; :mod:`robconf.role_change.results` holds what lies
 between the kernels and a log (reading ``/confidence``, sweep ranges, the changes table, the
 figures' context, the result).
 
@@ -39,18 +39,18 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from ._logging import use_log_level
-from ._params import Interval, Length, Options
-from .base import Result, Step
-from .exceptions import ParameterError, SpecError
-from .logdata import Table
-from .role_log import ConfidenceData, RolesResult, changes_table, check_grid, grid_step, read_confidence
-from .role_sweep import check_sweep, parse_sweep, sweep, sweep_overrides
-from .spec import MAX_WINDOW_STEPS, RISK_PRESETS, RolesSection, TaskSpec, read_spec
+from .._logging import use_log_level
+from .._params import Interval, Length, Options
+from ..base import Result, Step
+from ..exceptions import ParameterError, SpecError
+from ..logdata import Table
+from ..scoring.spec import MAX_WINDOW_STEPS, RISK_PRESETS, RolesSection, TaskSpec, read_spec
+from .results import ConfidenceData, RolesResult, changes_table, check_grid, grid_step, read_confidence
+from .sweep import check_sweep, parse_sweep, sweep, sweep_overrides
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .confidence import ConfidenceResult
-    from .log import Log
+    from ..log import Log
+    from ..scoring.confidence import ConfidenceResult
 
 __all__ = [
     "LN3",
@@ -147,7 +147,7 @@ class RoleParams:
 
     @classmethod
     def from_section(cls, section: Any, t_step: float) -> RoleParams:
-        """Parameters from a validated ``roles:`` section (:class:`robconf.spec.RolesSection`)."""
+        """Parameters from a validated ``roles:`` section (:class:`robconf.scoring.spec.RolesSection`)."""
         sens = section.sensitivity
         rate = sens["rate"] if isinstance(sens, Mapping) else sens.rate
         accel = sens["accel"] if isinstance(sens, Mapping) else sens.accel
@@ -168,9 +168,9 @@ class RoleParams:
 def role_params(section: Any, t_step: float, **overrides: Any) -> RoleParams:
     """Validated parameters: a spec's ``roles:`` section with command-line overrides.
 
-    Validation happens in one place, :meth:`robconf.spec.RolesSection.with_overrides`
+    Validation happens in one place, :meth:`robconf.scoring.spec.RolesSection.with_overrides`
     (same messages as for the spec file, ``where`` = ``roles.<field>``); ``None`` values
-    mean "not given". ``section`` ``None`` starts from the SPEC §5 defaults.
+    mean "not given". ``section`` ``None`` starts from the docs/method.md §5 defaults.
 
     Raises
     ------
@@ -178,7 +178,7 @@ def role_params(section: Any, t_step: float, **overrides: Any) -> RoleParams:
         A value out of range (c_thresh outside (0, 1), t_horizon < 3·t_step, a
         non-positive sensitivity or ω_max, both risk and c_thresh, ...).
     """
-    from .spec import RolesSection
+    from ..scoring.spec import RolesSection
 
     section = RolesSection() if section is None else section
     checked = section.with_overrides(float(t_step), **overrides)
@@ -192,7 +192,7 @@ def horizon_steps(t_horizon: float, t_step: float) -> int:
 
 # --------------------------------------------------------------------------- windows
 def window_means(C: np.ndarray, n_c: int, t_step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Window means of confidence, its rate and its acceleration (SPEC §5).
+    """Window means of confidence, its rate and its acceleration (docs/method.md §5).
 
     At step k the window holds C_{k−n_C+1..k}; Ċ_i = (C_i − C_{i−1})/t_step has n_C − 1
     values in it and C̈_i = (Ċ_i − Ċ_{i−1})/t_step has n_C − 2. Both sums telescope, so
@@ -478,7 +478,7 @@ class RoleSeries:
         return self.omega[self.change_index]
 
     def datasets(self) -> dict[str, np.ndarray]:
-        """The arrays of the ``/roles`` group (SPEC §1 table)."""
+        """The arrays of the ``/roles`` group (docs/method.md §1 table)."""
         return {
             "time": self.time,
             "C_mean": self.C_mean,
@@ -546,10 +546,10 @@ _OVERRIDES = ("t_horizon", "c_thresh", "risk", "omega_max", "sensitivity_rate", 
 
 
 class Roles(Step):
-    """Suggest when the robot should take control from its human co-worker, or give it back (SPEC §5).
+    """Suggest when the robot should take control from its human co-worker, or give it back (docs/method.md §5).
 
     Every parameter but ``sweep`` defaults to the ``roles:`` section of the task spec (``task``,
-    else the spec ``score`` recorded with the confidence), else to SPEC §5's defaults.
+    else the spec ``score`` recorded with the confidence), else to docs/method.md §5's defaults.
 
     Parameters
     ----------
@@ -567,7 +567,7 @@ class Roles(Step):
     hysteresis, min_dwell : float ≥ 0, optional
         h, and the seconds between switches.
     sweep : list of str, optional
-        ``"PARAM=START:STOP:STEP"`` ranges (:data:`robconf.role_sweep.SWEEP_PARAMETERS`): the
+        ``"PARAM=START:STOP:STEP"`` ranges (:data:`robconf.role_change.sweep.SWEEP_PARAMETERS`): the
         summary tabulates changes and robot time for each value.
 
     Examples
@@ -614,9 +614,9 @@ class Roles(Step):
             check_sweep(text, {**self._parameter_constraints, **each_omega}, self.name)
 
     def compute(self, log: ConfidenceResult | Log | str | os.PathLike, *, verbose: Any = None) -> Result:
-        """Role change from a :class:`~robconf.confidence.ConfidenceResult` (in memory, no file)
+        """Role change from a :class:`~robconf.scoring.confidence.ConfidenceResult` (in memory, no file)
         or a log (a :class:`~robconf.Log` or a path) holding ``/confidence``."""
-        from .confidence import ConfidenceResult
+        from ..scoring.confidence import ConfidenceResult
 
         if not isinstance(log, ConfidenceResult):
             return super().compute(log, verbose=verbose)
@@ -691,7 +691,7 @@ def roles(conf: ConfidenceResult | Log | str | os.PathLike, spec: TaskSpec | str
     conf : ConfidenceResult or Log or path-like
         What :func:`robconf.score` returned (used in memory), or a log holding ``/confidence``.
     spec : TaskSpec or path-like, optional
-        The parameters' spec (default: the one ``score`` used, else SPEC §5 defaults).
+        The parameters' spec (default: the one ``score`` used, else docs/method.md §5 defaults).
     verbose : bool or str or int, optional
     **overrides
         Any parameter of :class:`Roles` (``c_thresh=0.4``, ``risk="high"``, ``sweep=[...]``).

@@ -1,8 +1,8 @@
-"""Role change on a log: what ``roles`` reads, the options it takes, what it adds (SPEC §5).
+"""Role change on a log: what ``roles`` reads, the options it takes, what it adds (docs/method.md §5).
 
 The kernels of :mod:`robconf.role_change` work on arrays; this module is what lies between
 them and a log: :func:`read_confidence` (the ``/confidence`` group ``score`` wrote, checked)
-or :meth:`ConfidenceData.from_result` (a :class:`~robconf.confidence.ConfidenceResult` in
+or :meth:`ConfidenceData.from_result` (a :class:`~robconf.scoring.confidence.ConfidenceResult` in
 memory), the check that the spec's ``t_step`` matches the confidence grid, the ``changes`` table with the component
 responsible for each change, what the figures need from the log (:func:`figure_context`), and
 :class:`RolesResult`, what :class:`robconf.role_change.Roles` returns.
@@ -17,18 +17,18 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
-from .base import Group, Result
-from .exceptions import DataError
-from .logdata import Table
+from ..base import Group, Result
+from ..exceptions import DataError
+from ..logdata import Table
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas
 
-    from .confidence import ConfidenceResult
-    from .io import LogReader
-    from .log import Log
-    from .role_change import RoleParams, RoleSeries
-    from .spec import TaskSpec
+    from ..io import LogReader
+    from ..log import Log
+    from ..scoring.confidence import ConfidenceResult
+    from ..scoring.spec import TaskSpec
+    from .step import RoleParams, RoleSeries
 
 __all__ = [
     "ConfidenceData",
@@ -58,7 +58,7 @@ class ConfidenceData:
 
     @classmethod
     def from_result(cls, result: ConfidenceResult) -> ConfidenceData:
-        """The same data from a :class:`~robconf.confidence.ConfidenceResult` in memory (no file)."""
+        """The same data from a :class:`~robconf.scoring.confidence.ConfidenceResult` in memory (no file)."""
         return cls(result.time, result.C, result.phi, result.loss, list(result.components), result.enabled,
                    result.task_spec, f"{result.name}:/confidence")
 
@@ -81,7 +81,7 @@ def read_confidence(reader: LogReader) -> ConfidenceData:
         No ``/confidence`` group (the log was not scored), or ``time``/``C`` missing,
         mis-shaped, or of different lengths.
     """
-    from .exceptions import DataError
+    from ..exceptions import DataError
 
     where = f"{reader.display_name}:/confidence"
     if not reader.has("/confidence"):
@@ -157,7 +157,7 @@ def check_grid(conf: ConfidenceData, t_step: float) -> None:
 
 
 def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarray:
-    """For each step index, the component with the largest loss (SPEC §4.4), or ``""``.
+    """For each step index, the component with the largest loss (docs/method.md §4.4), or ``""``.
 
     ``""`` where no component costs any confidence (all losses ≤ 0 or NaN) or no loss is stored.
     """
@@ -173,9 +173,9 @@ def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarra
 
 
 def changes_table(result: RoleSeries, conf: ConfidenceData) -> dict[str, np.ndarray]:
-    """The ``/roles/changes`` table: SPEC's ``time``, ``to``, ``omega`` plus ``dominant``
+    """The ``/roles/changes`` table: the method's ``time``, ``to``, ``omega`` plus ``dominant``
     (the ω term that pushed hardest) and ``component`` (the largest confidence loss)."""
-    from .role_change import dominant_terms
+    from .step import dominant_terms
 
     idx = result.change_index
     return {
@@ -199,7 +199,7 @@ def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: Confid
     the polyline, and the point at every grid step.
     Without a reader (no log at hand) only what ``conf`` holds is used.
     """
-    from .observations import compute_observations, sample_latest
+    from ..scoring.observations import compute_observations, sample_latest
 
     ctx: dict[str, Any] = {"enabled": None, "enabled_by": {}, "enabled_label": "enabling signal on", "path": None}
     if spec is None:
@@ -269,7 +269,7 @@ class RolesResult(Result):
     confidence : ConfidenceData
         The confidence the series came from (drawn with it).
     spec : TaskSpec or None
-        The spec the parameters came from (None: SPEC §5 defaults).
+        The spec the parameters came from (None: docs/method.md §5 defaults).
     spec_source : str
         Where they came from, in words.
     sweep : list of dict
@@ -305,7 +305,7 @@ class RolesResult(Result):
                 f"{len(to)} changes ({to.count('robot')} to the robot), parameters from {self.spec_source}>")
 
     def groups(self) -> dict[str, Group]:
-        """``/roles``: the SPEC §1 series and the ``changes`` table."""
+        """``/roles``: the docs/method.md §1 series and the ``changes`` table."""
         p = self.params
         return {"roles": Group(
             {**self.series.datasets(), "changes": self.changes},
@@ -316,7 +316,7 @@ class RolesResult(Result):
 
     def summary(self) -> dict[str, Any]:
         """What ``robconf roles`` prints: parameters, change points, time under robot control, sweep rows."""
-        from .role_change import robot_time
+        from .step import robot_time
 
         s, ch = self.series, self.changes.columns
         out: dict[str, Any] = {
@@ -354,7 +354,7 @@ class RolesResult(Result):
 
     def plot(self, **kwargs: Any) -> tuple[Any, Any]:
         """The role-change figure (thesis Fig 5.8/5.11/5.13): ``(fig, axes)``, axes[0] drawing Ω."""
-        from .plotting.roles import plot_role_change
+        from ..plotting.roles import plot_role_change
 
         kwargs.setdefault("title", self.title)
         return cast(tuple[Any, Any], plot_role_change(self.series, self.confidence, self._figure_context(), **kwargs))
@@ -366,8 +366,8 @@ class RolesResult(Result):
 
     def save_figures(self, path: str | os.PathLike) -> list[str]:
         """Save the role-change figure and, when the task has a 2-D path, the path figure (Fig 5.12)."""
-        from .plotting import save_figure
-        from .plotting.roles import plot_role_path
+        from ..plotting import save_figure
+        from ..plotting.roles import plot_role_path
 
         fig, _ = self.plot()
         save_figure(fig, path)

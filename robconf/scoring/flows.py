@@ -1,4 +1,4 @@
-"""The arcs of the performance model (SPEC §4.2): observation, shape and condition -> flows.
+"""The arcs of the performance model (docs/method.md §4.2): observation, shape and condition -> flows.
 
 For each component A at step k, inflow = Σ_r G_r·R_r(x_r), outflow = Σ_p G_p·P_p(x_p) and
 the enabling B_A (``enabled_when``). :func:`flow_plan` compiles a spec's arcs once (the shape
@@ -55,9 +55,9 @@ class ArcPlan:
     observe : str
         The observation it reads.
     amount : callable
-        The shape with its maximum and parameters bound (:func:`robconf.shapes.bind_shape`).
+        The shape with its maximum and parameters bound (:func:`robconf.scoring.shapes.bind_shape`).
     when : callable or None
-        The compiled ``when`` condition (:attr:`robconf.conditions.Condition.compiled`).
+        The compiled ``when`` condition (:attr:`robconf.scoring.conditions.Condition.compiled`).
     """
 
     key: str

@@ -1,4 +1,4 @@
-"""Task specs: YAML loaded safely and validated into typed objects (SPEC §4.1, §5).
+"""Task specs: YAML loaded safely and validated into typed objects (docs/method.md §4.1, §5).
 
 A spec is read with ``yaml.safe_load`` after a guard against YAML bombs (too many aliases,
 very deep nesting, very large text) and duplicate keys, then validated by pydantic models
@@ -20,8 +20,8 @@ from typing import Annotated, Any, Literal, cast
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
+from ..exceptions import SpecError
 from .conditions import Condition, parse_condition
-from .exceptions import SpecError
 
 __all__ = [
     "OPS",
@@ -68,7 +68,7 @@ OP_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "moving_std": (("window",), ()),
     "age": ((), ("tol",)),
 }
-#: c_thresh of each risk preset (thesis Table 5.1 guidelines, SPEC §5)
+#: c_thresh of each risk preset (thesis Table 5.1 guidelines, docs/method.md §5)
 RISK_PRESETS = {"low": 0.2, "moderate": 0.4, "high": 0.6, "severe": 0.8}
 
 #: Most confidence steps a role-change window may span (as many as an update grid holds)
@@ -96,7 +96,7 @@ class _Model(BaseModel):
 
 # --------------------------------------------------------------------------- sections
 class ObservationSpec(_Model):
-    """One observation: a signal, an op and its parameters (SPEC §4.1)."""
+    """One observation: a signal, an op and its parameters (docs/method.md §4.1)."""
 
     signal: str
     op: Literal["value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean",
@@ -146,7 +146,7 @@ class ArcSpec(_Model):
 
 
 class ComponentSpec(_Model):
-    """A task component: a fluid place φ with its reward and penalty arcs (SPEC §4.2)."""
+    """A task component: a fluid place φ with its reward and penalty arcs (docs/method.md §4.2)."""
 
     critical: bool = False
     initial: Annotated[Number, Field(ge=0, le=1)] = 1.0
@@ -170,20 +170,20 @@ class ComponentSpec(_Model):
 
 
 class ConfidenceSection(_Model):
-    """SPEC §4.3 parameters."""
+    """docs/method.md §4.3 parameters."""
 
     c_min: Annotated[Number, Field(ge=0, le=1)] = 0.0
 
 
 class SensitivitySection(_Model):
-    """λ_Ċ (``rate``, 1/s) and λ_C̈ (``accel``, 1/s²) of SPEC §5."""
+    """λ_Ċ (``rate``, 1/s) and λ_C̈ (``accel``, 1/s²) of docs/method.md §5."""
 
     rate: Annotated[Number, Field(gt=0)] = 0.15
     accel: Annotated[Number, Field(gt=0)] = 3.0
 
 
 class RolesSection(_Model):
-    """The ``roles:`` section (SPEC §5); ``t_horizon >= 3·t_step`` is checked by :class:`TaskSpec`.
+    """The ``roles:`` section (docs/method.md §5); ``t_horizon >= 3·t_step`` is checked by :class:`TaskSpec`.
 
     ``risk`` is a preset for ``c_thresh`` (low 0.2, moderate 0.4, high 0.6, severe 0.8);
     giving both is an error. After validation ``c_thresh`` holds the value in force.
@@ -273,7 +273,7 @@ class RolesSection(_Model):
 
 
 class HealthSection(_Model):
-    """Sensor health (SPEC §4.1): when a signal the spec reads counts as stale.
+    """Sensor health (docs/method.md §4.1): when a signal the spec reads counts as stale.
 
     ``ignore`` lists signals that hold their value by design (buttons, switches, modes):
     they are left out of ``/confidence/health`` and its warning.
@@ -284,7 +284,7 @@ class HealthSection(_Model):
 
 
 class TaskSpec(_Model):
-    """A whole task spec (SPEC §4.1)."""
+    """A whole task spec (docs/method.md §4.1)."""
 
     task: str
     t_step: Annotated[Number, Field(gt=0)]
@@ -699,7 +699,7 @@ def read_spec(text_or_path: str | os.PathLike, *, source: str | None = None) -> 
     UsageError
         The file does not exist.
     """
-    from .exceptions import UsageError
+    from ..exceptions import UsageError
 
     text: str
     if isinstance(text_or_path, os.PathLike) or (
@@ -709,7 +709,7 @@ def read_spec(text_or_path: str | os.PathLike, *, source: str | None = None) -> 
         path = Path(text_or_path)
         if not path.is_file():
             raise UsageError("task spec does not exist", str(path))
-        from . import _inputs
+        from .. import _inputs
 
         _inputs.note(path)  # the command's output must never replace its task spec
         try:
@@ -754,7 +754,7 @@ def bundled_spec_text(name: str) -> str | None:
 
 
 def spec_for_log(meta: dict, task: str | os.PathLike | None = None, log_name: str = "log") -> TaskSpec:
-    """The task spec to score a log with (SPEC §4): ``task``, else the log's ``/meta`` attr
+    """The task spec to score a log with (docs/method.md §4): ``task``, else the log's ``/meta`` attr
     ``task_spec``, else the bundled ``configs/<scenario>.yaml`` of its ``/meta`` attr ``scenario``.
 
     Raises
@@ -764,7 +764,7 @@ def spec_for_log(meta: dict, task: str | os.PathLike | None = None, log_name: st
     SpecError
         The spec found is invalid.
     """
-    from .exceptions import UsageError
+    from ..exceptions import UsageError
 
     if task is not None:
         return read_spec(Path(task))
