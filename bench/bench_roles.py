@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-from robconf.role_change import RoleParams, compute_roles, sweep
+from robconf.role_change import RoleParams, compute_roles
+from robconf.role_change.sweep import sweep
 
 
 def confidence_trace(n: int, seed: int = 0) -> np.ndarray:

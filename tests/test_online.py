@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from roles_helpers import log_of
 
 from robconf.exceptions import DataError, UsageError
-from robconf.role_change import step as roles
+from robconf import role_change as roles
 from robconf.scoring import confidence, flows
 from robconf.scoring.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
 from robconf.scoring.spec import read_spec

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from robconf.exceptions import SpecError, UsageError
+from robconf.exceptions import ParameterError, SpecError, UsageError
 from robconf.scoring.spec import RISK_PRESETS, RolesSection, TaskSpec, bundled_spec_names, read_spec, spec_for_log
 
 REPO = Path(__file__).resolve().parents[1]
@@ -177,19 +177,20 @@ def test_roles_section_presets_and_overrides():
     assert spec.roles.with_overrides(0.1, risk="severe").c_thresh == 0.8  # risk replaces the spec's c_thresh
     preset = read_spec(variant("c_thresh: 0.6", "risk: low"))
     assert preset.roles.with_overrides(0.1, c_thresh=0.45).c_thresh == 0.45  # and c_thresh replaces a risk
-    for kwargs, where, what in [
-        ({"c_thresh": 1.5}, "roles.c_thresh", "must be < 1"),
-        ({"t_horizon": 0.25}, "roles.t_horizon", "at least 3·t_step"),
-        ({"omega_max": [1, 2]}, "roles.omega_max", "exactly 3"),
-        ({"sensitivity_accel": -1.0}, "roles.sensitivity.accel", "must be > 0"),
-        ({"hysteresis": -0.1}, "roles.hysteresis", "must be >= 0"),
-        ({"min_dwell": -1}, "roles.min_dwell", "must be >= 0"),
-        ({"risk": "extreme"}, "roles.risk", "must be one of"),
-        ({"c_thresh": 0.5, "risk": "low"}, "roles.risk", "give either"),
+    # overrides are parameters: their errors name the parameter (robconf.role_change.params)
+    for kwargs, param, what in [
+        ({"c_thresh": 1.5}, "c_thresh", "a number in (0, 1)"),
+        ({"t_horizon": 0.25}, "t_horizon", "at least 3·t_step"),
+        ({"omega_max": [1, 2]}, "omega_max", "3 values"),
+        ({"sensitivity_accel": -1.0}, "sensitivity_accel", "a number > 0"),
+        ({"hysteresis": -0.1}, "hysteresis", "a number ≥ 0"),
+        ({"min_dwell": -1}, "min_dwell", "a number ≥ 0"),
+        ({"risk": "extreme"}, "risk", "one of"),
+        ({"c_thresh": 0.5, "risk": "low"}, "risk", "unset when c_thresh is given"),
     ]:
-        with pytest.raises(SpecError) as info:
+        with pytest.raises(ParameterError) as info:
             spec.roles.with_overrides(spec.t_step, **kwargs)
-        assert info.value.where == where and what in info.value.what, kwargs
+        assert info.value.param == param and what in info.value.requirement, kwargs
     assert RolesSection().c_thresh == 0.5
 
 

@@ -20,6 +20,9 @@ import numpy as np
 from ..base import Group, Result
 from ..exceptions import DataError
 from ..logdata import Table
+from ..scoring.observations import compute_observations, sample_latest
+from .kernels import RoleSeries, dominant_terms, robot_time
+from .params import RoleParams
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas
@@ -28,7 +31,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..log import Log
     from ..scoring.confidence import ConfidenceResult
     from ..scoring.spec import TaskSpec
-    from .step import RoleParams, RoleSeries
 
 __all__ = [
     "ConfidenceData",
@@ -81,8 +83,6 @@ def read_confidence(reader: LogReader) -> ConfidenceData:
         No ``/confidence`` group (the log was not scored), or ``time``/``C`` missing,
         mis-shaped, or of different lengths.
     """
-    from ..exceptions import DataError
-
     where = f"{reader.display_name}:/confidence"
     if not reader.has("/confidence"):
         raise DataError("log has no /confidence group", where,
@@ -175,8 +175,6 @@ def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarra
 def changes_table(result: RoleSeries, conf: ConfidenceData) -> dict[str, np.ndarray]:
     """The ``/roles/changes`` table: the method's ``time``, ``to``, ``omega`` plus ``dominant``
     (the ω term that pushed hardest) and ``component`` (the largest confidence loss)."""
-    from .step import dominant_terms
-
     idx = result.change_index
     return {
         "time": result.change_time.astype(np.float64),
@@ -199,8 +197,6 @@ def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: Confid
     the polyline, and the point at every grid step.
     Without a reader (no log at hand) only what ``conf`` holds is used.
     """
-    from ..scoring.observations import compute_observations, sample_latest
-
     ctx: dict[str, Any] = {"enabled": None, "enabled_by": {}, "enabled_label": "enabling signal on", "path": None}
     if spec is None:
         return ctx
@@ -316,8 +312,6 @@ class RolesResult(Result):
 
     def summary(self) -> dict[str, Any]:
         """What ``robconf roles`` prints: parameters, change points, time under robot control, sweep rows."""
-        from .step import robot_time
-
         s, ch = self.series, self.changes.columns
         out: dict[str, Any] = {
             "spec": self.spec_source,

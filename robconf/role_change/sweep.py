@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .._params import validate_params
 from ..exceptions import ParameterError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .step import RoleParams
+from .kernels import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
+from .params import RoleParams
 
 __all__ = ["SWEEP_PARAMETERS", "parse_sweep", "check_sweep", "sweep_overrides", "sweep"]
 
@@ -118,8 +117,6 @@ def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) ->
 
     The windows depend only on n_C, so they are computed once per distinct horizon.
     """
-    from .step import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
-
     time = np.asarray(time, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
     windows: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}

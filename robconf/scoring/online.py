@@ -40,10 +40,10 @@ from typing import TYPE_CHECKING, Any, TextIO, cast
 
 import numpy as np
 
+from .. import role_change as _roles  # the kernels and parameters (robconf.role_change loads them lazily)
 from .._json import jsonable
 from .._util import parse_address
 from ..exceptions import DataError, UsageError
-from ..role_change import step as _roles
 from . import observations as _obs
 from .flows import flow_plan
 

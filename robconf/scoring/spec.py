@@ -21,6 +21,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from ..exceptions import SpecError
+from ..role_change.params import RISK_PRESETS, RolesSection, SensitivitySection  # the roles: section (one model)
 from .conditions import Condition, parse_condition
 
 __all__ = [
@@ -68,12 +69,6 @@ OP_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "moving_std": (("window",), ()),
     "age": ((), ("tol",)),
 }
-#: c_thresh of each risk preset (thesis Table 5.1 guidelines, docs/method.md §5)
-RISK_PRESETS = {"low": 0.2, "moderate": 0.4, "high": 0.6, "severe": 0.8}
-
-#: Most confidence steps a role-change window may span (as many as an update grid holds)
-MAX_WINDOW_STEPS = 10**7
-
 #: YAML bomb guard
 MAX_SPEC_BYTES = 1 << 20
 MAX_ALIASES = 64
@@ -173,103 +168,6 @@ class ConfidenceSection(_Model):
     """docs/method.md §4.3 parameters."""
 
     c_min: Annotated[Number, Field(ge=0, le=1)] = 0.0
-
-
-class SensitivitySection(_Model):
-    """λ_Ċ (``rate``, 1/s) and λ_C̈ (``accel``, 1/s²) of docs/method.md §5."""
-
-    rate: Annotated[Number, Field(gt=0)] = 0.15
-    accel: Annotated[Number, Field(gt=0)] = 3.0
-
-
-class RolesSection(_Model):
-    """The ``roles:`` section (docs/method.md §5); ``t_horizon >= 3·t_step`` is checked by :class:`TaskSpec`.
-
-    ``risk`` is a preset for ``c_thresh`` (low 0.2, moderate 0.4, high 0.6, severe 0.8);
-    giving both is an error. After validation ``c_thresh`` holds the value in force.
-    """
-
-    t_horizon: Annotated[Number, Field(gt=0)] = 2.0
-    c_thresh: Annotated[Number, Field(gt=0, lt=1)] = 0.5
-    risk: Literal["low", "moderate", "high", "severe"] | None = None
-    omega_max: Annotated[list[Annotated[Number, Field(gt=0)]], Field(min_length=3, max_length=3)] = Field(
-        default_factory=lambda: [100.0, 100.0, 100.0]
-    )
-    sensitivity: SensitivitySection = Field(default_factory=SensitivitySection)
-    hysteresis: Annotated[Number, Field(ge=0)] = 0.0
-    min_dwell: Annotated[Number, Field(ge=0)] = 0.0
-
-    @model_validator(mode="after")
-    def _risk_preset(self) -> RolesSection:
-        if self.risk is not None:
-            if "c_thresh" in self.model_fields_set:
-                raise SpecError("give either risk or c_thresh, not both", "roles.risk",
-                                f"risk {self.risk!r} means c_thresh {RISK_PRESETS[self.risk]}")
-            self.c_thresh = RISK_PRESETS[self.risk]
-        return self
-
-    def check_horizon(self, t_step: float, where: str = "roles.t_horizon") -> None:
-        """Raise SpecError unless ``3·t_step <= t_horizon``, and a given t_horizon is at most
-        ``MAX_WINDOW_STEPS·t_step`` (the window needs 3 values for C̈, and is held in memory)."""
-        if self.t_horizon < 3 * t_step - 1e-12:
-            raise SpecError(f"must be at least 3·t_step = {3 * t_step:g} s, got {self.t_horizon:g}", where,
-                            "the window needs three confidence values for the second derivative")
-        if "t_horizon" in self.model_fields_set and not self.t_horizon / t_step <= MAX_WINDOW_STEPS:
-            raise SpecError(f"must be at most {MAX_WINDOW_STEPS:.0e}·t_step = {MAX_WINDOW_STEPS * t_step:g} s, "
-                            f"got {self.t_horizon:g}", where, "a window of more steps than any recording holds")
-
-    def with_overrides(self, t_step: float, **overrides: Any) -> RolesSection:
-        """A copy with some values replaced, validated again with the same messages.
-
-        Parameters
-        ----------
-        t_step : float
-            The spec's t_step, for the ``t_horizon`` check.
-        **overrides
-            Field values (``c_thresh=0.4``, ``risk="high"``, ``omega_max=[..]``,
-            ``sensitivity={"rate": ..}``) or ``sensitivity_rate`` / ``sensitivity_accel``;
-            None values are ignored. ``risk`` replaces a ``c_thresh`` of the spec and
-            ``c_thresh`` replaces a ``risk`` of the spec.
-
-        Raises
-        ------
-        SpecError
-            ``where`` is ``roles.<field>``.
-        """
-        given = {k: v for k, v in overrides.items() if v is not None}
-        data: dict[str, Any] = {}
-        for key in self.model_fields_set:
-            value = getattr(self, key)
-            data[key] = value.model_dump() if isinstance(value, BaseModel) else value
-        if "c_thresh" not in self.model_fields_set or self.risk is not None:
-            data.pop("c_thresh", None)  # derived from the risk preset, not given
-        sens = dict(data.get("sensitivity", {}))
-        for short in ("rate", "accel"):
-            if f"sensitivity_{short}" in given:
-                sens[short] = given.pop(f"sensitivity_{short}")
-        if "sensitivity" in given:
-            sens.update(given.pop("sensitivity"))
-        if sens:
-            data["sensitivity"] = sens
-        if "risk" in given:
-            data.pop("c_thresh", None)
-        if "c_thresh" in given:
-            data.pop("risk", None)
-        unknown = sorted(set(given) - set(type(self).model_fields))
-        if unknown:
-            raise SpecError("unknown key", f"roles.{unknown[0]}", "keys: " + ", ".join(type(self).model_fields))
-        data.update(given)
-        if isinstance(data.get("omega_max"), tuple):
-            data["omega_max"] = list(data["omega_max"])
-        for key in ("t_horizon", "c_thresh", "hysteresis", "min_dwell"):
-            if isinstance(data.get(key), int) and not isinstance(data.get(key), bool):
-                data[key] = float(data[key])
-        try:
-            out = RolesSection.model_validate(data)
-        except ValidationError as exc:
-            raise spec_error_from_validation(exc, prefix=("roles",)) from None
-        out.check_horizon(t_step)
-        return out
 
 
 class HealthSection(_Model):
