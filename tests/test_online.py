@@ -12,8 +12,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from roles_helpers import log_of
 
-from robconf.exceptions import DataError, UsageError
 from robconf import role_change as roles
+from robconf.exceptions import DataError, UsageError
 from robconf.scoring import confidence, flows
 from robconf.scoring.online import OnlineObservations, OnlineRoles, OnlineScorer, iter_samples, run_stream
 from robconf.scoring.spec import read_spec

@@ -9,6 +9,8 @@ with the change points as red / blue circles. :func:`plot_role_change` and
 :func:`plot_role_path` are the two figures of ``robconf roles --plot`` (what
 ``RolesResult.plot()`` and ``save_figures`` draw), from a role-change series, the confidence
 it came from and the log's figure context (:func:`robconf.role_change.results.figure_context`).
+This module imports no domain package (plotting is below them): the result passes what a
+figure needs.
 
 matplotlib is imported inside the functions; both return ``(fig, axes)`` and never show.
 Artists carry a ``gid`` (``change-robot``, ``change-human``, ``enabled``, ``omega``,
@@ -426,19 +428,27 @@ def plot_role_path(result: Any, conf: Any, ctx: dict[str, Any], *, title: str | 
     The trace is drawn at the robot's rate, coloured by the section of its grid step (or by
     its nearest path segment), with the point of every role change.
 
+    Parameters
+    ----------
+    result : robconf.role_change.RoleSeries
+    conf : robconf.role_change.results.ConfidenceData
+    ctx : dict
+        :func:`robconf.role_change.results.figure_context`; its ``path`` holds the trace
+        (``time``, ``points``), the ``polyline``, the point at every grid step (``grid_points``)
+        and the grid step of every trace sample (``trace_step``).
+    title : str, optional
+
     Returns
     -------
     (fig, ax) or None
     """
-    from ..scoring.observations import sample_latest
-
     path = ctx.get("path")
     if path is None:
         return None
     by_runs, sections = _sections(conf.time, ctx)
     if by_runs and sections is not None:
-        on_trace = sample_latest(conf.time, sections.astype(float), path["time"])
-        trace_sections = np.where(np.isnan(on_trace), -1, on_trace).astype(np.int64)
+        step = path["trace_step"]  # the grid step of each trace sample (−1 before the first)
+        trace_sections = np.where(step < 0, -1, sections[np.maximum(step, 0)]).astype(np.int64)
     else:
         trace_sections = nearest_segment(path["points"], path["polyline"])
     idx = result.change_index

@@ -20,7 +20,9 @@ import numpy as np
 from ..base import Group, Result
 from ..exceptions import DataError
 from ..logdata import Table
-from ..scoring.observations import compute_observations, sample_latest
+from ..plotting import save_figure
+from ..plotting.roles import plot_role_change, plot_role_path
+from ..scoring.observations import compute_observations, latest_index, sample_latest
 from .kernels import RoleSeries, dominant_terms, robot_time
 from .params import RoleParams
 
@@ -239,7 +241,7 @@ def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: Confid
         polyline = np.asarray(ospec.path, dtype=np.float64)
         on_grid = np.stack([sample_latest(t, v[:, 0], conf.time), sample_latest(t, v[:, 1], conf.time)], axis=1)
         ctx["path"] = {"observation": name, "signal": ospec.signal, "time": t, "points": v,
-                       "polyline": polyline, "grid_points": on_grid}
+                       "polyline": polyline, "grid_points": on_grid, "trace_step": latest_index(conf.time, t)}
         break
     return ctx
 
@@ -328,7 +330,7 @@ class RolesResult(Result):
 
     def to_frame(self) -> pandas.DataFrame:
         """The ``/roles`` series indexed by time (``changes.to_frame()`` for the change points)."""
-        import pandas as pd
+        import pandas as pd  # lazy: pandas is heavy and only this method needs it
 
         data = self.series.datasets()
         time = data.pop("time")
@@ -348,8 +350,6 @@ class RolesResult(Result):
 
     def plot(self, **kwargs: Any) -> tuple[Any, Any]:
         """The role-change figure (thesis Fig 5.8/5.11/5.13): ``(fig, axes)``, axes[0] drawing Ω."""
-        from ..plotting.roles import plot_role_change
-
         kwargs.setdefault("title", self.title)
         return cast(tuple[Any, Any], plot_role_change(self.series, self.confidence, self._figure_context(), **kwargs))
 
@@ -360,9 +360,6 @@ class RolesResult(Result):
 
     def save_figures(self, path: str | os.PathLike) -> list[str]:
         """Save the role-change figure and, when the task has a 2-D path, the path figure (Fig 5.12)."""
-        from ..plotting import save_figure
-        from ..plotting.roles import plot_role_path
-
         fig, _ = self.plot()
         save_figure(fig, path)
         drawn = plot_role_path(self.series, self.confidence, self._figure_context(), title=self.title)
