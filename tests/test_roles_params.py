@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import inspect
 import subprocess
 import sys
 from dataclasses import replace
@@ -221,3 +222,28 @@ def test_public_face():
     assert robconf.roles is package.roles and robconf.Roles is package.Roles
     with pytest.raises(AttributeError):
         package.no_such_name  # noqa: B018
+
+
+def _public(module):
+    for name in module.__all__:
+        obj = getattr(module, name)
+        if not (inspect.isfunction(obj) or inspect.isclass(obj)) or obj.__module__ != module.__name__:
+            continue
+        yield name, obj
+        if inspect.isclass(obj):
+            for key, value in vars(obj).items():
+                func = value.__func__ if isinstance(value, (classmethod, staticmethod)) else value
+                if not key.startswith("_") and inspect.isfunction(func):
+                    yield f"{name}.{key}", func
+
+
+@pytest.mark.parametrize("module", ORDER)
+def test_public_functions_and_classes_have_numpydoc_sections(module):
+    mod = importlib.import_module(f"robconf.role_change.{module}")
+    for name, obj in _public(mod):
+        doc = inspect.getdoc(obj) or ""
+        sig = inspect.signature(obj)
+        if [p for p in sig.parameters if p not in ("self", "cls")]:
+            assert "Parameters\n----------" in doc, name
+        if inspect.isfunction(obj) and sig.return_annotation not in ("None", inspect.Signature.empty):
+            assert "Returns\n-------" in doc, name

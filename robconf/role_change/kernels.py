@@ -127,6 +127,22 @@ def window_terms(total: Any, now: Any, before: Any, second: Any, first: Any, n_c
     ``total`` = Σ of the n_C values, ``now`` = C_k, ``before`` = C_{k−1}, ``second`` =
     C_{k−n_C+2}, ``first`` = C_{k−n_C+1}: the telescoped sums of :func:`window_means`,
     which calls this for a whole series; the online window calls it for one step.
+
+    Parameters
+    ----------
+    total : float or ndarray
+        Σ of the n_C values of the window.
+    now, before, second, first : float or ndarray
+        C_k, C_{k−1}, C_{k−n_C+2} and C_{k−n_C+1}.
+    n_c : int
+        Window length in steps (≥ 3).
+    t_step : float
+        Update period, s.
+
+    Returns
+    -------
+    c_mean, c_rate, c_accel : float or ndarray
+        C̄, C̄̇ (1/s) and C̄̈ (1/s²).
     """
     c_mean = total / n_c
     c_rate = (now - first) / ((n_c - 1) * t_step)
@@ -139,6 +155,18 @@ class WindowState:
 
     The window sum is taken oldest first, as the cumulative sum of :func:`window_means`
     takes it; a NaN anywhere in the window makes all three means NaN, as offline.
+
+    Parameters
+    ----------
+    n_c : int
+        Window length in steps (≥ 3).
+    t_step : float
+        Update period, s.
+
+    Raises
+    ------
+    ValueError
+        ``n_c`` below 3.
     """
 
     __slots__ = ("n_c", "t_step", "values")
@@ -151,7 +179,17 @@ class WindowState:
         self.values: deque[float] = deque(maxlen=n_c)
 
     def push(self, C: float) -> tuple[float, float, float]:
-        """Add C_k; C̄, C̄̇, C̄̈ at k (NaN until the window is full)."""
+        """Add C_k; C̄, C̄̇, C̄̈ at k (NaN until the window is full).
+
+        Parameters
+        ----------
+        C : float
+            The confidence at step k.
+
+        Returns
+        -------
+        c_mean, c_rate, c_accel : float
+        """
         w = self.values
         w.append(C)
         if len(w) < self.n_c:
@@ -172,6 +210,18 @@ def omega_terms(c_mean: Any, c_rate: Any, c_accel: Any, params: RoleParams) -> t
     ω2 = ω2,max (1 − e^{βC̄̇})/(1 + e^{βC̄̇}) with β = −ln 3/λ_Ċ, computed as
     ω2,max tanh(ln 3 · C̄̇ / (2 λ_Ċ)) (the same function, no overflow); ω1 likewise with
     C̄̈, α and λ_C̈. NaN inputs give NaN outputs.
+
+    Parameters
+    ----------
+    c_mean, c_rate, c_accel : float or array_like
+        C̄, C̄̇ (1/s) and C̄̈ (1/s²), of one shape.
+    params : RoleParams
+        ``c_thresh``, ``omega_max`` and the two sensitivities are read.
+
+    Returns
+    -------
+    omega1, omega2, omega3, omega : float or ndarray
+        Floats for scalar inputs, arrays of the inputs' shape otherwise.
     """
     if type(c_mean) is float and type(c_rate) is float and type(c_accel) is float:
         scalar = True  # one online step: Python arithmetic, numpy only for tanh
@@ -208,6 +258,13 @@ class LeaderState:
 
     ``leader`` is 0 (human) or 1 (robot); ``last_switch`` the time of the last switch
     (``None`` before the first).
+
+    Parameters
+    ----------
+    leader : int
+        HUMAN (0) or ROBOT (1).
+    last_switch : float or None
+        Time of the last switch, s.
     """
 
     leader: int = HUMAN
@@ -219,6 +276,19 @@ def switch_wanted(leader: Any, omega: Any, hysteresis: float) -> Any:
 
     The human leads and Ω < −h (the robot takes control), or the robot leads and Ω > +h
     (it gives control back).
+
+    Parameters
+    ----------
+    leader : int or ndarray of int
+        The current leader (HUMAN or ROBOT).
+    omega : float or ndarray
+        Ω.
+    hysteresis : float
+        h ≥ 0.
+
+    Returns
+    -------
+    bool or ndarray of bool
     """
     if type(omega) is float and type(leader) is int:  # one online step
         return omega > hysteresis if leader == ROBOT else omega < -hysteresis
@@ -235,6 +305,19 @@ def dwell_elapsed(time: Any, last_switch: float | None, min_dwell: float) -> Any
 
     Always true before the first switch. A relative tolerance of 1e-9 s·max(1, |t|) absorbs
     float rounding of the time grid.
+
+    Parameters
+    ----------
+    time : float or ndarray
+        Time of the decision, s.
+    last_switch : float or None
+        Time of the last switch, s (None: no switch yet).
+    min_dwell : float
+        s ≥ 0.
+
+    Returns
+    -------
+    bool or ndarray of bool
     """
     if last_switch is None or min_dwell <= 0:
         t = np.asarray(time)
@@ -252,6 +335,22 @@ def leader_update(state: LeaderState, omega: float, time: float, params: RolePar
 
     No decision is taken where Ω is NaN. Use this online, step by step; the offline
     :func:`decide_leader` gives the same leaders for a whole series.
+
+    Parameters
+    ----------
+    state : LeaderState
+        The state before this step.
+    omega : float
+        Ω at this step.
+    time : float
+        Time of this step, s.
+    params : RoleParams
+        ``hysteresis`` and ``min_dwell`` are read.
+
+    Returns
+    -------
+    state : LeaderState
+    switched : bool
     """
     if (switch_wanted(state.leader, omega, params.hysteresis)
             and dwell_elapsed(time, state.last_switch, params.min_dwell)):
@@ -268,6 +367,17 @@ def decide_leader(time: np.ndarray, omega: np.ndarray, params: RoleParams,
     one switch to the next: each iteration finds the first index after the current switch
     where the dwell has elapsed and the opposite leader's condition holds, with a binary
     search in the sorted candidate indices. The Python loop runs once per switch.
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s.
+    omega : ndarray, shape (K,)
+        Ω.
+    params : RoleParams
+        ``hysteresis`` and ``min_dwell`` are read.
+    state : LeaderState, optional
+        The state before the first step (default: the human leads, no switch yet).
 
     Returns
     -------
@@ -314,7 +424,21 @@ def decide_leader(time: np.ndarray, omega: np.ndarray, params: RoleParams,
 
 
 def changes_from_leader(time: np.ndarray, leader: np.ndarray, initial: int = HUMAN) -> np.ndarray:
-    """Indices where the leader changed (relative to ``initial`` before the first step)."""
+    """Indices where the leader changed (relative to ``initial`` before the first step).
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s (the indices are into it).
+    leader : ndarray, shape (K,)
+        The leader after each step's decision.
+    initial : int
+        The leader before the first step.
+
+    Returns
+    -------
+    ndarray of int
+    """
     leader = np.asarray(leader)
     prev = np.concatenate(([initial], leader[:-1]))
     return np.flatnonzero(leader != prev)
@@ -323,7 +447,23 @@ def changes_from_leader(time: np.ndarray, leader: np.ndarray, initial: int = HUM
 # --------------------------------------------------------------------------- whole log
 @dataclass
 class RoleSeries:
-    """Everything the role-change method computes for one confidence series."""
+    """Everything the role-change method computes for one confidence series.
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s.
+    C_mean, C_rate, C_accel : ndarray, shape (K,)
+        The window means (NaN until the window is full).
+    omega1, omega2, omega3, omega : ndarray, shape (K,)
+        The ω terms and Ω.
+    leader : ndarray of int8, shape (K,)
+        HUMAN (0) or ROBOT (1) after each step's decision.
+    change_index : ndarray of int
+        The steps where the leader changed.
+    params : RoleParams
+        The parameters used.
+    """
 
     time: np.ndarray
     C_mean: np.ndarray
@@ -350,7 +490,12 @@ class RoleSeries:
         return self.omega[self.change_index]
 
     def datasets(self) -> dict[str, np.ndarray]:
-        """The arrays of the ``/roles`` group (docs/method.md §1 table)."""
+        """The arrays of the ``/roles`` group (docs/method.md §1 table).
+
+        Returns
+        -------
+        dict of str to ndarray
+        """
         return {
             "time": self.time,
             "C_mean": self.C_mean,
@@ -374,6 +519,10 @@ def compute_roles(time: np.ndarray, C: np.ndarray, params: RoleParams) -> RoleSe
     C : ndarray, shape (K,)
         Confidence.
     params : RoleParams
+
+    Returns
+    -------
+    RoleSeries
     """
     time = np.asarray(time, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
@@ -392,6 +541,15 @@ def dominant_terms(result: RoleSeries) -> np.ndarray:
 
     For a change to the robot the most negative term, for a change back to the human the
     most positive one (the term that contributed most to crossing the threshold).
+
+    Parameters
+    ----------
+    result : RoleSeries
+
+    Returns
+    -------
+    ndarray of str
+        ``"omega1"``, ``"omega2"`` or ``"omega3"`` per change.
     """
     idx = result.change_index
     terms = np.stack([result.omega1[idx], result.omega2[idx], result.omega3[idx]], axis=1)
@@ -401,7 +559,21 @@ def dominant_terms(result: RoleSeries) -> np.ndarray:
 
 
 def robot_time(time: np.ndarray, leader: np.ndarray, t_step: float) -> float:
-    """Seconds under robot control: each step held until the next grid time (the last for t_step)."""
+    """Seconds under robot control: each step held until the next grid time (the last for t_step).
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s.
+    leader : ndarray, shape (K,)
+        The leader after each step.
+    t_step : float
+        Update period, s (how long the last step is held).
+
+    Returns
+    -------
+    float
+    """
     time = np.asarray(time, dtype=np.float64)
     if len(time) == 0:
         return 0.0

@@ -49,7 +49,25 @@ __all__ = [
 
 @dataclass
 class ConfidenceData:
-    """What ``roles`` reads from a log's ``/confidence`` group (written by ``robconf score``)."""
+    """What ``roles`` reads from a log's ``/confidence`` group (written by ``robconf score``).
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s.
+    C : ndarray, shape (K,)
+        Confidence.
+    phi, loss : ndarray, shape (K, n_components), or None
+        Performance and confidence loss per component (loss None: no attribution).
+    components : list of str
+        The components' names.
+    enabled : ndarray of bool, shape (K, n_components), or None
+        Where each component is enabled, as score stored it.
+    task_spec : str or None
+        The YAML of the spec score used.
+    where : str
+        ``LOG:/confidence``, for messages.
+    """
 
     time: np.ndarray
     C: np.ndarray
@@ -62,7 +80,16 @@ class ConfidenceData:
 
     @classmethod
     def from_result(cls, result: ConfidenceResult) -> ConfidenceData:
-        """The same data from a :class:`~robconf.scoring.confidence.ConfidenceResult` in memory (no file)."""
+        """The same data from a :class:`~robconf.scoring.confidence.ConfidenceResult` in memory (no file).
+
+        Parameters
+        ----------
+        result : ConfidenceResult
+
+        Returns
+        -------
+        ConfidenceData
+        """
         return cls(result.time, result.C, result.phi, result.loss, list(result.components), result.enabled,
                    result.task_spec, f"{result.name}:/confidence")
 
@@ -84,6 +111,15 @@ def read_confidence(reader: LogReader) -> ConfidenceData:
     DataError
         No ``/confidence`` group (the log was not scored), or ``time``/``C`` missing,
         mis-shaped, or of different lengths.
+
+    Parameters
+    ----------
+    reader : LogReader
+        The open log.
+
+    Returns
+    -------
+    ConfidenceData
     """
     where = f"{reader.display_name}:/confidence"
     if not reader.has("/confidence"):
@@ -136,7 +172,17 @@ def read_confidence(reader: LogReader) -> ConfidenceData:
 
 
 def grid_step(time: np.ndarray) -> float | None:
-    """The step of an update grid (median difference), or None with fewer than 2 points."""
+    """The step of an update grid (median difference), or None with fewer than 2 points.
+
+    Parameters
+    ----------
+    time : ndarray
+        The grid, s.
+
+    Returns
+    -------
+    float or None
+    """
     if len(time) < 2:
         return None
     return float(np.median(np.diff(time)))
@@ -148,6 +194,12 @@ def check_grid(conf: ConfidenceData, t_step: float) -> None:
     Raises
     ------
     DataError
+
+    Parameters
+    ----------
+    conf : ConfidenceData
+    t_step : float
+        The spec's update period, s.
     """
     step = grid_step(conf.time)
     if step is not None and abs(step - t_step) > 1e-6 * t_step:
@@ -162,6 +214,16 @@ def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarra
     """For each step index, the component with the largest loss (docs/method.md §4.4), or ``""``.
 
     ``""`` where no component costs any confidence (all losses ≤ 0 or NaN) or no loss is stored.
+
+    Parameters
+    ----------
+    conf : ConfidenceData
+    index : array_like of int
+        Step indices (the change points).
+
+    Returns
+    -------
+    ndarray of str
     """
     index = np.asarray(index, dtype=np.int64)
     if conf.loss is None or not conf.components or len(index) == 0:
@@ -176,7 +238,19 @@ def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarra
 
 def changes_table(result: RoleSeries, conf: ConfidenceData) -> dict[str, np.ndarray]:
     """The ``/roles/changes`` table: the method's ``time``, ``to``, ``omega`` plus ``dominant``
-    (the ω term that pushed hardest) and ``component`` (the largest confidence loss)."""
+    (the ω term that pushed hardest) and ``component`` (the largest confidence loss).
+
+    Parameters
+    ----------
+    result : RoleSeries
+    conf : ConfidenceData
+        The confidence the series came from (its loss per component).
+
+    Returns
+    -------
+    dict of str to ndarray
+        One row per change.
+    """
     idx = result.change_index
     return {
         "time": result.change_time.astype(np.float64),
@@ -198,6 +272,21 @@ def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: Confid
     ``distance_to_path`` observation on a 2-D signal with an inline path: its raw trace,
     the polyline, and the point at every grid step.
     Without a reader (no log at hand) only what ``conf`` holds is used.
+
+    Parameters
+    ----------
+    reader : LogReader or None
+        The open log, for the signals (None: only ``conf`` is used).
+    spec : TaskSpec or None
+        The spec the parameters came from (None: no spans, no path).
+    conf : ConfidenceData
+
+    Returns
+    -------
+    dict
+        ``enabled``, ``enabled_by``, ``enabled_label`` and ``path`` (with ``time``, ``points``,
+        ``polyline``, ``grid_points`` and ``trace_step``, the grid step of each trace sample, −1
+        before the first), what :mod:`robconf.plotting.roles` draws.
     """
     ctx: dict[str, Any] = {"enabled": None, "enabled_by": {}, "enabled_label": "enabling signal on", "path": None}
     if spec is None:
@@ -247,7 +336,17 @@ def figure_context(reader: LogReader | None, spec: TaskSpec | None, conf: Confid
 
 
 def path_figure_name(path: str | os.PathLike) -> Path:
-    """Where the path figure (Fig 5.12) goes beside the figure ``FIG.EXT``: ``FIG-path.EXT``."""
+    """Where the path figure (Fig 5.12) goes beside the figure ``FIG.EXT``: ``FIG-path.EXT``.
+
+    Parameters
+    ----------
+    path : path-like
+        The role-change figure.
+
+    Returns
+    -------
+    Path
+    """
     p = Path(path)
     return p.with_name(f"{p.stem}-path{p.suffix}")
 
@@ -274,6 +373,17 @@ class RolesResult(Result):
         One row per swept value: changes and time under robot control.
     log : Log or None
         The log (read for the figures' enabling spans and 2-D path).
+
+    Parameters
+    ----------
+    series : RoleSeries
+    changes : Table
+    confidence : ConfidenceData
+    spec : TaskSpec or None
+    spec_source : str
+    sweep : list of dict, optional
+    log : Log or None, optional
+        As the attributes above; ``parameters`` and ``task_spec`` are derived from them.
     """
 
     group: ClassVar[str] = "roles"
@@ -303,7 +413,12 @@ class RolesResult(Result):
                 f"{len(to)} changes ({to.count('robot')} to the robot), parameters from {self.spec_source}>")
 
     def groups(self) -> dict[str, Group]:
-        """``/roles``: the docs/method.md §1 series and the ``changes`` table."""
+        """``/roles``: the docs/method.md §1 series and the ``changes`` table.
+
+        Returns
+        -------
+        dict of str to Group
+        """
         p = self.params
         return {"roles": Group(
             {**self.series.datasets(), "changes": self.changes},
@@ -313,7 +428,12 @@ class RolesResult(Result):
         )}
 
     def summary(self) -> dict[str, Any]:
-        """What ``robconf roles`` prints: parameters, change points, time under robot control, sweep rows."""
+        """What ``robconf roles`` prints: parameters, change points, time under robot control, sweep rows.
+
+        Returns
+        -------
+        dict
+        """
         s, ch = self.series, self.changes.columns
         out: dict[str, Any] = {
             "spec": self.spec_source,
@@ -329,7 +449,12 @@ class RolesResult(Result):
         return out
 
     def to_frame(self) -> pandas.DataFrame:
-        """The ``/roles`` series indexed by time (``changes.to_frame()`` for the change points)."""
+        """The ``/roles`` series indexed by time (``changes.to_frame()`` for the change points).
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
         import pandas as pd  # lazy: pandas is heavy and only this method needs it
 
         data = self.series.datasets()
@@ -349,17 +474,49 @@ class RolesResult(Result):
         return self._context
 
     def plot(self, **kwargs: Any) -> tuple[Any, Any]:
-        """The role-change figure (thesis Fig 5.8/5.11/5.13): ``(fig, axes)``, axes[0] drawing Ω."""
+        """The role-change figure (thesis Fig 5.8/5.11/5.13): ``(fig, axes)``, axes[0] drawing Ω.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to :func:`robconf.plotting.roles.plot_role_change` (``title``, default :attr:`title`).
+
+        Returns
+        -------
+        fig : matplotlib Figure
+        axes : list of Axes
+        """
         kwargs.setdefault("title", self.title)
         return cast(tuple[Any, Any], plot_role_change(self.series, self.confidence, self._figure_context(), **kwargs))
 
     def figure_paths(self, path: str | os.PathLike) -> list[str]:
-        """The files :meth:`save_figures` writes: ``path`` and, for a 2-D path, ``FIG-path.EXT``."""
+        """The files :meth:`save_figures` writes: ``path`` and, for a 2-D path, ``FIG-path.EXT``.
+
+        Parameters
+        ----------
+        path : path-like
+            The role-change figure.
+
+        Returns
+        -------
+        list of str
+        """
         has_path = self._figure_context().get("path") is not None
         return [str(path)] + ([str(path_figure_name(path))] if has_path else [])
 
     def save_figures(self, path: str | os.PathLike) -> list[str]:
-        """Save the role-change figure and, when the task has a 2-D path, the path figure (Fig 5.12)."""
+        """Save the role-change figure and, when the task has a 2-D path, the path figure (Fig 5.12).
+
+        Parameters
+        ----------
+        path : path-like
+            The role-change figure (its suffix chooses the format).
+
+        Returns
+        -------
+        list of str
+            The files written.
+        """
         fig, _ = self.plot()
         save_figure(fig, path)
         drawn = plot_role_path(self.series, self.confidence, self._figure_context(), title=self.title)

@@ -48,6 +48,16 @@ def parse_sweep(text: str) -> tuple[str, np.ndarray]:
     ParameterError
         (parameter ``sweep``) Not ``PARAM=START:STOP:STEP``, an unknown name, a non-positive
         step, stop < start, or more than 10 000 values.
+
+    Parameters
+    ----------
+    text : str
+        ``PARAM=START:STOP:STEP``.
+
+    Returns
+    -------
+    name : str
+    values : ndarray
     """
     def bad(requirement: str) -> ParameterError:
         return ParameterError("sweep", requirement, text, "roles")
@@ -79,7 +89,23 @@ def parse_sweep(text: str) -> tuple[str, np.ndarray]:
 
 def sweep_overrides(name: str, value: float, base: Mapping[str, Any], params: RoleParams) -> dict[str, Any]:
     """The overrides one sweep value stands for, on top of the ``base`` overrides
-    (``params``: the parameters in force without the sweep, for the other two ω maxima)."""
+    (``params``: the parameters in force without the sweep, for the other two ω maxima).
+
+    Parameters
+    ----------
+    name : str
+        The swept parameter (one of :data:`SWEEP_PARAMETERS`).
+    value : float
+        One value of its range.
+    base : mapping
+        The overrides given besides the sweep.
+    params : RoleParams
+        The parameters in force without the sweep.
+
+    Returns
+    -------
+    dict
+    """
     out = dict(base)
     if name.startswith("omega") and name.endswith("_max"):
         which = int(name[5]) - 1
@@ -102,6 +128,20 @@ def check_sweep(text: str, constraints: Mapping[str, Sequence[Any]], owner: str 
     ------
     ParameterError
         (parameter ``sweep``) naming the swept parameter and what each value must be.
+
+    Parameters
+    ----------
+    text : str
+        ``PARAM=START:STOP:STEP``.
+    constraints : mapping of str to list
+        The constraints of each swept parameter.
+    owner : str
+        The step named by the errors.
+
+    Returns
+    -------
+    name : str
+    values : ndarray
     """
     name, values = parse_sweep(text)
     for v in values:
@@ -116,6 +156,21 @@ def sweep(time: np.ndarray, C: np.ndarray, params_list: Sequence[RoleParams]) ->
     """Number of changes and time under robot control for each parameter set.
 
     The windows depend only on n_C, so they are computed once per distinct horizon.
+
+    Parameters
+    ----------
+    time : ndarray, shape (K,)
+        The update grid, s.
+    C : ndarray, shape (K,)
+        Confidence.
+    params_list : sequence of RoleParams
+        One parameter set per row.
+
+    Returns
+    -------
+    list of dict
+        ``changes``, ``to_robot``, ``to_human``, ``robot_time_s``, ``robot_fraction`` and
+        ``first_change_s`` per parameter set.
     """
     time = np.asarray(time, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
