@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import asdict, dataclass
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -93,6 +93,11 @@ def _bounds(name: str) -> Any:
 
 _OMEGA_COUNT = CONSTRAINTS["omega_max"][-1].n
 
+if TYPE_CHECKING:
+    _Risk = str
+else:  # the preset names are RISK_PRESETS' keys (pydantic lists them when another is given)
+    _Risk = Literal[tuple(RISK_PRESETS)]
+
 
 class _Section(BaseModel):
     # as every section of a task spec: no unknown keys, strict numbers, finite values
@@ -148,7 +153,7 @@ class RolesSection(_Section):
 
     t_horizon: Annotated[float, _bounds("t_horizon")] = 2.0
     c_thresh: Annotated[float, _bounds("c_thresh")] = 0.5
-    risk: Literal["low", "moderate", "high", "severe"] | None = None
+    risk: _Risk | None = None
     omega_max: Annotated[list[Annotated[float, _bounds("omega_max")]],
                          Field(min_length=_OMEGA_COUNT, max_length=_OMEGA_COUNT)] = Field(
         default_factory=lambda: [100.0, 100.0, 100.0]

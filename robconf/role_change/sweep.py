@@ -15,25 +15,17 @@ from typing import Any
 
 import numpy as np
 
-from .._params import validate_params
+from .._params import Interval, validate_params
 from ..exceptions import ParameterError
 from .kernels import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
-from .params import RoleParams
+from .params import CONSTRAINTS, RoleParams
 
 __all__ = ["SWEEP_PARAMETERS", "parse_sweep", "check_sweep", "sweep_overrides", "sweep"]
 
-#: Parameters a sweep can vary (``omegaN_max`` is one element of ``omega_max``).
-SWEEP_PARAMETERS = (
-    "t_horizon",
-    "c_thresh",
-    "sensitivity_rate",
-    "sensitivity_accel",
-    "hysteresis",
-    "min_dwell",
-    "omega1_max",
-    "omega2_max",
-    "omega3_max",
-)
+#: Parameters a sweep can vary: every number of :data:`~robconf.role_change.params.CONSTRAINTS`
+#: (``omegaN_max`` is one element of ``omega_max``).
+SWEEP_PARAMETERS = tuple(name for name, allowed in CONSTRAINTS.items() if isinstance(allowed[-1], Interval)) + tuple(
+    f"omega{i + 1}_max" for i in range(CONSTRAINTS["omega_max"][-1].n))
 _SWEEP_FORM = "PARAM=START:STOP:STEP"
 
 

@@ -46,7 +46,7 @@ def _preload() -> None:
     from robconf import io  # noqa: F401
     from robconf.scoring import spec  # noqa: F401
 
-    for name in ("robconf.calibration", "robconf.orientation", "robconf.reactions", "robconf.role_change",
+    for name in ("robconf.calibration", "robconf.orientation", "robconf.reactions", "robconf.role_change.step",
                  "robconf.scoring.confidence", "robconf.export", "robconf.importers", "robconf.batch",
                  "matplotlib.pyplot"):
         try:
