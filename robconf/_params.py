@@ -184,7 +184,14 @@ def validate_params(constraints: Mapping[str, Sequence[Any]], params: Mapping[st
     Raises
     ------
     ParameterError
+        A value satisfies none of its constraints (naming the parameter).
+    TypeError
+        A parameter has no constraints: a programming error, never skipped silently.
     """
+    unconstrained = sorted(set(params) - set(constraints))
+    if unconstrained:
+        raise TypeError(f"{owner}: parameter(s) {', '.join(unconstrained)} have no constraints; "
+                        "declare them in _parameter_constraints")
     for name, allowed in constraints.items():
         if name not in params:
             continue

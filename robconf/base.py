@@ -92,6 +92,35 @@ class Result(ABC):
 
         raise UsageError(f"the {self.group} step draws no figure", self.group)
 
+    def _detach(self) -> None:  # noqa: B027 - a hook with nothing to do by default, not an abstract method
+        """Take into memory what the result would read later from its log: the log is about to close.
+
+        Called by :meth:`Step.compute` on a log it opened itself; results that stream from the
+        log or read it when drawing override this.
+        """
+
+    @classmethod
+    def from_log(cls, log: Log | str | os.PathLike) -> Result:
+        """Rebuild the result from the groups a log holds (the log written by its step).
+
+        Parameters
+        ----------
+        log : Log or path-like
+
+        Returns
+        -------
+        Result
+            Of the subclass; its :meth:`summary` and :meth:`plot` work as on the computed one.
+
+        Raises
+        ------
+        DataError
+            The log holds no such group.
+        """
+        from .exceptions import UsageError
+
+        raise UsageError(f"{cls.__name__} cannot be rebuilt from a log", cls.group)
+
     def save_figures(self, path: str | os.PathLike) -> list[str]:
         """Draw the figure(s) and save them; returns the files written."""
         from .plotting import save_figure
@@ -113,6 +142,19 @@ class Step(ABC):
     #: the group its result writes (``"confidence"``), as :attr:`Result.group`
     group: ClassVar[str] = ""
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A concrete step must constrain every constructor parameter (checked when the class is defined)."""
+        super().__init_subclass__(**kwargs)
+        if inspect.isabstract(cls):
+            return
+        sig = inspect.signature(cls.__init__)
+        if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+            raise TypeError(f"{cls.__name__}.__init__ takes **kwargs: a step names every parameter")
+        missing = [n for n in cls._param_names() if n not in cls._parameter_constraints]
+        if missing:
+            raise TypeError(f"{cls.__name__}: parameter(s) {', '.join(missing)} have no constraints; "
+                            "declare them in _parameter_constraints")
 
     @classmethod
     def _param_names(cls) -> list[str]:
@@ -150,12 +192,36 @@ class Step(ABC):
         """Rules that involve several parameters or files (override; default none)."""
 
     def compute(self, log: Log | str | os.PathLike, *, verbose: Any = None) -> Result:
-        """Run the step on a log (a :class:`~robconf.Log` or a path) and return its result."""
-        from .log import as_log
+        """Run the step on a log and return its result.
+
+        Parameters
+        ----------
+        log : Log or path-like
+            A :class:`~robconf.Log` (left open: the caller owns it) or a path, which is opened
+            here and closed before returning (the result first takes into memory what it reads
+            lazily, :meth:`Result._detach`).
+        verbose : bool or str, optional
+            Log level while computing.
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        ParameterError
+            A parameter violates its constraints (named).
+        """
+        from .log import Log, as_log
 
         with use_log_level(verbose):
             self.check()
-            return self._compute(as_log(log))
+            if isinstance(log, Log):
+                return self._compute(log)
+            with as_log(log) as opened:  # opened here, so closed here, also when the step fails
+                result = self._compute(opened)
+                result._detach()
+                return result
 
     @abstractmethod
     def _compute(self, log: Log) -> Result:
@@ -175,7 +241,10 @@ def run_step(
     plot: str | os.PathLike | None = None,
     verbose: Any = None,
 ) -> Result:
-    """Check, open, compute, and write the result atomically with provenance (figures inside the write).
+    """Check, open, :meth:`Step.compute`, and write the result atomically with provenance (figures inside the write).
+
+    The parameters are checked before any file is opened; the log is opened here (not by
+    ``compute``) so that a result which streams from it is written before it closes.
 
     Parameters
     ----------
@@ -215,7 +284,7 @@ def run_step(
         opened = not isinstance(log, Log)
         lg = log if isinstance(log, Log) else read_log(log)
         try:
-            result = step._compute(lg)  # parameters were checked above, before anything was opened
+            result = step.compute(lg)  # the step's own compute (its override too), on the log opened here
             if output is not None:
                 lg.with_results(result).save(output, in_place=in_place,
                                              figures={plot: result} if plot is not None else None)

@@ -325,7 +325,7 @@ def test_detect_reactions_parameters_declared_once():
     params = step.get_params()
     assert params["cutoff"] == 12.0 and params["k"] == 4.0 and params["order"] == 1 and params["signal"] is None
     assert step.set_params(k=5.0).k == 5.0
-    with pytest.raises(robconf.UsageError, match="detect-reactions has no parameter 'kk'"):
+    with pytest.raises(TypeError, match="'kk'"):  # explicit keyword parameters: Python itself refuses
         DetectReactions(kk=1.0)
     with pytest.raises(ParameterError, match=r"plot_window must be \(t0, t1\) with t0 < t1, got \(5.0, 1.0\)"):
         DetectReactions(plot_window=(5.0, 1.0)).check()

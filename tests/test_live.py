@@ -104,8 +104,8 @@ def _on_path(k: int) -> list[float]:
 
 
 def _session(spec, stale_after: float = 5.0) -> LiveSession:
-    return LiveSession(spec, f"robconf-{uuid.uuid4().hex[:8]}", stale_after=stale_after).open({"robot": "robot"},
-                                                                                              timeout=5)
+    return LiveSession(spec, f"robconf-{uuid.uuid4().hex[:8]}", scorer_delay=stale_after,
+                       inlet_timeout=stale_after).open({"robot": "robot"}, timeout=5)
 
 
 def _poll_for(session: LiveSession, seconds: float) -> list:
@@ -257,7 +257,8 @@ def test_end_to_end_replay_live_record_and_rescore(tmp_path):
     strace = shutil.which("strace") is not None
     out_name = f"robconf-{uuid.uuid4().hex[:8]}"
     live = _robconf("live", "--task", SPEC, "--out", out_name, "--record", tmp_path / "rec.h5", "--json",
-                    "--stale-after", "5", "--timeout", "20", trace=tmp_path / "live.trace" if strace else None)
+                    "--scorer-delay", "5", "--inlet-timeout", "5",
+                    "--timeout", "20", trace=tmp_path / "live.trace" if strace else None)
     # a test inlet on the robconf outlet
     received: list[tuple[list[float], float]] = []
     found = pylsl.resolve_byprop("name", out_name, 1, 30)

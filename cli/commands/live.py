@@ -11,6 +11,8 @@ from typing import Annotated, Any
 
 import typer
 
+from robconf._docs import cli_help
+
 from ..options import JsonOpt, QuietOpt
 
 
@@ -26,8 +28,8 @@ def live(
         "--record", help="Write the received samples and the results to this log at the end.")] = None,
     duration: Annotated[float | None, typer.Option("--duration", help="Stop after this many seconds.")] = None,
     timeout: Annotated[float, typer.Option("--timeout", help="Seconds to wait for each LSL stream.")] = 10.0,
-    stale_after: Annotated[float | None, typer.Option(
-        "--stale-after", help="Seconds of silence after which an inlet is stale (default the spec's, else 2).")] = None,
+    scorer_delay: Annotated[float | None, typer.Option("--scorer-delay", help=cli_help("scorer_delay"))] = None,
+    inlet_timeout: Annotated[float | None, typer.Option("--inlet-timeout", help=cli_help("inlet_timeout"))] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -52,11 +54,10 @@ def live(
         check_output_path(record)
     if duration is not None and not duration > 0:
         raise UsageError(f"--duration must be positive, got {duration:g}", "robconf live")
-    if stale_after is not None and not stale_after > 0:
-        raise UsageError(f"--stale-after must be positive, got {stale_after:g}", "robconf live")
     spec = read_spec(task)
     wanted, channel_maps = parse_inputs(inputs or [], spec_streams(spec)), parse_maps(maps or [])
-    session = LiveSession(spec, out, stale_after=stale_after, record=record is not None)
+    session = LiveSession(spec, out, scorer_delay=scorer_delay, inlet_timeout=inlet_timeout,
+                          record=record is not None)
     session.open(wanted, channel_maps, timeout=timeout)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

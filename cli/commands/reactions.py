@@ -7,6 +7,8 @@ from typing import Annotated, cast
 
 import typer
 
+from robconf._docs import cli_help
+
 from ..options import (
     CalibrationOpt,
     InPlaceOpt,
@@ -40,55 +42,53 @@ def detect_reactions(
     output: RequiredOutputOpt,
     signal: Annotated[str | None, typer.Option(
         "--signal",
-        help="Grasp force F_G. Default: /calibrated/grip/force, else the signal named by the log's /meta attr "
-             "grasp_force_signal.",
+        help=cli_help("signal"),
     )] = None,
     human_force: Annotated[str | None, typer.Option(
         "--human-force",
-        help="Human's force F_H (default: /meta attr human_force_signal; 'none' to ignore it).",
+        help=cli_help("human_force"),
     )] = None,
     robot_force: Annotated[str | None, typer.Option(
         "--robot-force",
-        help="Robot's force F_R or any robot signal (default: /meta attr robot_force_signal; 'none' to ignore it).",
+        help=cli_help("robot_force"),
     )] = None,
     invert: Annotated[bool, typer.Option(
-        "--invert", help="Negate the grasp force (sensors that read negative, e.g. -Fz).")] = False,
+        "--invert", help=cli_help("invert"))] = False,
     causal: Annotated[bool, typer.Option(
-        "--causal", help="Causal low-pass (what the robot can compute on line) instead of zero-phase.")] = False,
+        "--causal", help=cli_help("causal"))] = False,
     releases: Annotated[bool, typer.Option(
-        "--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
+        "--releases", help=cli_help("releases"))] = False,
     release_pct: Annotated[float | None, typer.Option(
-        "--release-pct", help="Smallest fall that is a release, % of the baseline (default 50).")] = None,
+        "--release-pct", help=cli_help("release_pct"))] = None,
     k: Annotated[float | None, typer.Option(
-        "--k", help="Onset threshold: baseline + k x noise SD (default 4).")] = None,
+        "--k", help=cli_help("k"))] = None,
     noise: Annotated[float | None, typer.Option(
-        "--noise", help="The sensor's noise SD per sample, in F_G's unit (default: estimated from the first "
-                        "differences, so slow task force is not taken for noise).")] = None,
+        "--noise", help=cli_help("noise"))] = None,
     threshold: Annotated[float | None, typer.Option(
-        "--threshold", help="Onset threshold above the moving baseline, in F_G's unit (default k x noise SD).")] = None,
+        "--threshold", help=cli_help("threshold"))] = None,
     min_snr: Annotated[float | None, typer.Option(
-        "--min-snr", help="Smallest increase in filtered-noise SDs when --min-increase is not given (default 20).",
+        "--min-snr", help=cli_help("min_snr"),
     )] = None,
     min_increase: Annotated[float | None, typer.Option(
-        "--min-increase", help="Smallest increase, in F_G's unit (default min-snr x noise SD).")] = None,
+        "--min-increase", help=cli_help("min_increase"))] = None,
     min_increase_pct: Annotated[float | None, typer.Option(
-        "--min-increase-pct", help="Smallest increase relative to a positive baseline, % (default 15).")] = None,
+        "--min-increase-pct", help=cli_help("min_increase_pct"))] = None,
     max_latency: Annotated[float | None, typer.Option(
         "--max-latency",
-        help="Longest time from a robot or human change to the onset it explains, s (default 0.5).",
+        help=cli_help("max_latency"),
     )] = None,
     baseline_window: Annotated[float | None, typer.Option(
-        "--baseline-window", help="Moving-baseline window before each candidate, s (default 1).")] = None,
-    cutoff: Annotated[float | None, typer.Option("--cutoff", help="Low-pass cutoff, Hz (default 10).")] = None,
+        "--baseline-window", help=cli_help("baseline_window"))] = None,
+    cutoff: Annotated[float | None, typer.Option("--cutoff", help=cli_help("cutoff"))] = None,
     min_duration: Annotated[float | None, typer.Option(
-        "--min-duration", help="Shortest reaction (onset to end), s (default 0.2).")] = None,
+        "--min-duration", help=cli_help("min_duration"))] = None,
     calibration: CalibrationOpt = None,
     score: Annotated[bool, typer.Option(
-        "--score", help="Score against /truth/reactions (simulated logs): precision, recall, onset error.")] = False,
+        "--score", help=cli_help("score"))] = False,
     truth: Annotated[str | None, typer.Option(
-        "--truth", help="Score against your own labels: a CSV with an onset column (s), optionally kind.")] = None,
+        "--truth", help=cli_help("truth"))] = None,
     tolerance: Annotated[float | None, typer.Option(
-        "--tolerance", help="Onset tolerance for --score and --truth, s (default 0.1).")] = None,
+        "--tolerance", help=cli_help("tolerance"))] = None,
     plot: PlotOpt = None,
     plot_window: Annotated[str | None, typer.Option(
         "--plot-window", help="Magnify T0:T1 seconds in the figure (like Fig 3.14b).")] = None,

@@ -165,6 +165,8 @@ class CalibratedGrip(Result):
         self.frames = info.length
         self.chunk = chunk or _default_chunk(info)
         self._stats: dict[str, Any] | None = None
+        #: everything computed, per cell too, once the log it streams from is closed (:meth:`_detach`)
+        self._memory: dict[str, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ the chunks
     def _chunks(self, reuse: bool, cells: bool) -> Iterator[tuple[np.ndarray, CalibratedFrames]]:
@@ -216,8 +218,23 @@ class CalibratedGrip(Result):
         }
 
     # ------------------------------------------------------------------ Result
+    def _detach(self) -> None:
+        """The log closes: compute every frame (per-cell pressure too, float32) into memory."""
+        keys = ("time", *_FEATURES, "pressure")
+        parts: dict[str, list[np.ndarray]] = {key: [] for key in keys}
+        for t, fr in self._chunks(reuse=False, cells=True):
+            parts["time"].append(t)
+            for key in keys[1:]:
+                parts[key].append(getattr(fr, key))
+        rows, cols = self.calibration.shape
+        self._memory = {key: np.concatenate(v) if v else np.zeros((0, rows, cols) if key == "pressure" else 0)
+                        for key, v in parts.items()}
+
     def write(self, writer: ResultWriter) -> None:
         """Calibrate and append chunk by chunk (memory of a few chunks, whatever the log's length)."""
+        if self._memory is not None:  # computed already, its log closed
+            super().write(writer)
+            return
         base = self.group
         units = self._units()
         dtypes = {"time": "float64", "total": "float32", "force": "float32", "active_cells": "int32",
@@ -250,6 +267,11 @@ class CalibratedGrip(Result):
 
     def _collect(self, pressure: bool) -> dict[str, np.ndarray]:
         keys = ("time", *_FEATURES) + (("pressure",) if pressure else ())
+        if self._memory is not None:
+            out = {key: self._memory[key] for key in keys}
+            if pressure and self.pressure == "float16":
+                out["pressure"] = out["pressure"].astype(np.float16)
+            return out
         parts: dict[str, list[np.ndarray]] = {key: [] for key in keys}
         for t, fr in self._chunks(reuse=False, cells=pressure):
             parts["time"].append(t)
@@ -332,7 +354,9 @@ class CalibratedGrip(Result):
         spans = list(zip(np.asarray(found.spans["start"], float), np.asarray(found.spans["end"], float)))
         picks, labels = peak_frames(data["time"], data["total"], spans)
         frames, start = [], 0
-        for t, fr in self._chunks(reuse=True, cells=True):  # copy out only the frames drawn
+        if self._memory is not None:
+            frames = [self._memory["pressure"][i].copy() for i in picks]
+        for t, fr in () if self._memory is not None else self._chunks(reuse=True, cells=True):  # copy the frames drawn
             cube = fr.pressure if fr.pressure is not None else np.zeros((len(t), 0, 0), np.float32)  # cells=True
             frames += [cube[i - start].copy() for i in picks if start <= i < start + len(t)]
             start += len(t)

@@ -15,8 +15,8 @@ Nothing here imports :mod:`pylsl` until a stream is opened.
 from ._lsl import LOOPBACK_CONFIG, write_loopback_config
 from .inlets import Inlet, channel_signals, check_channels, open_inlets, parse_inputs, parse_maps, spec_streams
 from .replay import replay
-from .session import DEFAULT_STALE_AFTER, LiveResult, LiveSession, outlet_channels
+from .session import LIVE_CONSTRAINTS, LiveResult, LiveSession, outlet_channels
 
-__all__ = ["DEFAULT_STALE_AFTER", "LOOPBACK_CONFIG", "Inlet", "LiveResult", "LiveSession", "channel_signals",
+__all__ = ["LIVE_CONSTRAINTS", "LOOPBACK_CONFIG", "Inlet", "LiveResult", "LiveSession", "channel_signals",
            "check_channels", "open_inlets", "outlet_channels", "parse_inputs", "parse_maps", "replay",
            "spec_streams", "write_loopback_config"]

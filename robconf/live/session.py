@@ -4,8 +4,10 @@
 LSL clock) to the online scorer and publishes every update step at once as one sample of its
 outlet (channels ``C``, ``omega``, ``leader``, then ``phi[<component>]`` per component),
 timestamped t_k. A silent inlet does not stall the robot: once it has sent nothing for
-``stale_after`` seconds it is reported and the grid steps on without it (its last value holds,
-the latest-sample rule), driven by the LSL clock. :meth:`LiveSession.recording` returns the
+``inlet_timeout`` seconds it is reported stale, and the scorer waits at most ``scorer_delay``
+seconds for a late stream before it steps the grid on without it (its last value holds, the
+latest-sample rule), driven by the LSL clock. Both default to the spec's ``health.stale_after``
+(docs/method.md §4.1), the offline staleness of a signal. :meth:`LiveSession.recording` returns the
 received samples with the offline score of them (``/confidence``, ``/roles``) and the live
 steps (``/live``), and says whether the two agree.
 """
@@ -20,28 +22,27 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .._docs import fill_doc
 from .._logging import logger
+from .._params import Interval, validate_params
 from ..base import Group, Result
 from ..exceptions import DataError
 from ..scoring.online import OnlineScorer, StepResult
 from ._lsl import lsl
 from .inlets import Inlet, open_inlets
 
-__all__ = ["DEFAULT_STALE_AFTER", "LiveSession", "LiveResult", "outlet_channels"]
+__all__ = ["LIVE_CONSTRAINTS", "LiveSession", "LiveResult", "outlet_channels"]
 
-#: seconds of silence after which an inlet is stale (docs/method.md §4.1 ``health.stale_after``)
-DEFAULT_STALE_AFTER = 2.0
+#: what the live session's timing parameters accept (None: the spec's ``health.stale_after``)
+LIVE_CONSTRAINTS: dict[str, list[Any]] = {
+    "scorer_delay": [Interval(float, 0, None, closed="neither"), None],
+    "inlet_timeout": [Interval(float, 0, None, closed="neither"), None],
+}
 
 
 def outlet_channels(components: Sequence[str]) -> list[str]:
     """The channel labels of the live outlet."""
     return ["C", "omega", "leader", *(f"phi[{c}]" for c in components)]
-
-
-def _stale_after(spec: Any) -> float:
-    health = getattr(spec, "health", None)
-    value = getattr(health, "stale_after", None)
-    return float(value) if value is not None else DEFAULT_STALE_AFTER
 
 
 @dataclass(eq=False)
@@ -90,6 +91,7 @@ def _json(obj: Any) -> str:
     return json.dumps(jsonable(obj))
 
 
+@fill_doc
 class LiveSession:
     """Score LSL inlets online and publish every update step on one LSL outlet.
 
@@ -99,11 +101,15 @@ class LiveSession:
         The validated task spec.
     out : str
         Name of the outlet (its type is ``"Confidence"``, source id ``robconf:<name>:<task>``).
-    stale_after : float, optional
-        Seconds of silence after which an inlet is stale; default the spec's
-        ``health.stale_after``, else 2 s.
+    %(scorer_delay)s
+    %(inlet_timeout)s
     record : bool
         Keep the received samples (for :meth:`recording`).
+
+    Raises
+    ------
+    ParameterError
+        ``scorer_delay`` or ``inlet_timeout`` is not a positive finite number.
 
     Notes
     -----
@@ -111,12 +117,18 @@ class LiveSession:
     found; :meth:`open` then resolves the inlets.
     """
 
-    def __init__(self, spec: Any, out: str = "robconf", *, stale_after: float | None = None, record: bool = True):
+    def __init__(self, spec: Any, out: str = "robconf", *, scorer_delay: float | None = None,
+                 inlet_timeout: float | None = None, record: bool = True):
+        # checked before the LSL outlet exists: a bad value opens nothing
+        validate_params(LIVE_CONSTRAINTS, {"scorer_delay": scorer_delay, "inlet_timeout": inlet_timeout},
+                        "LiveSession")
         pylsl = lsl()
         self.spec, self.record = spec, record
         self.inlets: list[Inlet] = []
-        self.stale_after = _stale_after(spec) if stale_after is None else float(stale_after)
-        self.scorer = OnlineScorer(spec, roles=True, max_delay=self.stale_after)
+        default = float(spec.health.stale_after)
+        self.scorer_delay = default if scorer_delay is None else float(scorer_delay)
+        self.inlet_timeout = default if inlet_timeout is None else float(inlet_timeout)
+        self.scorer = OnlineScorer(spec, roles=True, max_delay=self.scorer_delay)
         self.components = list(spec.components)
         self.clock: Callable[[], float] = pylsl.local_clock
         info = pylsl.StreamInfo(out, "Confidence", 3 + len(self.components), 1.0 / float(spec.t_step),
@@ -147,7 +159,7 @@ class LiveSession:
         batch: list[tuple[float, int, dict[str, Any], np.ndarray]] = []
         for i, inlet in enumerate(self.inlets):
             batch.extend((t, i, sample, row) for t, sample, row in inlet.pull(now))
-            inlet.check_stale(now, self.stale_after)
+            inlet.check_stale(now, self.inlet_timeout)
         batch.sort(key=lambda item: (item[0], item[1]))
         self.pulled = len(batch)
         done: list[StepResult] = []
@@ -229,7 +241,8 @@ class LiveSession:
             latency=np.array(self.latency, dtype=np.float64),
             published=np.array(self.published, dtype=np.float64),
             components=self.components, inlets=inlets,
-            parameters={"task": self.spec.task, "stale_after": self.stale_after, "late_samples": self.late})
+            parameters={"task": self.spec.task, "scorer_delay": self.scorer_delay,
+                        "inlet_timeout": self.inlet_timeout, "late_samples": self.late})
 
     def recording(self, meta: dict[str, Any] | None = None) -> tuple[Any, list[str]]:
         """The received samples as a log with the offline score, offline roles and the live steps.

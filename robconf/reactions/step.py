@@ -12,6 +12,7 @@ the ``/reactions`` table with its attributes, the Table 3.7 summary, the scores 
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 from pathlib import Path
@@ -19,6 +20,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
+from .._docs import fill_doc
 from .._json import jsonable
 from .._params import Interval, Length, recorded
 from ..base import Group, Result, Step
@@ -36,6 +38,9 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["DEFAULT_SIGNAL", "DetectReactions", "Reactions", "detect_reactions", "resolve_signals"]
 
 DEFAULT_SIGNAL = "/calibrated/grip/force"
+#: the detector's defaults, from its own signature (written once, in ReactionDetector)
+_DETECTOR_DEFAULTS: dict[str, Any] = {
+    p.name: p.default for p in inspect.signature(ReactionDetector.__init__).parameters.values() if p.name != "self"}
 META_SIGNAL = "grasp_force_signal"
 META_HUMAN = "human_force_signal"
 META_ROBOT = "robot_force_signal"
@@ -95,35 +100,49 @@ def _grasp_force(reader: LogReader, address: str, calibration: Calibration | Non
     return (np.concatenate(times), np.concatenate(forces)) if forces else (np.zeros(0), np.zeros(0))
 
 
+@fill_doc
 class DetectReactions(Step):
     """Find the human's reactions in a log's grasp force and say what caused them.
 
     Parameters
     ----------
-    signal : str, optional
-        The grasp force F_G; default ``/calibrated/grip/force``, else the signal named by the
-        log's ``/meta`` attr ``grasp_force_signal`` (see :func:`resolve_signals`). With a
-        ``calibration``: the raw pressure (default ``grip/pressure``).
-    human_force, robot_force : str, optional
-        F_H and F_R (or any robot signal); default the ``/meta`` attrs ``human_force_signal``
-        and ``robot_force_signal``; ``"none"`` ignores them.
-    invert : bool
-        Negate the grasp force (sensors whose force reads negative, e.g. −Fz).
-    calibration : Calibration or path, optional
-        Compute the grasp force from the raw cell values on the fly (needs a force model).
-    score : bool
-        Score the detections against ``/truth/reactions`` (simulated logs).
-    truth : path, optional
-        Score against one's own labels instead: a CSV with an ``onset`` column (s, the log's
-        time) and optionally ``kind`` (:func:`~robconf.reactions.table.read_truth_csv`).
-    tolerance : float
-        Onset tolerance of the scoring (``score`` and ``truth``), s (> 0).
-    plot_window : (t0, t1), optional
-        The time span :meth:`Reactions.plot` shows (t0 < t1).
-    **detector
-        Every parameter of :class:`~robconf.reactions.detector.ReactionDetector` (``k``,
-        ``min_increase``, ``max_latency``, ``baseline_window``, ``cutoff``, ``causal``,
-        ``releases`` ...), with its defaults and :data:`DETECTOR_CONSTRAINTS`.
+    %(signal)s
+    %(human_force)s
+    %(robot_force)s
+    %(invert)s
+    %(calibration)s
+    %(score)s
+    %(truth)s
+    %(tolerance)s
+    %(plot_window)s
+    %(k)s
+    %(noise)s
+    %(threshold)s
+    %(min_increase)s
+    %(min_snr)s
+    %(min_increase_pct)s
+    %(max_latency)s
+    %(baseline_window)s
+    %(guard)s
+    %(cutoff)s
+    %(order)s
+    %(causal)s
+    %(releases)s
+    %(max_duration)s
+    %(end_fraction)s
+    %(merge_gap)s
+    %(change_window)s
+    %(change_k)s
+    %(change_cutoff)s
+    %(order_tolerance)s
+    %(despike)s
+    %(min_duration)s
+    %(max_rate)s
+    %(release_pct)s
+
+    The detector (:class:`~robconf.reactions.detector.ReactionDetector`, :data:`DETECTOR_CONSTRAINTS`)
+    is built by :meth:`compute`, never by the constructor; its defaults are read from its
+    signature, so they are written once.
     """
 
     name = "detect-reactions"
@@ -153,7 +172,30 @@ class DetectReactions(Step):
         truth: str | os.PathLike | None = None,
         tolerance: float = 0.1,
         plot_window: tuple[float, float] | None = None,
-        **detector: Any,
+        k: float = _DETECTOR_DEFAULTS["k"],
+        noise: float | None = _DETECTOR_DEFAULTS["noise"],
+        threshold: float | None = _DETECTOR_DEFAULTS["threshold"],
+        min_increase: float | None = _DETECTOR_DEFAULTS["min_increase"],
+        min_snr: float = _DETECTOR_DEFAULTS["min_snr"],
+        min_increase_pct: float = _DETECTOR_DEFAULTS["min_increase_pct"],
+        max_latency: float = _DETECTOR_DEFAULTS["max_latency"],
+        baseline_window: float = _DETECTOR_DEFAULTS["baseline_window"],
+        guard: float = _DETECTOR_DEFAULTS["guard"],
+        cutoff: float = _DETECTOR_DEFAULTS["cutoff"],
+        order: int = _DETECTOR_DEFAULTS["order"],
+        causal: bool = _DETECTOR_DEFAULTS["causal"],
+        releases: bool = _DETECTOR_DEFAULTS["releases"],
+        max_duration: float = _DETECTOR_DEFAULTS["max_duration"],
+        end_fraction: float = _DETECTOR_DEFAULTS["end_fraction"],
+        merge_gap: float = _DETECTOR_DEFAULTS["merge_gap"],
+        change_window: float = _DETECTOR_DEFAULTS["change_window"],
+        change_k: float | None = _DETECTOR_DEFAULTS["change_k"],
+        change_cutoff: float = _DETECTOR_DEFAULTS["change_cutoff"],
+        order_tolerance: float = _DETECTOR_DEFAULTS["order_tolerance"],
+        despike: int = _DETECTOR_DEFAULTS["despike"],
+        min_duration: float = _DETECTOR_DEFAULTS["min_duration"],
+        max_rate: float = _DETECTOR_DEFAULTS["max_rate"],
+        release_pct: float = _DETECTOR_DEFAULTS["release_pct"],
     ):
         self.signal = signal
         self.human_force = human_force
@@ -164,17 +206,30 @@ class DetectReactions(Step):
         self.truth = truth
         self.tolerance = tolerance
         self.plot_window = plot_window
-        unknown = sorted(set(detector) - set(DETECTOR_CONSTRAINTS))
-        if unknown:
-            raise UsageError(f"{self.name} has no parameter {unknown[0]!r}", self.name,
-                             "parameters: " + ", ".join(self._param_names()))
-        # the detector holds the defaults of its own parameters
-        for key, default in ReactionDetector().params().items():
-            setattr(self, key, detector.get(key, default))
-
-    @classmethod
-    def _param_names(cls) -> list[str]:
-        return [*super()._param_names(), *DETECTOR_CONSTRAINTS]
+        self.k = k
+        self.noise = noise
+        self.threshold = threshold
+        self.min_increase = min_increase
+        self.min_snr = min_snr
+        self.min_increase_pct = min_increase_pct
+        self.max_latency = max_latency
+        self.baseline_window = baseline_window
+        self.guard = guard
+        self.cutoff = cutoff
+        self.order = order
+        self.causal = causal
+        self.releases = releases
+        self.max_duration = max_duration
+        self.end_fraction = end_fraction
+        self.merge_gap = merge_gap
+        self.change_window = change_window
+        self.change_k = change_k
+        self.change_cutoff = change_cutoff
+        self.order_tolerance = order_tolerance
+        self.despike = despike
+        self.min_duration = min_duration
+        self.max_rate = max_rate
+        self.release_pct = release_pct
 
     def _check(self) -> None:
         if self.plot_window is not None and not self.plot_window[0] < self.plot_window[1]:
@@ -255,9 +310,23 @@ class Reactions(Result):
         self.invert = invert
         self.plot_window = plot_window
         self._reader = reader
+        self._truth: Any = None  # /truth/reactions once read (the figure marks the true onsets)
+        self._truth_read = False
+
+        self._name = reader.display_name
 
     def __len__(self) -> int:
         return len(self.detection)
+
+    def _read_truth(self) -> Any:
+        if not self._truth_read:
+            self._truth = self._reader.read_table(TRUTH) if self._reader.has(TRUTH) else None
+            self._truth_read = True
+        return self._truth
+
+    def _detach(self) -> None:
+        """The log closes: read ``/truth/reactions`` for the figure now."""
+        self._read_truth()
 
     @property
     def table(self) -> dict[str, np.ndarray]:
@@ -332,7 +401,7 @@ class Reactions(Result):
 
         d, s = self.detection, self.sources
         time, force = self.series["force"]
-        truth = self._reader.read_table(TRUTH) if self._reader.has(TRUTH) else None
+        truth = self._read_truth()
         return plot_reactions(
             time, force, d.table, filtered=d.filtered, filtered_time=d.filtered_time,
             human=self.series.get("human"), robot=self.series.get("robot"),
@@ -340,7 +409,7 @@ class Reactions(Result):
             labels={"force": ("−" if self.invert else "") + s["signal"], "human": s["human_force"] or "F_H",
                     "robot": s["robot_force"] or "F_R"},
             unit=self.unit, window=window if window is not None else self.plot_window,
-            title=f"{Path(self._reader.display_name).name}: reactions in {s['signal']}", **kwargs,
+            title=f"{Path(self._name).name}: reactions in {s['signal']}", **kwargs,
         )
 
     def save_figures(self, path: str | os.PathLike) -> list[str]:
