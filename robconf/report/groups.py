@@ -1,8 +1,10 @@
 """What the report shows of each result group: figures and tables drawn from the log itself.
 
 Each renderer reads a group back from the file (what ``robconf score``, ``roles``,
-``detect-reactions``, ``predict-orientation`` and ``calibrate apply`` wrote) and draws the
-same figures as the command's ``--plot``, plus the figures only the report has room for
+``detect-reactions``, ``predict-orientation`` and ``calibrate apply`` wrote); confidence and
+roles are rebuilt as their results (:meth:`robconf.base.Result.from_log`) and drawn by the
+results' own :meth:`~robconf.base.Result.plot` and :meth:`~robconf.base.Result.summary`, so the
+report shows the same figures as the command's ``--plot``, plus the figures only the report has room for
 (the task spec's shapes, the ω curves, F_G against F_H, the grip maps). A group no renderer
 knows is listed with its datasets. A renderer that cannot draw (a group written by another
 version, a signal missing) leaves a note and the report goes on.
@@ -71,76 +73,43 @@ def _omega_figure(params: Any) -> str:
 
 # --------------------------------------------------------------------------- confidence
 def _confidence(log: Log, name: str) -> Rendered:
-    from types import SimpleNamespace
+    from ..scoring.confidence import ConfidenceResult
 
-    from ..plotting.confidence import plot_confidence
-    from ..role_change.results import read_confidence
-    from ..scoring.observations import compute_observations
-
-    conf = read_confidence(log.reader)
-    spec = _spec(conf.task_spec)
-    parts: list[str] = []
-    notes: list[str] = []
-    if spec is not None and conf.phi is not None and list(spec.components) == conf.components:
-        obs = None
-        try:
-            obs = compute_observations(spec, log.reader)
-        except DataError as exc:
-            notes.append(f"observations not drawn: {exc}")
-        drawn = SimpleNamespace(components=conf.components, time=conf.time, phi=conf.phi, C=conf.C,
-                                enabled=conf.enabled, observations=obs)
-        fig, _ = plot_confidence(drawn, spec, title=f"{log.name}: confidence")
-        parts.append(figure(fig, "Observations, φ per component (grey: disabled) and confidence C "
-                                 "(thesis Fig 4.14/4.15)"))
-        parts.append(_spec_shapes_figure(conf.task_spec))
-    rows = []
-    if conf.phi is not None:
-        for j, comp in enumerate(conf.components):
-            loss = conf.loss[:, j] if conf.loss is not None else np.full(len(conf.time), np.nan)
-            rows.append([comp, float(np.nanmean(conf.phi[:, j])), float(np.nanmin(conf.phi[:, j])),
-                         float(np.nanmean(loss)), float(np.nanmax(loss)) if np.isfinite(loss).any() else np.nan])
-        parts.append("<h4>Components and attribution</h4>" + table(
-            ["component", "mean φ", "min φ", "mean loss of C", "max loss of C"], rows))
-    C = conf.C[np.isfinite(conf.C)]
-    summary = {"mean C": float(C.mean()) if len(C) else np.nan, "min C": float(C.min()) if len(C) else np.nan}
-    return Rendered("".join(parts), summary, notes)
+    conf = ConfidenceResult.from_log(log)
+    fig, _ = conf.plot(title=f"{log.name}: confidence")
+    parts = [figure(fig, "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"),
+             _spec_shapes_figure(str(conf.task_spec))]
+    rows = [[comp, float(np.nanmean(conf.phi[:, j])), float(np.nanmin(conf.phi[:, j])),
+             float(np.nanmean(conf.loss[:, j])),
+             float(np.nanmax(conf.loss[:, j])) if np.isfinite(conf.loss[:, j]).any() else np.nan]
+            for j, comp in enumerate(conf.components)]
+    parts.append("<h4>Components and attribution</h4>" + table(
+        ["component", "mean φ", "min φ", "mean loss of C", "max loss of C"], rows))
+    numbers = conf.summary()
+    return Rendered("".join(parts), {key: np.nan if numbers[got] is None else numbers[got]
+                                     for key, got in (("mean C", "mean_C"), ("min C", "min_C"))})
 
 
 # --------------------------------------------------------------------------- roles
 def _roles(log: Log, name: str) -> Rendered:
-    from ..plotting.roles import plot_role_change, plot_role_path
-    from ..role_change import RoleParams, RoleSeries, changes_from_leader, robot_time
-    from ..role_change.results import figure_context, read_confidence
+    from ..plotting.roles import plot_role_path
+    from ..role_change.results import RolesResult
 
-    group = log.group("/roles")
-    d = group.datasets
-    given = _json_attr(group.attrs, "parameters", {})
-    fields = RoleParams.__dataclass_fields__
-    chosen: dict[str, Any] = {k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields}
-    params = RoleParams(**chosen)
-    time = np.asarray(d["time"], dtype=np.float64)
-    leader = np.asarray(d["leader"])
-    arrays = {k: np.asarray(d[k], dtype=np.float64)
-              for k in ("C_mean", "C_rate", "C_accel", "omega1", "omega2", "omega3", "omega")}
-    series = RoleSeries(time=time, **arrays, leader=leader, change_index=changes_from_leader(time, leader),
-                        params=params)
-    conf = read_confidence(log.reader)
-    spec = _spec(conf.task_spec)
-    ctx = figure_context(log.reader, spec, conf)
+    roles = RolesResult.from_log(log)
     parts = []
-    fig, _ = plot_role_change(series, conf, ctx, title=f"{log.name}: role change")
+    fig, _ = roles.plot(title=f"{log.name}: role change")
     parts.append(figure(fig, "Ω, C̄ with each ω term, φ and C; vertical lines: role changes (thesis Fig 5.8/5.11)"))
-    drawn = plot_role_path(series, conf, ctx, title=log.name)
+    drawn = plot_role_path(roles.series, roles.confidence, roles._figure_context(), title=log.name)
     if drawn is not None:
         parts.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
-    parts.append(_omega_figure(params))
-    changes = log.table("/roles/changes") if log.has("/roles/changes") else {}
-    if changes:
+    parts.append(_omega_figure(roles.params))
+    changes = roles.changes.columns
+    if len(roles.changes):
         cols = list(changes)
         parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols))))
-    summary = {"role changes": int(len(series.change_index)),
-               "robot control (s)": robot_time(time, leader, params.t_step)}
-    return Rendered("".join(parts), summary)
+    numbers = roles.summary()
+    return Rendered("".join(parts), {"role changes": len(numbers["changes"]),
+                                     "robot control (s)": numbers["robot_time_s"]})
 
 
 # --------------------------------------------------------------------------- reactions

@@ -294,6 +294,61 @@ class RolesResult(Result):
         self.parameters = {**self.params.as_dict(), "spec": self.spec_source}
         self.task_spec = self.spec.text if self.spec is not None else None
 
+    @classmethod
+    def from_log(cls, log: Log | str | os.PathLike) -> RolesResult:
+        """Rebuild the result from the ``/roles`` and ``/confidence`` groups of a log.
+
+        Parameters
+        ----------
+        log : Log or path-like
+            A log written by ``robconf roles`` (or ``Roles``). A :class:`~robconf.Log` stays
+            open and is kept as :attr:`log` (the figures read their enabling spans and path
+            from it); a path is read and closed, after the figure context is read.
+
+        Returns
+        -------
+        RolesResult
+            The stored series and change table, the parameters recorded as provenance, the
+            spec recorded on ``/roles`` (None when the defaults were used); ``sweep`` is empty
+            (a sweep is printed, not stored).
+
+        Raises
+        ------
+        DataError
+            The log has no ``/roles`` or no ``/confidence`` group.
+        """
+        import json
+
+        from ..log import Log, read_log
+        from ..scoring.spec import read_spec
+        from .step import RoleParams, RoleSeries, changes_from_leader  # step imports this module
+
+        if not isinstance(log, Log):
+            with read_log(log) as opened:  # opened here, so closed here: read the figure context first
+                result = cls.from_log(opened)
+                result._figure_context()
+                result.log = None
+                return result
+        if not log.has("/roles"):
+            raise DataError("log has no /roles group", f"{log.name}:/roles",
+                            f"run robconf roles {log.name} -o roles.h5 first")
+        group = log.group("/roles")
+        d, attrs = group.datasets, group.attrs
+        given = json.loads(str(attrs.get("parameters") or "{}"))
+        fields = RoleParams.__dataclass_fields__
+        params = RoleParams(**{k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields})
+        time = np.asarray(d["time"], dtype=np.float64)
+        leader = np.asarray(d["leader"])
+        arrays = {k: np.asarray(d[k], dtype=np.float64)
+                  for k in ("C_mean", "C_rate", "C_accel", "omega1", "omega2", "omega3", "omega")}
+        series = RoleSeries(time=time, **arrays, leader=leader, change_index=changes_from_leader(time, leader),
+                            params=params)
+        text = attrs.get("task_spec")
+        spec = read_spec(str(text), source=given.get("spec") or None) if text else None
+        changes = Table(log.table("/roles/changes")) if log.has("/roles/changes") else Table({})
+        return cls(series=series, changes=changes, confidence=read_confidence(log.reader), spec=spec,
+                   spec_source=str(given.get("spec") or ""), log=log)
+
     @property
     def params(self) -> RoleParams:
         """The parameters in force."""
@@ -351,6 +406,10 @@ class RolesResult(Result):
             self._context = figure_context(self.log.reader if self.log is not None else None, self.spec,
                                            self.confidence)
         return self._context
+
+    def _detach(self) -> None:
+        """The log closes (:meth:`robconf.base.Step.compute` opened it): read the figure context now."""
+        self._figure_context()
 
     def plot(self, **kwargs: Any) -> tuple[Any, Any]:
         """The role-change figure (thesis Fig 5.8/5.11/5.13): ``(fig, axes)``, axes[0] drawing Ω."""

@@ -374,6 +374,66 @@ class ConfidenceResult(Result):
                          units={"time": "s"})
         return {"confidence": main, "confidence/observations": observed}  # the parent first
 
+    @classmethod
+    def from_log(cls, log: Log | str | os.PathLike) -> ConfidenceResult:
+        """Rebuild the result from the ``/confidence`` and ``/confidence/observations`` groups of a log.
+
+        Parameters
+        ----------
+        log : Log or path-like
+            A log written by ``robconf score`` (or ``Score``). A :class:`~robconf.Log` stays
+            open and is kept as :attr:`log`; a path is read and closed (``log`` is then None).
+
+        Returns
+        -------
+        ConfidenceResult
+            With the spec the log was scored with (its recorded text), the stored arrays and
+            tables, and the recorded ``drop_below``; :meth:`summary` and :meth:`plot` work as on
+            the computed result.
+
+        Raises
+        ------
+        DataError
+            The log has no ``/confidence`` group, or no task spec recorded on it.
+        """
+        import json
+        from dataclasses import replace
+
+        from ..exceptions import DataError
+        from ..log import Log, read_log
+        from .observations import Observations
+        from .spec import read_spec
+
+        if not isinstance(log, Log):
+            with read_log(log) as opened:  # opened here, so closed here; the result holds arrays only
+                return replace(cls.from_log(opened), log=None)
+        where = f"{log.name}:/confidence"
+        if not log.has("/confidence"):
+            raise DataError("log has no /confidence group", where, f"run robconf score {log.name} -o scored.h5 first")
+        group = log.group("/confidence")
+        d, attrs = group.datasets, group.attrs
+        if not attrs.get("task_spec"):
+            raise DataError("/confidence records no task spec", where, "re-run robconf score")
+        given = json.loads(str(attrs.get("parameters") or "{}"))
+        spec = read_spec(str(attrs["task_spec"]), source=given.get("spec") or None)
+        observed = log.group("/confidence/observations")
+        names = [str(n) for n in np.atleast_1d(observed.attrs.get("observations", []))]
+        signals = [str(n) for n in np.atleast_1d(observed.attrs.get("signals", []))]
+        obs = Observations(time=np.asarray(observed.datasets["time"], dtype=np.float64),
+                           values={n: np.asarray(observed.datasets[n], dtype=np.float64) for n in names},
+                           signals=dict(zip(names, signals)))
+        health = log.table("/confidence/health")
+        return cls(spec=spec, time=np.asarray(d["time"], dtype=np.float64), C=np.asarray(d["C"], dtype=np.float64),
+                   phi=np.asarray(d["phi"], dtype=np.float64), loss=np.asarray(d["loss"], dtype=np.float64),
+                   components=[str(c) for c in np.atleast_1d(attrs["components"])],
+                   critical=np.asarray(d["critical"]).astype(bool),
+                   weights=np.asarray(json.loads(w) if isinstance(w := attrs["weights"], str) else w,
+                                      dtype=np.float64),
+                   quality=log.table("/confidence/quality"),
+                   health={k: np.asarray(v) for k, v in health.items()},
+                   observations=obs, enabled=np.asarray(d["enabled"]).astype(bool),
+                   drop_below=given.get("drop_below"), log=log)
+
     def summary(self) -> dict[str, Any]:
         """What ``robconf score`` prints: the spec, :func:`summarize`, the dropouts per arc and the
         stale spans (``health``: ``[signal, start, end]`` rows)."""
