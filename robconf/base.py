@@ -141,6 +141,10 @@ class Step(ABC):
     name: ClassVar[str] = ""
     #: the group its result writes (``"confidence"``), as :attr:`Result.group`
     group: ClassVar[str] = ""
+    #: what :meth:`compute` takes: ``"log"`` (one log; the result is added to a copy of it) or
+    #: ``"recordings"`` (a mapping of role to file(s), :meth:`input_paths`; the result is a file
+    #: of its own, written by its ``save``: a calibration, an orientation model)
+    takes: ClassVar[str] = "log"
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -187,6 +191,10 @@ class Step(ABC):
         """
         validate_params(self._parameter_constraints, self.get_params(), self.name)
         self._check()
+
+    def input_paths(self, recordings: Any) -> list[str | os.PathLike]:
+        """The files a ``takes = "recordings"`` step reads (checked), for the output check."""
+        raise NotImplementedError(f"{self.name} takes one log")
 
     def _check(self) -> None:  # noqa: B027 - a hook with nothing to do by default, not an abstract method
         """Rules that involve several parameters or files (override; default none)."""
@@ -269,6 +277,8 @@ def run_step(
 
     with use_log_level(verbose):
         step.check()  # everything the parameters alone can tell, before any file is opened
+        if step.takes == "recordings":
+            return _run_recordings(step, log, output, plot)
         source = log.path if isinstance(log, Log) else log
         inputs = [source] if source is not None else []
         if plot is not None:  # a figure is an output like the log: never an input, never the log
@@ -296,8 +306,29 @@ def run_step(
                 lg.close()
 
 
+def _run_recordings(step: Step, recordings: Any, output: str | os.PathLike | None,
+                    plot: str | os.PathLike | None) -> Result:
+    """:func:`run_step` for a step that reads several recordings and writes a file of its own."""
+    from .io import check_output_path
+    from .plotting import check_figure_path
+
+    inputs = step.input_paths(recordings)
+    if output is not None:
+        check_output_path(output, inputs)
+    if plot is not None:
+        check_figure_path(plot)
+        check_output_path(plot, inputs, what="figure")
+    result = step.compute(recordings)
+    if output is not None:
+        result.save(output)  # type: ignore[attr-defined]  # every "recordings" result writes its own file
+    if plot is not None:
+        result.save_figures(plot)
+    return result
+
+
 #: step name -> "module:Class" (imported on first use so ``robconf --help`` stays fast)
 STEPS: Mapping[str, str] = {
+    "calibrate-fit": "robconf.calibration:FitCalibration",
     "calibrate-apply": "robconf.calibration:ApplyCalibration",
     "predict-orientation": "robconf.orientation:PredictOrientation",
     "detect-reactions": "robconf.reactions:DetectReactions",

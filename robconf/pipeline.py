@@ -39,9 +39,10 @@ IMPORT = "import"
 _IMPORT_GROUP = "/streams"
 
 def _known_steps() -> list[str]:
-    from .base import STEPS
+    """The steps a pipeline runs on each log: import, and every step that takes one log (not fit or train)."""
+    from .base import STEPS, step_class
 
-    return [IMPORT, *STEPS]
+    return [IMPORT, *(name for name in STEPS if step_class(name).takes == "log")]
 
 
 def _step_group(name: str) -> str:

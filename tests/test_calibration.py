@@ -464,10 +464,10 @@ def test_cli_features_by_default_and_load_values(cli, recordings, tmp_path):
     cal = tmp_path / "cal.h5"
     res = cli("calibrate", "fit", "--zero", recordings["zero"], "--load", recordings["load"], "--load",
               recordings["heldout"], "--load-value", "50N", "--load-value", "70N", "--load-value", "80N", "-o", cal)
-    _fails(res, 2, "3 --load-value for 2 --load", cal)
+    _fails(res, 2, "--load-value must be one value for all 2 known-load recordings", cal)
     res = cli("calibrate", "fit", "--zero", recordings["zero"], "--load", recordings["load"], "--load-signal",
               "robot/F_H", "--load-value", "50N", "-o", cal)
-    _fails(res, 2, "not both", cal)
+    _fails(res, 2, "--load-value must be None when load_signal is given", cal)
     res = cli("calibrate", "fit", "--zero", recordings["zero"], "--equilibration", recordings["equil"], "--load",
               recordings["load"], "--load-signal", "robot/F_H", "--model", "linear", "-o", cal, "-q")
     assert res.exit_code == 0 and res.stdout == ""

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, cast
 
 import typer
 
@@ -74,91 +73,21 @@ def fit(
 
     Example: robconf calibrate fit --zero z.h5 --equilibration e.h5 --load l.h5 --load-signal robot/F_H -o cal.h5
     """
-    from robconf.calibration import LoadRecording, fit_calibration, parse_force
-    from robconf.exceptions import UsageError
-    from robconf.io import Provenance, check_output_path
+    from robconf.base import run_step
+    from robconf.calibration import CalibrationFit, FitCalibration, parse_force
 
-    loads = [str(p) for p in (load or [])]
-    values = [parse_force(v, "--load-value") for v in (load_value or [])]
-    if load_signal and values:
-        raise UsageError("give --load-signal or --load-value, not both", "robconf calibrate fit")
-    if loads and not load_signal and not values:
-        raise UsageError("--load needs the known load", "robconf calibrate fit",
-                         "give --load-signal robot/F_H or --load-value 50N")
-    if values and not loads:
-        raise UsageError("--load-value without --load", "robconf calibrate fit",
-                         "give the known-load recording with --load")
-    if values and len(values) not in (1, len(loads)):
-        raise UsageError(f"{len(values)} --load-value for {len(loads)} --load", "robconf calibrate fit",
-                         "give one value for all, or one per --load")
-    if load_signal is not None and not load_signal.strip():
-        raise UsageError("empty --load-signal", "robconf calibrate fit")
-    for v in values:
-        if not v > 0:
-            raise UsageError(f"--load-value must be > 0 N, got {v:g}", "robconf calibrate fit")
-    if not (0 < gain_min < 1 < gain_max):
-        raise UsageError(f"gain bounds must satisfy 0 < --gain-min < 1 < --gain-max, got {gain_min:g}..{gain_max:g}",
-                         "robconf calibrate fit")
-    inputs: list[str | os.PathLike] = [str(zero), *([str(equilibration)] if equilibration else []), *loads]
-    check_output_path(output, inputs)
-    recs = [
-        LoadRecording(path, signal=load_signal, value=(values[i] if len(values) > 1 else values[0]) if values else None)
-        for i, path in enumerate(loads)
-    ]
-    parameters = {
-        "zero": str(zero), "equilibration": str(equilibration) if equilibration else None, "load": loads,
-        "load_signal": load_signal, "load_value_n": values, "model": model, "gain_bounds": [gain_min, gain_max],
-        "noise_k": noise_k, "active_threshold": active_threshold, "min_load_fraction": min_load_fraction,
-        "signal": signal,
-    }
+    values = [parse_force(v, "--load-value") for v in load_value] if load_value else None
+    recordings = {"zero": str(zero), "equilibration": str(equilibration) if equilibration else None,
+                  "loads": [str(p) for p in (load or [])]}
     with progress("fitting calibration", quiet=quiet) as tick:
-        cal, readers = fit_calibration(
-            str(zero), str(equilibration) if equilibration else None, recs, model=model, signal=signal,
-            noise_k=noise_k, active_threshold=active_threshold, gain_bounds=(gain_min, gain_max),
-            min_load_fraction=min_load_fraction, progress=tick,
-        )
-    cal.save(output, provenance=Provenance(parameters=parameters), readers=readers)
-    summary = _fit_summary(cal, output)
+        step = FitCalibration(model=model, signal=signal, noise_k=noise_k, active_threshold=active_threshold,
+                              gain_bounds=(gain_min, gain_max), min_load_fraction=min_load_fraction,
+                              load_signal=load_signal, load_value=values, progress=tick)
+        result = cast(CalibrationFit, run_step(step, recordings, output))
+    summary = {"output": output, **result.summary()}
     if verbose:
-        summary["parameters"] = parameters
+        summary["parameters"] = result.parameters
     emit(summary, lambda c: _render_fit(c, summary, verbose), json_out=json_out, quiet=quiet, output=output)
-
-
-def _fit_summary(cal, output: str) -> dict:
-    import numpy as np
-
-    from robconf.calibration import FORCE_FORMULAS
-
-    info = cal.info
-    gf = info.get("gain_fit", {}) or {}
-    ff = info.get("force_fit", {}) or {}
-    live = ~(cal.dead | cal.hot)
-    return {
-        "output": output,
-        "sensor_shape": list(cal.shape),
-        "cells": int(cal.dead.size),
-        "dead_cells": [[int(r), int(c)] for r, c in np.argwhere(cal.dead)],
-        "hot_cells": [[int(r), int(c)] for r, c in np.argwhere(cal.hot)],
-        "offset_median": float(np.median(cal.offset[live])) if live.any() else None,
-        "noise_median": float(np.median(cal.noise[live])) if live.any() else None,
-        "gain_min": float(cal.gain[live].min()) if live.any() else None,
-        "gain_max": float(cal.gain[live].max()) if live.any() else None,
-        "gains_clipped_low": int(gf.get("gains_clipped_low", 0)),
-        "gains_clipped_high": int(gf.get("gains_clipped_high", 0)),
-        "gain_bounds": gf.get("gain_bounds"),
-        "equilibration_loaded_frames": gf.get("loaded_frames"),
-        "force_model": cal.force_model,
-        "force_formula": FORCE_FORMULAS[cal.force_model],
-        "force_a": float(cal.force_coef[0]) if cal.force_model != "none" else None,
-        "force_b": float(cal.force_coef[1]) if cal.force_model != "none" else None,
-        "r2": ff.get("r2"),
-        "rmse_n": ff.get("rmse_n"),
-        "max_abs_residual_n": ff.get("max_abs_residual_n"),
-        "median_rel_error": ff.get("median_rel_error"),
-        "force_points": ff.get("points"),
-        "load_min_n": ff.get("load_min_n"),
-        "load_max_n": ff.get("load_max_n"),
-    }
 
 
 def _render_fit(console, s: dict, verbose: bool) -> None:

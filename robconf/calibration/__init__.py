@@ -1,6 +1,8 @@
 """Grip sensor calibration (docs/method.md §2): fit from recordings, apply to logs chunk by chunk.
 
 - :mod:`.fit`: :func:`fit_calibration` from a zero, an equilibration and known-load recordings;
+- :mod:`.fit_step`: the ``calibrate-fit`` step :class:`FitCalibration` (recordings by role in,
+  a calibration file out) and its result :class:`CalibrationFit`;
 - :mod:`.model`: the fitted :class:`Calibration`, its file, and
   :meth:`Calibration.apply_frames` on a chunk of raw frames;
 - :mod:`.cells`: the per-cell pieces (fill of bad cells, circular centre of pressure);
@@ -22,6 +24,7 @@ from .apply import (
 )
 from .cells import CalibratedFrames, circular_cop, fill_map
 from .fit import FIT_CONSTRAINTS, LoadRecording, fit_calibration, fit_force_model, fit_gains, fit_offsets, parse_force
+from .fit_step import CalibrationFit, FitCalibration
 from .model import (
     CALIBRATED_GROUP,
     CALIBRATED_UNIT,
@@ -45,6 +48,8 @@ __all__ = [
     "CalibratedFrames",
     "LoadRecording",
     "ApplyCalibration",
+    "FitCalibration",
+    "CalibrationFit",
     "CalibratedGrip",
     "fit_calibration",
     "fit_offsets",
