@@ -242,7 +242,7 @@ class Step(ABC):
 
 def run_step(
     step: Step,
-    log: Log | str | os.PathLike,
+    log: Log | str | os.PathLike | Mapping[str, Any],
     output: str | os.PathLike | None,
     *,
     in_place: bool = False,
@@ -257,8 +257,9 @@ def run_step(
     Parameters
     ----------
     step : Step
-    log : Log or path-like or ``"-"``
-        The input; a path is opened here and closed after the write.
+    log : Log or path-like or ``"-"``, or mapping
+        The input; a path is opened here and closed after the write. For a step that takes
+        several recordings (``step.takes == "recordings"``), the mapping of them by role.
     output : path-like or ``"-"`` or None
         The output log (everything of the input plus the step's group); None computes (and
         draws ``plot``) without writing a log.
@@ -279,6 +280,10 @@ def run_step(
         step.check()  # everything the parameters alone can tell, before any file is opened
         if step.takes == "recordings":
             return _run_recordings(step, log, output, plot)
+        if isinstance(log, Mapping):
+            from .exceptions import UsageError
+
+            raise UsageError(f"{step.name} takes one log, not a mapping of recordings", step.name)
         source = log.path if isinstance(log, Log) else log
         inputs = [source] if source is not None else []
         if plot is not None:  # a figure is an output like the log: never an input, never the log

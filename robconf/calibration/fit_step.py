@@ -9,6 +9,7 @@ file with :meth:`CalibrationFit.save`.
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
@@ -137,7 +138,7 @@ class FitCalibration(Step):
         eq = recordings.get("equilibration")
         return [recordings["zero"], *([eq] if eq is not None else []), *loads]
 
-    def compute(self, log: Any, *, verbose: Any = None) -> CalibrationFit:  # type: ignore[override]
+    def compute(self, log: Any, *, verbose: Any = None) -> CalibrationFit:
         """Fit the calibration from ``{"zero": ..., "equilibration": ..., "loads": [...]}`` (paths).
 
         Parameters
@@ -164,7 +165,7 @@ class FitCalibration(Step):
             cal, readers = fit_calibration(
                 str(log["zero"]), None if eq is None else str(eq), recs, model=self.model, signal=self.signal,
                 noise_k=self.noise_k, active_threshold=self.active_threshold,
-                gain_bounds=tuple(self.gain_bounds), min_load_fraction=self.min_load_fraction,
+                gain_bounds=(float(self.gain_bounds[0]), float(self.gain_bounds[1])), min_load_fraction=self.min_load_fraction,
                 min_load_n=self.min_load_n, progress=self.progress)
         parameters = {"zero": str(log["zero"]), "equilibration": None if eq is None else str(eq), "load": loads,
                       "load_signal": self.load_signal, "load_value_n": values, "model": self.model,
@@ -244,7 +245,7 @@ class CalibrationFit(Result):
             "gain_max": float(cal.gain[live].max()) if live.any() else None,
             "gains_clipped_low": int(gf.get("gains_clipped_low", 0)),
             "gains_clipped_high": int(gf.get("gains_clipped_high", 0)),
-            "gain_bounds": gf.get("gain_bounds"),
+            "gain_bounds": json.loads(b) if isinstance(b := gf.get("gain_bounds"), str) else b,  # as the file has it
             "equilibration_loaded_frames": gf.get("loaded_frames"),
             "force_model": cal.force_model,
             "force_formula": FORCE_FORMULAS[cal.force_model],

@@ -336,7 +336,8 @@ class RolesResult(Result):
         d, attrs = group.datasets, group.attrs
         given = json.loads(str(attrs.get("parameters") or "{}"))
         fields = RoleParams.__dataclass_fields__
-        params = RoleParams(**{k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields})
+        chosen: dict[str, Any] = {k: (tuple(v) if k == "omega_max" else v) for k, v in given.items() if k in fields}
+        params = RoleParams(**chosen)
         time = np.asarray(d["time"], dtype=np.float64)
         leader = np.asarray(d["leader"])
         arrays = {k: np.asarray(d[k], dtype=np.float64)
