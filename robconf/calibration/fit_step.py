@@ -165,8 +165,8 @@ class FitCalibration(Step):
             cal, readers = fit_calibration(
                 str(log["zero"]), None if eq is None else str(eq), recs, model=self.model, signal=self.signal,
                 noise_k=self.noise_k, active_threshold=self.active_threshold,
-                gain_bounds=(float(self.gain_bounds[0]), float(self.gain_bounds[1])), min_load_fraction=self.min_load_fraction,
-                min_load_n=self.min_load_n, progress=self.progress)
+                gain_bounds=(float(self.gain_bounds[0]), float(self.gain_bounds[1])),
+                min_load_fraction=self.min_load_fraction, min_load_n=self.min_load_n, progress=self.progress)
         parameters = {"zero": str(log["zero"]), "equilibration": None if eq is None else str(eq), "load": loads,
                       "load_signal": self.load_signal, "load_value_n": values, "model": self.model,
                       "gain_bounds": list(self.gain_bounds), "noise_k": self.noise_k,
