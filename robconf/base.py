@@ -335,6 +335,7 @@ def _run_recordings(step: Step, recordings: Any, output: str | os.PathLike | Non
 STEPS: Mapping[str, str] = {
     "calibrate-fit": "robconf.calibration:FitCalibration",
     "calibrate-apply": "robconf.calibration:ApplyCalibration",
+    "train-orientation": "robconf.orientation:TrainOrientation",
     "predict-orientation": "robconf.orientation:PredictOrientation",
     "detect-reactions": "robconf.reactions:DetectReactions",
     "score": "robconf.scoring.confidence:Score",

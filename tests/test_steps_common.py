@@ -22,6 +22,9 @@ from robconf._params import Interval, Length, Options, _satisfied
 from robconf.base import STEPS, Step, run_step, step_class
 from robconf.exceptions import ParameterError
 
+#: a short grasp-orientation recording (as tests/test_library_steps.py)
+SMALL = {"duration": 20.0, "hold": 1.0}
+
 #: the command of each step
 COMMANDS = {"calibrate-fit": ["calibrate", "fit"], "calibrate-apply": ["calibrate", "apply"]}
 #: a valid value of each parameter a step requires (the others keep their defaults); files
@@ -294,10 +297,32 @@ def test_calibrate_fit_library_equals_cli(cli, logs, tmp_path):
     assert CalibrationFit.from_log(out).summary() == result.summary()
 
 
+def test_train_orientation_library_equals_cli(cli, tmp_path):
+    from robconf.orientation import OrientationTraining
+
+    files = []
+    for subject in (1, 2):
+        path = tmp_path / f"S{subject}-LF.h5"
+        robconf.simulate("grasp-orientation", seed=10 * subject, subject=subject, recording="LF", **SMALL).save(path)
+        files.append(path)
+    step = step_class("train-orientation")(evaluate="none")
+    result = step.compute({"logs": files})
+    out = tmp_path / "model.h5"
+    res = cli("train-orientation", *files, "--evaluate", "none", "-o", out, "-q")
+    assert res.exit_code == 0, res.output
+    theirs = OrientationTraining.from_log(out)
+    assert theirs.model.classes == result.model.classes
+    assert theirs.model.info["training_frames"] == result.model.info["training_frames"]
+    probe = result.data.X[:50]
+    np.testing.assert_array_equal(theirs.model.pipeline.predict_proba(probe),
+                                  result.model.pipeline.predict_proba(probe))
+
+
 def test_steps_without_a_recipe_are_named():
     """Every step has a library == CLI check, except the ones listed here with the reason."""
     without = {"predict-orientation": "needs a trained model (tests/test_orientation_cli.py compares it)",
-               "calibrate-fit": "its output is a calibration file: test_calibrate_fit_library_equals_cli"}
+               "calibrate-fit": "its output is a calibration file: test_calibrate_fit_library_equals_cli",
+               "train-orientation": "its output is a model file: test_train_orientation_library_equals_cli"}
     assert set(STEPS) == set(RECIPES) | set(without)
 
 

@@ -65,65 +65,17 @@ def train_orientation(
 
     Example: robconf train-orientation S*-L?.h5 -o orientation.h5 --evaluate all
     """
-    from robconf.calibration import Calibration
-    from robconf.exceptions import UsageError
-    from robconf.grasp import GraspDetector
-    from robconf.io import Provenance, check_output_path
-    from robconf.orientation import (
-        DEFAULT_METHOD,
-        check_method,
-        configs_for,
-        load_training_data,
-        parse_pca,
-        save_model,
-        train_orientation,
-    )
+    from robconf.base import run_step
+    from robconf.orientation import OrientationTraining, TrainOrientation, parse_pca
 
-    method = method or DEFAULT_METHOD
-    pca_value = parse_pca(pca)
-    check_method(method, pca_value)
-    configs = configs_for(evaluate, method, pca_value)
-    if jobs < 1:
-        raise UsageError(f"--jobs must be >= 1, got {jobs}", "--jobs")
-    detector = GraspDetector(**given(active_threshold=active_threshold, min_active=min_active, level_tol=level_tol,
-                                     max_rate=max_rate, min_duration_s=min_duration_s))
-    check_output_path(output, list(files))
-    if plot is not None:
-        from robconf.plotting import check_figure_path
-
-        check_figure_path(plot)
-    cal = Calibration.given(calibration)
     with progress("reading training logs", quiet=quiet or json_out) as tick:
-        data = load_training_data(files, label=label, detector=detector, calibration=cal, stride=stride,
-                                  progress=tick)
-    if cal is not None:
-        data.preprocessing["calibration"] = str(calibration)
-    with progress("evaluating", quiet=quiet or json_out) as tick:
-        model = train_orientation(data, method, pca_value, evaluate_configs=configs, n_jobs=jobs, progress=tick)
-    params = {"method": method, "pca": pca_value, "evaluate": evaluate, "label": label, "stride": stride,
-              "calibration": str(calibration) if calibration else None, "grasp_detection": data.detection}
-    save_model(model, output, provenance=Provenance(parameters=params), readers=data.readers)
-    if plot is not None:
-        from robconf.orientation.pca_sizes import components_by_size, find_components_by_size
-        from robconf.plotting import save_figure
-        from robconf.plotting.orientation import plot_pca_components
-
-        sizes, comps = find_components_by_size(model.evaluation) or components_by_size(data.X)
-        save_figure(plot_pca_components(sizes, comps)[0], plot)
-    summary = {
-        "model": output,
-        "method": method,
-        "pca": pca_value,
-        "classes": model.classes,
-        "sensor_shape": list(model.sensor_shape),
-        "training_subjects": model.training_subjects,
-        "training_frames": model.info["training_frames"],
-        "tuning": model.info["tuning"],
-        "files": model.info["training_files"],
-        "grasp_detection": data.detection,
-        "preprocessing": data.preprocessing,
-        "evaluation": model.evaluation,
-    }
+        step = TrainOrientation(evaluate=evaluate, label=label, stride=stride, jobs=jobs, calibration=calibration,
+                                pca=parse_pca(pca), progress=tick,
+                                **given(method=method, active_threshold=active_threshold, min_active=min_active,
+                                        level_tol=level_tol, max_rate=max_rate, min_duration_s=min_duration_s))
+        result = cast(OrientationTraining, run_step(step, {"logs": list(files)}, output, plot=plot))
+    model = result.model
+    summary = {"model": output, **result.summary()}
     emit(summary, lambda c: _render_training(c, model), json_out=json_out, quiet=quiet, output=output)
 
 

@@ -10,6 +10,8 @@ cell pressures normalised by the frame's total.
 - :mod:`.training`: :func:`load_training_data`;
 - :mod:`.evaluation`: Scenario 1 and 2 of the thesis, :func:`evaluate`;
 - :mod:`.model`: :func:`train_orientation` and the model file (skops, never pickle);
+- :mod:`.train_step`: the ``train-orientation`` step :class:`TrainOrientation` (``{"logs": [...]}``
+  in, a model file out) and its result :class:`OrientationTraining`;
 - :mod:`.predict`: :func:`predict_log`, and the ``predict-orientation`` step
   :class:`PredictOrientation` / :func:`predict_orientation` writing ``/orientation``.
 """
@@ -41,9 +43,12 @@ from .evaluation import (
 )
 from .model import TRUSTED_TYPES, OrientationModel, archive_types, load_model, save_model, train_orientation
 from .predict import OrientationResult, PredictOrientation, predict_log, predict_orientation
+from .train_step import OrientationTraining, TrainOrientation
 from .training import DEFAULT_FLOOR, TrainingData, load_training_data
 
 __all__ = [
+    "TrainOrientation",
+    "OrientationTraining",
     "METHODS",
     "BASELINE",
     "DEFAULT_METHOD",
