@@ -18,7 +18,8 @@ from typing import Any, TypeVar
 
 __all__ = ["DOCS", "cli_help", "fill_doc"]
 
-#: parameter -> (numpydoc type, text); the text is one paragraph, no default in it
+#: parameter -> (numpydoc type, text); the text is one paragraph, no default in it. Two
+#: parameters of one name that mean different things are keyed ``"context:name"``.
 DOCS: dict[str, tuple[str, str]] = {
     # -- detect-reactions: which signals
     "signal": ("str, optional", "Grasp force F_G: by default /calibrated/grip/force, else the signal named by the "
@@ -68,6 +69,14 @@ DOCS: dict[str, tuple[str, str]] = {
     "max_rate": ("float", "Working rate, Hz: faster signals are averaged in blocks down to between this and "
                            "twice this before filtering."),
     "release_pct": ("float", "Smallest fall that is a release, % of the baseline."),
+    # -- the established-grasp detector (docs/method.md §3) and the orientation methods
+    "active_threshold": ("float", "A cell is active when its raw value is above this (counts; thesis: 25)."),
+    "min_active": ("int", "Active cells for the hand to be on the bar."),
+    "level_tol": ("float", "Settled: the total within this fraction of its plateau."),
+    "grasp:max_rate": ("float", "Settled: |d total/dt| at most this many plateaus per s."),
+    "min_duration_s": ("float", "Shortest established grasp kept, s."),
+    "method": ("str", "circular (wrap-aware), svm or bayes (Gaussian class likelihoods and priors)."),
+    "pca": ("float, optional", "PCA before svm/bayes: the fraction of variance kept, in (0, 1]; none: no PCA."),
     # -- live (docs/method.md §4.1 health.stale_after is the offline staleness; these are the live ones)
     "scorer_delay": ("float, optional", "Seconds the online scorer waits for a late stream before it takes an "
                                         "update step without it; by default the spec's health.stale_after."),
@@ -113,8 +122,9 @@ def fill_doc(obj: _Obj) -> _Obj:
     for line in doc.splitlines():
         stripped = line.strip()
         if stripped.startswith("%(") and stripped.endswith(")s"):
-            name = stripped[2:-2]
-            kind, text = DOCS[name]
+            key = stripped[2:-2]
+            kind, text = DOCS[key]
+            name = key.rpartition(":")[2]  # "grasp:max_rate": max_rate of the grasp detector
             indent = line[: len(line) - len(line.lstrip())]
             default = _default_of(obj, name)
             out.append(f"{indent}{name} : {kind}")
@@ -131,7 +141,7 @@ def cli_help(name: str) -> str:
     Parameters
     ----------
     name : str
-        The parameter (``"min_increase"``); the flag is ``--min-increase``.
+        The parameter (``"min_increase"``, or ``"grasp:max_rate"``); the flag is ``--min-increase``.
 
     Returns
     -------

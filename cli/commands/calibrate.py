@@ -7,6 +7,8 @@ from typing import Annotated, cast
 
 import typer
 
+from robconf._docs import cli_help
+
 from ..options import (
     CalibrationOpt,
     InPlaceOpt,
@@ -30,8 +32,7 @@ calibrate_app = typer.Typer(
 
 SignalOpt = Annotated[str, typer.Option("--signal", help="Raw grip signal (integer counts).")]
 NoiseKOpt = Annotated[float, typer.Option("--noise-k", help="Noise floor k: p = max(0, raw - offset - k*noise)*gain.")]
-ActiveOpt = Annotated[float, typer.Option(
-    "--active-threshold", help="A cell is active when its raw value is above this (thesis: 25).")]
+ActiveOpt = Annotated[float, typer.Option("--active-threshold", help=cli_help("active_threshold"))]
 
 
 @calibrate_app.command("fit")

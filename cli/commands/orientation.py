@@ -7,28 +7,18 @@ from typing import Annotated, cast
 
 import typer
 
+from robconf._docs import cli_help
+
 from ..options import CalibrationOpt, JsonOpt, LogArg, PlotOpt, QuietOpt, RequiredOutputOpt, given
 from ..output import emit, progress, table
 
-MethodOpt = Annotated[
-    str | None, typer.Option("--method", help="circular (default, wrap-aware), svm or bayes (Gaussian class "
-                                              "likelihoods and priors).")]
-PcaOpt = Annotated[
-    str | None, typer.Option("--pca", help="PCA before svm/bayes: a variance fraction (0.95) or none (default).")]
-ActiveThresholdOpt = Annotated[
-    float | None, typer.Option("--active-threshold", help="Raw value above which a cell is active (default 25).")]
-MinActiveOpt = Annotated[
-    int | None, typer.Option("--min-active", help="Active cells for the hand to be on the bar (default 20).")]
-LevelTolOpt = Annotated[
-    float | None,
-    typer.Option("--level-tol", help="Settled: total within this fraction of its plateau (default 0.12)."),
-]
-MaxRateOpt = Annotated[
-    float | None,
-    typer.Option("--max-rate", help="Settled: |d total/dt| at most this many plateaus per s (default 0.6)."),
-]
-MinDurationOpt = Annotated[
-    float | None, typer.Option("--min-duration", help="Shortest established grasp kept, s (default 0.3).")]
+MethodOpt = Annotated[str | None, typer.Option("--method", help=cli_help("method"))]
+PcaOpt = Annotated[str | None, typer.Option("--pca", help=cli_help("pca"))]
+ActiveThresholdOpt = Annotated[float | None, typer.Option("--active-threshold", help=cli_help("active_threshold"))]
+MinActiveOpt = Annotated[int | None, typer.Option("--min-active", help=cli_help("min_active"))]
+LevelTolOpt = Annotated[float | None, typer.Option("--level-tol", help=cli_help("level_tol"))]
+MaxRateOpt = Annotated[float | None, typer.Option("--max-rate", help=cli_help("grasp:max_rate"))]
+MinDurationOpt = Annotated[float | None, typer.Option("--min-duration", help=cli_help("min_duration_s"))]
 
 
 def train_orientation(

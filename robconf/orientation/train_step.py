@@ -13,6 +13,7 @@ import os
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
+from .._docs import fill_doc
 from .._params import Interval, Options
 from ..base import Group, Result, Step
 from ..calibration import Calibration
@@ -29,15 +30,14 @@ _GRASP: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(GraspDet
 _GRASP_PARAMS = ("active_threshold", "min_active", "level_tol", "max_rate", "min_duration_s")
 
 
+@fill_doc
 class TrainOrientation(Step):
     """Train a hand-orientation model on labeled grasp logs and evaluate it like the thesis.
 
     Parameters
     ----------
-    method : {"circular", "svm", "bayes"}
-        The classifier (circular: wrap-aware templates).
-    pca : float, optional
-        PCA before svm/bayes: the fraction of variance kept, in (0, 1]; None: no PCA.
+    %(method)s
+    %(pca)s
     evaluate : {"all", "method", "none"}
         Evaluate every method x PCA on/off and the scikit-learn baseline, the one trained, or
         nothing (evaluation needs two or more subjects).
@@ -49,9 +49,14 @@ class TrainOrientation(Step):
         Parallel fits during the evaluation (≥ 1).
     calibration : Calibration or path, optional
         Calibrate the raw frames on the fly before training.
-    active_threshold, min_active, level_tol, max_rate, min_duration_s
-        The established-grasp detector (:class:`~robconf.grasp.GraspDetector`, whose fields
-        hold the defaults).
+    %(active_threshold)s
+    %(min_active)s
+    %(level_tol)s
+    %(grasp:max_rate)s
+    %(min_duration_s)s
+
+    The last five are the established-grasp detector's (:class:`~robconf.grasp.GraspDetector`,
+    whose fields hold the defaults).
     progress : callable, optional
         ``progress(done, total)`` while the logs are read.
 
