@@ -77,6 +77,12 @@ DOCS: dict[str, tuple[str, str]] = {
     "min_duration_s": ("float", "Shortest established grasp kept, s."),
     "method": ("str", "circular (wrap-aware), svm or bayes (Gaussian class likelihoods and priors)."),
     "pca": ("float, optional", "PCA before svm/bayes: the fraction of variance kept, in (0, 1]; none: no PCA."),
+    "predict:chunk": ("int, optional", "Frames per chunk read; by default those of calibrate apply for calibrated "
+                                       "cells, else a fixed block."),
+    "apply:active_threshold": ("float, optional", "Override the calibration's active-cell threshold (raw value); "
+                                                  "by default the calibration's own."),
+    "max_steps": ("int, optional", "Refuse a log or spec needing more update steps than this; by default "
+                                   "robconf.scoring.observations.MAX_GRID_STEPS."),
     # -- live (docs/method.md §4.1 health.stale_after is the offline staleness; these are the live ones)
     "scorer_delay": ("float, optional", "Seconds the online scorer waits for a late stream before it takes an "
                                         "update step without it; by default the spec's health.stale_after."),

@@ -345,3 +345,48 @@ def test_compute_on_an_open_log_leaves_it_open(logs):
         assert log.reader._file.id.valid
     finally:
         log.close()
+
+
+# --------------------------------------------------------------------------- parameter docs, live timing
+def test_parameter_docs_written_once_fill_docstrings_and_help():
+    from robconf._docs import DOCS, cli_help
+    from robconf.reactions import DetectReactions
+    from robconf.reactions.detector import ReactionDetector
+
+    doc = DetectReactions.__doc__ or ""
+    assert "%(" not in doc
+    assert f"k : float\n        {DOCS['k'][1]} Default 4.0." in doc  # the default from ReactionDetector's signature
+    assert inspect.signature(DetectReactions).parameters["k"].default == \
+        inspect.signature(ReactionDetector).parameters["k"].default
+    assert cli_help("min_increase") == "Smallest increase, in F_G's unit; by default --min-snr x noise SD."
+    assert "default" not in cli_help("cutoff").lower()  # --help never restates a step default
+
+
+def test_cli_help_comes_from_the_docs(cli):
+    from robconf._docs import cli_help
+
+    res = cli("detect-reactions", "--help")
+    assert res.exit_code == 0
+    flat = " ".join(res.stdout.split())
+    assert " ".join(cli_help("baseline_window").split()) in flat
+
+
+@pytest.mark.parametrize("param", ["scorer_delay", "inlet_timeout"])
+@pytest.mark.parametrize("bad", [-1.0, 0.0, math.nan, math.inf])
+def test_live_timing_validated_in_the_library(param, bad):
+    from robconf.live import LiveSession
+    from robconf.scoring.spec import read_spec
+
+    spec = read_spec(Path(__file__).parent.parent / "configs" / "role-change.yaml")
+    with pytest.raises(ParameterError) as err:  # before any LSL outlet is created
+        LiveSession(spec, "robconf-test", **{param: bad})
+    assert err.value.param == param
+
+
+@pytest.mark.parametrize("flag", ["--scorer-delay", "--inlet-timeout"])
+def test_live_timing_error_names_the_flag(cli, flag):
+    spec = Path(__file__).parent.parent / "configs" / "role-change.yaml"
+    res = cli("live", "--task", spec, flag, "-1", "--timeout", "0.1")
+    assert res.exit_code == 2, res.output
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"error: {flag} must be")

@@ -130,7 +130,7 @@ def apply(
     )] = None,
     active_threshold: Annotated[float | None, typer.Option(
         "--active-threshold",
-        help="Override the active-cell threshold (raw value; thesis: 25).",
+        help=cli_help("apply:active_threshold"),
     )] = None,
     signal: Annotated[str | None, typer.Option(
         "--signal",

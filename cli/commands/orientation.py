@@ -149,7 +149,7 @@ def predict_orientation(
     model: Annotated[Path, typer.Option("--model", "-m", help="Model file from robconf train-orientation.")],
     output: RequiredOutputOpt,
     calibration: CalibrationOpt = None,
-    chunk: Annotated[int | None, typer.Option("--chunk", help="Frames per chunk read (default 8192).")] = None,
+    chunk: Annotated[int | None, typer.Option("--chunk", help=cli_help("predict:chunk"))] = None,
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,

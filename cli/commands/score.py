@@ -6,6 +6,8 @@ from typing import Annotated
 
 import typer
 
+from robconf._docs import cli_help
+
 from ..options import InPlaceOpt, JsonOpt, OutputOpt, PlotOpt, QuietOpt, TaskOpt
 from ..output import emit, fmt, output_of, table
 
@@ -35,7 +37,7 @@ def score(
         "--drop-below",
         help="A marked drop is a run of steps with C below this. Default: roles.c_thresh of the spec.")] = None,
     max_steps: Annotated[int | None, typer.Option(
-        "--max-steps", help="Refuse a log or spec needing more update steps than this (default 10^7).")] = None,
+        "--max-steps", help=cli_help("max_steps"))] = None,
     in_place: InPlaceOpt = False,
     stream: Annotated[bool, typer.Option(
         "--stream", help="Online: read samples as JSON lines on stdin, print one JSON line per update step "
