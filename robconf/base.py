@@ -92,6 +92,35 @@ class Result(ABC):
 
         raise UsageError(f"the {self.group} step draws no figure", self.group)
 
+    def _detach(self) -> None:  # noqa: B027 - a hook with nothing to do by default, not an abstract method
+        """Take into memory what the result would read later from its log: the log is about to close.
+
+        Called by :meth:`Step.compute` on a log it opened itself; results that stream from the
+        log or read it when drawing override this.
+        """
+
+    @classmethod
+    def from_log(cls, log: Log | str | os.PathLike) -> Result:
+        """Rebuild the result from the groups a log holds (the log written by its step).
+
+        Parameters
+        ----------
+        log : Log or path-like
+
+        Returns
+        -------
+        Result
+            Of the subclass; its :meth:`summary` and :meth:`plot` work as on the computed one.
+
+        Raises
+        ------
+        DataError
+            The log holds no such group.
+        """
+        from .exceptions import UsageError
+
+        raise UsageError(f"{cls.__name__} cannot be rebuilt from a log", cls.group)
+
     def save_figures(self, path: str | os.PathLike) -> list[str]:
         """Draw the figure(s) and save them; returns the files written."""
         from .plotting import save_figure
@@ -112,7 +141,24 @@ class Step(ABC):
     name: ClassVar[str] = ""
     #: the group its result writes (``"confidence"``), as :attr:`Result.group`
     group: ClassVar[str] = ""
+    #: what :meth:`compute` takes: ``"log"`` (one log; the result is added to a copy of it) or
+    #: ``"recordings"`` (a mapping of role to file(s), :meth:`input_paths`; the result is a file
+    #: of its own, written by its ``save``: a calibration, an orientation model)
+    takes: ClassVar[str] = "log"
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A concrete step must constrain every constructor parameter (checked when the class is defined)."""
+        super().__init_subclass__(**kwargs)
+        if inspect.isabstract(cls):
+            return
+        sig = inspect.signature(cls.__init__)
+        if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+            raise TypeError(f"{cls.__name__}.__init__ takes **kwargs: a step names every parameter")
+        missing = [n for n in cls._param_names() if n not in cls._parameter_constraints]
+        if missing:
+            raise TypeError(f"{cls.__name__}: parameter(s) {', '.join(missing)} have no constraints; "
+                            "declare them in _parameter_constraints")
 
     @classmethod
     def _param_names(cls) -> list[str]:
@@ -146,16 +192,44 @@ class Step(ABC):
         validate_params(self._parameter_constraints, self.get_params(), self.name)
         self._check()
 
+    def input_paths(self, recordings: Any) -> list[str | os.PathLike]:
+        """The files a ``takes = "recordings"`` step reads (checked), for the output check."""
+        raise NotImplementedError(f"{self.name} takes one log")
+
     def _check(self) -> None:  # noqa: B027 - a hook with nothing to do by default, not an abstract method
         """Rules that involve several parameters or files (override; default none)."""
 
     def compute(self, log: Log | str | os.PathLike, *, verbose: Any = None) -> Result:
-        """Run the step on a log (a :class:`~robconf.Log` or a path) and return its result."""
-        from .log import as_log
+        """Run the step on a log and return its result.
+
+        Parameters
+        ----------
+        log : Log or path-like
+            A :class:`~robconf.Log` (left open: the caller owns it) or a path, which is opened
+            here and closed before returning (the result first takes into memory what it reads
+            lazily, :meth:`Result._detach`).
+        verbose : bool or str, optional
+            Log level while computing.
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        ParameterError
+            A parameter violates its constraints (named).
+        """
+        from .log import Log, as_log
 
         with use_log_level(verbose):
             self.check()
-            return self._compute(as_log(log))
+            if isinstance(log, Log):
+                return self._compute(log)
+            with as_log(log) as opened:  # opened here, so closed here, also when the step fails
+                result = self._compute(opened)
+                result._detach()
+                return result
 
     @abstractmethod
     def _compute(self, log: Log) -> Result:
@@ -168,20 +242,24 @@ class Step(ABC):
 
 def run_step(
     step: Step,
-    log: Log | str | os.PathLike,
+    log: Log | str | os.PathLike | Mapping[str, Any],
     output: str | os.PathLike | None,
     *,
     in_place: bool = False,
     plot: str | os.PathLike | None = None,
     verbose: Any = None,
 ) -> Result:
-    """Check, open, compute, and write the result atomically with provenance (figures inside the write).
+    """Check, open, :meth:`Step.compute`, and write the result atomically with provenance (figures inside the write).
+
+    The parameters are checked before any file is opened; the log is opened here (not by
+    ``compute``) so that a result which streams from it is written before it closes.
 
     Parameters
     ----------
     step : Step
-    log : Log or path-like or ``"-"``
-        The input; a path is opened here and closed after the write.
+    log : Log or path-like or ``"-"``, or mapping
+        The input; a path is opened here and closed after the write. For a step that takes
+        several recordings (``step.takes == "recordings"``), the mapping of them by role.
     output : path-like or ``"-"`` or None
         The output log (everything of the input plus the step's group); None computes (and
         draws ``plot``) without writing a log.
@@ -200,6 +278,12 @@ def run_step(
 
     with use_log_level(verbose):
         step.check()  # everything the parameters alone can tell, before any file is opened
+        if step.takes == "recordings":
+            return _run_recordings(step, log, output, plot)
+        if isinstance(log, Mapping):
+            from .exceptions import UsageError
+
+            raise UsageError(f"{step.name} takes one log, not a mapping of recordings", step.name)
         source = log.path if isinstance(log, Log) else log
         inputs = [source] if source is not None else []
         if plot is not None:  # a figure is an output like the log: never an input, never the log
@@ -215,7 +299,7 @@ def run_step(
         opened = not isinstance(log, Log)
         lg = log if isinstance(log, Log) else read_log(log)
         try:
-            result = step._compute(lg)  # parameters were checked above, before anything was opened
+            result = step.compute(lg)  # the step's own compute (its override too), on the log opened here
             if output is not None:
                 lg.with_results(result).save(output, in_place=in_place,
                                              figures={plot: result} if plot is not None else None)
@@ -227,9 +311,31 @@ def run_step(
                 lg.close()
 
 
+def _run_recordings(step: Step, recordings: Any, output: str | os.PathLike | None,
+                    plot: str | os.PathLike | None) -> Result:
+    """:func:`run_step` for a step that reads several recordings and writes a file of its own."""
+    from .io import check_output_path
+    from .plotting import check_figure_path
+
+    inputs = step.input_paths(recordings)
+    if output is not None:
+        check_output_path(output, inputs)
+    if plot is not None:
+        check_figure_path(plot)
+        check_output_path(plot, inputs, what="figure")
+    result = step.compute(recordings)
+    if output is not None:
+        result.save(output)  # type: ignore[attr-defined]  # every "recordings" result writes its own file
+    if plot is not None:
+        result.save_figures(plot)
+    return result
+
+
 #: step name -> "module:Class" (imported on first use so ``robconf --help`` stays fast)
 STEPS: Mapping[str, str] = {
+    "calibrate-fit": "robconf.calibration:FitCalibration",
     "calibrate-apply": "robconf.calibration:ApplyCalibration",
+    "train-orientation": "robconf.orientation:TrainOrientation",
     "predict-orientation": "robconf.orientation:PredictOrientation",
     "detect-reactions": "robconf.reactions:DetectReactions",
     "score": "robconf.scoring.confidence:Score",
