@@ -93,6 +93,34 @@ def _has_reason(source_lines: list[str], lineno: int) -> bool:
     return "#" in here or above.startswith("#")
 
 
+def _visit(mod: Module, node: ast.AST, in_function: bool, type_only: bool,
+           ctx: tuple[str, set[str], list[str]]) -> None:
+    """Record the imports under ``node`` in ``mod`` (ctx: package, known modules, source lines)."""
+    package, known, source_lines = ctx
+    explained = False  # one comment above a run of consecutive imports explains the run
+    for child in ast.iter_child_nodes(node):
+        if not isinstance(child, (ast.Import, ast.ImportFrom)):
+            explained = False
+        if isinstance(child, (ast.Import, ast.ImportFrom)):
+            if in_function:
+                mod.functional += [(t, child.lineno) for t in _targets(child, package, known)]
+                explained = explained or _has_reason(source_lines, child.lineno)
+                if not explained:
+                    mod.unexplained.append(child.lineno)
+            elif not type_only:
+                mod.runtime |= _targets(child, package, known)
+        elif isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            _visit(mod, child, True, type_only, ctx)
+        elif isinstance(child, ast.If) and _is_type_checking(child.test):
+            for stmt in child.body:
+                _visit(mod, ast.Module(body=[stmt], type_ignores=[]), in_function, True, ctx)
+            for stmt in child.orelse:
+                _visit(mod, ast.Module(body=[stmt], type_ignores=[]), in_function, type_only, ctx)
+        else:
+            _visit(mod, child, in_function, type_only, ctx)
+
+
+
 def _scan() -> dict[str, Module]:
     paths = sorted(PACKAGE.rglob("*.py"))
     known = {_module_name(p) for p in paths}
@@ -104,30 +132,7 @@ def _scan() -> dict[str, Module]:
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         mod = Module(name, path, len(source_lines))
 
-        def visit(node: ast.AST, in_function: bool, type_only: bool) -> None:
-            explained = False  # one comment above a run of consecutive imports explains the run
-            for child in ast.iter_child_nodes(node):
-                if not isinstance(child, (ast.Import, ast.ImportFrom)):
-                    explained = False
-                if isinstance(child, (ast.Import, ast.ImportFrom)):
-                    if in_function:
-                        mod.functional += [(t, child.lineno) for t in _targets(child, package, known)]
-                        explained = explained or _has_reason(source_lines, child.lineno)
-                        if not explained:
-                            mod.unexplained.append(child.lineno)
-                    elif not type_only:
-                        mod.runtime |= _targets(child, package, known)
-                elif isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
-                    visit(child, True, type_only)
-                elif isinstance(child, ast.If) and _is_type_checking(child.test):
-                    for stmt in child.body:
-                        visit(ast.Module(body=[stmt], type_ignores=[]), in_function, True)
-                    for stmt in child.orelse:
-                        visit(ast.Module(body=[stmt], type_ignores=[]), in_function, type_only)
-                else:
-                    visit(child, in_function, type_only)
-
-        visit(ast.parse(text, filename=str(path)), False, False)
+        _visit(mod, ast.parse(text, filename=str(path)), False, False, (package, known, source_lines))
         mod.runtime.discard(name)
         modules[name] = mod
     return modules

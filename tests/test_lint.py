@@ -9,6 +9,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import pytest
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
@@ -22,6 +23,25 @@ def _tool(*args: str) -> subprocess.CompletedProcess:
 def test_ruff_is_clean():
     proc = _tool("ruff", "check", "robconf", "cli")
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
+
+
+@pytest.mark.xfail(strict=False, reason="until the issue-24 branches merge (then `ruff check --fix tests bench`)")
+def test_ruff_is_clean_on_tests_and_bench():
+    """Tests and benchmarks follow the same rules as the library (one [tool.ruff] for all)."""
+    proc = _tool("ruff", "check", "tests", "bench")
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
+
+
+def test_ruff_configuration_covers_tests_and_bench():
+    """No exclusion or per-file rule set hides tests/ or bench/ from the lint (the generated
+    corpus files are data, not code)."""
+    ruff = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["ruff"]
+    excluded = ruff.get("exclude", []) + ruff.get("extend-exclude", [])
+    assert all(e.startswith("tests/bad_inputs/corpus") for e in excluded), excluded
+    assert not ruff["lint"].get("per-file-ignores"), ruff["lint"].get("per-file-ignores")
+    proc = _tool("ruff", "check", "--show-files", "tests", "bench")
+    listed = proc.stdout
+    assert "tests/test_lint.py" in listed and "bench/bench_score.py" in listed, listed[-2000:]
 
 
 def test_mypy_is_clean():
@@ -53,6 +73,7 @@ def test_version_is_written_once(cli):
     assert result.exit_code == 0 and result.stdout.strip() == __version__
     # the changelog's released versions are older than this one, and it has an Unreleased section
     changelog = (REPO / "CHANGELOG.md").read_text()
-    released = [tuple(map(int, v)) for v in re.findall(r"^## \[(\d+)\.(\d+)\.(\d+)\] - \d{4}-\d\d-\d\d$", changelog, re.M)]
+    heading = r"^## \[(\d+)\.(\d+)\.(\d+)\] - \d{4}-\d\d-\d\d$"
+    released = [tuple(map(int, v)) for v in re.findall(heading, changelog, re.M)]
     assert released and max(released) < tuple(map(int, __version__.split(".")[:3]))
     assert re.search(r"^## \[Unreleased\]$", changelog, re.M)
