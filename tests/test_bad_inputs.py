@@ -1,11 +1,13 @@
 """Every broken or hostile input of the corpus, through the real command line.
 
-Each case of ``tests/bad_inputs/make_corpus.py`` runs ``robconf ...`` in its own child process
-(forked from ``bad_inputs/runner.py``, which has the libraries imported already, so a hundred
-cases stay fast) with an address-space and CPU limit and a wall-clock timeout, and must end with
-the expected exit code (2 or 3), exactly one line on stderr, ``error: `` and a message naming
-the problem, no traceback, nothing on stdout, no file written and every corpus file's bytes
-unchanged.
+Each case of ``tests/bad_inputs/cases/`` (one module per command; the files are built by
+``tests/bad_inputs/files.py``) runs ``robconf ...`` in its own child process (forked from
+``bad_inputs/runner.py``, which has the libraries imported already, so a few hundred cases stay
+fast) with an address-space and CPU limit and a wall-clock timeout, and must end with the
+expected exit code (2 or 3) and robconf exception class, exactly one line on stderr, ``error: ``
+and a message naming what the case says it names (the file, the dataset, the option ...; the
+wording around them is free), no traceback, nothing on stdout, no file written and every corpus
+file's bytes unchanged.
 """
 
 from __future__ import annotations
@@ -85,6 +87,9 @@ def test_corpus_is_large_and_covers_the_commands():
     # every command that reads or writes a file has cases (demo only runs the bundled samples)
     assert names - covered <= {"demo"}, sorted(names - covered)
     assert len(FILES) >= 40
+    # every case checks what its message names, and every case of the 0.2 corpus is kept
+    assert all(c.names for c in CASES), [c.id for c in CASES if not c.names]
+    assert len(CASES) >= 272
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
@@ -100,14 +105,22 @@ def test_bad_input_is_refused_cleanly(case, corpus, runner):
         assert "Traceback" not in err, err
         assert res["code"] == case.code, (res["code"], err)
         assert len(lines) == 1 and lines[0].startswith("error: "), lines
-        assert re.search(case.message, lines[0]), (case.message, lines[0])
+        classes = (res["error_class"] or "").split(",")
+        if case.error is None:
+            assert res["error_class"] is None, (res["error_class"], err)
+        else:
+            assert case.error in classes, (case.error, res["error_class"], err)
+        message = lines[0].replace(str(folder), "{d}")
+        unnamed = [name for name in case.names if name not in message]
+        assert not unnamed, f"the message does not name {unnamed}: {message}"
         assert res["stdout"] == "", res["stdout"][:200]
         assert res["seconds"] < MAX_CASE_SECONDS, res["seconds"]
         assert res["max_rss_mb"] - res["baseline_rss_mb"] < MAX_EXTRA_RSS_MB, res["max_rss_mb"]
         for rel in case.absent:
             assert not (folder / rel).exists(), rel
         after = _snapshot(folder)
-        assert after == before, {k: (before.get(k), after.get(k)) for k in set(before) | set(after) if before.get(k) != after.get(k)}
+        changed = {k: (before.get(k), after.get(k)) for k in set(before) | set(after) if before.get(k) != after.get(k)}
+        assert after == before, changed
     finally:
         _restore(folder, before)
 
@@ -173,7 +186,8 @@ def test_inf_values_in_signals_are_scored_to_finite_confidence(corpus, runner, t
     """Inf in an observed signal is beyond any threshold: full penalty, never NaN or a crash."""
     folder, _ = corpus
     out = tmp_path / "scored.h5"
-    res = runner(["score", str(folder / "values-inf.h5"), "--task", str(folder / "good.yaml"), "-o", str(out)], tmp_path)
+    argv = ["score", str(folder / "values-inf.h5"), "--task", str(folder / "good.yaml"), "-o", str(out)]
+    res = runner(argv, tmp_path)
     assert res["code"] == 0, res["stderr"]
     import numpy as np
 

@@ -9,7 +9,10 @@ kills a child that outlives its timeout, and reports.
 
 Protocol: one JSON request per line on stdin (``argv``, ``cwd``, ``stdin`` path or null,
 ``timeout``), one JSON reply per line on stdout (``code``, ``signal``, ``stdout``, ``stderr``,
-``seconds``, ``timed_out``, ``max_rss_mb`` of the child and ``baseline_rss_mb`` of the runner).
+``seconds``, ``timed_out``, ``max_rss_mb`` of the child and ``baseline_rss_mb`` of the runner,
+and ``error_class``: the names of the exception class that reached the command line and its
+bases, comma-separated (``ParameterError,UsageError,RobconfError,Exception,BaseException,object``),
+or null when the error was not one of robconf's own, e.g. Typer's option parsing).
 """
 
 from __future__ import annotations
@@ -63,7 +66,25 @@ def _address_space() -> int:
     return 0
 
 
-def _child(req: dict, out_path: str, err_path: str) -> None:
+def _record_error_class(path: str) -> None:
+    """Write the class of the RobconfError the CLI reports into ``path``.
+
+    ``cli/main.py`` passes every RobconfError it turns into an exit code through ``_as_flag``
+    (which names the flag of a ParameterError); wrapping it sees exactly that exception.
+    """
+    import robconf_cli.main as cli_main
+
+    original = cli_main._as_flag
+
+    def recording(exc, *args, **kwargs):
+        with open(path, "w") as fh:
+            fh.write(",".join(cls.__name__ for cls in type(exc).__mro__))
+        return original(exc, *args, **kwargs)
+
+    cli_main._as_flag = recording
+
+
+def _child(req: dict, out_path: str, err_path: str, class_path: str) -> None:
     limit = _address_space() + EXTRA_MEMORY
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     resource.setrlimit(resource.RLIMIT_CPU, (CPU_SECONDS, CPU_SECONDS))
@@ -73,12 +94,13 @@ def _child(req: dict, out_path: str, err_path: str) -> None:
     os.dup2(stdin, 0)
     os.dup2(os.open(out_path, os.O_WRONLY), 1)
     os.dup2(os.open(err_path, os.O_WRONLY), 2)
-    sys.stdin = open(0, "r", closefd=False)
+    sys.stdin = open(0, closefd=False)
     sys.stdout = open(1, "w", closefd=False)
     sys.stderr = open(2, "w", closefd=False)
     sys.argv = ["robconf", *req["argv"]]
     code = 0
     try:
+        _record_error_class(class_path)
         from robconf_cli.main import main
 
         main()
@@ -99,12 +121,14 @@ def _child(req: dict, out_path: str, err_path: str) -> None:
 def run(req: dict) -> dict:
     fd_out, out_path = tempfile.mkstemp(prefix="robconf-run-out-")
     fd_err, err_path = tempfile.mkstemp(prefix="robconf-run-err-")
+    fd_class, class_path = tempfile.mkstemp(prefix="robconf-run-class-")
     os.close(fd_out)
     os.close(fd_err)
+    os.close(fd_class)
     start = time.monotonic()
     pid = os.fork()
     if pid == 0:
-        _child(req, out_path, err_path)
+        _child(req, out_path, err_path, class_path)
     timed_out = False
     while True:
         done, status, usage = os.wait4(pid, os.WNOHANG)
@@ -121,8 +145,11 @@ def run(req: dict) -> dict:
         stdout = fh.read()
     with open(err_path, "rb") as fh:
         stderr = fh.read()
+    with open(class_path) as fh:
+        error_class = fh.read() or None
     os.unlink(out_path)
     os.unlink(err_path)
+    os.unlink(class_path)
     return {
         "code": os.WEXITSTATUS(status) if os.WIFEXITED(status) else None,
         "signal": os.WTERMSIG(status) if os.WIFSIGNALED(status) else None,
@@ -133,6 +160,7 @@ def run(req: dict) -> dict:
         "timed_out": timed_out,
         "max_rss_mb": usage.ru_maxrss / 1024,  # the child's peak resident memory (Linux: kB)
         "baseline_rss_mb": BASELINE_RSS_MB,
+        "error_class": error_class,
     }
 
 
