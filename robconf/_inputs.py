@@ -29,11 +29,23 @@ def stop() -> None:
 
 
 def note(path: str | os.PathLike) -> None:
-    """Record a file read by the running command (no-op when not tracking)."""
+    """Record a file read by the running command (no-op when not tracking).
+
+    Parameters
+    ----------
+    path : path-like
+        The file read.
+    """
     if _TRACKED is not None and str(path) not in ("", "-"):
         _TRACKED.append(str(path))
 
 
 def paths() -> list[str]:
-    """The files read so far by the running command."""
+    """The files read so far by the running command.
+
+    Returns
+    -------
+    list of str
+        Their paths, in the order first read.
+    """
     return list(_TRACKED or [])

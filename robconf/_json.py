@@ -22,6 +22,13 @@ def jsonable(value: Any, *, allow_nan: bool = False) -> Any:
         as the provenance attributes of robconf files always have); by default they become
         ``None`` (``null``), which every JSON reader accepts.
 
+    Returns
+    -------
+    Any
+        The copy, made of dict, list, str, int, float, bool and None.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> jsonable({"a": np.float32(0.5), "b": (1, np.nan), 2: np.arange(2)})
     {'a': 0.5, 'b': [1, None], '2': [0, 1]}

@@ -45,6 +45,16 @@ def set_log_level(verbose: bool | str | int | None) -> int:
     """Set the level of the ``"robconf"`` logger; returns the previous level.
 
     ``True`` is INFO, ``False`` WARNING, a string a level name, an int a level.
+
+    Parameters
+    ----------
+    verbose : bool, str, int or None
+        The level; None leaves it as it is.
+
+    Returns
+    -------
+    int
+        The previous level.
     """
     old = logger.level
     level = _level(verbose)
@@ -55,7 +65,18 @@ def set_log_level(verbose: bool | str | int | None) -> int:
 
 @contextlib.contextmanager
 def use_log_level(verbose: bool | str | int | None) -> Iterator[None]:
-    """Within the block the ``"robconf"`` logger has the given level (``None``: unchanged)."""
+    """Within the block the ``"robconf"`` logger has the given level (``None``: unchanged).
+
+    Parameters
+    ----------
+    verbose : bool, str, int or None
+        The level within the block (as for :func:`set_log_level`).
+
+    Yields
+    ------
+    None
+        The block runs at that level; the previous level is restored afterwards.
+    """
     old = set_log_level(verbose)
     try:
         yield
@@ -64,7 +85,18 @@ def use_log_level(verbose: bool | str | int | None) -> Iterator[None]:
 
 
 def verbose(function: F) -> F:
-    """Decorator: a ``verbose=`` keyword sets the log level for the duration of the call."""
+    """Decorator: a ``verbose=`` keyword sets the log level for the duration of the call.
+
+    Parameters
+    ----------
+    function : callable
+        A function with a keyword parameter ``verbose``.
+
+    Returns
+    -------
+    callable
+        The wrapped function.
+    """
     if "verbose" not in inspect.signature(function).parameters:
         raise TypeError(f"{function.__name__} has no verbose parameter")
 

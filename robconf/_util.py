@@ -17,6 +17,20 @@ ADDRESS = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
 def parse_address(address: str) -> tuple[str, tuple[int, ...]]:
     """Split a signal address into its path and element index.
 
+    Parameters
+    ----------
+    address : str
+        ``stream/signal``, ``stream/signal[i]`` or an absolute dataset path, with an optional index.
+
+    Returns
+    -------
+    path : str
+        The address without its index.
+    index : tuple of int
+        The element index (empty: the whole signal).
+
+    Examples
+    --------
     >>> parse_address("robot/F_H[2]")
     ('robot/F_H', (2,))
     >>> parse_address("/calibrated/grip/force")
@@ -39,6 +53,20 @@ def true_runs(mask: np.ndarray, merge_gap: int = 0) -> tuple[np.ndarray, np.ndar
 
     Runs separated by at most ``merge_gap`` False samples are merged into one.
 
+    Parameters
+    ----------
+    mask : ndarray of bool (T,)
+        The samples.
+    merge_gap : int
+        Runs separated by at most this many False samples become one.
+
+    Returns
+    -------
+    starts, stops : ndarray of int
+        The first index of each run and the index after its last.
+
+    Examples
+    --------
     >>> true_runs(np.array([0, 1, 1, 0, 0, 1, 0, 1], dtype=bool))
     (array([1, 5, 7]), array([3, 6, 8]))
     >>> true_runs(np.array([0, 1, 1, 0, 0, 1, 0, 1], dtype=bool), merge_gap=1)

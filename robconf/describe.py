@@ -44,6 +44,11 @@ def signal_health(reader: LogReader) -> list[dict[str, Any]]:
     list of dict
         ``signal``, ``kind`` (``frozen`` / ``stuck``), ``samples``, ``distinct`` and ``message``;
         each message is also logged as a warning.
+
+    Parameters
+    ----------
+    reader : LogReader
+        The open log.
     """
     out = []
     for stream in reader.streams:
@@ -96,6 +101,16 @@ def describe_log(reader: LogReader) -> dict[str, Any]:
     Streams report their sample count, duration and median rate; signals their shape,
     dtype and unit. Result groups report their datasets and provenance attributes.
     ``warnings`` lists the frozen and stuck signals (:func:`signal_health`).
+
+    Parameters
+    ----------
+    reader : LogReader
+        The open log.
+
+    Returns
+    -------
+    dict
+        ``meta``, ``streams``, ``groups`` and ``warnings`` (what ``robconf inspect`` prints).
     """
     streams = {}
     for name in reader.streams:
@@ -163,6 +178,11 @@ def validate_log(reader: LogReader) -> dict[str, Any]:
     dict
         Counts of what was checked, and ``warnings``: the frozen and stuck signals (these do
         not make a log invalid).
+
+    Parameters
+    ----------
+    reader : LogReader
+        The open log (opening it validated the format).
 
     Raises
     ------

@@ -81,6 +81,8 @@ class ParameterError(UsageError):
         The value given.
     owner : str, optional
         The step or function the parameter belongs to.
+    display : str, optional
+        The name shown instead of ``param`` (a command-line flag; see :meth:`renamed`).
     """
 
     def __init__(self, param: str, requirement: str, got: object, owner: str | None = None,
@@ -94,5 +96,16 @@ class ParameterError(UsageError):
         super().__init__(f"{self.display} must be {requirement}, got {got!r}", where)
 
     def renamed(self, display: str) -> ParameterError:
-        """The same error naming ``display`` (e.g. a command-line flag) instead of the parameter."""
+        """The same error naming ``display`` (e.g. a command-line flag) instead of the parameter.
+
+        Parameters
+        ----------
+        display : str
+            The name to show, e.g. ``"--noise"``.
+
+        Returns
+        -------
+        ParameterError
+            A new error; this one is unchanged.
+        """
         return ParameterError(self.param, self.requirement, self.got, self.owner, display)

@@ -148,6 +148,16 @@ def spreadsheet_safe(text: str) -> str:
 
     Cells starting with ``= + - @``, a tab or a carriage return are prefixed with a single
     quote (as OWASP advises for CSV injection); a plain number such as ``-1.5`` is left as it is.
+
+    Parameters
+    ----------
+    text : str
+        The cell's text.
+
+    Returns
+    -------
+    str
+        ``text``, or ``text`` with a leading ``'``.
     """
     if not text.startswith(_FORMULA_START):
         return text

@@ -40,13 +40,14 @@ __all__ = ["Signal", "Log", "read_log"]
 class Signal:
     """One signal of a log: its sample times, values and unit.
 
-    Attributes
+    Parameters
     ----------
     address : str
         ``stream/signal`` (or ``stream/signal[i]``, or an absolute dataset path).
     time : ndarray (T,)
         Seconds, strictly increasing.
     values : ndarray (T, ...)
+        One row per sample.
     unit : str or None
         The ``unit`` attribute (None: SI / dimensionless).
     """
@@ -87,7 +88,20 @@ class Log:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_data(cls, data: LogData, *, name: str = "<memory>") -> Log:
-        """A log in memory from :class:`~robconf.logdata.LogData` (what simulate and import build)."""
+        """A log in memory from :class:`~robconf.logdata.LogData` (what simulate and import build).
+
+        Parameters
+        ----------
+        data : LogData
+            The streams, metadata and truth.
+        name : str
+            The name shown in messages and provenance.
+
+        Returns
+        -------
+        Log
+            A log backed by an HDF5 file in memory.
+        """
         from .io import memory_log
 
         return cls(memory_log(data, name=name))
@@ -115,6 +129,14 @@ class Log:
             ``"stream/signal"`` to unit.
         truth : mapping, optional
             Ground truth written under ``/truth``.
+
+        name : str
+            The name shown in messages and provenance.
+
+        Returns
+        -------
+        Log
+            A log backed by an HDF5 file in memory.
         """
         built: dict[str, Stream] = {}
         for sname, content in streams.items():
@@ -188,30 +210,98 @@ class Log:
                       - {"meta", "streams", "truth"})
 
     def has(self, path: str) -> bool:
-        """Whether a group or dataset exists at ``path``."""
+        """Whether a group or dataset exists at ``path``.
+
+        Parameters
+        ----------
+        path : str
+            An absolute path in the file, e.g. ``"/confidence/C"``.
+
+        Returns
+        -------
+        bool
+            True when a group or dataset is there.
+        """
         return self.reader.has(path)
 
     def signal(self, address: str) -> Signal:
-        """Read one signal: ``stream/signal``, ``stream/signal[i]`` or ``/group/dataset``."""
+        """Read one signal: ``stream/signal``, ``stream/signal[i]`` or ``/group/dataset``.
+
+        Parameters
+        ----------
+        address : str
+            The signal's address (docs/method.md §1).
+
+        Returns
+        -------
+        Signal
+            Its times, values and unit.
+        """
         r = self.reader
         info = r.signal_info(address)
         time, values = r.read_signal(address)
         return Signal(address, time, values, info.unit)
 
     def iter_signal(self, address: str, chunk: int | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """Stream a signal in chunks of samples: yields ``(time, values)`` (memory flat in length)."""
+        """Stream a signal in chunks of samples: yields ``(time, values)`` (memory flat in length).
+
+        Parameters
+        ----------
+        address : str
+            The signal's address (docs/method.md §1).
+        chunk : int, optional
+            Samples per chunk; None: the reader's default.
+
+        Returns
+        -------
+        iterator of (ndarray, ndarray)
+            Each chunk's sample times and values.
+        """
         return self.reader.iter_signal(address, chunk)
 
     def group(self, path: str) -> GroupData:
-        """The datasets directly in a group and its attributes."""
+        """The datasets directly in a group and its attributes.
+
+        Parameters
+        ----------
+        path : str
+            The group's path, e.g. ``"/confidence"``.
+
+        Returns
+        -------
+        GroupData
+            Its datasets (name to array) and attributes.
+        """
         return self.reader.read_group(path)
 
     def table(self, path: str) -> dict[str, np.ndarray]:
-        """A table's columns, in order."""
+        """A table's columns, in order.
+
+        Parameters
+        ----------
+        path : str
+            The table group's path, e.g. ``"/roles/changes"``.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Column name to values, in the order of the group's ``columns`` attribute.
+        """
         return self.reader.read_table(path)
 
     def to_frame(self, stream: str) -> pandas.DataFrame:
-        """One stream as a pandas DataFrame indexed by time; vector signals become ``name[i]`` columns."""
+        """One stream as a pandas DataFrame indexed by time; vector signals become ``name[i]`` columns.
+
+        Parameters
+        ----------
+        stream : str
+            The stream's name.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per signal element, indexed by ``time``.
+        """
         import pandas as pd
 
         r = self.reader
@@ -231,7 +321,13 @@ class Log:
         return pd.DataFrame(columns, index=pd.Index(time, name="time"))
 
     def describe(self) -> dict[str, Any]:
-        """What ``robconf inspect`` shows: metadata, streams (rate, duration, signals) and groups."""
+        """What ``robconf inspect`` shows: metadata, streams (rate, duration, signals) and groups.
+
+        Returns
+        -------
+        dict
+            The description, JSON-safe (what ``inspect --json`` prints).
+        """
         from .describe import describe_log
 
         return describe_log(self.reader)
@@ -243,7 +339,18 @@ class Log:
 
     # ------------------------------------------------------------------ results and saving
     def with_results(self, *results: Result) -> Log:
-        """A new log: this one plus the results' groups (each replacing a group of its path)."""
+        """A new log: this one plus the results' groups (each replacing a group of its path).
+
+        Parameters
+        ----------
+        *results : Result
+            Results of steps, written when the log is saved.
+
+        Returns
+        -------
+        Log
+            A new log; this one is unchanged.
+        """
         return Log(self._base, self._pending + tuple(results))
 
     @verbose
@@ -263,6 +370,14 @@ class Log:
         figures : mapping of path to Result, optional
             Figures drawn by ``result.save_figures(path)`` inside the atomic write, so a failing
             figure leaves no output either.
+
+        verbose : bool, str, int or None, optional
+            Log level for this call (see :func:`robconf.set_log_level`); None keeps the current one.
+
+        Returns
+        -------
+        Path
+            ``path``.
         """
         from .io import write_result
 
@@ -296,6 +411,18 @@ def read_log(path: str | os.PathLike, *, verbose: Any = None) -> Log:
 
     ``"-"`` reads the log from stdin.
 
+    Parameters
+    ----------
+    path : path-like or ``"-"``
+        The log file.
+    verbose : bool, str, int or None, optional
+        Log level for this call (see :func:`robconf.set_log_level`); None keeps the current one.
+
+    Returns
+    -------
+    Log
+        The log, open until :meth:`Log.close` (or the end of a ``with`` block).
+
     Raises
     ------
     UsageError
@@ -309,7 +436,18 @@ def read_log(path: str | os.PathLike, *, verbose: Any = None) -> Log:
 
 
 def as_log(log: Log | str | os.PathLike) -> Log:
-    """A :class:`Log` from a Log or a path (read), for functions that accept either."""
+    """A :class:`Log` from a Log or a path (read), for functions that accept either.
+
+    Parameters
+    ----------
+    log : Log or path-like
+        A log, or the path of one to read.
+
+    Returns
+    -------
+    Log
+        ``log`` itself, or the log read from the path.
+    """
     if isinstance(log, Log):
         return log
     if isinstance(log, (str, os.PathLike)):

@@ -41,7 +41,15 @@ class Stream:
 
 @dataclass
 class Table:
-    """A table: equal-length 1-D columns, written as a group with a ``columns`` attribute."""
+    """A table: equal-length 1-D columns, written as a group with a ``columns`` attribute.
+
+    Parameters
+    ----------
+    columns : dict of str to ndarray
+        Column name to values (1-D, equal length), in order.
+    attrs : dict, optional
+        Attributes of the table's group.
+    """
 
     columns: dict[str, np.ndarray]
     attrs: dict[str, Any] = field(default_factory=dict)
@@ -50,7 +58,13 @@ class Table:
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
     def to_frame(self) -> pandas.DataFrame:
-        """The table as a pandas DataFrame, one column per column in order (one row per row)."""
+        """The table as a pandas DataFrame, one column per column in order (one row per row).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns in order.
+        """
         import pandas as pd
 
         return pd.DataFrame({name: np.asarray(values) for name, values in self.columns.items()})
@@ -62,6 +76,15 @@ class LogData:
 
     ``truth`` is a nested mapping written under ``/truth``: an ndarray becomes a dataset, a
     dict a subgroup, a :class:`Table` a table, and a scalar, string or list an attribute.
+
+    Parameters
+    ----------
+    streams : dict of str to Stream
+        The streams, by name.
+    meta : dict, optional
+        ``/meta`` attributes.
+    truth : dict, optional
+        Ground truth, as described above.
     """
 
     streams: dict[str, Stream]

@@ -15,4 +15,12 @@ ProgressCallback = Callable[[int, int], None]
 
 
 def no_progress(done: int, total: int) -> None:
-    """The default callback: report nothing."""
+    """The default callback: report nothing.
+
+    Parameters
+    ----------
+    done : int
+        Units of work done so far.
+    total : int
+        Units of work in all.
+    """

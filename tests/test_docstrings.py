@@ -8,7 +8,8 @@ docstring must pass the numpydoc checks in ``CHECKS``:
 - ``SS01``: it starts with a summary line;
 - ``PR01``: every parameter of the signature is documented in ``Parameters``;
 - ``PR02``: ``Parameters`` names no parameter the signature lacks (the two drift apart when a
-  parameter is renamed or removed);
+  parameter is renamed or removed); a class that inherits its constructor is exempt from PR01
+  and PR02 (the base documents the parameters, e.g. the error classes);
 - ``RT01``: a function that returns a value has a ``Returns`` (or ``Yields``) section.
 
 These are the checks that say whether a reader can call the function from its docstring.
@@ -88,12 +89,15 @@ def _public_api() -> dict[str, object]:
     return found
 
 
-def _problems(path: str) -> list[str]:
+def _problems(path: str, obj: object = None) -> list[str]:
     try:
         report = numpydoc_validate.validate(path)
     except Exception as exc:  # a docstring numpydoc cannot parse is a problem of its own
         return [f"{path}: numpydoc cannot read it ({type(exc).__name__}: {exc})"]
-    return [f"{path}: {code} {message}" for code, message in report["errors"] if code in CHECKS]
+    checks = set(CHECKS)
+    if inspect.isclass(obj) and "__init__" not in vars(obj):
+        checks -= {"PR01", "PR02"}  # the constructor is inherited: its parameters are documented on the base
+    return [f"{path}: {code} {message}" for code, message in report["errors"] if code in checks]
 
 
 API = _public_api()
@@ -140,5 +144,5 @@ def _documented_example(x, y):
 @pytest.mark.xfail(strict=False, reason="until the issue-24 branches merge")
 def test_public_docstrings_have_numpydoc_sections():
     problems = [p for path, obj in sorted(API.items())
-                if path.rsplit(".", 1)[-1] not in _INHERITED_CONTRACT for p in _problems(path)]
+                if path.rsplit(".", 1)[-1] not in _INHERITED_CONTRACT for p in _problems(path, obj)]
     assert not problems, f"{len(problems)} numpydoc problems ({', '.join(CHECKS)}):\n" + "\n".join(problems)

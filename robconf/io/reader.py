@@ -57,6 +57,21 @@ class SignalInfo:
 
     ``index`` is the element selected by an address such as ``robot/F_H[2]`` (applied to
     the axes after time), or ``()`` for the whole signal.
+
+    Parameters
+    ----------
+    address : str
+        The address as given.
+    data_path, time_path : str
+        Absolute paths of the values and of the time vector.
+    shape : tuple of int
+        The dataset's shape (time first).
+    dtype : numpy.dtype
+        The dataset's type.
+    unit : str or None
+        The ``unit`` attribute.
+    index : tuple of int
+        The selected element.
     """
 
     address: str
@@ -69,6 +84,7 @@ class SignalInfo:
 
     @property
     def length(self) -> int:
+        """Number of samples (the length of the time axis)."""
         return self.shape[0]
 
     @property
@@ -79,7 +95,15 @@ class SignalInfo:
 
 @dataclass
 class GroupData:
-    """The datasets directly inside a group (strings decoded) and its attributes."""
+    """The datasets directly inside a group (strings decoded) and its attributes.
+
+    Parameters
+    ----------
+    datasets : dict of str to ndarray
+        Dataset name to values.
+    attrs : dict
+        The group's attributes.
+    """
 
     datasets: dict[str, np.ndarray]
     attrs: dict[str, Any]
@@ -92,6 +116,22 @@ _NEAREST = 5
 def nearest_names(name: str, names: list[str], what: str) -> str:
     """A hint listing the few of ``names`` nearest to ``name`` (all of them when few).
 
+    Parameters
+    ----------
+    name : str
+        What was asked for.
+    names : list of str
+        What exists.
+    what : str
+        What they are, for the hint (``"signals"``).
+
+    Returns
+    -------
+    str
+        ``"what: a, b, c"``.
+
+    Examples
+    --------
     >>> nearest_names("F_h", ["F_H", "speed", "grip"], "signals")
     'signals: F_H, speed, grip'
     """
@@ -189,6 +229,7 @@ class LogReader:
         self.close()
 
     def close(self) -> None:
+        """Close the file (errors while closing are ignored: the data were read already)."""
         with contextlib.suppress(Exception):
             self._file.close()
 
@@ -309,7 +350,13 @@ class LogReader:
 
     @corruption_as_data_error
     def inputs_record(self) -> dict[str, Any]:
-        """Size, modification time and SHA-256 of the datasets read so far (docs/method.md §1)."""
+        """Size, modification time and SHA-256 of the datasets read so far (docs/method.md §1).
+
+        Returns
+        -------
+        dict
+            ``path``, ``size``, ``mtime`` and ``sha256`` of the datasets read (JSON-safe).
+        """
         if self.path is None:
             return {"file": self.display_name, "in_memory": True, "sha256": self._hash.hexdigest(),
                     "datasets": list(self._hashed)}
@@ -326,34 +373,96 @@ class LogReader:
     @property
     @corruption_as_data_error
     def meta(self) -> dict[str, Any]:
+        """The ``/meta`` attributes (empty when the group is absent)."""
         group = self._file.get("meta")
         return attrs_dict(group) if isinstance(group, h5py.Group) else {}
 
     @property
     @corruption_as_data_error
     def root_attrs(self) -> dict[str, Any]:
+        """The file's root attributes (format and version)."""
         return attrs_dict(self._file)
 
     @corruption_as_data_error
     def has(self, path: str) -> bool:
+        """Whether a group or dataset exists at ``path``.
+
+        Parameters
+        ----------
+        path : str
+            An absolute path in the file.
+
+        Returns
+        -------
+        bool
+            True when it exists (``"/"`` always does).
+        """
         return path.strip("/") in self._file if path.strip("/") else True
 
     @corruption_as_data_error
     def group_attrs(self, path: str) -> dict[str, Any]:
+        """The attributes of the object at ``path``.
+
+        Parameters
+        ----------
+        path : str
+            An absolute path in the file.
+
+        Returns
+        -------
+        dict
+            Attribute name to value (strings decoded).
+        """
         obj = self._require(path)
         return attrs_dict(obj)
 
     @corruption_as_data_error
     def stream_attrs(self, stream: str) -> dict[str, Any]:
+        """The attributes of one stream's group.
+
+        Parameters
+        ----------
+        stream : str
+            The stream's name.
+
+        Returns
+        -------
+        dict
+            Attribute name to value.
+        """
         return self.group_attrs(f"/streams/{stream}")
 
     def stream_time(self, stream: str) -> np.ndarray:
+        """The validated time vector of a stream.
+
+        Parameters
+        ----------
+        stream : str
+            The stream's name.
+
+        Returns
+        -------
+        ndarray (T,)
+            Seconds, strictly increasing and finite.
+        """
         if stream not in self.streams:
             raise DataError(f"no stream {stream!r}", self._where("/streams"), f"streams: {', '.join(self.streams)}")
         return self._times[f"/streams/{stream}/time"]
 
     @corruption_as_data_error
     def list_signals(self, stream: str) -> list[str]:
+        """The names of a stream's signals (``time`` excluded).
+
+        Parameters
+        ----------
+        stream : str
+            The stream's name.
+
+        Returns
+        -------
+        list of str
+            Signal names.
+        """
         group = self._require(f"/streams/{stream}")
         return [k for k in group.keys() if k != "time"]
 
@@ -387,6 +496,16 @@ class LogReader:
         An absolute path reads a dataset of a result group; its time is the ``time`` dataset
         of the same group. A dataset whose name itself holds brackets (``robot/force [N]``,
         legal in HDF5 and written by importers) is read by its name.
+
+        Parameters
+        ----------
+        address : str
+            The signal's address (docs/method.md §1).
+
+        Returns
+        -------
+        SignalInfo
+            Where it lives and its shape, type and unit.
         """
         literal = address if address.startswith("/") else f"/streams/{address}"
         index: tuple[int, ...] = ()
@@ -444,7 +563,18 @@ class LogReader:
 
     @corruption_as_data_error
     def time_of(self, info: SignalInfo) -> np.ndarray:
-        """The validated time vector of a signal, checked against its length."""
+        """The validated time vector of a signal, checked against its length.
+
+        Parameters
+        ----------
+        info : SignalInfo
+            The signal, from :meth:`signal_info`.
+
+        Returns
+        -------
+        ndarray (T,)
+            Its sample times.
+        """
         if info.time_path not in self._times:
             ds = self._require(info.time_path)
             if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
@@ -462,7 +592,20 @@ class LogReader:
 
     @corruption_as_data_error
     def read_signal(self, address: str, dtype: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """Read a whole signal: ``(time, values)``, values indexed as the address says."""
+        """Read a whole signal: ``(time, values)``, values indexed as the address says.
+
+        Parameters
+        ----------
+        address : str
+            The signal's address.
+        dtype : numpy dtype, optional
+            Convert the values to this type.
+
+        Returns
+        -------
+        time, values : ndarray
+            The sample times and the values.
+        """
         info = self.signal_info(address)
         time = self.time_of(info)
         ds = self._file[info.data_path]
@@ -481,6 +624,13 @@ class LogReader:
 
         Memory stays at one chunk whatever the log's length; the hash of the dataset is built
         as the chunks are read.
+
+        Parameters
+        ----------
+        address : str
+            The signal's address.
+        chunk : int, optional
+            Samples per chunk; None: the dataset's chunking, bounded in bytes.
         """
         info = self.signal_info(address)
         time = self.time_of(info)
@@ -507,7 +657,18 @@ class LogReader:
     # -- groups and tables
     @corruption_as_data_error
     def read_group(self, path: str) -> GroupData:
-        """All datasets directly in a group (strings decoded) and its attributes."""
+        """All datasets directly in a group (strings decoded) and its attributes.
+
+        Parameters
+        ----------
+        path : str
+            The group's path.
+
+        Returns
+        -------
+        GroupData
+            Its datasets and attributes.
+        """
         group = self._require(path)
         if not isinstance(group, h5py.Group):
             raise DataError("expected a group", self._where(path))
@@ -538,7 +699,18 @@ class LogReader:
 
     @corruption_as_data_error
     def read_table(self, path: str) -> dict[str, np.ndarray]:
-        """A table's columns in the order of its ``columns`` attribute."""
+        """A table's columns in the order of its ``columns`` attribute.
+
+        Parameters
+        ----------
+        path : str
+            The table group's path.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Column name to values.
+        """
         gd = self.read_group(path)
         order = gd.attrs.get("columns")
         if order is None:
@@ -573,7 +745,15 @@ class LogReader:
         yield from items
 
     def copy_to(self, dst: h5py.Group, skip: Iterable[str] = ()) -> None:
-        """Copy the whole log into ``dst`` except the objects whose absolute path is in ``skip``."""
+        """Copy the whole log into ``dst`` except the objects whose absolute path is in ``skip``.
+
+        Parameters
+        ----------
+        dst : h5py.Group
+            Destination (the root of the file being written).
+        skip : iterable of str
+            Absolute paths not copied (the groups a step replaces).
+        """
         _copy_except(self._file, dst, {"/" + p.strip("/") for p in skip})
 
 
@@ -592,6 +772,18 @@ def _copy_except(src: h5py.Group, dst: h5py.Group, skip: set[str]) -> None:
 
 def open_log(path: str | os.PathLike, *, validate: bool = True) -> LogReader:
     """Open and validate a robconf log (``"-"`` reads it from stdin).
+
+    Parameters
+    ----------
+    path : path-like or ``"-"``
+        The log file.
+    validate : bool
+        Check the format, streams and times on opening (``inspect`` of a broken file turns it off).
+
+    Returns
+    -------
+    LogReader
+        The open, hashing reader; close it (or use it in a ``with`` block).
 
     Raises
     ------

@@ -43,14 +43,36 @@ __all__ = [
 
 @dataclass
 class Provenance:
-    """What a step records about how a group was made (docs/method.md §1)."""
+    """What a step records about how a group was made (docs/method.md §1).
+
+    Parameters
+    ----------
+    command : list of str
+        The command line (default: this process's ``sys.argv``).
+    parameters : dict
+        Every parameter value used.
+    task_spec : str, optional
+        The task spec's text (``score``, ``roles``).
+    """
 
     command: list[str] = field(default_factory=lambda: list(sys.argv))
     parameters: dict[str, Any] = field(default_factory=dict)
     task_spec: str | None = None
 
     def attrs(self, inputs: list[dict[str, Any]]) -> dict[str, Any]:
-        """The provenance attributes of a group, given the input records of its readers."""
+        """The provenance attributes of a group, given the input records of its readers.
+
+        Parameters
+        ----------
+        inputs : list of dict
+            The input records of the readers (:meth:`LogReader.inputs_record`).
+
+        Returns
+        -------
+        dict
+            ``robconf_version``, ``created``, ``command``, ``parameters``, ``inputs`` and, when set,
+            ``task_spec``.
+        """
         out = {
             "robconf_version": __version__,
             "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -70,7 +92,18 @@ LIBVER = ("v108", "v110")
 
 # --------------------------------------------------------------------------- values
 def to_attr(value: Any) -> Any:
-    """An HDF5 attribute value: a list of str as a string array, containers as JSON, None as ""."""
+    """An HDF5 attribute value: a list of str as a string array, containers as JSON, None as "".
+
+    Parameters
+    ----------
+    value : Any
+        A Python or numpy value.
+
+    Returns
+    -------
+    Any
+        A value h5py stores as an attribute.
+    """
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
         return np.array(value, dtype=h5py.string_dtype("utf-8"))
     if isinstance(value, (dict, list, tuple)):
@@ -111,14 +144,26 @@ def _fill_table(group: h5py.Group, columns: Mapping[str, Any], attrs: Mapping[st
 
 # --------------------------------------------------------------------------- the writer
 class Appender:
-    """A dataset grown chunk by chunk along its first axis (:meth:`ResultWriter.appender`)."""
+    """A dataset grown chunk by chunk along its first axis (:meth:`ResultWriter.appender`).
+
+    Parameters
+    ----------
+    ds : h5py.Dataset
+        A dataset created resizable along its first axis.
+    """
 
     def __init__(self, ds: h5py.Dataset):
         self._ds = ds
         self.length = 0
 
     def append(self, values: np.ndarray) -> None:
-        """Add rows at the end."""
+        """Add rows at the end.
+
+        Parameters
+        ----------
+        values : ndarray
+            Rows of the dataset's inner shape.
+        """
         values = np.asarray(values)
         n = len(values)
         self._ds.resize(self.length + n, axis=0)
@@ -127,7 +172,17 @@ class Appender:
 
 
 class ResultWriter:
-    """The open temporary output of :func:`write_result`; see there."""
+    """The open temporary output of :func:`write_result`; see there.
+
+    Parameters
+    ----------
+    h5 : h5py.File
+        The temporary output file.
+    readers : list of LogReader
+        The inputs (their hashes go into the provenance).
+    provenance : Provenance, optional
+        What the groups written record by default.
+    """
 
     def __init__(self, h5: h5py.File, provenance: Provenance, readers: list[LogReader]):
         self._h5 = h5
@@ -138,7 +193,18 @@ class ResultWriter:
 
     @contextlib.contextmanager
     def provenance(self, provenance: Provenance) -> Iterator[None]:
-        """Groups created within the block record ``provenance`` instead of the writer's own."""
+        """Groups created within the block record ``provenance`` instead of the writer's own.
+
+        Parameters
+        ----------
+        provenance : Provenance
+            What those groups record.
+
+        Yields
+        ------
+        None
+            Groups created in the block carry it.
+        """
         before, self._prov = self._prov, provenance
         try:
             yield
@@ -161,7 +227,19 @@ class ResultWriter:
         attrs: Mapping[str, Any] | None = None,
         units: Mapping[str, str] | None = None,
     ) -> None:
-        """Write a result group of datasets (replacing a group of the same path)."""
+        """Write a result group of datasets (replacing a group of the same path).
+
+        Parameters
+        ----------
+        path : str
+            The group, e.g. ``"/confidence"``.
+        datasets : mapping of str to array-like
+            Dataset name to values.
+        attrs : mapping, optional
+            Attributes of the group (besides provenance).
+        units : mapping of str to str, optional
+            Dataset name to its ``unit`` attribute.
+        """
         group = self._new_group(path)
         for key, value in datasets.items():
             if isinstance(value, Table):
@@ -176,14 +254,32 @@ class ResultWriter:
             group.attrs[key] = to_attr(value)
 
     def write_table(self, path: str, columns: Mapping[str, Any], attrs: Mapping[str, Any] | None = None) -> None:
-        """Write a table: one 1-D dataset per column and the ``columns`` attribute."""
+        """Write a table: one 1-D dataset per column and the ``columns`` attribute.
+
+        Parameters
+        ----------
+        path : str
+            The table's group.
+        columns : mapping of str to array-like
+            Column name to 1-D values of equal length, in order.
+        attrs : mapping, optional
+            Attributes of the group.
+        """
         lengths = {len(np.atleast_1d(v)) if np.ndim(v) else 1 for v in columns.values()}
         if len(lengths) > 1:
             raise ValueError(f"table {path}: columns differ in length {sorted(lengths)}")
         _fill_table(self._new_group(path), columns, attrs)
 
     def set_attrs(self, path: str, attrs: Mapping[str, Any]) -> None:
-        """Set attributes on a group written in this output."""
+        """Set attributes on a group written in this output.
+
+        Parameters
+        ----------
+        path : str
+            The group.
+        attrs : mapping
+            Attribute name to value.
+        """
         group = self._h5.require_group("/" + path.strip("/"))
         for key, value in attrs.items():
             group.attrs[key] = to_attr(value)
@@ -200,6 +296,26 @@ class ResultWriter:
         """A dataset to fill chunk by chunk (streaming writes); its group must exist.
 
         The group is created (and its provenance recorded) by the first call for it.
+
+        Parameters
+        ----------
+        path : str
+            The dataset's path.
+        dtype : numpy dtype
+            Its type.
+        inner_shape : tuple of int
+            The shape of one row (after the first axis).
+        unit : str, optional
+            Its ``unit`` attribute.
+        chunk_rows : int, optional
+            Rows per HDF5 chunk; None: chosen from the row size.
+        compression : str, optional
+            HDF5 filter, e.g. ``"gzip"``.
+
+        Returns
+        -------
+        Appender
+            Call :meth:`Appender.append` with each chunk.
         """
         group_path, name = ("/" + path.strip("/")).rsplit("/", 1)
         if group_path not in self._written and not any(group_path.startswith(w + "/") for w in self._written):
@@ -221,7 +337,15 @@ class ResultWriter:
 
     def write_tree(self, path: str, tree: Mapping[str, Any]) -> None:
         """Write a nested mapping as group ``path``: an ndarray becomes a dataset, a mapping a
-        subgroup, a :class:`~robconf.logdata.Table` a table, anything else an attribute."""
+        subgroup, a :class:`~robconf.logdata.Table` a table, anything else an attribute.
+
+        Parameters
+        ----------
+        path : str
+            The group to create.
+        tree : mapping
+            Its content.
+        """
         _write_tree(self._new_group(path), tree)
 
     def finish(self) -> None:
@@ -243,6 +367,17 @@ def check_output_path(
     """Refuse an output path that cannot be written safely (docs/method.md §8: bad usage, exit 2).
 
     ``what`` names the output in messages ("output", "figure").
+
+    Parameters
+    ----------
+    dest : path-like or ``"-"``
+        The output path.
+    inputs : sequence of path-like
+        The files the command reads.
+    in_place : bool
+        Allow ``dest`` to be one of ``inputs``.
+    what : str
+        What the output is, for messages.
 
     Raises
     ------
@@ -319,6 +454,20 @@ def atomic_hdf5(dest: str | os.PathLike, inputs: Sequence[Path] = (), *, in_plac
     unless ``in_place``, nor a file the command read, nor a file another program is
     writing). On any error the temporary file is removed and ``dest`` is untouched
     (:func:`~robconf.io.files.atomic_path`).
+
+    Parameters
+    ----------
+    dest : path-like or ``"-"``
+        The destination.
+    inputs : sequence of Path
+        The files the command reads.
+    in_place : bool
+        Allow ``dest`` to be one of ``inputs``.
+
+    Yields
+    ------
+    h5py.File
+        The temporary file to fill.
     """
     if str(dest) != "-" and Path(dest).is_symlink():
         dest = os.path.realpath(dest)  # replace the file the link points to, not the link
@@ -392,7 +541,19 @@ def _start_output(h5: h5py.File, readers: list[LogReader], replace: Iterable[str
 
 
 class MemoryOutput:
-    """The in-memory counterpart of :func:`write_result`: fill :attr:`writer`, then :meth:`reader`."""
+    """The in-memory counterpart of :func:`write_result`: fill :attr:`writer`, then :meth:`reader`.
+
+    Parameters
+    ----------
+    source : LogReader or None
+        The log whose content is copied first (None: an empty log).
+    replace : iterable of str
+        Groups of ``source`` not copied (they are rewritten).
+    provenance : Provenance, optional
+        What the groups written record.
+    name : str
+        The name of the log, for messages.
+    """
 
     _count = 0
 
@@ -406,14 +567,35 @@ class MemoryOutput:
         self.writer = _start_output(self._h5, [source] if source is not None else [], replace, provenance)
 
     def reader(self) -> LogReader:
-        """Finish the writes and open the result as a validated log."""
+        """Finish the writes and open the result as a validated log.
+
+        Returns
+        -------
+        LogReader
+            The log in memory.
+        """
         self.writer.finish()
         self._h5.flush()
         return LogReader(self.name, open_file=self._h5)
 
 
 def memory_log(log: LogData, *, name: str = "<memory>", provenance: Provenance | None = None) -> LogReader:
-    """A validated in-memory log (no file) holding :class:`~robconf.logdata.LogData`."""
+    """A validated in-memory log (no file) holding :class:`~robconf.logdata.LogData`.
+
+    Parameters
+    ----------
+    log : LogData
+        The content.
+    name : str
+        The log's name, for messages.
+    provenance : Provenance, optional
+        What the groups written record; None: the running command with no parameters.
+
+    Returns
+    -------
+    LogReader
+        The validated log.
+    """
     out = MemoryOutput(None, provenance=provenance, name=name)
     _fill_log(out.writer, log, compression=None)
     return out.reader()
@@ -431,6 +613,12 @@ def write_log(
 
     Parameters
     ----------
+    dest : path-like or ``"-"``
+        The new file.
+    log : LogData
+        Its content.
+    provenance : Provenance, optional
+        What the groups written record; None: the running command with no parameters.
     compression : str, optional
         HDF5 filter for signals (``"gzip"`` keeps sample logs small).
     """

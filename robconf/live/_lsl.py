@@ -41,9 +41,16 @@ def write_loopback_config(path: str | os.PathLike, session_id: str | None = None
 
     Parameters
     ----------
+    path : path-like
+        The configuration file to write.
     session_id : str, optional
         liblsl's ``[lab] SessionID``: only processes with the same id see each other's streams
         (keeps concurrent test runs apart).
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     text = LOOPBACK_CONFIG + (f"SessionID = {session_id}\n" if session_id else "")
     path = Path(path)
@@ -53,6 +60,11 @@ def write_loopback_config(path: str | os.PathLike, session_id: str | None = None
 
 def lsl() -> Any:
     """:mod:`pylsl`, imported on first use (``robconf --help`` does not load liblsl).
+
+    Returns
+    -------
+    module
+        The :mod:`pylsl` module.
 
     Raises
     ------

@@ -19,6 +19,11 @@ FIGURE_FORMATS = (".png", ".svg", ".pdf")
 def check_figure_path(path: Any) -> None:
     """Refuse a figure path before anything is computed: unknown extension or missing folder.
 
+    Parameters
+    ----------
+    path : path-like
+        The figure file to be written.
+
     Raises
     ------
     UsageError
@@ -37,7 +42,17 @@ def check_figure_path(path: Any) -> None:
 
 
 def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
-    """Save by the file's extension (PNG at ``dpi``), tightly cropped, and close the figure."""
+    """Save by the file's extension (PNG at ``dpi``), tightly cropped, and close the figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; closed afterwards.
+    path : path-like
+        The file; its extension (``.png``, ``.svg``, ``.pdf``) chooses the format.
+    dpi : int
+        Resolution of a PNG.
+    """
     import matplotlib.pyplot as plt
 
     from ..io.files import atomic_path
@@ -52,6 +67,19 @@ def save_figure(fig: Any, path: Any, dpi: int = 130) -> None:
 
 
 def sibling_figure(path: Any, name: str) -> Path:
-    """Where a command's further figure goes beside ``FIG.EXT``: ``FIG-name.EXT``."""
+    """Where a command's further figure goes beside ``FIG.EXT``: ``FIG-name.EXT``.
+
+    Parameters
+    ----------
+    path : path-like
+        The main figure's path ``FIG.EXT``.
+    name : str
+        The further figure's name.
+
+    Returns
+    -------
+    Path
+        ``FIG-name.EXT`` in the same folder.
+    """
     p = Path(str(path))
     return p.with_name(f"{p.stem}-{name}{p.suffix}")

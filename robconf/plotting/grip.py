@@ -18,7 +18,26 @@ __all__ = ["plot_pressure_map", "plot_grip_activity", "peak_frames"]
 def peak_frames(time: np.ndarray, total: np.ndarray, spans: Sequence[tuple[float, float]],
                 max_panels: int = 8) -> tuple[list[int], list[str]]:
     """The frame of highest total pressure in each span (the whole recording without spans),
-    at most ``max_panels``: their indices and panel labels (what :func:`plot_pressure_map` shows)."""
+    at most ``max_panels``: their indices and panel labels (what :func:`plot_pressure_map` shows).
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Frame times, s.
+    total : ndarray (T,)
+        Total pressure per frame.
+    spans : sequence of (float, float)
+        Time spans (start, end) to pick one frame from each; empty: the whole recording.
+    max_panels : int
+        The most frames returned.
+
+    Returns
+    -------
+    indices : list of int
+        The chosen frames.
+    labels : list of str
+        One panel label per frame.
+    """
     time, total = np.asarray(time, dtype=np.float64), np.asarray(total, dtype=np.float64)
     chosen = list(spans[:max_panels]) or ([(float(time[0]), float(time[-1]))] if len(time) else [])
     picks, labels = [], []

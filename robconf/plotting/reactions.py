@@ -27,6 +27,20 @@ def envelope(time: np.ndarray, values: np.ndarray, max_points: int = _MAX_POINTS
     """At most ``max_points`` points that keep every spike: the min and max of each bin.
 
     A one-hour 1 kHz log is 3.6 M samples; drawing every one is slow and no sharper.
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Sample times.
+    values : ndarray (T,)
+        The signal.
+    max_points : int
+        The most points returned.
+
+    Returns
+    -------
+    time, values : ndarray
+        The reduced curve (the input itself when it is short enough).
     """
     time = np.asarray(time, dtype=np.float64)
     values = np.asarray(values, dtype=np.float64)
