@@ -45,7 +45,18 @@ H5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError,
 
 
 def decode(value: Any) -> Any:
-    """HDF5 attribute or dataset value as plain Python / numpy (strings decoded)."""
+    """HDF5 attribute or dataset value as plain Python / numpy (strings decoded).
+
+    Parameters
+    ----------
+    value : Any
+        What h5py returned.
+
+    Returns
+    -------
+    Any
+        str for bytes, lists of str for string arrays, Python scalars for numpy ones.
+    """
     if isinstance(value, h5py.Empty):  # an attribute with a type but no value
         return None
     if isinstance(value, (h5py.Reference, h5py.RegionReference)):
@@ -64,7 +75,18 @@ def decode(value: Any) -> Any:
 
 
 def attrs_dict(obj: h5py.HLObject) -> dict[str, Any]:
-    """An object's attributes as plain values; one that h5py cannot read is ``None``."""
+    """An object's attributes as plain values; one that h5py cannot read is ``None``.
+
+    Parameters
+    ----------
+    obj : h5py object
+        A file, group or dataset.
+
+    Returns
+    -------
+    dict
+        Attribute name to value.
+    """
     out = {}
     try:
         keys = list(obj.attrs)
@@ -100,7 +122,17 @@ def _memory_budget() -> int:
 
 
 def check_read_size(nbytes: int, where: str, what: str = "dataset") -> None:
-    """Refuse a read larger than memory allows (a file may declare far more than it holds)."""
+    """Refuse a read larger than memory allows (a file may declare far more than it holds).
+
+    Parameters
+    ----------
+    nbytes : int
+        The size of the read.
+    where : str
+        The place named in the error (``file:/path``).
+    what : str
+        What is read, for the message.
+    """
     budget = _memory_budget()
     if nbytes > budget:
         raise DataError(
@@ -111,7 +143,15 @@ def check_read_size(nbytes: int, where: str, what: str = "dataset") -> None:
 
 
 def check_dataset(ds: h5py.Dataset, where: str) -> None:
-    """Refuse datasets whose data lives outside the file or whose chunks are bombs."""
+    """Refuse datasets whose data lives outside the file or whose chunks are bombs.
+
+    Parameters
+    ----------
+    ds : h5py.Dataset
+        The dataset.
+    where : str
+        The place named in the error (``file:/path``).
+    """
     try:
         external = ds.external
         virtual = ds.is_virtual
@@ -135,13 +175,31 @@ def check_dataset(ds: h5py.Dataset, where: str) -> None:
 
 
 def check_whole_read(ds: h5py.Dataset, where: str) -> None:
-    """:func:`check_dataset`, and that the whole dataset fits in memory."""
+    """:func:`check_dataset`, and that the whole dataset fits in memory.
+
+    Parameters
+    ----------
+    ds : h5py.Dataset
+        The dataset.
+    where : str
+        The place named in the error (``file:/path``).
+    """
     check_dataset(ds, where)
     check_read_size(int(np.prod(ds.shape, dtype=np.int64)) * ds.dtype.itemsize, where)
 
 
 def check_link(group: h5py.Group, name: str, where: str) -> None:
-    """Refuse a link that leaves the file (an external link), before following it."""
+    """Refuse a link that leaves the file (an external link), before following it.
+
+    Parameters
+    ----------
+    group : h5py.Group
+        The group holding the link.
+    name : str
+        The link's name.
+    where : str
+        The place named in the error (``file:/path``).
+    """
     try:
         link = group.get(name, getlink=True)
     except (OSError, RuntimeError, KeyError, ValueError) as exc:
@@ -169,6 +227,11 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file", *, known_hdf5: b
     known_hdf5 : bool
         The file says it is HDF5 (a MATLAB v7.3 header): when HDF5 cannot open it, it is
         reported as damaged rather than as a file of another format.
+
+    Returns
+    -------
+    h5py.File
+        The file, open read-only.
 
     Raises
     ------
@@ -206,7 +269,19 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file", *, known_hdf5: b
 
 
 def raised_in_h5py(exc: BaseException) -> bool:
-    """Whether ``exc`` comes from inside h5py (a damaged file), not from robconf's own code."""
+    """Whether ``exc`` comes from inside h5py (a damaged file), not from robconf's own code.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The error raised.
+
+    Returns
+    -------
+    bool
+        True when a frame of its traceback is in h5py, or it is an OSError or RuntimeError
+        (how h5py reports what the HDF5 library refused).
+    """
     tb = exc.__traceback__
     while tb is not None:
         if f"{os.sep}h5py{os.sep}" in tb.tb_frame.f_code.co_filename:
@@ -223,6 +298,16 @@ def corruption_as_data_error(method: _Method) -> _Method:
 
     For the methods of an object with a ``display_name``; the place named is the method's
     first argument when it is a path, else the root.
+
+    Parameters
+    ----------
+    method : callable
+        The method to wrap.
+
+    Returns
+    -------
+    callable
+        The wrapped method.
     """
 
     @functools.wraps(method)

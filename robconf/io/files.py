@@ -50,14 +50,36 @@ _DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "er
 
 
 def is_disk_full(exc: BaseException) -> bool:
-    """Whether ``exc`` says the disk is full, a quota or the file-size limit is reached."""
+    """Whether ``exc`` says the disk is full, a quota or the file-size limit is reached.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The error raised.
+
+    Returns
+    -------
+    bool
+        True for ENOSPC, EDQUOT and EFBIG, also when only the message says so (HDF5's errors).
+    """
     return getattr(exc, "errno", None) in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) or any(
         k in str(exc).lower() for k in _DISK_FULL
     )
 
 
 def disk_full_reason(exc: BaseException) -> str:
-    """The hint for a :func:`is_disk_full` error."""
+    """The hint for a :func:`is_disk_full` error.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The error raised.
+
+    Returns
+    -------
+    str
+        What to do about it.
+    """
     text = str(exc).lower()
     if getattr(exc, "errno", None) == errno.EDQUOT or "quota" in text or "errno = 122" in text:
         return "disk quota exceeded"
@@ -67,7 +89,18 @@ def disk_full_reason(exc: BaseException) -> str:
 
 
 def same_file(a: Path, b: Path) -> bool:
-    """Whether two paths name one existing file (also through symlinks and hard links)."""
+    """Whether two paths name one existing file (also through symlinks and hard links).
+
+    Parameters
+    ----------
+    a, b : Path
+        The paths.
+
+    Returns
+    -------
+    bool
+        True when both exist and are the same file.
+    """
     try:
         return a.exists() and b.exists() and os.path.samefile(a, b)
     except OSError:
@@ -78,6 +111,13 @@ def refuse_input_destination(dest: str | os.PathLike, allowed: Sequence[str | os
     """Refuse a destination that is a file the running command read (spec, model, log...).
 
     ``allowed`` are inputs the caller may replace (the log itself, with ``--in-place``).
+
+    Parameters
+    ----------
+    dest : path-like
+        The destination.
+    allowed : sequence of path-like
+        Inputs that may be replaced.
     """
     for src in _inputs.paths():
         if not any(same_file(Path(src), Path(p)) for p in allowed) and same_file(Path(src), Path(dest)):
@@ -85,7 +125,18 @@ def refuse_input_destination(dest: str | os.PathLike, allowed: Sequence[str | os
 
 
 def new_file_mode(replaced: Path | None = None) -> int:
-    """The permission bits of a new output: the replaced file's, else ``0o666`` less the umask."""
+    """The permission bits of a new output: the replaced file's, else ``0o666`` less the umask.
+
+    Parameters
+    ----------
+    replaced : Path, optional
+        The file being replaced.
+
+    Returns
+    -------
+    int
+        Permission bits.
+    """
     if replaced is not None:
         with contextlib.suppress(OSError):
             return stat.S_IMODE(replaced.stat().st_mode)
@@ -119,6 +170,11 @@ def remove_stale_temps(dest: Path) -> list[Path]:
     -------
     list of Path
         The files removed.
+
+    Parameters
+    ----------
+    dest : Path
+        The destination whose stale temporary files are removed.
     """
     parent = dest.parent if str(dest.parent) else Path(".")
     prefix = _temp_prefix(dest.name)
@@ -147,7 +203,20 @@ def _sync_folder(folder: Path) -> None:
 
 
 def new_temp_file(folder: Path, name: str) -> Path:
-    """A new empty temporary file ``.NAME.PID-XXXX.robconf-tmp`` in ``folder`` (stale ones removed)."""
+    """A new empty temporary file ``.NAME.PID-XXXX.robconf-tmp`` in ``folder`` (stale ones removed).
+
+    Parameters
+    ----------
+    folder : Path
+        Where (the destination's folder).
+    name : str
+        The destination's file name.
+
+    Returns
+    -------
+    Path
+        The new file.
+    """
     remove_stale_temps(folder / name)
     try:
         fd, tmp_name = tempfile.mkstemp(prefix=f"{_temp_prefix(name)}{os.getpid()}-", suffix=TEMP_SUFFIX, dir=folder)
@@ -159,7 +228,18 @@ def new_temp_file(folder: Path, name: str) -> Path:
 
 @contextlib.contextmanager
 def spool_path(name: str) -> Iterator[Path]:
-    """A temporary file in the temporary folder (``TMPDIR``), removed when the block ends."""
+    """A temporary file in the temporary folder (``TMPDIR``), removed when the block ends.
+
+    Parameters
+    ----------
+    name : str
+        Part of the file's name (for a reader of ``ls``).
+
+    Yields
+    ------
+    Path
+        The temporary file (it exists, empty).
+    """
     tmp = new_temp_file(Path(tempfile.gettempdir()), name)
     try:
         yield tmp
@@ -177,6 +257,18 @@ def atomic_path(dest: str | os.PathLike, *, allowed_inputs: Sequence[str | os.Pa
     renamed over ``dest``; on any error it is removed and ``dest`` is untouched. Stale
     temporary files of killed writers of ``dest`` are removed first. ``dest`` must not be a
     file the command read, except ``allowed_inputs``.
+
+    Parameters
+    ----------
+    dest : path-like
+        The destination.
+    allowed_inputs : sequence of path-like
+        Inputs that may be replaced (``--in-place``).
+
+    Yields
+    ------
+    Path
+        The temporary file to write.
 
     Raises
     ------
@@ -210,6 +302,11 @@ def write_stdout(data: bytes) -> None:
 
     Unbuffered (``python -u``) or non-blocking, stdout may take fewer bytes than given; the
     rest is written again, and a write that takes nothing is an error.
+
+    Parameters
+    ----------
+    data : bytes
+        What to write.
 
     Raises
     ------
@@ -274,7 +371,13 @@ def checked_stdout() -> Iterator[TextIO]:
 
 
 def copy_to_stdout(fh: BinaryIO) -> None:
-    """Copy a binary file to stdout, checking every write (exit 2 on a short write)."""
+    """Copy a binary file to stdout, checking every write (exit 2 on a short write).
+
+    Parameters
+    ----------
+    fh : binary file
+        Read from its current position to the end.
+    """
     with contextlib.suppress(OSError, ValueError):
         sys.stdout.flush()
     while chunk := fh.read(1 << 20):
@@ -283,7 +386,18 @@ def copy_to_stdout(fh: BinaryIO) -> None:
 
 @contextlib.contextmanager
 def atomic_text(dest: str | os.PathLike) -> Iterator[TextIO]:
-    """A UTF-8 text file that appears at ``dest`` only when complete (``"-"``: checked stdout)."""
+    """A UTF-8 text file that appears at ``dest`` only when complete (``"-"``: checked stdout).
+
+    Parameters
+    ----------
+    dest : path-like or ``"-"``
+        The destination.
+
+    Yields
+    ------
+    TextIO
+        The file to write.
+    """
     if str(dest) == "-":
         with checked_stdout() as out:
             yield out

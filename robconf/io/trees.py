@@ -46,6 +46,19 @@ def write_tree_file(
     ``tree`` is written under group ``root``: an ndarray becomes a dataset, a dict a
     subgroup, a :class:`~robconf.logdata.Table` a table, anything else an attribute.
     Provenance attributes (the reads of ``readers`` among them) are set on ``root``.
+
+    Parameters
+    ----------
+    dest : path-like
+        The new file.
+    root : str
+        The group holding the content (``"orientation_model"``).
+    tree : mapping
+        The content.
+    provenance : Provenance, optional
+        What ``root`` records; None: the running command.
+    readers : sequence of LogReader
+        The logs the content was computed from.
     """
     readers = list(readers)
     with atomic_hdf5(dest, [r.path for r in readers if r.path is not None]) as h5:
@@ -57,6 +70,20 @@ def write_tree_file(
 
 def read_tree_file(path: str | os.PathLike, root: str, what: str) -> dict[str, Any]:
     """Read back a file written by :func:`write_tree_file`: nested dict of arrays and attrs.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    root : str
+        The group to read.
+    what : str
+        What the file is, for messages (``"model file"``).
+
+    Returns
+    -------
+    dict
+        Nested dict: datasets as arrays, subgroups as dicts, attributes as values.
 
     Raises
     ------
@@ -112,7 +139,7 @@ def _model_check(check: Callable[..., None], *args: Any) -> None:
 class H5Node:
     """One object of an HDF5 file as plain values (see :func:`read_hdf5_nodes`).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Its absolute path in the file.
@@ -124,6 +151,8 @@ class H5Node:
         A dataset's data as h5py reads it (an ndarray, or a numpy scalar). For a dataset of
         object references, an object ndarray of the referenced :class:`H5Node` (``None``
         for a null reference), and ``references`` is true.
+    references : bool
+        Whether ``value`` holds referenced nodes.
     """
 
     name: str
@@ -153,6 +182,11 @@ def read_hdf5_nodes(
         reference points to them), e.g. ``"#"`` for MATLAB's ``#refs#``.
     known_hdf5 : bool
         The file says it is HDF5; see :func:`~robconf.io.open_hdf5_file`.
+
+    Returns
+    -------
+    dict of str to H5Node
+        The root's members.
 
     Raises
     ------
