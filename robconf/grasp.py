@@ -34,7 +34,20 @@ __all__ = [
 
 
 def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
-    """Centred moving mean over ``n`` samples (shorter windows at the ends), float64."""
+    """Centred moving mean over ``n`` samples (shorter windows at the ends), float64.
+
+    Parameters
+    ----------
+    x : ndarray (T,)
+        The values.
+    n : int
+        Window, samples.
+
+    Returns
+    -------
+    ndarray (T,)
+        The moving mean.
+    """
     x = np.asarray(x, dtype=np.float64)
     if n <= 1 or len(x) == 0:
         return x.copy()
@@ -49,7 +62,7 @@ def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
 class GraspDetection:
     """What :meth:`GraspDetector.detect` found.
 
-    Attributes
+    Parameters
     ----------
     established : ndarray of bool (T,)
         Frames of an established grasp.
@@ -72,6 +85,7 @@ class GraspDetection:
 
     @property
     def n_established(self) -> int:
+        """Number of frames of an established grasp."""
         return int(self.established.sum())
 
 
@@ -122,7 +136,13 @@ class GraspDetector:
         validate_params(GRASP_CONSTRAINTS, asdict(self), "GraspDetector")
 
     def parameters(self) -> dict[str, Any]:
-        """The thresholds as a plain dict (reported and stored with results)."""
+        """The thresholds as a plain dict (reported and stored with results).
+
+        Returns
+        -------
+        dict
+            Parameter name to value.
+        """
         return {k: (float(v) if isinstance(v, float) else int(v)) for k, v in asdict(self).items()}
 
     def detect(self, time: np.ndarray, total: np.ndarray, active: np.ndarray) -> GraspDetection:
@@ -136,6 +156,11 @@ class GraspDetector:
             Total pressure per frame (any unit; only ratios matter).
         active : ndarray (T,)
             Active-cell count per frame.
+
+        Returns
+        -------
+        GraspDetection
+            The established frames, their spans and the thresholds used.
         """
         time = np.asarray(time, dtype=np.float64)
         n = len(time)
@@ -190,6 +215,16 @@ def frame_stats(raw: np.ndarray, pressure: np.ndarray, active_threshold: float) 
         Raw counts (the active-cell count is taken on these, as in the thesis).
     pressure : ndarray (N, rows, cols)
         The cleaned or calibrated pressure whose sum is the total.
+
+    active_threshold : float
+        A cell with a raw count above this is active (25 in the thesis).
+
+    Returns
+    -------
+    total : ndarray (N,)
+        Sum of ``pressure`` per frame.
+    active : ndarray (N,)
+        Active cells per frame.
     """
     total = pressure.reshape(len(pressure), -1).sum(axis=1, dtype=np.float64)
     active = (raw.reshape(len(raw), -1) > active_threshold).sum(axis=1).astype(np.int32)
@@ -201,6 +236,20 @@ def clean_frames(raw: np.ndarray, floor: float, ignore: np.ndarray | None = None
 
     Cells at or below ``floor`` counts (offset plus noise) read 0; cells in ``ignore``
     (stuck cells) read 0. Returns float32 of the same shape.
+
+    Parameters
+    ----------
+    raw : ndarray (N, rows, cols)
+        Raw counts.
+    floor : float
+        Resting level, counts.
+    ignore : ndarray of bool (rows, cols), optional
+        Cells to zero.
+
+    Returns
+    -------
+    ndarray of float32 (N, rows, cols)
+        The cleaned counts.
     """
     out = raw.astype(np.float32)
     out[out <= floor] = 0.0
@@ -213,6 +262,16 @@ def normalised_features(pressure: np.ndarray) -> np.ndarray:
     """Cell pressures divided by the frame's total: float32 (N, rows*cols).
 
     A frame with no pressure gives zeros.
+
+    Parameters
+    ----------
+    pressure : ndarray (N, rows, cols)
+        Cell pressures.
+
+    Returns
+    -------
+    ndarray of float32 (N, rows*cols)
+        The features.
     """
     flat = np.asarray(pressure, dtype=np.float32).reshape(len(pressure), -1)
     total = flat.sum(axis=1, keepdims=True)

@@ -20,7 +20,18 @@ _MAD_TO_SD = 1.4826
 
 
 def sampling_rate(time: np.ndarray) -> float:
-    """Nominal sampling rate (1 / median step) of strictly increasing ``time``."""
+    """Nominal sampling rate (1 / median step) of strictly increasing ``time``.
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Sample times, s, strictly increasing.
+
+    Returns
+    -------
+    float
+        Samples per second.
+    """
     if len(time) < 2:
         return math.nan
     step = max(1, len(time) // 200_000)  # a median over 200 k steps is as good and much faster
@@ -32,6 +43,22 @@ def block_mean(time: np.ndarray, x: np.ndarray, m: int, causal: bool = False) ->
 
     The time of a block is its mean time, or its last sample's time with ``causal`` (a
     causal filter must not see a sample before its time stamp).
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Sample times, s, strictly increasing.
+    x : ndarray (T, ...)
+        The signal (time along axis 0).
+    m : int
+        Samples per block.
+    causal : bool
+        Use only past samples (online use), instead of a centred or zero-phase version.
+
+    Returns
+    -------
+    time, x : ndarray
+        One value per block.
     """
     if m <= 1:
         return time, x
@@ -54,6 +81,19 @@ def condition(time: np.ndarray, x: np.ndarray, *, despike_width: int, causal: bo
     max_rate)`` samples: the detection needs a few ms of resolution, not 1 kHz, and the
     filters and statistics then cost ``m`` times less. The block mean is also the
     anti-alias filter.
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Sample times, s, strictly increasing.
+    x : ndarray (T, ...)
+        The signal (time along axis 0).
+    despike_width : int
+        Width of the running median, samples (1 or less: no despiking).
+    causal : bool
+        Use only past samples (online use), instead of a centred or zero-phase version.
+    max_rate : float
+        The working rate, Hz.
 
     Returns
     -------
@@ -78,6 +118,19 @@ def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: boo
 
     The cutoff is limited to 0.45·fs (a filter at or above Nyquist is no filter).
 
+    Parameters
+    ----------
+    x : ndarray (T, ...)
+        The signal (time along axis 0).
+    fs : float
+        Sampling rate, Hz.
+    cutoff : float
+        Cut-off frequency, Hz.
+    order : int
+        Filter order.
+    causal : bool
+        Use only past samples (online use), instead of a centred or zero-phase version.
+
     Returns
     -------
     y : ndarray
@@ -100,7 +153,22 @@ def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 2, causal: boo
 
 
 def despike(x: np.ndarray, width: int, causal: bool = False) -> np.ndarray:
-    """Running median of ``width`` samples along axis 0 (centred; trailing with ``causal``)."""
+    """Running median of ``width`` samples along axis 0 (centred; trailing with ``causal``).
+
+    Parameters
+    ----------
+    x : ndarray (T, ...)
+        The signal (time along axis 0).
+    width : int
+        Window, samples.
+    causal : bool
+        Use only past samples (online use), instead of a centred or zero-phase version.
+
+    Returns
+    -------
+    ndarray
+        The filtered signal, same shape.
+    """
     x = np.asarray(x, dtype=np.float64)
     if width <= 1 or len(x) < width:
         return x
@@ -118,7 +186,18 @@ def despike(x: np.ndarray, width: int, causal: bool = False) -> np.ndarray:
 
 
 def robust_sd(x: np.ndarray) -> float:
-    """1.4826 · median absolute deviation, ignoring NaN (the SD for Gaussian noise)."""
+    """1.4826 · median absolute deviation, ignoring NaN (the SD for Gaussian noise).
+
+    Parameters
+    ----------
+    x : array-like
+        The values.
+
+    Returns
+    -------
+    float
+        The robust SD (NaN when every value is NaN).
+    """
     x = np.asarray(x, dtype=np.float64)
     x = x[np.isfinite(x)]
     if not len(x):
@@ -192,6 +271,20 @@ def moving_trend_sd(x: np.ndarray, window: int, guard: int) -> np.ndarray:
     Like the SD of :func:`moving_baseline`, but a steady ramp inside the window (a slow press,
     a drifting baseline) adds nothing to it; wiggles do. Windows clipped at the start use the
     samples there are; fewer than 3 give NaN. ``x`` is 1-D.
+
+    Parameters
+    ----------
+    x : ndarray (T,)
+        The signal.
+    window : int
+        Window length, samples.
+    guard : int
+        Samples left out between the window and ``i``.
+
+    Returns
+    -------
+    ndarray (T,)
+        The SD for every sample.
     """
     x = np.asarray(x, dtype=np.float64)
     n = len(x)
@@ -222,6 +315,16 @@ def difference_noise(x: np.ndarray) -> float:
     sample to the next, so the differences hold the sensor noise and not the task; the median
     ignores the few large steps of fast events. Falls back to the plain SD of the differences
     when more than half of them are zero (a quantised or noise-free signal); 0 for a constant.
+
+    Parameters
+    ----------
+    x : ndarray (T,)
+        The raw signal.
+
+    Returns
+    -------
+    float
+        The noise SD per sample, in the signal's unit.
     """
     x = np.asarray(x, dtype=np.float64)
     if len(x) < 3:
@@ -239,6 +342,22 @@ def noise_gain(fs_in: float, chain: Any, n: int = 20_000, seed: int = 0) -> floa
 
     ``chain(time, x) -> y`` is the conditioning and low-pass the detector runs; a fixed-seed
     white noise of ``n`` working-rate samples goes through it (exact for white noise, a few ms).
+
+    Parameters
+    ----------
+    fs_in : float
+        The input's sampling rate, Hz.
+    chain : callable
+        The filter chain.
+    n : int
+        Samples of the test noise.
+    seed : int
+        Seed of the test noise.
+
+    Returns
+    -------
+    float
+        The SD after the chain (1: the chain keeps all of the noise).
     """
     rng = np.random.default_rng(seed)
     t = np.arange(n) / fs_in

@@ -42,6 +42,16 @@ def summarize_reactions(table: dict[str, np.ndarray]) -> list[dict[str, Any]]:
 
     Rises are summarised per kind; falls (releases), when present, in one extra row
     ``release``. A kind with no event has count 0 and NaN statistics.
+
+    Parameters
+    ----------
+    table : dict of str to ndarray
+        The ``/reactions`` table (column name to values).
+
+    Returns
+    -------
+    list of dict
+        One row per kind: ``kind``, ``count`` and the means and SDs.
     """
     kinds = np.asarray(table["kind"], dtype=object)
     direction = np.asarray(table.get("direction", np.full(len(kinds), "rise")), dtype=object)
@@ -84,6 +94,22 @@ def score_reactions(table: dict[str, np.ndarray], truth: dict[str, np.ndarray],
     labelled K matched to a true event of kind K / detections labelled K. Kind accuracy is over
     the matched pairs. Without a ``kind`` column (one's own labels of onsets only) kind
     accuracy is NaN and there is no per-kind score.
+
+    Parameters
+    ----------
+    table : dict of str to ndarray
+        The ``/reactions`` table (column name to values).
+    truth : dict of str to ndarray
+        The true events: ``onset`` and optionally ``kind``.
+    tolerance : float
+        The largest onset error of a match, s.
+
+    Returns
+    -------
+    dict
+        ``detected``, ``true``, ``matched``, ``precision``, ``recall``, the onset errors
+        (``onset_error_mean_s``, ``onset_error_abs_mean_s``, ``onset_error_abs_max_s``),
+        ``kind_accuracy`` and ``per_kind`` (recall and precision per kind).
     """
     validate_params({"tolerance": [TOLERANCE]}, {"tolerance": tolerance}, "score_reactions")
     if "onset" not in truth:
@@ -136,6 +162,16 @@ def read_truth_csv(path: Any) -> dict[str, np.ndarray]:
 
     ``onset`` is in seconds on the log's time axis; every value must be a finite number.
     ``kind`` (when present) is one of :data:`KINDS`. Other columns are ignored.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``onset`` (float) and, when given, ``kind`` (str).
 
     Raises
     ------
