@@ -51,7 +51,18 @@ def _resolve(name: str):
 
 
 def scenario_options(name: str) -> dict[str, Any]:
-    """The options a scenario takes, with their defaults."""
+    """The options a scenario takes, with their defaults.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SCENARIOS`.
+
+    Returns
+    -------
+    dict
+        Option name to default value.
+    """
     fn = _resolve(name)
     return {
         p.name: p.default
@@ -104,6 +115,11 @@ def simulate(name: str, seed: int = 0, faults: Sequence[Fault | str] = (), **opt
         Scenario options (``duration``, ``subjects``, ``operator`` ...); see
         :func:`scenario_options`.
 
+    Returns
+    -------
+    LogData
+        The log's streams, metadata and ``/truth``.
+
     Raises
     ------
     UsageError
@@ -133,7 +149,24 @@ def simulate(name: str, seed: int = 0, faults: Sequence[Fault | str] = (), **opt
 
 
 def simulate_log(name: str, seed: int = 0, faults: Sequence[Fault | str] = (), **options: Any) -> Log:
-    """:func:`simulate`, as an in-memory :class:`~robconf.Log` (what ``robconf.simulate`` returns)."""
+    """:func:`simulate`, as an in-memory :class:`~robconf.Log` (what ``robconf.simulate`` returns).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SCENARIOS`.
+    seed : int
+        Random seed.
+    faults : sequence of Fault or str
+        Sensor faults, as for :func:`simulate`.
+    **options
+        Scenario options, as for :func:`simulate`.
+
+    Returns
+    -------
+    Log
+        The simulated log, in memory.
+    """
     from ..log import Log
 
     return Log.from_data(simulate(name, seed, faults, **options), name=f"<simulated {name}, seed {seed}>")

@@ -75,14 +75,27 @@ class BarGeometry:
 
     @property
     def circumference_m(self) -> float:
+        """Circumference of the bar, metres."""
         return 2 * np.pi * self.radius_m
 
     def cell_angles(self) -> np.ndarray:
-        """Angle of each column's centre, radians in [0, 2*pi)."""
+        """Angle of each column's centre, radians in [0, 2*pi).
+
+        Returns
+        -------
+        ndarray (cols,)
+            The angles.
+        """
         return (np.arange(self.cols) + 0.5) * (2 * np.pi / self.cols)
 
     def cell_z(self) -> np.ndarray:
-        """Axial position of each row's centre relative to the middle of the sensor, metres."""
+        """Axial position of each row's centre relative to the middle of the sensor, metres.
+
+        Returns
+        -------
+        ndarray (rows,)
+            The positions.
+        """
         return (np.arange(self.rows) - (self.rows - 1) / 2) * self.axial_pitch_m
 
 
@@ -90,10 +103,19 @@ class BarGeometry:
 class Pad:
     """One contact pad of the hand, in the hand's frame for an average hand.
 
-    ``arc_m`` is the arc length around the bar from the reference marker (positive in the
-    direction the fingers wrap), ``z_m`` the axial offset from the middle of the hand,
-    ``arc_width_m``/``z_width_m`` the pad's half-widths and ``kpa`` its peak pressure at
-    average grip strength.
+    Parameters
+    ----------
+    name : str
+        The pad's name.
+    arc_m : float
+        Arc length around the bar from the reference marker (positive in the direction the
+        fingers wrap), metres.
+    z_m : float
+        Axial offset from the middle of the hand, metres.
+    arc_width_m, z_width_m : float
+        The pad's half-widths, metres.
+    kpa : float
+        Its peak pressure at average grip strength.
     """
 
     name: str
@@ -105,7 +127,13 @@ class Pad:
 
 
 def hand_pads() -> list[Pad]:
-    """The pads of an average right hand in a power grip (arc lengths in metres)."""
+    """The pads of an average right hand in a power grip (arc lengths in metres).
+
+    Returns
+    -------
+    list of Pad
+        Palm, fingers and thumb pads.
+    """
     pads = [
         Pad("palm", 0.000, -0.002, 0.020, 0.030, 18.0),
         Pad("thenar", -0.020, 0.022, 0.013, 0.016, 34.0),
@@ -158,6 +186,18 @@ def make_subject(index: int, population: int = 0) -> HandProfile:
 
     The same index and population always give the same person, whatever the recording seed,
     so the fixed and random recordings of a subject show the same hand.
+
+    Parameters
+    ----------
+    index : int
+        The person's number, from 1.
+    population : int
+        Which simulated population (another number: other people).
+
+    Returns
+    -------
+    HandProfile
+        Hand size, grip strength and placement of that person.
     """
     rng = np.random.default_rng([int(population), int(index), 7031])
     pads = hand_pads()
@@ -201,6 +241,16 @@ def pad_field(
     load_angle_rad, load_effect : float
         The arm loads the bar towards ``load_angle_rad`` (in the bar's frame); pads facing it
         press up to ``1 + load_effect`` times harder, pads facing away ``1 - load_effect``.
+
+    hand : HandProfile
+        Who grasps.
+    bar : BarGeometry
+        The handlebar and its sensor.
+
+    Returns
+    -------
+    ndarray (n_pads, rows, cols)
+        Pressure of each pad on each cell, kPa.
     """
     phi = bar.cell_angles()[None, :]  # (1, cols)
     z = bar.cell_z()[:, None]  # (rows, 1)
@@ -219,7 +269,21 @@ def pad_field(
 
 @dataclass(frozen=True)
 class GraspTiming:
-    """Durations of the phases of one grasp, seconds (each varied by +-20 % per grasp)."""
+    """Durations of the phases of one grasp, seconds (each varied by +-20 % per grasp).
+
+    Parameters
+    ----------
+    approach : float
+        From the previous release (or the start) to first contact.
+    rise : float
+        From first contact to full pressure.
+    settle : float
+        From full pressure to the established grasp (the overshoot decays).
+    hold : float
+        The established grasp.
+    release : float
+        From the start of the release to no contact.
+    """
 
     approach: float = 0.4
     rise: float = 0.35
@@ -232,7 +296,7 @@ class GraspTiming:
 class GraspSequence:
     """A rendered recording of grasps.
 
-    Attributes
+    Parameters
     ----------
     time : ndarray (T,)
         Seconds from the start.
@@ -297,6 +361,28 @@ def grasp_sequence(
     duration : float, optional
         Length of the recording; the last grasp is cut when it runs past the end. Default:
         long enough for every grasp.
+
+    rate_hz : float
+        Frame rate of the recording.
+    bar : BarGeometry, optional
+        The handlebar and its sensor. Default: the thesis's sensor bar.
+    timing : GraspTiming, optional
+        Phase durations; default :class:`GraspTiming`.
+    angle_jitter_deg : float
+        SD of the hand's angle around its reference position, per grasp.
+    z_jitter_m : float
+        SD of the hand's axial position, per grasp.
+    pressure_jitter : float
+        Relative SD of the grip strength per grasp (and half of it per pad).
+    tremor : float
+        Relative amplitude of the tremor while holding.
+    load_effect : float
+        As for :func:`pad_field`.
+
+    Returns
+    -------
+    GraspSequence
+        The frames and the truth of every grasp.
     """
     bar = bar or BarGeometry()
     timing = timing or GraspTiming()

@@ -162,12 +162,34 @@ class SensorModel:
 
     # ------------------------------------------------------------------ physics
     def response(self, pressure_kpa: np.ndarray) -> np.ndarray:
-        """Noise-free counts above offset of a cell of sensitivity 1 at ``pressure_kpa``."""
+        """Noise-free counts above offset of a cell of sensitivity 1 at ``pressure_kpa``.
+
+        Parameters
+        ----------
+        pressure_kpa : ndarray (..., rows, cols)
+            Pressure on each cell, kPa.
+
+        Returns
+        -------
+        ndarray
+            Counts, same shape.
+        """
         p = np.maximum(np.asarray(pressure_kpa, dtype=np.float32), 0.0)
         return (self.full_scale_counts * (p / self.reference_kpa) ** self.exponent).astype(np.float32)
 
     def expected_counts(self, pressure_kpa: np.ndarray) -> np.ndarray:
-        """Noise-free, unclipped counts of every cell, float32 (..., rows, cols)."""
+        """Noise-free, unclipped counts of every cell, float32 (..., rows, cols).
+
+        Parameters
+        ----------
+        pressure_kpa : ndarray (..., rows, cols)
+            Pressure on each cell, kPa.
+
+        Returns
+        -------
+        ndarray of float32
+            Counts, same shape.
+        """
         return self.offset + self.sensitivity * self.response(pressure_kpa)
 
     def raw_counts(self, pressure_kpa: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -197,12 +219,34 @@ class SensorModel:
         return counts.astype(np.uint8 if self.cell_max <= 255 else np.int16)
 
     def true_force(self, pressure_kpa: np.ndarray) -> np.ndarray:
-        """Total normal force on the sensor in N: Σ p · cell area, per frame (T,)."""
+        """Total normal force on the sensor in N: Σ p · cell area, per frame (T,).
+
+        Parameters
+        ----------
+        pressure_kpa : ndarray (T, rows, cols)
+            Pressure on each cell, kPa.
+
+        Returns
+        -------
+        ndarray (T,)
+            Force, N.
+        """
         p = np.maximum(np.asarray(pressure_kpa, dtype=np.float64), 0.0)
         return p.sum(axis=(-2, -1)) * 1000.0 * self.cell_area_m2
 
     def pressure_for_counts(self, counts_above_offset: float) -> float:
-        """The pressure (kPa) at which a cell of sensitivity 1 reads ``counts_above_offset``."""
+        """The pressure (kPa) at which a cell of sensitivity 1 reads ``counts_above_offset``.
+
+        Parameters
+        ----------
+        counts_above_offset : float
+            The reading above the cell's offset.
+
+        Returns
+        -------
+        float
+            Pressure, kPa.
+        """
         return float(self.reference_kpa * (counts_above_offset / self.full_scale_counts) ** (1.0 / self.exponent))
 
     # ------------------------------------------------------------------ calibration truth
@@ -211,6 +255,11 @@ class SensorModel:
 
         ``median(sensitivity of live cells) / sensitivity``: every live cell then reads what
         the median cell reads. Dead and hot cells get NaN (they have no gain).
+
+        Returns
+        -------
+        ndarray of float32 (rows, cols)
+            The gains.
         """
         live = ~(self.dead | self.hot)
         gain = np.full(self.shape, np.nan, dtype=np.float32)
@@ -224,6 +273,11 @@ class SensorModel:
         ``dead``, ``hot`` (uint8 masks), and the response parameters ``response_model``
         (``"power"``), ``full_scale_counts``, ``reference_kpa``, ``exponent``, plus
         ``sensor_seed``, ``cell_max``, ``cell_pitch_m``, ``rows``, ``cols``.
+
+        Returns
+        -------
+        dict
+            The truth, as listed.
         """
         return {
             "offset": self.offset.copy(),
@@ -250,7 +304,13 @@ class SensorModel:
         return self.cell_pitch_m if isinstance(self.cell_pitch_m, float) else np.array(self.pitch)
 
     def stream_attrs(self) -> dict[str, Any]:
-        """Group attributes of a grip stream recorded with this sensor (docs/method.md §1)."""
+        """Group attributes of a grip stream recorded with this sensor (docs/method.md §1).
+
+        Returns
+        -------
+        dict
+            ``cell_max``, ``wrap_axis`` and ``cell_pitch_m``.
+        """
         return {
             "cell_max": self.cell_max,
             "wrap_axis": 2,
@@ -271,6 +331,11 @@ class SensorModel:
             Counts from :meth:`raw_counts`.
         extra_signals, extra_units : dict, optional
             More signals of the same stream (e.g. ``orientation`` labels) and their units.
+
+        Returns
+        -------
+        Stream
+            The stream, with its attributes (:meth:`stream_attrs`).
         """
         raw = np.asarray(raw)
         if raw.shape[1:] != self.shape or len(raw) != len(time):
