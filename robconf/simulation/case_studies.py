@@ -99,6 +99,24 @@ def lapses(rng: np.random.Generator, duration: float, kinds: list[str], lead: fl
 
     One per slot of equal length after ``lead``, at a random place in it; the kinds follow a
     random order of ``kinds`` (repeated), so every kind appears once there are as many slots.
+
+    Parameters
+    ----------
+    rng : numpy Generator
+        The recording's randomness.
+    duration : float
+        Length of the recording, s.
+    kinds : list of str
+        The kinds of lapse to draw from.
+    lead : float
+        Seconds at the start without a lapse.
+    per_minute : float
+        Lapses per minute.
+
+    Returns
+    -------
+    list of (float, float, str)
+        ``(start, end, kind)`` of each lapse, in time order.
     """
     n = max(1, int(round(per_minute * duration / 60.0)))
     slot = (duration - lead - 1.0) / n
@@ -112,7 +130,18 @@ def lapses(rng: np.random.Generator, duration: float, kinds: list[str], lead: fl
 
 
 def episode_table(episodes: list[tuple[float, float, str]]) -> Table:
-    """A ``start``, ``end``, ``kind`` table of episodes."""
+    """A ``start``, ``end``, ``kind`` table of episodes.
+
+    Parameters
+    ----------
+    episodes : list of (float, float, str)
+        ``(start, end, kind)`` of each episode.
+
+    Returns
+    -------
+    Table
+        One row per episode.
+    """
     return Table({
         "start": np.array([e[0] for e in episodes], dtype=np.float64),
         "end": np.array([e[1] for e in episodes], dtype=np.float64),

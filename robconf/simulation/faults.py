@@ -42,9 +42,10 @@ _FORMS = "frozen|stuck|dropout=STREAM/SIGNAL@START:END or drift=STREAM:RATE"
 class Fault:
     """One sensor fault.
 
-    Attributes
+    Parameters
     ----------
     kind : {"frozen", "stuck", "dropout", "drift"}
+        What the sensor does (docs/score.md, "Sensor faults in simulated logs").
     signal : str
         ``stream/signal`` (a drift: a stream, or a signal of it).
     start, end : float
@@ -67,6 +68,16 @@ class Fault:
 
 def parse_fault(text: str) -> Fault:
     """A fault from its text, ``frozen=robot/operator_force@10:20`` or ``drift=laser:0.01``.
+
+    Parameters
+    ----------
+    text : str
+        ``KIND=STREAM/SIGNAL@START:END`` or ``drift=STREAM:RATE``.
+
+    Returns
+    -------
+    Fault
+        The parsed fault.
 
     Raises
     ------
@@ -142,8 +153,14 @@ def apply_faults(log: LogData, faults: Sequence[Fault | str]) -> LogData:
     Parameters
     ----------
     log : LogData
+        The simulated log.
     faults : sequence of Fault or str
         Faults, or their text (:func:`parse_fault`).
+
+    Returns
+    -------
+    LogData
+        ``log`` itself, changed.
 
     Raises
     ------

@@ -40,7 +40,18 @@ RECORDINGS = ("LF", "LR")
 
 
 def position_names(n: int) -> list[str]:
-    """Names of ``n`` reference positions in angular order: ``P1`` ... ``Pn``."""
+    """Names of ``n`` reference positions in angular order: ``P1`` ... ``Pn``.
+
+    Parameters
+    ----------
+    n : int
+        Number of positions.
+
+    Returns
+    -------
+    list of str
+        The names.
+    """
     return [f"P{i + 1}" for i in range(n)]
 
 
@@ -96,6 +107,11 @@ def simulate_grasp_orientation(
         The sensor's cell pitch in m; the bar is then ``rows`` pitches long and ``cols``
         pitches around. Default: a 40 mm bar with 128 mm of sensor along it (4 mm square
         cells on the 32 x 32 sensor).
+
+    Returns
+    -------
+    LogData
+        The log, with its ``/truth``.
     """
     if recording not in RECORDINGS:
         raise UsageError(f"recording must be one of {', '.join(RECORDINGS)}, got {recording!r}",
@@ -164,7 +180,18 @@ def simulate_grasp_orientation(
 
 
 def json_list(values) -> list[float]:
-    """Plain floats (an attribute list)."""
+    """Plain floats (an attribute list).
+
+    Parameters
+    ----------
+    values : iterable of float
+        The numbers.
+
+    Returns
+    -------
+    list of float
+        The same numbers as Python floats.
+    """
     return [float(v) for v in values]
 
 
@@ -180,6 +207,24 @@ def write_orientation_set(
 
     The recording seed of subject ``i``'s ``j``-th recording is ``seed * 1000 + 10 * i + j``.
     Returns the paths written.
+
+    Parameters
+    ----------
+    folder : path-like
+        Where to write (it must exist).
+    subjects : int
+        Number of subjects.
+    recordings : tuple of str
+        The recordings of each subject (``"LF"``, ``"LR"``).
+    seed : int
+        Base seed.
+    **options
+        More options of :func:`simulate_grasp_orientation`.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     from ..io import Provenance, write_log
 

@@ -106,6 +106,11 @@ def simulate_role_change(
     path : {1, 2}
         The path of Experiment 1 or 2 (:data:`PATHS`).
 
+    Returns
+    -------
+    LogData
+        The log, with its ``/truth``.
+
     Raises
     ------
     UsageError
@@ -241,7 +246,18 @@ def simulate_role_change(
 
 
 def path_spec(polyline: np.ndarray) -> str:
-    """The text of ``configs/role-change.yaml`` with its path replaced by ``polyline``."""
+    """The text of ``configs/role-change.yaml`` with its path replaced by ``polyline``.
+
+    Parameters
+    ----------
+    polyline : ndarray (n, 2)
+        The path's vertices, m.
+
+    Returns
+    -------
+    str
+        The spec's YAML text.
+    """
     from ..scoring.spec import bundled_spec_text
 
     text = bundled_spec_text("role-change")

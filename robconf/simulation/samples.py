@@ -38,7 +38,20 @@ SAMPLES: dict[str, tuple[str, int, dict[str, Any]]] = {
 
 
 def write_samples(folder: str | Path, names: list[str] | None = None) -> list[Path]:
-    """Write the sample logs into ``folder`` (created by the caller); returns their paths."""
+    """Write the sample logs into ``folder`` (created by the caller); returns their paths.
+
+    Parameters
+    ----------
+    folder : path-like
+        Where to write.
+    names : list of str, optional
+        Which samples; None: all.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     folder = Path(folder)
     written = []
     for name in names or list(SAMPLES):
@@ -59,6 +72,13 @@ def write_samples(folder: str | Path, names: list[str] | None = None) -> list[Pa
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Write the sample logs (``python -m robconf.simulation.samples [FOLDER]``, ``make samples``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command-line arguments; None: ``sys.argv[1:]``.
+    """
     args = sys.argv[1:] if argv is None else argv
     folder = Path(args[0] if args else "sample_logs")
     folder.mkdir(exist_ok=True)

@@ -92,6 +92,11 @@ def simulate_sensor_zero(
     cell_pitch_m : float or [along, around], optional
         The sensor's cell pitch in m (default 4 mm square cells); every recording of one
         sensor takes the same.
+
+    Returns
+    -------
+    LogData
+        The log, with its ``/truth``.
     """
     n = _check(duration, rate, "sensor-zero")
     sensor = _sensor(sensor_seed, "sensor-zero", cell_pitch_m)
@@ -130,10 +135,23 @@ def simulate_sensor_equilibration(
 
     Parameters
     ----------
+    seed : int
+        Seed of the recording's noise.
+    duration : float
+        Seconds.
+    rate : float
+        Grip frame rate, Hz.
+    sensor_seed : int
+        Which physical sensor.
     levels_kpa : sequence of float
         Bladder pressures in kPa, held in turn.
     cell_pitch_m : float or [along, around], optional
         See :func:`simulate_sensor_zero`.
+
+    Returns
+    -------
+    LogData
+        The log, with its ``/truth``.
     """
     n = _check(duration, rate, "sensor-equilibration")
     levels = _levels(levels_kpa, "sensor-equilibration", "levels_kpa")
@@ -170,6 +188,22 @@ def load_profile(
 
     The recording is split evenly between the loads after ``rest`` seconds unloaded at
     the start; each segment ramps up over ``ramp`` s, holds, and ramps back to 0 at its end.
+
+    Parameters
+    ----------
+    time : ndarray (T,)
+        Sample times, s.
+    loads : sequence of float
+        Loads, N, in order.
+    rest : float
+        Unloaded seconds at the start.
+    ramp : float
+        Seconds of each ramp up and down.
+
+    Returns
+    -------
+    ndarray (T,)
+        The load at each time, N.
     """
     t = np.asarray(time, dtype=np.float64) - time[0]
     total = t[-1] if len(t) > 1 else 1.0
@@ -206,6 +240,16 @@ def simulate_sensor_load(
 
     Parameters
     ----------
+    seed : int
+        Seed of the recording's noise.
+    duration : float
+        Seconds.
+    rate : float
+        Grip frame rate, Hz.
+    robot_rate : float
+        Rate of the load cell's stream ``robot``, Hz.
+    sensor_seed : int
+        Which physical sensor.
     loads_n : sequence of float
         Total loads in N, held in turn.
     band_rows : (int, int)
@@ -214,6 +258,11 @@ def simulate_sensor_load(
         SD of the load cell's noise, N.
     cell_pitch_m : float or [along, around], optional
         See :func:`simulate_sensor_zero`.
+
+    Returns
+    -------
+    LogData
+        The log, with its ``/truth``.
     """
     n = _check(duration, rate, "sensor-load")
     _check(duration, robot_rate, "sensor-load")
