@@ -11,9 +11,10 @@ from roles_helpers import log_of
 from robconf.plotting.grip import plot_grip_activity, plot_pressure_map
 from robconf.plotting.orientation import plot_pca_components, plot_posterior
 from robconf.plotting.reactions import plot_force_relation
-from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes, shape_range
-from robconf.role_change import RoleParams
+from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes
+from robconf.role_change import RoleParams, omega_terms
 from robconf.scoring.confidence import score, summarize
+from robconf.scoring.shapes import SHAPES
 from robconf.scoring.spec import read_spec
 
 
@@ -61,15 +62,15 @@ def test_spec_shapes_draw_every_arc_with_its_values():
 
 
 def test_shape_range_covers_the_parameters():
-    assert shape_range("linear", {"zero": 1.0, "full": 3.0}) == (0.5, 3.5)
-    lo, hi = shape_range("band", {"low": 1.0, "high": 2.0, "margin": 0.5})
+    assert SHAPES["linear"].plot_range({"zero": 1.0, "full": 3.0}) == (0.5, 3.5)
+    lo, hi = SHAPES["band"].plot_range({"low": 1.0, "high": 2.0, "margin": 0.5})
     assert lo < 0.0 and hi > 3.0
-    assert shape_range("constant", {}) == (0.0, 1.0)
+    assert SHAPES["constant"].plot_range({}) == (0.0, 1.0)
 
 
 def test_omega_curves_follow_the_parameters():
     p = RoleParams(c_thresh=0.6, omega_max=(10.0, 20.0, 30.0), sensitivity_rate=0.2, sensitivity_accel=2.0)
-    fig, (a3, a2, a1) = plot_omega_curves(p)
+    fig, (a3, a2, a1) = plot_omega_curves(p, omega_terms)
     c, w3 = _lines(a3, "omega3")["omega3"].get_data()
     np.testing.assert_allclose(np.interp([0.0, 0.6, 1.0], c, w3), [-30.0, 0.0, 30.0], atol=1e-9)
     r, w2 = _lines(a2, "omega2")["omega2"].get_data()

@@ -162,14 +162,14 @@ def plot(task: TaskArg, output: FigureOutOpt, quiet: QuietOpt = False) -> None:
     """
     from robconf.plotting import check_figure_path, save_figure
     from robconf.plotting.spec import plot_omega_curves, plot_spec_shapes
-    from robconf.role_change import RoleParams
+    from robconf.role_change import RoleParams, omega_terms
     from robconf.scoring.spec import read_spec
 
     check_figure_path(output)
     spec = read_spec(task)
     omega = output.with_name(f"{output.stem}-omega{output.suffix}")
     save_figure(plot_spec_shapes(spec)[0], output)
-    save_figure(plot_omega_curves(RoleParams.from_section(spec.roles, spec.t_step),
+    save_figure(plot_omega_curves(RoleParams.from_section(spec.roles, spec.t_step), omega_terms,
                                   title=f"Task {spec.task}: role-change terms (thesis Fig 5.1-5.3)")[0], omega)
     if not quiet:
         print(f"wrote {output} and {omega}")

@@ -11,34 +11,14 @@ Artists carry a ``gid``: ``arc:<component>:<penalties|rewards>:<i>`` and ``omega
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_spec_shapes", "plot_omega_curves", "shape_range"]
+__all__ = ["plot_spec_shapes", "plot_omega_curves"]
 
 _KIND_COLOUR = {"penalties": "#d62728", "rewards": "#2ca02c"}
-
-
-def shape_range(shape: str, params: dict[str, Any]) -> tuple[float, float]:
-    """An observation range that shows the whole of a shape: its parameters with a margin around."""
-    p = {k: v for k, v in params.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
-    if shape == "sigmoid":
-        pts = [p["mid"] - 4 * abs(p["width"]), p["mid"] + 4 * abs(p["width"])]
-    elif shape == "gaussian":
-        pts = [p["center"] - 4 * p["sigma"], p["center"] + 4 * p["sigma"]]
-    elif shape == "band":
-        pts = [p["low"] - 2 * p["margin"], p["high"] + 2 * p["margin"]]
-    elif shape == "table":
-        pts = [float(v) for v in params["x"]]
-    else:
-        pts = list(p.values())
-    pts = [float(v) for v in pts if np.isfinite(v)]
-    if not pts:
-        return 0.0, 1.0
-    lo, hi = min(pts), max(pts)
-    pad = 0.25 * (hi - lo) if hi > lo else max(abs(lo), 1.0) * 0.5
-    return lo - pad, hi + pad
 
 
 def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
@@ -47,6 +27,8 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
     Parameters
     ----------
     spec : robconf.scoring.spec.TaskSpec
+        Each arc draws itself (``arc.amount``) over the range its shape asks for
+        (``arc.shape_class.plot_range``).
     n : int
         Points per curve.
     title : str, optional
@@ -62,8 +44,6 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..scoring.shapes import evaluate_shape
-
     names = list(spec.components)
     cols = min(3, len(names))
     rows = -(-len(names) // cols)
@@ -73,15 +53,16 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
         ax.set_visible(False)
     for ax, name in zip(flat, names):
         comp = spec.components[name]
-        ranges = [shape_range(arc.shape, arc.params()) for _, _, arc in comp.arcs()]
+        # each shape says which range shows it whole (Shape.plot_range)
+        ranges = [arc.shape_class.plot_range(arc.params()) for _, _, arc in comp.arcs()]
         observed = sorted({arc.observe for _, _, arc in comp.arcs()})
         for kind, i, arc in comp.arcs():
             params = arc.params()
             # one x range per panel: the union of its arcs' (arcs of one observation meet)
             lo, hi = (min(r[0] for r in ranges), max(r[1] for r in ranges)) if len(observed) == 1 else \
-                shape_range(arc.shape, params)
+                arc.shape_class.plot_range(params)
             x = np.linspace(lo, hi, n)
-            y = evaluate_shape(arc.shape, x, spec.arc_max(arc), params)
+            y = arc.amount(x, spec.arc_max(arc))
             sign = "−" if kind == "penalties" else "+"
             gate = f" when {arc.when}" if arc.when else ""
             ax.plot(x, y, color=_KIND_COLOUR[kind], ls="-" if i % 2 == 0 else "--", lw=1.4,
@@ -101,12 +82,19 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
     return fig, flat[:len(names)]
 
 
-def plot_omega_curves(params: Any, *, n: int = 401, title: str | None = None):
+def plot_omega_curves(params: Any, omega_terms: Callable[..., Any], *, n: int = 401, title: str | None = None):
     """ω3 against C̄, ω2 against Ċ̄ and ω1 against C̈̄ of one parameter set (thesis Fig 5.1-5.3).
+
+    Plotting sits below the domains: the caller hands over the role-change kernel, so this
+    module does not import :mod:`robconf.role_change`.
 
     Parameters
     ----------
     params : robconf.role_change.RoleParams
+        ``c_thresh``, ``sensitivity_rate``, ``sensitivity_accel``, ``omega_max``.
+    omega_terms : callable
+        ``omega_terms(c_mean, c_rate, c_accel, params) -> (ω1, ω2, ω3, ...)`` on arrays
+        (:func:`robconf.role_change.omega_terms`).
     n : int
         Points per curve.
     title : str, optional
@@ -120,8 +108,6 @@ def plot_omega_curves(params: Any, *, n: int = 401, title: str | None = None):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..role_change import omega_terms
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.3))
     c_mean = np.linspace(0.0, 1.0, n)

@@ -64,8 +64,9 @@ def _spec_shapes_figure(spec_text: str) -> str:
 def _omega_figure(params: Any) -> str:
     """The ω curves of a parameter set, drawn once per set."""
     from ..plotting.spec import plot_omega_curves
+    from ..role_change import omega_terms
 
-    fig, _ = plot_omega_curves(params)
+    fig, _ = plot_omega_curves(params, omega_terms)
     return figure(fig, "The ω terms of this parameter set against their inputs (thesis Fig 5.1-5.3)")
 
 

@@ -159,26 +159,23 @@ class OnlineObservations:
         self.spec = spec
         self.t_step = float(spec.t_step)
         self._obs = dict(spec.observations)
-        self._paths: dict[str, np.ndarray] = {}
         self._signal_of: dict[str, tuple[str, tuple[int, ...]]] = {}
+        self._params: dict[str, dict[str, Any]] = {}
+        given = dict(paths or {})
         for name, obs in self._obs.items():
             self._signal_of[name] = parse_address(obs.signal)
-            if obs.op == "distance_to_path":
-                if isinstance(obs.path, str):
-                    given = dict(paths or {})
-                    if obs.path not in given:
-                        raise UsageError(f"observation {name!r} reads its path from signal {obs.path!r}",
-                                         f"observations.{name}.path", "give its vertices: paths={address: array}")
-                    self._paths[name] = np.asarray(given[obs.path], dtype=np.float64)
-                else:
-                    self._paths[name] = np.asarray(obs.path, dtype=np.float64)
+            for key in obs.op_class.signal_params:
+                value = obs.op_params()[key]
+                if isinstance(value, str) and value not in given:
+                    raise UsageError(f"observation {name!r} reads its {key} from signal {value!r}",
+                                     f"observations.{name}.{key}", f"give its vertices: {key}s={{address: array}}")
+            self._params[name] = _obs.op_arrays(name, obs, given.__getitem__)
         self.signals = sorted({sig for sig, _ in self._signal_of.values()})
         # how far back each signal's raw samples are needed (moving windows)
         self._keep: dict[str, float] = dict.fromkeys(self.signals, 0.0)
         for name, obs in self._obs.items():
-            if obs.op in ("moving_mean", "moving_std"):
-                sig = self._signal_of[name][0]
-                self._keep[sig] = max(self._keep[sig], float(obs.window))
+            sig = self._signal_of[name][0]
+            self._keep[sig] = max(self._keep[sig], obs.op_class.lookback(self._params[name]))
         self.reset()
 
     def reset(self) -> None:
@@ -187,11 +184,12 @@ class OnlineObservations:
         self.t0: float | None = None
         self.k = 0
         self.last_time: float | None = None
-        self._prev_x: dict[str, Any] = {}
+        # the previous sampled values each op's kernel reads (its ``history``), oldest first
+        self._prev_x: dict[str, list[np.ndarray]] = {name: [] for name in self._obs}
         self._prev_grid: float | None = None
-        # age observations: where change_times left off, and the last sample it has seen
-        self._age_state: dict[str, _obs.ChangeState | None] = {}
-        self._age_upto: dict[str, float] = {}
+        # ops reading every raw sample (age): the state they carry between steps
+        self._state: dict[str, Any] = {name: obs.op_class.online_state(self._params[name])
+                                       for name, obs in self._obs.items()}
 
     # -- feeding
     def grid_time(self, k: int) -> float:
@@ -334,31 +332,20 @@ class OnlineObservations:
                 raise DataError(f"index {list(idx)} out of range for samples of shape {v.shape[1:]}",
                                 f"observations.{name}.signal = {obs.signal}")
             v = v[(slice(None),) + idx]
-        if obs.op == "age":
-            return self._age(name, obs.tol or 0.0, t, v, float(grid[-1]))
-        if obs.op in ("moving_mean", "moving_std"):
-            x = _obs.moving_stats(t, v, grid[-1:], obs.window, std=obs.op == "moving_std")
-        elif obs.resample == "mean":
-            x = _obs.sample_mean(t, v, grid, self.t_step)[-1:]
-        else:
-            x = _obs.sample_latest(t, v, grid[-1:])
-        if obs.op in ("delta", "rate") and name in self._prev_x:
-            pair = np.concatenate((self._prev_x[name], x))
-        else:
-            pair = x
-        self._prev_x[name] = x
-        y = np.asarray(_obs._apply_op(obs, pair, self.t_step, self._paths.get(name)), dtype=np.float64)
+        op = obs.op_class
+        state = self._state[name]
+        if state is not None:
+            return float(state.observe(t, v, float(grid[-1])))
+        params = self._params[name]
+        x = op.sample(t, v, grid, t_step=self.t_step, resample=obs.resample, params=params)[-1:]
+        prev = self._prev_x[name]
+        # the kernel sees the same consecutive sampled values as offline: bit for bit the same result
+        window = np.concatenate(prev + [x]) if prev else x
+        if op.history:
+            prev.append(x)
+            del prev[:-op.history]
+        y = np.asarray(op.kernel(window, self.t_step, params), dtype=np.float64)
         return float(y[-1])
-
-    def _age(self, name: str, tol: float, t: np.ndarray, v: np.ndarray, tk: float) -> float:
-        """The ``age`` observation at ``tk``: the offline kernel run on the samples since the last step."""
-        lo = int(np.searchsorted(t, self._age_upto[name], side="right")) if name in self._age_upto else 0
-        hi = int(np.searchsorted(t, tk, side="right"))
-        if hi > lo:
-            _, self._age_state[name] = _obs.change_times(t[lo:hi], v[lo:hi], tol, self._age_state.get(name))
-            self._age_upto[name] = float(t[hi - 1])
-        state = self._age_state.get(name)
-        return math.nan if state is None else tk - state.time
 
     def _trim(self, tk: float) -> None:
         for sig, buf in self._buf.items():

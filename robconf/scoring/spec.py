@@ -15,18 +15,24 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal, cast
+from typing import Annotated, Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
+from pydantic import BaseModel, Field, PrivateAttr, ValidationError, model_validator
 
 from ..exceptions import SpecError
 from .conditions import Condition, parse_condition
+from .spec_schema import (
+    ArcSpec,
+    Number,
+    ObservationSpec,
+    SpecModel,
+    arc_error,
+    check_arc,
+    check_observation,
+)
+from .spec_yaml import MAX_ALIASES, MAX_DEPTH, MAX_SPEC_BYTES, parse_yaml
 
 __all__ = [
-    "OPS",
-    "SHAPES",
-    "SHAPE_PARAMS",
     "RISK_PRESETS",
     "ObservationSpec",
     "ArcSpec",
@@ -39,112 +45,29 @@ __all__ = [
     "read_spec",
     "parse_yaml",
     "spec_error_from_validation",
+    "spec_for_log",
+    "MAX_ALIASES",
+    "MAX_DEPTH",
+    "MAX_SPEC_BYTES",
 ]
 
-OPS = ("value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean", "moving_std",
-       "age")
-#: each shape's parameters: (required, optional)
-SHAPE_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "linear": (("zero", "full"), ()),
-    "step": (("at",), ("above",)),
-    "exponential": (("zero", "full"), ()),
-    "sigmoid": (("mid", "width"), ()),
-    "gaussian": (("center", "sigma"), ()),
-    "band": (("low", "high", "margin"), ()),
-    "table": (("x", "y"), ()),
-    "constant": ((), ()),
-}
-SHAPES = tuple(SHAPE_PARAMS)
-#: the parameters each op takes beyond ``signal``, ``op`` and ``resample``: (required, optional)
-OP_PARAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "value": ((), ()),
-    "abs": ((), ()),
-    "norm": ((), ()),
-    "delta": ((), ()),
-    "rate": ((), ()),
-    "deviation": (("expected",), ()),
-    "distance_to_path": (("path",), ()),
-    "moving_mean": (("window",), ()),
-    "moving_std": (("window",), ()),
-    "age": ((), ("tol",)),
-}
 #: c_thresh of each risk preset (thesis Table 5.1 guidelines, docs/method.md §5)
 RISK_PRESETS = {"low": 0.2, "moderate": 0.4, "high": 0.6, "severe": 0.8}
 
 #: Most confidence steps a role-change window may span (as many as an update grid holds)
 MAX_WINDOW_STEPS = 10**7
 
-#: YAML bomb guard
-MAX_SPEC_BYTES = 1 << 20
-MAX_ALIASES = 64
-MAX_DEPTH = 32
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _COMPONENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
-_SIGNAL = re.compile(r"^(?:[^/\[\]\s]+/[^/\[\]\s]+|/[^\[\]\s]+)(?:\[\s*\d+(?:\s*,\s*\d+)*\s*\])?$")
 
 #: A number YAML 1.1 (PyYAML) reads as a string: an exponent without a sign, ``1.0e12``.
 _YAML11_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE]\d+$")
 
-Number = float  # strict mode: int and float accepted, strings and booleans are not
-
-
-class _Model(BaseModel):
-    # every number of a spec is finite: .inf and .nan are refused where they are written
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=False, allow_inf_nan=False)
+_Model = SpecModel
 
 
 # --------------------------------------------------------------------------- sections
-class ObservationSpec(_Model):
-    """One observation: a signal, an op and its parameters (docs/method.md §4.1)."""
-
-    signal: str
-    op: Literal["value", "abs", "norm", "delta", "rate", "deviation", "distance_to_path", "moving_mean",
-                "moving_std", "age"] = "value"
-    resample: Literal["latest", "mean"] = "latest"
-    expected: Number | None = None
-    path: str | list[list[Number]] | None = None
-    window: Annotated[Number, Field(gt=0)] | None = None
-    tol: Annotated[Number, Field(ge=0, allow_inf_nan=False)] | None = None
-
-
-class ArcSpec(_Model):
-    """A reward or penalty arc: the observation it reads, its shape, its gate ``when``."""
-
-    observe: str
-    shape: Literal["linear", "step", "exponential", "sigmoid", "gaussian", "band", "table", "constant"]
-    max: Annotated[Number, Field(ge=0)] | None = None
-    when: str | None = None
-    zero: Number | None = None
-    full: Number | None = None
-    at: Number | None = None
-    above: bool | None = None
-    mid: Number | None = None
-    width: Number | None = None
-    center: Number | None = None
-    sigma: Number | None = None
-    low: Number | None = None
-    high: Number | None = None
-    margin: Number | None = None
-    x: list[Number] | None = None
-    y: list[Number] | None = None
-
-    _when: Condition | None = PrivateAttr(default=None)
-
-    @property
-    def condition(self) -> Condition | None:
-        """The parsed ``when`` (None: always open)."""
-        return self._when
-
-    def params(self) -> dict[str, Any]:
-        """The shape's parameters, defaults filled in."""
-        required, optional = SHAPE_PARAMS[self.shape]
-        out = {k: getattr(self, k) for k in required + optional}
-        if self.shape == "step" and out["above"] is None:
-            out["above"] = True
-        return out
-
-
 class ComponentSpec(_Model):
     """A task component: a fluid place φ with its reward and penalty arcs (docs/method.md §4.2)."""
 
@@ -328,7 +251,7 @@ class TaskSpec(_Model):
                 if arc.observe not in self.observations:
                     raise SpecError(f"unknown observation {arc.observe!r}", f"{where}.observe",
                                     _suggest(arc.observe, self.observations))
-                _check_shape(arc, where)
+                check_arc(arc, where)
                 if arc.when is not None:
                     arc._when = self._condition(arc.when, f"{where}.when")
         noncritical = [c for c in self.components.values() if not c.critical]
@@ -371,86 +294,7 @@ def _check_observation(name: str, obs: ObservationSpec) -> None:
     if not _IDENT.match(name) or name in ("and", "or", "not"):
         raise SpecError("observation name must be an identifier (letters, digits, '_'; not and/or/not)", base,
                         "conditions refer to observations by name")
-    if not _SIGNAL.match(obs.signal.strip()):
-        raise SpecError(f"bad signal address {obs.signal!r}", f"{base}.signal",
-                        "use stream/signal, stream/signal[i] or /group/dataset")
-    required, optional = OP_PARAMS[obs.op]
-    for key in ("expected", "path", "window", "tol"):
-        value = getattr(obs, key)
-        if key in required and value is None:
-            raise SpecError(f"is required by op {obs.op}", f"{base}.{key}")
-        if key not in required + optional and value is not None:
-            raise SpecError(f"unknown key for op {obs.op}", f"{base}.{key}",
-                            f"{obs.op} takes " + (", ".join(required + optional) or "no parameters"))
-    if obs.op == "age" and obs.resample != "latest":
-        raise SpecError("does not apply to op age", f"{base}.resample",
-                        "age reads the raw samples: the time since the last change")
-    if obs.op == "deviation" and not math.isfinite(cast(float, obs.expected)):  # required: checked above
-        raise SpecError("must be a finite number", f"{base}.expected")
-    if obs.op == "distance_to_path":
-        path = obs.path
-        if isinstance(path, str):
-            if not _SIGNAL.match(path.strip()):
-                raise SpecError(f"bad signal address {path!r}", f"{base}.path",
-                                "give a list of points [[x, y], ...] or a signal whose rows are the vertices")
-        else:
-            path = cast(list[list[float]], path)  # required by distance_to_path: checked above
-            if len(path) < 2:
-                raise SpecError("a path needs at least 2 points", f"{base}.path")
-            dims = {len(p) for p in path}
-            if len(dims) != 1 or dims.pop() < 1:
-                raise SpecError("every point of the path must have the same number of coordinates", f"{base}.path")
-            for i, p in enumerate(path):
-                if not all(math.isfinite(v) for v in p):
-                    raise SpecError("must be finite numbers", f"{base}.path[{i}]")
-    if obs.op in ("moving_mean", "moving_std") and "resample" in obs.model_fields_set:
-        raise SpecError(f"resample does not apply to op {obs.op}", f"{base}.resample",
-                        f"{obs.op} uses every raw sample in its window")
-    if obs.window is not None and not math.isfinite(obs.window):
-        raise SpecError("must be a finite number", f"{base}.window")
-
-
-def _check_shape(arc: ArcSpec, where: str) -> None:
-    required, optional = SHAPE_PARAMS[arc.shape]
-    for key in ("zero", "full", "at", "above", "mid", "width", "center", "sigma", "low", "high", "margin", "x", "y"):
-        value = getattr(arc, key)
-        if key in required and value is None:
-            raise SpecError(f"is required by shape {arc.shape}", f"{where}.{key}")
-        if key not in required + optional and value is not None:
-            raise SpecError(f"unknown key for shape {arc.shape}", f"{where}.{key}",
-                            f"{arc.shape} takes " + (", ".join(required + optional) or "no parameters"))
-        if isinstance(value, float) and not math.isfinite(value):
-            raise SpecError("must be a finite number", f"{where}.{key}")
-    if arc.max is not None and not math.isfinite(arc.max):
-        raise SpecError("must be a finite number", f"{where}.max")
-    s = arc.shape
-    if s in ("linear", "exponential") and arc.zero == arc.full:
-        raise SpecError(f"must differ from zero ({arc.zero:g})", f"{where}.full", "zero == full leaves no ramp")
-    if s == "sigmoid" and arc.width == 0:
-        raise SpecError("must not be 0", f"{where}.width")
-    if s == "gaussian" and arc.sigma == 0:
-        raise SpecError("must not be 0", f"{where}.sigma")
-    # the shape's required keys are present (checked above); cast only tells the type checker
-    if s == "band":
-        low, high, margin = cast(float, arc.low), cast(float, arc.high), cast(float, arc.margin)
-        if not margin > 0:
-            raise SpecError("must be > 0", f"{where}.margin")
-        if high < low:
-            raise SpecError(f"must be >= low ({low:g})", f"{where}.high")
-    if s == "table":
-        x, y = cast(list[float], arc.x), cast(list[float], arc.y)
-        if len(x) < 2:
-            raise SpecError("a table needs at least 2 points", f"{where}.x")
-        if len(y) != len(x):
-            raise SpecError(f"must have as many values as x ({len(x)}), got {len(y)}", f"{where}.y")
-        for i in range(len(x)):
-            if not math.isfinite(x[i]):
-                raise SpecError("must be a finite number", f"{where}.x[{i}]")
-            if i and not x[i] > x[i - 1]:
-                raise SpecError("x must be strictly increasing", f"{where}.x[{i}]",
-                                f"{x[i]:g} follows {x[i - 1]:g}")
-            if not 0 <= y[i] <= 1:
-                raise SpecError("must be in [0, 1] (the shape is scaled by max)", f"{where}.y[{i}]")
+    check_observation(obs, base)
 
 
 # --------------------------------------------------------------------------- errors
@@ -563,14 +407,18 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
     raw_loc = tuple(err.get("loc", ()))
     union = ("str", "list[list[float]]")
     loc = tuple(p for p in raw_loc if not (isinstance(p, str) and p in union))
-    where = _loc_text(prefix + loc) or "spec"
     what = _message(dict(err))
+    hint = None
+    in_arc = arc_error(loc, str(err.get("type", "")), dict(err.get("ctx") or {}))
+    if in_arc is not None:  # inside the arcs' union on shape: its tag is not a place in the spec
+        loc, arc_what, hint = in_arc
+        what = arc_what or what
+    where = _loc_text(prefix + loc) or "spec"
     if any(isinstance(p, str) and p in union for p in raw_loc):
         # the path union: one message for both alternatives, not pydantic's two
         errors = [e for e in errors if tuple(p for p in e.get("loc", ()) if p not in union) != loc]
         errors.insert(0, err)
         what = "must be a list of points [[x, y], ...] or the address of a signal holding the vertices"
-    hint = None
     given = err.get("input")
     if err.get("type") == "float_type" and isinstance(given, int) and not isinstance(given, bool):
         what = "must be a finite number (this integer is beyond the float range)"
@@ -580,7 +428,7 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
         if not math.isfinite(float(given)):
             what = "must be a finite number"
             hint = None
-    if err.get("type") == "extra_forbidden":
+    if err.get("type") == "extra_forbidden" and in_arc is None:
         root = root or (RolesSection if prefix == ("roles",) else TaskSpec)
         keys = _resolve_keys(loc, root)
         if keys:
@@ -589,91 +437,6 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
     if len(errors) > 1:
         hint = (hint + "; " if hint else "") + f"{len(errors) - 1} more problem(s) after this one"
     return SpecError(what, where, hint)
-
-
-# --------------------------------------------------------------------------- loading
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate mapping keys (safe_load keeps the last silently)."""
-
-
-def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
-    loader.flatten_mapping(node)
-    seen: dict[Any, Any] = {}
-    for key_node, _value_node in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        try:
-            hash(key)
-        except TypeError:
-            raise SpecError("mapping key must be a plain value", f"line {key_node.start_mark.line + 1}") from None
-        if key in seen:
-            raise SpecError(f"duplicate key {key!r}", f"line {key_node.start_mark.line + 1}",
-                            f"first given on line {seen[key]}")
-        seen[key] = key_node.start_mark.line + 1
-    return loader.construct_mapping(node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-                                 lambda loader, node: _construct_mapping(loader, node, True))
-
-
-def _guard_yaml(text: str, name: str) -> None:
-    """Refuse YAML bombs before building any object: many aliases, deep nesting, huge text."""
-    if len(text.encode("utf-8", errors="replace")) > MAX_SPEC_BYTES:
-        raise SpecError(f"spec is larger than {MAX_SPEC_BYTES // 1024} KiB", name)
-    aliases = 0
-    depth = 0
-    try:
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
-            if isinstance(event, yaml.AliasEvent):
-                aliases += 1
-                if aliases > MAX_ALIASES:
-                    raise SpecError(f"too many YAML aliases (more than {MAX_ALIASES})", name,
-                                    "a task spec does not need anchors; write the values out")
-            elif isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
-                depth += 1
-                if depth > MAX_DEPTH:
-                    raise SpecError(f"YAML nested more than {MAX_DEPTH} levels deep", name,
-                                    f"line {event.start_mark.line + 1}")
-            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
-                depth -= 1
-    except yaml.YAMLError as exc:
-        raise _yaml_error(exc, name) from None
-
-
-def _yaml_error(exc: yaml.YAMLError, name: str) -> SpecError:
-    mark = getattr(exc, "problem_mark", None)
-    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-    where = f"{name} line {mark.line + 1} column {mark.column + 1}" if mark is not None else name
-    return SpecError(f"invalid YAML: {problem}", where)
-
-
-def parse_yaml(text: str, name: str = "spec") -> dict:
-    """YAML text to a mapping, safely (no Python objects, bomb guard, no duplicate keys).
-
-    Raises
-    ------
-    SpecError
-        Invalid YAML, a bomb, duplicate keys, or a document that is not a mapping.
-    """
-    if not isinstance(text, str):
-        raise SpecError("spec text must be a string", name)
-    _guard_yaml(text, name)
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-    except SpecError as exc:
-        raise SpecError(exc.what, f"{name} {exc.where}", exc.hint) from None
-    except yaml.YAMLError as exc:
-        raise _yaml_error(exc, name) from None
-    except ValueError as exc:  # an integer of more than 4300 digits (Python's conversion limit)
-        raise SpecError("a number in the spec is too long to read", name, str(exc).split(";")[0]) from None
-    if not isinstance(data, dict):
-        got = "empty" if data is None else f"a {type(data).__name__}"
-        raise SpecError(f"a task spec must be a YAML mapping, got {got}", name,
-                        "start with task:, t_step:, tau:, observations:, components:")
-    bad = [k for k in data if not isinstance(k, str)]
-    if bad:
-        raise SpecError(f"key {bad[0]!r} must be a string", name)
-    return data
 
 
 def read_spec(text_or_path: str | os.PathLike, *, source: str | None = None) -> TaskSpec:

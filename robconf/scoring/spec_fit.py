@@ -19,8 +19,11 @@ sigmoid                   penalty: ``mid`` s/2 beyond the edge, ``|width|`` s/8
 gaussian                  ``center`` the median, ``sigma`` the SD a normal
                           distribution with that percentile range would have
 band                      ``low``/``high`` the range, ``margin`` s/2
-table, constant           unchanged (hand-drawn / no parameter)
+table, constant           unchanged (hand-drawn / no parameter): the row's note says so
 ========================  ==========================================================
+
+Each rule is the :meth:`~robconf.scoring.shapes.Shape.place` of its shape class; a shape
+that keeps its values declares why (``keeps_values``), and the note of its rows says it.
 
 The "side" of a linear arc is the direction its ramp runs (``full > zero``: high values).
 """
@@ -75,43 +78,16 @@ def _round(x: float) -> float:
     return float(f"{x:.4g}")
 
 
-def _place(kind: str, shape: str, old: dict[str, Any], lo: float, med: float, hi: float, z: float) -> tuple[dict, str]:
+def _place(penalty: bool, arc: Any, lo: float, med: float, hi: float, z: float) -> tuple[dict, str]:
+    """The arc's fitted parameters (rounded) and the note of a shape that keeps its values."""
+    shape = arc.shape_class
+    if shape.keeps_values is not None:  # every shape says so explicitly (Shape.__init_subclass__)
+        return {}, f"{shape.name}: kept as written ({shape.keeps_values})"
     s = hi - lo
     if s <= 0:
         s = max(abs(med) * 0.1, 1e-6)
-    penalty = kind == "penalties"
-    new: dict[str, Any] = {}
-    note = ""
-    if shape in ("linear", "exponential"):
-        rising = old["full"] > old["zero"]
-        edge = hi if rising else lo
-        sign = 1.0 if rising else -1.0
-        if penalty:
-            new = {"zero": edge, "full": edge + sign * s / 2}
-        else:
-            edge = lo if rising else hi
-            full = med if med != edge else edge + sign * s / 2
-            new = {"zero": edge, "full": full}
-    elif shape == "step":
-        above = True if old.get("above") is None else bool(old["above"])
-        if penalty:
-            new = {"at": hi if above else lo}
-        else:
-            new = {"at": lo if above else hi}
-    elif shape == "sigmoid":
-        rising = old["width"] > 0
-        sign = 1.0 if rising else -1.0
-        if penalty:
-            new = {"mid": (hi if rising else lo) + sign * s / 2, "width": sign * s / 8}
-        else:
-            new = {"mid": lo if rising else hi, "width": sign * s / 8}
-    elif shape == "gaussian":
-        new = {"center": med, "sigma": max(s / (2 * z), 1e-12)}
-    elif shape == "band":
-        new = {"low": lo, "high": hi, "margin": s / 2}
-    else:
-        note = f"{shape}: kept as written"
-    return {k: _round(v) for k, v in new.items()}, note
+    new = shape.place(penalty, arc.params(), lo, med, hi, s, z)
+    return {k: _round(v) for k, v in new.items()}, ""
 
 
 def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.0, 99.0)) -> FitResult:
@@ -166,8 +142,9 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
             old = arc.params()
             row: dict[str, Any] = {"where": where, "observe": arc.observe, "shape": arc.shape, "n": int(len(v)),
                                    "old": {k: val for k, val in old.items() if val is not None}, "new": {}, "note": ""}
-            if spec.observations[arc.observe].op == "age":  # a sensor's health, not the human's behaviour
-                row["note"] = "sensor health (op age): kept as written"
+            reason = spec.observations[arc.observe].op_class.not_behaviour
+            if reason is not None:  # e.g. a sensor's health, not the human's behaviour
+                row["note"] = f"{reason}: kept as written"
                 result.arcs.append(row)
                 continue
             if len(v) < MIN_SAMPLES:
@@ -176,7 +153,7 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
                 continue
             lo, med, hi = float(np.percentile(v, p_lo)), float(np.median(v)), float(np.percentile(v, p_hi))
             row.update(p_low=lo, median=med, p_high=hi)
-            new, note = _place(kind, arc.shape, old, lo, med, hi, z)
+            new, note = _place(kind == "penalties", arc, lo, med, hi, z)
             row["new"], row["note"] = new, note
             if new:
                 data["components"][cname][kind][i].update(new)
@@ -196,7 +173,13 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
 
 
 def write_text_atomic(dest: str | os.PathLike, text: str) -> None:
-    """Write a text file atomically (temporary file beside it, then rename)."""
+    """Write a text file atomically (temporary file beside it, then rename).
+
+    Parameters
+    ----------
+    dest : str or path-like
+    text : str
+    """
     from ..io.files import atomic_text
 
     with atomic_text(dest) as fh:

@@ -1,0 +1,289 @@
+"""Sampling kernels of the observations (docs/method.md §4.1): the update grid, latest/mean
+resampling, moving windows over raw samples, change times (``age``), stale spans, the
+distance to a polyline. The offline observations and the online scorer both call these, and
+the ops of :mod:`robconf.scoring.ops` are written with them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._util import true_runs
+from ..exceptions import DataError
+
+__all__ = [
+    "MAX_GRID_STEPS",
+    "grid_steps",
+    "update_grid",
+    "latest_index",
+    "sample_latest",
+    "sample_mean",
+    "moving_stats",
+    "ChangeState",
+    "change_times",
+    "sample_age",
+    "stale_spans",
+    "distance_to_polyline",
+]
+
+# --------------------------------------------------------------------------- kernels
+#: Most update steps one scoring builds (about 80 MB per value per step; 11.6 days at
+#: t_step 0.1 s, 2.8 hours at 1 ms). A log or spec asking for more is refused before any
+#: work (a time stamp far from the others, or a tiny t_step); ``max_steps`` raises it.
+MAX_GRID_STEPS = 10**7
+
+
+def grid_steps(t0: float, t_end: float, t_step: float, *, max_steps: int | None = MAX_GRID_STEPS,
+               where: str | None = None) -> int:
+    """How many steps :func:`update_grid` makes, refusing a grid beyond ``max_steps``.
+
+    Raises
+    ------
+    DataError
+        The grid would have more than ``max_steps`` steps, or the times are so large that
+        float64 cannot tell t_step apart (consecutive grid times would be equal).
+    """
+    t0, t_end = float(t0), float(t_end)  # Python floats: an overflowing span is inf, silently
+    if t_end < t0:
+        return 0
+    steps = (t_end - t0) / t_step
+    if max_steps is not None and not steps < max_steps:  # also an infinite span
+        raise DataError(
+            f"update grid too large: {steps:.3g} steps of {t_step:g} s over {t_end - t0:.6g} s "
+            f"(limit {max_steps:.3g} steps)", where,
+            "a time stamp far from the others, or a tiny t_step? raise max_steps to score it anyway")
+    if not np.isfinite(steps) or np.spacing(max(abs(t0), abs(t_end))) > t_step / 2:
+        raise DataError(f"time stamps too large to resolve t_step {t_step:g} s "
+                        f"(from {t0:.6g} s to {t_end:.6g} s)", where,
+                        "subtract the recording's start time from its time stamps")
+    return int(np.floor(steps + 1e-9)) + 1
+
+
+def update_grid(t0: float, t_end: float, t_step: float, *, max_steps: int | None = MAX_GRID_STEPS,
+                where: str | None = None) -> np.ndarray:
+    """t_k = t_0 + k·t_step for every k with t_k ≤ t_end (a relative 1e-9·t_step slack
+    keeps a grid point that lands on t_end despite rounding); see :func:`grid_steps`."""
+    n = grid_steps(t0, t_end, t_step, max_steps=max_steps, where=where)
+    return t0 + np.arange(n, dtype=np.float64) * t_step
+
+
+def latest_index(t: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Index of each grid time's latest sample at or before it (−1 before the first)."""
+    return np.searchsorted(t, grid, side="right") - 1
+
+
+def sample_latest(t: np.ndarray, v: np.ndarray, grid: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
+    """Each grid time's latest sample at or before it (NaN before the first sample).
+
+    ``idx`` (from :func:`latest_index`) can be shared by the signals of one stream.
+    """
+    if idx is None:
+        idx = latest_index(t, grid)
+    # pick first, convert after: only K rows are converted to float64, not the whole signal
+    out = np.asarray(v)[np.maximum(idx, 0)].astype(np.float64, copy=False)
+    if len(idx) and idx[0] < 0:  # idx is non-decreasing: only a leading run can be −1
+        out[idx < 0] = np.nan
+    return out
+
+
+def _window_stats(t: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, grid: np.ndarray,
+                  std: bool) -> np.ndarray:
+    """Mean (or population SD) of samples lo..hi-1 per grid step, by cumulative sums.
+
+    Values are centred on their overall mean first so the sums stay small (little
+    cancellation on long logs). A window holding a NaN gives NaN; an empty window takes the
+    latest sample at or before the grid time (SD 0).
+    """
+    v = np.asarray(v, dtype=np.float64)
+    nan = np.isnan(v)
+    ref = np.nanmean(v, axis=0) if (~nan).any() else np.zeros(v.shape[1:])
+    ref = np.where(np.isnan(ref), 0.0, ref)
+    x = np.where(nan, 0.0, v - ref)
+    zero = np.zeros((1,) + v.shape[1:])
+    c1 = np.concatenate((zero, np.cumsum(x, axis=0)))
+    cn = np.concatenate((zero, np.cumsum(nan, axis=0)))
+    n = (hi - lo).reshape((-1,) + (1,) * (v.ndim - 1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = (c1[hi] - c1[lo]) / n
+        if std:
+            c2 = np.concatenate((zero, np.cumsum(x * x, axis=0)))
+            out = np.sqrt(np.maximum((c2[hi] - c2[lo]) / n - mean * mean, 0.0))
+        else:
+            out = mean + ref
+    single = (hi - lo) == 1  # one sample: itself (SD 0) exactly, not through the sums
+    if single.any():
+        out[single] = 0.0 if std else v[lo[single]]
+    out[(cn[hi] - cn[lo]) > 0] = np.nan
+    empty = (hi - lo) == 0
+    if empty.any():
+        latest = sample_latest(t, v, grid[empty])
+        out[empty] = np.where(np.isnan(latest), np.nan, 0.0) if std else latest
+    return out
+
+
+def sample_mean(t: np.ndarray, v: np.ndarray, grid: np.ndarray, t_step: float) -> np.ndarray:
+    """Mean of the samples in (t_{k−1}, t_k] (k = 0: (t_0 − t_step, t_0]); NaN if one is NaN.
+
+    An interval with no sample takes the latest sample at or before t_k. The intervals are
+    contiguous and disjoint, so one ``np.add.reduceat`` over the interval starts sums each
+    exactly in sample order (a one-sample interval gives that sample bit for bit).
+    """
+    v = np.asarray(v, dtype=np.float64)
+    hi = np.searchsorted(t, grid, side="right")
+    lo = np.empty_like(hi)
+    if len(grid):
+        lo[0] = np.searchsorted(t, grid[0] - t_step, side="right")
+        lo[1:] = hi[:-1]
+    out = sample_latest(t, v, grid)
+    has = hi > lo
+    if has.any():
+        starts = lo[has]
+        # non-empty intervals follow each other with only empty ones between: summing from each
+        # start to the next covers exactly [lo, hi) once v is cut at the last interval's end
+        sums = np.add.reduceat(v[:hi[has][-1]], starts, axis=0)
+        count = (hi - lo)[has].reshape((-1,) + (1,) * (v.ndim - 1))
+        out[has] = sums / count
+    return out
+
+
+def moving_stats(t: np.ndarray, v: np.ndarray, grid: np.ndarray, window: float, std: bool) -> np.ndarray:
+    """Mean or population SD of the raw samples in (t_k − window, t_k] at each grid time."""
+    hi = np.searchsorted(t, grid, side="right")
+    lo = np.searchsorted(t, grid - window, side="right")
+    return _window_stats(t, v, lo, hi, grid, std=std)
+
+
+@dataclass
+class ChangeState:
+    """Where :func:`change_times` left off: the value at the last change and its time."""
+
+    ref: np.ndarray
+    time: float
+
+
+def _moved(x: list[float], ref: list[float], tol: float) -> bool:
+    """Whether a sample differs from the reference by more than ``tol`` in any element (NaN equals NaN)."""
+    for a, b in zip(x, ref):
+        if (a != a) != (b != b) or abs(a - b) > tol:  # NaN against a number, or a step beyond tol
+            return True
+    return False
+
+
+def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
+                 state: ChangeState | None = None) -> tuple[np.ndarray, ChangeState]:
+    """The time of the signal's last change at or before each sample (the ``age`` op).
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+    v : ndarray (n, ...)
+    tol : float
+        A sample changes the signal when an element differs by more than this from the
+        value at the last change (NaN equals NaN; NaN against a number is a change).
+    state : ChangeState, optional
+        Carried from the samples before these (online); None: ``t[0]`` is the first sample
+        and counts as a change.
+
+    Returns
+    -------
+    times : ndarray (n,)
+    state : ChangeState
+        To pass with the next samples.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    n = len(t)
+    flat = np.asarray(v, dtype=np.float64).reshape(n, -1)
+    if n == 0:
+        assert state is not None, "no samples and no state"
+        return np.empty(0), state
+    if state is None:
+        state = ChangeState(flat[0].copy(), float(t[0]))
+    if tol == 0:
+        changed = np.empty(n, dtype=bool)
+        changed[0] = _moved(flat[0].tolist(), state.ref.tolist(), 0.0)
+        same = flat[1:] == flat[:-1]
+        nan = np.isnan(flat)
+        if nan.any():
+            same |= nan[1:] & nan[:-1]
+        np.logical_not(same.all(axis=1), out=changed[1:])
+        last = np.maximum.accumulate(np.where(changed, np.arange(n), -1))
+        times = np.where(last >= 0, t[np.maximum(last, 0)], state.time)
+        return times, ChangeState(flat[-1].copy(), float(times[-1]))
+    # a deadband is sequential (each change moves the reference): a loop on Python floats
+    times_list = []
+    ref, t_ref = state.ref.tolist(), state.time
+    for ti, row in zip(t.tolist(), flat.tolist()):
+        if _moved(row, ref, tol):
+            ref, t_ref = row, ti
+        times_list.append(t_ref)
+    return np.array(times_list, dtype=np.float64), ChangeState(np.array(ref, dtype=np.float64), t_ref)
+
+
+def sample_age(t: np.ndarray, changes: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """t_k minus the last change time of each grid time's latest sample (NaN before the first)."""
+    idx = latest_index(t, grid)
+    out = grid - changes[np.maximum(idx, 0)]
+    if len(idx) and idx[0] < 0:
+        out[idx < 0] = np.nan
+    return out
+
+
+def stale_spans(t: np.ndarray, v: np.ndarray, stale_after: float) -> np.ndarray:
+    """(start, end) of every run of unchanged samples longer than ``stale_after`` s.
+
+    The run's first sample (the one that changed the signal) to its last; NaN runs count.
+    Found from the runs of samples equal to their predecessor, compared in the signal's own
+    dtype (a live, noisy sensor has none, and costs one comparison).
+
+    Returns
+    -------
+    ndarray (n_spans, 2)
+    """
+    t = np.asarray(t, dtype=np.float64)
+    v = np.asarray(v)
+    flat = v.reshape(len(v), -1)
+    same = flat[1:] == flat[:-1]
+    if flat.dtype.kind in "fc":
+        nan = np.isnan(flat)
+        if nan.any():
+            same |= nan[1:] & nan[:-1]
+    starts, stops = true_runs(same.all(axis=1))  # diffs starts..stops-1: samples starts..stops equal
+    spans = np.column_stack((t[starts], t[stops]))
+    return spans[spans[:, 1] - spans[:, 0] > stale_after]
+
+
+def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Euclidean distance from each point (K, d) to a polyline (P, d); NaN points give NaN.
+
+    One pass per segment over (K,) arrays (paths have few segments, logs many points), keeping
+    the running minimum of the squared distance.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    path = np.asarray(path, dtype=np.float64)
+    coords = [np.ascontiguousarray(points[:, i]) for i in range(points.shape[1])]
+    best = np.full(len(points), np.inf)
+    for a, b in zip(path[:-1], path[1:]):
+        ab = b - a
+        len2 = float(ab @ ab)
+        ap = [coords[i] - a[i] for i in range(len(a))]
+        if len2 > 0:
+            u = ap[0] * ab[0]
+            for i in range(1, len(a)):
+                u += ap[i] * ab[i]
+            u /= len2
+            np.clip(u, 0.0, 1.0, out=u)
+        else:
+            u = np.zeros(len(points))
+        d2 = np.zeros(len(points))
+        for i in range(len(a)):
+            diff = ap[i] - u * ab[i]
+            d2 += diff * diff
+        np.fmin(best, d2, out=best)
+    nan = np.zeros(len(points), dtype=bool)
+    for c in coords:
+        nan |= np.isnan(c)
+    out = np.sqrt(best)
+    out[nan] = np.nan
+    return out
