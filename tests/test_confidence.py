@@ -15,6 +15,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from registry_cases import draw_shape_params
 from roles_helpers import log_of
 
 from robconf.scoring.confidence import (
@@ -35,7 +36,8 @@ from robconf.scoring.observations import (
     sample_mean,
     update_grid,
 )
-from robconf.scoring.shapes import evaluate_shape
+from robconf.scoring.ops import OPS
+from robconf.scoring.shapes import SHAPES, evaluate_shape
 from robconf.scoring.spec import read_spec
 
 NAN = float("nan")
@@ -71,12 +73,12 @@ def test_shapes_hand_computed(shape, params, x, expected):
     np.testing.assert_allclose(out, m * np.array(expected, dtype=float), rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("shape, params", [
-    ("linear", {"zero": 0, "full": 1}), ("step", {"at": 0, "above": True}), ("exponential", {"zero": 0, "full": 1}),
-    ("sigmoid", {"mid": 0, "width": 1}), ("gaussian", {"center": 0, "sigma": 1}),
-    ("band", {"low": 0, "high": 1, "margin": 1}), ("table", {"x": [0, 1], "y": [0, 1]}), ("constant", {}),
-])
-def test_shapes_nan_in_nan_out_and_range(shape, params):
+@pytest.mark.parametrize("shape", list(SHAPES))  # every registered shape
+@settings(max_examples=20, deadline=None)
+@given(data=st.data())
+def test_shapes_nan_in_nan_out_and_range(shape, data):
+    params = data.draw(st.builds(dict) | st.just({})).copy()
+    params.update(data.draw(st.composite(lambda draw: draw_shape_params(draw, shape, st.floats(-2, 2)))()))
     x = np.array([NAN, -1e6, -1.0, 0.0, 0.5, 1.0, 1e6])
     out = evaluate_shape(shape, x, 0.3, params)
     assert np.isnan(out[0])
@@ -421,18 +423,6 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
 
 
 # --------------------------------------------------------------------------- hypothesis
-SHAPE_PARAMS = {
-    "linear": lambda d: {"zero": d(st.floats(-2, 2)), "full": d(st.floats(-2, 2))},
-    "step": lambda d: {"at": d(st.floats(-2, 2)), "above": d(st.booleans())},
-    "exponential": lambda d: {"zero": d(st.floats(-2, 2)), "full": d(st.floats(-2, 2))},
-    "sigmoid": lambda d: {"mid": d(st.floats(-2, 2)), "width": d(st.sampled_from([-0.5, 0.3, 1.0]))},
-    "gaussian": lambda d: {"center": d(st.floats(-2, 2)), "sigma": d(st.sampled_from([-0.7, 0.4, 1.5]))},
-    "band": lambda d: {"low": -0.5, "high": d(st.floats(-0.5, 1.0)), "margin": d(st.floats(0.1, 1.0))},
-    "table": lambda d: {"x": [-1.0, 0.0, d(st.floats(0.1, 2.0))], "y": [d(st.floats(0, 1)), 1.0, 0.0]},
-    "constant": lambda d: {},
-}
-
-
 def _stream(draw, rng, rate_choices, dim, duration):
     rate = draw(st.sampled_from(rate_choices))
     start = draw(st.floats(0.0, 0.3))
@@ -458,11 +448,9 @@ def random_case(draw):
         "b/y": _stream(draw, rng, [9.0, 23.0, 61.0], 0, duration),
         "c/p": _stream(draw, rng, [17.0, 71.0], 2, duration),
     }
-    scalar_ops = [
-        {"op": "value"}, {"op": "abs"}, {"op": "delta"}, {"op": "rate"}, {"op": "deviation", "expected": 0.3},
-        {"op": "value", "resample": "mean"}, {"op": "rate", "resample": "mean"},
-        {"op": "moving_mean", "window": 0.35}, {"op": "moving_std", "window": 0.5},
-    ]
+    # every registered scalar op with its example parameters, resampled both ways where that applies
+    scalar_ops = [{"op": name, **op.example, **r} for name, op in OPS.items() if op.element == "scalar"
+                  for r in ([{}, {"resample": "mean"}] if op.resample else [{}])]
     obs = {}
     for i in range(draw(st.integers(2, 4))):
         kind = draw(st.sampled_from(["x", "y", "p_norm", "p_el", "p_path"]))
@@ -501,10 +489,9 @@ def random_case(draw):
         for kind in ("penalties", "rewards"):
             arcs = []
             for j in range(draw(st.integers(1 if kind == "penalties" else 0, 2))):
-                shape = draw(st.sampled_from(list(SHAPE_PARAMS)))
-                params = SHAPE_PARAMS[shape](draw)
-                if shape in ("linear", "exponential") and params["zero"] == params["full"]:
-                    params["full"] = params["zero"] + 1.0
+                shape = draw(st.sampled_from(list(SHAPES)))
+                # a grid of values in [-2, 2]: no tiny widths the scalar reference would overflow on
+                params = draw_shape_params(draw, shape, st.integers(-40, 40).map(lambda i: i / 20))
                 arc = {"observe": draw(st.sampled_from(names)), "shape": shape, **params}
                 if draw(st.booleans()):
                     arc["max"] = draw(st.floats(0.0, 0.2))

@@ -347,7 +347,8 @@ def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
 # --------------------------------------------------------------------------- float kernels == array kernels
 # The online step runs the offline formulas on Python floats; each must give the array value bit for bit.
 from robconf.scoring.conditions import parse_condition  # noqa: E402
-from robconf.scoring.shapes import bind_shape  # noqa: E402
+from robconf.scoring.shapes import SHAPES, bind_shape  # noqa: E402
+from registry_cases import draw_shape_params  # noqa: E402
 
 _EDGE_X = [math.nan, -math.inf, math.inf, -1e300, 1e300, 0.0, -0.0, 1e-300]
 _finite = st.floats(-50, 50, allow_nan=False)
@@ -356,24 +357,9 @@ _nonzero = _finite.filter(lambda v: abs(v) > 1e-6)
 
 @st.composite
 def _shape_case(draw):
-    shape = draw(st.sampled_from(["linear", "step", "exponential", "sigmoid", "gaussian", "band", "table", "constant"]))
-    if shape in ("linear", "exponential"):
-        zero = draw(_finite)
-        params = {"zero": zero, "full": draw(_finite.filter(lambda v: v != zero))}
-    elif shape == "step":
-        params = {"at": draw(_finite), "above": draw(st.booleans())}
-    elif shape == "sigmoid":
-        params = {"mid": draw(_finite), "width": draw(_nonzero)}
-    elif shape == "gaussian":
-        params = {"center": draw(_finite), "sigma": draw(_nonzero)}
-    elif shape == "band":
-        low = draw(_finite)
-        params = {"low": low, "high": low + draw(st.floats(0, 10)), "margin": draw(st.floats(1e-3, 10))}
-    elif shape == "table":
-        xs = sorted(draw(st.lists(_finite, min_size=2, max_size=5, unique=True)))
-        params = {"x": xs, "y": draw(st.lists(st.floats(0, 1), min_size=len(xs), max_size=len(xs)))}
-    else:
-        params = {}
+    # every registered shape (a new shape class is covered without editing this test)
+    shape = draw(st.sampled_from(list(SHAPES)))
+    params = draw_shape_params(draw, shape, _finite)
     x = draw(st.lists(st.one_of(_finite, st.sampled_from(_EDGE_X)), min_size=1, max_size=30))
     return shape, draw(st.floats(1e-4, 1.0)), params, x
 
@@ -495,3 +481,47 @@ def test_vector_samples_none_is_nan_and_bad_elements_are_refused():
         with pytest.raises(DataError, match="not a number|shape"):
             obs.update(0.2, {"a/v": bad})
     assert len(obs._buf["a/v"].arrays()[0]) == 2  # nothing ingested from a refused sample
+
+
+# --------------------------------------------------------------------------- every registered op
+# Iterates the op registry: a new op class is covered here without editing this file.
+import yaml  # noqa: E402
+
+from robconf.scoring.observations import compute_observations  # noqa: E402
+from robconf.scoring.ops import OPS  # noqa: E402
+
+
+def _op_cases():
+    for name, op in OPS.items():
+        for resample in (["latest", "mean"] if op.resample and name != "age" else [None]):
+            yield pytest.param(name, resample, id=f"{name}-{resample or 'raw'}")
+
+
+@pytest.mark.parametrize("name, resample", list(_op_cases()))
+@pytest.mark.parametrize("seed", [3, 11])
+def test_every_registered_op_online_equals_offline(name, resample, seed):
+    """Each op of the registry, its example parameters, fed sample by sample: the offline values.
+
+    Ops on the grid values run the same kernel on the same numbers: bit for bit. Ops over raw
+    sample windows centre their sums on the buffer instead of the whole signal: to rounding."""
+    op = OPS[name]
+    signal = "a/v" if op.element in ("vector", "points") else "a/x"
+    obs = {"signal": signal, "op": name, **op.example}
+    if resample is not None:
+        obs["resample"] = resample
+    text = yaml.safe_dump({"task": "op", "t_step": 0.1, "tau": 0.05, "observations": {"o": obs},
+                           "components": {"c": {"penalties": [{"observe": "o", "shape": "constant"}]}}})
+    spec = read_spec(text)
+    log = make_log(seed, 6.0, 50.0, 20.0, 0.013, 0.03, 0.05)
+    off = compute_observations(spec, log).values["o"]
+    observer = OnlineObservations(spec)
+    got = []
+    for t, sample in iter_samples(log, observer.signals):
+        got += observer.update(t, sample)
+    got += observer.finish()
+    on = np.array([s.values["o"] for s in got])
+    assert len(on) == len(off) > 50
+    if op.lookback(op.example) > 0:
+        np.testing.assert_allclose(on, off, rtol=1e-9, atol=1e-12, equal_nan=True)
+    else:
+        np.testing.assert_array_equal(on, off)

@@ -250,3 +250,72 @@ def test_fit_spec_names_its_percentiles_parameter(percentiles, requirement, got)
         fit_spec(spec, {}, percentiles)  # refused before any data is read
     assert info.value.param == "percentiles"
     assert str(info.value) == f"percentiles must be {requirement}, got {got} (parameter percentiles of fit_spec)"
+
+
+# --------------------------------------------------------------------------- every registered op and shape
+# These iterate the registries: a new op or shape class is checked here without editing this file.
+from robconf.scoring.ops import OPS  # noqa: E402
+from robconf.scoring.shapes import SHAPES  # noqa: E402
+
+_REG_BASE = "task: t\nt_step: 0.1\ntau: 0.1\nobservations: {{x: {obs}}}\ncomponents: {{c: {{penalties: [{arc}]}}}}\n"
+
+
+def _flow(d: dict) -> str:
+    import json
+
+    return json.dumps(d)
+
+
+def _example_arc(name: str) -> dict:
+    from hypothesis import find
+    from hypothesis import strategies as st
+    from registry_cases import draw_shape_params
+
+    return find(st.composite(lambda draw: draw_shape_params(draw, name, st.floats(-2, 2)))(), lambda p: True)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_every_shape_names_its_missing_and_foreign_keys(name):
+    shape = SHAPES[name]
+    params = _example_arc(name)
+    ok = {"observe": "x", "shape": name, **params}
+    spec = read_spec(_REG_BASE.format(obs=_flow({"signal": "s/x"}), arc=_flow(ok)))
+    arc = spec.components["c"].penalties[0]
+    assert arc.shape_class is shape and arc.params() == {**params}
+    for key, param in shape.params.items():
+        if param.required:
+            err = error_of(_REG_BASE.format(obs=_flow({"signal": "s/x"}),
+                                            arc=_flow({k: v for k, v in ok.items() if k != key})))
+            assert (err.where, err.what) == (f"components.c.penalties[0].{key}", f"is required by shape {name}")
+    foreign = next(k for other in SHAPES.values() for k in other.params if k not in shape.params)
+    err = error_of(_REG_BASE.format(obs=_flow({"signal": "s/x"}), arc=_flow({**ok, foreign: 1.0})))
+    assert (err.where, err.what) == (f"components.c.penalties[0].{foreign}", f"unknown key for shape {name}")
+    assert f"{name} takes " in err.hint
+
+
+@pytest.mark.parametrize("name", list(OPS))
+def test_every_op_names_its_missing_and_foreign_keys(name):
+    op = OPS[name]
+    ok = {"signal": "s/x", "op": name, **op.example}
+    arc = _flow({"observe": "x", "shape": "constant"})
+    spec = read_spec(_REG_BASE.format(obs=_flow(ok), arc=arc))
+    assert spec.observations["x"].op_class is op
+    for key, param in op.params.items():
+        if param.required:
+            err = error_of(_REG_BASE.format(obs=_flow({k: v for k, v in ok.items() if k != key}), arc=arc))
+            assert (err.where, err.what) == (f"observations.x.{key}", f"is required by op {name}")
+    foreign = next((k for other in OPS.values() for k in other.params if k not in op.params), None)
+    if foreign is not None:
+        value = next(o.example[foreign] for o in OPS.values() if foreign in o.example)
+        err = error_of(_REG_BASE.format(obs=_flow({**ok, foreign: value}), arc=arc))
+        assert (err.where, err.what) == (f"observations.x.{foreign}", f"unknown key for op {name}")
+
+
+def test_every_shape_says_how_spec_fit_places_it():
+    from robconf.scoring.shapes import Shape
+
+    for shape in SHAPES.values():
+        assert shape.keeps_values is not None or shape.place.__func__ is not Shape.place.__func__, shape.name
+    with pytest.raises(TypeError, match="must override place"):
+        type("Nameless", (Shape,), {"name": "no_rule_shape"})
+    assert "no_rule_shape" not in SHAPES

@@ -92,6 +92,9 @@ class Op:
         Parameters that may name a signal instead of holding values (``path``).
     not_behaviour : str or None
         Why ``spec fit`` must not place arcs reading this op from normal behaviour (None: it may).
+    example : dict
+        Valid parameters, for the property tests that run every registered op (offline ==
+        online) and for the docs.
     """
 
     name: ClassVar[str]
@@ -101,6 +104,7 @@ class Op:
     resample: ClassVar[bool] = True
     signal_params: ClassVar[tuple[str, ...]] = ()
     not_behaviour: ClassVar[str | None] = None
+    example: ClassVar[dict[str, Any]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -316,6 +320,7 @@ class Deviation(Op):
 
     name = "deviation"
     params = {"expected": OpParam(Number)}
+    example = {"expected": 0.3}
 
     @classmethod
     def kernel(cls, x, t_step, params):
@@ -329,6 +334,7 @@ class DistanceToPath(Op):
     params = {"path": OpParam(str | list[list[Number]])}
     element = "points"
     signal_params = ("path",)
+    example = {"path": [[0.0, 0.0], [1.0, 0.5], [1.0, -1.0]]}
 
     @classmethod
     def check(cls, params, base, resample):
@@ -366,6 +372,7 @@ class _Moving(Op):
     params = {"window": OpParam(Annotated[Number, Field(gt=0)])}
     resample = False
     std: ClassVar[bool]
+    example = {"window": 0.35}
 
     @classmethod
     def lookback(cls, params):
@@ -415,6 +422,7 @@ class Age(Op):
     params = {"tol": OpParam(Annotated[Number, Field(ge=0, allow_inf_nan=False)], required=False)}
     element = "any"
     not_behaviour = "sensor health (op age)"
+    example = {"tol": 0.05}
 
     @classmethod
     def check(cls, params, base, resample):
