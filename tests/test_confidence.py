@@ -154,6 +154,38 @@ def test_every_op_on_a_small_log():
     assert res.nan_steps["n"] == 1 and res.nan_steps["d"] == 1
 
 
+def test_accel_is_the_second_difference_per_t_step_squared():
+    # x 1, 3, 2, 2, 6 at t_step 0.1: deltas -, 2, -1, 0, 4; their differences -, -, -3, 1, 4 over 0.01
+    t = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    x = np.array([1.0, 3.0, 2.0, 2.0, 6.0])
+    obs = {"acc": {"signal": "s/x", "op": "accel"}, "v": {"signal": "s/x"}}
+    spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "acc", "shape": "constant"}]}}))
+    res = compute_observations(spec, log_of({"s/x": (t, x)}))
+    np.testing.assert_allclose(res.values["acc"], [NAN, NAN, -300.0, 100.0, 400.0], rtol=1e-12)
+    assert res.nan_steps["acc"] == 2
+    x[2] = NAN  # a dropout spoils the three steps whose second difference reads it
+    res = compute_observations(spec, log_of({"s/x": (t, x)}))
+    assert np.isnan(res.values["acc"]).tolist() == [True, True, True, True, True]
+    x[2], x[4] = 2.0, NAN
+    res = compute_observations(spec, log_of({"s/x": (t, x)}))
+    assert np.isnan(res.values["acc"]).tolist() == [True, True, False, False, True]
+
+
+def test_accel_refuses_a_vector_signal_and_parameters():
+    obs = {"acc": {"signal": "s/p", "op": "accel"}}
+    spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "acc", "shape": "constant"}]}}))
+    from robconf.exceptions import DataError
+
+    t = np.array([0.0, 0.1, 0.2])
+    with pytest.raises(DataError, match="op accel needs a scalar signal"):
+        compute_observations(spec, log_of({"s/p": (t, np.zeros((3, 2)))}))
+    from robconf.exceptions import SpecError
+
+    with pytest.raises(SpecError, match="unknown key for op accel"):
+        read_spec(spec_text({"acc": {"signal": "s/x", "op": "accel", "window": 1.0}},
+                            {"c": {"penalties": [{"observe": "acc", "shape": "constant"}]}}))
+
+
 # --------------------------------------------------------------------------- recursion
 def test_phi_recursion_hand_computed():
     # one component, initial 0.5, tau 0.2: a constant penalty of 0.2 and a reward of 0.1 where x > 0
@@ -355,6 +387,7 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
     comps = spec_dict["components"]
     phi = {c: comps[c].get("initial", 1.0) for c in comps}
     prev_raw: dict = {}
+    prev2_raw: dict = {}
     out_phi, out_C, out_loss = [], [], []
     for k in range(K):
         tk = t0 + k * t_step
@@ -376,6 +409,8 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
                 x = NAN if k == 0 else raw - prev_raw[name]
                 if op == "rate":
                     x = x / t_step
+            elif op == "accel":
+                x = NAN if k < 2 else ((raw - prev_raw[name]) - (prev_raw[name] - prev2_raw[name])) / (t_step * t_step)
             elif op == "deviation":
                 x = abs(raw - o["expected"])
             elif op == "distance_to_path":
@@ -384,6 +419,7 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
                     _seg_dist(raw, path[i], path[i + 1]) for i in range(len(path) - 1))
             else:
                 x = raw
+            prev2_raw[name] = prev_raw.get(name)
             prev_raw[name] = raw
             env[name] = x
         if k > 0:

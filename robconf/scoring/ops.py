@@ -315,6 +315,19 @@ class Rate(Op):
         return _difference(x) / t_step
 
 
+class Accel(Op):
+    """Second difference per t_step²: (x_k − 2·x_{k−1} + x_{k−2}) / t_step², NaN at k = 0 and 1."""
+
+    name = "accel"
+    history = 2
+
+    @classmethod
+    def kernel(cls, x, t_step, params):
+        # the difference of consecutive deltas, the same operations at every step offline and online
+        d = _difference(x)
+        return _difference(d) / (t_step * t_step)
+
+
 class Deviation(Op):
     """|x − expected|."""
 
