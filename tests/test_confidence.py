@@ -65,6 +65,8 @@ def spec_text(observations: dict, components: dict, **top) -> str:
         ("band", {"low": 1.0, "high": 2.0, "margin": 0.5}, [1.5, 1.0, 0.75, 0.0, 2.25, 3.0], [0, 0, 0.5, 1, 0.5, 1]),
         ("table", {"x": [0.0, 1.0, 3.0], "y": [0.0, 1.0, 0.5]}, [-1.0, 0.5, 2.0, 5.0], [0, 0.5, 0.75, 0.5]),
         ("constant", {}, [5.0, -5.0], [1, 1]),
+        ("triangle", {"left": 1.0, "peak": 2.0, "right": 5.0}, [0.0, 1.0, 1.5, 2.0, 3.5, 5.0, 6.0, -math.inf],
+         [0, 0, 0.5, 1, 0.5, 0, 0, 0]),
     ],
 )
 def test_shapes_hand_computed(shape, params, x, expected):
@@ -311,6 +313,12 @@ def _ref_shape(shape: str, x: float, m: float, p: dict) -> float:
             return m * ys[-1]
         i = bisect.bisect_right(xs, x) - 1
         return m * (ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i]))
+    if shape == "triangle":
+        if x <= p["left"] or x >= p["right"]:
+            return 0.0
+        if x <= p["peak"]:
+            return m * (x - p["left"]) / (p["peak"] - p["left"])
+        return m * (p["right"] - x) / (p["right"] - p["peak"])
     return m
 
 

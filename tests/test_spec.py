@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -319,3 +320,36 @@ def test_every_shape_says_how_spec_fit_places_it():
     with pytest.raises(TypeError, match="must override place"):
         type("Nameless", (Shape,), {"name": "no_rule_shape"})
     assert "no_rule_shape" not in SHAPES
+
+
+@pytest.mark.parametrize("params, where, what", [
+    ({"left": 1.0, "peak": 1.0, "right": 2.0}, "peak", "must be > left (1)"),
+    ({"left": 1.0, "peak": 0.5, "right": 2.0}, "peak", "must be > left (1)"),
+    ({"left": 0.0, "peak": 2.0, "right": 2.0}, "right", "must be > peak (2)"),
+    ({"left": 0.0, "peak": 1.0}, "right", "is required by shape triangle"),
+    ({"left": 0.0, "peak": 1.0, "right": 2.0, "margin": 1.0}, "margin", "unknown key for shape triangle"),
+])
+def test_triangle_checks_its_points(params, where, what):
+    arc = _flow({"observe": "x", "shape": "triangle", **params})
+    err = error_of(_REG_BASE.format(obs=_flow({"signal": "s/x"}), arc=arc))
+    assert err.where == f"components.c.penalties[0].{where}"
+    assert err.what == what
+
+
+def test_spec_fit_places_a_triangle_on_the_observed_range():
+    from robconf.scoring.spec_fit import fit_spec
+
+    text = ("task: t\nt_step: 0.1\ntau: 0.1\nobservations: {x: {signal: s/x}}\ncomponents:\n  c:\n"
+            "    rewards: [{observe: x, shape: triangle, left: 0.0, peak: 1.0, right: 2.0}]\n"
+            "    penalties: [{observe: x, shape: triangle, left: 5.0, peak: 6.0, right: 7.0}]\n")
+    spec = read_spec(text)
+    t = np.arange(0, 10.05, 0.1)
+    x = np.linspace(10.0, 20.0, len(t))  # uniform: percentiles 0 and 100 are 10 and 20, median 15
+    from roles_helpers import log_of
+
+    fit = fit_spec(spec, log_of({"s/x": (t, x)}), percentiles=(0.0, 100.0))
+    rows = {r["where"]: r for r in fit.arcs}
+    assert rows["components.c.rewards[0]"]["new"] == {"left": 10.0, "peak": 15.0, "right": 20.0}
+    # the penalty was written above the median's side? 6 < 15: below the range, just outside it
+    assert rows["components.c.penalties[0]"]["new"] == {"left": 0.0, "peak": 5.0, "right": 10.0}
+    assert fit.spec.components["c"].rewards[0].params() == {"left": 10.0, "peak": 15.0, "right": 20.0}

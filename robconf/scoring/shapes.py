@@ -368,6 +368,36 @@ class Band(Shape):
         return {"low": lo, "high": hi, "margin": s / 2}
 
 
+class Triangle(Shape):
+    """0 outside [left, right], m at ``peak``, linear between (left < peak < right)."""
+
+    name = "triangle"
+    params = {"left": ShapeParam(), "peak": ShapeParam(), "right": ShapeParam()}
+
+    @staticmethod
+    def value(x, m, left, peak, right):
+        u = _minimum((x - left) / (peak - left), (right - x) / (right - peak))
+        return m * _clip(u, 0.0, 1.0)
+
+    @classmethod
+    def check(cls, params, where):
+        if not params["peak"] > params["left"]:
+            raise SpecError(f"must be > left ({params['left']:g})", f"{where}.peak", "a triangle needs left < peak")
+        if not params["right"] > params["peak"]:
+            raise SpecError(f"must be > peak ({params['peak']:g})", f"{where}.right", "a triangle needs peak < right")
+
+    @classmethod
+    def place(cls, penalty, old, lo, med, hi, s, z):
+        # reward: normal values rewarded, most at the median; penalty: a triangle just beyond the
+        # range on the side it was written (normal values carry no penalty)
+        if penalty:
+            if old["peak"] >= med:
+                return {"left": hi, "peak": hi + s / 2, "right": hi + s}
+            return {"left": lo - s, "peak": lo - s / 2, "right": lo}
+        left, right = (lo, hi) if hi > lo else (med - s / 2, med + s / 2)
+        return {"left": left, "peak": med if left < med < right else (left + right) / 2, "right": right}
+
+
 class Table(Shape):
     """m·y interpolated linearly over the points (x, y), held beyond them."""
 
