@@ -108,7 +108,17 @@ class FlowPlan:
 
 
 def flow_plan(spec: TaskSpec) -> FlowPlan:
-    """Compile the arcs of a spec (see :class:`FlowPlan`)."""
+    """Compile the arcs of a spec (see :class:`FlowPlan`).
+
+    Parameters
+    ----------
+    spec : TaskSpec
+
+    Returns
+    -------
+    FlowPlan
+        Each arc's shape bound once (:func:`~robconf.scoring.shapes.bind_shape`).
+    """
     comps = []
     for cname, comp in spec.components.items():
         arcs = []
@@ -159,6 +169,10 @@ def arc_flows(spec: TaskSpec | FlowPlan, values: Mapping[str, np.ndarray]) -> Fl
         The spec, or its plan compiled with :func:`flow_plan`.
     values : mapping of str to ndarray (n,)
         Every observation the spec names, at the steps to score (any n).
+
+    Returns
+    -------
+    Flows
     """
     plan = spec if isinstance(spec, FlowPlan) else flow_plan(spec)
     values = {k: np.asarray(v, dtype=np.float64) for k, v in values.items()}

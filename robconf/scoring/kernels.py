@@ -39,6 +39,22 @@ def grid_steps(t0: float, t_end: float, t_step: float, *, max_steps: int | None 
                where: str | None = None) -> int:
     """How many steps :func:`update_grid` makes, refusing a grid beyond ``max_steps``.
 
+    Parameters
+    ----------
+    t0, t_end : float
+        First and last time the grid may cover, s.
+    t_step : float
+        Grid spacing, s.
+    max_steps : int or None
+        Most steps allowed (None: no limit).
+    where : str, optional
+        Where the times come from, for messages.
+
+    Returns
+    -------
+    int
+        0 when ``t_end < t0``.
+
     Raises
     ------
     DataError
@@ -64,20 +80,51 @@ def grid_steps(t0: float, t_end: float, t_step: float, *, max_steps: int | None 
 def update_grid(t0: float, t_end: float, t_step: float, *, max_steps: int | None = MAX_GRID_STEPS,
                 where: str | None = None) -> np.ndarray:
     """t_k = t_0 + k·t_step for every k with t_k ≤ t_end (a relative 1e-9·t_step slack
-    keeps a grid point that lands on t_end despite rounding); see :func:`grid_steps`."""
+    keeps a grid point that lands on t_end despite rounding); see :func:`grid_steps`.
+
+    Parameters
+    ----------
+    t0, t_end, t_step, max_steps, where
+        As for :func:`grid_steps`.
+
+    Returns
+    -------
+    ndarray of float64
+    """
     n = grid_steps(t0, t_end, t_step, max_steps=max_steps, where=where)
     return t0 + np.arange(n, dtype=np.float64) * t_step
 
 
 def latest_index(t: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Index of each grid time's latest sample at or before it (−1 before the first)."""
+    """Index of each grid time's latest sample at or before it (−1 before the first).
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Sample times, increasing.
+    grid : ndarray (K,)
+
+    Returns
+    -------
+    ndarray of int (K,)
+    """
     return np.searchsorted(t, grid, side="right") - 1
 
 
 def sample_latest(t: np.ndarray, v: np.ndarray, grid: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
     """Each grid time's latest sample at or before it (NaN before the first sample).
 
-    ``idx`` (from :func:`latest_index`) can be shared by the signals of one stream.
+    Parameters
+    ----------
+    t : ndarray (n,)
+    v : ndarray (n, ...)
+    grid : ndarray (K,)
+    idx : ndarray, optional
+        From :func:`latest_index`; can be shared by the signals of one stream.
+
+    Returns
+    -------
+    ndarray of float64 (K, ...)
     """
     if idx is None:
         idx = latest_index(t, grid)
@@ -129,6 +176,17 @@ def sample_mean(t: np.ndarray, v: np.ndarray, grid: np.ndarray, t_step: float) -
     An interval with no sample takes the latest sample at or before t_k. The intervals are
     contiguous and disjoint, so one ``np.add.reduceat`` over the interval starts sums each
     exactly in sample order (a one-sample interval gives that sample bit for bit).
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+    v : ndarray (n, ...)
+    grid : ndarray (K,)
+    t_step : float
+
+    Returns
+    -------
+    ndarray of float64 (K, ...)
     """
     v = np.asarray(v, dtype=np.float64)
     hi = np.searchsorted(t, grid, side="right")
@@ -149,7 +207,23 @@ def sample_mean(t: np.ndarray, v: np.ndarray, grid: np.ndarray, t_step: float) -
 
 
 def moving_stats(t: np.ndarray, v: np.ndarray, grid: np.ndarray, window: float, std: bool) -> np.ndarray:
-    """Mean or population SD of the raw samples in (t_k − window, t_k] at each grid time."""
+    """Mean or population SD of the raw samples in (t_k − window, t_k] at each grid time.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+    v : ndarray (n, ...)
+    grid : ndarray (K,)
+    window : float
+        Seconds.
+    std : bool
+        Population SD (ddof 0) instead of the mean.
+
+    Returns
+    -------
+    ndarray of float64 (K, ...)
+        NaN where the window holds a NaN sample.
+    """
     hi = np.searchsorted(t, grid, side="right")
     lo = np.searchsorted(t, grid - window, side="right")
     return _window_stats(t, v, lo, hi, grid, std=std)
@@ -222,7 +296,19 @@ def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
 
 
 def sample_age(t: np.ndarray, changes: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """t_k minus the last change time of each grid time's latest sample (NaN before the first)."""
+    """t_k minus the last change time of each grid time's latest sample (NaN before the first).
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+    changes : ndarray (n,)
+        From :func:`change_times`.
+    grid : ndarray (K,)
+
+    Returns
+    -------
+    ndarray of float64 (K,)
+    """
     idx = latest_index(t, grid)
     out = grid - changes[np.maximum(idx, 0)]
     if len(idx) and idx[0] < 0:
@@ -236,6 +322,13 @@ def stale_spans(t: np.ndarray, v: np.ndarray, stale_after: float) -> np.ndarray:
     The run's first sample (the one that changed the signal) to its last; NaN runs count.
     Found from the runs of samples equal to their predecessor, compared in the signal's own
     dtype (a live, noisy sensor has none, and costs one comparison).
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+    v : ndarray (n, ...)
+    stale_after : float
+        Seconds.
 
     Returns
     -------
@@ -259,6 +352,16 @@ def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
 
     One pass per segment over (K,) arrays (paths have few segments, logs many points), keeping
     the running minimum of the squared distance.
+
+    Parameters
+    ----------
+    points : ndarray (K, d)
+    path : ndarray (P, d)
+        The polyline's vertices, P >= 2.
+
+    Returns
+    -------
+    ndarray of float64 (K,)
     """
     points = np.asarray(points, dtype=np.float64)
     path = np.asarray(path, dtype=np.float64)

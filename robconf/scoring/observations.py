@@ -231,6 +231,10 @@ def compute_observations(spec: TaskSpec, log: LogLike, *, max_steps: int | None 
     max_steps : int or None
         Refuse a grid of more steps (:data:`MAX_GRID_STEPS`); None: no limit.
 
+    Returns
+    -------
+    Observations
+
     Raises
     ------
     DataError
@@ -276,6 +280,15 @@ def compute_observations(spec: TaskSpec, log: LogLike, *, max_steps: int | None 
 
 
 def health_signals(spec: TaskSpec) -> list[str]:
-    """The signals whose health ``score`` reports: every one the spec reads, less ``health.ignore``."""
+    """The signals whose health ``score`` reports: every one the spec reads, less ``health.ignore``.
+
+    Parameters
+    ----------
+    spec : TaskSpec
+
+    Returns
+    -------
+    list of str
+    """
     addrs = dict.fromkeys(obs.signal for obs in spec.observations.values())
     return [a for a in addrs if a not in spec.health.ignore]

@@ -86,7 +86,12 @@ class ComponentSpec(_Model):
         return self._enabled
 
     def arcs(self) -> list[tuple[str, int, ArcSpec]]:
-        """``(kind, index, arc)`` for every penalty then every reward."""
+        """``(kind, index, arc)`` for every penalty then every reward.
+
+        Returns
+        -------
+        list of (str, int, ArcSpec)
+        """
         return [("penalties", i, a) for i, a in enumerate(self.penalties)] + [
             ("rewards", i, a) for i, a in enumerate(self.rewards)
         ]
@@ -278,7 +283,16 @@ class TaskSpec(_Model):
         return cond
 
     def arc_max(self, arc: ArcSpec) -> float:
-        """The arc's maximum amount m (its ``max``, default τ)."""
+        """The arc's maximum amount m (its ``max``, default τ).
+
+        Parameters
+        ----------
+        arc : ArcSpec
+
+        Returns
+        -------
+        float
+        """
         return self.tau if arc.max is None else arc.max
 
 
@@ -401,6 +415,10 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
         Path parts to put before pydantic's locations (``("roles",)``).
     root : pydantic model class, optional
         The model validated, for listing the allowed keys of an unknown one.
+
+    Returns
+    -------
+    SpecError
     """
     errors = exc.errors(include_url=False)
     err = errors[0]
@@ -500,14 +518,28 @@ def read_spec(text_or_path: str | os.PathLike, *, source: str | None = None) -> 
 
 
 def bundled_spec_names() -> list[str]:
-    """Names of the task specs bundled in ``robconf.configs`` (the top-level ``configs/``)."""
+    """Names of the task specs bundled in ``robconf.configs`` (the top-level ``configs/``).
+
+    Returns
+    -------
+    list of str
+    """
     from importlib.resources import files
 
     return sorted(p.name[:-5] for p in files("robconf.configs").iterdir() if p.name.endswith(".yaml"))
 
 
 def bundled_spec_text(name: str) -> str | None:
-    """The YAML text of ``configs/<name>.yaml`` as installed, or None when there is none."""
+    """The YAML text of ``configs/<name>.yaml`` as installed, or None when there is none.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    str or None
+    """
     from importlib.resources import files
 
     if not name or "/" in name or "\\" in name or name.startswith("."):
@@ -519,6 +551,19 @@ def bundled_spec_text(name: str) -> str | None:
 def spec_for_log(meta: dict, task: str | os.PathLike | None = None, log_name: str = "log") -> TaskSpec:
     """The task spec to score a log with (docs/method.md §4): ``task``, else the log's ``/meta`` attr
     ``task_spec``, else the bundled ``configs/<scenario>.yaml`` of its ``/meta`` attr ``scenario``.
+
+    Parameters
+    ----------
+    meta : dict
+        The log's ``/meta`` attributes.
+    task : str or path-like, optional
+        A spec file given by the user.
+    log_name : str
+        The log's name, for messages.
+
+    Returns
+    -------
+    TaskSpec
 
     Raises
     ------

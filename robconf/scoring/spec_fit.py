@@ -102,6 +102,10 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
     percentiles : (float, float)
         The expected range, in percent.
 
+    Returns
+    -------
+    FitResult
+
     Raises
     ------
     ParameterError

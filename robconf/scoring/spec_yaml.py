@@ -76,6 +76,16 @@ def _yaml_error(exc: yaml.YAMLError, name: str) -> SpecError:
 def parse_yaml(text: str, name: str = "spec") -> dict:
     """YAML text to a mapping, safely (no Python objects, bomb guard, no duplicate keys).
 
+    Parameters
+    ----------
+    text : str
+    name : str
+        Where the text comes from, for messages.
+
+    Returns
+    -------
+    dict
+
     Raises
     ------
     SpecError
