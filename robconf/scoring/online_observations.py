@@ -153,12 +153,30 @@ class OnlineObservations:
 
     # -- feeding
     def grid_time(self, k: int) -> float:
-        """t_k, computed as the offline grid computes it."""
+        """t_k, computed as the offline grid computes it.
+
+        Parameters
+        ----------
+        k : int
+
+        Returns
+        -------
+        float
+        """
         assert self.t0 is not None  # known once every signal has delivered a sample
         return float(self.t0 + np.float64(k) * self.t_step)
 
     def gap(self, t: float) -> float | None:
-        """How far ``t`` jumps past the latest sample, when that is more than ``max_gap`` (else None)."""
+        """How far ``t`` jumps past the latest sample, when that is more than ``max_gap`` (else None).
+
+        Parameters
+        ----------
+        t : float
+
+        Returns
+        -------
+        float or None
+        """
         if self.max_gap is None or self.last_time is None or not t - self.last_time > self.max_gap:
             return None
         return t - self.last_time
@@ -167,6 +185,16 @@ class OnlineObservations:
         """Feed the samples taken at time ``t``; returns the grid steps this completes.
 
         See :meth:`iter_update`, which yields each step as it is computed.
+
+        Parameters
+        ----------
+        t : float
+        samples : mapping of str to float, list or None
+            Signal path (no index) to its value; None is a dropout.
+
+        Returns
+        -------
+        list of ObservationStep
         """
         return list(self.iter_update(t, samples))
 
@@ -178,6 +206,15 @@ class OnlineObservations:
         any sample is later than t_k + ``max_delay`` (a silent signal's last value is used).
         Signals may arrive out of step with each other; each signal's own samples must come
         in time order.
+
+        Parameters
+        ----------
+        t : float
+        samples : mapping of str to float, list or None
+
+        Yields
+        ------
+        ObservationStep
 
         Raises
         ------
@@ -213,7 +250,12 @@ class OnlineObservations:
         yield from self._advance()
 
     def finish(self) -> list[ObservationStep]:
-        """The remaining steps up to the earliest last sample (the offline grid's end)."""
+        """The remaining steps up to the earliest last sample (the offline grid's end).
+
+        Returns
+        -------
+        list of ObservationStep
+        """
         if self.t0 is None:
             return []
         t_end = min(self._lasts())
