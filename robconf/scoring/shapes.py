@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.special import expit
 
 from ..exceptions import SpecError
 
@@ -294,6 +293,10 @@ class Sigmoid(Shape):
 
     @staticmethod
     def value(x, m, mid, width):
+        # scipy is imported here, not with the module: reading a spec (which loads the shape
+        # registry) must not pay for scipy; the logistic is scipy's on floats and arrays alike
+        from scipy.special import expit
+
         return m * expit((x - mid) / width)
 
     @classmethod
