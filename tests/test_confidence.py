@@ -15,6 +15,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from registry_cases import draw_shape_params
 from roles_helpers import log_of
 
 from robconf.scoring.confidence import (
@@ -35,7 +36,8 @@ from robconf.scoring.observations import (
     sample_mean,
     update_grid,
 )
-from robconf.scoring.shapes import evaluate_shape
+from robconf.scoring.ops import OPS
+from robconf.scoring.shapes import SHAPES, evaluate_shape
 from robconf.scoring.spec import read_spec
 
 NAN = float("nan")
@@ -63,6 +65,8 @@ def spec_text(observations: dict, components: dict, **top) -> str:
         ("band", {"low": 1.0, "high": 2.0, "margin": 0.5}, [1.5, 1.0, 0.75, 0.0, 2.25, 3.0], [0, 0, 0.5, 1, 0.5, 1]),
         ("table", {"x": [0.0, 1.0, 3.0], "y": [0.0, 1.0, 0.5]}, [-1.0, 0.5, 2.0, 5.0], [0, 0.5, 0.75, 0.5]),
         ("constant", {}, [5.0, -5.0], [1, 1]),
+        ("triangle", {"left": 1.0, "peak": 2.0, "right": 5.0}, [0.0, 1.0, 1.5, 2.0, 3.5, 5.0, 6.0, -math.inf],
+         [0, 0, 0.5, 1, 0.5, 0, 0, 0]),
     ],
 )
 def test_shapes_hand_computed(shape, params, x, expected):
@@ -71,12 +75,12 @@ def test_shapes_hand_computed(shape, params, x, expected):
     np.testing.assert_allclose(out, m * np.array(expected, dtype=float), rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("shape, params", [
-    ("linear", {"zero": 0, "full": 1}), ("step", {"at": 0, "above": True}), ("exponential", {"zero": 0, "full": 1}),
-    ("sigmoid", {"mid": 0, "width": 1}), ("gaussian", {"center": 0, "sigma": 1}),
-    ("band", {"low": 0, "high": 1, "margin": 1}), ("table", {"x": [0, 1], "y": [0, 1]}), ("constant", {}),
-])
-def test_shapes_nan_in_nan_out_and_range(shape, params):
+@pytest.mark.parametrize("shape", list(SHAPES))  # every registered shape
+@settings(max_examples=20, deadline=None)
+@given(data=st.data())
+def test_shapes_nan_in_nan_out_and_range(shape, data):
+    params = data.draw(st.builds(dict) | st.just({})).copy()
+    params.update(data.draw(st.composite(lambda draw: draw_shape_params(draw, shape, st.floats(-2, 2)))()))
     x = np.array([NAN, -1e6, -1.0, 0.0, 0.5, 1.0, 1e6])
     out = evaluate_shape(shape, x, 0.3, params)
     assert np.isnan(out[0])
@@ -150,6 +154,38 @@ def test_every_op_on_a_small_log():
     np.testing.assert_allclose(V["mm"], [1.0, 2.0, 2.0, 7 / 3, 10 / 3])
     np.testing.assert_allclose(V["ms"][[0, 4]], [0.0, np.std([2.0, 2.0, 6.0])])
     assert res.nan_steps["n"] == 1 and res.nan_steps["d"] == 1
+
+
+def test_accel_is_the_second_difference_per_t_step_squared():
+    # x 1, 3, 2, 2, 6 at t_step 0.1: deltas -, 2, -1, 0, 4; their differences -, -, -3, 1, 4 over 0.01
+    t = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    x = np.array([1.0, 3.0, 2.0, 2.0, 6.0])
+    obs = {"acc": {"signal": "s/x", "op": "accel"}, "v": {"signal": "s/x"}}
+    spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "acc", "shape": "constant"}]}}))
+    res = compute_observations(spec, log_of({"s/x": (t, x)}))
+    np.testing.assert_allclose(res.values["acc"], [NAN, NAN, -300.0, 100.0, 400.0], rtol=1e-12)
+    assert res.nan_steps["acc"] == 2
+    x[2] = NAN  # a dropout spoils the three steps whose second difference reads it
+    res = compute_observations(spec, log_of({"s/x": (t, x)}))
+    assert np.isnan(res.values["acc"]).tolist() == [True, True, True, True, True]
+    x[2], x[4] = 2.0, NAN
+    res = compute_observations(spec, log_of({"s/x": (t, x)}))
+    assert np.isnan(res.values["acc"]).tolist() == [True, True, False, False, True]
+
+
+def test_accel_refuses_a_vector_signal_and_parameters():
+    obs = {"acc": {"signal": "s/p", "op": "accel"}}
+    spec = read_spec(spec_text(obs, {"c": {"penalties": [{"observe": "acc", "shape": "constant"}]}}))
+    from robconf.exceptions import DataError
+
+    t = np.array([0.0, 0.1, 0.2])
+    with pytest.raises(DataError, match="op accel needs a scalar signal"):
+        compute_observations(spec, log_of({"s/p": (t, np.zeros((3, 2)))}))
+    from robconf.exceptions import SpecError
+
+    with pytest.raises(SpecError, match="unknown key for op accel"):
+        read_spec(spec_text({"acc": {"signal": "s/x", "op": "accel", "window": 1.0}},
+                            {"c": {"penalties": [{"observe": "acc", "shape": "constant"}]}}))
 
 
 # --------------------------------------------------------------------------- recursion
@@ -277,6 +313,12 @@ def _ref_shape(shape: str, x: float, m: float, p: dict) -> float:
             return m * ys[-1]
         i = bisect.bisect_right(xs, x) - 1
         return m * (ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i]))
+    if shape == "triangle":
+        if x <= p["left"] or x >= p["right"]:
+            return 0.0
+        if x <= p["peak"]:
+            return m * (x - p["left"]) / (p["peak"] - p["left"])
+        return m * (p["right"] - x) / (p["right"] - p["peak"])
     return m
 
 
@@ -353,6 +395,7 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
     comps = spec_dict["components"]
     phi = {c: comps[c].get("initial", 1.0) for c in comps}
     prev_raw: dict = {}
+    prev2_raw: dict = {}
     out_phi, out_C, out_loss = [], [], []
     for k in range(K):
         tk = t0 + k * t_step
@@ -374,6 +417,8 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
                 x = NAN if k == 0 else raw - prev_raw[name]
                 if op == "rate":
                     x = x / t_step
+            elif op == "accel":
+                x = NAN if k < 2 else ((raw - prev_raw[name]) - (prev_raw[name] - prev2_raw[name])) / (t_step * t_step)
             elif op == "deviation":
                 x = abs(raw - o["expected"])
             elif op == "distance_to_path":
@@ -382,6 +427,7 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
                     _seg_dist(raw, path[i], path[i + 1]) for i in range(len(path) - 1))
             else:
                 x = raw
+            prev2_raw[name] = prev_raw.get(name)
             prev_raw[name] = raw
             env[name] = x
         if k > 0:
@@ -421,18 +467,6 @@ def reference_score(spec_dict: dict, conds: dict, signals: dict):
 
 
 # --------------------------------------------------------------------------- hypothesis
-SHAPE_PARAMS = {
-    "linear": lambda d: {"zero": d(st.floats(-2, 2)), "full": d(st.floats(-2, 2))},
-    "step": lambda d: {"at": d(st.floats(-2, 2)), "above": d(st.booleans())},
-    "exponential": lambda d: {"zero": d(st.floats(-2, 2)), "full": d(st.floats(-2, 2))},
-    "sigmoid": lambda d: {"mid": d(st.floats(-2, 2)), "width": d(st.sampled_from([-0.5, 0.3, 1.0]))},
-    "gaussian": lambda d: {"center": d(st.floats(-2, 2)), "sigma": d(st.sampled_from([-0.7, 0.4, 1.5]))},
-    "band": lambda d: {"low": -0.5, "high": d(st.floats(-0.5, 1.0)), "margin": d(st.floats(0.1, 1.0))},
-    "table": lambda d: {"x": [-1.0, 0.0, d(st.floats(0.1, 2.0))], "y": [d(st.floats(0, 1)), 1.0, 0.0]},
-    "constant": lambda d: {},
-}
-
-
 def _stream(draw, rng, rate_choices, dim, duration):
     rate = draw(st.sampled_from(rate_choices))
     start = draw(st.floats(0.0, 0.3))
@@ -458,11 +492,9 @@ def random_case(draw):
         "b/y": _stream(draw, rng, [9.0, 23.0, 61.0], 0, duration),
         "c/p": _stream(draw, rng, [17.0, 71.0], 2, duration),
     }
-    scalar_ops = [
-        {"op": "value"}, {"op": "abs"}, {"op": "delta"}, {"op": "rate"}, {"op": "deviation", "expected": 0.3},
-        {"op": "value", "resample": "mean"}, {"op": "rate", "resample": "mean"},
-        {"op": "moving_mean", "window": 0.35}, {"op": "moving_std", "window": 0.5},
-    ]
+    # every registered scalar op with its example parameters, resampled both ways where that applies
+    scalar_ops = [{"op": name, **op.example, **r} for name, op in OPS.items() if op.element == "scalar"
+                  for r in ([{}, {"resample": "mean"}] if op.resample else [{}])]
     obs = {}
     for i in range(draw(st.integers(2, 4))):
         kind = draw(st.sampled_from(["x", "y", "p_norm", "p_el", "p_path"]))
@@ -501,10 +533,9 @@ def random_case(draw):
         for kind in ("penalties", "rewards"):
             arcs = []
             for j in range(draw(st.integers(1 if kind == "penalties" else 0, 2))):
-                shape = draw(st.sampled_from(list(SHAPE_PARAMS)))
-                params = SHAPE_PARAMS[shape](draw)
-                if shape in ("linear", "exponential") and params["zero"] == params["full"]:
-                    params["full"] = params["zero"] + 1.0
+                shape = draw(st.sampled_from(list(SHAPES)))
+                # a grid of values in [-2, 2]: no tiny widths the scalar reference would overflow on
+                params = draw_shape_params(draw, shape, st.integers(-40, 40).map(lambda i: i / 20))
                 arc = {"observe": draw(st.sampled_from(names)), "shape": shape, **params}
                 if draw(st.booleans()):
                     arc["max"] = draw(st.floats(0.0, 0.2))

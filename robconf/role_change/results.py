@@ -10,6 +10,7 @@ responsible for each change, what the figures need from the log (:func:`figure_c
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +24,7 @@ from ..logdata import Table
 from ..plotting import save_figure
 from ..plotting.roles import plot_role_change, plot_role_path
 from ..scoring.observations import compute_observations, latest_index, sample_latest
-from .kernels import RoleSeries, dominant_terms, robot_time
+from .kernels import RoleSeries, changes_from_leader, dominant_terms, robot_time
 from .params import RoleParams
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -425,11 +426,8 @@ class RolesResult(Result):
         DataError
             The log has no ``/roles`` or no ``/confidence`` group.
         """
-        import json
-
-        from ..log import Log, read_log
-        from ..scoring.spec import read_spec
-        from .step import RoleParams, RoleSeries, changes_from_leader  # step imports this module
+        from ..log import Log, read_log  # lazy: log imports base, which loads the steps registry
+        from ..scoring.spec import read_spec  # lazy: the spec language is only needed to read one back
 
         if not isinstance(log, Log):
             with read_log(log) as opened:  # opened here, so closed here: read the figure context first
