@@ -20,10 +20,12 @@ import numpy as np
 
 from ..base import Group, Result
 from ..exceptions import DataError
+from ..log import Log, read_log
 from ..logdata import Table
 from ..plotting import save_figure
 from ..plotting.roles import plot_role_change, plot_role_path
 from ..scoring.observations import compute_observations, latest_index, sample_latest
+from ..scoring.spec import read_spec
 from .kernels import RoleSeries, changes_from_leader, dominant_terms, robot_time
 from .params import RoleParams
 
@@ -31,7 +33,6 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas
 
     from ..io import LogReader
-    from ..log import Log
     from ..scoring.confidence import ConfidenceResult
     from ..scoring.spec import TaskSpec
 
@@ -426,9 +427,6 @@ class RolesResult(Result):
         DataError
             The log has no ``/roles`` or no ``/confidence`` group.
         """
-        from ..log import Log, read_log  # lazy: log imports base, which loads the steps registry
-        from ..scoring.spec import read_spec  # lazy: the spec language is only needed to read one back
-
         if not isinstance(log, Log):
             with read_log(log) as opened:  # opened here, so closed here: read the figure context first
                 result = cls.from_log(opened)
