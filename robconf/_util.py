@@ -8,7 +8,7 @@ import numpy as np
 
 from .exceptions import UsageError
 
-__all__ = ["ADDRESS", "parse_address", "true_runs"]
+__all__ = ["ADDRESS", "parse_address", "RANGE", "parse_range", "split_range", "true_runs"]
 
 #: ``stream/signal``, ``stream/signal[i]``, ``stream/signal[i, j]`` or ``/group/dataset[...]``
 ADDRESS = re.compile(r"^(?P<path>[^\[\]]+?)(?:\[(?P<index>[0-9,\s]+)\])?$")
@@ -32,6 +32,61 @@ def parse_address(address: str) -> tuple[str, tuple[int, ...]]:
         raise UsageError(f"bad signal address {address!r}", hint="use stream/signal or stream/signal[i]")
     index = tuple(int(i) for i in m.group("index").split(",")) if m.group("index") else ()
     return m.group("path").strip(), index
+
+
+#: ``a:b`` (0-based, ``b`` excluded, like Python's slices without a step or negative ends)
+RANGE = re.compile(r"^\s*(?P<start>[0-9]+)\s*:\s*(?P<stop>[0-9]+)\s*$")
+#: ``name[a:b]``: a name followed by one range in brackets
+_RANGED = re.compile(r"^(?P<name>[^\[\]]+?)\s*\[(?P<range>[^\[\]]*)\]\s*$")
+
+
+def parse_range(text: str) -> tuple[int, int]:
+    """``"a:b"`` -> ``(a, b)``: elements ``a`` to ``b - 1`` (0-based, end excluded).
+
+    The one range syntax of robconf: ``--rows X:F=7:10``, ``--stream arm=X[0:13]`` and a
+    spec's ``robot/X[7:10]`` (docs/method.md §4.1, §9) all read their ranges here. Both
+    ends are required (the width of a signal is not known where a range is parsed), no
+    step, no negative ends, and ``b > a`` (an empty range selects nothing).
+
+    >>> parse_range("7:10")
+    (7, 10)
+    >>> parse_range(" 0 : 3 ")
+    (0, 3)
+
+    Raises
+    ------
+    UsageError
+        Not two non-negative integers ``a:b`` with ``b > a``.
+    """
+    m = RANGE.match(str(text))
+    if not m:
+        raise UsageError(f"bad range {str(text)!r}", hint="use START:STOP, 0-based with STOP excluded, e.g. 7:10")
+    start, stop = int(m.group("start")), int(m.group("stop"))
+    if stop <= start:
+        raise UsageError(f"empty range {start}:{stop}", hint="STOP must be greater than START (STOP is excluded)")
+    return start, stop
+
+
+def split_range(text: str) -> tuple[str, tuple[int, int] | None]:
+    """``"X[7:10]"`` -> ``("X", (7, 10))``; a name without brackets -> ``(name, None)``.
+
+    >>> split_range("robot/X[7:10]")
+    ('robot/X', (7, 10))
+    >>> split_range("X_dot")
+    ('X_dot', None)
+
+    Raises
+    ------
+    UsageError
+        Brackets that do not hold one range ``a:b`` (see :func:`parse_range`).
+    """
+    text = str(text).strip()
+    if "[" not in text and "]" not in text:
+        return text, None
+    m = _RANGED.match(text)
+    if not m:
+        raise UsageError(f"bad range in {text!r}", hint="use NAME[START:STOP], e.g. X[7:10]")
+    return m.group("name").strip(), parse_range(m.group("range"))
 
 
 def true_runs(mask: np.ndarray, merge_gap: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -58,7 +58,7 @@ def test_dt_field_is_found_without_being_named(demos, tmp_path):
     summary = import_sources([path], tmp_path / "o.h5", ImportOptions(record=1, time_axis="columns"))
     stream = summary["streams"]["demos"]
     assert stream["duration_s"] == pytest.approx(1233 / 74)
-    assert any("sample time dt" in note for note in stream["notes"])
+    assert any("the record's sample time proc_data.dt" in note for note in stream["notes"])
 
 
 def test_a_rate_that_disagrees_with_a_records_own_dt_warns(cli, demos, tmp_path):
@@ -69,7 +69,7 @@ def test_a_rate_that_disagrees_with_a_records_own_dt_warns(cli, demos, tmp_path)
     # record 0 at 100 Hz is 2 % off, record 1 at 74 Hz 24 % off, record 2 at 103 Hz 5 % off
     assert len(warnings) == 3, result.stderr
     assert "demos.mat record 1: the given rate 98 Hz makes it 12.58 s long" in warnings[1]
-    assert "sample time dt = 0.01351 s gives 16.66 s (24% apart)" in warnings[1]
+    assert "sample time proc_data.dt = 0.01351 s gives 16.66 s (24% apart)" in warnings[1]
     with open_log(tmp_path / "d_1.h5") as log:  # the given rate is used
         assert log.stream_time("demos")[-1] == pytest.approx(1233 / 98)
 

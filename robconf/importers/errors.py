@@ -9,7 +9,7 @@ whose options have the fields' names, shows its flags (``--record``) through
 
 from __future__ import annotations
 
-import string
+import re
 from collections.abc import Mapping
 
 from ..exceptions import DataError, ParameterError, UsageError
@@ -70,7 +70,37 @@ class SourceError(DataError):
         return SourceError(*self.parts, names={**self.names, **names})
 
 
+#: ``{{`` / ``}}`` (a literal brace) or ``{field}`` (an option's name)
+_PLACEHOLDER = re.compile(r"\{\{|\}\}|\{([a-z][a-z_]*)\}")
+
+
+def _fields() -> set[str]:
+    import dataclasses
+
+    from . import ImportOptions
+
+    return {f.name for f in dataclasses.fields(ImportOptions)}
+
+
+def _substitute(text: str, names: Mapping[str, str]) -> str:
+    """``text`` with ``{field}`` replaced by how ``names`` shows the field.
+
+    Not :meth:`str.format`: the messages hold what the user typed (a field ``a{}.b``, a
+    column ``{x}``), and user text must never be read as a format string (``{}`` would raise
+    IndexError). Only the names of :class:`ImportOptions` fields are placeholders; any other
+    brace is shown as it is.
+    """
+    known = _fields()
+
+    def repl(m: re.Match[str]) -> str:
+        if m.group(0) in ("{{", "}}"):
+            return m.group(0)[0]
+        field = m.group(1)
+        return names[field] if field in known or field in names else m.group(0)
+
+    return _PLACEHOLDER.sub(repl, text)
+
+
 def _formatted(parts: tuple[str | None, ...], names: Mapping[str, str]) -> tuple[str, str | None, str | None]:
-    formatter = string.Formatter()
-    what, where, hint = (None if p is None else formatter.vformat(p, (), names) for p in parts)
+    what, where, hint = (None if p is None else _substitute(p, names) for p in parts)
     return what or "", where, hint

@@ -28,7 +28,9 @@ def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOption
         if fmt == "mat":
             from .mat import describe_mat
 
-            items = describe_mat(src)
+            items = describe_mat(src, time_axis=options.time_axis, time_variable=options.time_field or
+                                 options.time_column, dt_field=options.dt_field, rate=options.rate,
+                                 rows=options.rows)
         else:
             needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
             items = []

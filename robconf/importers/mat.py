@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +31,8 @@ __all__ = ["plan_mat", "load_mat", "record_count", "describe_mat", "TIME_VARIABL
 TIME_VARIABLES = ("t", "time", "timestamp", "timestamps")
 #: variable / field names (case-insensitive) taken as the sample time in seconds when none is named
 DT_VARIABLES = ("dt", "ts", "sample_time", "sampling_time")
+#: variable / field names (case-insensitive) taken as samples per second (FieldTrip's fsample)
+RATE_VARIABLES = ("fsample", "fs", "srate", "sample_rate", "sampling_rate")
 
 
 def _is_v73(path: Path) -> bool:
@@ -141,7 +145,7 @@ def _from_scipy(value: Any) -> Any:
     return None
 
 
-def record_count(path: str | os.PathLike) -> int | None:
+def record_count(path: str | os.PathLike, tree: dict[str, Any] | None = None) -> int | None:
     """How many records the struct or cell array(s) of a .mat file hold (None: none).
 
     Raises
@@ -149,7 +153,7 @@ def record_count(path: str | os.PathLike) -> int | None:
     DataError
         Arrays of records of different lengths (one record index cannot pick from all).
     """
-    arrays = record_arrays(load_mat(path)[0])
+    arrays = record_arrays(load_mat(path)[0] if tree is None else tree)
     if not arrays:
         return None
     counts = {len(v) for v in arrays.values()}
@@ -159,16 +163,20 @@ def record_count(path: str | os.PathLike) -> int | None:
     return counts.pop()
 
 
-def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tuple[dict[str, Any], set[str], list[str]]:
-    """Replace every record array by its element ``record``; (tree, matrix records, notes)."""
+def _select_record(tree: dict[str, Any], record: int | None,
+                   path: Path) -> tuple[dict[str, Any], set[str], list[str], list[str]]:
+    """Replace every record array by its element ``record``; (tree, matrix records, notes,
+    dotted names of the record arrays: what lies under them is the record's own)."""
     arrays = record_arrays(tree)
     if not arrays:
         if record is not None:
             raise OptionError("record", f"{{record}} {record} given but {path.name} holds no struct or cell array "
                               "of records", str(path), "variables: " + ", ".join(tree))
-        return tree, set(), []
+        return tree, set(), [], []
     check_cells(arrays, str(path))
     name, items = next(iter(arrays.items()))
+    if record is None and all(len(v) == 1 for v in arrays.values()):
+        record = 0  # one record (a FieldTrip 1x1 cell of trials): nothing to choose
     if record is None:
         is_struct_array = isinstance(items, list) and any(items is v for v in _values(tree))
         kind, first = ("struct array", "(1)") if is_struct_array else ("cell array", "{{1}}")
@@ -186,7 +194,7 @@ def _select_record(tree: dict[str, Any], record: int | None, path: Path) -> tupl
                               f"(0 to {len(items) - 1})", str(path))
         notes.append(f"record {record} of {len(items)} of {name}")
     picked, matrices = pick_record(tree, record)
-    return picked, matrices, notes
+    return picked, matrices, notes, list(arrays)
 
 
 def _values(tree: Any) -> list[Any]:
@@ -301,12 +309,23 @@ def plan_mat(
         Not a readable .mat file, one without numeric variables, a ragged cell array.
     """
     path = Path(path)
-    row_names = parse_rows(rows)
     if time_variable is not None and (rate is not None or dt_field is not None):
         other = "rate" if rate is not None else "dt_field"
         raise OptionError(other, f"give either {{time_field}} or {{{other}}}, not both")
+    parse_rows(rows)  # a malformed --rows is refused before the file is read
     tree, version = load_mat(path)
-    tree, matrix_records, notes = _select_record(tree, record, path)
+    return _plan_tree(path, tree, version, stream, record=record, time_axis=time_axis,
+                      time_variable=time_variable, dt_field=dt_field, rate=rate, rows=rows)
+
+
+def _plan_tree(path: Path, tree: dict[str, Any], version: str, stream: str, *, record: int | None, time_axis: str,
+               time_variable: str | None, dt_field: str | None, rate: float | None,
+               rows: str | None) -> SourceStream:
+    """:func:`plan_mat` on a file already read (``tree``, as :func:`load_mat` gives it)."""
+    row_names = parse_rows(rows)
+    tree, matrix_records, notes, prefixes = _select_record(tree, record, path)
+    if record is None and prefixes:
+        record = 0  # _select_record picked the only record
     arrays, attrs, skipped = _flatten(tree)
     if not arrays:
         found = "; ".join(f"{w}: {why}" for w, why in skipped) or ", ".join(tree)
@@ -320,28 +339,34 @@ def plan_mat(
     tops = {name.split(".", 1)[0] for name in arrays}
     drop_prefix = len(tops) == 1 and all("." in name for name in arrays)
     short = (lambda k: k.split(".", 1)[1] if drop_prefix and "." in k else k)  # noqa: E731
+    scope = _Scope(prefixes, short)
 
     ready: dict[str, np.ndarray] = {}  # signals already samples-first (named rows)
+    row_target = None
     if row_names:
         targets = sorted(matrix_records) or [k for k, a in arrays.items() if a.ndim == 2 and not _is_vector(a.shape)]
         if len(targets) != 1:
-            raise OptionError("rows", f"{{rows}} names the rows of one matrix, but {path.name} holds "
-                              f"{len(targets)} ({', '.join(targets) or 'none'})", str(path),
-                              "give a cell array of matrices, or a file holding one matrix")
+            raise OptionError("rows", f"{{rows}} without a FIELD: prefix names the rows of one matrix, but "
+                              f"{path.name} holds {len(targets)} ({', '.join(targets) or 'none'})", str(path),
+                              "name the matrix: {rows} FIELD:name=a:b,... (once per matrix)")
+        row_target = (targets[0], arrays[targets[0]].size)
         split, row_notes = split_rows(arrays.pop(targets[0]), row_names, targets[0], str(path), time_axis)
         ready.update(split)
         notes += row_notes
 
-    time, own, time_key = _time_base(path, arrays, attrs, time_variable, dt_field, rate, record, short, skipped)
-    # The number of samples: the time variable's length, else the length most arrays share.
+    base = _time_base(path, arrays, attrs, time_variable, dt_field, rate, record, scope, skipped)
+    main = _main_data(arrays, row_target)
+    # The number of samples: the record's time vector's length (even when --rate replaces its
+    # values), else the length that keeps the main data (the largest matrix) in the stream.
     lengths = [len(a) for a in ready.values()]
-    if time is not None:
-        length = len(time)
+    if base.length is not None:
+        length = base.length
     elif lengths:
         length = Counter(lengths).most_common(1)[0][0]
     else:
         votes = Counter(n for arr in arrays.values() for n in _length_options(arr.shape, time_axis))
-        length = max(votes, key=lambda n: (votes[n], n))
+        options = _length_options(arrays[main].shape, time_axis) if main is not None else list(votes)
+        length = max(options, key=lambda n: (votes[n], n))
     signals: dict[str, np.ndarray] = {}
     along_columns = []
     for name, arr in ready.items():
@@ -355,6 +380,14 @@ def plan_mat(
             where = {"rows": "rows", "columns": "columns"}.get(time_axis, "rows or columns")
             skipped.append((name, f"shape {'x'.join(map(str, arr.shape))} has no {length} samples along {where}"
                            + ("" if time_axis != "rows" else "; samples may run along the columns (time_axis)")))
+            if name == main:
+                raise DataError(
+                    f"the main data {short(name)} ({'x'.join(map(str, arr.shape))}, the largest matrix) does not "
+                    f"fit the time base ({length} samples from {base.describe(length)})",
+                    str(path) if record is None else f"{path} record {record}",
+                    "robconf does not import the side variables instead; check the time base, or the "
+                    "axis samples run along (time_axis)",
+                )
             continue
         if not _is_vector(arr.shape) and oriented.shape[0] != arr.shape[0]:
             along_columns.append(name)
@@ -364,17 +397,18 @@ def plan_mat(
                         "; ".join(f"{w}: {why}" for w, why in skipped) or None)
     if along_columns:
         notes.append("samples along columns (MATLAB k x T) for " + ", ".join(along_columns))
-    if time is None and rate is None:
-        assert own is not None  # _time_base refused a file without a time base
-        time = np.arange(length) * own[1]
-        notes.append(f"time from the {own[0]}")
-    elif time is None and rate is not None:
+    if rate is not None:
         time = np.arange(length) / rate
         notes.append(f"time = sample / {rate:g} Hz from 0 s")
-        if own is not None:
-            _warn_rate(path, record, rate, length, own)
+        if base.own is not None:
+            _warn_rate(path, record, rate, length, base.own)
+    elif base.time is not None:
+        time = base.time
+        notes.append(f"time from {base.key}")
     else:
-        notes.append(f"time from {time_key}")
+        assert base.step is not None  # _time_base refused a file without a time base
+        time = np.arange(length) * base.step
+        notes.append(f"time from {base.key}")
     stream_attrs: dict[str, Any] = {"source_format": f"mat v{version}"}
     for key, value in attrs.items():
         stream_attrs[f"mat_{signal_name_from(short(key))}"] = value
@@ -399,61 +433,182 @@ def plan_mat(
     )
 
 
-def _named(keys: Any, wanted: str | None, auto: tuple[str, ...], short: Any) -> list[str]:
-    """Keys equal to ``wanted`` (its last part, or the key without the struct's prefix), or
-    whose last part is one of ``auto`` (case-insensitive) when nothing is wanted."""
+def _main_data(arrays: dict[str, np.ndarray], row_target: tuple[str, int] | None) -> str | None:
+    """The variable holding most values among those that can be a time series (1-D or 2-D):
+    the recording itself, which an import must never leave out for side variables. None when
+    it is the matrix ``rows`` named (already split into signals)."""
+    sizes = {k: a.size for k, a in arrays.items() if a.ndim <= 2}
+    if not sizes:
+        return None
+    name = max(sizes, key=lambda k: sizes[k])
+    if row_target is not None and row_target[1] >= sizes[name]:
+        return None
+    return name
+
+
+@dataclass
+class _Scope:
+    """Which variables belong to the record (under one of ``prefixes``) and the short names."""
+
+    prefixes: list[str]
+    short: Callable[[str], str]
+
+    def own(self, key: str) -> bool:
+        """Whether ``key`` is a field of the record (not a file-level variable)."""
+        return any(key == p or key.startswith(p + ".") for p in self.prefixes)
+
+    def names(self, key: str) -> set[str]:
+        """The names a user may give for ``key``: dotted, short, and relative to its record."""
+        out = {key, self.short(key)}
+        for p in self.prefixes:
+            if key.startswith(p + "."):
+                out.add(key[len(p) + 1:])
+        return out
+
+    def where(self, key: str) -> str:
+        return "the record's" if self.own(key) else "the file's"
+
+
+@dataclass
+class _TimeBase:
+    """The chosen time base: a vector (``time``), or a sample time (``step``); ``own`` is
+    (what, duration or sample time) of the file's time base when ``--rate`` replaces it."""
+
+    key: str
+    time: np.ndarray | None = None
+    step: float | None = None
+    length: int | None = None
+    own: tuple[str, float] | None = None
+
+    def describe(self, length: int) -> str:
+        return self.key if self.key else "the rate"
+
+
+def _sample_time(value: np.ndarray | float) -> float:
+    if isinstance(value, np.ndarray):
+        return float(value[-1] - value[0]) / max(1, len(value) - 1)
+    return float(value)
+
+
+def _named(keys: Any, wanted: str | None, auto: tuple[str, ...], scope: _Scope) -> list[str]:
+    """Keys a user's ``wanted`` names (dotted, short, or relative to the record), or whose
+    last part is one of ``auto`` (case-insensitive) when nothing is wanted; the record's own
+    fields first, then the file's variables (docs/method.md §9: the record's time wins)."""
     if wanted is not None:
-        return [k for k in keys if wanted in (k, short(k))]
-    return [k for k in keys if k.rsplit(".", 1)[-1].lower() in auto]
+        found = [k for k in keys if wanted in scope.names(k)]
+    else:
+        found = [k for k in keys if k.rsplit(".", 1)[-1].lower() in auto]
+    return sorted(found, key=lambda k: not scope.own(k))
+
+
+@dataclass
+class _Candidate:
+    key: str
+    kind: str  # "vector" (a time vector), "step" (a sample time), "rate" (samples per second)
+    value: Any
+    own: bool
+
+    @property
+    def sample_time(self) -> float:
+        return 1.0 / float(self.value) if self.kind == "rate" else _sample_time(self.value)
+
+    def what(self) -> str:
+        if self.kind == "vector":
+            return f"time vector {self.key} ({len(self.value)} samples, {_sample_time(self.value):.4g} s apart)"
+        if self.kind == "rate":
+            return f"rate {self.key} = {float(self.value):.6g} Hz"
+        return f"sample time {self.key} = {float(self.value):.4g} s"
+
+
+def _candidates(path: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any], time_variable: str | None,
+                dt_field: str | None, record: int | None, scope: _Scope) -> tuple[list[_Candidate], list[_Candidate]]:
+    """(every time base the file holds, in precedence order; those the options name)."""
+    vectors = {k: a for k, a in arrays.items() if _is_vector(a.shape)}
+    scalars = {k: v for k, v in attrs.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    per_record = {k: v for k, v in vectors.items() if record is not None and v.size > record}
+
+    def found(wanted_time: str | None, wanted_dt: str | None, auto: bool) -> list[_Candidate]:
+        out = []
+        if auto or wanted_time is not None:
+            out += [_Candidate(k, "vector", np.asarray(vectors[k], dtype=np.float64).ravel(), scope.own(k))
+                    for k in _named(vectors, wanted_time, TIME_VARIABLES, scope)]
+        if auto or wanted_dt is not None:
+            out += [_Candidate(k, "step", scalars[k], scope.own(k))
+                    for k in _named(scalars, wanted_dt, DT_VARIABLES, scope)]
+            out += [_Candidate(k, "step", per_record[k].ravel()[record], False)  # one sample time per record
+                    for k in _named(per_record, wanted_dt, DT_VARIABLES, scope) if not any(c.key == k for c in out)]
+        if auto:
+            out += [_Candidate(k, "rate", scalars[k], scope.own(k))
+                    for k in _named(scalars, None, RATE_VARIABLES, scope)]
+        order = {"vector": 0, "step": 1, "rate": 2}
+        return sorted(out, key=lambda c: (not c.own, order[c.kind]))
+
+    everything = found(None, None, True)
+    named = found(time_variable, dt_field, False) if (time_variable or dt_field) else []
+    if time_variable is not None and not named:
+        raise OptionError("time_field", f"no numeric vector {time_variable!r} for {{time_field}}", str(path),
+                          "vectors: " + (", ".join(vectors) or "none"))
+    if dt_field is not None and not named:
+        raise OptionError("dt_field", f"no numeric scalar {dt_field!r} for {{dt_field}}", str(path),
+                          "a sample time in seconds per record (a scalar field, or a vector of one value per record)")
+    for c in named + everything:
+        if c.kind != "vector" and not (np.isfinite(c.value) and c.value > 0):
+            what = "sample time" if c.kind == "step" else "rate"
+            raise DataError(f"{what} {c.key} = {c.value:g} is not a positive number", str(path),
+                            "seconds per sample" if c.kind == "step" else "samples per second")
+    return everything, named
 
 
 def _time_base(path: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any], time_variable: str | None,
-               dt_field: str | None, rate: float | None, record: int | None, short: Any,
-               skipped: list[tuple[str, str]]) -> tuple[np.ndarray | None, tuple[str, float] | None, str]:
-    """(time vector or None; the record's own time base as (what, duration or sample time)
-    or None; what a time vector comes from). Without a time vector, time comes from the
-    rate, else from the sample time in the second item. Time variables are removed from
-    ``arrays``, a sample time from ``attrs``."""
-    vectors = {k: a for k, a in arrays.items() if _is_vector(a.shape)}
-    times = _named(vectors, time_variable, TIME_VARIABLES, short)
-    if time_variable is not None and not times:
-        raise OptionError("time_field", f"no numeric vector {time_variable!r} for {{time_field}}", str(path),
-                          "vectors: " + (", ".join(vectors) or "none"))
-    steps: dict[str, float] = {}
-    for k in _named(attrs, dt_field, DT_VARIABLES, short):
-        if isinstance(attrs[k], (int, float)) and not isinstance(attrs[k], bool):
-            steps[k] = float(attrs.pop(k))
-    for k in _named(vectors, dt_field, DT_VARIABLES, short):
-        if record is not None and vectors[k].size > record and k not in times:
-            steps[k] = float(arrays.pop(k).ravel()[record])  # one sample time per record
-    if dt_field is not None and not steps:
-        raise OptionError("dt_field", f"no numeric scalar {dt_field!r} for {{dt_field}}", str(path),
-                          "a sample time in seconds per record (a scalar field, or a vector of one value per record)")
-    for k, dt in steps.items():
-        if not (np.isfinite(dt) and dt > 0):
-            raise DataError(f"sample time {k} = {dt:g} is not a positive number of seconds", str(path))
-    own: tuple[str, float] | None = None
-    if times:
-        key = times[0]
-        t = np.asarray(arrays.pop(key), dtype=np.float64).ravel()
-        if rate is None or time_variable is not None:
-            return t, None, f"variable {key!r}"
-        skipped.append((key, f"time comes from the rate {rate:g} Hz"))
-        own = (f"time variable {short(key)!r}", float(t[-1] - t[0]))
-    elif steps:
-        key, dt = next(iter(steps.items()))
+               dt_field: str | None, rate: float | None, record: int | None, scope: _Scope,
+               skipped: list[tuple[str, str]]) -> _TimeBase:
+    """The time base of one record, by docs/method.md §9's precedence: the record's own time
+    vector, then its own sample time (``dt``/``Ts``) or rate (``fsample``), then the file's;
+    ``time_variable`` / ``dt_field`` choose among them (the record's first). A record and a
+    file time base more than 1 % apart are named in a warning. The time variables found are
+    removed from ``arrays``, sample times from ``attrs``."""
+    everything, named = _candidates(path, arrays, attrs, time_variable, dt_field, record, scope)
+    for c in everything + named:  # time vectors never become signals; scalars not used stay attributes
+        arrays.pop(c.key, None)
+    if not everything and not named:
         if rate is None:
-            return None, (f"sample time {short(key)} = {dt:.4g} s", dt), ""
-        own = (f"sample time {short(key)} = {dt:.4g} s", dt)
-    elif rate is None:
-        raise OptionError(
-            "rate",
-            "no time variable",
-            str(path),
-            "give the sampling rate with {rate} HZ (1 ms sample time: {rate} 1000), or name the time vector with "
-            "{time_field} or the sample time with {dt_field}",
-        )
-    return None, own, ""
+            raise OptionError(
+                "rate",
+                "no time variable",
+                str(path),
+                "give the sampling rate with {rate} HZ (1 ms sample time: {rate} 1000), or name the time vector "
+                "with {time_field} or the sample time with {dt_field}",
+            )
+        return _TimeBase(key="")
+    chosen = (named or everything)[0]
+    attrs.pop(chosen.key, None)
+    for c in everything:
+        if c.kind == "vector" and c.key != chosen.key:
+            skipped.append((scope.short(c.key), f"time comes from the {chosen.what()}"))
+    rival = next((c for c in everything if c.own != chosen.own), None)
+    if rate is None and rival is not None:
+        mine, theirs = chosen.sample_time, rival.sample_time
+        if theirs > 0 and abs(mine - theirs) > 0.01 * theirs:
+            where = path.name + (f" record {record}" if record is not None else "")
+            logger.warning(
+                f"{where}: {scope.where(chosen.key)} own {chosen.what()} and {scope.where(rival.key)} "
+                f"{rival.what()} differ by {abs(mine - theirs) / theirs:.0%}; {scope.where(chosen.key)} is used "
+                f"({chosen.key})"
+            )
+    length = len(chosen.value) if chosen.kind == "vector" else None
+    if rate is not None:
+        if chosen.kind == "vector":
+            skipped.append((scope.short(chosen.key), f"time comes from the rate {rate:g} Hz"))
+            own = (f"time variable {chosen.key!r}", _sample_time(chosen.value) * (len(chosen.value) - 1))
+        else:
+            own = (f"sample time {chosen.key} = {chosen.sample_time:.4g} s", chosen.sample_time)
+        return _TimeBase(key="", length=length, own=own)
+    if chosen.kind == "vector":
+        return _TimeBase(key=f"variable {chosen.key!r}", time=np.asarray(chosen.value, dtype=np.float64).ravel(),
+                         length=length)
+    what = scope.where(chosen.key) + (f" sample time {chosen.key} = {chosen.sample_time:.4g} s"
+                                      if chosen.kind == "step" else f" rate {chosen.key} = {float(chosen.value):.6g} Hz")
+    return _TimeBase(key=what, step=chosen.sample_time)
 
 
 def _warn_rate(path: Path, record: int | None, rate: float, length: int, own: tuple[str, float]) -> None:
@@ -469,11 +624,37 @@ def _warn_rate(path: Path, record: int | None, rate: float, length: int, own: tu
         )
 
 
-def describe_mat(path: str | os.PathLike) -> list[dict[str, Any]]:
+def describe_mat(path: str | os.PathLike, **plan: Any) -> list[dict[str, Any]]:
     """What a .mat file holds, for ``import --list``: one item per variable, field and record
     array (``name``, ``kind``, ``depth``), the fields of a record array with the shape of
-    that field in every record."""
-    tree, _version = load_mat(path)
+    that field in every record, then the time base and duration of each record (or of the
+    file) as an import with the options ``plan`` (:func:`plan_mat`'s keywords) would take it."""
+    tree, version = load_mat(path)
+    items = _describe_tree(tree)
+    count = record_count(path, tree)
+    label = "time base" if count is None else "time base per record"
+    items.append({"name": label, "kind": "as an import with these options takes it", "depth": 0})
+    for i in [None] if count is None else range(count):
+        items.append({"name": "file" if i is None else f"record {i}",
+                      "kind": _time_base_text(Path(path), tree, version, i, plan), "depth": 1})
+    return items
+
+
+def _time_base_text(path: Path, tree: dict[str, Any], version: str, record: int | None, plan: dict[str, Any]) -> str:
+    """``"sample time proc_data.dt = 0.01347 s: 1239 samples, 16.67 s"`` for one record."""
+    from ..exceptions import RobconfError
+
+    try:
+        s = _plan_tree(path, tree, version, "x", record=record, **plan)
+    except RobconfError as exc:
+        return f"not importable as it is: {exc.what}"
+    time, _values = next(iter(s.blocks()))
+    base = next((n[len("time from "):] for n in s.notes if n.startswith("time from ")),
+                next((n for n in s.notes if n.startswith("time = ")), "?"))
+    return f"{base}: {s.samples} samples, {float(time[-1] - time[0]):.4g} s"
+
+
+def _describe_tree(tree: dict[str, Any]) -> list[dict[str, Any]]:
     items: list[dict[str, Any]] = []
 
     def shape(value: Any) -> str:
