@@ -145,7 +145,8 @@ def test_list_shows_variables_records_fields_and_shapes(cli, demos):
     assert "pos: float64 3x1667 (per record: 3x1667, 3x1234, 3x2000)" in text
     listing = describe_sources([path])
     assert listing["sources"][0]["format"] == "mat"
-    assert [i["name"] for i in listing["sources"][0]["items"]] == ["proc_data", "pos", "F", "dt", "info"]
+    names = [i["name"] for i in listing["sources"][0]["items"]]
+    assert names == ["proc_data", "pos", "F", "dt", "info", "time base per record", "record 0", "record 1", "record 2"]
 
 
 def test_list_of_the_real_panda_file(cli, external_data):
