@@ -37,7 +37,10 @@ OutputOpt = Annotated[str | None, typer.Option(
 ListOpt = Annotated[bool, typer.Option(
     "--list", help="Show what the sources hold (variables, records, fields, shapes; streams; topics) and stop.")]
 StreamOpt = Annotated[list[str] | None, _option(
-    "--stream", "NAME", "Stream name of each source, in order (repeat once per source). Default: the file name.")]
+    "--stream", "NAME|NAME=FIELD[a:b]",
+    "Stream name of each source, in order (repeat once per source; default: the file name). "
+    "NAME=FIELD[a:b] instead cuts stream NAME from elements a..b-1 of signal FIELD (0-based, b excluded; "
+    "repeat: one file gives several streams, e.g. --stream active=X[0:13] --stream passive=X[13:26]).")]
 TimeColumnOpt = Annotated[str | None, _option(
     "--time-column", "COLUMN",
     "CSV column / MATLAB or .npz variable holding time in seconds (default: one named time, t, timestamp).")]
@@ -51,9 +54,13 @@ TimeFieldOpt = Annotated[str | None, _option(
     "--time-field", "FIELD", "MATLAB: field or variable holding each record's time vector in seconds (e.g. t).")]
 DtFieldOpt = Annotated[str | None, _option(
     "--dt-field", "FIELD", "MATLAB: field or variable holding each record's sample time in seconds (e.g. dt).")]
-RowsOpt = Annotated[str | None, _option(
-    "--rows", "NAMES", "MATLAB matrix records: names of the rows, x,y,z,... (one signal each) "
-    "or pos=0:3,F=6:9 (0-based ranges, end excluded, one vector signal each).")]
+RowsOpt = Annotated[list[str] | None, _option(
+    "--rows", "FIELD:NAMES",
+    "Name the rows of a matrix: FIELD:pos=0:3,F=7:10 (0-based ranges, end excluded, one vector signal each; "
+    "name=i one row; x,y,z one signal per row, in order). Repeat once per matrix. Without FIELD: the one "
+    "matrix of a MATLAB file.")]
+RenameOpt = Annotated[list[str] | None, _option(
+    "--rename", "OLD=NEW", "Rename a signal, OLD=NEW or STREAM/OLD=NEW (after --stream and --rows; repeatable).")]
 TopicOpt = Annotated[list[str] | None, _option(
     "--topic", "TOPIC[=STREAM]",
     "ROS topic to import, TOPIC or TOPIC=STREAM (repeatable; default: every numeric topic).")]
@@ -91,6 +98,7 @@ def import_(
     time_field: TimeFieldOpt = None,
     dt_field: DtFieldOpt = None,
     rows: RowsOpt = None,
+    rename: RenameOpt = None,
     topics: TopicOpt = None,
     units: UnitOpt = None,
     scale: ScaleOpt = None,
@@ -117,7 +125,8 @@ def import_(
     try:
         options = ImportOptions(
             streams=list(streams or []), time_column=time_column, rate=rate, record=record, time_axis=time_axis,
-            time_field=time_field, dt_field=dt_field, rows=rows, topics=list(topics or []),
+            time_field=time_field, dt_field=dt_field, rows=list(rows or []), topics=list(topics or []),
+            rename=parse_key_values(rename or [], "--rename"),
             units=parse_key_values(units or [], "--unit"),
             scale=_floats(parse_key_values(scale or [], "--scale"), "scale"),
             meta=parse_key_values(meta or [], "--meta"), format=format,

@@ -15,7 +15,7 @@ import hashlib
 import os
 import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,8 @@ _EXTENSIONS = {".csv": "csv", ".tsv": "csv", ".txt": "csv", ".mat": "mat", ".bag
 TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "min": 60.0}
 
 _BAD_NAME = re.compile(r"[/\[\]\s]+")
+#: characters no option value may hold (NUL cannot be stored; others break one-line messages)
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 
 
 def stream_name_from(text: str) -> str:
@@ -149,6 +151,8 @@ class SourceStream:
     samples: int | None = None
     #: a table (``/NAME``, e.g. XDF markers as ``/events``): one block of columns, ``time`` first
     table: bool = False
+    #: signal -> shape of one sample, for the signals whose shape the reader knows when planning
+    shapes: dict[str, tuple[int, ...]] = field(default_factory=dict)
 
 
 @dataclass
@@ -159,7 +163,9 @@ class ImportOptions:
     Attributes
     ----------
     streams : list of str
-        Stream name of each source, in order.
+        Stream name of each source, in order; an item ``NAME=FIELD[a:b]`` (or
+        ``NAME=FIELD``) instead cuts stream ``NAME`` from a signal (see
+        :mod:`robconf.importers.shaping`).
     time_column : str, optional
         CSV column (or MATLAB variable) holding time.
     rate : float, optional
@@ -170,8 +176,12 @@ class ImportOptions:
         Along which axis of a MATLAB matrix samples run.
     time_field, dt_field : str, optional
         MATLAB variable or field holding each record's time vector / sample time (s).
-    rows : str, optional
-        Names of the rows of a MATLAB matrix record (``x,y,z`` or ``pos=0:3,F=6:9``).
+    rows : list of str
+        ``FIELD:name=a:b,...`` names the rows of matrix (signal) ``FIELD``, one item per
+        matrix; an item without ``FIELD:`` names the rows of the one matrix of a MATLAB
+        file (``x,y,z`` or ``pos=0:3,F=6:9``). A single string is one item.
+    rename : dict
+        ``OLD`` or ``STREAM/OLD`` -> new signal name.
     topics : list of str
         ROS topics (``TOPIC`` or ``TOPIC=STREAM``).
     units, scale, meta : dict
@@ -190,7 +200,8 @@ class ImportOptions:
     time_axis: str = "auto"
     time_field: str | None = None
     dt_field: str | None = None
-    rows: str | None = None
+    rows: list[str] | str | None = None
+    rename: dict[str, str] = field(default_factory=dict)
     topics: list[str] = field(default_factory=list)
     units: dict[str, str] = field(default_factory=dict)
     scale: dict[str, float] = field(default_factory=dict)
@@ -284,18 +295,26 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     """
     if not sources:
         raise UsageError("no source given", "robconf import", "give one or more files to import")
-    _check_options(options, len(sources))
+    from .shaping import parse_rename, parse_rows_options, parse_streams, shape_streams
+
+    names, cuts = parse_streams(options.streams)
+    unscoped, scoped = parse_rows_options(options.rows)
+    renames = parse_rename(options.rename)
+    _check_options(options, names, len(sources))
     formats = [detect_format(src, options.format) for src in sources]
-    for field_name, applies_to in (("record", "mat"), ("rows", "mat"), ("time_field", "mat"), ("dt_field", "mat"),
-                             ("topics", "bag")):
-        if getattr(options, field_name) not in (None, []) and applies_to not in formats:
+    for field_name, given, applies_to in (("record", options.record, "mat"), ("rows", unscoped, "mat"),
+                                          ("time_field", options.time_field, "mat"),
+                                          ("dt_field", options.dt_field, "mat"), ("topics", options.topics, "bag")):
+        if given not in (None, []) and applies_to not in formats:
             what = {"mat": "MATLAB struct arrays", "bag": "ROS bags"}[applies_to]
+            hint = "name the matrix: {rows} FIELD:name=a:b" if field_name == "rows" else None
             raise OptionError(field_name, f"{{{field_name}}} applies to {what}, but no source is a {applies_to} file",
-                              "{" + field_name + "}")
+                              "{" + field_name + "}", hint)
     planned: list[SourceStream] = []
     for i, (src, fmt) in enumerate(zip(sources, formats)):
-        name = options.streams[i] if i < len(options.streams) else None
-        planned.extend(plan_source(src, fmt, name, options))
+        name = names[i] if i < len(names) else None
+        planned.extend(plan_source(src, fmt, name, replace(options, rows=unscoped)))
+    planned = shape_streams(planned, cuts, scoped, renames)
     seen: dict[str, str] = {}
     for s in planned:
         if s.name in seen:
@@ -310,9 +329,9 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     return planned
 
 
-def _check_options(options: ImportOptions, n_sources: int) -> None:
-    if len(options.streams) > n_sources:
-        raise OptionError("streams", f"{len(options.streams)} {{streams}} names for {n_sources} sources", "{streams}",
+def _check_options(options: ImportOptions, names: list[str], n_sources: int) -> None:
+    if len(names) > n_sources:
+        raise OptionError("streams", f"{len(names)} {{streams}} names for {n_sources} sources", "{streams}",
                           "give one {streams} NAME per source, in the order of the sources")
     if options.rate is not None and not (np.isfinite(options.rate) and options.rate > 0):
         raise ParameterError("rate", "a positive number of samples per second", options.rate)
@@ -322,10 +341,19 @@ def _check_options(options: ImportOptions, n_sources: int) -> None:
         raise ParameterError("record", "0 or more (0 is the first element)", options.record)
     if options.time_field is not None and options.time_column is not None:
         raise OptionError("time_field", "give either {time_field} or {time_column}, not both")
-    for given in options.streams:
-        if stream_name_from(given) != given:
-            raise OptionError("streams", f"bad stream name {given!r}", "{streams}",
-                              "use letters, digits, '_', '-' or '.'")
+    from .mat_records import valid_name
+
+    for key, unit in options.units.items():
+        if _CONTROL.search(str(unit)) or any(c in str(unit) for c in "{}[]"):
+            raise OptionError("units", f"{{units}} {key}: bad unit {unit!r}", "{units}",
+                              "a unit is plain text such as N, m/s or deg/s (no brackets or control characters)")
+    for key, value in options.meta.items():
+        if not valid_name(str(key)):
+            raise OptionError("meta", f"bad {{meta}} key {key!r}", "{meta}",
+                              "use letters, digits, '_', '-' or '.' (subject, session, ...)")
+        if isinstance(value, str) and _CONTROL.search(value):
+            raise OptionError("meta", f"{{meta}} {key}: the value holds a control character", "{meta}",
+                              "metadata values are one line of text")
 
 
 def plan_source(src: str | os.PathLike, fmt: str, name: str | None, options: ImportOptions) -> list[SourceStream]:
@@ -338,10 +366,11 @@ def plan_source(src: str | os.PathLike, fmt: str, name: str | None, options: Imp
         return [plan_csv(src, default, time_column=options.time_column, rate=options.rate)]
     if fmt == "mat":
         from .mat import plan_mat
+        from .shaping import parse_rows_options
 
         return [plan_mat(src, default, record=options.record, time_axis=options.time_axis,
                          time_variable=options.time_field or options.time_column, dt_field=options.dt_field,
-                         rate=options.rate, rows=options.rows)]
+                         rate=options.rate, rows=parse_rows_options(options.rows)[0])]
     if fmt == "npz":
         from .npz import plan_npz
 

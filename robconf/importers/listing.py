@@ -8,6 +8,7 @@ from dataclasses import replace
 from typing import Any
 
 from . import ImportOptions, detect_format, plan_source
+from .shaping import parse_rows_options
 
 __all__ = ["describe_sources"]
 
@@ -30,7 +31,7 @@ def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOption
 
             items = describe_mat(src, time_axis=options.time_axis, time_variable=options.time_field or
                                  options.time_column, dt_field=options.dt_field, rate=options.rate,
-                                 rows=options.rows)
+                                 rows=parse_rows_options(options.rows)[0])
         else:
             needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
             items = []

@@ -397,6 +397,7 @@ def _plan_tree(path: Path, tree: dict[str, Any], version: str, stream: str, *, r
                         "; ".join(f"{w}: {why}" for w, why in skipped) or None)
     if along_columns:
         notes.append("samples along columns (MATLAB k x T) for " + ", ".join(along_columns))
+    time: np.ndarray
     if rate is not None:
         time = np.arange(length) / rate
         notes.append(f"time = sample / {rate:g} Hz from 0 s")
@@ -430,6 +431,7 @@ def _plan_tree(path: Path, tree: dict[str, Any], version: str, stream: str, *, r
         notes=notes,
         record=record_info,
         samples=length,
+        shapes={k: tuple(v.shape[1:]) for k, v in signals.items()},
     )
 
 
@@ -606,8 +608,7 @@ def _time_base(path: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any],
     if chosen.kind == "vector":
         return _TimeBase(key=f"variable {chosen.key!r}", time=np.asarray(chosen.value, dtype=np.float64).ravel(),
                          length=length)
-    what = scope.where(chosen.key) + (f" sample time {chosen.key} = {chosen.sample_time:.4g} s"
-                                      if chosen.kind == "step" else f" rate {chosen.key} = {float(chosen.value):.6g} Hz")
+    what = scope.where(chosen.key) + " " + chosen.what()
     return _TimeBase(key=what, step=chosen.sample_time)
 
 

@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DataError, ParameterError
-from . import signal_name_from
 
 __all__ = [
-    "RowName", "parse_rows", "records_of", "record_arrays", "pick_record", "check_cells", "split_rows", "kind_of",
+    "RowName", "parse_rows", "valid_name", "records_of", "record_arrays", "pick_record", "check_cells", "split_rows",
+    "kind_of",
 ]
 
 
@@ -34,33 +34,40 @@ class RowName:
     vector: bool
 
 
-_RANGE = re.compile(r"^(?P<a>\d+)(?::(?P<b>\d+))?$")
-
-
 def parse_rows(text: str | None) -> list[RowName]:
     """``"x,y,z"`` or ``"pos=0:3,F=6:9,Fz=8"`` -> the row names (empty for None).
+
+    Ranges are read by :func:`robconf._util.parse_range` (0-based, end excluded), the one
+    range syntax of robconf.
 
     Raises
     ------
     ParameterError
         A malformed item, an empty range, a name given twice or overlapping ranges.
     """
+    from .._util import parse_range
+    from ..exceptions import UsageError
+
     if text is None:
         return []
     out: list[RowName] = []
     for position, item in enumerate(part.strip() for part in text.split(",")):
         name, sep, span = (s.strip() for s in item.partition("="))
-        if not name or signal_name_from(name) != name:
-            raise ParameterError("rows", "comma-separated signal names, e.g. x,y,z or pos=0:3,F=6:9", text)
+        if not valid_name(name):
+            raise ParameterError("rows", "comma-separated signal names, e.g. x,y,z or pos=0:3,F=6:9 "
+                                 "(letters, digits, '_', '-', '.')", text)
         if not sep:
             out.append(RowName(name, position, position + 1, False))
             continue
-        m = _RANGE.match(span)
-        start = int(m.group("a")) if m else -1
-        stop = int(m.group("b")) if m and m.group("b") else start + 1
-        if not m or stop <= start:
-            raise ParameterError("rows", f"NAME=START:STOP with STOP > START (0-based, STOP excluded) for {name}", text)
-        out.append(RowName(name, start, stop, m.group("b") is not None))
+        if span.isdigit():
+            out.append(RowName(name, int(span), int(span) + 1, False))
+            continue
+        try:
+            start, stop = parse_range(span)
+        except UsageError:
+            raise ParameterError("rows", f"NAME=START:STOP with STOP > START (0-based, STOP excluded) for {name}",
+                                 text) from None
+        out.append(RowName(name, start, stop, True))
     names = [r.name for r in out]
     if len(set(names)) != len(names):
         raise ParameterError("rows", "distinct names", text)
@@ -68,6 +75,15 @@ def parse_rows(text: str | None) -> list[RowName]:
     if any(b[0] < a[1] for a, b in zip(taken, taken[1:])):
         raise ParameterError("rows", "ranges that do not overlap", text)
     return out
+
+
+#: a name the user gives for a stream or signal: a valid HDF5 name and robconf address part
+_NAME = re.compile(r"^[\w.\-]+$")
+
+
+def valid_name(text: str) -> bool:
+    """Whether ``text`` can name a stream or signal (letters, digits, ``_``, ``-``, ``.``)."""
+    return bool(_NAME.match(text)) and text not in (".", "..")
 
 
 def _cell_items(value: np.ndarray) -> list[Any]:

@@ -109,4 +109,5 @@ def plan_npz(path: str | os.PathLike, stream: str, *, time_variable: str | None 
         notes=notes,
         record=SourceRecord.of(path, "npz", file_sha256(path)),
         samples=length,
+        shapes={names[n]: tuple(numeric[n][1:]) for n in signals},
     )
