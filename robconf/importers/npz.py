@@ -61,8 +61,14 @@ def plan_npz(path: str | os.PathLike, stream: str, *, time_variable: str | None 
     for name, (shape, dtype) in headers.items():
         if dtype.kind not in "iufb" or dtype.hasobject:
             skipped.append((name, f"{dtype} values (not numeric)"))
+        elif any(int(d) < 0 for d in shape):
+            raise DataError(f"array {name} declares shape {tuple(shape)}", f"{path}:{name}",
+                            "a dimension below 0: the archive is corrupt")
         elif len(shape) == 0 or shape[0] < 1:
             skipped.append((name, "a scalar or empty array"))
+        elif 0 in shape[1:]:
+            raise DataError(f"array {name} has shape {tuple(shape)}: no values per sample", f"{path}:{name}",
+                            "every array needs at least one value per sample")
         else:
             check_read_size(int(np.prod(shape, dtype=np.int64)) * dtype.itemsize, f"{path}:{name}", "array")
             numeric[name] = shape

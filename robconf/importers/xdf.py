@@ -122,7 +122,12 @@ def plan_xdf(path: str | os.PathLike, *, stream: str | None = None, synchronize_
             empty.append(label)
             continue
         if str(_first(info, "channel_format", "")) == "string":
-            events.append((times, [str(row[0]) if len(row) else "" for row in series], label))
+            values = [str(row[0]) if len(row) else "" for row in series]
+            bad = next((i for i, v in enumerate(values) if "\x00" in v), None)
+            if bad is not None:  # HDF5 text cannot hold NUL, and dropping it would change the marker
+                raise DataError(f"marker {bad} of stream {label!r} holds a NUL character", str(path),
+                                f"at time {times[bad]:.6g} s; markers are text")
+            events.append((times, values, label))
             continue
         name = _clean(label)
         base, k = name, 2
