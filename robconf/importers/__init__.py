@@ -47,10 +47,11 @@ FORMATS = {
     "bag": "ROS 1 .bag file, ROS 2 bag folder or its .db3 / .mcap file (rosbags)",
     "xdf": "Lab Streaming Layer recording, .xdf (pyxdf)",
     "npz": "NumPy .npz archive of arrays",
+    "npy": "NumPy .npy array, one recording (samples along the first axis)",
 }
 
 _EXTENSIONS = {".csv": "csv", ".tsv": "csv", ".txt": "csv", ".mat": "mat", ".bag": "bag", ".db3": "bag", ".mcap": "bag",
-               ".xdf": "xdf", ".xdfz": "xdf", ".npz": "npz"}
+               ".xdf": "xdf", ".xdfz": "xdf", ".npz": "npz", ".npy": "npy"}
 
 #: seconds per unit, for ``--unit time=ms`` and CSV time columns recorded in other units
 TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "min": 60.0}
@@ -253,6 +254,8 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
         return "xdf"
     if head.startswith(b"PK\x03\x04") and ext == ".npz":
         return "npz"
+    if head.startswith(b"\x93NUMPY"):
+        return "npy"
     if head.startswith(b"\x89HDF"):
         raise DataError(
             "source is an HDF5 file, not a lab recording robconf imports",
@@ -262,7 +265,7 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
     raise SourceError(
         f"unknown format of {p.name!r}",
         str(p),
-        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat, ROS bags, XDF and .npz; name the format with "
+        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat, ROS bags, XDF, .npz and .npy; name the format with "
         "{format} " + "|".join(FORMATS),
     )
 
@@ -375,6 +378,10 @@ def plan_source(src: str | os.PathLike, fmt: str, name: str | None, options: Imp
         from .npz import plan_npz
 
         return [plan_npz(src, default, time_variable=options.time_column, rate=options.rate)]
+    if fmt == "npy":
+        from .npz import plan_npy
+
+        return [plan_npy(src, default, rate=options.rate)]
     if fmt == "xdf":
         from .xdf import plan_xdf
 

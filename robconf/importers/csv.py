@@ -1,5 +1,10 @@
 """CSV import: a header row, a sniffed delimiter, a time column or a fixed rate (docs/method.md §9).
 
+What real files look like is read too: a header written as ``#`` comment lines (``# Labels:=
+acc_x acc_y``, ``# Sampling Rate (Hz):= 100``, ``# Units:= m/s^2``, or ``# time x y z`` over
+the data), and the multi-row header of a Vicon Nexus export (title, rate row, marker names
+over their X/Y/Z columns, component row, units row; time from Frame and Sub Frame).
+
 The file is read in blocks of bytes cut at line ends; each block is parsed by numpy's C
 parser and appended to the log, so a file of any size is imported with bounded memory. When
 numpy rejects a block, the block is parsed again cell by cell to say exactly which line and
@@ -19,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._logging import logger
 from ..exceptions import DataError
 from . import TIME_UNITS, SourceRecord, SourceStream, signal_name_from
 from .errors import OptionError, SourceError
@@ -58,6 +64,68 @@ def _parse_header_name(raw: str) -> tuple[str, str | None, int | None]:
     return text, unit, None
 
 
+def _vicon_header(lines: list[str], layout: _Layout) -> bool:
+    """Read a Vicon Nexus export header (title, rate, names over columns, Frame/Sub Frame
+    and component row, units row) into ``layout``; False when ``lines`` are not one.
+
+    The names row names each marker (or device) once, over its columns; the component row
+    names the columns (``X,Y,Z`` of a marker, ``EMG1`` of a device). Columns are named
+    ``marker[i] [unit]`` for markers (one 3-wide vector signal each), ``channel [unit]``
+    otherwise, so the header parser gathers them as for any CSV.
+    """
+    if len(lines) < 5:
+        return False
+    rows = [next(_csv.reader([line]), []) for line in lines[:5]]
+    title, rate, over, columns, units = rows
+    if not (title and title[0].strip() and not _is_number(title[0]) and not any(c.strip() for c in title[1:])):
+        return False
+    if not (rate and _is_number(rate[0]) and not any(c.strip() for c in rate[1:])):
+        return False
+    if [c.strip().lower() for c in columns[:2]] != ["frame", "sub frame"]:
+        return False
+    layout.delimiter = ","
+    layout.file_rate = (float(rate[0]), f"the rate row of the {title[0].strip()} header")
+    width = len(columns)
+    over = (over + [""] * width)[:width]
+    units = (units + [""] * width)[:width]
+    owners: list[str] = []
+    current = ""
+    for i in range(width):
+        current = over[i].strip() or current
+        owners.append(current)
+    names = ["Frame", "Sub Frame"]
+    axes = {"x": 0, "y": 1, "z": 2}
+    for i in range(2, width):
+        col, owner, unit = columns[i].strip(), owners[i], units[i].strip()
+        span = [j for j in range(2, width) if owners[j] == owner]
+        is_xyz = owner and [columns[j].strip().lower() for j in span] == ["x", "y", "z"]
+        if is_xyz:
+            name = f"{owner}[{axes[col.lower()]}]"
+        elif not col:
+            name = ""
+        elif _is_number(col):
+            name = f"{owner} {col}" if owner else f"column{i + 1}"
+        else:
+            name = col
+        names.append(f"{name} [{unit}]" if name and unit else name)
+    layout.names = names
+    return True
+
+
+def _rows_per_frame(data: list[str], split) -> int:
+    """Rows of one frame (the first full one) of a Frame, Sub Frame export."""
+    frames = []
+    for line in data:
+        cells = split(line)
+        if len(cells) < 2 or not _is_number(cells[0]):
+            break
+        frames.append(float(cells[0]))
+    if not frames:
+        return 1
+    counts = [frames.count(f) for f in sorted(set(frames))]
+    return max(counts[1:-1] or counts)
+
+
 class _Layout:
     """Where the header and the data start, and how cells are separated."""
 
@@ -91,6 +159,9 @@ class _Layout:
         header = lines[header_line]
         # "# units: a=N, b=m/s" is how robconf export records units; read them back.
         self.comment_units: dict[str, str] = {}
+        #: "# key:= value" lines of a Simple Text Format header (rate, units, labels)
+        self.comment_keys: dict[str, str] = {}
+        spelled: dict[str, str] = {}
         for line in lines[:self.header_line]:
             text = line.lstrip("#").strip()
             if text.startswith("units:"):
@@ -98,11 +169,31 @@ class _Layout:
                     key, sep, unit = item.partition("=")
                     if sep and key.strip() and unit.strip():
                         self.comment_units[key.strip()] = unit.strip()
-        data = [line for line in lines[self.header_line + 1:self.header_line + 50] if line.strip()]
+            key, sep, value = text.partition(":=")
+            if sep:
+                self.comment_keys[key.strip().lower()] = value.strip()
+                spelled[key.strip().lower()] = key.strip()
+        self._spelled = spelled
+        #: the file's own rate (samples per second) and the header line it comes from
+        self.file_rate: tuple[float, str] | None = None
+        #: (frame rate, rows per frame) when time comes from Frame and Sub Frame columns (Vicon Nexus)
+        self.frames: tuple[float, int] | None = None
+        self.names: list[str] = []
+        if _vicon_header(lines[header_line:header_line + 5], self):
+            header_line += 4
+            self.header_line = header_line
+            data = [line for line in lines[header_line + 1:] if line.strip()]
+            self.frames = (self.file_rate[0] if self.file_rate else 0.0, _rows_per_frame(data, self._split))
+        else:
+            data = [line for line in lines[self.header_line + 1:self.header_line + 50] if line.strip()]
+            self.delimiter = self._sniff(header, data)
+            self.names = self._split(header)
+            if all(_is_number(n) for n in self.names if n.strip()) and header_line > 0:
+                # No header row: names (and rate, units) from the '#' lines above the data.
+                self._names_from_comments(lines[:header_line], [header, *data], path)
         #: bytes of a data row, from the first rows (sizes the chunks of the log: an estimate)
+        data = data[:50]
         self.row_bytes = max(1, sum(len(line.encode()) + 1 for line in data) // max(1, len(data)))
-        self.delimiter = self._sniff(header, data)
-        self.names = self._split(header)
         # Byte offset of the first data line.
         offset = 3 if self.bom else 0
         with open(path, "rb") as fh:
@@ -110,6 +201,35 @@ class _Layout:
             for _ in range(self.header_line + 1):
                 offset += len(fh.readline())
         self.data_offset = offset
+
+    def _names_from_comments(self, comments: list[str], data: list[str], path: Path) -> None:
+        """Column names of a file without a header row, from its '#' lines: a ``Labels:=``
+        line (BITalino / BioSPPy Simple Text Format, with ``Units:=`` and ``Sampling Rate
+        (Hz):=``), else a last comment line of as many words as there are columns
+        (``# time x y z``). The data row read as a header becomes the first data row."""
+        self.delimiter = self._sniff(data[0], data[1:])
+        count = len(self._split(data[0]))
+        labels = self.comment_keys.get("labels")
+        names = self._split(labels) if labels is not None else []
+        if len(names) != count and labels is not None:
+            names = labels.split()
+        if len(names) != count:
+            last = comments[-1].lstrip("#").strip() if comments else ""
+            names = last.split() if ":=" not in last else []
+        if len(names) != count:
+            return  # plan_csv refuses the file: its first row is numbers
+        unit = self.comment_keys.get("units")
+        units = [unit] * count if unit and len(unit.split()) != count else (unit.split() if unit else [None] * count)
+        self.names = [f"{n} [{u}]" if u else n for n, u in zip(names, units)]
+        self.header_line -= 1  # the data start on the line read as the header
+        for key, value in self.comment_keys.items():
+            if re.search(r"(sampl\w*|frame)\s*(rate|frequency)", key):
+                try:
+                    rate = float(value.split()[0])
+                except (ValueError, IndexError):
+                    continue
+                if rate > 0 and np.isfinite(rate):
+                    self.file_rate = (rate, f"'# {self._spelled[key]}:= {value}'")
 
     def _sniff(self, header: str, data: list[str]) -> str | None:
         sample = "\n".join([header, *data[:20]])
@@ -176,10 +296,29 @@ def plan_csv(
         raise DataError(f"duplicate column name {dup!r}", f"{path}:{layout.header_line + 1}",
                         "give every column its own name")
 
-    time_index = _time_index(path, raw_names, parsed, time_column, rate)
     notes: list[str] = []
     skipped: list[tuple[str, str]] = []
-    if time_index is not None and rate is not None:
+    frames = None
+    if layout.file_rate is not None:
+        own, where = layout.file_rate
+        if rate is not None and abs(rate - own) > 0.01 * own:
+            logger.warning(f"{path.name}: the given rate {rate:g} Hz differs from the file's own {own:g} Hz "
+                           f"({where}); the given rate is used")
+        if rate is None and time_column is None:
+            rate = own
+            if layout.frames is None:
+                notes.append(f"rate {own:g} Hz from {where}")
+    if layout.frames is not None and time_column is None:
+        frames = (rate, layout.frames[1])
+        skipped += [("column 'Frame'", "time comes from Frame and Sub Frame"),
+                    ("column 'Sub Frame'", "time comes from Frame and Sub Frame")]
+    time_index = None if frames else _time_index(path, raw_names, parsed, time_column, rate)
+    if frames:
+        assert rate is not None  # a Vicon header always has its rate row
+        notes.append(f"time = ((Frame - 1) * {frames[1]} + Sub Frame) / {rate:g} Hz (the export's Frame, "
+                     f"Sub Frame columns and rate row)")
+        use_time = None
+    elif time_index is not None and rate is not None:
         skipped.append((f"column {raw_names[time_index]!r}", f"time comes from the rate {rate:g} Hz"))
         notes.append(f"time = row / {rate:g} Hz from 0 s")
         use_time = None
@@ -207,7 +346,9 @@ def plan_csv(
             units[name] = unit
 
     for i, (name, unit, element) in enumerate(parsed):
-        if i == time_index:
+        if i == time_index or (frames and i < 2) or not raw_names[i]:
+            if not raw_names[i] and i != time_index:
+                skipped.append((f"column {i + 1}", "no name in the header"))
             continue
         if element is not None:
             if element in elements.setdefault(name, {}):
@@ -246,7 +387,7 @@ def plan_csv(
 
     record = SourceRecord.of(path, "csv")
     reader = _BlockReader(path, layout, raw_names, use_time, rate, signals,
-                          TIME_UNITS[time_unit] if time_unit else 1.0, record)
+                          TIME_UNITS[time_unit] if time_unit else 1.0, record, frames)
     return SourceStream(
         name=stream,
         source=str(path),
@@ -288,7 +429,7 @@ def _time_index(path: Path, raw: list[str], parsed: list, time_column: str | Non
 class _BlockReader:
     """Parses the data rows block by block, hashing the bytes as they are read."""
 
-    def __init__(self, path, layout, names, time_index, rate, signals, time_factor, record):
+    def __init__(self, path, layout, names, time_index, rate, signals, time_factor, record, frames=None):
         self.path = path
         self.layout = layout
         self.names = names
@@ -298,6 +439,7 @@ class _BlockReader:
         self.signals = signals
         self.time_factor = time_factor
         self.record = record
+        self.frames = frames
         self.bytes_read = 0
 
     def _chunks(self) -> Iterator[tuple[int, str]]:
@@ -341,7 +483,10 @@ class _BlockReader:
             values = self._parse(line_no, text)
             if not len(values):
                 continue
-            if self.time_index is not None:
+            if self.frames is not None:
+                sample_rate, per_frame = self.frames  # the rate row is the rate of the rows (samples)
+                time = ((values[:, 0] - 1) * per_frame + values[:, 1]) / sample_rate
+            elif self.time_index is not None:
                 time = values[:, self.time_index] * self.time_factor
                 steps = np.diff(np.concatenate(([prev_time], time)))
                 if not (np.isfinite(time).all() and (steps > 0).all()):

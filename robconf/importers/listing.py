@@ -33,7 +33,7 @@ def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOption
                                  options.time_column, dt_field=options.dt_field, rate=options.rate,
                                  rows=parse_rows_options(options.rows)[0])
         else:
-            needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
+            needs_time = fmt in ("csv", "npz", "npy") and options.rate is None and options.time_column is None
             items = []
             for s in plan_source(src, fmt, None, replace(options, rate=1.0) if needs_time else options):
                 kind = f"table of {len(s.signals) + 1} columns" if s.table else f"stream of {len(s.signals)} signals"

@@ -20,7 +20,7 @@ from ..io._guards import check_read_size
 from . import SourceRecord, SourceStream, file_sha256, signal_name_from
 from .errors import OptionError
 
-__all__ = ["plan_npz"]
+__all__ = ["plan_npz", "plan_npy"]
 
 _TIME_NAMES = ("time", "t")
 
@@ -34,13 +34,68 @@ def _headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
                 if not info.filename.endswith(".npy"):
                     continue
                 with zf.open(info) as fh:
-                    major, _minor = np.lib.format.read_magic(fh)
-                    read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
-                    shape, _fortran, dtype = read(fh)
-                out[info.filename[:-4]] = (tuple(shape), dtype)
+                    out[info.filename[:-4]] = _read_header(fh, f"{path}:{info.filename}")
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
         raise DataError("not a readable NumPy .npz archive", str(path), f"{type(exc).__name__}: {exc}") from exc
     return out
+
+
+def _read_header(fh, where: str) -> tuple[tuple[int, ...], np.dtype]:
+    major, _minor = np.lib.format.read_magic(fh)
+    read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+    shape, _fortran, dtype = read(fh)
+    return tuple(shape), dtype
+
+
+def plan_npy(path: str | os.PathLike, stream: str, *, rate: float | None = None) -> SourceStream:
+    """Plan the import of one ``.npy`` array (one recording, samples along the first axis) as
+    one stream with the signal ``data``; a ``.npy`` holds no time base, so ``rate`` is needed.
+
+    Raises
+    ------
+    OptionError
+        No rate.
+    DataError
+        Not a readable ``.npy`` file, not numeric (object arrays are never unpickled), a
+        forged or empty shape.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            shape, dtype = _read_header(fh, str(path))
+    except (ValueError, OSError, EOFError) as exc:
+        raise DataError("not a readable NumPy .npy file", str(path), f"{type(exc).__name__}: {exc}") from exc
+    name = "data"
+    if dtype.kind not in "iufb" or dtype.hasobject:
+        raise DataError(f"array holds {dtype} values, not numbers", str(path), "robconf imports numeric arrays")
+    if any(int(d) < 0 for d in shape):
+        raise DataError(f"array declares shape {shape}", str(path), "a dimension below 0: the file is corrupt")
+    if len(shape) == 0 or shape[0] < 1 or 0 in shape[1:]:
+        raise DataError(f"array has shape {shape}: no samples", str(path),
+                        "samples run along the first axis, with at least one value each")
+    check_read_size(int(np.prod(shape, dtype=np.int64)) * dtype.itemsize, str(path), "array")
+    if rate is None:
+        raise OptionError("rate", "a .npy file holds no time base", str(path),
+                          "give the sampling rate with {rate} HZ")
+    length = shape[0]
+
+    def blocks():
+        values = np.load(path, allow_pickle=False, mmap_mode="r")
+        for start in range(0, length, 65536):  # bounded pieces of a memory-mapped array
+            stop = min(length, start + 65536)
+            yield np.arange(start, stop) / rate, {name: np.asarray(values[start:stop])}
+
+    return SourceStream(
+        name=stream,
+        source=str(path),
+        signals=[name],
+        blocks=blocks,
+        attrs={"source_format": "npy"},
+        notes=[f"time = sample / {rate:g} Hz from 0 s", f"the array {'x'.join(map(str, shape))} as signal {name!r}"],
+        record=SourceRecord.of(path, "npy", file_sha256(path)),
+        samples=length,
+        shapes={name: tuple(shape[1:])},
+    )
 
 
 def plan_npz(path: str | os.PathLike, stream: str, *, time_variable: str | None = None,
