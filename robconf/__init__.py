@@ -25,6 +25,7 @@ from .exceptions import DataError, ModelError, ParameterError, RobconfError, Spe
 _LAZY = {
     # logs
     "read_log": "log",
+    "read_file": "importers.reading",
     "Log": "log",
     "Signal": "log",
     "Stream": "logdata",

@@ -161,6 +161,11 @@ class Step(ABC):
     def _compute(self, log: Log) -> Result:
         """The step itself, on a checked parameter set."""
 
+    def run(self, log: Log | str | os.PathLike, output: str | os.PathLike | None, *, in_place: bool = False,
+            plot: str | os.PathLike | None = None, verbose: Any = None) -> Result:
+        """:func:`run_step` of this step (the import step, which reads a lab file, overrides it)."""
+        return run_step(self, log, output, in_place=in_place, plot=plot, verbose=verbose)
+
     def __repr__(self) -> str:
         params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items() if v is not None)
         return f"{type(self).__name__}({params})"
@@ -234,6 +239,7 @@ STEPS: Mapping[str, str] = {
     "detect-reactions": "robconf.reactions:DetectReactions",
     "score": "robconf.scoring.confidence:Score",
     "roles": "robconf.role_change:Roles",
+    "import": "robconf.importers.step:Import",
 }
 
 

@@ -48,7 +48,7 @@ from typing import Any
 from .exceptions import DataError, ParameterError, RobconfError, UsageError
 from .export import spreadsheet_safe
 from .io.files import atomic_text
-from .pipeline import IMPORT, Pipeline, StepSpec, build_step, load_pipeline, parse_pipeline
+from .pipeline import Pipeline, StepSpec, build_step, load_pipeline, parse_pipeline
 from .progress import ProgressCallback, no_progress
 
 __all__ = [
@@ -199,8 +199,6 @@ def _work_dir(result: Path, pid: int) -> Path:
 def _run_steps(job: LogJob) -> None:
     """Run every step of the pipeline on one log, in this process; the result appears only when
     all succeed (intermediates and figures live in a work folder beside it until then)."""
-    from .base import run_step
-
     result = Path(job.result)
     result.parent.mkdir(parents=True, exist_ok=True)
     work = _work_dir(result, os.getpid())
@@ -216,12 +214,7 @@ def _run_steps(job: LogJob) -> None:
                 plot = work / f"step{i}.{step.plot}"
                 plots.append((plot, _plot_path(job, step)))
             try:
-                if step.name == IMPORT:
-                    from .importers import ImportOptions, import_sources
-
-                    import_sources([src], dest, ImportOptions(**step.options))
-                else:
-                    run_step(build_step(step, job.pipeline.base), src, dest, plot=plot)
+                build_step(step, job.pipeline.base).run(src, dest, plot=plot)
             except RobconfError as exc:
                 raise _StepFailed(step.name, str(exc)) from None
             if i > 0 and src != job.log:

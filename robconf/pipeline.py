@@ -34,14 +34,14 @@ __all__ = ["IMPORT", "StepSpec", "Pipeline", "parse_pipeline", "load_pipeline", 
 #: parameters a pipeline may not set: the batch owns input, output and where figures go
 _RESERVED = {"output", "o", "in_place", "json", "quiet", "q", "help", "plot", "log", "verbose"}
 
-#: the step that builds a log from lab files (not a Step: it has no input log), and its group
+#: the step that builds a log from lab files (it reads a lab file, not a log), and its group
 IMPORT = "import"
 _IMPORT_GROUP = "/streams"
 
 def _known_steps() -> list[str]:
     from .base import STEPS
 
-    return [IMPORT, *STEPS]
+    return [IMPORT, *(name for name in STEPS if name != IMPORT)]
 
 
 def _step_group(name: str) -> str:
@@ -245,8 +245,6 @@ def _check_step(step: StepSpec, place: str, base: str) -> None:
         if isinstance(value, str) and not Path(_resolve(value, base)).is_file():
             raise SpecError(f"file not found: {_resolve(value, base)}", f"{place}.{key}",
                             "relative paths are relative to the pipeline file")
-    if step.name == IMPORT:
-        return
     try:
         build_step(step, base).check()
     except ParameterError as exc:

@@ -484,34 +484,49 @@ def write_import(
     DataError
         Bad data found while reading the blocks (the partial output is removed).
     """
+    prov, records = _import_provenance(options, command)
+    with write_result(None, dest, provenance=prov) as out:
+        summary = {"output": str(dest), **fill_import(out, planned, options, records, progress)}
+    return summary
+
+
+def _import_provenance(options: ImportOptions,
+                       command: list[str] | None) -> tuple[_ImportProvenance, list[SourceRecord]]:
+    """The provenance of an import, and the list of source records it will record (filled
+    while the streams are written)."""
     records: list[SourceRecord] = []
     prov_kwargs: dict[str, Any] = {"parameters": options.as_parameters()}
     if command is not None:
         prov_kwargs["command"] = list(command)
-    prov = _ImportProvenance(records, **prov_kwargs)
-    summary: dict[str, Any] = {"output": str(dest), "streams": {}}
+    return _ImportProvenance(records, **prov_kwargs), records
+
+
+def fill_import(out: Any, planned: list[SourceStream], options: ImportOptions, records: list[SourceRecord],
+                progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Write the planned streams into ``out`` (a result writer: a file or in memory), block by
+    block; the summary (see :func:`write_import`), without ``output``."""
+    summary: dict[str, Any] = {"streams": {}}
     total = sum(max(1, s.work) for s in planned)
-    with write_result(None, dest, provenance=prov) as out:
-        done = 0
-        for s in planned:
-            base = done
+    done = 0
+    for s in planned:
+        base = done
 
-            def tick(s=s, base=base) -> None:
-                if progress is not None:
-                    progress(base + min(s.work, s.done() if s.done else 0), total)
-
-            if s.table:
-                summary.setdefault("tables", {})[s.name] = _write_table(out, s)
-            else:
-                summary["streams"][s.name] = _write_stream(out, s, options, tick)
-            done += max(1, s.work)
+        def tick(s=s, base=base) -> None:
             if progress is not None:
-                progress(done, total)
-            if s.record is not None and s.record not in records:
-                records.append(s.record)
-        meta = {key: _meta_value(value) for key, value in options.meta.items()}
-        meta.setdefault("imported_from", [r.file for r in records])
-        out.set_attrs("meta", meta)
+                progress(base + min(s.work, s.done() if s.done else 0), total)
+
+        if s.table:
+            summary.setdefault("tables", {})[s.name] = _write_table(out, s)
+        else:
+            summary["streams"][s.name] = _write_stream(out, s, options, tick)
+        done += max(1, s.work)
+        if progress is not None:
+            progress(done, total)
+        if s.record is not None and s.record not in records:
+            records.append(s.record)
+    meta = {key: _meta_value(value) for key, value in options.meta.items()}
+    meta.setdefault("imported_from", [r.file for r in records])
+    out.set_attrs("meta", meta)
     summary["meta"] = {k: (v if not isinstance(v, list) else list(v)) for k, v in meta.items()}
     summary["sources"] = [r.as_dict() for r in records]
     return summary
