@@ -293,3 +293,37 @@ def test_odd_characters_in_any_option_are_one_line_usage_errors(cli, lasa_like, 
         return
     one_line_error(result, 2, "")
     assert "internal error" not in result.output and not out.exists()
+
+
+# --------------------------------------------------------------------------- v7.3 read lazily
+def test_v73_large_arrays_are_read_in_pieces(tmp_path, monkeypatch):
+    """Arrays above LAZY_BYTES stay in the file and are read piece by piece along time;
+    values and time equal the whole-file read."""
+    from test_import_mat import write_mat73
+
+    from robconf.importers import mat73
+
+    rng = np.random.default_rng(4)
+    n = 5000
+    t = np.arange(n) / 200.0
+    X = rng.normal(size=(13, n))  # MATLAB 13 x T
+    grip = rng.normal(size=(n, 2))  # T x 2
+    flags = rng.random((1, n)) > 0.5
+    path = write_mat73(tmp_path / "big.mat", {"rec": {"t": t[None, :], "X": X, "grip": grip, "flags": flags}})
+    whole = import_sources([path], tmp_path / "whole.h5", ImportOptions(rows=["X:F=7:10"]))
+    monkeypatch.setattr(mat73, "LAZY_BYTES", 1000)
+    monkeypatch.setattr(mat73, "PIECE_BYTES", 13 * 8 * 333)  # 333 samples of X per piece
+    reads = []
+    real_read = mat73.LazyArray.read
+    monkeypatch.setattr(mat73.LazyArray, "read", lambda self, axis, a, b, h5=None: (
+        reads.append((self.dataset, b - a)), real_read(self, axis, a, b, h5))[1])
+    lazy = import_sources([path], tmp_path / "lazy.h5", ImportOptions(rows=["X:F=7:10"]))
+    assert max(size for name, size in reads if name.endswith("/X")) == 333
+    assert whole["streams"]["big"]["signals"] == lazy["streams"]["big"]["signals"]
+    with open_log(tmp_path / "whole.h5") as a, open_log(tmp_path / "lazy.h5") as b:
+        np.testing.assert_array_equal(a.stream_time("big"), b.stream_time("big"))
+        np.testing.assert_array_equal(b.stream_time("big"), t)
+        for sig in ("F", "grip", "flags"):
+            np.testing.assert_array_equal(a.read_signal(f"big/{sig}")[1], b.read_signal(f"big/{sig}")[1])
+        np.testing.assert_array_equal(b.read_signal("big/F")[1], X[7:10].T)
+        assert b.read_signal("big/flags")[1].dtype == bool

@@ -23,6 +23,7 @@ from ..exceptions import DataError
 from ..io._guards import check_read_size
 from . import SourceRecord, SourceStream, file_sha256, signal_name_from
 from .errors import OptionError
+from .mat73 import LazyArray
 from .mat_records import check_cells, kind_of, parse_rows, pick_record, record_arrays, records_of, split_rows
 
 __all__ = ["plan_mat", "load_mat", "record_count", "describe_mat", "TIME_VARIABLES", "DT_VARIABLES"]
@@ -222,6 +223,8 @@ def _flatten(tree: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any
             attrs[name] = value
         elif value is None:
             skipped.append((name, "MATLAB type robconf does not read (sparse, object, function handle)"))
+        elif isinstance(value, LazyArray):  # a large v7.3 array, still in the file
+            arrays[name] = value  # type: ignore[assignment]
         elif isinstance(value, np.ndarray) and value.dtype == object:
             skipped.append((name, kind_of(value)))
         elif isinstance(value, np.ndarray):
@@ -252,8 +255,32 @@ def _length_options(shape: tuple[int, ...], axis: str) -> list[int]:
     return sorted({shape[0], shape[1]}, reverse=True)
 
 
+class _LazySamples:
+    """A :class:`LazyArray` seen samples first (samples along MATLAB axis ``axis``)."""
+
+    def __init__(self, lazy: LazyArray, axis: int, vector: bool):
+        self.lazy, self.axis, self.vector = lazy, axis, vector
+        rest = [n for i, n in enumerate(lazy.shape) if i != axis]
+        self.shape = (lazy.shape[axis],) if vector else (lazy.shape[axis], *rest)
+
+    def read(self, start: int, stop: int, h5: Any) -> np.ndarray:
+        part = self.lazy.read(self.axis, start, stop, h5)
+        return part.reshape(len(part)) if self.vector else part
+
+
 def _orient(arr: np.ndarray, length: int, axis: str) -> np.ndarray | None:
     """``arr`` with samples along the first axis, or None when it has no such axis."""
+    if isinstance(arr, LazyArray):
+        if arr.ndim != 2:
+            return None
+        if _is_vector(arr.shape):
+            along = int(np.argmax(arr.shape))
+            return _LazySamples(arr, along, True) if arr.shape[along] == length else None
+        if axis in ("rows", "auto") and arr.shape[0] == length:
+            return _LazySamples(arr, 0, False)
+        if axis in ("columns", "auto") and arr.shape[1] == length:
+            return _LazySamples(arr, 1, False)
+        return None
     shape = arr.shape
     if _is_vector(shape):
         return arr.ravel() if max(shape) == length else None
@@ -350,7 +377,8 @@ def _plan_tree(path: Path, tree: dict[str, Any], version: str, stream: str, *, r
                               f"{path.name} holds {len(targets)} ({', '.join(targets) or 'none'})", str(path),
                               "name the matrix: {rows} FIELD:name=a:b,... (once per matrix)")
         row_target = (targets[0], arrays[targets[0]].size)
-        split, row_notes = split_rows(arrays.pop(targets[0]), row_names, targets[0], str(path), time_axis)
+        matrix = np.asarray(arrays.pop(targets[0]))  # a large v7.3 matrix is read whole here
+        split, row_notes = split_rows(matrix, row_names, targets[0], str(path), time_axis)
         ready.update(split)
         notes += row_notes
 
@@ -417,9 +445,20 @@ def _plan_tree(path: Path, tree: dict[str, Any], version: str, stream: str, *, r
         stream_attrs["mat_record"] = int(record)
     record_info = SourceRecord.of(path, f"mat v{version}", file_sha256(path))
     final_time = time
+    lazy = [v for v in signals.values() if isinstance(v, _LazySamples)]
 
     def blocks():
-        yield final_time, signals
+        if not lazy:
+            yield final_time, signals
+            return
+        from ..io._guards import open_hdf5_file
+
+        step = min(v.lazy.piece_rows(v.axis) for v in lazy)
+        with open_hdf5_file(path, "MATLAB v7.3 file", known_hdf5=True) as h5:
+            for start in range(0, length, step):
+                stop = min(length, start + step)
+                yield final_time[start:stop], {k: (v.read(start, stop, h5) if isinstance(v, _LazySamples)
+                                                   else v[start:stop]) for k, v in signals.items()}
 
     return SourceStream(
         name=stream,

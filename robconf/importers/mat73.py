@@ -1,8 +1,11 @@
 """MATLAB v7.3 .mat files (HDF5 in MATLAB's layout) as plain Python values.
 
-The file is read through :func:`robconf.io.read_hdf5_nodes`, so the same guards as for a
-log apply (no external links or storage, no chunk bombs, reads bounded by memory); this
-module only interprets MATLAB's conventions on the values read.
+The file is read through robconf's HDF5 node reader (:func:`robconf.io.read_hdf5_nodes`), so
+the same guards as for a log apply (no external links or storage, no chunk bombs, reads
+bounded by memory); this module interprets MATLAB's conventions on the values read. Numeric
+arrays larger than :data:`LAZY_BYTES` are not read here: they stay in the file as
+:class:`LazyArray` and are read piece by piece along time while the log is written, so a
+file larger than memory imports with bounded memory (docs/method.md §9).
 """
 
 from __future__ import annotations
@@ -14,9 +17,66 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DataError
-from ..io import H5Node, read_hdf5_nodes
+from ..io import H5Node
 
-__all__ = ["read_mat73"]
+__all__ = ["read_mat73", "LazyArray", "LAZY_BYTES"]
+
+#: numeric datasets above this many bytes stay in the file (:class:`LazyArray`)
+LAZY_BYTES = 8 * 1024 * 1024
+#: bytes read from a lazy array at a time (one piece of time, all its channels)
+PIECE_BYTES = 32 * 1024 * 1024
+
+
+class LazyArray:
+    """A numeric MATLAB array left in a v7.3 file, in MATLAB's shape; read in pieces.
+
+    HDF5 holds MATLAB's arrays with the axes reversed (column-major), so MATLAB's axis ``k``
+    is the dataset's axis ``ndim - 1 - k``.
+    """
+
+    def __init__(self, path: str, dataset: str, h5_shape: tuple[int, ...], dtype: np.dtype, logical: bool):
+        self.path = path
+        self.dataset = dataset
+        self.shape = tuple(reversed(h5_shape))
+        self.dtype = np.dtype(bool) if logical else np.dtype(dtype)
+        self._logical = logical
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def read(self, axis: int, start: int, stop: int, h5: Any = None) -> np.ndarray:
+        """Elements ``start:stop`` along MATLAB axis ``axis``, that axis first (samples first)."""
+        from ..io._guards import open_hdf5_file
+
+        h5_axis = self.ndim - 1 - axis
+        index = tuple(slice(start, stop) if i == h5_axis else slice(None) for i in range(self.ndim))
+        if h5 is None:
+            with open_hdf5_file(self.path, "MATLAB v7.3 file", known_hdf5=True) as f:
+                part = f[self.dataset][index]
+        else:
+            part = h5[self.dataset][index]
+        part = np.moveaxis(np.asarray(part).T, axis, 0)
+        return part.astype(bool) if self._logical else part
+
+    def piece_rows(self, axis: int) -> int:
+        """How many elements along ``axis`` one piece holds (:data:`PIECE_BYTES`)."""
+        per = max(1, self.size // max(1, self.shape[axis])) * self.dtype.itemsize
+        return max(1, PIECE_BYTES // per)
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        from ..io._guards import check_read_size
+
+        check_read_size(self.size * self.dtype.itemsize, f"{self.path}:{self.dataset}", "MATLAB variable")
+        whole = self.read(0, 0, self.shape[0]) if self.ndim else np.empty(0)
+        return whole if dtype is None else whole.astype(dtype)
 
 _NUMERIC = {
     "double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "logical",
@@ -44,9 +104,45 @@ def read_mat73(path: str | os.PathLike) -> dict[str, Any]:
     DataError
         The file is not HDF5, cannot be read, or breaks MATLAB's layout.
     """
+    from ..io._guards import H5_ERRORS, open_hdf5_file, raised_in_h5py
+
     path = Path(path)
-    nodes = read_hdf5_nodes(path, "MATLAB v7.3 file", hidden="#", known_hdf5=True)
+    with open_hdf5_file(path, "MATLAB v7.3 file", known_hdf5=True) as h5:
+        try:
+            nodes = _LazyNodeReader(h5, str(path), "#").members(h5, 0)
+        except H5_ERRORS as exc:
+            if not raised_in_h5py(exc):
+                raise
+            raise DataError("MATLAB v7.3 file cannot be read (truncated or corrupt)", str(path)) from exc
     return _Interpreter(str(path)).variables(nodes)
+
+
+def _reader_base() -> type:
+    # The io package's node reader (every guard: links, external storage, chunk bombs, cycles);
+    # only its reading of large numeric datasets is replaced here, by a LazyArray.
+    from ..io.trees import _NodeReader
+
+    return _NodeReader
+
+
+class _LazyNodeReader(_reader_base()):  # type: ignore[misc]
+    def node(self, obj: Any, depth: int) -> H5Node:
+        import h5py
+
+        from ..io._guards import attrs_dict, check_dataset
+
+        cls = obj.attrs.get("MATLAB_class") if isinstance(obj, h5py.Dataset) else None
+        cls = cls.decode() if isinstance(cls, bytes) else cls
+        big = (isinstance(obj, h5py.Dataset) and obj.dtype.kind in "iufb" and cls in _NUMERIC
+               and not obj.attrs.get("MATLAB_empty", 0) and obj.ndim >= 1
+               and int(np.prod(obj.shape, dtype=np.int64)) * obj.dtype.itemsize > LAZY_BYTES)
+        if not big:
+            return super().node(obj, depth)
+        if obj.name not in self._done:
+            check_dataset(obj, self._where(obj.name))
+            lazy = LazyArray(self._display, obj.name, tuple(obj.shape), obj.dtype, cls == "logical")
+            self._done[obj.name] = H5Node(obj.name, attrs_dict(obj), value=lazy)
+        return self._done[obj.name]
 
 
 class _Interpreter:
@@ -87,6 +183,8 @@ class _Interpreter:
             return self._chars(node)
         if cls is not None and cls not in _NUMERIC:
             return None
+        if isinstance(node.value, LazyArray):
+            return node.value
         arr = np.asarray(node.value)
         if arr.dtype.names and {"real", "imag"} <= set(arr.dtype.names):
             if arr.dtype["real"].kind not in "iuf" or arr.dtype["imag"].kind not in "iuf":

@@ -91,7 +91,9 @@ def _cell_items(value: np.ndarray) -> list[Any]:
 
 
 def _is_numeric(value: Any) -> bool:
-    return isinstance(value, np.ndarray) and value.dtype.kind in "iufb" and value.size > 1
+    from .mat73 import LazyArray
+
+    return isinstance(value, (np.ndarray, LazyArray)) and value.dtype.kind in "iufb" and value.size > 1
 
 
 def records_of(value: Any) -> list[Any] | None:
@@ -156,7 +158,7 @@ def pick_record(tree: dict[str, Any], record: int) -> tuple[dict[str, Any], set[
         items = records_of(value) if name else None
         if items is not None:
             value = items[record]
-            if isinstance(value, np.ndarray):
+            if not isinstance(value, (dict, list)):  # a matrix (in memory or still in a v7.3 file)
                 matrices.add(name)
         if isinstance(value, dict):
             return {k: pick(v, f"{name}.{k}" if name else k) for k, v in value.items()}
