@@ -1,4 +1,4 @@
-"""Benchmark ``robconf import`` of a large CSV or ROS 2 bag: MB/s and peak memory (issues 8, 15).
+"""Benchmark ``robconf import`` of a large CSV, ROS 2 bag or MATLAB v7.3 file: MB/s and peak memory (issues 8, 15, 31).
 
 Generates a source of about ``--size-mb`` MB (default 1024: a 1 GB file) in a temporary
 folder, imports it in a fresh process (so the peak RSS is the import's alone), prints
@@ -6,9 +6,15 @@ throughput, peak RSS and the output size, then deletes everything. ``--format cs
 columns of a 1 kHz force/position recording; ``--format bag``: a ROS 2 MCAP bag of
 ``std_msgs/Float64MultiArray`` messages of 1000 values (a 1 kHz, 1000-channel sensor), which
 must import with a peak RSS under 500 MB (the values are read in batches, not whole).
+``--format mat73``: a MATLAB v7.3 file (HDF5, written here with h5py as MATLAB lays it out:
+user block with the text header, a struct ``rec`` with ``t`` 1xT and ``X`` 30xT stored
+transposed), which must import with a peak RSS under 500 MB at 2 GB (issue 31: the arrays
+are read along time in bounded pieces).
 
     .venv/bin/python bench/bench_import.py            # 1 GB CSV
+    .venv/bin/python bench/bench_import.py --size-mb 221   # the 221 MB CSV of issue 31
     .venv/bin/python bench/bench_import.py --format bag --size-mb 1024
+    .venv/bin/python bench/bench_import.py --format mat73 --size-mb 2048
 """
 
 from __future__ import annotations
@@ -57,6 +63,34 @@ def generate_bag(path: Path, size_mb: float, seed: int = 0) -> int:
     return count
 
 
+MAT_CHANNELS = 30
+
+
+def generate_mat73(path: Path, size_mb: float, seed: int = 0) -> int:
+    """Write a MATLAB v7.3 file of about ``size_mb`` MB in blocks; returns the number of samples."""
+    import h5py
+
+    count = int(size_mb * 1024 * 1024 / ((MAT_CHANNELS + 1) * 8))
+    rng = np.random.default_rng(seed)
+    block = rng.normal(size=(100_000, MAT_CHANNELS))
+    with h5py.File(path, "w", userblock_size=512) as h5:
+        rec = h5.create_group("rec")
+        rec.attrs["MATLAB_class"] = np.bytes_("struct")
+        # MATLAB is column-major: a 1xT vector is a (T, 1) dataset, a 30xT matrix (T, 30)
+        t = rec.create_dataset("t", shape=(count, 1), dtype="f8", chunks=(65536, 1))
+        x = rec.create_dataset("X", shape=(count, MAT_CHANNELS), dtype="f8", chunks=(8192, MAT_CHANNELS))
+        for ds in (t, x):
+            ds.attrs["MATLAB_class"] = np.bytes_("double")
+        for start in range(0, count, len(block)):
+            stop = min(count, start + len(block))
+            t[start:stop, 0] = np.arange(start, stop) * 0.001
+            x[start:stop] = block[: stop - start]
+    with open(path, "r+b") as fh:  # the text header MATLAB writes in the user block
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: bench HDF5 schema 1.00 .".ljust(116, b" "))
+        fh.write(b"\x00" * 8 + b"\x00\x02IM")
+    return count
+
+
 def generate(path: Path, size_mb: float, seed: int = 0) -> int:
     """Write a CSV of about ``size_mb`` MB in blocks; returns the number of rows."""
     rng = np.random.default_rng(seed)
@@ -76,13 +110,14 @@ def generate(path: Path, size_mb: float, seed: int = 0) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size-mb", type=float, default=1024.0)
-    parser.add_argument("--format", choices=["csv", "bag"], default="csv")
+    parser.add_argument("--format", choices=["csv", "bag", "mat73"], default="csv")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="robconf-bench-import-"))
     try:
-        src, dest = tmp / ("big.csv" if args.format == "csv" else "big_bag"), tmp / "big.h5"
+        src = tmp / {"csv": "big.csv", "bag": "big_bag", "mat73": "big.mat"}[args.format]
+        dest = tmp / "big.h5"
         t0 = time.perf_counter()
-        rows = (generate if args.format == "csv" else generate_bag)(src, args.size_mb)
+        rows = {"csv": generate, "bag": generate_bag, "mat73": generate_mat73}[args.format](src, args.size_mb)
         size = sum(f.stat().st_size for f in src.rglob("*")) if src.is_dir() else src.stat().st_size
         print(f"generated {size / 1e6:.0f} MB, {rows} rows, in {time.perf_counter() - t0:.1f} s")
         start = time.perf_counter()
