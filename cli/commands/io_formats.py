@@ -29,7 +29,7 @@ def _option(flag: str, metavar: str, text: str) -> typer.models.OptionInfo:
 
 
 Sources = Annotated[list[str], typer.Argument(
-    help="CSV, MATLAB .mat, XDF, .npz files, ROS 1 .bag files, ROS 2 bag folders (sqlite3 or MCAP).",
+    help="CSV, MATLAB .mat, XDF, .npz/.npy files, ROS 1 .bag files, ROS 2 bag folders (sqlite3 or MCAP).",
     metavar="SRC...")]
 OutputOpt = Annotated[str | None, typer.Option(
     "--output", "-o", metavar="OUT",
@@ -72,7 +72,8 @@ ScaleOpt = Annotated[list[str] | None, _option(
 MetaOpt = Annotated[list[str] | None, _option(
     "--meta", "KEY=VALUE", "Recording metadata for /meta, KEY=VALUE (subject, session, ...; repeatable).")]
 ImportFormatOpt = Annotated[str | None, _option(
-    "--format", "FORMAT", "Format of every source: csv, mat, bag, xdf or npz (default: by extension and content).")]
+    "--format", "FORMAT",
+    "Format of every source: csv, mat, bag, xdf, npz or npy (default: by extension and content).")]
 SyncOpt = Annotated[bool, typer.Option(
     "--synchronize-clocks/--no-synchronize-clocks",
     help="XDF: apply the recorded clock offsets, so every stream is on the recording computer's clock.")]
@@ -116,6 +117,8 @@ def import_(
     writes one log per record of a MATLAB struct or cell array. --list shows what a file holds.
 
     Example: robconf import demos.mat --rows 'pos=0:3,F=6:9' --dt-field dt -o 'demo_{record}.h5'
+
+    Example: robconf import rim.mat --stream robot --rows X:pos=0:3,F=7:10 --rows X_dot:vel=0:3 -o 'rim_{record}.h5'
     """
     from robconf.exceptions import UsageError
     from robconf.importers import ImportOptions, import_sources
