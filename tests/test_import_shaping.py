@@ -130,6 +130,10 @@ def test_summary_prints_every_records_duration(cli, lasa_like, tmp_path):
     assert result.exit_code == 0, result.output
     for (n, dt) in RECORDS:
         assert f"{n} samples" in result.stdout and f"{(n - 1) * dt:.6g} s" in result.stdout
+    durations = "; ".join(f"record {i}: {(n - 1) * dt:.4g} s" for i, (n, dt) in enumerate(RECORDS))
+    assert result.stdout.strip().splitlines()[-1] == f"3 logs, one per record; durations: {durations}"
+    one = cli("import", path, "--record", "2", "-o", tmp_path / "x_{record}.h5")
+    assert one.stdout.strip().splitlines()[-1] == f"1 logs, one per record; durations: record 2: {1095 * 0.01251:.4g} s"
 
 
 # --------------------------------------------------------------------------- FieldTrip

@@ -176,6 +176,9 @@ def _render_import(console, summary) -> None:
     if "logs" in summary:  # one log per record
         for log in summary["logs"]:
             _render_import(console, log)
+        durations = [", ".join(f"{s['duration_s']:.4g} s" for s in log["streams"].values()) for log in summary["logs"]]
+        console.print(f"{len(durations)} logs, one per record; durations: "
+                      + "; ".join(f"record {i}: {d}" for i, d in zip(summary["records"], durations)))
         return
     from rich.markup import escape
 

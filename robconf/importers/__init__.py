@@ -730,4 +730,4 @@ def _import_per_record(
         logs.append(write_import(planned, out, opts, command=command))
         if progress is not None:
             progress(k + 1, len(plans))
-    return {"output": dest, "logs": logs}
+    return {"output": dest, "records": records, "logs": logs}
