@@ -15,7 +15,7 @@ import hashlib
 import os
 import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,15 +47,18 @@ FORMATS = {
     "bag": "ROS 1 .bag file, ROS 2 bag folder or its .db3 / .mcap file (rosbags)",
     "xdf": "Lab Streaming Layer recording, .xdf (pyxdf)",
     "npz": "NumPy .npz archive of arrays",
+    "npy": "NumPy .npy array, one recording (samples along the first axis)",
 }
 
 _EXTENSIONS = {".csv": "csv", ".tsv": "csv", ".txt": "csv", ".mat": "mat", ".bag": "bag", ".db3": "bag", ".mcap": "bag",
-               ".xdf": "xdf", ".xdfz": "xdf", ".npz": "npz"}
+               ".xdf": "xdf", ".xdfz": "xdf", ".npz": "npz", ".npy": "npy"}
 
 #: seconds per unit, for ``--unit time=ms`` and CSV time columns recorded in other units
 TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "min": 60.0}
 
 _BAD_NAME = re.compile(r"[/\[\]\s]+")
+#: characters no option value may hold (NUL cannot be stored; others break one-line messages)
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 
 
 def stream_name_from(text: str) -> str:
@@ -149,6 +152,8 @@ class SourceStream:
     samples: int | None = None
     #: a table (``/NAME``, e.g. XDF markers as ``/events``): one block of columns, ``time`` first
     table: bool = False
+    #: signal -> shape of one sample, for the signals whose shape the reader knows when planning
+    shapes: dict[str, tuple[int, ...]] = field(default_factory=dict)
 
 
 @dataclass
@@ -159,7 +164,9 @@ class ImportOptions:
     Attributes
     ----------
     streams : list of str
-        Stream name of each source, in order.
+        Stream name of each source, in order; an item ``NAME=FIELD[a:b]`` (or
+        ``NAME=FIELD``) instead cuts stream ``NAME`` from a signal (see
+        :mod:`robconf.importers.shaping`).
     time_column : str, optional
         CSV column (or MATLAB variable) holding time.
     rate : float, optional
@@ -170,8 +177,12 @@ class ImportOptions:
         Along which axis of a MATLAB matrix samples run.
     time_field, dt_field : str, optional
         MATLAB variable or field holding each record's time vector / sample time (s).
-    rows : str, optional
-        Names of the rows of a MATLAB matrix record (``x,y,z`` or ``pos=0:3,F=6:9``).
+    rows : list of str
+        ``FIELD:name=a:b,...`` names the rows of matrix (signal) ``FIELD``, one item per
+        matrix; an item without ``FIELD:`` names the rows of the one matrix of a MATLAB
+        file (``x,y,z`` or ``pos=0:3,F=6:9``). A single string is one item.
+    rename : dict
+        ``OLD`` or ``STREAM/OLD`` -> new signal name.
     topics : list of str
         ROS topics (``TOPIC`` or ``TOPIC=STREAM``).
     units, scale, meta : dict
@@ -190,7 +201,8 @@ class ImportOptions:
     time_axis: str = "auto"
     time_field: str | None = None
     dt_field: str | None = None
-    rows: str | None = None
+    rows: list[str] | str | None = None
+    rename: dict[str, str] = field(default_factory=dict)
     topics: list[str] = field(default_factory=list)
     units: dict[str, str] = field(default_factory=dict)
     scale: dict[str, float] = field(default_factory=dict)
@@ -242,6 +254,8 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
         return "xdf"
     if head.startswith(b"PK\x03\x04") and ext == ".npz":
         return "npz"
+    if head.startswith(b"\x93NUMPY"):
+        return "npy"
     if head.startswith(b"\x89HDF"):
         raise DataError(
             "source is an HDF5 file, not a lab recording robconf imports",
@@ -251,7 +265,7 @@ def detect_format(path: str | os.PathLike, explicit: str | None = None) -> str:
     raise SourceError(
         f"unknown format of {p.name!r}",
         str(p),
-        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat, ROS bags, XDF and .npz; name the format with "
+        "robconf imports CSV (.csv/.tsv/.txt), MATLAB .mat, ROS bags, XDF, .npz and .npy; name the format with "
         "{format} " + "|".join(FORMATS),
     )
 
@@ -284,18 +298,26 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     """
     if not sources:
         raise UsageError("no source given", "robconf import", "give one or more files to import")
-    _check_options(options, len(sources))
+    from .shaping import parse_rename, parse_rows_options, parse_streams, shape_streams
+
+    names, cuts = parse_streams(options.streams)
+    unscoped, scoped = parse_rows_options(options.rows)
+    renames = parse_rename(options.rename)
+    _check_options(options, names, len(sources))
     formats = [detect_format(src, options.format) for src in sources]
-    for field_name, applies_to in (("record", "mat"), ("rows", "mat"), ("time_field", "mat"), ("dt_field", "mat"),
-                             ("topics", "bag")):
-        if getattr(options, field_name) not in (None, []) and applies_to not in formats:
+    for field_name, given, applies_to in (("record", options.record, "mat"), ("rows", unscoped, "mat"),
+                                          ("time_field", options.time_field, "mat"),
+                                          ("dt_field", options.dt_field, "mat"), ("topics", options.topics, "bag")):
+        if given not in (None, []) and applies_to not in formats:
             what = {"mat": "MATLAB struct arrays", "bag": "ROS bags"}[applies_to]
+            hint = "name the matrix: {rows} FIELD:name=a:b" if field_name == "rows" else None
             raise OptionError(field_name, f"{{{field_name}}} applies to {what}, but no source is a {applies_to} file",
-                              "{" + field_name + "}")
+                              "{" + field_name + "}", hint)
     planned: list[SourceStream] = []
     for i, (src, fmt) in enumerate(zip(sources, formats)):
-        name = options.streams[i] if i < len(options.streams) else None
-        planned.extend(plan_source(src, fmt, name, options))
+        name = names[i] if i < len(names) else None
+        planned.extend(plan_source(src, fmt, name, replace(options, rows=unscoped)))
+    planned = shape_streams(planned, cuts, scoped, renames)
     seen: dict[str, str] = {}
     for s in planned:
         if s.name in seen:
@@ -310,9 +332,9 @@ def plan_import(sources: Sequence[str | os.PathLike], options: ImportOptions) ->
     return planned
 
 
-def _check_options(options: ImportOptions, n_sources: int) -> None:
-    if len(options.streams) > n_sources:
-        raise OptionError("streams", f"{len(options.streams)} {{streams}} names for {n_sources} sources", "{streams}",
+def _check_options(options: ImportOptions, names: list[str], n_sources: int) -> None:
+    if len(names) > n_sources:
+        raise OptionError("streams", f"{len(names)} {{streams}} names for {n_sources} sources", "{streams}",
                           "give one {streams} NAME per source, in the order of the sources")
     if options.rate is not None and not (np.isfinite(options.rate) and options.rate > 0):
         raise ParameterError("rate", "a positive number of samples per second", options.rate)
@@ -322,10 +344,19 @@ def _check_options(options: ImportOptions, n_sources: int) -> None:
         raise ParameterError("record", "0 or more (0 is the first element)", options.record)
     if options.time_field is not None and options.time_column is not None:
         raise OptionError("time_field", "give either {time_field} or {time_column}, not both")
-    for given in options.streams:
-        if stream_name_from(given) != given:
-            raise OptionError("streams", f"bad stream name {given!r}", "{streams}",
-                              "use letters, digits, '_', '-' or '.'")
+    from .mat_records import valid_name
+
+    for key, unit in options.units.items():
+        if _CONTROL.search(str(unit)) or any(c in str(unit) for c in "{}[]"):
+            raise OptionError("units", f"{{units}} {key}: bad unit {unit!r}", "{units}",
+                              "a unit is plain text such as N, m/s or deg/s (no brackets or control characters)")
+    for key, value in options.meta.items():
+        if not valid_name(str(key)):
+            raise OptionError("meta", f"bad {{meta}} key {key!r}", "{meta}",
+                              "use letters, digits, '_', '-' or '.' (subject, session, ...)")
+        if isinstance(value, str) and _CONTROL.search(value):
+            raise OptionError("meta", f"{{meta}} {key}: the value holds a control character", "{meta}",
+                              "metadata values are one line of text")
 
 
 def plan_source(src: str | os.PathLike, fmt: str, name: str | None, options: ImportOptions) -> list[SourceStream]:
@@ -338,14 +369,19 @@ def plan_source(src: str | os.PathLike, fmt: str, name: str | None, options: Imp
         return [plan_csv(src, default, time_column=options.time_column, rate=options.rate)]
     if fmt == "mat":
         from .mat import plan_mat
+        from .shaping import parse_rows_options
 
         return [plan_mat(src, default, record=options.record, time_axis=options.time_axis,
                          time_variable=options.time_field or options.time_column, dt_field=options.dt_field,
-                         rate=options.rate, rows=options.rows)]
+                         rate=options.rate, rows=parse_rows_options(options.rows)[0])]
     if fmt == "npz":
         from .npz import plan_npz
 
         return [plan_npz(src, default, time_variable=options.time_column, rate=options.rate)]
+    if fmt == "npy":
+        from .npz import plan_npy
+
+        return [plan_npy(src, default, rate=options.rate)]
     if fmt == "xdf":
         from .xdf import plan_xdf
 
@@ -448,34 +484,49 @@ def write_import(
     DataError
         Bad data found while reading the blocks (the partial output is removed).
     """
+    prov, records = _import_provenance(options, command)
+    with write_result(None, dest, provenance=prov) as out:
+        summary = {"output": str(dest), **fill_import(out, planned, options, records, progress)}
+    return summary
+
+
+def _import_provenance(options: ImportOptions,
+                       command: list[str] | None) -> tuple[_ImportProvenance, list[SourceRecord]]:
+    """The provenance of an import, and the list of source records it will record (filled
+    while the streams are written)."""
     records: list[SourceRecord] = []
     prov_kwargs: dict[str, Any] = {"parameters": options.as_parameters()}
     if command is not None:
         prov_kwargs["command"] = list(command)
-    prov = _ImportProvenance(records, **prov_kwargs)
-    summary: dict[str, Any] = {"output": str(dest), "streams": {}}
+    return _ImportProvenance(records, **prov_kwargs), records
+
+
+def fill_import(out: Any, planned: list[SourceStream], options: ImportOptions, records: list[SourceRecord],
+                progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Write the planned streams into ``out`` (a result writer: a file or in memory), block by
+    block; the summary (see :func:`write_import`), without ``output``."""
+    summary: dict[str, Any] = {"streams": {}}
     total = sum(max(1, s.work) for s in planned)
-    with write_result(None, dest, provenance=prov) as out:
-        done = 0
-        for s in planned:
-            base = done
+    done = 0
+    for s in planned:
+        base = done
 
-            def tick(s=s, base=base) -> None:
-                if progress is not None:
-                    progress(base + min(s.work, s.done() if s.done else 0), total)
-
-            if s.table:
-                summary.setdefault("tables", {})[s.name] = _write_table(out, s)
-            else:
-                summary["streams"][s.name] = _write_stream(out, s, options, tick)
-            done += max(1, s.work)
+        def tick(s=s, base=base) -> None:
             if progress is not None:
-                progress(done, total)
-            if s.record is not None and s.record not in records:
-                records.append(s.record)
-        meta = {key: _meta_value(value) for key, value in options.meta.items()}
-        meta.setdefault("imported_from", [r.file for r in records])
-        out.set_attrs("meta", meta)
+                progress(base + min(s.work, s.done() if s.done else 0), total)
+
+        if s.table:
+            summary.setdefault("tables", {})[s.name] = _write_table(out, s)
+        else:
+            summary["streams"][s.name] = _write_stream(out, s, options, tick)
+        done += max(1, s.work)
+        if progress is not None:
+            progress(done, total)
+        if s.record is not None and s.record not in records:
+            records.append(s.record)
+    meta = {key: _meta_value(value) for key, value in options.meta.items()}
+    meta.setdefault("imported_from", [r.file for r in records])
+    out.set_attrs("meta", meta)
     summary["meta"] = {k: (v if not isinstance(v, list) else list(v)) for k, v in meta.items()}
     summary["sources"] = [r.as_dict() for r in records]
     return summary
@@ -679,4 +730,4 @@ def _import_per_record(
         logs.append(write_import(planned, out, opts, command=command))
         if progress is not None:
             progress(k + 1, len(plans))
-    return {"output": dest, "logs": logs}
+    return {"output": dest, "records": records, "logs": logs}

@@ -8,6 +8,7 @@ from dataclasses import replace
 from typing import Any
 
 from . import ImportOptions, detect_format, plan_source
+from .shaping import parse_rows_options
 
 __all__ = ["describe_sources"]
 
@@ -28,9 +29,11 @@ def describe_sources(sources: Sequence[str | os.PathLike], options: ImportOption
         if fmt == "mat":
             from .mat import describe_mat
 
-            items = describe_mat(src)
+            items = describe_mat(src, time_axis=options.time_axis, time_variable=options.time_field or
+                                 options.time_column, dt_field=options.dt_field, rate=options.rate,
+                                 rows=parse_rows_options(options.rows)[0])
         else:
-            needs_time = fmt in ("csv", "npz") and options.rate is None and options.time_column is None
+            needs_time = fmt in ("csv", "npz", "npy") and options.rate is None and options.time_column is None
             items = []
             for s in plan_source(src, fmt, None, replace(options, rate=1.0) if needs_time else options):
                 kind = f"table of {len(s.signals) + 1} columns" if s.table else f"stream of {len(s.signals)} signals"
