@@ -131,6 +131,11 @@ def _named(constraint: str, value: Any) -> bool:
         return isinstance(value, str)
     if constraint == "path":
         return isinstance(value, (str, os.PathLike))
+    if constraint == "string_list":
+        return isinstance(value, Sequence) and not isinstance(value, (str, bytes)) and all(
+            isinstance(v, str) for v in value)
+    if constraint == "mapping":
+        return isinstance(value, Mapping) and all(isinstance(k, str) for k in value)
     if constraint == "finite_list":
         if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not len(value):
             return False
@@ -139,7 +144,8 @@ def _named(constraint: str, value: Any) -> bool:
 
 
 _NAMED_TEXT = {"boolean": "true or false", "string": "a string", "path": "a file path",
-               "finite_list": "a list of finite numbers"}
+               "finite_list": "a list of finite numbers", "string_list": "a list of strings",
+               "mapping": "a mapping with text keys"}
 
 
 def _satisfied(constraint: Any, value: Any) -> bool:

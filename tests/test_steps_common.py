@@ -318,11 +318,29 @@ def test_train_orientation_library_equals_cli(cli, tmp_path):
                                   result.model.pipeline.predict_proba(probe))
 
 
+def test_import_library_equals_cli(cli, tmp_path):
+    from robconf.io import open_log
+
+    src = tmp_path / "lab.csv"
+    t = np.arange(50) * 0.01
+    src.write_text("time,F [N],x\n" + "".join(f"{a:.2f},{np.sin(a):.6f},{a * a:.6f}\n" for a in t))
+    result = step_class("import")(time_column="time", streams=["robot"]).compute(src)
+    out = tmp_path / "cli.h5"
+    res = cli("import", src, "--time-column", "time", "--stream", "robot", "-o", out, "-q")
+    assert res.exit_code == 0, res.output
+    with open_log(out) as theirs:
+        for name in ("F", "x"):
+            ours = result.log.signal(f"robot/{name}")
+            np.testing.assert_array_equal(ours.values, theirs.read_signal(f"robot/{name}")[1])
+            np.testing.assert_array_equal(ours.time, theirs.read_signal(f"robot/{name}")[0])
+
+
 def test_steps_without_a_recipe_are_named():
     """Every step has a library == CLI check, except the ones listed here with the reason."""
     without = {"predict-orientation": "needs a trained model (tests/test_orientation_cli.py compares it)",
                "calibrate-fit": "its output is a calibration file: test_calibrate_fit_library_equals_cli",
-               "train-orientation": "its output is a model file: test_train_orientation_library_equals_cli"}
+               "train-orientation": "its output is a model file: test_train_orientation_library_equals_cli",
+               "import": "its input is a lab file, not a log: test_import_library_equals_cli"}
     assert set(STEPS) == set(RECIPES) | set(without)
 
 

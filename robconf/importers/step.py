@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 from typing import Any, ClassVar
 
+from .._params import Interval, Options
 from ..base import Result, Step
 from ..exceptions import UsageError
 
@@ -46,7 +47,26 @@ class Import(Step):
 
     name: ClassVar[str] = "import"
     group: ClassVar[str] = "streams"
-    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
+    # the types here; the values (ranges, names, row cuts) are checked by the importer's own
+    # option checks in _check(), which name the option and the offending text
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "streams": ["string_list", None],
+        "time_column": ["string", None],
+        "rate": [Interval(float, 0, None, closed="neither"), None],
+        "record": [Interval(int, 0, None, closed="left"), None],
+        "time_axis": [Options("auto", "rows", "columns")],
+        "time_field": ["string", None],
+        "dt_field": ["string", None],
+        "rows": ["string_list", "string", None],
+        "rename": ["mapping", None],
+        "topics": ["string_list", None],
+        "units": ["mapping", None],
+        "scale": ["mapping", None],
+        "meta": ["mapping", None],
+        "format": ["string", None],
+        "synchronize_clocks": ["boolean"],
+        "dejitter_timestamps": ["boolean"],
+    }
 
     def __init__(self, streams: list[str] | None = None, time_column: str | None = None, rate: float | None = None,
                  record: int | None = None, time_axis: str = "auto", time_field: str | None = None,
