@@ -310,7 +310,7 @@ def test_detect_reactions_nothing_found_is_an_explicit_empty_result(tmp_path):
     ("k", 0.0, "--k", "a number > 0, got 0.0"),
     ("baseline_window", -1.0, "--baseline-window", "a number > 0, got -1.0"),
     ("tolerance", 0.0, "--tolerance", "a number > 0, got 0.0"),
-    ("release_pct", 150.0, "--release-pct", "a number in [0, 100], got 150.0"),
+    ("release_pct", 150.0, "--release-pct", "a number in (0, 100], got 150.0"),
 ])
 def test_detect_reactions_bad_parameters(cli, tmp_path, param, value, flag, text):
     with pytest.raises(ParameterError, match=rf"^{param} must be .* \(parameter {param} of detect-reactions\)$"):

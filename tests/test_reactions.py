@@ -189,8 +189,8 @@ def test_single_reaction_values_match_the_known_shape():
     assert row["peak"] == pytest.approx(15.0, abs=0.1)
     assert row["increase"] == pytest.approx(5.0, abs=0.1)
     assert row["increase_pct"] == pytest.approx(50.0, abs=1.0)
-    # the end: back below baseline + 20 % of the increase, i.e. smooth(u) = 0.8 on the fall
-    u_end = math.acos(1 - 2 * 0.8) / math.pi
+    # the end: fallen by release_pct (50 %) of the increase, i.e. smooth(u) = 0.5 on the fall
+    u_end = math.acos(1 - 2 * 0.5) / math.pi
     assert row["end"] == pytest.approx(start + rise + hold + u_end * fall, abs=0.03)
     # 10-90 % rise time of a raised cosine of length `rise`
     u10, u90 = math.acos(1 - 0.2) / math.pi, math.acos(1 - 1.8) / math.pi
@@ -318,7 +318,7 @@ def test_two_dimensional_grasp_force_is_a_data_error():
 
 @pytest.mark.parametrize("param,value", [
     ("k", -1.0), ("k", 0.0), ("min_increase", -0.5), ("min_increase_pct", -1), ("max_latency", 0),
-    ("baseline_window", -1), ("cutoff", 0), ("order", 1.5), ("end_fraction", 1.0), ("k", float("nan")),
+    ("baseline_window", -1), ("cutoff", 0), ("order", 1.5), ("release_pct", 0.0), ("k", float("nan")),
     ("k", "abc"), ("max_rate", 5), ("min_duration", -1),
 ])
 def test_bad_parameters_are_usage_errors(param, value):

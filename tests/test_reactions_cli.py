@@ -284,7 +284,7 @@ def test_negative_k(cli, sim_log, tmp_path):
     (["--baseline-window", "-1"], "--baseline-window must be a number > 0"),
     (["--min-increase-pct", "-5"], "--min-increase-pct must be a number ≥ 0"),
     (["--tolerance", "0"], "--tolerance must be a number > 0"),
-    (["--release-pct", "150"], "--release-pct must be a number in [0, 100], got 150.0"),
+    (["--release-pct", "150"], "--release-pct must be a number in (0, 100], got 150.0"),
     (["--plot", "fig.gif"], "unknown figure format"),
     (["--plot", "nodir/fig.png"], "figure folder does not exist"),
     (["--plot-window", "5:1"], "--plot-window must be (t0, t1) with t0 < t1, got (5.0, 1.0)"),

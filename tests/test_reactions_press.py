@@ -154,7 +154,8 @@ def test_peak_is_the_maximum_up_to_the_end():
     assert len(res) == 1
     assert res.table["peak"][0] == pytest.approx(15.8, abs=0.15)
     assert res.table["peak_time"][0] > 7.5
-    assert res.table["end"][0] == pytest.approx(9.5 + 0.5 * math.acos(1 - 2 * 0.8) / math.pi, abs=0.05)
+    # the end: fallen by 50 % of the increase (release_pct) on the last fall, smooth(u) = 0.5
+    assert res.table["end"][0] == pytest.approx(9.5 + 0.5 * math.acos(1 - 2 * 0.5) / math.pi, abs=0.05)
 
 
 def test_negative_baseline_gives_positive_increases_and_no_invert_hint():

@@ -83,7 +83,18 @@ from .filters import (
     robust_sd,
     sampling_rate,
 )
-from .onsets import _HINGE_TOP, _centred_mean, _hinge_onset, _refine_onset, _run_max
+from .onsets import (
+    _HINGE_TOP,
+    _LEVEL_SHARE,
+    _centred_mean,
+    _half_crossing,
+    _hinge_onset,
+    _last_below,
+    _pre_event,
+    _refine_onset,
+    _run_max,
+    _steep_start,
+)
 from .table import COLUMNS, _empty_table, summarize_reactions
 
 __all__ = ["DETECTOR_CONSTRAINTS", "ReactionDetector", "ReactionResult", "detect_reaction_events", "nothing_found"]
@@ -94,13 +105,67 @@ _FAST_RISE = 0.2
 _PEAK_WINDOW = 0.1
 
 
-def _only_returns(rises: list[dict[str, Any]], falls: list[dict[str, Any]]) -> bool:
-    """True when the force falls and every rise is the way back from a fall (the mirror image of
-    reactions: a sensor that reads the force negative)."""
-    def inside(r: dict[str, Any]) -> bool:
-        return any(f["onset"] <= r["onset"] <= (f["end"] if math.isfinite(f["end"]) else math.inf) for f in falls)
+#: "Mostly": the ``invert`` note needs more than this share of the rises to be returns from falls.
+_RETURN_SHARE = 0.5
+#: A return from a fall comes back to the record's rest level within this share of its increase.
+_RETURN_TOLERANCE = 0.25
+#: Task-scale bound: this share of the record's robust range (99th - 1st percentile of the filtered force).
+_SCALE_SHARE = 0.10
+#: A baseline is a meaningful force from max(this many σ, _NEAR_ZERO_SHARE of the increase) up.
+_NEAR_ZERO_SNR = 5.0
+_NEAR_ZERO_SHARE = 0.10
 
-    return bool(falls) and all(inside(r) for r in rises)
+
+def _returns(rises: list[dict[str, Any]], rest: float) -> int:
+    """How many rises are the way back from a fall: from below the record's rest level (the level
+    it starts at) to about that level. On a sensor whose force reads negative every release
+    looks like that; a press from rest (or from a sensor offset) goes above it."""
+    return sum(1 for r in rises if r["baseline"] < rest - 0.5 * r["increase"]
+               and abs(r["peak"] - rest) <= _RETURN_TOLERANCE * r["increase"])
+
+
+@dataclass(frozen=True)
+class _Levels:
+    """The data-derived levels of one detection (docs/method.md §6): what every event is held to.
+
+    ``floor`` is ``min_snr``·σ (or the ``min_increase`` parameter, which then is the whole
+    bound), ``scale`` the task-scale bound (10 % of the robust range), ``pct`` the relative
+    bound in % of a held force (``min_increase_pct`` for rises, ``release_pct`` for falls).
+    """
+
+    sigma: float
+    threshold: float
+    tolerance: float
+    floor: float
+    scale: float
+    pct_rise: float
+    pct_fall: float
+    override: bool
+
+    def meaningful(self, held: float, increase: float) -> bool:
+        """A baseline that is a force (a held grasp), not rest or a sensor offset."""
+        return held >= max(_NEAR_ZERO_SNR * self.sigma, _NEAR_ZERO_SHARE * increase)
+
+    def bound(self, held: float, increase: float, sign: int) -> float:
+        """The minimum increase for a rise (``sign`` -1: a fall) from ``held`` of ``increase``."""
+        return float(self.bound_array(held, np.asarray([increase]), sign)[0])
+
+    def bound_array(self, held: float, increase: np.ndarray, sign: int) -> np.ndarray:
+        """:meth:`bound` for many candidate increases at once (vectorised)."""
+        pct = self.pct_rise if sign > 0 else self.pct_fall
+        relative = max(self.floor, pct / 100.0 * held)
+        if self.override:
+            near = self.floor
+        else:
+            near = max(self.floor, self.scale)
+        held_force = held >= np.maximum(_NEAR_ZERO_SNR * self.sigma, _NEAR_ZERO_SHARE * increase)
+        return np.where(held_force, relative, near)
+
+    def bound_name(self, held: float, increase: float, sign: int) -> str:
+        """Which bound applied: ``relative`` (a held force), ``task scale`` or ``noise`` (from rest)."""
+        if self.meaningful(held, increase):
+            return "relative"
+        return "task scale" if not self.override and self.scale > self.floor else "noise"
 
 
 # --------------------------------------------------------------------------- the detector
@@ -161,7 +226,6 @@ DETECTOR_CONSTRAINTS: dict[str, list[Any]] = {
     "causal": ["boolean"],
     "releases": ["boolean"],
     "max_duration": [_POSITIVE],
-    "end_fraction": [Interval(float, 0, 1, closed="neither")],
     "merge_gap": [_NON_NEGATIVE],
     "change_window": [_POSITIVE],
     "change_k": [_POSITIVE, None],
@@ -170,7 +234,7 @@ DETECTOR_CONSTRAINTS: dict[str, list[Any]] = {
     "despike": [Interval(int, 0, 101)],
     "min_duration": [_NON_NEGATIVE],
     "max_rate": [Interval(float, 20, None)],
-    "release_pct": [Interval(float, 0, 100)],
+    "release_pct": [Interval(float, 0, 100, closed="right")],
 }
 
 
@@ -188,13 +252,16 @@ class ReactionDetector:
     threshold : float, optional
         Candidate threshold above the moving baseline, in the force's unit (> 0); default k·σ.
     min_increase : float, optional
-        Smallest increase (peak − baseline) in the force's unit; default ``min_snr``·σ.
+        Smallest increase (peak − baseline) in the force's unit; default the larger of
+        ``min_snr``·σ and the task-scale bound (a rise from rest: 10 % of the record's robust
+        range; a rise from a held force: ``min_increase_pct`` of it).
     min_snr : float
         Smallest increase in filtered-noise SDs σ when ``min_increase`` is not given (> 0):
         small enough for a 3 N press under 1 N of sensor noise, large enough that a clean
         sensor's 0.1 N wiggles are not presses.
     min_increase_pct : float
-        Smallest increase relative to a positive baseline, in %.
+        Smallest increase relative to a held force (a baseline of at least max(5σ, 10 % of
+        the increase)), in %.
     max_latency : float
         Longest time, s, from a robot or human change to the onset it explains.
     baseline_window : float
@@ -211,8 +278,6 @@ class ReactionDetector:
         Also find falls of the grasp force (releases).
     max_duration : float
         Longest event, s: the search for the end stops there.
-    end_fraction : float
-        An event ends when the force is back below baseline + this fraction of its increase.
     merge_gap : float
         Threshold crossings closer than this, s, belong to one candidate.
     change_window : float
@@ -233,8 +298,10 @@ class ReactionDetector:
         Shortest event, s, from onset to end: a twitch or an artefact that is over sooner is
         not a reaction.
     release_pct : float
-        Smallest fall, % of the (positive) baseline, that counts as a release with
-        ``releases``: letting go, not relaxing the grip a little.
+        How much must go for the force to be let go of, % (0 < .. <= 100): an event ends when
+        the force has fallen by this share of its increase (a rise after that is a new event,
+        measured from the lowest point in between), and with ``releases`` a fall must be at
+        least this share of the force held before it (letting go, not relaxing a little).
     max_rate : float
         Working rate, Hz: faster signals are averaged in blocks down to between this and
         twice this before filtering (see :func:`condition`).
@@ -256,7 +323,6 @@ class ReactionDetector:
         causal: bool = False,
         releases: bool = False,
         max_duration: float = 10.0,
-        end_fraction: float = 0.2,
         merge_gap: float = 0.05,
         change_window: float = 0.3,
         change_k: float | None = None,
@@ -281,7 +347,6 @@ class ReactionDetector:
         self.causal = causal
         self.releases = releases
         self.max_duration = max_duration
-        self.end_fraction = end_fraction
         self.merge_gap = merge_gap
         self.change_window = change_window
         self.change_k = change_k
@@ -372,6 +437,7 @@ class ReactionDetector:
         name: str = "grasp force",
         human_name: str = "human force",
         robot_name: str = "robot signal",
+        inverted: bool = False,
     ) -> ReactionResult:
         """Find the reactions in ``force`` sampled at ``time``.
 
@@ -383,6 +449,9 @@ class ReactionDetector:
             F_H and F_R (or any robot signal); values (T,) or (T, d).
         name, human_name, robot_name : str
             Names of the signals in error messages.
+        inverted : bool
+            The caller already negated ``force`` (a sensor that reads negative): no note
+            suggests negating it (again).
 
         Returns
         -------
@@ -424,6 +493,11 @@ class ReactionDetector:
         constant = not float(np.ptp(raw_x)) > 1e-12 * max(1.0, float(np.max(np.abs(raw_x))))
         level = float(self.threshold) if self.threshold is not None else float(self.k) * sigma
         min_inc = float(self.min_increase) if self.min_increase is not None else float(self.min_snr) * sigma
+        # the record's robust force range: its slow task force, what a press is measured against
+        p1, p99 = (float(v) for v in np.percentile(y[::max(1, len(y) // 200_000)], [1.0, 99.0]))
+        levels = _Levels(sigma=sigma, threshold=level, tolerance=float(self.k) * sigma, floor=min_inc,
+                         scale=_SCALE_SHARE * (p99 - p1), pct_rise=float(self.min_increase_pct),
+                         pct_fall=float(self.release_pct), override=self.min_increase is not None)
         thresholds = {
             **{k_: v for k_, v in self.params().items()},
             "rate_hz": fs_in,
@@ -439,6 +513,9 @@ class ReactionDetector:
             "min_increase_used": min_inc,
             "min_increase_source": "parameter min_increase" if self.min_increase is not None else
             "min_snr x noise_sd",
+            "robust_range": p99 - p1,
+            "task_scale_bound": levels.scale,
+            "task_scale_source": "10 % of the robust range (99th - 1st percentile of the filtered force)",
             "samples": int(len(raw_t)),
             "duration_s": span,
         }
@@ -453,14 +530,21 @@ class ReactionDetector:
             return ReactionResult(_empty_table(), summarize_reactions(_empty_table()), thresholds,
                                   robot_events, human_events, y, t, notes + ["no reaction found"])
 
-        rows = self._events(t, y, mean, sd, valid, sigma, level, min_inc, +1)
-        falls = self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1, relative=False)
-        if _only_returns(rows, falls):
-            notes.append(f"{name} changes downward first and only comes back up: a sensor whose force "
-                         "reads negative needs invert=True")
+        rows = self._events(t, y, mean, sd, valid, levels, +1)
+        rest = float(np.median(y[:w]))
+        returns = _returns(rows, rest)
+        thresholds["rest_level"] = rest
+        thresholds["returns_from_falls"] = returns
+        if not inverted and rows and returns > _RETURN_SHARE * len(rows):
+            notes.append(f"{returns} of the {len(rows)} rises of {name} come back up from below to the level it "
+                         "rests at: the events are falls, as on a sensor whose force reads negative; "
+                         "invert=True analyses them")
         if self.releases:
-            rows += self._events(t, -y, -mean, sd, valid, sigma, level, min_inc, -1)
+            rows += self._events(t, -y, -mean, sd, valid, levels, -1)
         rows.sort(key=lambda r: r["onset"])
+        notes += _bound_notes(rows, levels)
+        thresholds["bounds_used"] = {b: sum(1 for r in rows if r["_bound"] == b)
+                                     for b in ("task scale", "relative", "noise")}
         table = _empty_table()
         if rows:
             table = {c: np.array([r[c] for r in rows], dtype=object if c in ("kind", "direction") else np.float64)
@@ -478,63 +562,70 @@ class ReactionDetector:
             return lowpass(x, sampling_rate(t), fc, int(self.order), bool(self.causal))[0]
         return chain
 
-    def _events(self, t, y, mean, sd, valid, sigma, level, min_inc, sign, relative=True) -> list[dict[str, Any]]:
-        """Events of one direction; ``y`` is the (possibly negated) filtered force.
-
-        ``relative=False`` leaves out the relative-increase test (to tell whether the force
-        changes the other way at all).
-        """
+    def _events(self, t, y, mean, sd, valid, levels: _Levels, sign) -> list[dict[str, Any]]:
+        """Events of one direction; ``y`` is the (for falls negated) filtered force."""
         fs = sampling_rate(t)
         n = len(y)
         # above the threshold and above k SDs of the baseline window's wiggles (around its own
         # straight line: a slow ramp or drift in the window does not raise the bar)
-        mask = valid & (y - mean > np.maximum(level, float(self.k) * np.nan_to_num(sd, nan=0.0)))
+        mask = valid & (y - mean > np.maximum(levels.threshold, float(self.k) * np.nan_to_num(sd, nan=0.0)))
         starts, _ = true_runs(mask, max(1, int(round(self.merge_gap * fs))))
         w = max(2, int(round(self.baseline_window * fs)))
         g = int(round(self.guard * fs))
         span = max(2, int(round(self.max_duration * fs)))
-        self._dt = 1.0 / fs
-        top = _centred_mean(y, max(1, int(round(_PEAK_WINDOW * fs))))
+        edge = int(round(_PEAK_WINDOW * fs))
+        top = _centred_mean(y, max(1, edge))
+        local = np.nan_to_num(sd, nan=0.0) / levels.sigma if levels.sigma > 0 else np.zeros(n)
         rows: list[dict[str, Any]] = []
         busy_until = -1
         for s in starts:  # once per candidate
             s = int(s)
             if s <= busy_until:
                 continue
-            first = self._measure(t, y, top, s, max(busy_until + 1, s - w - g), s, span)
-            if first[-1] < min_inc:
+            first = busy_until + 1
+            lo = max(first, s - w - g)
+            # a first measure from the moving baseline at the crossing, then the pre-event level
+            base = float(mean[s])
+            e, _, p, _, increase = self._measure(t, y, top, s, s, base, levels, sign, span)
+            if increase < levels.floor:
                 continue
-            base, e, _, p, _, increase = first
-            onset, s = self._onset(y, s, p, base, increase, busy_until + 1, w + g, sigma)
-            # measured again from the onset, within the first measure's end: the event stays
-            # the rise that was found, not a later one that a low baseline would merge into it
-            base, e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(busy_until + 1, onset - w), s,
-                                                                e + 1 - onset)
-            force_base = sign * base
-            if force_base > 0 and relative:
-                pct = 100.0 * increase / force_base
-                rel_ok = pct >= float(self.min_increase_pct if sign > 0 else self.release_pct)
-            else:  # a rise from rest (no relative test possible); a "fall" below zero is no release
-                pct = math.nan
-                rel_ok = sign > 0 or not relative
-            if increase <= 0 or increase < min_inc or not rel_ok:
+            # the onset tolerance's noise is the local one: the filtered sensor noise or the
+            # baseline window's own wiggles (a grip's slow physiological wander), as for the candidates
+            base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, increase, float(top[p]),
+                                                levels.tolerance * max(1.0, local[s]))
+            onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
+            if onset - lo > w + g:  # a slow wander crossed long before the rise: its level is the one just before
+                lo = max(first, onset - w - g)
+                base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, float(top[p]) - base,
+                                                    float(top[p]), levels.tolerance * max(1.0, local[onset]))
+                onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
+            # measured again from the onset and the level, within the first measure's end: the
+            # event stays the rise that was found, not a later one
+            e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(s, onset), base, levels, sign,
+                                                          e + 1 - onset)
+            held = sign * base  # the force the rise starts from (for a fall: the force let go of)
+            meaningful = levels.meaningful(held, increase)
+            if increase <= 0 or increase < levels.bound(held, increase, sign):
                 continue
-            if p >= n - 1 - int(round(_PEAK_WINDOW * fs)):  # still rising when the record stops: no peak to
-                continue                                   # measure (a drift, or a cut-off event)
+            if sign < 0 and not meaningful:  # a "fall" from rest or below zero is no release
+                continue
+            if p >= n - 1 - edge:  # still rising when the record stops: no peak to measure (a drift,
+                continue           # or a cut-off event)
             if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
                 continue
             rise = y[onset:p + 1] - base
             i10 = int(np.argmax(rise >= 0.1 * increase))
             i90 = int(np.argmax(rise >= 0.9 * increase))
             busy_until = e
+            pct = 100.0 * increase / held if meaningful else math.nan
             rows.append({
                 "onset": float(t[onset]),
                 "peak_time": float(t[p_time]),
                 "end": end_t,
-                "baseline": sign * base,
+                "baseline": held,
                 "peak": sign * float(top[p]),
                 "increase": sign * increase,
-                "increase_pct": pct if sign > 0 else -pct,
+                "increase_pct": sign * pct,
                 "latency": math.nan,
                 "kind": "unknown",
                 "rise_time": float(t[onset + i90] - t[onset + i10]),
@@ -542,61 +633,65 @@ class ReactionDetector:
                 "robot_event": math.nan,
                 "human_event": math.nan,
                 "human_latency": math.nan,
-                "threshold": sign * (float(mean[s]) + level),
+                "threshold": sign * (float(mean[s]) + levels.threshold),
+                "_bound": levels.bound_name(held, increase, sign),
             })
         return rows
 
-    def _onset(self, y, s, p, base, increase, first, w, sigma):
-        """Where the rise through crossing ``s`` to peak ``p`` leaves the baseline; and its crossing.
+    def _refine(self, y, onset, p, base, lo, first, sigma, fs, w):
+        """Move the level onset to the start of the steep part of the rise (:func:`_steep_start`).
 
-        ``first`` is the first sample after the previous event; ``w`` the baseline window with
-        its guard, in samples; ``sigma`` the noise SD of ``y``. A fast rise (20 to 50 % of the increase in at most
-        ``_FAST_RISE`` s) is followed back from half-way up along its steep flank to where the
-        slope falls under 15 % of the steepest: a light first contact or a slow sag before the
-        main transition is not its start. A slower rise is a hinge fit
-        (:func:`_hinge_onset`) over the baseline before it and the rise up to ``_HINGE_TOP``
-        of the increase: under noise the slope of a slow ramp says nothing, the fit still does.
+        The level rule stops where the force is 5 % of the increase up: a smooth rise leaves
+        its level earlier (walk back along the flank while the slope exceeds 15 % of the
+        steepest), a slow wander or sag that crossed the tolerance is not the rise (walk
+        forward to the first steep sample). Never before ``lo`` (the trough, or the search
+        start), nor more than a baseline window back; a hinge fit may use the baseline back to
+        ``first`` (the first sample after the previous event).
         """
-        fs = 1.0 / self._dt
-        # a slow rise may have crossed late: search from the last time before the crossing that
-        # the force was on (or under) the baseline, within the baseline window
-        a = max(first, s - w)
-        on_base = np.flatnonzero(y[a:s + 1] - base <= 0)
-        a = a + int(on_base[-1]) if len(on_base) else s
-        rise = y[a:p + 1] - base
-        mid = a + int(np.argmax(rise >= 0.5 * increase))
-        under = np.flatnonzero(rise[: mid - a] < 0.2 * increase)
-        start20 = a + (int(under[-1]) + 1 if len(under) else 0)
-        if mid - start20 <= _FAST_RISE * fs:
-            back = max(2, int(round(max(float(self.max_latency), 0.5) * fs)))
-            # the slope over enough samples that the noise of a difference stays under half
-            # the 15 % threshold, and never over more than the rise's own 20-50 % time
-            slope = 0.3 * increase / max(1, mid - start20)
-            span = int(np.clip(math.ceil(math.sqrt(2.0) * sigma / (0.075 * slope)), 1, max(1, mid - start20)))
-            return _refine_onset(y, mid, max(first, mid - back), p + 1, 0.15, span), min(s, mid)
-        # the knee lies before the quarter-way point by about three times the quarter-to-half
-        # time (a raised cosine: exactly three); a slow sag or a wiggle well before it is not it
-        quarter = a + int(np.argmax(rise >= _HINGE_TOP * increase))
-        earliest = max(first, mid - 4 * (mid - quarter) - int(round(float(self.guard) * fs)))
-        return _hinge_onset(y, max(first, earliest - w), quarter + 1, earliest), min(s, quarter)
+        increase = float(np.max(y[onset:p + 1])) - base
+        mid = _half_crossing(y, onset, p, base, increase)
+        if increase <= 0 or mid <= onset:
+            return onset
+        # the slope over enough samples that the noise of a difference stays under half the
+        # 15 % threshold, and never over more than the rise's own 20-50 % time (its steep part)
+        start20 = _last_below(y, onset, mid, base + 0.2 * increase)
+        slope = 0.3 * increase / max(1, mid - start20)
+        width = int(np.clip(math.ceil(math.sqrt(2.0) * sigma / (0.075 * slope)), 1, max(1, mid - start20)))
+        back = max(lo, onset - max(2, int(round(float(self.baseline_window) * fs))))
+        noise_tol = float(self.k) * sigma
+        tol = max(noise_tol, _LEVEL_SHARE * increase)
+        if noise_tol > _LEVEL_SHARE * increase and mid - start20 > _FAST_RISE * fs:
+            # a slow rise whose level onset the noise holds back: the force is well up when it
+            # clears k·σ, and the slope of a slow ramp under noise says little. A hinge fit over
+            # the baseline and the rise up to a quarter of the increase uses every sample of it.
+            # The knee lies before the quarter-way point by about three times the quarter-to-half
+            # time (a raised cosine: exactly three); a wiggle well before it is not it.
+            # (first crossings: under noise the last ones before the peak come late)
+            up = y[onset:mid + 1] - base
+            quarter = onset + int(np.argmax(up >= _HINGE_TOP * increase))
+            half = onset + int(np.argmax(up >= 0.5 * increase))
+            earliest = max(back, half - 4 * (half - quarter) - int(round(float(self.guard) * fs)))
+            return min(onset, _hinge_onset(y, max(first, earliest - w), quarter + 1, earliest))
+        return _steep_start(y, onset, back, mid, 2.0 * tol, 0.15, width)
 
-    def _measure(self, t, y, top, onset, lo, s, span):
-        """Baseline, end, peak and peak time of the event starting at ``onset`` (crossing ``s``).
+    def _measure(self, t, y, top, onset, s, base, levels: _Levels, sign, span):
+        """End, end time, peak, peak time and increase of the event from ``onset`` over level ``base``.
 
-        The baseline is the mean over ``[lo, onset)``; the event ends where the force is back
-        below baseline + ``end_fraction`` of its highest increase so far (after the crossing);
-        the peak is the maximum up to the end of ``top`` (the force averaged over
+        The event ends (after the crossing ``s``) when the force has fallen by ``release_pct`` of
+        its increase so far, counted only once that increase is an event's (at least the
+        minimum increase: a touch before the rise does not end it); a rise after that is a new
+        event. The peak is the maximum up to the end of ``top`` (the force averaged over
         ``_PEAK_WINDOW``, so the highest noise wiggle on a plateau does not inflate it);
         ``peak_time`` when the force first comes within 5 % of the increase of it (a flat
         top's highest point can be anywhere on it).
         """
         n = len(y)
-        base = float(np.mean(y[lo:onset])) if onset > lo else float(y[onset])
         stop = min(n, onset + span)
         seg = y[onset:stop] - base
         run_max = np.maximum.accumulate(seg)
-        after = np.flatnonzero((seg <= self.end_fraction * run_max) & (np.arange(len(seg)) > s - onset)
-                               & (run_max > 0))
+        keep = 1.0 - float(self.release_pct) / 100.0
+        after = np.flatnonzero((seg <= keep * run_max) & (np.arange(len(seg)) > s - onset)
+                               & (run_max >= levels.bound_array(sign * base, run_max, sign)) & (run_max > 0))
         if len(after):
             e = onset + int(after[0])
             end_t = float(t[e])
@@ -607,7 +702,7 @@ class ReactionDetector:
         p = onset + int(np.argmax(head))
         increase = float(top[p] - base)
         p_time = onset + int(np.argmax(head >= 0.95 * increase)) if increase > 0 else p
-        return base, e, end_t, p, p_time, increase
+        return e, end_t, p, p_time, increase
 
     def _classify(self, table: dict[str, np.ndarray], robot_events: np.ndarray, human_events: np.ndarray) -> None:
         """Fill kind, latency and the cause columns (vectorised over events)."""
@@ -636,6 +731,32 @@ class ReactionDetector:
 
 
 #: The parameters that set each level of the "nothing found" line, by threshold key.
+def _bound_notes(rows: list[dict[str, Any]], levels: _Levels) -> list[str]:
+    """The summary's lines on the minimum increase each event was held to and on NaN percentages."""
+    rises = [r for r in rows if r["direction"] == "rise"]
+    if not rises:
+        return []
+    notes = []
+    by = {b: sum(1 for r in rises if r["_bound"] == b) for b in ("task scale", "relative", "noise")}
+    if by["task scale"]:
+        notes.append(f"minimum increase {levels.scale:.3g} for the {by['task scale']} rise(s) from rest: 10 % of the "
+                     "robust range (99th - 1st percentile of the filtered force), above min_snr x noise_sd "
+                     f"({levels.floor:.3g})")
+    if by["noise"]:
+        notes.append(f"minimum increase {levels.floor:.3g} for the {by['noise']} rise(s) from rest: "
+                     + ("the parameter min_increase" if levels.override else "min_snr x noise_sd"))
+    if by["relative"]:
+        notes.append(f"minimum increase for the {by['relative']} rise(s) from a held force: {levels.pct_rise:g} % "
+                     f"of it (min_increase_pct), at least {levels.floor:.3g}")
+    nan = sum(1 for r in rises if not math.isfinite(r["increase_pct"]))
+    if nan:
+        notes.append(f"increase_pct is NaN for {nan} of {len(rises)} rise(s): their baseline is below "
+                     "max(5 x noise_sd, "
+                     "10 % of the increase), rest or a sensor offset rather than a held force, so a percentage of "
+                     "it means nothing")
+    return notes
+
+
 _LEVEL_PARAMS = {"noise_sd": ("noise",), "threshold_used": ("threshold", "k"),
                  "min_increase_used": ("min_increase", "min_snr")}
 
