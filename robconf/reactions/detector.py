@@ -63,6 +63,7 @@ Python loops run once per candidate event only.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -94,6 +95,7 @@ from .onsets import (
     _refine_onset,
     _run_max,
     _steep_start,
+    _trend_sd,
 )
 from .table import COLUMNS, _empty_table, summarize_reactions
 
@@ -142,9 +144,16 @@ class _Levels:
     pct_fall: float
     override: bool
 
+    def rest(self, increase: Any) -> Any:
+        """Below this a baseline is rest, not a held force: max(5σ, 10 % of the increase) and,
+        unless ``min_increase`` is given, the task-scale bound (0.1 N under a 0.7 N bump in a
+        task of 25 N presses is not a grasp)."""
+        near = np.maximum(_NEAR_ZERO_SNR * self.sigma, _NEAR_ZERO_SHARE * np.asarray(increase, dtype=np.float64))
+        return near if self.override else np.maximum(near, self.scale)
+
     def meaningful(self, held: float, increase: float) -> bool:
         """A baseline that is a force (a held grasp), not rest or a sensor offset."""
-        return held >= max(_NEAR_ZERO_SNR * self.sigma, _NEAR_ZERO_SHARE * increase)
+        return bool(held >= self.rest(increase))
 
     def bound(self, held: float, increase: float, sign: int) -> float:
         """The minimum increase for a rise (``sign`` -1: a fall) from ``held`` of ``increase``."""
@@ -158,8 +167,7 @@ class _Levels:
             near = self.floor
         else:
             near = max(self.floor, self.scale)
-        held_force = held >= np.maximum(_NEAR_ZERO_SNR * self.sigma, _NEAR_ZERO_SHARE * increase)
-        return np.where(held_force, relative, near)
+        return np.where(held >= self.rest(increase), relative, near)
 
     def bound_name(self, held: float, increase: float, sign: int) -> str:
         """Which bound applied: ``relative`` (a held force), ``task scale`` or ``noise`` (from rest)."""
@@ -575,11 +583,18 @@ class ReactionDetector:
         span = max(2, int(round(self.max_duration * fs)))
         edge = int(round(_PEAK_WINDOW * fs))
         top = _centred_mean(y, max(1, edge))
-        local = np.nan_to_num(sd, nan=0.0) / levels.sigma if levels.sigma > 0 else np.zeros(n)
+
+        def local(i: int) -> float:
+            """The baseline window's wiggles before ``i`` in σ (never reaching into the previous event)."""
+            seg = y[max(first, i - g - w):max(first, i - g)]
+            return _trend_sd(seg) / levels.sigma if levels.sigma > 0 and len(seg) >= 3 else 0.0
+
+        first = 0
         rows: list[dict[str, Any]] = []
         busy_until = -1
-        for s in starts:  # once per candidate
-            s = int(s)
+        pending = [int(v) for v in starts]
+        while pending:  # once per candidate
+            s = pending.pop(0)
             if s <= busy_until:
                 continue
             first = busy_until + 1
@@ -592,17 +607,16 @@ class ReactionDetector:
             # the onset tolerance's noise is the local one: the filtered sensor noise or the
             # baseline window's own wiggles (a grip's slow physiological wander), as for the candidates
             base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, increase, float(top[p]),
-                                                levels.tolerance * max(1.0, local[s]))
+                                                levels.tolerance * max(1.0, local(s)))
             onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
             if onset - lo > w + g:  # a slow wander crossed long before the rise: its level is the one just before
                 lo = max(first, onset - w - g)
                 base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, float(top[p]) - base,
-                                                    float(top[p]), levels.tolerance * max(1.0, local[onset]))
+                                                    float(top[p]), levels.tolerance * max(1.0, local(onset)))
                 onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
             # measured again from the onset and the level, within the first measure's end: the
             # event stays the rise that was found, not a later one
-            e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(s, onset), base, levels, sign,
-                                                          e + 1 - onset)
+            e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(s, onset), base, levels, sign, span)
             held = sign * base  # the force the rise starts from (for a fall: the force let go of)
             meaningful = levels.meaningful(held, increase)
             if increase <= 0 or increase < levels.bound(held, increase, sign):
@@ -617,6 +631,12 @@ class ReactionDetector:
             i10 = int(np.argmax(rise >= 0.1 * increase))
             i90 = int(np.argmax(rise >= 0.9 * increase))
             busy_until = e
+            if math.isfinite(end_t):
+                # a re-press after a partial release: the wiggles of the window (the release
+                # itself) hide it from the candidate test, so look for it from the end
+                again = self._again(y, e, span, levels, sign)
+                if again is not None:
+                    bisect.insort(pending, again)
             pct = 100.0 * increase / held if meaningful else math.nan
             rows.append({
                 "onset": float(t[onset]),
@@ -637,6 +657,17 @@ class ReactionDetector:
                 "_bound": levels.bound_name(held, increase, sign),
             })
         return rows
+
+    def _again(self, y, e, span, levels: _Levels, sign) -> int | None:
+        """The first sample after the end ``e`` where the force has risen again from its lowest
+        point since by half the minimum increase for a rise from there; None when it does not
+        within ``span``."""
+        seg = y[e:min(len(y), e + span)]
+        low = np.minimum.accumulate(seg)
+        up = seg - low
+        bound = np.array([levels.bound(sign * float(v), 0.0, sign) for v in low[:: max(1, len(low) // 64)]])
+        hits = np.flatnonzero(up >= 0.5 * float(np.min(bound))) if len(bound) else np.zeros(0, dtype=np.int64)
+        return e + int(hits[0]) if len(hits) else None
 
     def _refine(self, y, onset, p, base, lo, first, sigma, fs, w):
         """Move the level onset to the start of the steep part of the rise (:func:`_steep_start`).
@@ -672,7 +703,7 @@ class ReactionDetector:
             half = onset + int(np.argmax(up >= 0.5 * increase))
             earliest = max(back, half - 4 * (half - quarter) - int(round(float(self.guard) * fs)))
             return min(onset, _hinge_onset(y, max(first, earliest - w), quarter + 1, earliest))
-        return _steep_start(y, onset, back, mid, 2.0 * tol, 0.15, width)
+        return _steep_start(y, onset, back, mid, tol, 0.15, width)
 
     def _measure(self, t, y, top, onset, s, base, levels: _Levels, sign, span):
         """End, end time, peak, peak time and increase of the event from ``onset`` over level ``base``.

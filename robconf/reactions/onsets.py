@@ -147,6 +147,18 @@ def _steep_start(y: np.ndarray, onset: int, lo: int, mid: int, rise: float, slop
     return knee
 
 
+def _trend_sd(x: np.ndarray) -> float:
+    """SD of ``x`` around its own straight line (wiggles count, a steady drift does not)."""
+    n = len(x)
+    if n < 3:
+        return 0.0
+    i = np.arange(n, dtype=np.float64) - (n - 1) / 2.0
+    xc = x - float(np.mean(x))
+    slope = float(i @ xc) / float(i @ i)
+    r = xc - slope * i
+    return float(math.sqrt(float(r @ r) / (n - 2)))
+
+
 def _last_below(x: np.ndarray, lo: int, hi: int, limit: float) -> int:
     """Index of the last sample in ``[lo, hi)`` with ``x <= limit``; ``lo`` when there is none."""
     hits = np.flatnonzero(x[lo:hi] <= limit)
