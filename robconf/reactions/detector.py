@@ -593,6 +593,7 @@ class ReactionDetector:
         rows: list[dict[str, Any]] = []
         busy_until = -1
         pending = [int(v) for v in starts]
+        repress: set[int] = set()
         while pending:  # once per candidate
             s = pending.pop(0)
             if s <= busy_until:
@@ -600,8 +601,9 @@ class ReactionDetector:
             first = busy_until + 1
             lo = max(first, s - w - g)
             # a first measure from the moving baseline at the crossing, then the pre-event level
-            base = float(mean[s])
-            e, _, p, _, increase = self._measure(t, y, top, s, s, base, levels, sign, span)
+            # (a re-press: from the lowest point since the last event, where it starts)
+            base = min(float(mean[s]), float(np.min(y[lo:s + 1]))) if s in repress else float(mean[s])
+            e, first_end, p, _, increase = self._measure(t, y, top, s, s, base, levels, sign, span)
             if increase < levels.floor:
                 continue
             # the onset tolerance's noise is the local one: the filtered sensor noise or the
@@ -614,13 +616,18 @@ class ReactionDetector:
                 base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, float(top[p]) - base,
                                                     float(top[p]), levels.tolerance * max(1.0, local(onset)))
                 onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
-            # measured again from the onset and the level, within the first measure's end: the
-            # event stays the rise that was found, not a later one
-            e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(s, onset), base, levels, sign, span)
+            # measured again from the onset and the level, within the first measure's end when
+            # it found one: the event stays the rise that was found, not a later one that a bump
+            # too small to be an event would merge into it
+            limit = e + 1 - onset if math.isfinite(first_end) else span
+            e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(s, onset), base, levels, sign, limit)
             held = sign * base  # the force the rise starts from (for a fall: the force let go of)
-            meaningful = levels.meaningful(held, increase)
             if increase <= 0 or increase < levels.bound(held, increase, sign):
                 continue
+            if not math.isfinite(end_t) and limit < span:  # an event: its end may lie beyond the first measure's
+                e, end_t, p, p_time, increase = self._measure(t, y, top, onset, max(s, onset), base, levels, sign,
+                                                              span)
+            meaningful = levels.meaningful(held, increase)
             if sign < 0 and not meaningful:  # a "fall" from rest or below zero is no release
                 continue
             if p >= n - 1 - edge:  # still rising when the record stops: no peak to measure (a drift,
@@ -637,6 +644,7 @@ class ReactionDetector:
                 again = self._again(y, e, span, levels, sign)
                 if again is not None:
                     bisect.insort(pending, again)
+                    repress.add(again)
             pct = 100.0 * increase / held if meaningful else math.nan
             rows.append({
                 "onset": float(t[onset]),
@@ -703,6 +711,10 @@ class ReactionDetector:
             half = onset + int(np.argmax(up >= 0.5 * increase))
             earliest = max(back, half - 4 * (half - quarter) - int(round(float(self.guard) * fs)))
             return min(onset, _hinge_onset(y, max(first, earliest - w), quarter + 1, earliest))
+        if noise_tol > 0.5 * _LEVEL_SHARE * increase:
+            # under noise the slope is taken over a wide span, and a flank followed back over it
+            # smears into the level: never before the force was last on the level
+            back = max(back, _last_below(y, back, onset, base))
         return _steep_start(y, onset, back, mid, tol, 0.15, width)
 
     def _measure(self, t, y, top, onset, s, base, levels: _Levels, sign, span):

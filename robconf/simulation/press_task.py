@@ -24,7 +24,8 @@ of the chosen shapes at random (or none, as often as each shape):
     The force first dips by 8–15 % of the level over 0.3–0.6 s; the rise starts at the trough
     (the onset, and the baseline: the trough's level).
 ``two-step``
-    A shoulder of 10–15 % of the level (rising in 0.1–0.3 s, held 0.2–0.6 s) before the main
+    A shoulder of 10–15 % of the level (at least 4 × ``noise``, at most 40 %: one that can be
+    seen; rising in 0.1–0.3 s, held 0.2–0.6 s) before the main
     rise; the onset is where the force leaves its level for the shoulder.
 ``drift``
     A slow linear drift of 3–7 % of the level over 0.5–1 s before a steep main rise (ramp at
@@ -91,7 +92,7 @@ def _fading(t: np.ndarray, bump: np.ndarray, top: float) -> np.ndarray:
 
 
 def _shaped(rng: np.random.Generator, t: np.ndarray, shape: str, start: float, ramp: float,
-            level: float) -> tuple[np.ndarray, list[tuple[float, float, float]], float]:
+            level: float, noise: float) -> tuple[np.ndarray, list[tuple[float, float, float]], float]:
     """One event with a real record's shape: the force on ``t``, the true events in it as
     ``(onset, level at the onset, time at the top)`` relative to the baseline, and its end."""
     if shape == "dip":
@@ -103,7 +104,10 @@ def _shaped(rng: np.random.Generator, t: np.ndarray, shape: str, start: float, r
             (t - (start + ramp + hold)) / fall)) * (t >= start + ramp + hold)
         return force, [(start, -depth, start + ramp)], start + ramp + hold + fall
     if shape == "two-step":
-        step, rise, rest = rng.uniform(0.10, 0.15) * level, rng.uniform(0.1, 0.3), rng.uniform(0.2, 0.6)
+        # a shoulder one can see: at least 4 sensor-noise SDs (a 0.6 N step under 1 N of noise
+        # is not one), at most 40 % of the level
+        step = min(max(rng.uniform(0.10, 0.15) * level, 4.0 * noise), 0.4 * level)
+        rise, rest = rng.uniform(0.1, 0.3), rng.uniform(0.2, 0.6)
         main = start + rise + rest
         bump, end = _event(rng, t, "press", main, ramp, level - step)
         return step * _smoothstep((t - start) / rise) * _fading(t, bump, main + ramp) + bump, \
@@ -228,7 +232,7 @@ def simulate_press_task(
             bump, end = _event(rng, seg_t, task, start, rise, level)
             parts = [(start, 0.0, start + rise)]
         else:
-            bump, parts, end = _shaped(rng, seg_t, shape, start, rise, level)
+            bump, parts, end = _shaped(rng, seg_t, shape, start, rise, level, noise)
             task = "press"
         if end + 1.0 > duration:
             break
