@@ -594,11 +594,13 @@ class ReactionDetector:
         busy_until = -1
         pending = [int(v) for v in starts]
         repress: set[int] = set()
+        rows_idx: list[tuple[int, int, int, float]] = []  # onset, half crossing, end, level of each row
         while pending:  # once per candidate
             s = pending.pop(0)
-            if s <= busy_until:
+            nested = s <= busy_until
+            if nested and not (rows and self._held_rest(y, s, rows_idx[-1], w, g, levels)):
                 continue
-            first = busy_until + 1
+            first = rows_idx[-1][1] + 1 if nested else busy_until + 1
             lo = max(first, s - w - g)
             # a first measure from the moving baseline at the crossing, then the pre-event level
             # (a re-press: from the lowest point since the last event, where it starts)
@@ -634,10 +636,22 @@ class ReactionDetector:
                 continue           # or a cut-off event)
             if math.isfinite(end_t) and end_t - float(t[onset]) < float(self.min_duration):
                 continue
+            if nested:
+                # a rise on a held force inside the previous event (a reaction while holding a
+                # grasp) is an event of its own when it is fast; the previous one stops there
+                half = _half_crossing(y, onset, p, base, increase)
+                if half - _last_below(y, onset, half, base + 0.2 * increase) > _FAST_RISE * fs:
+                    continue
+                prev_onset, _, _, prev_base = rows_idx[-1]
+                rows[-1].update(self._row(t, y, top, prev_onset, onset - 1, math.nan, prev_base, sign))
+                if math.isfinite(rows[-1]["increase_pct"]):
+                    rows[-1]["increase_pct"] = 100.0 * rows[-1]["increase"] / rows[-1]["baseline"]
             rise = y[onset:p + 1] - base
             i10 = int(np.argmax(rise >= 0.1 * increase))
             i90 = int(np.argmax(rise >= 0.9 * increase))
             busy_until = e
+            # (its half crossing: the top may lie in a reaction on it, found later)
+            rows_idx.append((onset, _half_crossing(y, onset, p, base, increase), e, base))
             if math.isfinite(end_t):
                 # a re-press after a partial release: the wiggles of the window (the release
                 # itself) hide it from the candidate test, so look for it from the end
@@ -665,6 +679,30 @@ class ReactionDetector:
                 "_bound": levels.bound_name(held, increase, sign),
             })
         return rows
+
+    def _held_rest(self, y, s, prev, w, g, levels: _Levels) -> bool:
+        """True when the baseline window before candidate ``s`` lies after the half crossing of the
+        previous event ``prev`` (onset, half crossing, end, level) and the force rests in it: within
+        the onset tolerance of the previous increase (a held grasp, not a wipe's oscillation)."""
+        onset, half, _, base = prev
+        lo, hi = s - g - w, s - g
+        if lo <= half or hi - lo < 3:
+            return False
+        seg = y[lo:hi]
+        increase = float(np.median(seg)) - base
+        return float(np.ptp(seg)) <= max(levels.tolerance, _LEVEL_SHARE * abs(increase))
+
+    def _row(self, t, y, top, onset, last, end_t, base, sign) -> dict[str, Any]:
+        """Peak, peak time, increase and rise time of an event from ``onset`` up to ``last``."""
+        head = top[onset:last + 1] - base
+        p = onset + int(np.argmax(head))
+        increase = float(top[p] - base)
+        p_time = onset + int(np.argmax(head >= 0.95 * increase))
+        rise = y[onset:p + 1] - base
+        i10 = int(np.argmax(rise >= 0.1 * increase))
+        i90 = int(np.argmax(rise >= 0.9 * increase))
+        return {"peak_time": float(t[p_time]), "end": end_t, "peak": sign * float(top[p]),
+                "increase": sign * increase, "rise_time": float(t[onset + i90] - t[onset + i10])}
 
     def _again(self, y, e, span, levels: _Levels, sign) -> int | None:
         """The first sample after the end ``e`` where the force has risen again from its lowest
@@ -733,8 +771,12 @@ class ReactionDetector:
         seg = y[onset:stop] - base
         run_max = np.maximum.accumulate(seg)
         keep = 1.0 - float(self.release_pct) / 100.0
-        after = np.flatnonzero((seg <= keep * run_max) & (np.arange(len(seg)) > s - onset)
-                               & (run_max >= levels.bound_array(sign * base, run_max, sign)) & (run_max > 0))
+        big = run_max >= levels.bound_array(sign * base, run_max, sign)
+        after = np.flatnonzero((np.arange(len(seg)) > s - onset)
+                               & (((seg <= keep * run_max) & big & (run_max > 0))
+                                  # or, still too small to be an event, back well under its level:
+                                  # a wander or a bump before a release, not the start of a rise
+                                  | (~big & (seg < -2.0 * levels.tolerance))))
         if len(after):
             e = onset + int(after[0])
             end_t = float(t[e])

@@ -85,6 +85,34 @@ def _event_times(rng: np.random.Generator, duration: float, spacing: float, lead
     return slots + rng.uniform(0.0, jitter, n)
 
 
+def _release_periods(rng: np.random.Generator, t: np.ndarray, force: np.ndarray, base: float, times: np.ndarray,
+                     busy: list[tuple[float, float]], duration: float, rows: dict[str, list]) -> None:
+    """Let go between events and grasp again (in place on ``force``), adding each grasp to ``rows``."""
+    starts = [b for _, b in busy]
+    nexts = [float(v) for v in times[1:]] + [duration - 1.0]
+    for free, until in zip(starts, nexts):
+        fall, rest, grip = rng.uniform(0.2, 0.4), rng.uniform(0.8, 2.0), rng.uniform(0.2, 0.4)
+        let_go = free + 0.5
+        onset = let_go + fall + rest
+        if onset + grip + 2.0 > until:  # the next event needs a held grasp for its baseline
+            continue
+        a, b = np.searchsorted(t, [let_go, onset + grip])
+        held = force[a:b].copy()
+        rest_level = rng.uniform(0.0, 0.5)
+        # the hand lets go to rest_level and comes back to the grasp it had (its wander goes on)
+        out = _smoothstep((t[a:b] - let_go) / fall) - _smoothstep((t[a:b] - onset) / grip)
+        force[a:b] = held + (rest_level - held) * out
+        level = float(np.interp(onset + grip, t, force))
+        rows["time"].append(onset)
+        rows["kind"].append("unknown")
+        rows["onset"].append(onset)
+        rows["peak_time"].append(onset + grip)
+        rows["increase"].append(level - rest_level)
+        rows["increase_pct"].append(np.nan)
+        rows["latency"].append(np.nan)
+        rows["human_latency"].append(np.nan)
+
+
 def simulate_grasp_reaction(
     *,
     seed: int,
@@ -95,6 +123,10 @@ def simulate_grasp_reaction(
     robot_rate: float = 250.0,
     spacing: float = 7.0,
     human_fraction: float = 0.35,
+    grasp: tuple = (8.0, 15.0),
+    reaction_pct: tuple | None = None,
+    release_periods: bool = False,
+    fluctuation: float = 0.025,
 ) -> LogData:
     """Simulate a blasting session with robot misbehaviours and human-initiated changes.
 
@@ -118,6 +150,18 @@ def simulate_grasp_reaction(
     human_fraction : float
         Fraction of the events that are human-initiated changes (the others are robot
         misbehaviours), in [0, 1].
+    grasp : (lo, hi)
+        Range of the grasp baseline, N (0 < lo <= hi).
+    reaction_pct : (lo, hi), optional
+        Range of every reaction's increase, % of the grasp force (default 30–100 for
+        unexpected, 20–60 for human-initiated events).
+    fluctuation : float
+        SD of the small grip adjustments (0.2–1 Hz), as a fraction of the grasp force (>= 0).
+    release_periods : bool
+        Between events, where there is room (the robot and the human quiet for 1 s on either
+        side), the hand lets go: the force falls to 0–0.5 N over 0.2–0.4 s, rests for 0.8–2 s
+        and grasps again over 0.2–0.4 s. Each grasp is a rise from rest in ``/truth/reactions``
+        (kind ``unknown``: nothing robotic causes it).
 
     Returns
     -------
@@ -139,6 +183,10 @@ def simulate_grasp_reaction(
         (robot_rate >= 20, "robot_rate", "at least 20 Hz"),
         (spacing >= 4, "spacing", "at least 4 s"),
         (0 <= human_fraction <= 1, "human_fraction", "in [0, 1]"),
+        (len(grasp) == 2 and 0 < grasp[0] <= grasp[1], "grasp", "[lo, hi] with 0 < lo <= hi (N)"),
+        (fluctuation >= 0, "fluctuation", "non-negative (a fraction of the grasp force)"),
+        (reaction_pct is None or (len(reaction_pct) == 2 and 0 < reaction_pct[0] <= reaction_pct[1]),
+         "reaction_pct", "[lo, hi] with 0 < lo <= hi (%)"),
     ]
     for ok, name, hint in checks:
         if not ok:
@@ -147,13 +195,13 @@ def simulate_grasp_reaction(
     t_g = np.arange(0.0, duration, 1.0 / rate)
     t_r = 0.0013 + np.arange(0.0, duration - 0.0013, 1.0 / robot_rate)  # a second device clock
 
-    base = rng.uniform(8.0, 15.0)
+    base = rng.uniform(*grasp)
     push = rng.uniform(10.0, 18.0)
     F_G = (
         base
         + _slow_noise(rng, t_g, drift, 0.005, 0.03)
         + drift * rng.uniform(-1, 1) * (t_g / duration)
-        + _slow_noise(rng, t_g, 0.025 * base, 0.2, 1.0)  # small grip adjustments, well under 10 %
+        + _slow_noise(rng, t_g, fluctuation * base, 0.2, 1.0)  # small grip adjustments, well under 10 %
     )
     F_H = push + _slow_noise(rng, t_r, 0.8, 0.05, 0.3)
     F_R = _slow_noise(rng, t_r, 0.4, 0.05, 0.4)
@@ -162,6 +210,7 @@ def simulate_grasp_reaction(
     kinds = np.where(rng.uniform(size=len(times)) < human_fraction, KINDS[1], KINDS[0])
     rows: dict[str, list] = {k: [] for k in (
         "time", "kind", "onset", "peak_time", "increase", "increase_pct", "latency", "human_latency")}
+    busy: list[tuple[float, float]] = []
     for t0, kind in zip(times, kinds):
         level = np.interp(t0, t_g, F_G)
         if kind == "unexpected":
@@ -171,7 +220,7 @@ def simulate_grasp_reaction(
             t_h = t0 + rng.uniform(0.03, 0.08)
             _add_pulse(F_H, t_r, -0.45 * amp_r * rng.uniform(0.6, 1.3), t_h, 0.1, hold_r, 0.3)
             onset = t0 + rng.uniform(0.10, 0.30)
-            pct = rng.uniform(30.0, 100.0)
+            pct = rng.uniform(30.0, 100.0) if reaction_pct is None else rng.uniform(*reaction_pct)
             rise = rng.uniform(0.06, 0.20)
             latency, human_latency = onset - t0, onset - t_h
         else:
@@ -182,7 +231,7 @@ def simulate_grasp_reaction(
             t_robot = t0 + rng.uniform(0.3, 0.6)
             _add_pulse(F_R, t_r, -0.5 * amp_h, t_robot, 0.5, max(0.2, hold_h - 0.5), 0.5)
             onset = t0 + rng.uniform(0.05, 0.20)
-            pct = rng.uniform(20.0, 60.0)
+            pct = rng.uniform(20.0, 60.0) if reaction_pct is None else rng.uniform(*reaction_pct)
             rise = rng.uniform(0.10, 0.30)
             latency, human_latency = np.nan, onset - t0
         increase = level * pct / 100.0
@@ -196,13 +245,18 @@ def simulate_grasp_reaction(
         rows["increase_pct"].append(pct)
         rows["latency"].append(latency)
         rows["human_latency"].append(human_latency)
+        busy.append((t0, max(onset + rise + hold + 1.0, t0 + 4.5)))  # the robot and the human quiet after
+
+    if release_periods:
+        _release_periods(rng, t_g, F_G, base, times, busy, duration, rows)
 
     F_G = F_G + rng.normal(0.0, noise, len(t_g)) if noise > 0 else F_G
     F_H = F_H + rng.normal(0.0, 0.1, len(t_r))
     F_R = F_R + rng.normal(0.0, 0.05, len(t_r))
 
+    order = np.argsort(rows["onset"], kind="stable")
     truth_cols = {
-        k: (np.array(v, dtype=object).astype(str) if k == "kind" else np.asarray(v, dtype=np.float64))
+        k: (np.array(v, dtype=object).astype(str) if k == "kind" else np.asarray(v, dtype=np.float64))[order]
         for k, v in rows.items()
     }
     if not len(times):
