@@ -776,7 +776,7 @@ class ReactionDetector:
                                & (((seg <= keep * run_max) & big & (run_max > 0))
                                   # or, still too small to be an event, back well under its level:
                                   # a wander or a bump before a release, not the start of a rise
-                                  | (~big & (seg < -2.0 * levels.tolerance))))
+                                  | (~big & (seg < -max(2.0 * levels.tolerance, 0.5 * levels.scale)))))
         if len(after):
             e = onset + int(after[0])
             end_t = float(t[e])
