@@ -167,7 +167,9 @@ def test_invert_for_a_sensor_reading_negative(cli, tmp_path):
     log = force_log(tmp_path / "neg.h5", -one_reaction())
     plain = json.loads(cli("detect-reactions", log, "-o", tmp_path / "a.h5", "--json").stdout)
     inv = json.loads(cli("detect-reactions", log, "-o", tmp_path / "b.h5", "--json", "--invert").stdout)
-    assert any("needs invert=True" in n for n in plain["notes"])
+    # without --invert the only rise is the way back from the fall: the note says so; with it, never
+    assert any("invert=True analyses them" in n for n in plain["notes"])
+    assert not any("invert" in n for n in inv["notes"])
     assert inv["count"] == 1 and abs(inv["events"][0]["onset"] - 5.0) < 0.04
     assert inv["events"][0]["baseline"] == pytest.approx(10.0, abs=0.1)
 

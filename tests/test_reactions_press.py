@@ -145,10 +145,11 @@ def test_clean_wiggles_are_not_presses_but_a_press_is():
 
 
 def test_peak_is_the_maximum_up_to_the_end():
-    # a press that dips by 6 N half-way and then goes higher: one event, peak 15.8 N
+    # a press that dips by 4 N (40 % of its increase, less than release_pct) half-way and then
+    # goes higher: one event, peak 15.8 N
     t = np.arange(0, 20, 1e-3)
     rng = np.random.default_rng(1)
-    x = (10 * smooth((t - 5) / 0.5) - 6 * smooth((t - 6.5) / 0.3) + 11.8 * smooth((t - 7.5) / 0.5)
+    x = (10 * smooth((t - 5) / 0.5) - 4 * smooth((t - 6.5) / 0.3) + 9.8 * smooth((t - 7.5) / 0.5)
          - 15.8 * smooth((t - 9.5) / 0.5)) + rng.normal(0, 0.05, len(t))
     res = ReactionDetector().detect(t, x)
     assert len(res) == 1
@@ -156,6 +157,24 @@ def test_peak_is_the_maximum_up_to_the_end():
     assert res.table["peak_time"][0] > 7.5
     # the end: fallen by 50 % of the increase (release_pct) on the last fall, smooth(u) = 0.5
     assert res.table["end"][0] == pytest.approx(9.5 + 0.5 * math.acos(1 - 2 * 0.5) / math.pi, abs=0.05)
+
+
+def test_a_re_press_after_a_partial_release_is_a_new_event_from_the_lowest_point():
+    # up to 23 N, down to 4 N (a fall by 83 % of the increase), up again to 21 N: two events,
+    # the second from 4 N with its onset where it leaves 4 N (issue 27: 2.2 s late, 3.9 N before)
+    t = np.arange(0, 30, 1e-3)
+    rng = np.random.default_rng(2)
+    x = (23 * smooth((t - 5) / 1.0) - 19 * smooth((t - 9) / 1.0) + 17 * smooth((t - 10.2) / 1.0)
+         - 21 * smooth((t - 15) / 1.0)) + rng.normal(0, 0.05, len(t))
+    res = ReactionDetector().detect(t, x)
+    assert len(res) == 2
+    assert res.table["onset"][1] == pytest.approx(10.2, abs=0.15)  # the re-press starts at 10.2 s
+    assert res.table["baseline"][1] == pytest.approx(4.0, abs=0.5)  # the level it rests at down there
+    assert res.table["increase"][1] == pytest.approx(17.0, abs=0.5)
+    assert res.table["end"][0] < res.table["onset"][1]
+    # a release_pct above the fall's share keeps it one event
+    one = ReactionDetector(release_pct=90.0).detect(t, x)
+    assert len(one) == 1 and one.table["peak"][0] == pytest.approx(23.0, abs=0.3)
 
 
 def test_negative_baseline_gives_positive_increases_and_no_invert_hint():

@@ -58,7 +58,9 @@ def detect_reactions(
     releases: Annotated[bool, typer.Option(
         "--releases", help="Also find releases (falls of the grasp force), direction 'fall'.")] = False,
     release_pct: Annotated[float | None, typer.Option(
-        "--release-pct", help="Smallest fall that is a release, % of the baseline (default 50).")] = None,
+        "--release-pct", help="An event ends when the force has fallen by this % of its increase (a rise after "
+                              "that is a new event); with --releases, the smallest fall that is a release, % of "
+                              "the force held (default 50).")] = None,
     k: Annotated[float | None, typer.Option(
         "--k", help="Onset threshold: baseline + k x noise SD (default 4).")] = None,
     noise: Annotated[float | None, typer.Option(
@@ -70,9 +72,12 @@ def detect_reactions(
         "--min-snr", help="Smallest increase in filtered-noise SDs when --min-increase is not given (default 20).",
     )] = None,
     min_increase: Annotated[float | None, typer.Option(
-        "--min-increase", help="Smallest increase, in F_G's unit (default min-snr x noise SD).")] = None,
+        "--min-increase", help="Smallest increase, in F_G's unit (default: the larger of min-snr x noise SD and, "
+                               "from rest, 10 % of the robust force range or, from a held force, "
+                               "--min-increase-pct of it).")] = None,
     min_increase_pct: Annotated[float | None, typer.Option(
-        "--min-increase-pct", help="Smallest increase relative to a positive baseline, % (default 15).")] = None,
+        "--min-increase-pct", help="Smallest increase relative to a held force (a baseline that is a force, "
+                                   "not rest), % (default 15).")] = None,
     max_latency: Annotated[float | None, typer.Option(
         "--max-latency",
         help="Longest time from a robot or human change to the onset it explains, s (default 0.5).",
@@ -100,9 +105,11 @@ def detect_reactions(
     """Find the human's reactions in the grasp force and say what caused them.
 
     Filters F_G, tracks a moving baseline, marks onsets where F_G rises above it by the
-    threshold (k x noise SD, or --threshold) and by at least the minimum absolute and relative
-    increase, refines each onset back to where the rise leaves the baseline (slow ramps
-    included), and classifies it: within --max-latency before the onset the first change
+    threshold (k x noise SD, or --threshold) and by at least the minimum increase (from rest:
+    10 % of the record's robust force range; from a held force: --min-increase-pct of it),
+    puts each onset where the force leaves its pre-event level (the trough when it dips
+    first), ends an event when the force has fallen by --release-pct of its increase, and
+    classifies it: within --max-latency before the onset the first change
     decides, 'unexpected' for the robot signal, 'human_initiated' for F_H, else 'unknown'.
     Writes the /reactions table and prints a summary per kind like thesis Table 3.7.
     The noise is estimated from the first differences (slow task force is not noise) or set

@@ -610,8 +610,9 @@ class ReactionDetector:
                 continue
             # the onset tolerance's noise is the local one: the filtered sensor noise or the
             # baseline window's own wiggles (a grip's slow physiological wander), as for the candidates
+            # (a re-press's window is the release before it: its noise is the sensor's)
             base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, increase, float(top[p]),
-                                                levels.tolerance * max(1.0, local(s)))
+                                                levels.tolerance * (1.0 if s in repress else max(1.0, local(s))))
             onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
             if onset - lo > w + g:  # a slow wander crossed long before the rise: its level is the one just before
                 lo = max(first, onset - w - g)

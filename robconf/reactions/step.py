@@ -204,7 +204,7 @@ class DetectReactions(Step):
         where = f"{reader.display_name}:"
         detection = detector.detect(time, force, human=series.get("human"), robot=series.get("robot"),
                                     name=where + sources["signal"], human_name=where + str(sources["human_force"]),
-                                    robot_name=where + str(sources["robot_force"]))
+                                    robot_name=where + str(sources["robot_force"]), inverted=bool(self.invert))
         scores = None
         if self.truth is not None:
             scores = score_reactions(detection.table, read_truth_csv(self.truth), self.tolerance)
