@@ -107,7 +107,7 @@ _FAST_RISE = 0.2
 _PEAK_WINDOW = 0.1
 
 
-#: "Mostly": the ``invert`` note needs more than this share of the rises to be returns from falls.
+#: "Mostly": the ``invert`` note needs returns from falls to hold more than this share of the rises' increase.
 _RETURN_SHARE = 0.5
 #: A return from a fall comes back to the record's rest level within this share of its increase.
 _RETURN_TOLERANCE = 0.25
@@ -118,12 +118,15 @@ _NEAR_ZERO_SNR = 5.0
 _NEAR_ZERO_SHARE = 0.10
 
 
-def _returns(rises: list[dict[str, Any]], rest: float) -> int:
-    """How many rises are the way back from a fall: from below the record's rest level (the level
+def _returns(rises: list[dict[str, Any]], rest: float) -> tuple[int, float]:
+    """The rises that are the way back from a fall: from below the record's rest level (the level
     it starts at) to about that level. On a sensor whose force reads negative every release
-    looks like that; a press from rest (or from a sensor offset) goes above it."""
-    return sum(1 for r in rises if r["baseline"] < rest - 0.5 * r["increase"]
-               and abs(r["peak"] - rest) <= _RETURN_TOLERANCE * r["increase"])
+    looks like that; a press from rest (or from a sensor offset) goes above it. Returns their
+    count and their share of the rises' total increase (a few small bumps do not outweigh them)."""
+    back = [r for r in rises if r["baseline"] < rest - 0.5 * r["increase"]
+            and abs(r["peak"] - rest) <= _RETURN_TOLERANCE * r["increase"]]
+    total = sum(r["increase"] for r in rises)
+    return len(back), (sum(r["increase"] for r in back) / total if total > 0 else 0.0)
 
 
 @dataclass(frozen=True)
@@ -540,10 +543,10 @@ class ReactionDetector:
 
         rows = self._events(t, y, mean, sd, valid, levels, +1)
         rest = float(np.median(y[:w]))
-        returns = _returns(rows, rest)
+        returns, share = _returns(rows, rest)
         thresholds["rest_level"] = rest
         thresholds["returns_from_falls"] = returns
-        if not inverted and rows and returns > _RETURN_SHARE * len(rows):
+        if not inverted and rows and share > _RETURN_SHARE:
             notes.append(f"{returns} of the {len(rows)} rises of {name} come back up from below to the level it "
                          "rests at: the events are falls, as on a sensor whose force reads negative; "
                          "invert=True analyses them")
