@@ -244,24 +244,6 @@ def test_press_task_with_default_options(noise, offset, drift):
     assert n_match / n_true >= 0.95 and n_match / n_det >= 0.95
 
 
-def test_press_task_slow_faint_corner_is_measured():
-    """The corner the Done-when ranges allow at once: 2.5-3 s ramps to only 3-4 N under 1 N of
-    noise. Every press is found (within 1 s); within 0.25 s the onsets hold for 85 % only (the
-    start of a raised cosine this faint is within the noise for its first few hundred ms): the
-    Done-when's 0.95 is not met in this corner, and this test keeps it from getting worse."""
-    n_true = n_match = found = 0
-    for seed in (7, 8):
-        log = simulate("press-task", seed=seed, duration=120.0, noise=1.0, offset=-3.0, drift=3.0,
-                       ramp=(2.5, 3.0), peak=(3.0, 4.0))
-        truth = log.truth["reactions"].columns
-        res = detect_press(log)
-        n_true += len(truth["onset"])
-        n_match += len(matched(res, truth, 0.25))
-        found += len(matched(res, truth, 1.0))
-    assert found == n_true
-    assert n_match / n_true >= 0.8
-
-
 def test_grasp_reaction_figures_hold():
     """The thesis-style fast reactions: precision and recall >= 0.99, kind accuracy 1.0."""
     det = true = match = kind_ok = 0

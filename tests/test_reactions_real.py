@@ -127,8 +127,9 @@ def test_press_task_with_every_real_shape():
 
 def test_press_task_snr_3_slow_corner_is_measured():
     """The noise limit (no target, issue 27): 2.5-3 s ramps to 3-4 N under 1 N of noise. Every
-    press is found within 1 s and at most one is extra; within 0.25 s about 70 % (measured 0.70
-    on these seeds) — this test keeps it from getting worse."""
+    press is found within 1 s and none is extra; within 0.25 s 22 of 27 (0.81; the rest up to
+    0.4 s late: the first few hundred ms of such a ramp rise by less than the noise) — this test
+    keeps it from getting worse."""
     n_true = n_det = n_near = found = 0
     for seed in (7, 8):
         log = simulate("press-task", seed=seed, duration=120.0, noise=1.0, offset=-3.0, drift=3.0,
@@ -139,8 +140,8 @@ def test_press_task_snr_3_slow_corner_is_measured():
         n_true, n_det = n_true + len(truth["onset"]), n_det + len(res)
         n_near += len(_match(np.asarray(res.table["onset"]), np.asarray(truth["onset"]), 0.25))
         found += len(_match(np.asarray(res.table["onset"]), np.asarray(truth["onset"]), 1.0))
-    assert found == n_true and n_det <= n_true + 1
-    assert n_near / n_true >= 0.65
+    assert found == n_true == n_det
+    assert n_near / n_true >= 0.8
 
 
 def test_press_task_shapes_truth():

@@ -162,10 +162,10 @@ class _Levels:
         """The minimum increase for a rise (``sign`` -1: a fall) from ``held`` of ``increase``."""
         return float(self.bound_array(held, np.asarray([increase]), sign)[0])
 
-    def bound_array(self, held: float, increase: np.ndarray, sign: int) -> np.ndarray:
-        """:meth:`bound` for many candidate increases at once (vectorised)."""
+    def bound_array(self, held: Any, increase: Any, sign: int) -> np.ndarray:
+        """:meth:`bound` for many held forces or candidate increases at once (vectorised)."""
         pct = self.pct_rise if sign > 0 else self.pct_fall
-        relative = max(self.floor, pct / 100.0 * held)
+        relative = np.maximum(self.floor, pct / 100.0 * np.asarray(held, dtype=np.float64))
         if self.override:
             near = self.floor
         else:
@@ -589,8 +589,12 @@ class ReactionDetector:
 
         def local(i: int) -> float:
             """The baseline window's wiggles before ``i`` in σ (never reaching into the previous event)."""
+            if not levels.sigma > 0:
+                return 0.0
+            if i - g - w >= first:  # the whole window: the moving statistic has it already
+                return float(np.nan_to_num(sd[i])) / levels.sigma
             seg = y[max(first, i - g - w):max(first, i - g)]
-            return _trend_sd(seg) / levels.sigma if levels.sigma > 0 and len(seg) >= 3 else 0.0
+            return _trend_sd(seg) / levels.sigma if len(seg) >= 3 else 0.0
 
         first = 0
         rows: list[dict[str, Any]] = []
@@ -609,7 +613,9 @@ class ReactionDetector:
             # (a re-press: from the lowest point since the last event, where it starts)
             base = min(float(mean[s]), float(np.min(y[lo:s + 1]))) if s in repress else float(mean[s])
             e, first_end, p, _, increase = self._measure(t, y, top, s, s, base, levels, sign, span)
-            if increase < levels.floor:
+            # cheap rejection: well under the bound even from this first level (a dip before
+            # the rise can make the true increase larger, hence only half of it)
+            if increase < max(levels.floor, 0.5 * levels.bound(sign * base, increase, sign)):
                 continue
             # the onset tolerance's noise is the local one: the filtered sensor noise or the
             # baseline window's own wiggles (a grip's slow physiological wander), as for the candidates
@@ -715,8 +721,7 @@ class ReactionDetector:
         seg = y[e:min(len(y), e + span)]
         low = np.minimum.accumulate(seg)
         up = seg - low
-        bound = np.array([levels.bound(sign * float(v), 0.0, sign) for v in low[:: max(1, len(low) // 64)]])
-        hits = np.flatnonzero(up >= 0.5 * float(np.min(bound))) if len(bound) else np.zeros(0, dtype=np.int64)
+        hits = np.flatnonzero(up >= 0.5 * levels.bound_array(sign * low, np.zeros(len(low)), sign))
         return e + int(hits[0]) if len(hits) else None
 
     def _refine(self, y, onset, p, base, lo, first, sigma, fs, w):

@@ -214,10 +214,10 @@ def _pre_event(y: np.ndarray, lo: int, p: int, first: int, w: int, g: int, level
         q = lo + int(np.argmin(y[lo:mid])) if mid > lo else lo
         before = y[max(first, q - w):q]
         depth = float(np.median(before)) - float(y[q]) if len(before) >= 3 else 0.0
-        rest = _last_rest(y, q, mid, max(3, g * 3), tol)
         # a dip, not the end of something else: shallower than half the rise from it (the
         # overshoot of a grasp before its release is not a dip before the release)
         dip = tol < depth <= 0.5 * (top_p - float(y[q])) or (q > first == lo and depth > tol)
+        rest = _last_rest(y, q, mid, max(3, g * 3), tol) if dip else None
         if dip and rest is None:
             trough, dipped, level = q, True, float(y[q])
             onset = _last_below(y, q, mid, level + tol)
@@ -240,8 +240,11 @@ def _last_rest(y: np.ndarray, lo: int, hi: int, m: int, tol: float) -> int | Non
     by more than ``tol``; else None."""
     if hi - lo <= m:
         return None
-    from numpy.lib.stride_tricks import sliding_window_view
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d  # heavy: only for a dip
 
-    win = sliding_window_view(y[lo:hi], m)
-    flat = np.flatnonzero((win.max(axis=1) - win.min(axis=1) <= tol) & (win[:, 0] - y[lo] > tol))
+    seg = y[lo:hi]
+    # max and min of each stretch seg[i:i + m] (filters centred at i + m // 2)
+    top = maximum_filter1d(seg, m, origin=-(m // 2))[: len(seg) - m + 1]
+    bottom = minimum_filter1d(seg, m, origin=-(m // 2))[: len(seg) - m + 1]
+    flat = np.flatnonzero((top - bottom <= tol) & (seg[: len(seg) - m + 1] - y[lo] > tol))
     return lo + int(flat[-1]) if len(flat) else None
