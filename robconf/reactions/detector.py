@@ -621,7 +621,8 @@ class ReactionDetector:
             # baseline window's own wiggles (a grip's slow physiological wander), as for the candidates
             # (a re-press's window is the release before it: its noise is the sensor's)
             base, onset, trough, _ = _pre_event(y, lo, p, first, w, g, base, increase, float(top[p]),
-                                                levels.tolerance * (1.0 if s in repress else max(1.0, local(s))))
+                                                levels.tolerance * (1.0 if s in repress else max(1.0, local(s))),
+                                                re_press=s in repress)
             onset = self._refine(y, onset, p, base, max(trough, lo), first, levels.sigma, fs, w)
             if onset - lo > w + g:  # a slow wander crossed long before the rise: its level is the one just before
                 lo = max(first, onset - w - g)
@@ -665,7 +666,7 @@ class ReactionDetector:
             if math.isfinite(end_t):
                 # a re-press after a partial release: the wiggles of the window (the release
                 # itself) hide it from the candidate test, so look for it from the end
-                again = self._again(y, e, span, levels, sign)
+                again = self._again(y, e, span, levels, sign, base + 0.1 * increase)
                 if again is not None:
                     bisect.insort(pending, again)
                     repress.add(again)
@@ -714,14 +715,17 @@ class ReactionDetector:
         return {"peak_time": float(t[p_time]), "end": end_t, "peak": sign * float(top[p]),
                 "increase": sign * increase, "rise_time": float(t[onset + i90] - t[onset + i10])}
 
-    def _again(self, y, e, span, levels: _Levels, sign) -> int | None:
-        """The first sample after the end ``e`` where the force has risen again from its lowest
-        point since by half the minimum increase for a rise from there; None when it does not
-        within ``span``."""
+    def _again(self, y, e, span, levels: _Levels, sign, above: float) -> int | None:
+        """A re-press after the partial release that ended an event at ``e``: the first sample
+        where the force has risen again from its lowest point since by half the minimum increase
+        for a rise from there, while that lowest point is still above ``above`` (the released
+        force did not come back to its level: after a full release the next rise is an event
+        like any other); None when there is none within ``span``."""
         seg = y[e:min(len(y), e + span)]
         low = np.minimum.accumulate(seg)
         up = seg - low
-        hits = np.flatnonzero(up >= 0.5 * levels.bound_array(sign * low, np.zeros(len(low)), sign))
+        hits = np.flatnonzero((up >= 0.5 * levels.bound_array(sign * low, np.zeros(len(low)), sign))
+                              & (low > above))
         return e + int(hits[0]) if len(hits) else None
 
     def _refine(self, y, onset, p, base, lo, first, sigma, fs, w):

@@ -172,7 +172,8 @@ def _half_crossing(y: np.ndarray, lo: int, p: int, level: float, increase: float
 
 
 def _pre_event(y: np.ndarray, lo: int, p: int, first: int, w: int, g: int, level: float,
-               increase: float, top_p: float, tol_floor: float) -> tuple[float, int, int, bool]:
+               increase: float, top_p: float, tol_floor: float,
+               re_press: bool = False) -> tuple[float, int, int, bool]:
     """The pre-event level of the rise to peak ``p`` and its level onset (docs/method.md §6).
 
     The onset is the last sample before the 50 % crossing at which ``y`` is within
@@ -198,6 +199,9 @@ def _pre_event(y: np.ndarray, lo: int, p: int, first: int, w: int, g: int, level
         The peak's value (``level + increase`` for the first guess).
     tol_floor : float
         k·σ.
+    re_press : bool
+        The rise follows a partial release (the previous event ended without the force coming
+        back to its level): it is measured from the lowest point in between.
 
     Returns
     -------
@@ -216,7 +220,7 @@ def _pre_event(y: np.ndarray, lo: int, p: int, first: int, w: int, g: int, level
         depth = float(np.median(before)) - float(y[q]) if len(before) >= 3 else 0.0
         # a dip, not the end of something else: shallower than half the rise from it (the
         # overshoot of a grasp before its release is not a dip before the release)
-        dip = tol < depth <= 0.5 * (top_p - float(y[q])) or (q > first == lo and depth > tol)
+        dip = tol < depth <= 0.5 * (top_p - float(y[q])) or (re_press and depth > tol)
         rest = _last_rest(y, q, mid, max(3, g * 3), tol) if dip else None
         if dip and rest is None:
             trough, dipped, level = q, True, float(y[q])

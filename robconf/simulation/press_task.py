@@ -31,7 +31,7 @@ of the chosen shapes at random (or none, as often as each shape):
     A slow linear drift of 3–7 % of the level over 0.5–1 s before a steep main rise (ramp at
     most 1 s); the onset is the start of the main rise, not of the drift.
 ``re-press``
-    After the hold the force falls to 10–30 % of its level (a partial release, more than half
+    After the hold the force falls to 15–35 % of its level (a partial release, more than half
     of the increase) and, 0.1–0.5 s later, rises again to 80–110 % of it: two events, the
     second measured from the lowest point in between.
 ``touch``
@@ -119,7 +119,7 @@ def _shaped(rng: np.random.Generator, t: np.ndarray, shape: str, start: float, r
         bump, end = _event(rng, t, "press", start, ramp, level - amount)
         return drift * _fading(t, bump, start + ramp) + bump, [(start, amount, start + ramp)], end
     # re-press: up, hold, a partial release to 10-30 %, up again, hold, down
-    low, again = rng.uniform(0.10, 0.30), rng.uniform(0.8, 1.1)
+    low, again = rng.uniform(0.15, 0.35), rng.uniform(0.8, 1.1)
     hold1, fall1, gap = rng.uniform(0.5, 2.0), rng.uniform(0.3, 0.8), rng.uniform(0.1, 0.5)
     ramp2, hold2, fall2 = rng.uniform(0.3, 1.0), rng.uniform(0.5, 2.0), rng.uniform(0.3, 1.5)
     top1 = start + ramp
