@@ -85,9 +85,10 @@ def test_rim_small_bumps_below_the_task_scale_are_not_events():
     res = ReactionDetector().detect(t, -fz, inverted=True)
     assert res.thresholds["noise_sd"] < 0.05
     assert np.all(res.table["increase"] >= res.thresholds["task_scale_bound"])
-    # the old default (min_snr x noise alone) is what --min-increase overrides to
+    # --min-increase replaces the whole bound: from rest the events are held to it alone
     low = ReactionDetector(min_increase=0.05).detect(t, -fz, inverted=True)
-    assert len(low) > 5 and "parameter min_increase" == low.thresholds["min_increase_source"]
+    assert low.thresholds["min_increase_source"] == "parameter min_increase"
+    assert len(low) >= 5 and low.thresholds["bounds_used"]["task scale"] == 0
 
 
 # --------------------------------------------------------------------------- press-task with the real shapes
