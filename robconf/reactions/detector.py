@@ -22,26 +22,29 @@ what caused them:
    filters, is that times the filters' noise gain (white noise through the same chain,
    :func:`~robconf.reactions.filters.noise_gain`). Every default level is built from σ.
 5. **Candidates.** Samples where the force exceeds the baseline by ``threshold`` (default
-   k·σ) and by k of the window's SDs. Runs closer than ``merge_gap`` are merged.
-6. **Onset.** A fast rise (20 to 50 % of its increase within 0.2 s) is followed back from
-   half-way up along its steep flank while the slope (over enough samples to be above the
-   noise) exceeds 15 % of the steepest: the start of the main transition, not a light touch
-   or a sag that crossed the threshold first. A slower rise gets a hinge fit
-   (:func:`~robconf.reactions.onsets._hinge_onset`, baseline with drift then a power-1.5 rise)
-   over the baseline and the rise up to a quarter of the increase: the ramp's start where it
-   leaves the baseline, not where it crossed a threshold.
-7. **Peak, end, rise time.** The event lasts until the force falls back below baseline +
-   ``end_fraction`` of the highest increase so far (at most ``max_duration``; NaN when it
-   never does). ``peak`` is the maximum up to the end of the force averaged over 0.1 s (a
-   plateau's highest noise wiggle does not inflate it); ``peak_time`` when it first came
-   within 5 % of it; ``rise_time`` the 10–90 % rise time. ``baseline`` is the mean over the
-   window ending at the onset (never reaching back into the previous event). An event is
-   measured again from its refined onset but only up to the end first found, so it is never
-   merged with a later one, and events never overlap.
-8. **Accept** when ``increase`` ≥ ``min_increase`` (default ``min_snr``·σ, 20·σ), where the
-   baseline is positive ``increase_pct`` ≥ ``min_increase_pct`` (default 15 %), the event
-   lasts at least ``min_duration`` and its peak is not the record's last samples (a rise cut
-   off by the end of the record, or a drift, has no peak to measure).
+   k·σ) and by k of the window's SDs. Runs closer than ``merge_gap`` are merged. After a
+   partial release, the rise from the lowest point since is a candidate too.
+6. **Onset** (docs/method.md §6, :func:`~robconf.reactions.onsets._pre_event`). Where the
+   force leaves its pre-event level on the way to the peak: the last sample before the 50 %
+   crossing within max(k·σ, 5 % of the increase) of the level (σ the local noise: the
+   filtered sensor noise or the baseline window's wiggles). The level is the trough when the
+   force dips first (and after a partial release: the lowest point in between), else the
+   baseline median. Then the start of the steep flank
+   (:func:`~robconf.reactions.onsets._steep_start`): back along a smooth rise's flank, not
+   past a shoulder, forward over a slow drift or sag to the knee; a hinge fit
+   (:func:`~robconf.reactions.onsets._hinge_onset`) only for slow rises the noise holds back.
+7. **Peak, end, rise time.** An event ends when the force has fallen by ``release_pct`` of its
+   increase (counted once the increase is an event's; at most ``max_duration``; NaN when it
+   never does); a rise after that is a new event. A fast rise on a resting held force inside
+   an event is an event of its own (a reaction while holding a grasp). ``peak`` is the maximum
+   up to the end of the force averaged over 0.1 s; ``peak_time`` when it first came within
+   5 % of it; ``rise_time`` the 10–90 % rise time; ``baseline`` the pre-event level.
+8. **Accept** when ``increase`` ≥ the minimum increase: the larger of ``min_snr``·σ and, for
+   a rise from rest (a baseline under max(5σ, 10 % of the increase, the task-scale bound)),
+   10 % of the record's robust range (99th − 1st percentile of the filtered force), for a rise
+   from a held force ``min_increase_pct`` of it (``min_increase`` replaces it all but the
+   relative bound); ``increase_pct`` only from a held force. The event lasts at least
+   ``min_duration`` and its peak is not the record's last samples.
 9. **Cause.** Changes in the robot signal (F_R) and the human force (F_H) are found the same
    way, two-sided and per component, over a short ``change_window`` and at a higher cutoff.
    The first change in ``[onset − max_latency, onset]`` decides (docs/method.md §6): a robot change
@@ -51,11 +54,12 @@ what caused them:
 
 With ``releases=True`` falls of the grip (a release of the grasp) are found by the same steps
 on the negated force; they carry ``direction = "fall"`` and a negative ``increase``, and must
-fall by at least ``release_pct`` of the baseline.
+fall by at least ``release_pct`` of the force held.
 
 When nothing is found the note says so, and :func:`nothing_found` spells out the noise level,
-the thresholds used and the parameters that change them. A note suggests ``invert=True`` only
-when the force falls and every rise is the way back from a fall.
+the thresholds used and the parameters that change them. A note suggests ``invert=True``, from
+the signal analysed and never when the caller inverted it, when the rises are mostly returns
+from falls (back up to the level the record rests at).
 
 Everything per sample is vectorised (filters, cumulative-sum moving statistics, masks);
 Python loops run once per candidate event only.
