@@ -13,6 +13,7 @@ This module imports nothing heavy: the command line reads it at start-up.
 from __future__ import annotations
 
 import inspect
+import re
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -43,9 +44,12 @@ DOCS: dict[str, tuple[str, str]] = {
                                  "first differences, so slow task force is not taken for noise."),
     "threshold": ("float, optional", "Onset threshold above the moving baseline, in F_G's unit; by default "
                                      "k x noise SD."),
-    "min_increase": ("float, optional", "Smallest increase, in F_G's unit; by default min_snr x noise SD."),
+    "min_increase": ("float, optional", "Smallest increase, in F_G's unit; by default the larger of min_snr x "
+                                        "noise SD and, from rest, 10 % of the robust force range or, from a held "
+                                        "force, min_increase_pct of it."),
     "min_snr": ("float", "Smallest increase in filtered-noise SDs when min_increase is not given."),
-    "min_increase_pct": ("float", "Smallest increase relative to a positive baseline, %."),
+    "min_increase_pct": ("float", "Smallest increase relative to a held force (a baseline that is a force, "
+                                  "not rest), %."),
     "max_latency": ("float", "Longest time from a robot or human change to the onset it explains, s."),
     "baseline_window": ("float", "Moving-baseline window before each candidate, s."),
     "guard": ("float", "Gap, s, between the baseline window and the sample it is the baseline of."),
@@ -54,8 +58,6 @@ DOCS: dict[str, tuple[str, str]] = {
     "causal": ("bool", "Causal low-pass (what the robot can compute on line) instead of zero-phase."),
     "releases": ("bool", "Also find releases (falls of the grasp force), direction 'fall'."),
     "max_duration": ("float", "Longest event, s: the search for the end stops there."),
-    "end_fraction": ("float", "An event ends when the force is back below baseline + this fraction of its "
-                               "increase."),
     "merge_gap": ("float", "Threshold crossings closer than this, s, belong to one candidate."),
     "change_window": ("float", "Baseline window, s, for the changes of the robot and human signals."),
     "change_k": ("float, optional", "Threshold in SDs for the changes of the robot and human signals; by "
@@ -68,7 +70,9 @@ DOCS: dict[str, tuple[str, str]] = {
     "min_duration": ("float", "Shortest reaction (onset to end), s."),
     "max_rate": ("float", "Working rate, Hz: faster signals are averaged in blocks down to between this and "
                            "twice this before filtering."),
-    "release_pct": ("float", "Smallest fall that is a release, % of the baseline."),
+    "release_pct": ("float", "An event ends when the force has fallen by this % of its increase (a rise after "
+                             "that is a new event); with releases, the smallest fall that is a release, % of "
+                             "the force held."),
     # -- the established-grasp detector (docs/method.md §3) and the orientation methods
     "active_threshold": ("float", "A cell is active when its raw value is above this (counts; thesis: 25)."),
     "min_active": ("int", "Active cells for the hand to be on the bar."),
@@ -154,8 +158,7 @@ def cli_help(name: str) -> str:
     str
         The text with parameter names written as flags (``min_snr`` -> ``--min-snr``).
     """
-    text = DOCS[name][1]
-    for other in DOCS:
-        if "_" in other and other in text:
-            text = text.replace(other, "--" + other.replace("_", "-"))
-    return text
+    names = [other for other in DOCS if "_" in other and ":" not in other]
+    # whole words only, longest first: min_increase must not rewrite the start of min_increase_pct
+    pattern = re.compile(r"(?<![\w-])(" + "|".join(sorted(map(re.escape, names), key=len, reverse=True)) + r")\b")
+    return pattern.sub(lambda m: "--" + m.group(1).replace("_", "-"), DOCS[name][1])

@@ -376,7 +376,9 @@ def test_parameter_docs_written_once_fill_docstrings_and_help():
     assert f"k : float\n        {DOCS['k'][1]} Default 4.0." in doc  # the default from ReactionDetector's signature
     assert inspect.signature(DetectReactions).parameters["k"].default == \
         inspect.signature(ReactionDetector).parameters["k"].default
-    assert cli_help("min_increase") == "Smallest increase, in F_G's unit; by default --min-snr x noise SD."
+    assert cli_help("min_increase") == ("Smallest increase, in F_G's unit; by default the larger of --min-snr x "
+                                        "noise SD and, from rest, 10 % of the robust force range or, from a held "
+                                        "force, --min-increase-pct of it.")
     assert "default" not in cli_help("cutoff").lower()  # --help never restates a step default
 
 

@@ -100,9 +100,11 @@ def detect_reactions(
     """Find the human's reactions in the grasp force and say what caused them.
 
     Filters F_G, tracks a moving baseline, marks onsets where F_G rises above it by the
-    threshold (k x noise SD, or --threshold) and by at least the minimum absolute and relative
-    increase, refines each onset back to where the rise leaves the baseline (slow ramps
-    included), and classifies it: within --max-latency before the onset the first change
+    threshold (k x noise SD, or --threshold) and by at least the minimum increase (from rest:
+    10 % of the record's robust force range; from a held force: --min-increase-pct of it),
+    puts each onset where the force leaves its pre-event level (the trough when it dips
+    first), ends an event when the force has fallen by --release-pct of its increase, and
+    classifies it: within --max-latency before the onset the first change
     decides, 'unexpected' for the robot signal, 'human_initiated' for F_H, else 'unknown'.
     Writes the /reactions table and prints a summary per kind like thesis Table 3.7.
     The noise is estimated from the first differences (slow task force is not noise) or set

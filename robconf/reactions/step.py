@@ -129,7 +129,6 @@ class DetectReactions(Step):
     %(causal)s
     %(releases)s
     %(max_duration)s
-    %(end_fraction)s
     %(merge_gap)s
     %(change_window)s
     %(change_k)s
@@ -186,7 +185,6 @@ class DetectReactions(Step):
         causal: bool = _DETECTOR_DEFAULTS["causal"],
         releases: bool = _DETECTOR_DEFAULTS["releases"],
         max_duration: float = _DETECTOR_DEFAULTS["max_duration"],
-        end_fraction: float = _DETECTOR_DEFAULTS["end_fraction"],
         merge_gap: float = _DETECTOR_DEFAULTS["merge_gap"],
         change_window: float = _DETECTOR_DEFAULTS["change_window"],
         change_k: float | None = _DETECTOR_DEFAULTS["change_k"],
@@ -220,7 +218,6 @@ class DetectReactions(Step):
         self.causal = causal
         self.releases = releases
         self.max_duration = max_duration
-        self.end_fraction = end_fraction
         self.merge_gap = merge_gap
         self.change_window = change_window
         self.change_k = change_k
@@ -259,7 +256,7 @@ class DetectReactions(Step):
         where = f"{reader.display_name}:"
         detection = detector.detect(time, force, human=series.get("human"), robot=series.get("robot"),
                                     name=where + sources["signal"], human_name=where + str(sources["human_force"]),
-                                    robot_name=where + str(sources["robot_force"]))
+                                    robot_name=where + str(sources["robot_force"]), inverted=bool(self.invert))
         scores = None
         if self.truth is not None:
             scores = score_reactions(detection.table, read_truth_csv(self.truth), self.tolerance)
