@@ -24,16 +24,55 @@ def test_every_sample_log_is_shipped_valid_and_small():
             assert r.meta["scenario"] == SAMPLES[name][0]
 
 
+#: How far a re-simulated value may be from the shipped one, in units in the last place (ULP)
+#: of the value's scale. The recipes evaluate fixed-length elementwise expressions per sample
+#: (no sum over the log's length: the only recursion, the Ornstein-Uhlenbeck noise, runs in
+#: scipy's scalar lfilter). numpy picks SIMD kernels for sin, cos, tanh, exp and power by the
+#: CPU (AVX-512, AVX2, SSE), and these differ by up to a few ULP; the expressions chain about
+#: ten of them through intermediates up to 4 times the output (role change: progress s <= 4
+#: becomes a point on a 1 m path), so a value may move by ~10 x 4 ULP of its scale. 64 ULP
+#: keeps a margin (measured: 20 ULP, 2.2e-15 m on an AMD EPYC) and is still ~1e-14 of the
+#: value: any change to a recipe's parameters or random draws moves values far more.
+RECIPE_ULPS = 64
+
+
+def assert_recipe_equal(stored: np.ndarray, fresh: np.ndarray, what: str) -> None:
+    """Integers exactly; floats within :data:`RECIPE_ULPS` of the signal's scale."""
+    assert stored.shape == fresh.shape and stored.dtype == fresh.dtype, what
+    if fresh.dtype.kind != "f":
+        np.testing.assert_array_equal(stored, fresh, err_msg=what)
+        return
+    scale = max(float(np.nanmax(np.abs(fresh), initial=0.0)), 1.0)
+    atol = RECIPE_ULPS * float(np.spacing(scale))
+    np.testing.assert_array_equal(np.isnan(stored), np.isnan(fresh), err_msg=what)
+    np.testing.assert_allclose(stored, fresh, rtol=0, atol=atol, equal_nan=True, err_msg=what)
+
+
 @pytest.mark.parametrize("name", ["role-change-poor.h5", "sensor-zero.h5"])
 def test_shipped_samples_match_their_recipe(name):
-    """`make samples` would rebuild exactly what is shipped (the recipes are not stale)."""
+    """`make samples` would rebuild what is shipped (the recipes are not stale), on any CPU.
+
+    The shipped files were simulated on another machine: compared within :data:`RECIPE_ULPS`,
+    not bit for bit (see there).
+    """
     scenario, seed, options = SAMPLES[name]
     fresh = simulate(scenario, seed=seed, **options)
     with open_log(SAMPLE_DIR / name) as r:
+        assert sorted(r.streams) == sorted(fresh.streams)
         for stream, data in fresh.streams.items():
-            np.testing.assert_array_equal(r.stream_time(stream), data.time)
+            assert_recipe_equal(r.stream_time(stream), data.time, f"{stream}/time")
+            assert sorted(r.list_signals(stream)) == sorted(data.signals)
             for sig, values in data.signals.items():
-                np.testing.assert_array_equal(r.read_signal(f"{stream}/{sig}")[1], values)
+                assert_recipe_equal(r.read_signal(f"{stream}/{sig}")[1], values, f"{stream}/{sig}")
+
+
+def test_recipe_tolerance_still_catches_a_changed_recipe():
+    """The tolerance is far below what any change of a recipe does: another seed fails."""
+    scenario, seed, options = SAMPLES["role-change-poor.h5"]
+    other = simulate(scenario, seed=seed + 1, **options)
+    with open_log(SAMPLE_DIR / "role-change-poor.h5") as r, pytest.raises(AssertionError):
+        assert_recipe_equal(r.read_signal("robot/blast_point")[1], other.streams["robot"].signals["blast_point"],
+                            "robot/blast_point")
 
 
 def test_demo_steps_use_only_shipped_samples(tmp_path):
