@@ -12,20 +12,61 @@ pool supervises its workers itself:
   that died (segfault, OOM kill) is replaced too; either way the task's result is
   ``on_failure(task, reason)``;
 - SIGINT/SIGTERM in the parent stop every worker (no orphan goes on writing) and raise
-  :class:`Interrupted` with the results finished so far.
+  :class:`Interrupted` with the results finished so far;
+- a parent killed outright (SIGKILL, OOM) takes its workers with it: each worker asks the
+  kernel for SIGKILL when its parent dies (:func:`die_with_parent`).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-__all__ = ["Interrupted", "run_supervised"]
+__all__ = ["Interrupted", "die_with_parent", "run_supervised"]
+
+#: prctl(2) option: the signal this process gets when its parent ends (Linux)
+_PR_SET_PDEATHSIG = 1
+#: seconds between checks of the parent where the kernel cannot send the signal
+_PARENT_POLL = 0.5
+
+
+def die_with_parent(parent: int | None = None) -> None:
+    """End this (forked) process when its parent process ``parent`` ends.
+
+    A worker blocked on its task pipe never sees the parent's death (it inherited the
+    parent's end of the pipe, so the pipe stays open), and would live on as an orphan. On
+    Linux the kernel sends SIGKILL at the parent's death (``PR_SET_PDEATHSIG``); elsewhere, or
+    when that fails, a daemon thread checks every :data:`_PARENT_POLL` s that the parent is
+    still the same and ends the process when it is not. A parent already gone when this is
+    called (it died during the fork) ends the process at once.
+    """
+    parent = os.getppid() if parent is None else parent
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes  # only here: the one system call robconf makes through libc
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+    if os.getppid() != parent:
+        os._exit(1)
+    if not armed:
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(_PARENT_POLL)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="robconf-parent-watch", daemon=True).start()
 
 
 class Interrupted(Exception):
@@ -37,8 +78,9 @@ class Interrupted(Exception):
         self.results = results
 
 
-def _worker_loop(function: Callable[[Any], Any], conn: Connection) -> None:
-    # the parent handles interruption; a worker just dies with the pool
+def _worker_loop(function: Callable[[Any], Any], conn: Connection, parent: int) -> None:
+    # the parent handles interruption; a worker just dies with the pool, or with the parent
+    die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     while True:
@@ -108,7 +150,7 @@ def run_supervised(
 
     def spawn() -> _Worker:
         parent, child = ctx.Pipe()
-        proc = ctx.Process(target=_worker_loop, args=(function, child), daemon=True)
+        proc = ctx.Process(target=_worker_loop, args=(function, child, os.getpid()), daemon=True)
         proc.start()
         child.close()
         return _Worker(proc, parent)

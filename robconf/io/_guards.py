@@ -8,8 +8,13 @@ turn the many ways HDF5 reports a damaged file into one :class:`~robconf.excepti
 
 from __future__ import annotations
 
+import faulthandler
 import functools
 import os
+import select
+import signal
+import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -31,6 +36,7 @@ __all__ = [
     "corruption_as_data_error",
     "decode",
     "open_hdf5_file",
+    "probe_hdf5_file",
     "raised_in_h5py",
 ]
 
@@ -42,6 +48,10 @@ MAX_CHUNK_BYTES = 256 * 1024 * 1024
 NUMERIC_KINDS = "iufb"
 #: What h5py raises on a damaged file, besides OSError: HDF5 reports corruption in many ways.
 H5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, UnicodeDecodeError, OverflowError)
+#: Seconds the probe of a file's metadata may take before the file counts as hostile
+#: (:func:`probe_hdf5_file`); ``ROBCONF_READ_TIMEOUT`` overrides it. A log of 50,000 signals
+#: takes about a second here, a hanging file forever.
+PROBE_SECONDS = 30.0
 
 
 def decode(value: Any) -> Any:
@@ -187,6 +197,7 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file", *, known_hdf5: b
     if path.stat().st_size == 0:
         raise DataError(f"{what} is empty", str(path), "expected an HDF5 file")
     _inputs.note(path)
+    probe_hdf5_file(path, what)
     damaged = f"{what} cannot be read as HDF5 (truncated or corrupt)"
     try:
         if not h5py.is_hdf5(path):
@@ -203,6 +214,106 @@ def open_hdf5_file(path: str | os.PathLike, what: str = "file", *, known_hdf5: b
         if "unable to lock" in msg or "file locking" in msg:
             raise DataError(f"{what} is locked by another process", str(path), "wait for it to finish") from exc
         raise DataError(damaged, str(path)) from exc
+
+
+def _probe_seconds() -> float:
+    text = os.environ.get("ROBCONF_READ_TIMEOUT", "")
+    if not text:
+        return PROBE_SECONDS
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise UsageError(f"ROBCONF_READ_TIMEOUT must be a positive number of seconds, got {text!r}",
+                         "environment", "unset it for the default of 30 s")
+    return value
+
+
+def _walk_metadata(path: Path) -> None:
+    """What the readers touch first, in the probe child: every object, its attributes, and
+    one element of each dataset (its chunk index and filters)."""
+    def visit(_name: Any, obj: Any) -> None:
+        for key in list(obj.attrs):
+            try:
+                obj.attrs[key]
+            except (OSError, TypeError, ValueError, KeyError):
+                pass
+        if isinstance(obj, h5py.Dataset) and obj.size and not (obj.external or obj.is_virtual):
+            chunks = obj.chunks
+            if not chunks or int(np.prod(chunks, dtype=np.int64)) * obj.dtype.itemsize <= MAX_CHUNK_BYTES:
+                obj[(0,) * obj.ndim] if obj.ndim else obj[()]
+
+    with h5py.File(path, "r", locking=False) as f:
+        visit("/", f)
+        f.visititems(visit)
+
+
+def probe_hdf5_file(path: str | os.PathLike, what: str = "file") -> None:
+    """Refuse a file on which HDF5 does not return: its metadata is walked in a child process first.
+
+    A damaged HDF5 file can make HDF5 loop forever inside one call (a mutated log spins in
+    reading a root attribute), and C code cannot be interrupted from Python. So before this
+    process touches the file, a forked child opens it and reads what the readers read first
+    (:func:`_walk_metadata`); the parent waits at most :data:`PROBE_SECONDS`
+    (``ROBCONF_READ_TIMEOUT``) and kills the child when the time is up. Any other outcome of
+    the child (an error, a refused file) is left to the reader, which reports it itself.
+
+    Raises
+    ------
+    DataError
+        The probe did not finish in time, or HDF5 crashed the child (a signal).
+    UsageError
+        ``ROBCONF_READ_TIMEOUT`` is not a positive number.
+    """
+    limit = _probe_seconds()
+    from .._pool import die_with_parent
+
+    parent = os.getpid()
+    done_r, done_w = os.pipe()
+    try:
+        # h5py's global lock is held across the fork: no other thread is inside HDF5 then, so
+        # the child's copy of the library is consistent (the child owns the lock and releases it).
+        with h5py._objects.phil, warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # fork with threads (Python 3.12)
+            pid = os.fork()
+        if pid == 0:  # the child: walk, say done, never return into the caller's code
+            code = 0
+            try:
+                os.close(done_r)
+                faulthandler.disable()  # a crash here is reported by the parent, not dumped twice
+                die_with_parent(parent)
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
+                _walk_metadata(Path(path))
+            except BaseException:  # noqa: BLE001 - the reader reports what went wrong itself
+                code = 1
+            finally:
+                try:
+                    os.write(done_w, b"x")
+                finally:
+                    os._exit(code)
+        os.close(done_w)
+        done_w = -1
+        deadline = time.monotonic() + limit
+        while True:
+            try:
+                ready, _, _ = select.select([done_r], [], [], max(0.0, deadline - time.monotonic()))
+                break
+            except InterruptedError:  # pragma: no cover - retried by Python already (PEP 475)
+                continue
+        if not ready:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            raise DataError(f"{what} did not open within {limit:g} s (HDF5 loops on it: damaged or hostile file)",
+                            str(path), "set ROBCONF_READ_TIMEOUT=SECONDS to allow longer on a very slow disk")
+        _, status = os.waitpid(pid, 0)
+        if os.WIFSIGNALED(status):
+            raise DataError(f"{what} crashes HDF5 (signal {os.WTERMSIG(status)} while reading its metadata)",
+                            str(path), "damaged or hostile file")
+    finally:
+        os.close(done_r)
+        if done_w >= 0:
+            os.close(done_w)
 
 
 def raised_in_h5py(exc: BaseException) -> bool:

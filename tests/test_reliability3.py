@@ -1,0 +1,158 @@
+"""Issue 26 (reliability round 3): hostile files that hang HDF5, orphaned workers, bad LSL
+stamps and streams, full disks, file names that are not UTF-8, library inputs, long names.
+
+Each test failed before its fix. Hostile inputs that a corpus case can show are in the
+corpus (tests/bad_inputs/make_corpus.py); these need a subprocess, a resource limit, a
+signal or the library.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO, make_simple_log
+
+HOSTILE = REPO / "tests" / "data" / "hostile"
+HANG = HOSTILE / "hang-mutated.h5"
+
+
+def robconf(*args: object, env: dict[str, str] | None = None, timeout: float = 120,
+            preexec_fn=None, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``robconf ARGS`` in a subprocess (bytes arguments pass undecodable file names)."""
+    argv = [sys.executable, "-m", "robconf_cli.main",
+            *(a if isinstance(a, bytes) else str(a) for a in args)]
+    return subprocess.run(argv, capture_output=True, timeout=timeout, preexec_fn=preexec_fn, cwd=cwd,
+                          env={**os.environ, "PYTHONUNBUFFERED": "1", "COLUMNS": "200", **(env or {})})
+
+
+def one_error_line(proc: subprocess.CompletedProcess) -> str:
+    """stderr is exactly one ``error:`` line (no traceback); returns it."""
+    err = proc.stderr.decode("utf-8", "replace")
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- item 12: a file that hangs HDF5
+def test_the_hanging_file_is_kept_and_unchanged():
+    import hashlib
+
+    assert hashlib.sha256(HANG.read_bytes()).hexdigest() == \
+        "c0e5e23d39368c0d6348cbe335e09f2f83a63975b23a006fa3041e5ac4825ac5"
+
+
+@pytest.mark.parametrize("argv", [["validate"], ["inspect"], ["score", "--task", REPO / "configs" / "role-change.yaml",
+                                                             "-o", "{tmp}/out.h5"]])
+def test_a_file_that_hangs_hdf5_is_refused_within_the_bound(argv, tmp_path):
+    """Before: ``robconf validate`` on it never returned. Now the probe child is killed at the
+    bound, exit 3 names the file, nothing is written and no process is left behind."""
+    import psutil
+
+    argv = [str(a).replace("{tmp}", str(tmp_path)) for a in argv]
+    t0 = time.monotonic()
+    proc = robconf(argv[0], HANG, *argv[1:], env={"ROBCONF_READ_TIMEOUT": "2"}, timeout=60)
+    took = time.monotonic() - t0
+    line = one_error_line(proc)
+    assert proc.returncode == 3, line
+    assert "did not open within 2 s" in line and str(HANG) in line
+    assert took < 30
+    assert list(tmp_path.iterdir()) == []
+    mine = [p for p in psutil.process_iter(["cmdline"]) if str(HANG) in " ".join(p.info["cmdline"] or [])]
+    assert mine == [], "a probe child outlived its command"
+
+
+def test_the_read_bound_must_be_a_positive_number(simple_log):
+    proc = robconf("validate", simple_log, env={"ROBCONF_READ_TIMEOUT": "soon"})
+    assert proc.returncode == 2 and "ROBCONF_READ_TIMEOUT" in one_error_line(proc)
+
+
+def test_the_probe_passes_good_logs_and_a_crash_of_hdf5_is_bad_data(simple_log, monkeypatch):
+    from robconf.exceptions import DataError
+    from robconf.io import _guards, open_log
+
+    with open_log(simple_log) as log:  # the probe passed
+        assert log.streams == ["grip", "robot"]
+
+    def crash(path):
+        os.kill(os.getpid(), signal.SIGSEGV)
+
+    monkeypatch.setattr(_guards, "_walk_metadata", crash)
+    with pytest.raises(DataError, match="crashes HDF5"):
+        open_log(simple_log)
+
+
+# --------------------------------------------------------------------------- item 6: orphaned batch workers
+SLOW_BATCH = """
+import sys, time
+from robconf import batch
+from robconf.pipeline import parse_pipeline
+
+def slow(job):
+    time.sleep(120)
+
+batch._run_steps = slow
+batch.run_batch(parse_pipeline({"steps": ["score"]}), [sys.argv[1]], sys.argv[2], jobs=2)
+"""
+
+
+def test_batch_workers_die_within_5_s_of_their_parents_sigkill(tmp_path):
+    """Before: ``kill -9`` of ``batch --jobs 2`` left both workers running (and writing) forever."""
+    import psutil
+    from test_batch import make_logs
+
+    make_logs(tmp_path / "logs", 2)
+    (tmp_path / "out").mkdir()
+    script = tmp_path / "slow.py"
+    script.write_text(SLOW_BATCH)
+    proc = subprocess.Popen([sys.executable, str(script), str(tmp_path / "logs"), str(tmp_path / "out")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        parent = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(parent.children()) < 2:
+            time.sleep(0.1)
+        workers = parent.children()
+        assert len(workers) == 2
+        time.sleep(0.5)
+        proc.kill()
+        proc.wait(timeout=10)
+        _, alive = psutil.wait_procs(workers, timeout=5)
+    finally:
+        for w in psutil.Process().children(recursive=True):
+            if w.pid != proc.pid:
+                w.kill()
+    assert alive == [], "orphaned workers outlived their parent"
+
+
+def test_die_with_parent_falls_back_to_watching_the_parent(monkeypatch):
+    """Without PR_SET_PDEATHSIG (not Linux) a thread checks the parent and ends the process."""
+    code = """
+import os, sys, time
+sys.platform = "darwin"  # no prctl: the watching thread
+from robconf import _pool
+_pool._PARENT_POLL = 0.05
+pid = os.fork()
+if pid == 0:
+    _pool.die_with_parent(os.getppid())
+    time.sleep(30)
+    os._exit(0)
+print(pid, flush=True)
+os._exit(0)  # the parent dies at once
+"""
+    import psutil
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    child = int(out.stdout)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and psutil.pid_exists(child) and \
+            psutil.Process(child).status() != psutil.STATUS_ZOMBIE:
+        time.sleep(0.05)
+    assert not psutil.pid_exists(child) or psutil.Process(child).status() == psutil.STATUS_ZOMBIE
