@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import subprocess
 import sys
@@ -12,6 +13,36 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 EXTERNAL = REPO / "sample_logs" / "external"
+#: Seconds past pytest-timeout's limit after which a stuck test's process is ended outright.
+HARD_LIMIT_MARGIN = float(os.environ.get("ROBCONF_TEST_HARD_MARGIN", "60"))
+
+
+def _timeout_of(item) -> float:
+    """pytest-timeout's limit for ``item``: its marker, else ``--timeout``, else the ini option."""
+    marker = item.get_closest_marker("timeout")
+    if marker and marker.args:
+        return float(marker.args[0])
+    try:
+        given = item.config.getoption("timeout", None)
+        return float(given if given is not None else item.config.getini("timeout") or 0)
+    except ValueError:  # pytest-timeout is not installed
+        return 0.0
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """The last resort against a hang: pytest-timeout (``timeout`` in pyproject.toml) cannot
+    interrupt C code that holds the GIL (HDF5 looping on a hostile file does), so faulthandler's
+    own C thread dumps the stacks and ends this process ``HARD_LIMIT_MARGIN`` s later. Under
+    xdist the worker is replaced and the run goes on, reporting the test as crashed."""
+    limit = _timeout_of(item)
+    if limit > 0:
+        faulthandler.dump_traceback_later(limit + HARD_LIMIT_MARGIN, exit=True)
+    try:
+        return (yield)
+    finally:
+        if limit > 0:
+            faulthandler.cancel_dump_traceback_later()
 
 
 @pytest.fixture

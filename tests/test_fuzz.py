@@ -5,11 +5,18 @@ The log reader (``open_log`` and reading everything in the file), the task-spec 
 get random bytes, random text and random mutations of valid inputs. Any exception other than
 a :class:`~robconf.exceptions.RobconfError` (or a crash of the process) is a bug. Example
 counts are bounded so the file runs in well under a minute.
+
+``make test`` runs a fixed set of examples (``derandomize``, no example database): the same
+inputs on every run and machine, so a pass means the same thing everywhere. ``make fuzz``
+(``ROBCONF_FUZZ=explore``) explores: new random examples each run, ten times as many, and
+failures kept in ``.hypothesis/`` to replay. An input it finds that hangs or crashes goes to
+``tests/data/hostile/`` with a test (as ``hang-mutated.h5`` did).
 """
 
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -23,8 +30,22 @@ from hypothesis import strategies as st
 
 from robconf.exceptions import RobconfError, SpecError
 
-FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
-                database=None)
+#: ``make fuzz``: explore new examples instead of the fixed set
+EXPLORE = os.environ.get("ROBCONF_FUZZ") == "explore"
+
+
+def _examples(n: int) -> int:
+    return 10 * n if EXPLORE else n
+
+
+def _database():
+    from hypothesis.database import DirectoryBasedExampleDatabase
+
+    return DirectoryBasedExampleDatabase(str(REPO / ".hypothesis" / "fuzz")) if EXPLORE else None
+
+
+FUZZ = settings(max_examples=_examples(60), deadline=None, suppress_health_check=list(HealthCheck),
+                derandomize=not EXPLORE, database=_database())
 
 _TMP = Path(tempfile.mkdtemp(prefix="robconf-fuzz-"))
 atexit.register(shutil.rmtree, _TMP, True)
@@ -103,6 +124,18 @@ def _only_robconf_errors(data: bytes, name: str) -> None:
 
 
 # --------------------------------------------------------------------------- log reader
+def test_log_reader_hanging_input_found_by_fuzzing(monkeypatch):
+    """The mutation on which HDF5 loops forever (tests/data/hostile): refused at the read bound."""
+    monkeypatch.setenv("ROBCONF_READ_TIMEOUT", "2")
+    path = _TMP / "hang.h5"
+    path.write_bytes((REPO / "tests" / "data" / "hostile" / "hang-mutated.h5").read_bytes())
+    try:
+        with pytest.raises(RobconfError, match="did not open within 2 s"):
+            _read_everything(path)
+    finally:
+        path.unlink()
+
+
 @FUZZ
 @given(st.binary(min_size=0, max_size=4096))
 def test_log_reader_random_bytes(data):
@@ -139,13 +172,13 @@ def _mutations(draw):
     return bytes(data)
 
 
-@settings(FUZZ, max_examples=150)
+@settings(FUZZ, max_examples=_examples(150))
 @given(_mutations())
 def test_log_reader_mutated_valid_log(data):
     _only_robconf_errors(data, "mutated.h5")
 
 
-@settings(FUZZ, max_examples=40)
+@settings(FUZZ, max_examples=_examples(40))
 @given(st.integers(0, 1 << 16), st.integers(0, 255))
 def test_log_reader_single_byte_anywhere_in_metadata(pos, value):
     # The first few kB hold the superblock and the object headers: damage there is the worst.
@@ -224,7 +257,7 @@ def _spec_mutations(draw):
     return text
 
 
-@settings(FUZZ, max_examples=120)
+@settings(FUZZ, max_examples=_examples(120))
 @given(_spec_mutations())
 def test_spec_loader_mutated_bundled_specs(text):
     _load(text)
@@ -274,7 +307,7 @@ def test_condition_random_text(text):
     _parse(text)
 
 
-@settings(FUZZ, max_examples=150)
+@settings(FUZZ, max_examples=_examples(150))
 @given(st.lists(_COND_ALPHABET, max_size=40).map("".join))
 def test_condition_random_tokens_evaluate_safely(text):
     cond = _parse(text)
@@ -397,7 +430,7 @@ def _valid_mat_bytes() -> bytes:
     return path.read_bytes()
 
 
-@settings(FUZZ, max_examples=80)
+@settings(FUZZ, max_examples=_examples(80))
 @given(st.lists(st.tuples(st.integers(0, 1 << 20), st.integers(0, 255)), min_size=1, max_size=6))
 def test_mat_import_mutated_valid_file(changes):
     data = bytearray(_valid_mat_bytes())

@@ -156,3 +156,33 @@ os._exit(0)  # the parent dies at once
             psutil.Process(child).status() != psutil.STATUS_ZOMBIE:
         time.sleep(0.05)
     assert not psutil.pid_exists(child) or psutil.Process(child).status() == psutil.STATUS_ZOMBIE
+
+
+# --------------------------------------------------------------------------- item 12: the suite never hangs
+SPIN_TEST = """
+import h5py
+
+def test_spins_in_hdf5():  # what the fuzz test found: HDF5 loops holding the GIL
+    with h5py.File({hang!r}, "r") as f:
+        f.attrs.get("robconf_format")
+
+def test_after():
+    pass
+"""
+
+
+def test_a_test_stuck_in_c_code_ends_instead_of_hanging_the_suite(tmp_path):
+    """pytest-timeout cannot interrupt HDF5's loop (it holds the GIL); conftest's faulthandler
+    watchdog ends the test process, and under xdist the run goes on with the next test."""
+    import shutil
+
+    shutil.copy(REPO / "tests" / "conftest.py", tmp_path / "conftest.py")
+    (tmp_path / "test_spin.py").write_text(SPIN_TEST.format(hang=str(HANG)))
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "1",
+                           "--timeout", "2", "test_spin.py"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "ROBCONF_TEST_HARD_MARGIN": "1"})
+    assert time.monotonic() - t0 < 100
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "crashed while running 'test_spin.py::test_spins_in_hdf5'" in proc.stdout
+    assert "1 failed, 1 passed" in proc.stdout

@@ -1,18 +1,16 @@
 """``robconf report``: the HTML over logs, opened in a real browser (headless Chromium via Playwright).
 
-The browser is Debian's ``chromium`` (``/usr/bin/chromium``); the session installs it with
-apt when it is missing and the tests run as root (as CI does), so ``make test`` passes on a
-fresh machine.
+The browser is found by ``make browser`` (tests/browser.py: ``ROBCONF_CHROMIUM``, the
+system's chromium, a snap, Playwright's own), a set-up step that ``make test`` runs first; a
+test never installs anything. Without a browser the browser tests skip with one line naming
+that step, and the rest of the file runs.
 """
 
 from __future__ import annotations
 
 import base64
-import fcntl
-import os
 import re
 import shutil
-import subprocess
 import time
 from pathlib import Path
 
@@ -23,35 +21,20 @@ import robconf
 from robconf.exceptions import DataError, UsageError
 from robconf.report import build_report, write_report
 
-CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run"]
 CASE_STUDIES = [f"{s}-{o}" for s in ("anbot-blasting", "smart-hoist", "teleop", "role-change")
                 for o in ("normal", "poor")]
 
 
-def ensure_chromium() -> Path:
-    """Debian's chromium, installed with apt-get (as root, once per machine) when it is missing."""
-    if CHROMIUM.exists():
-        return CHROMIUM
-    if os.geteuid() != 0 or shutil.which("apt-get") is None:
-        pytest.fail("the browser tests need Debian's chromium: sudo apt-get install -y chromium")
-    with open("/tmp/.robconf-chromium-install.lock", "w") as lock:  # one installer at a time
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not CHROMIUM.exists():
-            env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-            subprocess.run(["apt-get", "update", "-q"], check=True, env=env, capture_output=True, timeout=900)
-            subprocess.run(["apt-get", "install", "-y", "-q", "chromium"], check=True, env=env, capture_output=True,
-                           timeout=1800)
-    assert CHROMIUM.exists(), "apt-get installed chromium but /usr/bin/chromium is missing"
-    return CHROMIUM
-
-
 @pytest.fixture(scope="module")
 def browser():
+    from browser import SKIP_REASON, find_chromium
     from playwright.sync_api import sync_playwright
 
-    path = ensure_chromium()
+    path = find_chromium()
+    if path is None:
+        pytest.skip(SKIP_REASON)
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(path), args=FLAGS)
         yield b
@@ -221,3 +204,27 @@ def test_batch_report(tmp_path, cli):
     html = (out / "report.html").read_text()
     assert "Summary across logs" in html and "teleop-normal.h5" in html and "teleop-poor.h5" in html
     assert html.count('<section id="log-') == 2
+
+
+def test_make_browser_finds_a_given_chromium_or_says_what_to_install(tmp_path, monkeypatch, capsys):
+    """The set-up step: ROBCONF_CHROMIUM first; with no browser anywhere it prints the choices
+    (and installs nothing without --install), and the tests skip naming it."""
+    import browser as setup
+
+    fake = tmp_path / "chrome"
+    fake.write_text("#!/bin/sh\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("ROBCONF_CHROMIUM", str(fake))
+    assert setup.find_chromium() == fake
+    monkeypatch.setenv("ROBCONF_CHROMIUM", str(tmp_path / "missing"))
+    assert setup.find_chromium() is None and setup.main([]) == 2  # a wrong path is said, not replaced
+    monkeypatch.delenv("ROBCONF_CHROMIUM")
+    monkeypatch.setattr(setup, "SYSTEM", [])
+    monkeypatch.setattr(setup, "ON_PATH", [])
+    monkeypatch.setenv("PLAYWRIGHT_BROWSERS_PATH", str(tmp_path))
+    monkeypatch.setattr(setup.Path, "home", lambda: tmp_path)
+    capsys.readouterr()
+    assert setup.find_chromium() is None and setup.main([]) == 0
+    out = capsys.readouterr().out
+    assert "apt-get install chromium" in out and "playwright install chromium" in out and "ROBCONF_CHROMIUM" in out
+    assert "make browser" in setup.SKIP_REASON
