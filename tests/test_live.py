@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robconf.live import write_loopback_config
 
@@ -344,8 +346,53 @@ def test_end_to_end_replay_live_record_and_rescore(tmp_path):
             assert network_violations(trace) == [], f"{name} sent packets off the loopback interface"
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+def test_docs_command_60_s_poor_operator_at_speed_10_agrees_with_offline(tmp_path):
+    """docs/live.md's command: a 60 s poor-operator log (600 steps: offline takes the blocked
+    scan, live steps one by one) replayed at --speed 10 into live --record. Before: "C differs
+    at 287 step(s)" for a 2.8e-16 rounding difference. Now no warning, and the recording's live
+    steps equal its offline score within the stated tolerance (time and leader exactly)."""
+    from robconf.io import write_log
+    from robconf.live.session import live_tolerance
+    from robconf.simulation import simulate
+
+    write_log(tmp_path / "run.h5", simulate("role-change", seed=3, duration=60, operator="poor"))
+    out_name = f"robconf-{uuid.uuid4().hex[:8]}"
+    live = _robconf("live", "--task", SPEC, "--out", out_name, "--record", tmp_path / "session.h5", "--timeout", "30")
+    try:
+        rep = _robconf("replay", tmp_path / "run.h5", "--lsl", "--speed", "10", "--wait", "10")
+        rep_out, rep_err = rep.communicate(timeout=120)
+        assert rep.returncode == 0, rep_err
+        time.sleep(3.0)  # past stale_after (2 s): live steps on without its silent inlet, offline stops
+        _terminate(live)
+        _, live_err = live.communicate(timeout=120)
+    finally:
+        if live.poll() is None:
+            live.kill()
+    assert live.returncode == 0, live_err
+    warnings = [line for line in live_err.splitlines() if line.startswith("warning")]
+    assert "differ" not in live_err and all("no sample for" in w for w in warnings), live_err  # the end: silent
+    spec = read_spec(SPEC)
+    rec = read_log(tmp_path / "session.h5")
+    conf = score(rec, spec)
+    rol = roles(conf, spec)
+    import h5py
+
+    with h5py.File(tmp_path / "session.h5") as f:
+        lv = {k: f["live"][k][()] for k in ("time", "C", "phi", "leader")}
+        assert f["live"].attrs["matches_offline"] == "true"
+    n = len(conf.time)
+    assert len(lv["time"]) >= n >= 590
+    tol_phi, tol_C = live_tolerance(n, len(spec.components))
+    np.testing.assert_array_equal(lv["time"][:n], conf.time)
+    np.testing.assert_array_equal(lv["leader"][:n], rol.series.leader)
+    np.testing.assert_allclose(lv["C"][:n], conf.C, rtol=0, atol=tol_C)
+    np.testing.assert_allclose(lv["phi"][:n], conf.phi, rtol=0, atol=tol_phi)
+
+
 def test_compare_names_what_differs():
-    from robconf.live.session import LiveResult, compare
+    from robconf.live.session import LiveResult, compare, live_tolerance
 
     t = np.arange(5) * 0.1
     C = np.array([1.0, 0.9, np.nan, 0.7, 0.6])
@@ -356,13 +403,41 @@ def test_compare_names_what_differs():
 
     lead = np.zeros(5, int)
     assert compare(live(5, C), t, C, C[:, None], lead) == []  # NaN == NaN here: bit for bit
-    longer = compare(live(5, C), t[:4], C[:4], C[:4, None], lead[:4])
-    assert longer == ["5 live steps, 4 offline (steps past the earliest last sample, taken while an inlet was "
-                      "silent, have no offline counterpart); the first 4 steps agree"]
+    # steps taken while an inlet was silent past the earliest last sample have no offline counterpart
+    assert compare(live(5, C), t[:4], C[:4], C[:4, None], lead[:4]) == []
+    shorter = compare(live(4, C), t, C, C[:, None], lead)
+    assert shorter == ["4 live steps, 5 offline (the live run missed steps); the first 4 steps agree"]
     off = C.copy()
-    off[3] = np.nextafter(off[3], 1)
-    assert compare(live(5, C), t, off, off[:, None], lead) == ["C differs at 1 step(s), first k = 3",
-                                                               "phi differs at 1 step(s), first k = 3"]
+    off[3] = np.nextafter(off[3], 1)  # rounding, far inside the tolerance: the same score
+    assert compare(live(5, C), t, off, off[:, None], lead) == []
+    off[3] = C[3] + 1e-9  # a real difference
+    tol_phi, tol_C = live_tolerance(5, 1)
+    assert compare(live(5, C), t, off, off[:, None], lead) == [f"C differs beyond {tol_C:.2g} at 1 step(s), first k = 3",
+                                                               f"phi differs beyond {tol_phi:.2g} at 1 step(s), first k = 3"]
+    off = C.copy()
+    off[2] = 0.8  # NaN against a number
+    assert compare(live(5, C), t, off, C[:, None], lead) == [f"C differs beyond {tol_C:.2g} at 1 step(s), first k = 2"]
+    assert compare(live(5, C), t + 1e-12, C, C[:, None], lead + 1) == ["time differs at 5 step(s), first k = 0",
+                                                                      "leader differs at 5 step(s), first k = 0"]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(st.integers(512, 5000), st.floats(1e-4, 0.5), st.integers(0, 2**32 - 1))
+def test_live_tolerance_bounds_the_blocked_offline_scan_against_per_step(n, tau, seed):
+    """Offline advances φ in blocks, live one step at a time: never further apart than stated."""
+    from robconf.live.session import live_tolerance
+    from robconf.scoring.confidence import advance_phi, phi_step
+
+    rng = np.random.default_rng(seed)
+    inflow, outflow = rng.uniform(0, tau, (n, 2)), rng.uniform(0, tau, (n, 2)) * rng.uniform(0.5, 1.5)
+    enabled = rng.random((n, 2)) > 0.1
+    blocked = advance_phi([0.5, 1.0], inflow, outflow, enabled)
+    phi = [0.5, 1.0]
+    worst = 0.0
+    for k in range(n):
+        phi = [phi_step(p, float(i), float(o), bool(e)) for p, i, o, e in zip(phi, inflow[k], outflow[k], enabled[k])]
+        worst = max(worst, float(np.max(np.abs(blocked[k] - phi))))
+    assert worst <= live_tolerance(n, 2)[0]
 
 
 def test_an_inlet_that_never_sends_is_reported_and_nothing_is_stepped(caplog):

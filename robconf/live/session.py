@@ -240,7 +240,7 @@ class LiveSession:
             In memory; ``log.save(path)`` writes it atomically.
         differences : list of str
             Where the live steps differ from the offline score of the same samples (empty
-            when they agree bit for bit: time, C, φ and the leader).
+            when they agree: time and leader exactly, C and φ within :func:`live_tolerance`).
 
         Raises
         ------
@@ -272,20 +272,47 @@ class LiveSession:
         return log.with_results(*results, live), differences
 
 
+def live_tolerance(n_steps: int, n_components: int) -> tuple[float, float]:
+    """How far live φ and C may be from the offline score of the same samples: ``(phi, C)``.
+
+    Both compute the same recursion but round differently: live adds one step at a time,
+    offline advances long logs in blocks (:func:`robconf.scoring.confidence.advance_phi` sums a
+    block's steps and applies the sum). Each rounded addition of values of magnitude at most 2
+    errs by at most eps (2.2e-16), each way makes at most two per step, and the clip to [0, 1]
+    never widens a difference, so after n steps φ differs by at most 4·n·eps; C, a product or
+    weighted mean of the φ, by the sum over the components plus its own rounding. For an hour
+    at 10 Hz that is 3e-11 — any real discrepancy (a sample lost or out of order, another
+    observation) is many orders larger.
+    """
+    eps = float(np.finfo(np.float64).eps)
+    phi = 4.0 * max(n_steps, 1) * eps
+    return phi, max(n_components, 1) * phi + 4 * eps
+
+
 def compare(live: LiveResult, time: np.ndarray, C: np.ndarray, phi: np.ndarray, leader: np.ndarray) -> list[str]:
-    """Where the live steps differ from an offline score (bit for bit)."""
+    """Where the live steps differ from an offline score: time and leader exactly, C and φ
+    beyond :func:`live_tolerance` (NaN equals NaN), and fewer live steps than offline.
+
+    More live steps are no difference: the grid steps on while an inlet is silent (its last
+    value holds), past the earliest last sample where offline stops.
+    """
     out = []
     n = min(len(live.time), len(time))
-    if len(live.time) != len(time):
-        out.append(f"{len(live.time)} live steps, {len(time)} offline (steps past the earliest last sample, "
-                   "taken while an inlet was silent, have no offline counterpart)")
-    for name, a, b in (("time", live.time, time), ("C", live.C, C), ("phi", live.phi, phi),
-                       ("leader", live.leader, leader)):
+    if len(live.time) < len(time):
+        out.append(f"{len(live.time)} live steps, {len(time)} offline (the live run missed steps)")
+    tol_phi, tol_C = live_tolerance(n, np.shape(phi)[1] if np.ndim(phi) == 2 else 1)
+    for name, a, b, tol in (("time", live.time, time, 0.0), ("C", live.C, C, tol_C), ("phi", live.phi, phi, tol_phi),
+                            ("leader", live.leader, leader, 0.0)):
         a, b = np.asarray(a[:n]), np.asarray(b[:n])
-        same = (a == b) | (np.isnan(a) & np.isnan(b)) if a.dtype.kind == "f" else a == b
+        if a.dtype.kind == "f":
+            with np.errstate(invalid="ignore"):
+                same = (np.abs(a - b) <= tol) | (np.isnan(a) & np.isnan(b))
+        else:
+            same = a == b
         bad = np.flatnonzero(~same.reshape(n, -1).all(axis=1))
         if len(bad):
-            out.append(f"{name} differs at {len(bad)} step(s), first k = {int(bad[0])}")
-    if len(out) == 1 and len(live.time) != len(time):
+            beyond = f" beyond {tol:.2g}" if tol else ""
+            out.append(f"{name} differs{beyond} at {len(bad)} step(s), first k = {int(bad[0])}")
+    if len(out) == 1 and len(live.time) < len(time):
         out[0] += f"; the first {n} steps agree"
     return out
