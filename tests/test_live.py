@@ -449,3 +449,44 @@ def test_an_inlet_that_never_sends_is_reported_and_nothing_is_stepped(caplog):
     with pytest.raises(DataError, match="no sample received from any inlet"):
         session.recording()
     del out
+
+
+# --------------------------------------------------------------------------- issue 26: bad stamps, text streams
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_non_finite_stamps_are_dropped_with_a_warning_and_the_recording_is_written(bad, caplog, tmp_path):
+    """Before: one sample stamped ±inf made the re-basing NaN, live exited 3 and wrote no recording."""
+    spec = read_spec(SPEC)
+    name = f"robot{uuid.uuid4().hex[:6]}"  # its own stream: an outlet of another test may linger
+    out = _outlet(name, ROBOT_CHANNELS)
+    session = LiveSession(spec, f"robconf-{uuid.uuid4().hex[:8]}", stale_after=5.0).open({"robot": name}, timeout=5)
+    t0 = pylsl.local_clock()
+    _push(out, range(30), lambda k: t0 + 0.01 * k)
+    out.push_sample(_on_path(30), bad)
+    _push(out, range(31, 80), lambda k: t0 + 0.01 * k)
+    _poll_for(session, 0.5)
+    session.finish()
+    inlet = session.inlets[0]
+    times = np.array(inlet.times)
+    assert len(times) == 79 and np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)
+    assert inlet.bad_stamps == 1 and inlet.jumps == []
+    assert "not a finite time); dropped" in caplog.text
+    log, differences = session.recording()
+    log.save(tmp_path / "rec.h5")
+    assert differences == [] and len(read_log(tmp_path / "rec.h5").signal("robot/blast_button").values) == 79
+    assert session.live_result().inlets["robot"]["bad_stamps"] == 1
+    session.outlet = None
+
+
+def test_a_text_stream_is_refused_at_open_naming_it(cli):
+    """Before: exit 1 ("could not convert string to float") once samples came."""
+    name = f"robot{uuid.uuid4().hex[:6]}"
+    info = pylsl.StreamInfo(name, "robconf-test", 4, 10.0, pylsl.cf_string, f"test:{name}")
+    chans = info.desc().append_child("channels")
+    for lab in ROBOT_CHANNELS:  # the right channels, the wrong type
+        chans.append_child("channel").append_child_value("label", lab)
+    out = pylsl.StreamOutlet(info)
+    res = cli("live", "--task", SPEC, "--in", f"robot={name}", "--timeout", "3", "--duration", "1")
+    assert res.exit_code == 3, res.output
+    assert f"error: LSL stream {name!r} carries text (channel format string), not numbers (inlet robot={name}" \
+        in res.output
+    del out

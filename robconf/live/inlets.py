@@ -182,6 +182,7 @@ class Inlet:
     opened: float = 0.0
     stale: bool = False
     jumps: list[tuple[float, float]] = field(default_factory=list)
+    bad_stamps: int = 0
     stale_spans: list[tuple[float, float]] = field(default_factory=list)
     rows: list[np.ndarray] = field(default_factory=list)
     times: list[float] = field(default_factory=list)
@@ -209,8 +210,14 @@ class Inlet:
         data = np.asarray(chunk, dtype=np.float64).reshape(len(stamps), -1)
         out = []
         for ts, row in zip(stamps, data):
-            t = self._continue(float(ts) + self.offset, now)
+            stamp = float(ts) + self.offset
+            if not math.isfinite(stamp):  # ±inf or NaN: no place on the clock (and would poison the re-basing)
+                self._drop_stamp(stamp)
+                continue
+            t = self._continue(stamp, now)
             out.append((t, self.sample(row), row))
+        if not out:
+            return out
         if self.stale:
             self.stale = False
             assert self.last_arrival is not None
@@ -218,6 +225,13 @@ class Inlet:
             logger.warning("%s: samples again after %.1f s of silence", self.where, now - self.last_arrival)
         self.last_arrival = now
         return out
+
+    def _drop_stamp(self, stamp: float) -> None:
+        """Drop a sample whose timestamp is not finite; the first is warned about, all are counted."""
+        self.bad_stamps += 1
+        if self.bad_stamps == 1:
+            logger.warning("%s: sample stamped %s (not a finite time); dropped (counted from now on)",
+                           self.where, stamp)
 
     def sample(self, row: np.ndarray) -> dict[str, Any]:
         """One channel row as ``{stream/signal: float or vector}``."""
@@ -318,6 +332,9 @@ def open_inlets(spec: Any, inputs: Mapping[str, str], maps: Mapping[str, Sequenc
             full = inlet.info(timeout=timeout)
         except Exception as exc:  # noqa: BLE001 - liblsl raises TimeoutError or LostError
             raise DataError(f"LSL stream {query!r} did not answer ({exc})", where) from None
+        if full.channel_format() == pylsl.cf_string:
+            raise DataError(f"LSL stream {full.name()!r} carries text (channel format string), not numbers", where,
+                            "robconf scores numeric streams; send the values as float or int channels")
         labels, units = _channel_info(full)
         signals = channel_signals(labels, name, maps)
         check_channels(spec, name, signals, f"{where} ({len(labels)} channels: "

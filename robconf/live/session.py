@@ -217,7 +217,7 @@ class LiveSession:
         """The published steps as a :class:`LiveResult`."""
         s = self.steps
         inlets = {i.name: {"lsl": i.query, "source_id": i.source_id,
-                           "samples": len(i.times), "jumps": len(i.jumps),
+                           "samples": len(i.times), "jumps": len(i.jumps), "bad_stamps": i.bad_stamps,
                            "stale": [list(span) for span in i.stale_spans]} for i in self.inlets}
         return LiveResult(
             time=np.array([r.time for r in s], dtype=np.float64),
