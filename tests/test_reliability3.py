@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import numpy as np
 import pytest
 from conftest import REPO, make_simple_log
 
@@ -186,3 +187,144 @@ def test_a_test_stuck_in_c_code_ends_instead_of_hanging_the_suite(tmp_path):
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "crashed while running 'test_spin.py::test_spins_in_hdf5'" in proc.stdout
     assert "1 failed, 1 passed" in proc.stdout
+
+
+# --------------------------------------------------------------------------- item 2: full disk, file-size limit
+def _file_size_limit(nbytes: int):
+    """preexec_fn: ``ulimit -f`` (Python ignores SIGXFSZ, so a write past it fails with EFBIG)."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+
+    return limit
+
+
+def _big_csv(path: Path, rows: int = 300_000) -> Path:
+    t = np.arange(rows) / 1000
+    with open(path, "w") as fh:
+        fh.write("time,Fx,Fy,Fz\n")
+        np.savetxt(fh, np.c_[t, np.random.default_rng(0).normal(size=(rows, 3))], delimiter=",", fmt="%.6f")
+    return path
+
+
+@pytest.mark.parametrize("argv", [["import", "{csv}", "-o", "{out}", "-q"],
+                                  ["simulate", "grasp-orientation", "--duration", "60", "-o", "{out}"]])
+def test_a_write_past_the_file_size_limit_is_one_clean_error(argv, tmp_path):
+    """Before: three h5py tracebacks, then SIGSEGV (import: exit 139) or "crashed in native code"
+    (simulate: exit 3) and a .robconf-tmp file left. Now: one error line, exit 2, nothing left."""
+    folder = tmp_path / "out"
+    folder.mkdir()
+    csv = _big_csv(tmp_path / "big.csv") if "import" in argv else None
+    args = [a.replace("{csv}", str(csv)).replace("{out}", str(folder / "out.h5")) for a in argv]
+    proc = robconf(*args, preexec_fn=_file_size_limit(200 * 1024), timeout=300)
+    line = one_error_line(proc)
+    assert proc.returncode == 2, line
+    assert line == f"error: cannot write the output file ({folder / 'out.h5'}; file size limit reached)"
+    assert list(folder.iterdir()) == []
+
+
+def test_a_full_disk_in_the_middle_of_hdf5s_writes_is_one_error_and_the_file_closes(tmp_path, monkeypatch):
+    """ENOSPC at any write HDF5 makes (also from a cache flush h5py cannot raise from): the
+    writer keeps the first failure, lets HDF5 finish, and raises it once; no temp file."""
+    import errno
+
+    from robconf.exceptions import UsageError
+    from robconf.io import write_log, writer
+    from robconf.simulation import simulate
+
+    log = simulate("role-change", seed=0, duration=30)
+    calls = {"n": 0}
+    real_pwrite = os.pwrite
+
+    def pwrite(fd, data, offset):
+        calls["n"] += 1
+        if calls["n"] >= 7:  # from HDF5's seventh write on, wherever that is, the disk is full
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_pwrite(fd, data, offset)
+
+    monkeypatch.setattr(writer.os, "pwrite", pwrite)
+    with pytest.raises(UsageError, match=r"cannot write the output file .*no space left on the device"):
+        write_log(tmp_path / "run.h5", log)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    write_log(tmp_path / "run.h5", log)  # the same write with room works
+    assert [p.name for p in tmp_path.iterdir()] == ["run.h5"]
+
+
+# --------------------------------------------------------------------------- item 11: long output names
+@pytest.mark.parametrize("length", [222, 240, 255])
+def test_any_legal_output_name_can_be_written(length, tmp_path, simple_log):
+    """Before: a legal 240-byte name failed ("File name too long"): the hidden temporary name
+    added ~33 bytes past NAME_MAX. Now a long name's temporary name is cut and hashed."""
+    name = "é" * ((length - 3) // 2) + "x" * ((length - 3) % 2) + ".h5"  # multi-byte characters too
+    assert len(os.fsencode(name)) == length
+    proc = robconf("score", simple_log, "--task", REPO / "configs" / "role-change.yaml", "-o", tmp_path / name, "-q")
+    assert proc.returncode == 3  # simple_log has no blast_point: refused before any write
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("task: t\nt_step: 0.1\ntau: 0.02\nobservations:\n  speed: {signal: robot/speed}\n"
+                    "components:\n  motion:\n    penalties:\n      - {observe: speed, shape: linear, zero: 0.3, full: 0.5}\n")
+    proc = robconf("score", simple_log, "--task", spec, "-o", tmp_path / name, "-q")
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert (tmp_path / name).is_file()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".robconf-tmp")]
+
+
+def test_long_names_of_the_same_prefix_get_distinct_temporary_names():
+    from robconf.io.files import _temp_prefix
+
+    a, b = "a" * 250 + "1.h5", "a" * 250 + "2.h5"
+    pa, pb = _temp_prefix(a), _temp_prefix(b)
+    assert pa != pb and len(os.fsencode(pa)) + 10 + 1 + 8 + len(".robconf-tmp") <= 255
+    assert _temp_prefix("run.h5") == ".run.h5."  # short names unchanged (stale temps still found)
+
+
+# --------------------------------------------------------------------------- item 7: file names that are not UTF-8
+SPEC_SPEED = ("task: t\nt_step: 0.1\ntau: 0.02\nobservations:\n  speed: {signal: robot/speed}\ncomponents:\n"
+              "  motion:\n    penalties:\n      - {observe: speed, shape: linear, zero: 0.3, full: 0.5}\n")
+
+
+@pytest.fixture
+def latin1_log(tmp_path) -> tuple[bytes, Path]:
+    """A scored log named ``caf\\xe9.h5`` in Latin-1 (not UTF-8: legal on Linux), and its spec."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(SPEC_SPEED)
+    plain = make_simple_log(tmp_path / "plain.h5")
+    name = os.fsencode(tmp_path) + b"/caf\xe9.h5"
+    proc = robconf("score", plain, "--task", spec, "-o", name, "-q")
+    assert proc.returncode == 0, proc.stderr
+    return name, spec
+
+
+def test_report_and_export_write_an_undecodable_name_escaped(latin1_log, tmp_path):
+    """Before: exit 1 (UnicodeEncodeError) in report and export CSV."""
+    name, _ = latin1_log
+    proc = robconf("report", name, "-o", tmp_path / "r.html", "-q")
+    assert proc.returncode == 0, proc.stderr
+    html = (tmp_path / "r.html").read_text(encoding="utf-8")  # valid UTF-8
+    assert "caf\\xe9.h5" in html and "not drawn" not in html  # the figures too
+    proc = robconf("export", name, "-g", "confidence", "-o", tmp_path / "e.csv")
+    assert proc.returncode == 0, proc.stderr
+    assert "from " + os.fsdecode(os.fsencode(tmp_path)) + "/caf\\xe9.h5" in \
+        (tmp_path / "e.csv").read_text(encoding="utf-8").splitlines()[0]
+    proc = robconf("export", name, "-g", "confidence", "-o", "-")
+    assert proc.returncode == 0 and b"caf\\xe9.h5" in proc.stdout
+    proc = robconf("validate", name)
+    assert proc.returncode == 0 and b"caf\\xe9.h5: valid robconf log" in proc.stdout
+
+
+def test_batch_writes_an_undecodable_name_escaped_in_its_summary(latin1_log, tmp_path):
+    """Before: batch wrote the result log, then died (exit 1) without summary.csv."""
+    import csv
+
+    name, spec = latin1_log
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    os.rename(name, os.fsencode(logs) + b"/caf\xe9.h5")
+    (tmp_path / "pipe.yaml").write_text(f"steps:\n  - score: {{task: {spec}}}\n")
+    (tmp_path / "res").mkdir()
+    proc = robconf("batch", tmp_path / "pipe.yaml", logs, "-o", tmp_path / "res", "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert os.path.exists(os.fsencode(tmp_path / "res") + b"/caf\xe9.h5")  # the result keeps the real name
+    rows = list(csv.DictReader((tmp_path / "res" / "summary.csv").open(encoding="utf-8")))
+    assert [r["status"] for r in rows] == ["ok"] and rows[0]["result"] == "caf\\xe9.h5"

@@ -13,6 +13,7 @@ write is an error, never a silently truncated output.
 
 from __future__ import annotations
 
+import codecs
 import contextlib
 import errno
 import io
@@ -29,11 +30,13 @@ from ..exceptions import UsageError
 
 __all__ = [
     "TEMP_SUFFIX",
+    "TEXT_ERRORS",
     "atomic_path",
     "atomic_text",
     "checked_stdout",
     "copy_to_stdout",
     "disk_full_reason",
+    "escape_text",
     "is_disk_full",
     "new_file_mode",
     "new_temp_file",
@@ -45,6 +48,29 @@ __all__ = [
 ]
 
 TEMP_SUFFIX = ".robconf-tmp"
+
+#: The error handler of every text robconf writes (files and stdout): a file name that is not
+#: UTF-8 (legal on Linux) reaches Python as surrogate escapes (os.fsdecode); each undecodable
+#: byte is written as ``\xNN``, any other unencodable character as ``\uNNNN``. The text stays
+#: valid UTF-8 and says which bytes the name had.
+TEXT_ERRORS = "robconf-escape"
+
+
+def _escape_undecodable(exc: UnicodeError) -> tuple[str, int]:
+    if not isinstance(exc, UnicodeEncodeError):
+        raise exc
+    bad = exc.object[exc.start:exc.end]
+    out = "".join(f"\\x{ord(c) - 0xDC00:02x}" if 0xDC80 <= ord(c) <= 0xDCFF else f"\\u{ord(c):04x}" for c in bad)
+    return out, exc.end
+
+
+codecs.register_error(TEXT_ERRORS, _escape_undecodable)
+
+
+def escape_text(text: str) -> str:
+    """``text`` with what UTF-8 cannot encode escaped as :data:`TEXT_ERRORS` does (for a
+    writer that encodes itself, e.g. HDF5 string attributes)."""
+    return text.encode("utf-8", TEXT_ERRORS).decode("utf-8")
 
 _DISK_FULL = ("no space left", "file too large", "disk quota", "errno = 28", "errno = 27", "errno = 122")
 
@@ -94,7 +120,26 @@ def new_file_mode(replaced: Path | None = None) -> int:
     return 0o666 & ~mask
 
 
+#: bytes of a temporary name beside the destination's own: ``.`` ``.PID-XXXXXXXX`` (up to a
+#: 10-digit pid and mkstemp's 8 characters) and :data:`TEMP_SUFFIX`
+_TEMP_OVERHEAD = 1 + 1 + 10 + 1 + 8 + len(TEMP_SUFFIX)
+#: the longest file name most file systems allow (NAME_MAX)
+_NAME_MAX = 255
+
+
 def _temp_prefix(name: str) -> str:
+    """``.NAME.``; a name too long to carry the temporary parts is cut and given a hash of it.
+
+    Any name the file system accepts as a destination then has a temporary name it accepts
+    too (a 240-byte name plus the ~33 bytes of the temporary parts would exceed NAME_MAX).
+    """
+    raw = os.fsencode(name)
+    room = _NAME_MAX - _TEMP_OVERHEAD
+    if len(raw) > room:
+        import hashlib
+
+        digest = hashlib.sha256(raw).hexdigest()[:12]
+        name = os.fsdecode(raw[: room - len(digest) - 1]) + "~" + digest
     return f".{name}."
 
 
@@ -250,7 +295,7 @@ class _CheckedStdout(io.TextIOBase):
         return True
 
     def write(self, text: str) -> int:
-        data = text.encode("utf-8")
+        data = text.encode("utf-8", TEXT_ERRORS)
         self._pending.append(data)
         self._size += len(data)
         if self._size >= 1 << 20:
@@ -288,5 +333,5 @@ def atomic_text(dest: str | os.PathLike) -> Iterator[TextIO]:
         with checked_stdout() as out:
             yield out
         return
-    with atomic_path(dest) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
+    with atomic_path(dest) as tmp, open(tmp, "w", encoding="utf-8", errors=TEXT_ERRORS, newline="") as fh:
         yield fh

@@ -39,7 +39,7 @@ from ._guards import (
     open_hdf5_file,
     raised_in_h5py,
 )
-from .files import disk_full_reason, is_disk_full, new_temp_file
+from .files import disk_full_reason, escape_text, is_disk_full, new_temp_file
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "CHUNK_BYTES", "SignalInfo", "GroupData", "LogReader", "open_log"]
 
@@ -162,7 +162,9 @@ class LogReader:
         else:
             if path is None:
                 raise TypeError("LogReader needs a path")
-            self.display_name = str(path)
+            # a name that is not UTF-8 (legal on Linux) is shown with its undecodable bytes as \xNN,
+            # in messages, figures, reports and exports alike; the file is opened by its own name
+            self.display_name = escape_text(str(path))
             self.path = _spool_stdin() if str(path) == "-" else Path(path)
             try:
                 self._file = open_hdf5_file(self.path, "log")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import io
 import json
 import os
 import sys
@@ -119,11 +120,20 @@ class Appender:
 
     def append(self, values: np.ndarray) -> None:
         """Add rows at the end."""
+        _check_room(self._ds.file)
         values = np.asarray(values)
         n = len(values)
         self._ds.resize(self.length + n, axis=0)
         self._ds[self.length:self.length + n] = values
         self.length += n
+
+
+def _check_room(h5: Any) -> None:
+    """Raise the disk-full failure of ``h5``'s file, if a write already hit it (stops a writer
+    early instead of holding the rest of the output in memory; see :class:`_RoomCheckedFile`)."""
+    raw = getattr(h5, "_robconf_room", None)
+    if raw is not None and raw.failure is not None:
+        raise raw.failure
 
 
 class ResultWriter:
@@ -146,6 +156,7 @@ class ResultWriter:
             self._prov = before
 
     def _new_group(self, path: str) -> h5py.Group:
+        _check_room(self._h5)
         key = "/" + path.strip("/")
         if key.strip("/") in self._h5:
             del self._h5[key]
@@ -184,6 +195,7 @@ class ResultWriter:
 
     def set_attrs(self, path: str, attrs: Mapping[str, Any]) -> None:
         """Set attributes on a group written in this output."""
+        _check_room(self._h5)
         group = self._h5.require_group("/" + path.strip("/"))
         for key, value in attrs.items():
             group.attrs[key] = to_attr(value)
@@ -226,6 +238,7 @@ class ResultWriter:
 
     def finish(self) -> None:
         """Record the provenance on every group written (the writers call it when done)."""
+        _check_room(self._h5)
         inputs = [r.inputs_record() for r in self._readers]
         attrs: dict[int, dict[str, Any]] = {}
         for path in self._written:
@@ -295,20 +308,133 @@ def _refuse_locked_destination(dest: Path) -> None:
         # an unreadable old file is simply replaced
 
 
+class _RoomCheckedFile(io.RawIOBase):
+    """The file HDF5 writes an output through (h5py's ``fileobj`` driver), surviving a full disk.
+
+    When a write fails for lack of room (disk full, quota, the file-size limit ``ulimit -f``),
+    HDF5 cannot be stopped cleanly: each later flush of its caches fails again, a dataset
+    closed while the error unwinds prints a traceback (h5py cannot raise from there) and
+    HDF5's clean-up at exit crashes the process (SIGSEGV). So the first such failure is kept
+    (:attr:`failure`) and what HDF5 writes after it is held in memory, where HDF5 can read it
+    back: HDF5 finishes and closes normally, and :func:`_hdf5_at` reports the failure once
+    (the incomplete file is removed by :func:`~robconf.io.files.atomic_path`). The writer
+    checks :attr:`failure` before each group or chunk it writes (:meth:`ResultWriter._room`),
+    so what is held in memory stays about one dataset.
+    """
+
+    def __init__(self, path: Path):
+        super().__init__()
+        self._fd = os.open(path, os.O_RDWR)
+        self._pos = 0
+        self.failure: OSError | None = None
+        self._held: list[tuple[int, bytes]] = []  # (offset, bytes) written after the failure, in order
+
+    def readable(self) -> bool:
+        return True
+
+    def writable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def _end(self) -> int:
+        size = os.fstat(self._fd).st_size
+        return max([size, *(off + len(data) for off, data in self._held)])
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        base = {os.SEEK_SET: 0, os.SEEK_CUR: self._pos, os.SEEK_END: self._end()}[whence]
+        self._pos = base + offset
+        return self._pos
+
+    def tell(self) -> int:
+        return self._pos
+
+    def readinto(self, buffer: Any) -> int:
+        view = memoryview(buffer).cast("B")
+        n, got = len(view), 0
+        while got < n:
+            chunk = os.pread(self._fd, n - got, self._pos + got)
+            if not chunk:
+                break
+            view[got:got + len(chunk)] = chunk
+            got += len(chunk)
+        view[got:] = bytes(n - got)  # past the end: zeros, as HDF5's own driver gives
+        for off, data in self._held:  # later writes over earlier ones
+            lo, hi = max(off, self._pos), min(off + len(data), self._pos + n)
+            if lo < hi:
+                view[lo - self._pos:hi - self._pos] = data[lo - off:hi - off]
+        self._pos += n
+        return n
+
+    def _room(self, exc: OSError) -> None:
+        if not is_disk_full(exc):
+            raise exc
+        self.failure = exc
+
+    def write(self, data: Any) -> int:
+        view = memoryview(data).cast("B")
+        done = 0
+        if self.failure is None:
+            try:
+                while done < len(view):
+                    done += os.pwrite(self._fd, view[done:], self._pos + done)
+            except OSError as exc:
+                self._room(exc)
+        if done < len(view):
+            self._held.append((self._pos + done, bytes(view[done:])))
+        self._pos += len(view)
+        return len(view)
+
+    def truncate(self, size: int | None = None) -> int:
+        size = self._pos if size is None else size
+        if self.failure is None:
+            try:
+                os.ftruncate(self._fd, size)
+            except OSError as exc:
+                self._room(exc)
+        return size
+
+    def flush(self) -> None:
+        return None  # nothing is buffered here
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = -1
+            self._held = []
+        super().close()
+
+
 @contextlib.contextmanager
 def _hdf5_at(tmp: Path, dest: str | os.PathLike) -> Iterator[h5py.File]:
-    """A new HDF5 file at ``tmp``; a failure of HDF5 on a full disk is a clean error."""
+    """A new HDF5 file at ``tmp``; a full disk or file-size limit is one clean error (exit 2).
+
+    HDF5 writes through :class:`_RoomCheckedFile`, which keeps the first failure for lack of
+    room and lets HDF5 finish; the failure is raised once the file is closed.
+    """
+    try:
+        raw = _RoomCheckedFile(tmp)
+        h5 = h5py.File(raw, "w", libver=LIBVER)
+        h5._robconf_room = raw  # read by ResultWriter._room
+    except OSError as exc:
+        reason = disk_full_reason(exc) if is_disk_full(exc) else str(exc).split("(")[0]
+        raise UsageError("cannot write the output file", str(dest), reason) from exc
     try:
         try:
-            h5 = h5py.File(tmp, "w", locking="best-effort", libver=LIBVER)
-        except OSError as exc:
-            raise UsageError("cannot write the output file", str(dest), str(exc).split("(")[0]) from exc
-        with h5:
             yield h5
-    except (OSError, RuntimeError) as exc:
-        if is_disk_full(exc):
-            raise UsageError("cannot write the output file", str(dest), disk_full_reason(exc)) from exc
-        raise
+        except BaseException:
+            with contextlib.suppress(Exception):
+                h5.close()
+            if raw.failure is not None:  # what went wrong first: the disk
+                raise UsageError("cannot write the output file", str(dest), disk_full_reason(raw.failure)) from None
+            raise
+        h5.close()
+        if raw.failure is not None:
+            raise UsageError("cannot write the output file", str(dest), disk_full_reason(raw.failure)) from None
+    finally:
+        raw.close()
 
 
 @contextlib.contextmanager
@@ -445,6 +571,7 @@ def _fill_log(out: ResultWriter, log: LogData, compression: str | None) -> None:
         meta.attrs[key] = to_attr(value)
     streams = h5.create_group("streams")
     for name, stream in log.streams.items():
+        _check_room(h5)
         _write_stream(streams.create_group(name), name, stream, compression)
     if log.truth:
         _write_tree(h5.create_group("truth"), log.truth)

@@ -24,6 +24,7 @@ import numpy as np
 from .._logging import logger
 from .._version import __version__
 from ..exceptions import DataError, UsageError
+from ..io.files import TEXT_ERRORS
 from ..log import Log, read_log
 from .groups import render_group
 from .html import anchor, esc, fmt, page, table
@@ -42,7 +43,8 @@ class Report:
 
     def summary(self) -> dict[str, Any]:
         """What the command prints."""
-        return {"logs": self.logs, "skipped": self.skipped, "notes": self.notes, "bytes": len(self.html.encode())}
+        return {"logs": self.logs, "skipped": self.skipped, "notes": self.notes,
+                "bytes": len(self.html.encode("utf-8", TEXT_ERRORS))}
 
 
 def _stream_rows(desc: dict[str, Any]) -> tuple[list[list[Any]], list[str]]:
