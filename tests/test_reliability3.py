@@ -328,3 +328,39 @@ def test_batch_writes_an_undecodable_name_escaped_in_its_summary(latin1_log, tmp
     assert os.path.exists(os.fsencode(tmp_path / "res") + b"/caf\xe9.h5")  # the result keeps the real name
     rows = list(csv.DictReader((tmp_path / "res" / "summary.csv").open(encoding="utf-8")))
     assert [r["status"] for r in rows] == ["ok"] and rows[0]["result"] == "caf\\xe9.h5"
+
+
+# --------------------------------------------------------------------------- item 4: log text drawn literally
+def test_log_text_is_drawn_literally_never_as_math_markup(tmp_path):
+    """Before: a nested ``$x^{x^{...}}$`` unit made ``score --plot`` and ``report`` exit 1
+    (RecursionError in mathtext) and ``$\\bad$`` emptied a figure."""
+    from robconf.io import write_log
+    from robconf.logdata import LogData, Stream
+
+    nested = "$" + "x^{" * 400 + "x" + "}" * 400 + "$"
+    t = np.arange(0, 10, 1 / 250)
+    robot = Stream(time=t, signals={"speed": np.abs(np.sin(t))}, units={"speed": nested})
+    log = tmp_path / "$\\bad$.h5"
+    write_log(log, LogData(streams={"robot": robot}, meta={"subject": "$\\alpha$"}))
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(SPEC_SPEED)
+    proc = robconf("score", log, "--task", spec, "-o", tmp_path / "s.h5", "--plot", tmp_path / "c.png", "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "c.png").stat().st_size > 5000
+    proc = robconf("report", tmp_path / "s.h5", "-o", tmp_path / "r.html", "-q")
+    assert proc.returncode == 0, proc.stderr
+    html = (tmp_path / "r.html").read_text()
+    assert "not drawn" not in html and html.count("data:image/png") >= 1
+
+
+def test_figure_text_keeps_its_dollars():
+    import matplotlib.pyplot as plt
+
+    from robconf.plotting import use_agg
+
+    use_agg()
+    fig, ax = plt.subplots()
+    title = ax.set_title("$\\bad$ and $x^{x^{y}}$")
+    fig.canvas.draw()  # math parsing would raise or drop the text here
+    assert title.get_text() == "$\\bad$ and $x^{x^{y}}$" and title.get_window_extent().width > 50
+    plt.close(fig)

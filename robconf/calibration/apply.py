@@ -293,9 +293,9 @@ class CalibratedGrip(Result):
             Four panels; their lines have gid ``force`` (or ``total``), ``active_cells``,
             ``cop_axial`` and ``cop_angle``.
         """
-        import matplotlib
+        from ..plotting import use_agg
 
-        matplotlib.use("Agg")
+        use_agg()
         import matplotlib.pyplot as plt
 
         data = self._collect(pressure=False)

@@ -110,7 +110,9 @@ class OrientationResult(Result):
         """
         import matplotlib
 
-        matplotlib.use("Agg")
+        from ..plotting import use_agg
+
+        use_agg()
         import matplotlib.pyplot as plt
 
         k = len(self.classes)

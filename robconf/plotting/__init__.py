@@ -10,10 +10,25 @@ from typing import Any
 
 from ..exceptions import UsageError
 
-__all__ = ["FIGURE_FORMATS", "check_figure_path", "save_figure", "sibling_figure"]
+__all__ = ["FIGURE_FORMATS", "check_figure_path", "save_figure", "sibling_figure", "use_agg"]
 
 #: Extensions a figure path may have; the format follows the extension.
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
+
+
+def use_agg() -> None:
+    """Set up matplotlib for robconf's figures: drawn off-screen (Agg), every text literally.
+
+    Figure text comes from logs (file names, ``unit`` attributes, signal and stream names), and
+    matplotlib parses ``$...$`` in any text as math markup: a nested ``$x^{x^{...}}$`` made
+    ``score --plot`` and ``report`` fail (RecursionError) and ``$\\bad$`` emptied a figure.
+    robconf's own labels use no markup, so ``text.parse_math`` is turned off for every text
+    created from now on in this process (like the Agg backend, a process-wide setting).
+    """
+    import matplotlib  # lazily: only the commands that draw pay for it
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams["text.parse_math"] = False
 
 
 def check_figure_path(path: Any) -> None:

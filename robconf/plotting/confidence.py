@@ -36,9 +36,9 @@ def plot_confidence(result: Any, spec: Any, *, title: str | None = None, drop_be
     -------
     (fig, axes)
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     names = result.components

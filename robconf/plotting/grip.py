@@ -50,9 +50,9 @@ def plot_pressure_map(frames: Sequence[np.ndarray], labels: Sequence[str], *, un
     (fig, axes)
         The images carry ``gid="pressure"``; all share one colour scale.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     maps = [np.asarray(f, dtype=np.float64) for f in frames]
@@ -96,9 +96,9 @@ def plot_grip_activity(time: np.ndarray, total: np.ndarray, active: np.ndarray,
     (fig, axes)
         ``axes``: ``[total, active cells]``; lines ``gid="total"`` and ``gid="active"``.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(10, 4.4))

@@ -33,9 +33,9 @@ def plot_pca_components(sizes: np.ndarray, components: np.ndarray, *, variance: 
     (fig, ax)
         The line carries ``gid="components"``.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     sizes = np.asarray(sizes, dtype=np.float64)
@@ -73,9 +73,9 @@ def plot_posterior(time: np.ndarray, probability: np.ndarray, classes: Sequence[
     (fig, ax)
         One line per position, ``gid="posterior:<class>"``.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     from .._util import true_runs

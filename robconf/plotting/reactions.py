@@ -91,9 +91,9 @@ def plot_reactions(
     fig, axes
         ``axes`` is a list, F_G first.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     labels = labels or {}
@@ -190,9 +190,9 @@ def plot_force_relation(time: np.ndarray, force: np.ndarray, human: tuple[np.nda
     (fig, ax)
         The points carry ``gid="fg-fh"`` (offsets: F_H, F_G).
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     th, vh = np.asarray(human[0], dtype=np.float64), np.asarray(human[1], dtype=np.float64)

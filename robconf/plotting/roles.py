@@ -201,9 +201,9 @@ def plot_roles(
         ``[Ω, C̄ & ω1, C̄ & ω2, C̄ & ω3, φ]``; the twin axes of the ω terms are in
         ``fig.roles_twin_axes``.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -326,9 +326,9 @@ def plot_path(
     -------
     fig, ax
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 

@@ -57,9 +57,9 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
     axes : list of Axes
         One per component, in the spec's order.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     from ..scoring.shapes import evaluate_shape
@@ -116,9 +116,9 @@ def plot_omega_curves(params: Any, *, n: int = 401, title: str | None = None):
     (fig, axes)
         ``axes``: ``[ω3, ω2, ω1]``.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     from ..role_change import omega_terms
