@@ -206,9 +206,9 @@ class Log:
         """The datasets directly in a group and its attributes."""
         return self.reader.read_group(path)
 
-    def table(self, path: str) -> dict[str, np.ndarray]:
-        """A table's columns, in order."""
-        return self.reader.read_table(path)
+    def table(self, path: str, rows: int | None = None) -> dict[str, np.ndarray]:
+        """A table's columns, in order (only the first ``rows`` rows when given)."""
+        return self.reader.read_table(path, rows)
 
     def to_frame(self, stream: str) -> pandas.DataFrame:
         """One stream as a pandas DataFrame indexed by time; vector signals become ``name[i]`` columns."""

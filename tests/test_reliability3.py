@@ -364,3 +364,39 @@ def test_figure_text_keeps_its_dollars():
     fig.canvas.draw()  # math parsing would raise or drop the text here
     assert title.get_text() == "$\\bad$ and $x^{x^{y}}$" and title.get_window_extent().width > 50
     plt.close(fig)
+
+
+# --------------------------------------------------------------------------- item 3: report tables bounded
+def test_a_report_reads_only_the_table_rows_it_shows(tmp_path, monkeypatch):
+    """Before: every row of a table became Python objects before 200 were shown (a 0.3 MB log
+    with a 2 x 10 M-row compressed table cost 1.7 GB). Now the reader reads the rows shown."""
+    import h5py
+
+    import robconf
+    from robconf.io import reader as reader_mod
+    from robconf.report import build_report
+
+    with robconf.read_log(REPO / "sample_logs" / "role-change-poor.h5") as log:
+        conf = robconf.score(log)
+        path = log.with_results(conf, robconf.roles(conf)).save(tmp_path / "roles.h5")
+    n = 2_000_000
+    with h5py.File(path, "a") as f:
+        g = f["roles/changes"]
+        cols = [str(c) for c in g.attrs["columns"]]
+        for c in cols:
+            dtype = g[c].dtype
+            del g[c]
+            g.create_dataset(c, data=np.zeros(n, dtype=dtype if dtype.kind != "O" else "f8") if dtype.kind != "O"
+                             else None, shape=(n,) if dtype.kind == "O" else None,
+                             dtype=dtype, chunks=(65536,), compression="gzip")
+    read = []
+    real = reader_mod.LogReader._read_dataset
+    monkeypatch.setattr(reader_mod.LogReader, "_read_dataset",
+                        lambda self, full, ds: read.append(full) or real(self, full, ds))
+    report = build_report([path])
+    assert not [p for p in read if p.startswith("/roles/changes")], read
+    assert f"{n - 200} more rows not shown" in report.html
+    with robconf.read_log(path) as log:
+        head = log.table("/roles/changes", rows=5)
+        assert list(head) == cols and all(len(v) == 5 for v in head.values())
+        assert log.reader.table_length("/roles/changes") == n

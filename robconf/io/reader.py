@@ -539,20 +539,61 @@ class LogReader:
         return text
 
     @corruption_as_data_error
-    def read_table(self, path: str) -> dict[str, np.ndarray]:
-        """A table's columns in the order of its ``columns`` attribute."""
-        gd = self.read_group(path)
-        order = gd.attrs.get("columns")
+    def read_table(self, path: str, rows: int | None = None) -> dict[str, np.ndarray]:
+        """A table's columns in the order of its ``columns`` attribute.
+
+        ``rows``: read only the first ``rows`` rows of each column (a report shows 200 of a
+        table of any length: memory and time bounded by what is shown, not by the file).
+        """
+        if rows is None:
+            gd = self.read_group(path)
+            columns, attrs = gd.datasets, gd.attrs
+        else:
+            columns, attrs = self._table_head(path, max(int(rows), 0))
+        order = attrs.get("columns")
         if order is None:
             raise DataError("table has no columns attribute", self._where(path))
         order = [str(c) for c in np.atleast_1d(order)]
-        missing = [c for c in order if c not in gd.datasets]
+        missing = [c for c in order if c not in columns]
         if missing:
             raise DataError(f"table column {missing[0]!r} is missing", self._where(path))
-        lengths = {len(gd.datasets[c]) for c in order}
+        lengths = {len(columns[c]) for c in order}
         if len(lengths) > 1:
             raise DataError("table columns differ in length", self._where(path))
-        return {c: gd.datasets[c] for c in order}
+        return {c: columns[c] for c in order}
+
+    @corruption_as_data_error
+    def table_length(self, path: str) -> int:
+        """Rows of a table (its first column's length), read from the metadata only."""
+        group = self._require(path)
+        order = [str(c) for c in np.atleast_1d(attrs_dict(group).get("columns", []))]
+        if not order or not isinstance(group.get(order[0]), h5py.Dataset) or not group[order[0]].shape:
+            raise DataError("table has no columns attribute or no first column", self._where(path))
+        return int(group[order[0]].shape[0])
+
+    def _table_head(self, path: str, rows: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The first ``rows`` rows of every 1-D dataset of a table group (strings decoded)."""
+        group = self._require(path)
+        if not isinstance(group, h5py.Group):
+            raise DataError("expected a group", self._where(path))
+        out: dict[str, Any] = {}
+        for key in self._guard(path, list, group):
+            full = f"{group.name}/{key}"
+            check_link(group, key, self._where(full))
+            ds = self._guard(full, group.get, key)
+            if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
+                continue
+            check_dataset(ds, self._where(full))
+            part = slice(0, min(rows, ds.shape[0]))
+            check_read_size((part.stop or 0) * ds.dtype.itemsize, self._where(full))
+            if ds.dtype.kind in NUMERIC_KINDS:
+                out[key] = self._guard(full, operator.getitem, ds, part)
+            elif ds.dtype.kind in "SO" and h5py.check_string_dtype(ds.dtype) is not None:
+                strings = ds.asstr()
+                out[key] = self._guard(full, lambda s=strings, p=part: np.array(s[p], dtype=object))
+            else:
+                raise DataError(f"dataset of unsupported type {ds.dtype}", self._where(full))
+        return out, attrs_dict(group)
 
     @corruption_as_data_error
     def walk(self) -> Iterator[tuple[str, str, dict[str, Any]]]:

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..exceptions import DataError, RobconfError
 from ..log import Log
-from .html import esc, figure, table
+from .html import TABLE_ROWS, esc, figure, table
 
 __all__ = ["Rendered", "render_group", "RENDERERS"]
 
@@ -134,10 +134,11 @@ def _roles(log: Log, name: str) -> Rendered:
     if drawn is not None:
         parts.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
     parts.append(_omega_figure(params))
-    changes = log.table("/roles/changes") if log.has("/roles/changes") else {}
+    changes = log.table("/roles/changes", rows=TABLE_ROWS) if log.has("/roles/changes") else {}
     if changes:
         cols = list(changes)
-        parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols))))
+        parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols)), max_rows=TABLE_ROWS,
+                                                     total=log.reader.table_length("/roles/changes")))
     summary = {"role changes": int(len(series.change_index)),
                "robot control (s)": robot_time(time, leader, params.t_step)}
     return Rendered("".join(parts), summary)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["esc", "table", "figure", "page", "anchor", "fmt"]
+__all__ = ["TABLE_ROWS", "esc", "table", "figure", "page", "anchor", "fmt"]
 
 CSS = """
 :root { --fg: #1d1d1f; --muted: #5b5b66; --rule: #d7d7de; --band: #f4f4f7; --link: #0b57d0; }
@@ -90,17 +90,29 @@ def _is_num(value: Any) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
+#: rows of a table a report shows (the rest are counted)
+TABLE_ROWS = 200
+
+
 def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str | None = None,
-          max_rows: int = 200) -> str:
-    """An HTML table (numbers right-aligned); rows past ``max_rows`` are counted, not shown."""
-    rows = list(rows)
+          max_rows: int = TABLE_ROWS, total: int | None = None) -> str:
+    """An HTML table (numbers right-aligned); rows past ``max_rows`` are counted, not shown.
+
+    ``total``: the table's length when ``rows`` holds only its first rows (none past
+    ``max_rows`` is turned into Python objects either way).
+    """
+    import itertools
+
+    shown = list(itertools.islice(rows, max_rows))
+    if total is None:
+        total = len(shown) + sum(1 for _ in rows) if not isinstance(rows, Sequence) else len(rows)
     body = []
-    for row in rows[:max_rows]:
+    for row in shown:
         cells = "".join(f'<td class="num">{esc(fmt(v))}</td>' if _is_num(v) else f"<td>{esc(fmt(v))}</td>"
                         for v in row)
         body.append(f"<tr>{cells}</tr>")
-    more = (f'<p class="muted">{len(rows) - max_rows} more rows not shown (export the group for all).</p>'
-            if len(rows) > max_rows else "")
+    more = (f'<p class="muted">{total - len(shown)} more rows not shown (export the group for all).</p>'
+            if total > len(shown) else "")
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""
     head = "".join(f"<th>{esc(h)}</th>" for h in header)
     return (f'<div class="scroll"><table>{cap}<thead><tr>{head}</tr></thead>'
