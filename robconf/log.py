@@ -87,9 +87,20 @@ class Log:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_data(cls, data: LogData, *, name: str = "<memory>") -> Log:
-        """A log in memory from :class:`~robconf.logdata.LogData` (what simulate and import build)."""
+        """A log in memory from :class:`~robconf.logdata.LogData` (what simulate and import build).
+
+        Raises
+        ------
+        UsageError
+            An empty stream or signal name, or one with ``/`` or a NUL; a ``/meta`` key empty or
+            with a NUL.
+        DataError
+            A signal that is not numeric (text, objects) or is a single value, time that is not
+            numeric or not 1-D, a ``/meta`` text value with a NUL (HDF5 cannot store it).
+        """
         from .io import memory_log
 
+        _check_data(data, name)
         return cls(memory_log(data, name=name))
 
     @classmethod
@@ -125,12 +136,17 @@ class Log:
                 raise UsageError(f"stream {sname!r} must be a Stream or a mapping with a 'time' array",
                                  f"streams[{sname!r}]")
             signals = {k: np.asarray(v) for k, v in content.items() if k != "time"}
-            built[sname] = Stream(np.asarray(content["time"], dtype=np.float64), signals)
+            try:
+                time = np.asarray(content["time"], dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise DataError(f"time is not numeric seconds ({exc})", f"{name}:/streams/{sname}/time") from None
+            built[sname] = Stream(time, signals)
         for address, unit in (units or {}).items():
             sname, _, sig = address.partition("/")
             if sname not in built or sig not in built[sname].signals:
                 raise UsageError(f"unit given for unknown signal {address!r}", "units")
             built[sname].units[sig] = unit
+        _check_data(LogData(built, dict(meta or {})), name)
         for sname, stream in built.items():
             for sig, values in stream.signals.items():
                 if len(values) != len(stream.time):
@@ -315,3 +331,39 @@ def as_log(log: Log | str | os.PathLike) -> Log:
     if isinstance(log, (str, os.PathLike)):
         return read_log(log)
     raise UsageError(f"expected a robconf Log or a path, got {type(log).__name__}", "log")
+
+
+def _check_name(name: Any, what: str, where: str) -> None:
+    if not isinstance(name, str) or not name or "/" in name or "\0" in name or name in (".", ".."):
+        raise UsageError(f"{what} name {name!r} is not usable", where,
+                         "give a non-empty name without '/' or NUL")
+
+
+def _check_data(data: LogData, name: str) -> None:
+    """What HDF5 would refuse with a raw TypeError/ValueError, refused first, naming the place."""
+    for key, value in data.meta.items():
+        if not isinstance(key, str) or not key or "\0" in key:
+            raise UsageError(f"meta key {key!r} is not usable", f"{name}:/meta", "give a non-empty key without NUL")
+        texts = [value] if isinstance(value, str) else [v for v in value if isinstance(v, str)] \
+            if isinstance(value, (list, tuple)) else []
+        if any("\0" in t for t in texts):
+            raise DataError(f"meta value of {key!r} contains a NUL character", f"{name}:/meta",
+                            "HDF5 text cannot hold NUL; remove it")
+    for sname, stream in data.streams.items():
+        _check_name(sname, "stream", f"{name}:/streams")
+        time = np.asarray(stream.time)
+        if time.dtype.kind not in "iuf" or time.ndim != 1:
+            raise DataError(f"time must be 1-D numeric seconds, got dtype {time.dtype} and shape {time.shape}",
+                            f"{name}:/streams/{sname}/time")
+        for sig, values in stream.signals.items():
+            where = f"{name}:/streams/{sname}/{sig}"
+            _check_name(sig, "signal", f"{name}:/streams/{sname}")
+            if sig == "time":
+                raise UsageError("a signal cannot be named 'time'", where, "time is the stream's own")
+            arr = np.asarray(values)
+            if arr.dtype.kind not in "iufb":
+                raise DataError(f"signal must be numeric, got dtype {arr.dtype}", where,
+                                "text and objects are not signals; keep labels in meta")
+            if arr.ndim == 0:
+                raise DataError("signal is a single value, not one per sample", where,
+                                "give an array with one row per sample of the stream's time")

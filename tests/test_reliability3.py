@@ -400,3 +400,31 @@ def test_a_report_reads_only_the_table_rows_it_shows(tmp_path, monkeypatch):
         head = log.table("/roles/changes", rows=5)
         assert list(head) == cols and all(len(v) == 5 for v in head.values())
         assert log.reader.table_length("/roles/changes") == n
+
+
+# --------------------------------------------------------------------------- item 10: the library's inputs
+_T = np.arange(5.0)
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"streams": {"r": {"time": _T, "x": np.array(list("abcde"))}}}, "DataError",
+     r"signal must be numeric, got dtype <U1 \(<memory>:/streams/r/x"),
+    ({"streams": {"r": {"time": _T, "x": np.array([1, None, 2, 3, 4], dtype=object)}}}, "DataError",
+     r"signal must be numeric, got dtype object \(<memory>:/streams/r/x"),
+    ({"streams": {"r": {"time": _T, "": _T}}}, "UsageError", r"signal name '' is not usable \(<memory>:/streams/r;"),
+    ({"streams": {"": {"time": _T, "x": _T}}}, "UsageError", r"stream name '' is not usable"),
+    ({"streams": {"r": {"time": _T, "x": 3.0}}}, "DataError",
+     r"signal is a single value, not one per sample \(<memory>:/streams/r/x"),
+    ({"streams": {"r": {"time": _T, "x": _T}}, "meta": {"note": "a\0b"}}, "DataError",
+     r"meta value of 'note' contains a NUL character \(<memory>:/meta"),
+    ({"streams": {"r": {"time": _T, "x": _T}}, "meta": {"a\0": "b"}}, "UsageError", r"meta key 'a\\x00' is not usable"),
+    ({"streams": {"r": {"time": ["a"] * 5, "x": _T}}}, "DataError", r"time is not numeric seconds"),
+])
+def test_log_from_streams_refuses_what_hdf5_cannot_store_naming_it(kwargs, error, message, tmp_path):
+    """Before: raw TypeError/ValueError from h5py."""
+    from robconf import exceptions
+    from robconf.log import Log
+
+    with pytest.raises(getattr(exceptions, error), match=message):
+        Log.from_streams(**kwargs).save(tmp_path / "x.h5")
+    assert list(tmp_path.iterdir()) == []
