@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robconf.live import write_loopback_config
 
@@ -345,8 +347,53 @@ def test_end_to_end_replay_live_record_and_rescore(tmp_path):
             assert network_violations(trace) == [], f"{name} sent packets off the loopback interface"
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+def test_docs_command_60_s_poor_operator_at_speed_10_agrees_with_offline(tmp_path):
+    """docs/live.md's command: a 60 s poor-operator log (600 steps: offline takes the blocked
+    scan, live steps one by one) replayed at --speed 10 into live --record. Before: "C differs
+    at 287 step(s)" for a 2.8e-16 rounding difference. Now no warning, and the recording's live
+    steps equal its offline score within the stated tolerance (time and leader exactly)."""
+    from robconf.io import write_log
+    from robconf.live.session import live_tolerance
+    from robconf.simulation import simulate
+
+    write_log(tmp_path / "run.h5", simulate("role-change", seed=3, duration=60, operator="poor"))
+    out_name = f"robconf-{uuid.uuid4().hex[:8]}"
+    live = _robconf("live", "--task", SPEC, "--out", out_name, "--record", tmp_path / "session.h5", "--timeout", "30")
+    try:
+        rep = _robconf("replay", tmp_path / "run.h5", "--lsl", "--speed", "10", "--wait", "10")
+        rep_out, rep_err = rep.communicate(timeout=120)
+        assert rep.returncode == 0, rep_err
+        time.sleep(3.0)  # past stale_after (2 s): live steps on without its silent inlet, offline stops
+        _terminate(live)
+        _, live_err = live.communicate(timeout=120)
+    finally:
+        if live.poll() is None:
+            live.kill()
+    assert live.returncode == 0, live_err
+    warnings = [line for line in live_err.splitlines() if line.startswith("warning")]
+    assert "differ" not in live_err and all("no sample for" in w for w in warnings), live_err  # the end: silent
+    spec = read_spec(SPEC)
+    rec = read_log(tmp_path / "session.h5")
+    conf = score(rec, spec)
+    rol = roles(conf, spec)
+    import h5py
+
+    with h5py.File(tmp_path / "session.h5") as f:
+        lv = {k: f["live"][k][()] for k in ("time", "C", "phi", "leader")}
+        assert f["live"].attrs["matches_offline"] == "true"
+    n = len(conf.time)
+    assert len(lv["time"]) >= n >= 590
+    tol_phi, tol_C = live_tolerance(n, len(spec.components))
+    np.testing.assert_array_equal(lv["time"][:n], conf.time)
+    np.testing.assert_array_equal(lv["leader"][:n], rol.series.leader)
+    np.testing.assert_allclose(lv["C"][:n], conf.C, rtol=0, atol=tol_C)
+    np.testing.assert_allclose(lv["phi"][:n], conf.phi, rtol=0, atol=tol_phi)
+
+
 def test_compare_names_what_differs():
-    from robconf.live.session import LiveResult, compare
+    from robconf.live.session import LiveResult, compare, live_tolerance
 
     t = np.arange(5) * 0.1
     C = np.array([1.0, 0.9, np.nan, 0.7, 0.6])
@@ -357,13 +404,41 @@ def test_compare_names_what_differs():
 
     lead = np.zeros(5, int)
     assert compare(live(5, C), t, C, C[:, None], lead) == []  # NaN == NaN here: bit for bit
-    longer = compare(live(5, C), t[:4], C[:4], C[:4, None], lead[:4])
-    assert longer == ["5 live steps, 4 offline (steps past the earliest last sample, taken while an inlet was "
-                      "silent, have no offline counterpart); the first 4 steps agree"]
+    # steps taken while an inlet was silent past the earliest last sample have no offline counterpart
+    assert compare(live(5, C), t[:4], C[:4], C[:4, None], lead[:4]) == []
+    shorter = compare(live(4, C), t, C, C[:, None], lead)
+    assert shorter == ["4 live steps, 5 offline (the live run missed steps); the first 4 steps agree"]
     off = C.copy()
-    off[3] = np.nextafter(off[3], 1)
-    assert compare(live(5, C), t, off, off[:, None], lead) == ["C differs at 1 step(s), first k = 3",
-                                                               "phi differs at 1 step(s), first k = 3"]
+    off[3] = np.nextafter(off[3], 1)  # rounding, far inside the tolerance: the same score
+    assert compare(live(5, C), t, off, off[:, None], lead) == []
+    off[3] = C[3] + 1e-9  # a real difference
+    tol_phi, tol_C = live_tolerance(5, 1)
+    assert compare(live(5, C), t, off, off[:, None], lead) == [f"C differs beyond {tol_C:.2g} at 1 step(s), first k = 3",
+                                                               f"phi differs beyond {tol_phi:.2g} at 1 step(s), first k = 3"]
+    off = C.copy()
+    off[2] = 0.8  # NaN against a number
+    assert compare(live(5, C), t, off, C[:, None], lead) == [f"C differs beyond {tol_C:.2g} at 1 step(s), first k = 2"]
+    assert compare(live(5, C), t + 1e-12, C, C[:, None], lead + 1) == ["time differs at 5 step(s), first k = 0",
+                                                                      "leader differs at 5 step(s), first k = 0"]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(st.integers(512, 5000), st.floats(1e-4, 0.5), st.integers(0, 2**32 - 1))
+def test_live_tolerance_bounds_the_blocked_offline_scan_against_per_step(n, tau, seed):
+    """Offline advances φ in blocks, live one step at a time: never further apart than stated."""
+    from robconf.live.session import live_tolerance
+    from robconf.scoring.confidence import advance_phi, phi_step
+
+    rng = np.random.default_rng(seed)
+    inflow, outflow = rng.uniform(0, tau, (n, 2)), rng.uniform(0, tau, (n, 2)) * rng.uniform(0.5, 1.5)
+    enabled = rng.random((n, 2)) > 0.1
+    blocked = advance_phi([0.5, 1.0], inflow, outflow, enabled)
+    phi = [0.5, 1.0]
+    worst = 0.0
+    for k in range(n):
+        phi = [phi_step(p, float(i), float(o), bool(e)) for p, i, o, e in zip(phi, inflow[k], outflow[k], enabled[k])]
+        worst = max(worst, float(np.max(np.abs(blocked[k] - phi))))
+    assert worst <= live_tolerance(n, 2)[0]
 
 
 def test_an_inlet_that_never_sends_is_reported_and_nothing_is_stepped(caplog):
@@ -374,4 +449,45 @@ def test_an_inlet_that_never_sends_is_reported_and_nothing_is_stepped(caplog):
     assert "inlet robot=robot: no sample for" in caplog.text and session.inlets[0].stale
     with pytest.raises(DataError, match="no sample received from any inlet"):
         session.recording()
+    del out
+
+
+# --------------------------------------------------------------------------- issue 26: bad stamps, text streams
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_non_finite_stamps_are_dropped_with_a_warning_and_the_recording_is_written(bad, caplog, tmp_path):
+    """Before: one sample stamped ±inf made the re-basing NaN, live exited 3 and wrote no recording."""
+    spec = read_spec(SPEC)
+    name = f"robot{uuid.uuid4().hex[:6]}"  # its own stream: an outlet of another test may linger
+    out = _outlet(name, ROBOT_CHANNELS)
+    session = LiveSession(spec, f"robconf-{uuid.uuid4().hex[:8]}", stale_after=5.0).open({"robot": name}, timeout=5)
+    t0 = pylsl.local_clock()
+    _push(out, range(30), lambda k: t0 + 0.01 * k)
+    out.push_sample(_on_path(30), bad)
+    _push(out, range(31, 80), lambda k: t0 + 0.01 * k)
+    _poll_for(session, 0.5)
+    session.finish()
+    inlet = session.inlets[0]
+    times = np.array(inlet.times)
+    assert len(times) == 79 and np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)
+    assert inlet.bad_stamps == 1 and inlet.jumps == []
+    assert "not a finite time); dropped" in caplog.text
+    log, differences = session.recording()
+    log.save(tmp_path / "rec.h5")
+    assert differences == [] and len(read_log(tmp_path / "rec.h5").signal("robot/blast_button").values) == 79
+    assert session.live_result().inlets["robot"]["bad_stamps"] == 1
+    session.outlet = None
+
+
+def test_a_text_stream_is_refused_at_open_naming_it(cli):
+    """Before: exit 1 ("could not convert string to float") once samples came."""
+    name = f"robot{uuid.uuid4().hex[:6]}"
+    info = pylsl.StreamInfo(name, "robconf-test", 4, 10.0, pylsl.cf_string, f"test:{name}")
+    chans = info.desc().append_child("channels")
+    for lab in ROBOT_CHANNELS:  # the right channels, the wrong type
+        chans.append_child("channel").append_child_value("label", lab)
+    out = pylsl.StreamOutlet(info)
+    res = cli("live", "--task", SPEC, "--in", f"robot={name}", "--timeout", "3", "--duration", "1")
+    assert res.exit_code == 3, res.output
+    assert f"error: LSL stream {name!r} carries text (channel format string), not numbers (inlet robot={name}" \
+        in res.output
     del out

@@ -39,9 +39,9 @@ def plot_spec_shapes(spec: Any, *, n: int = 400, title: str | None = None):
     axes : list of Axes
         One per component, in the spec's order.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     names = list(spec.components)
@@ -104,9 +104,9 @@ def plot_omega_curves(params: Any, omega_terms: Callable[..., Any], *, n: int = 
     (fig, axes)
         ``axes``: ``[ω3, ω2, ω1]``.
     """
-    import matplotlib
+    from . import use_agg
 
-    matplotlib.use("Agg")
+    use_agg()
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.3))

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..exceptions import DataError, RobconfError
 from ..log import Log
-from .html import esc, figure, table
+from .html import TABLE_ROWS, esc, figure, table
 
 __all__ = ["Rendered", "render_group", "RENDERERS"]
 
@@ -104,10 +104,12 @@ def _roles(log: Log, name: str) -> Rendered:
     if drawn is not None:
         parts.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
     parts.append(_omega_figure(roles.params))
-    changes = roles.changes.columns
-    if len(roles.changes):
+    # the table shows its first TABLE_ROWS rows, read as a bounded slice (a table of any length)
+    changes = log.table("/roles/changes", rows=TABLE_ROWS) if log.has("/roles/changes") else {}
+    if changes:
         cols = list(changes)
-        parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols))))
+        parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols)), max_rows=TABLE_ROWS,
+                                                     total=log.reader.table_length("/roles/changes")))
     numbers = roles.summary()
     return Rendered("".join(parts), {"role changes": len(numbers["changes"]),
                                      "robot control (s)": numbers["robot_time_s"]})
