@@ -26,7 +26,7 @@ from .._version import __version__
 from ..exceptions import DataError, UsageError
 from ..log import Log, read_log
 from .groups import render_group
-from .html import anchor, esc, fmt, page, table
+from .html import anchor, cell, esc, fmt, page, table, text_of
 
 __all__ = ["build_report", "write_report", "Report"]
 
@@ -39,6 +39,8 @@ class Report:
     logs: list[str] = field(default_factory=list)
     skipped: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    #: log -> its findings paragraph (the text the report opens with)
+    findings: dict[str, str] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """What the command prints."""
@@ -82,7 +84,10 @@ def _health(log: Log) -> list[str]:
 
 
 def _provenance_html(described: dict[str, Any], top: str) -> str:
-    info = described.get(f"/{top}", {}).get("provenance")
+    """The provenance of a group: recorded on the group itself or on its first subgroup that has one
+    (``calibrate apply`` records it on ``/calibrated/grip``)."""
+    paths = [p for p in described if p == f"/{top}" or p.startswith(f"/{top}/")]
+    info = next((described[p]["provenance"] for p in sorted(paths, key=len) if described[p].get("provenance")), None)
     if not info:
         return '<p class="muted">No provenance recorded.</p>'
     cmd = info.get("command")
@@ -90,51 +95,98 @@ def _provenance_html(described: dict[str, Any], top: str) -> str:
     params = info.get("parameters") if isinstance(info.get("parameters"), dict) else {}
     inputs = info.get("inputs") if isinstance(info.get("inputs"), list) else []
     rows = [["command", command], ["robconf", info.get("robconf_version")], ["created", info.get("created")]]
-    out = "<h4>Provenance</h4>" + table(["recorded", "value"], rows)
+    out = table(["recorded", "value"], rows)
     if params:
-        out += "<details><summary>Parameters</summary>" + table(
-            ["parameter", "value"], [[k, v if not isinstance(v, (dict, list)) else str(v)] for k, v in params.items()]
-        ) + "</details>"
+        out += "<h5>Parameters</h5>" + table(["parameter", "value"], [[k, text_of(v)] for k, v in params.items()])
     if inputs:
-        cols = sorted({k for rec in inputs if isinstance(rec, dict) for k in rec})
-        out += "<details><summary>Inputs (hashes)</summary>" + table(
-            cols, [[str(rec.get(c, "")) for c in cols] for rec in inputs if isinstance(rec, dict)]) + "</details>"
+        cols = [c for c in ("file", "size", "mtime", "sha256") if any(c in r for r in inputs if isinstance(r, dict))]
+        out += "<h5>Inputs</h5>" + table(cols, [[text_of(rec.get(c, "")) for c in cols]
+                                                for rec in inputs if isinstance(rec, dict)])
     return out
 
 
-def _log_section(log: Log, ident: str) -> tuple[str, list[tuple[str, str]], dict[str, Any], list[str]]:
+@dataclass
+class _Section:
+    """One log's part of the report."""
+
+    ident: str
+    name: str
+    html: str
+    children: list[tuple[str, str]]
+    sentences: list[str]
+    rows: dict[str, dict[str, Any]]
+    notes: list[str]
+
+
+def _log_section(log: Log, ident: str) -> _Section:
+    from . import findings
+
     desc = log.describe()
+    name = Path(log.name).name
     children: list[tuple[str, str]] = []
-    parts = [f'<section id="{ident}"><h2>{esc(Path(log.name).name)}</h2>',
-             f'<p class="muted">{esc(log.name)} · format {esc(desc.get("format"))} '
-             f'v{esc(desc.get("format_version"))}</p>']
-    meta_rows = [[k, v if not isinstance(v, (dict, list)) else str(v)] for k, v in desc["meta"].items()]
-    parts.append(f'<h3 id="{ident}-meta">Metadata</h3>' + (table(["key", "value"], meta_rows) if meta_rows
-                                                              else '<p class="muted">No metadata.</p>'))
-    children.append((f"{ident}-meta", "Metadata"))
+    parts = [f'<section id="{ident}"><h2>{esc(name)}</h2>']
+    appendix = [f'<p class="muted">{esc(log.name)} · format {esc(desc.get("format"))} '
+                f'v{esc(desc.get("format_version"))}</p>']
+    meta_rows = [[k, text_of(v)] for k, v in desc["meta"].items()]
+    appendix.append("<h4>Metadata</h4>" + (table(["key", "value"], meta_rows) if meta_rows
+                                          else '<p class="muted">No metadata.</p>'))
     rows, warnings = _stream_rows(desc)
     warnings += _health(log)
-    parts.append(f'<h3 id="{ident}-streams">Streams</h3>'
-                 + table(["stream", "samples", "rate (Hz)", "duration (s)", "signals [unit]"], rows))
-    parts += [f'<p class="warn">⚠ {esc(w)}</p>' for w in warnings]
-    children.append((f"{ident}-streams", "Streams"))
-    summary: dict[str, Any] = {"log": Path(log.name).name, "duration (s)": max(
-        [s["duration_s"] for s in desc["streams"].values()] or [np.nan])}
+    appendix.append("<h4>Streams</h4>"
+                    + table(["stream", "samples", "rate (Hz)", "duration (s)", "signals [unit]"], rows))
+    durations = [s["duration_s"] for s in desc["streams"].values()]
+    duration = max(durations) if durations else None
+    simulated = log.has("/truth")
+    sentences = [findings.log_sentence(name, dict(desc["meta"]), duration, simulated)]
+    kind_rows: dict[str, dict[str, Any]] = {}
     notes: list[str] = []
     groups = [g for g in log.results]
     if not groups:
         parts.append('<p class="note">This log has no result groups yet: run a step (score, roles, '
                      'detect-reactions, predict-orientation, calibrate apply) to add them.</p>')
         notes.append(f"{log.name}: no result groups")
-    for name in groups:
-        gid = anchor(ident, name)
-        rendered = render_group(log, name, desc["groups"])
-        parts.append(f'<h3 id="{gid}">/{esc(name)}</h3>' + _provenance_html(desc["groups"], name) + rendered.html)
-        children.append((gid, f"/{name}"))
-        summary.update(rendered.summary)
+        sentences.append("No result yet.")
+    for group in groups:
+        gid = anchor(ident, group)
+        rendered = render_group(log, group, desc["groups"])
+        more = (f"<details><summary>More figures and tables of /{esc(group)}</summary>{rendered.more}</details>"
+                if rendered.more else "")
+        parts.append(f'<h3 id="{gid}">/{esc(group)}</h3>' + rendered.html + more)
+        appendix.append(f"<h4>Provenance of /{esc(group)}</h4>" + _provenance_html(desc["groups"], group))
+        children.append((gid, f"/{group}"))
+        sentences += rendered.sentences
+        for kind, row in rendered.rows.items():
+            kind_rows[kind] = {"duration (s)": duration, **row}
         notes += [f"{log.name}: {n}" for n in rendered.notes]
-    parts.append("</section>")
-    return "".join(parts), children, summary, notes
+    parts += [f'<p class="warn">⚠ {esc(w)}</p>' for w in warnings]
+    parts.append("<details class=\"appendix\"><summary>Provenance, parameters, hashes, metadata and streams"
+                 f"</summary>{''.join(appendix)}</details></section>")
+    return _Section(ident, name, "".join(parts), children, sentences, kind_rows, notes)
+
+
+#: the summary tables, in the order of the pipeline
+KINDS = {"calibration": "Calibration", "orientation": "Hand orientation", "reactions": "Reactions",
+         "confidence": "Confidence", "roles": "Role changes"}
+
+
+def _summary_tables(sections: list[_Section]) -> str:
+    out = []
+    for kind, title in KINDS.items():
+        have = [(s, s.rows[kind]) for s in sections if kind in s.rows]
+        if not have:
+            continue
+        cols = list(dict.fromkeys(k for _, row in have for k in row))
+        body = "".join("<tr>" + f'<td><a href="#{esc(s.ident)}">{esc(s.name)}</a></td>' + "".join(
+            cell(row.get(c, "")) for c in cols) + "</tr>" for s, row in have)
+        head = "".join(f"<th>{esc(c)}</th>" for c in ["log", *cols])
+        out.append(f'<h3 id="summary-{kind}">{esc(title)}</h3><div class="scroll"><table><thead><tr>{head}'
+                   f"</tr></thead><tbody>{body}</tbody></table></div>")
+    return "".join(out)
+
+
+def _findings_html(sections: list[_Section]) -> str:
+    return "".join(f'<p class="finding" data-log="{esc(s.name)}"><a href="#{esc(s.ident)}"><strong>{esc(s.name)}'
+                   f"</strong></a>: {esc(' '.join(s.sentences))}</p>" for s in sections)
 
 
 def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None = None) -> Report:
@@ -157,7 +209,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
     """
     if not inputs:
         raise UsageError("no logs to report on", "report", "give one or more LOG files")
-    sections, toc, summaries = [], [], []
+    sections: list[_Section] = []
     report = Report("")
     used: set[str] = set()
     for item in inputs:
@@ -170,7 +222,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
             ident = anchor("log", Path(log.name).stem)
             while ident in used:
                 ident += "-2"
-            html, children, summary, notes = _log_section(log, ident)
+            section = _log_section(log, ident)
         except DataError as exc:  # opened, but a stream cannot be read (corrupt, a bomb): noted like a non-log
             report.skipped[str(item)] = str(exc)
             continue
@@ -178,34 +230,30 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
             if not isinstance(item, Log):
                 log.close()
         used.add(ident)
-        sections.append(html)
-        toc.append((ident, Path(log.name).name, children))
-        summaries.append((ident, summary))
+        sections.append(section)
         report.logs.append(log.name)
-        report.notes += notes
+        report.notes += section.notes
+        report.findings[log.name] = " ".join(section.sentences)
     if not sections:
         first = next(iter(report.skipped.items()))
         raise DataError("no input is a readable robconf log", first[0], first[1])
     for item, why in report.skipped.items():
         logger.warning(f"skipped {item}: {why}")
-    body = []
+    body = ['<section id="findings"><h2>Findings</h2>' + _findings_html(sections) + "</section>",
+            '<section id="summary"><h2>Summary tables</h2>' + _summary_tables(sections) + "</section>"]
+    toc: list[tuple[str, str, list[tuple[str, str]]]] = [
+        ("findings", "Findings", []),
+        ("summary", "Summary tables", [(f"summary-{k}", t) for k, t in KINDS.items()
+                                       if any(k in s.rows for s in sections)])]
+    toc += [(s.ident, s.name, s.children) for s in sections]
     if report.skipped:
         body.append('<section id="skipped"><h2>Inputs not read</h2>' + table(
             ["input", "why"], report.skipped.items()) + "</section>")
-    if len(summaries) > 1:
-        cols = list(dict.fromkeys(k for _, s in summaries for k in s))
-        rows = "".join("<tr>" + f'<td><a href="#{esc(i)}">{esc(s["log"])}</a></td>' + "".join(
-            f'<td class="num">{esc(fmt(s.get(c)))}</td>' for c in cols[1:]) + "</tr>" for i, s in summaries)
-        head = "".join(f"<th>{esc(c)}</th>" for c in cols)
-        body.insert(0, '<section id="summary"><h2>Summary across logs</h2><div class="scroll"><table><thead><tr>'
-                    f"{head}</tr></thead><tbody>{rows}</tbody></table></div></section>")
-        toc.insert(0, ("summary", "Summary across logs", []))
-    if report.skipped:
         toc.append(("skipped", "Inputs not read", []))
     if title is None:
         title = "robconf report" + (f": {Path(report.logs[0]).name}" if len(report.logs) == 1 else "")
     created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    report.html = page(title, toc, "".join(body) + "".join(sections),
+    report.html = page(title, toc, "".join(body) + "".join(s.html for s in sections),
                        f"robconf {__version__} · {created} · {len(report.logs)} log(s)")
     return report
 

@@ -34,6 +34,12 @@ class Rendered:
     html: str
     summary: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    #: the findings sentences of this group (:mod:`robconf.report.findings`)
+    sentences: list[str] = field(default_factory=list)
+    #: the row this group adds to the summary table of its kind (kind -> {header: value})
+    rows: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: figures and tables shown only when the reader opens them (secondary figures)
+    more: str = ""
 
 
 def _spec(text: str | None) -> Any:
@@ -76,10 +82,20 @@ def _omega_figure(params: Any) -> str:
 def _confidence(log: Log, name: str) -> Rendered:
     from ..scoring.confidence import ConfidenceResult
 
+    from . import findings
+
     conf = ConfidenceResult.from_log(log)
     fig, _ = conf.plot(title=f"{log.name}: confidence")
-    parts = [figure(fig, "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"),
-             _spec_shapes_figure(str(conf.task_spec))]
+    caption = "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"
+    shown = figure(fig, caption)
+    parts: list[str] = []
+    sentences = findings.confidence_sentences(conf)
+    if not log.has("/roles"):  # a roles log compares its take-overs with the truth instead
+        episodes, what = findings.truth_episodes(log)
+        if what:
+            numbers = conf.summary()
+            drops = [(d["start"], d["end"] + conf.spec.t_step) for d in numbers["drops"]]
+            sentences += findings.truth_sentences(episodes, what, drops, "C fell")
     rows = [[comp, float(np.nanmean(conf.phi[:, j])), float(np.nanmin(conf.phi[:, j])),
              float(np.nanmean(conf.loss[:, j])),
              float(np.nanmax(conf.loss[:, j])) if np.isfinite(conf.loss[:, j]).any() else np.nan]
@@ -87,8 +103,15 @@ def _confidence(log: Log, name: str) -> Rendered:
     parts.append("<h4>Components and attribution</h4>" + table(
         ["component", "mean φ", "min φ", "mean loss of C", "max loss of C"], rows))
     numbers = conf.summary()
-    return Rendered("".join(parts), {key: np.nan if numbers[got] is None else numbers[got]
-                                     for key, got in (("mean C", "mean_C"), ("min C", "min_C"))})
+    row = {"task": conf.spec.task, "mean C": numbers["mean_C"], "min C": numbers["min_C"],
+           "at (s)": numbers.get("t_min_C"),
+           f"below {numbers.get('drop_below', 0):g} (s)": sum(d["duration_s"] for d in numbers["drops"]),
+           "drops": len(numbers["drops"]),
+           "first cause": numbers["drops"][0]["component"] if numbers["drops"] else ""}
+    more = _spec_shapes_figure(str(conf.task_spec)) + "".join(parts)
+    if log.has("/roles"):  # the role-change figure draws φ and C again: this one waits to be opened
+        return Rendered("", {}, sentences=sentences, rows={"confidence": row}, more=shown + more)
+    return Rendered(shown, {}, sentences=sentences, rows={"confidence": row}, more=more)
 
 
 # --------------------------------------------------------------------------- roles
@@ -96,21 +119,34 @@ def _roles(log: Log, name: str) -> Rendered:
     from ..plotting.roles import plot_role_path
     from ..role_change.results import RolesResult
 
+    from . import findings
+
     roles = RolesResult.from_log(log)
     parts = []
     fig, _ = roles.plot(title=f"{log.name}: role change")
     parts.append(figure(fig, "Ω, C̄ with each ω term, φ and C; vertical lines: role changes (thesis Fig 5.8/5.11)"))
+    more = []
     drawn = plot_role_path(roles.series, roles.confidence, roles._figure_context(), title=log.name)
     if drawn is not None:
-        parts.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
-    parts.append(_omega_figure(roles.params))
+        more.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
+    more.append(_omega_figure(roles.params))
     changes = roles.changes.columns
     if len(roles.changes):
         cols = list(changes)
         parts.append("<h4>Role changes</h4>" + table(cols, zip(*(changes[c] for c in cols))))
     numbers = roles.summary()
-    return Rendered("".join(parts), {"role changes": len(numbers["changes"]),
-                                     "robot control (s)": numbers["robot_time_s"]})
+    sentences, spans = findings.roles_sentences(roles)
+    episodes, what = findings.truth_episodes(log)
+    row: dict[str, Any] = {"role changes": len(numbers["changes"]), "robot control (s)": numbers["robot_time_s"],
+                           "first take-over (s)": spans[0][0] if spans else np.nan}
+    if what:
+        sentences += findings.truth_sentences(episodes, what, spans, "took over")
+        cmp = findings.compare_with_truth(spans, episodes)
+        lat = [m.latency for m in cmp.matched if m.latency is not None]
+        row.update({"truth episodes": len(episodes), "truth (s)": sum(e.end - e.start for e in episodes),
+                    "mean latency (s)": float(np.mean(lat)) if lat else np.nan, "missed": len(cmp.misses),
+                    "false alarms": len(cmp.false_alarms)})
+    return Rendered("".join(parts), {}, sentences=sentences, rows={"roles": row}, more="".join(more))
 
 
 # --------------------------------------------------------------------------- reactions
@@ -150,10 +186,21 @@ def _reactions(log: Log, name: str) -> Rendered:
     if events:
         cols = list(events)
         parts.append("<h4>Events</h4>" + table(cols, zip(*(events[c] for c in cols))))
+    from . import findings
+
     score = _json_attr(attrs, "score", None)
     if isinstance(score, dict):
-        parts.append("<h4>Against the ground truth</h4>" + table(["measure", "value"], score.items()))
-    return Rendered("".join(parts), {"reactions": int(len(next(iter(events.values()), [])))}, notes)
+        parts.append("<h4>Against the ground truth</h4>" + table(
+            ["measure", "value"], [(k, v) for k, v in score.items() if not isinstance(v, (dict, list))]))
+    kinds = [findings.kind_label(str(k), robot) for k in events.get("kind", [])]
+    row: dict[str, Any] = {"signal": signal, "reactions": len(kinds),
+                           **{f"{k}": kinds.count(k) for k in dict.fromkeys(kinds)}}
+    if isinstance(score, dict) and score.get("true") is not None:
+        row.update({"true": score.get("true"), "found": score.get("matched"),
+                    "max onset error (s)": score.get("onset_error_abs_max_s")})
+    main, rest = parts[:1], parts[1:]
+    return Rendered("".join(main), {}, notes, sentences=findings.reactions_sentences(events, attrs, score),
+                    rows={"reactions": row}, more="".join(rest))
 
 
 # --------------------------------------------------------------------------- orientation
@@ -170,13 +217,23 @@ def _orientation(log: Log, name: str) -> Rendered:
                             "established" in d else None, title=f"{log.name}: hand position")
     parts = [figure(fig, "Posterior probability of every hand position over time (thesis Fig 3.10)")]
     parts.append(_pca_figure(str(_json_attr(attrs, "parameters", {}).get("model") or "")))
+    from . import findings
+
     grasps = log.table("/orientation/grasps") if log.has("/orientation/grasps") else {}
+    truth = log.table("/truth/orientation/grasps") if log.has("/truth/orientation/grasps") else None
+    sentences, accuracy = findings.orientation_sentences(grasps, truth)
     if grasps:
         cols = list(grasps)
-        parts.append("<h4>Established grasps</h4>" + table(cols, zip(*(grasps[c] for c in cols))))
+        shown = {c: ([f"P{int(p) + 1}" for p in grasps[c]] if c == "position" else grasps[c]) for c in cols}
+        if truth is not None:
+            shown["true position"] = [f"P{q + 1}" if q is not None else "–"
+                                      for q in findings.truth_positions(grasps, truth)]
+        parts.append("<h4>Established grasps</h4>" + table(list(shown), zip(*shown.values())))
     spans = [(float(a), float(b)) for a, b in zip(grasps.get("start", []), grasps.get("end", []))]
-    parts.append(_grip_figures(log, spans))
-    return Rendered("".join(parts), {"grasps": int(len(grasps.get("start", [])))})
+    more = _grip_figures(log, spans)
+    row = {"grasps": int(len(grasps.get("start", []))), "method": str(attrs.get("method") or ""),
+           "accuracy (%)": np.nan if accuracy is None else 100 * accuracy}
+    return Rendered("".join(parts), {}, sentences=sentences, rows={"orientation": row}, more=more)
 
 
 def _pca_figure(model_path: str) -> str:
@@ -236,11 +293,23 @@ def _calibrated(log: Log, name: str) -> Rendered:
     if log.has("/orientation/grasps"):
         g = log.table("/orientation/grasps")
         spans = [(float(a), float(b)) for a, b in zip(g["start"], g["end"])]
+    from . import findings
+
     parts = [_grip_figures(log, spans)]
-    d = log.group("/calibrated/grip").datasets if log.has("/calibrated/grip") else {}
+    group = log.group("/calibrated/grip") if log.has("/calibrated/grip") else None
+    d = group.datasets if group is not None else {}
     if "force" in d:
+        attrs = group.attrs if group is not None else {}
         f = np.asarray(d["force"], dtype=np.float64)
-        return Rendered("".join(parts), {"peak grip force": float(np.nanmax(f)) if np.isfinite(f).any() else np.nan})
+        coef = _json_attr(attrs, "force_coefficients", [])
+        fit = [["force model", str(attrs.get("force_model") or "–")],
+               ["coefficients a, b", ", ".join(f"{float(c):.4g}" for c in coef) or "–"],
+               ["dead cells", attrs.get("dead_cells", "–")], ["hot cells", attrs.get("hot_cells", "–")]]
+        parts.append("<h4>Calibration applied</h4>" + table(["quantity", "value"], fit))
+        row = {"peak grip force (N)": float(np.nanmax(f)) if np.isfinite(f).any() else np.nan,
+               "dead cells": attrs.get("dead_cells"), "hot cells": attrs.get("hot_cells")}
+        return Rendered("".join(parts), {}, sentences=findings.calibration_sentences(d["time"], f, attrs),
+                        rows={"calibration": row})
     return Rendered("".join(parts))
 
 
@@ -256,7 +325,6 @@ RENDERERS: dict[str, Callable[[Log, str], Rendered]] = {
 
 def render_group(log: Log, name: str, described: dict[str, Any]) -> Rendered:
     """The group's figures and tables, then its datasets and attributes; a failing figure is a note."""
-    parts = []
     rendered = Rendered("")
     renderer = RENDERERS.get(name)
     if renderer is not None:
@@ -264,15 +332,14 @@ def render_group(log: Log, name: str, described: dict[str, Any]) -> Rendered:
             rendered = renderer(log, name)
         except (DataError, KeyError, ValueError, TypeError) as exc:
             rendered = Rendered("", notes=[f"figures of /{name} not drawn: {exc}"])
-    parts.append(rendered.html)
     rows = []
     for path, info in sorted(described.items()):
         if path == f"/{name}" or path.startswith(f"/{name}/"):
             for ds, meta in info["datasets"].items():
                 rows.append([f"{path}/{ds}", "×".join(str(s) for s in meta["shape"]) or "scalar", meta["dtype"],
                              meta["unit"] or ""])
-    if rows:
-        parts.append("<details><summary>Datasets of the group</summary>"
-                     + table(["dataset", "shape", "dtype", "unit"], rows) + "</details>")
     notes = "".join(f'<p class="note">{esc(n)}</p>' for n in rendered.notes)
-    return Rendered(notes + "".join(parts), rendered.summary, rendered.notes)
+    more = rendered.more + ("<h4>Datasets of the group</h4>" + table(["dataset", "shape", "dtype", "unit"], rows)
+                            if rows else "")
+    return Rendered(notes + rendered.html, rendered.summary, rendered.notes, rendered.sentences, rendered.rows,
+                    more)

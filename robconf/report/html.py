@@ -14,7 +14,51 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["esc", "table", "figure", "page", "anchor", "fmt"]
+__all__ = ["esc", "table", "figure", "page", "anchor", "fmt", "cell", "text_of", "header", "HEADERS"]
+
+#: one naming table for the columns robconf writes: the header a reader sees, with its unit
+#: (the terminal's tables use it too, through :func:`header`)
+HEADERS = {
+    "time": "time (s)", "onset": "onset (s)", "peak_time": "peak at (s)", "end": "end (s)", "start": "start (s)",
+    "baseline": "baseline", "peak": "peak", "increase": "increase", "increase_pct": "increase (%)",
+    "latency": "latency (s)", "kind": "kind", "rise_time": "rise time (s)", "direction": "direction",
+    "robot_event": "robot event (s)", "human_event": "human event (s)", "human_latency": "human latency (s)",
+    "threshold": "threshold", "count": "count", "increase_mean": "mean increase", "increase_sd": "sd of increase",
+    "increase_pct_mean": "mean increase (%)", "increase_pct_sd": "sd of increase (%)",
+    "latency_mean": "mean latency (s)", "latency_sd": "sd of latency (s)",
+    "human_latency_mean": "mean human latency (s)", "human_latency_sd": "sd of human latency (s)",
+    "to": "to", "omega": "Ω", "dominant": "dominant ω term", "component": "component (largest loss)",
+    "frames": "frames", "level": "level", "active": "active cells", "position": "position",
+    "tolerance_s": "tolerance (s)", "onset_error_mean_s": "mean onset error (s)",
+    "onset_error_abs_mean_s": "mean |onset error| (s)", "onset_error_abs_max_s": "max |onset error| (s)",
+    "kind_accuracy": "kind accuracy", "duration_s": "duration (s)", "robot_time_s": "robot control (s)",
+    "mean_C": "mean C", "min_C": "min C", "t_min_C": "min C at (s)", "final_C": "final C",
+    "rate_hz": "rate (Hz)", "stale_s": "stale (s)",
+}
+
+
+def header(name: str) -> str:
+    """The human header of a column (its unit in brackets); an unknown name with spaces for ``_``."""
+    return HEADERS.get(name, str(name).replace("_", " "))
+
+
+def text_of(value: Any) -> str:
+    """Lists and dicts as text (``a, b``; ``key: value; ...``), never as a Python repr."""
+    if isinstance(value, dict):
+        return "; ".join(f"{k}: {text_of(v)}" for k, v in value.items()) or "–"
+    if isinstance(value, str) and value[:1] in "[{":
+        import json
+
+        try:
+            return text_of(json.loads(value))
+        except ValueError:
+            return value
+    return fmt(value)
+
+
+def cell(value: Any) -> str:
+    """One ``<td>``: numbers right-aligned."""
+    return f'<td class="num">{esc(fmt(value))}</td>' if _is_num(value) else f"<td>{esc(text_of(value))}</td>"
 
 CSS = """
 :root { --fg: #1d1d1f; --muted: #5b5b66; --rule: #d7d7de; --band: #f4f4f7; --link: #0b57d0; }
@@ -43,6 +87,10 @@ figure img { max-width: 100%; height: auto; border: 1px solid var(--rule); }
 pre { background: var(--band); padding: .5rem; overflow-x: auto; font-size: 12px; white-space: pre-wrap;
       overflow-wrap: anywhere; }
 .warn { color: #9a3412; }
+.finding { margin: .35rem 0 .6rem; max-width: 60rem; }
+h5 { font-size: .9rem; margin: .6rem 0 .2rem; }
+th { overflow-wrap: normal; word-break: keep-all; }
+details.appendix { margin: .8rem 0; }
 .note { border-left: 4px solid #e0a100; padding: .3rem .7rem; background: #fff8e1; }
 details summary { cursor: pointer; color: var(--link); }
 @media (max-width: 900px) { body { display: block; } nav { position: static; height: auto; } }
@@ -80,7 +128,9 @@ def fmt(value: Any) -> str:
         v = float(value)
         return "–" if not np.isfinite(v) else f"{v:.4g}"
     if isinstance(value, (list, tuple, np.ndarray)):
-        return ", ".join(fmt(v) for v in value)
+        return ", ".join(fmt(v) for v in value) or "–"
+    if isinstance(value, dict):
+        return text_of(value)
     if isinstance(value, bytes):
         return value.decode("utf-8", "replace")
     return "–" if value is None else str(value)
@@ -90,24 +140,23 @@ def _is_num(value: Any) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
-def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str | None = None,
+def table(columns: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str | None = None,
           max_rows: int = 200) -> str:
     """An HTML table (numbers right-aligned); rows past ``max_rows`` are counted, not shown."""
     rows = list(rows)
     body = []
     for row in rows[:max_rows]:
-        cells = "".join(f'<td class="num">{esc(fmt(v))}</td>' if _is_num(v) else f"<td>{esc(fmt(v))}</td>"
-                        for v in row)
+        cells = "".join(cell(v) for v in row)
         body.append(f"<tr>{cells}</tr>")
     more = (f'<p class="muted">{len(rows) - max_rows} more rows not shown (export the group for all).</p>'
             if len(rows) > max_rows else "")
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""
-    head = "".join(f"<th>{esc(h)}</th>" for h in header)
+    head = "".join(f"<th>{esc(header(h))}</th>" for h in columns)
     return (f'<div class="scroll"><table>{cap}<thead><tr>{head}</tr></thead>'
             f'<tbody>{"".join(body)}</tbody></table></div>{more}')
 
 
-def figure(fig: Any, caption: str, *, dpi: int = 80) -> str:
+def figure(fig: Any, caption: str, *, dpi: int = 72) -> str:
     """A matplotlib figure as an embedded PNG (data URI) with its caption; the figure is closed."""
     import matplotlib.pyplot as plt
 
