@@ -130,6 +130,7 @@ def plot_grip_activity(time: np.ndarray, total: np.ndarray, active: np.ndarray,
         for a, b in established:
             ax.axvspan(a, b, color="0.55", alpha=0.2, lw=0, gid="established")
         ax.grid(True, alpha=0.25)
-    axes[0].set_title(title or "Grip activity; shaded: established grasp", loc="left", fontsize=10)
+    axes[0].set_title(title or ("Grip activity; shaded: established grasps" if len(established) else "Grip activity"),
+                      loc="left", fontsize=10)
     fig.tight_layout()
     return fig, list(axes)

@@ -118,8 +118,23 @@ class _Section:
     notes: list[str]
 
 
-def _log_section(log: Log, ident: str) -> _Section:
+def _once(html: str, seen: dict[str, str], where: str) -> str:
+    """A figure already in the report (the spec of a task two logs share) is linked, not embedded again."""
+    import re
+
+    def keep(m: re.Match[str]) -> str:
+        first = seen.setdefault(m.group(0), where)
+        if first == where:
+            return m.group(0)
+        return f'<p class="muted">The same figure as under <a href="#{esc(first)}">{esc(first)}</a>.</p>'
+
+    return re.sub(r"<figure>.*?</figure>", keep, html, flags=re.S)
+
+
+def _log_section(log: Log, ident: str, seen: dict[str, str] | None = None) -> _Section:
     from . import findings
+
+    seen = {} if seen is None else seen
 
     desc = log.describe()
     name = Path(log.name).name
@@ -149,6 +164,7 @@ def _log_section(log: Log, ident: str) -> _Section:
     for group in groups:
         gid = anchor(ident, group)
         rendered = render_group(log, group, desc["groups"])
+        rendered.html, rendered.more = _once(rendered.html, seen, gid), _once(rendered.more, seen, gid)
         more = (f"<details><summary>More figures and tables of /{esc(group)}</summary>{rendered.more}</details>"
                 if rendered.more else "")
         parts.append(f'<h3 id="{gid}">/{esc(group)}</h3>' + rendered.html + more)
@@ -212,6 +228,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
     sections: list[_Section] = []
     report = Report("")
     used: set[str] = set()
+    seen: dict[str, str] = {}
     for item in inputs:
         try:
             log = item if isinstance(item, Log) else read_log(item)
@@ -222,7 +239,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
             ident = anchor("log", Path(log.name).stem)
             while ident in used:
                 ident += "-2"
-            section = _log_section(log, ident)
+            section = _log_section(log, ident, seen)
         except DataError as exc:  # opened, but a stream cannot be read (corrupt, a bomb): noted like a non-log
             report.skipped[str(item)] = str(exc)
             continue

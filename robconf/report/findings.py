@@ -122,7 +122,8 @@ def compare_with_truth(responses: Sequence[tuple[float, float]], episodes: Seque
 def log_sentence(name: str, meta: dict[str, Any], duration: float | None, simulated: bool) -> str:
     """What the log is: scenario, operator, subject, duration."""
     bits = [str(meta[k]) for k in ("scenario", "experiment") if meta.get(k)][:1]
-    who = [f"{k} {meta[k]}" for k in ("operator", "subject") if meta.get(k) and str(meta[k]) != f"{meta.get('operator')}-operator"]
+    who = [f"{k} {meta[k]}" for k in ("operator", "subject")
+           if meta.get(k) and str(meta[k]) != f"{meta.get('operator')}-operator"]
     what = ("simulated " if simulated else "recorded ") + (bits[0] if bits else "log")
     length = f", {seconds(duration)}" if duration is not None and np.isfinite(duration) else ""
     return f"{what}{' (' + ', '.join(who) + ')' if who else ''}{length}."
@@ -145,7 +146,8 @@ def confidence_sentences(conf: Any) -> list[str]:
         why = ("reached their floor" if len(d["components"]) > 1 else "reached its floor") if at_floor else \
             "lost the most"
         out.append(f"Confidence fell below {thr} at {seconds(d['start'])} because {names(d['components'])} {why} "
-                   f"(C {d['min_C']:.2f} at {seconds(d['t_min'])}; back above at {seconds(d['end'] + conf.spec.t_step)}).")
+                   f"(C {d['min_C']:.2f} at {seconds(d['t_min'])}; "
+                   f"back above at {seconds(d['end'] + conf.spec.t_step)}).")
     if len(drops) > 3:
         total = sum(d["duration_s"] for d in drops)
         out.append(f"It fell below {thr} {len(drops)} times in all, {seconds(total)} together.")
@@ -216,7 +218,8 @@ def reactions_sentences(events: dict[str, np.ndarray], attrs: dict[str, Any], sc
         inc = np.asarray(events.get("increase", []), dtype=float)
         rise = (f"; grip rose by {np.nanmean(inc):.1f} {unit} on average".rstrip()
                 if len(inc) and np.isfinite(inc).any() else "")
-        out = [f"{len(kinds)} reaction{'s' if len(kinds) > 1 else ''} in {signal} ({counts}), onsets at {onsets}{rise}."]
+        plural = "s" if len(kinds) > 1 else ""
+        out = [f"{len(kinds)} reaction{plural} in {signal} ({counts}), onsets at {onsets}{rise}."]
     if isinstance(score, dict) and score.get("true") is not None:
         fa = int(score.get("detected", 0)) - int(score.get("matched", 0))
         err = score.get("onset_error_abs_max_s")

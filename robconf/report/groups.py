@@ -16,13 +16,19 @@ import functools
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..exceptions import DataError, RobconfError
 from ..log import Log
+from ..plotting.truth import draw_truth, read_truth
+from . import findings
 from .html import esc, figure, table
+
+#: resolution of the figures shown open, and of those behind "More figures" (the file stays small)
+MAIN_DPI, SECONDARY_DPI = 72, 50
 
 __all__ = ["Rendered", "render_group", "RENDERERS"]
 
@@ -65,7 +71,8 @@ def _spec_shapes_figure(spec_text: str) -> str:
 
     spec = _spec(spec_text)
     fig, _ = plot_spec_shapes(spec)
-    return figure(fig, f"Reward and penalty shape of every arc of task {spec.task} (thesis Fig 4.3, 4.7, 4.9)")
+    return figure(fig, f"Reward and penalty shape of every arc of task {spec.task} (thesis Fig 4.3, 4.7, 4.9)",
+                  dpi=SECONDARY_DPI)
 
 
 @functools.lru_cache(maxsize=16)
@@ -75,19 +82,19 @@ def _omega_figure(params: Any) -> str:
     from ..role_change import omega_terms
 
     fig, _ = plot_omega_curves(params, omega_terms)
-    return figure(fig, "The ω terms of this parameter set against their inputs (thesis Fig 5.1-5.3)")
+    return figure(fig, "The ω terms of this parameter set against their inputs (thesis Fig 5.1-5.3)",
+                  dpi=SECONDARY_DPI)
 
 
 # --------------------------------------------------------------------------- confidence
 def _confidence(log: Log, name: str) -> Rendered:
     from ..scoring.confidence import ConfidenceResult
 
-    from . import findings
-
     conf = ConfidenceResult.from_log(log)
-    fig, _ = conf.plot(title=f"{log.name}: confidence")
+    fig, axes = conf.plot(title=f"{Path(log.name).name}: confidence")
+    draw_truth(axes, read_truth(log))
     caption = "Observations, φ per component (grey: disabled) and confidence C (thesis Fig 4.14/4.15)"
-    shown = figure(fig, caption)
+    shown = figure(fig, caption, dpi=SECONDARY_DPI if log.has("/roles") else MAIN_DPI)
     parts: list[str] = []
     sentences = findings.confidence_sentences(conf)
     if not log.has("/roles"):  # a roles log compares its take-overs with the truth instead
@@ -119,16 +126,20 @@ def _roles(log: Log, name: str) -> Rendered:
     from ..plotting.roles import plot_role_path
     from ..role_change.results import RolesResult
 
-    from . import findings
-
     roles = RolesResult.from_log(log)
     parts = []
-    fig, _ = roles.plot(title=f"{log.name}: role change")
-    parts.append(figure(fig, "Ω, C̄ with each ω term, φ and C; vertical lines: role changes (thesis Fig 5.8/5.11)"))
+    fig, axes = roles.plot(title=f"{Path(log.name).name}: role change")
+    draw_truth(axes, read_truth(log))
     more = []
-    drawn = plot_role_path(roles.series, roles.confidence, roles._figure_context(), title=log.name)
+    caption = "Ω, C̄ with each ω term, φ and C; vertical lines: role changes (thesis Fig 5.8/5.11)"
+    if len(roles.changes):
+        parts.append(figure(fig, caption))
+    else:  # nothing happened: the figure waits to be opened, the findings say so
+        more.append(figure(fig, caption, dpi=SECONDARY_DPI))
+    drawn = plot_role_path(roles.series, roles.confidence, roles._figure_context(), title=Path(log.name).name)
     if drawn is not None:
-        more.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)"))
+        more.append(figure(drawn[0], "The path on the wall with the role-change points (thesis Fig 5.12)",
+                           dpi=SECONDARY_DPI))
     more.append(_omega_figure(roles.params))
     changes = roles.changes.columns
     if len(roles.changes):
@@ -176,7 +187,7 @@ def _reactions(log: Log, name: str) -> Rendered:
         parts.append(figure(fig, "F_G with onsets and peaks, F_H and F_R (thesis Fig 3.14)"))
         if hs is not None:
             fig, _ = plot_force_relation(t, f, hs, labels=(human, signal), unit=unit)
-            parts.append(figure(fig, "Grasp force against the human's force (thesis Fig 3.16)"))
+            parts.append(figure(fig, "Grasp force against the human's force (thesis Fig 3.16)", dpi=SECONDARY_DPI))
     except DataError as exc:
         notes.append(f"reaction figure not drawn: {exc}")
     rows = _json_attr(attrs, "summary", [])
@@ -186,7 +197,6 @@ def _reactions(log: Log, name: str) -> Rendered:
     if events:
         cols = list(events)
         parts.append("<h4>Events</h4>" + table(cols, zip(*(events[c] for c in cols))))
-    from . import findings
 
     score = _json_attr(attrs, "score", None)
     if isinstance(score, dict):
@@ -217,7 +227,6 @@ def _orientation(log: Log, name: str) -> Rendered:
                             "established" in d else None, title=f"{log.name}: hand position")
     parts = [figure(fig, "Posterior probability of every hand position over time (thesis Fig 3.10)")]
     parts.append(_pca_figure(str(_json_attr(attrs, "parameters", {}).get("model") or "")))
-    from . import findings
 
     grasps = log.table("/orientation/grasps") if log.has("/orientation/grasps") else {}
     truth = log.table("/truth/orientation/grasps") if log.has("/truth/orientation/grasps") else None
@@ -230,7 +239,7 @@ def _orientation(log: Log, name: str) -> Rendered:
                                       for q in findings.truth_positions(grasps, truth)]
         parts.append("<h4>Established grasps</h4>" + table(list(shown), zip(*shown.values())))
     spans = [(float(a), float(b)) for a, b in zip(grasps.get("start", []), grasps.get("end", []))]
-    more = _grip_figures(log, spans)
+    more = _grip_figures(log, spans, SECONDARY_DPI)
     row = {"grasps": int(len(grasps.get("start", []))), "method": str(attrs.get("method") or ""),
            "accuracy (%)": np.nan if accuracy is None else 100 * accuracy}
     return Rendered("".join(parts), {}, sentences=sentences, rows={"orientation": row}, more=more)
@@ -257,7 +266,7 @@ def _pca_figure(model_path: str) -> str:
 
 
 # --------------------------------------------------------------------------- grip
-def _grip_figures(log: Log, spans: list[tuple[float, float]]) -> str:
+def _grip_figures(log: Log, spans: list[tuple[float, float]], dpi: int = MAIN_DPI) -> str:
     """Fig 3.6 (pressure map of the peak frame of each grasp) and Fig 3.7 (total, active cells)."""
     from ..plotting.grip import peak_frames, plot_grip_activity, plot_pressure_map
 
@@ -272,19 +281,32 @@ def _grip_figures(log: Log, spans: list[tuple[float, float]]) -> str:
     frames = np.asarray(frames, dtype=np.float64)
     if frames.ndim != 3 or not len(frames):
         return ""
-    total = np.asarray(log.signal(total_path).values, dtype=np.float64) if total_path else frames.sum(axis=(1, 2))
+    calibrated = log.has("/calibrated/grip/force")
+    unit: str | None
+    if calibrated:  # the calibrated force, N, is what a reader compares (docs/calibration.md)
+        total, unit = np.asarray(log.signal("/calibrated/grip/force").values, dtype=np.float64), "N"
+    else:
+        total = (np.asarray(log.signal(total_path).values, dtype=np.float64) if total_path
+                 else frames.sum(axis=(1, 2)))
+        unit = log.signal(address).unit
     active = (np.asarray(log.signal(active_path).values, dtype=np.float64) if active_path
               else (frames > 25).sum(axis=(1, 2)).astype(float))
-    unit = log.signal(address).unit
     picks, labels = peak_frames(t, total, spans)
     subject = log.meta.get("subject")
     parts = []
+    name = Path(log.name).name
     if picks:
-        fig, _ = plot_pressure_map([frames[i] for i in picks], labels, unit=unit,
-                                   title=f"{log.name}{' (subject ' + str(subject) + ')' if subject else ''}")
-        parts.append(figure(fig, "Pressure unrolled around the bar, peak frame of each grasp (thesis Fig 3.3b/3.6)"))
-    fig, _ = plot_grip_activity(t, total, active, spans, unit=unit)
-    parts.append(figure(fig, "Total pressure and active cells; shaded: established grasps (thesis Fig 3.7)"))
+        fig, _ = plot_pressure_map([frames[i] for i in picks], labels, unit=log.signal(address).unit,
+                                   title=f"{name}{' (subject ' + str(subject) + ')' if subject else ''}")
+        which = "the peak frame of each grasp" if len(picks) > 1 else "the peak frame"
+        parts.append(figure(fig, f"Pressure unrolled around the bar, {which} (thesis Fig 3.3b/3.6)", dpi=dpi))
+    fig, axes = plot_grip_activity(t, total, active, spans, unit=unit)
+    if calibrated:
+        axes[0].set_ylabel("grip force (N)")
+    draw_truth(axes, read_truth(log))
+    what = "Calibrated grip force" if calibrated else "Total pressure"
+    shaded = "; shaded: established grasps" if spans else ""
+    parts.append(figure(fig, f"{what} and active cells{shaded} (thesis Fig 3.7)", dpi=dpi))
     return "".join(parts)
 
 
@@ -293,7 +315,6 @@ def _calibrated(log: Log, name: str) -> Rendered:
     if log.has("/orientation/grasps"):
         g = log.table("/orientation/grasps")
         spans = [(float(a), float(b)) for a, b in zip(g["start"], g["end"])]
-    from . import findings
 
     parts = [_grip_figures(log, spans)]
     group = log.group("/calibrated/grip") if log.has("/calibrated/grip") else None
