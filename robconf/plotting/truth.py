@@ -11,14 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 __all__ = ["Truth", "read_truth", "draw_truth", "TRUTH_STYLE"]
 
 #: the one style of truth on every figure: colour, span opacity, span hatch, onset line style
-TRUTH_STYLE: tuple[str, float, str, str] = ("0.35", 0.18, "///", ":")
+TRUTH_STYLE: tuple[str, float, str, Literal[":"]] = ("0.35", 0.18, "///", ":")
 
 
 @dataclass
