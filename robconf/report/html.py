@@ -160,12 +160,18 @@ def figure(fig: Any, caption: str, *, dpi: int = 72) -> str:
     """A matplotlib figure as an embedded PNG (data URI) with its caption; the figure is closed."""
     import matplotlib.pyplot as plt
 
+    from PIL import Image  # lazy: pillow comes with matplotlib
+
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     finally:
         plt.close(fig)
-    data = base64.b64encode(buf.getvalue()).decode("ascii")
+    # a line plot has few colours: a 256-colour palette keeps it exact to the eye at a third of the bytes
+    buf.seek(0)
+    small = io.BytesIO()
+    Image.open(buf).convert("RGB").quantize(256).save(small, format="PNG", optimize=True)
+    data = base64.b64encode(small.getvalue()).decode("ascii")
     return (f'<figure><img src="data:image/png;base64,{data}" alt="{esc(caption)}">'
             f"<figcaption>{esc(caption)}</figcaption></figure>")
 
