@@ -107,20 +107,29 @@ def test_report_of_the_case_studies_in_a_browser(browser, case_study_logs, tmp_p
         assert errors == [] and foreign == []
         assert seconds < 3.0, f"the report took {seconds:.2f} s to load"
         widths = page.evaluate("Array.from(document.images).map(i => i.complete ? i.naturalWidth : 0)")
-        # per roles log: confidence, spec shapes, role change, ω curves; blasting and path logs: the path too
-        assert len(widths) >= 8 * 4 and min(widths) > 0
+        # per roles log: confidence and role change; per task: spec shapes; blasting and path logs: the path
+        assert len(widths) >= 8 * 2 + 4 + 4 and min(widths) > 0
         targets = page.evaluate("Array.from(document.querySelectorAll('nav a')).map(a => a.getAttribute('href'))")
-        assert len(targets) >= 1 + 8 * 4
+        assert len(targets) >= 2 + 9 + 8 * 2
         missing = page.evaluate("hrefs => hrefs.filter(h => !document.getElementById(h.slice(1)))", targets)
         assert missing == []
         # keyboard: Tab reaches the first entry of the contents, Enter goes there
         page.keyboard.press("Tab")
-        assert page.evaluate("document.activeElement.getAttribute('href')") == "#summary"
+        assert page.evaluate("document.activeElement.getAttribute('href')") == "#findings"
         page.keyboard.press("Enter")
-        assert page.evaluate("location.hash") == "#summary"
-        # the summary table comes first and has a row per log
-        rows = page.evaluate("document.querySelectorAll('#summary tbody tr').length")
-        assert rows == len(report.logs) == 9
+        assert page.evaluate("location.hash") == "#findings"
+        page.evaluate("window.scrollTo(0, 0)")
+        # findings first, one paragraph per log, all within the first three screens
+        bottoms = page.evaluate("Array.from(document.querySelectorAll('#findings .finding'))"
+                                ".map(p => p.getBoundingClientRect().bottom + window.scrollY)")
+        assert len(bottoms) == len(report.logs) == 9 and max(bottoms) <= 3 * 768
+        # then one summary table per kind of result: confidence, role changes (the raw grasp log has none)
+        tables = page.evaluate("Array.from(document.querySelectorAll('#summary table'))"
+                               ".map(t => t.querySelectorAll('tbody tr').length)")
+        assert tables == [8, 8]
+        # short enough to read with the details collapsed; the appendix is collapsed
+        assert page.evaluate("document.documentElement.scrollHeight") <= 15_000
+        assert page.evaluate("Array.from(document.querySelectorAll('details')).every(d => !d.open)")
         shot = tmp_path / "report-1366x768.png"
         page.screenshot(path=str(shot))
         assert shot.stat().st_size > 10_000
@@ -219,5 +228,5 @@ def test_batch_report(tmp_path, cli):
     result = cli("batch", tmp_path / "p.yaml", logs, "-o", out, "--report", "--quiet")
     assert result.exit_code == 0, result.output
     html = (out / "report.html").read_text()
-    assert "Summary across logs" in html and "teleop-normal.h5" in html and "teleop-poor.h5" in html
+    assert "Summary tables" in html and "teleop-normal.h5" in html and "teleop-poor.h5" in html
     assert html.count('<section id="log-') == 2
