@@ -17,11 +17,21 @@ def printable(text: Any) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(text).split()))
 
 
+#: the width of a console that is not a terminal (a file, a pipe): wide enough that nothing wraps
+UNWRAPPED = 100_000
+
+
 def console(stdout_taken: bool = False):
-    """A rich console on stdout, or on stderr when stdout carries the output file."""
+    """A rich console on stdout, or on stderr when stdout carries the output file.
+
+    On a terminal lines fit its width; into a file or a pipe nothing is wrapped (``make demo >
+    log`` keeps each file name whole, each table at its natural width).
+    """
     from rich.console import Console
 
-    return Console(stderr=stdout_taken, highlight=False, soft_wrap=True)
+    stream = sys.stderr if stdout_taken else sys.stdout
+    width = None if stream.isatty() else UNWRAPPED
+    return Console(file=stream, highlight=False, soft_wrap=True, width=width)
 
 
 def emit(
@@ -77,7 +87,7 @@ class WrappedTable:
         head = max(len(w) for w in self.columns[j].split() or [""])
         return max(head, widest if numeric else min(widest, self.MAX_TEXT))
 
-    def _block(self, title: str, cols: list[int]) -> Any:
+    def _block(self, title: str, cols: list[int], fold: bool = True) -> Any:
         from rich import box
         from rich.table import Table
 
@@ -85,8 +95,10 @@ class WrappedTable:
         for j in cols:
             values = [r[j] for r in self.cells if j < len(r)]
             numeric = bool(values) and all(_is_number(v) for v in values)
+            widest = max([len(v) for v in values] + [len(self.columns[j])])
             t.add_column(self.columns[j], justify="right" if numeric else "left", overflow="fold",
-                         min_width=self._width(j), max_width=None if numeric else max(self._width(j), self.MAX_TEXT))
+                         min_width=self._width(j) if fold else widest,
+                         max_width=None if numeric or not fold else max(self._width(j), self.MAX_TEXT))
         for row in self.cells:
             t.add_row(*(row[j] if j < len(row) else "" for j in cols))
         return t
@@ -108,6 +120,9 @@ class WrappedTable:
                 for i, g in enumerate(groups)]
 
     def __rich_console__(self, console: Any, options: Any) -> Iterator[Any]:
+        if options.max_width >= UNWRAPPED:  # a file or a pipe: one table of natural width, nothing folded
+            yield self._block(self.title, list(range(len(self.columns))), fold=False)
+            return
         yield from self.blocks(options.max_width)
 
 

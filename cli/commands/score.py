@@ -85,8 +85,8 @@ def score(
                       f"{spec.t_step:g} s -> {output}")
         console.print(f"confidence: mean {summary['mean_C']:.3f}, minimum {summary['min_C']:.3f} at "
                       f"{summary['t_min_C']:.1f} s, final {summary['final_C']:.3f}")
-        console.print("time below: " + ", ".join(
-            f"{thr} {v['seconds']:.1f} s ({100 * v['fraction']:.1f} %)" for thr, v in summary["below"].items()))
+        console.print("time with C below " + "; ".join(
+            f"{thr}: {v['seconds']:.1f} s ({100 * v['fraction']:.1f} %)" for thr, v in summary["below"].items()))
         rows = [(n, "yes" if c["critical"] else "no", c["mean_phi"], c["min_phi"], c["mean_loss"])
                 for n, c in summary["components"].items()]
         console.print(table("components", ["component", "critical", "mean φ", "min φ", "mean loss"], rows))
