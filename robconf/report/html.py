@@ -159,7 +159,6 @@ def table(columns: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str
 def figure(fig: Any, caption: str, *, dpi: int = 72) -> str:
     """A matplotlib figure as an embedded PNG (data URI) with its caption; the figure is closed."""
     import matplotlib.pyplot as plt
-
     from PIL import Image  # lazy: pillow comes with matplotlib
 
     buf = io.BytesIO()
