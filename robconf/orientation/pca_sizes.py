@@ -54,11 +54,12 @@ def components_by_size(X: np.ndarray, sizes: Sequence[int] | None = None, *, var
 
 
 def find_components_by_size(tree: Any) -> tuple[np.ndarray, np.ndarray] | None:
-    """The first mapping in a model tree holding ``sizes`` and ``components`` (equal lengths), or None."""
+    """The first mapping in a model tree holding ``sizes`` (or ``frames``, as ``train-orientation
+    --evaluate`` writes them) and ``components`` (equal lengths), or None."""
     if not isinstance(tree, Mapping):
         return None
     keys = {str(k).lower(): k for k in tree}
-    size_key = next((keys[k] for k in keys if "size" in k), None)
+    size_key = next((keys[k] for k in keys if "size" in k or k == "frames"), None)
     comp_key = next((keys[k] for k in keys if "component" in k), None)
     if size_key is not None and comp_key is not None:
         sizes, comps = np.asarray(tree[size_key]), np.asarray(tree[comp_key])

@@ -226,7 +226,8 @@ def _orientation(log: Log, name: str) -> Rendered:
     fig, _ = plot_posterior(d["time"], prob, classes, np.asarray(d.get("established", []), dtype=bool) if
                             "established" in d else None, title=f"{log.name}: hand position")
     parts = [figure(fig, "Posterior probability of every hand position over time (thesis Fig 3.10)")]
-    parts.append(_pca_figure(str(_json_attr(attrs, "parameters", {}).get("model") or "")))
+    pca, why = _pca_figure(str(_json_attr(attrs, "parameters", {}).get("model") or ""))
+    parts.append(pca or f'<p class="muted">Fig 3.8 (PCA components per training-set size) not drawn: {esc(why)}.</p>')
 
     grasps = log.table("/orientation/grasps") if log.has("/orientation/grasps") else {}
     truth = log.table("/truth/orientation/grasps") if log.has("/truth/orientation/grasps") else None
@@ -245,24 +246,25 @@ def _orientation(log: Log, name: str) -> Rendered:
     return Rendered("".join(parts), {}, sentences=sentences, rows={"orientation": row}, more=more)
 
 
-def _pca_figure(model_path: str) -> str:
-    """Fig 3.8 from the evaluation of the model the log was predicted with, when it holds it."""
-    from pathlib import Path
-
+def _pca_figure(model_path: str) -> tuple[str, str]:
+    """Fig 3.8 from the evaluation of the model the log was predicted with; or why it is not drawn."""
     from ..io import read_tree_file
     from ..orientation.pca_sizes import find_components_by_size
     from ..plotting.orientation import plot_pca_components
 
-    if not model_path or not Path(model_path).is_file():
-        return ""
+    if not model_path:
+        return "", "the provenance names no model file"
+    if not Path(model_path).is_file():
+        return "", f"the model file {model_path} is not there any more"
     try:
         found = find_components_by_size(read_tree_file(model_path, "orientation_model", "orientation model"))
-    except (RobconfError, OSError):
-        return ""  # not a model file (any more): the figure is left out
+    except (RobconfError, OSError) as exc:
+        return "", f"{model_path} is not a readable orientation model ({exc})"
     if found is None:
-        return ""
+        return "", f"the model {model_path} was trained without --evaluate, so it holds no components per size"
     fig, _ = plot_pca_components(*found)
-    return figure(fig, f"PCA components for 95 % of the variance per training-set size, {model_path} (thesis Fig 3.8)")
+    return figure(fig, f"PCA components for 95 % of the variance per training-set size, {Path(model_path).name} "
+                  "(thesis Fig 3.8)", dpi=SECONDARY_DPI), ""
 
 
 # --------------------------------------------------------------------------- grip
