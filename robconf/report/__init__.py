@@ -172,7 +172,7 @@ def _log_section(log: Log, ident: str, seen: dict[str, str] | None = None) -> _S
         children.append((gid, f"/{group}"))
         sentences += rendered.sentences
         for kind, row in rendered.rows.items():
-            kind_rows[kind] = {"duration (s)": duration, **row}
+            kind_rows[kind] = {"duration (s)": None if duration is None else round(duration, 1), **row}
         notes += [f"{log.name}: {n}" for n in rendered.notes]
     parts += [f'<p class="warn">⚠ {esc(w)}</p>' for w in warnings]
     parts.append("<details class=\"appendix\"><summary>Provenance, parameters, hashes, metadata and streams"

@@ -110,9 +110,10 @@ def _confidence(log: Log, name: str) -> Rendered:
     parts.append("<h4>Components and attribution</h4>" + table(
         ["component", "mean φ", "min φ", "mean loss of C", "max loss of C"], rows))
     numbers = conf.summary()
-    row = {"task": conf.spec.task, "mean C": numbers["mean_C"], "min C": numbers["min_C"],
-           "at (s)": numbers.get("t_min_C"),
-           f"below {numbers.get('drop_below', 0):g} (s)": sum(d["duration_s"] for d in numbers["drops"]),
+    row = {"task": conf.spec.task, "mean C": round(numbers["mean_C"], 3), "min C": round(numbers["min_C"], 3),
+           "min C at (s)": round(numbers["t_min_C"], 1),
+           "threshold": numbers.get("drop_below"),
+           "below threshold (s)": round(sum(d["duration_s"] for d in numbers["drops"]), 1),
            "drops": len(numbers["drops"]),
            "first cause": numbers["drops"][0]["component"] if numbers["drops"] else ""}
     more = _spec_shapes_figure(str(conf.task_spec)) + "".join(parts)
@@ -148,14 +149,15 @@ def _roles(log: Log, name: str) -> Rendered:
     numbers = roles.summary()
     sentences, spans = findings.roles_sentences(roles)
     episodes, what = findings.truth_episodes(log)
-    row: dict[str, Any] = {"role changes": len(numbers["changes"]), "robot control (s)": numbers["robot_time_s"],
-                           "first take-over (s)": spans[0][0] if spans else np.nan}
+    row: dict[str, Any] = {"role changes": len(numbers["changes"]),
+                           "robot control (s)": round(numbers["robot_time_s"], 1),
+                           "first take-over (s)": round(spans[0][0], 1) if spans else np.nan}
     if what:
         sentences += findings.truth_sentences(episodes, what, spans, "took over")
         cmp = findings.compare_with_truth(spans, episodes)
         lat = [m.latency for m in cmp.matched if m.latency is not None]
-        row.update({"truth episodes": len(episodes), "truth (s)": sum(e.end - e.start for e in episodes),
-                    "mean latency (s)": float(np.mean(lat)) if lat else np.nan, "missed": len(cmp.misses),
+        row.update({"truth episodes": len(episodes), "truth (s)": round(sum(e.end - e.start for e in episodes), 1),
+                    "mean latency (s)": round(float(np.mean(lat)), 1) if lat else np.nan, "missed": len(cmp.misses),
                     "false alarms": len(cmp.false_alarms)})
     return Rendered("".join(parts), {}, sentences=sentences, rows={"roles": row}, more="".join(more))
 
@@ -193,10 +195,13 @@ def _reactions(log: Log, name: str) -> Rendered:
     rows = _json_attr(attrs, "summary", [])
     if rows:
         cols = list(rows[0])
-        parts.append("<h4>Table 3.7: reactions per kind</h4>" + table(cols, ([r.get(c) for c in cols] for r in rows)))
+        parts.append("<h4>Table 3.7: reactions per kind</h4>" + table(cols, (
+            [findings.kind_label(str(r.get(c)), robot) if c == "kind" else r.get(c) for c in cols] for r in rows)))
     if events:
         cols = list(events)
-        parts.append("<h4>Events</h4>" + table(cols, zip(*(events[c] for c in cols))))
+        shown = {c: ([findings.kind_label(str(k), robot) for k in events[c]] if c == "kind" else events[c])
+                 for c in cols}
+        parts.append("<h4>Events</h4>" + table(cols, zip(*(shown[c] for c in cols))))
 
     score = _json_attr(attrs, "score", None)
     if isinstance(score, dict):
