@@ -185,8 +185,9 @@ def _reactions(log: Log, name: str) -> Rendered:
                                 robot_events=np.asarray(_json_attr(attrs, "robot_changes", []), dtype=float),
                                 labels={"force": ("−" if invert else "") + signal, "human": human or "F_H",
                                         "robot": robot or "F_R"},
-                                title=f"{log.name}: reactions in {signal}")
-        parts.append(figure(fig, "F_G with onsets and peaks, F_H and F_R (thesis Fig 3.14)"))
+                                title=f"{Path(log.name).name}: reactions in {signal}")
+        others = " and ".join(n for n, on in (("F_H", hs is not None), ("F_R", rs is not None)) if on)
+        parts.append(figure(fig, f"F_G with onsets and peaks{', ' + others if others else ''} (thesis Fig 3.14)"))
         if hs is not None:
             fig, _ = plot_force_relation(t, f, hs, labels=(human, signal), unit=unit)
             parts.append(figure(fig, "Grasp force against the human's force (thesis Fig 3.16)", dpi=SECONDARY_DPI))
