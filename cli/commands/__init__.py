@@ -13,6 +13,7 @@ COMMANDS = [
     "spec",
     "score",
     "roles",
+    "evaluate",
     "io_formats",
     "batch",
     "live",
