@@ -192,3 +192,35 @@ def test_a_log_without_truth_needs_labels(tmp_path):
     log = robconf.simulate("grasp-reaction", seed=1, duration=10.0)
     with pytest.raises(DataError, match="no /truth episodes"):
         truth_episodes(log)
+
+
+def test_simulate_seeds_writes_one_log_per_seed_with_its_seed_and_subject(cli, tmp_path):
+    r = cli("simulate", "anbot-blasting", "--seeds", "2-3,7", "--operator", "poor", "--duration", "20",
+            "-o", str(tmp_path / "{operator}-{seed}.h5"), "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["seeds"] == [2, 3, 7]
+    subjects = set()
+    for seed in (2, 3, 7):
+        with robconf.read_log(tmp_path / f"poor-{seed}.h5") as log:
+            assert log.meta["seed"] == seed
+            subjects.add(log.meta["subject"])
+            # the same log as --seed N writes
+            one = robconf.simulate("anbot-blasting", seed=seed, operator="poor", duration=20.0)
+            np.testing.assert_array_equal(log.signal("robot/manipulability").values,
+                                          one.signal("robot/manipulability").values)
+    assert subjects == {"poor-operator-s2", "poor-operator-s3", "poor-operator-s7"}
+
+
+@pytest.mark.parametrize(("args", "text"), [
+    (["--seeds", "1-3", "-o", "{d}/same.h5"], "has no {seed}"),
+    (["--seeds", "3-1", "-o", "{d}/{seed}.h5"], "runs backwards"),
+    (["--seeds", "1,1", "-o", "{d}/{seed}.h5"], "twice"),
+    (["--seeds", "x", "-o", "{d}/{seed}.h5"], "'x' is not a seed"),
+    (["--seeds", "1-2", "-o", "{d}/{nope}-{seed}.h5"], "unknown placeholder {nope}"),
+    (["--seeds", "1-2", "-o", "-"], "stdout"),
+    (["--seeds", "1-2", "--seed", "4", "-o", "{d}/{seed}.h5"], "--seed and --seeds"),
+])
+def test_simulate_seeds_bad_usage(cli, tmp_path, args, text):
+    r = cli("simulate", "anbot-blasting", "--duration", "20", *[a.replace("{d}", str(tmp_path)) for a in args])
+    _one_line_error(r, 2, text)
+    assert not list(tmp_path.iterdir())

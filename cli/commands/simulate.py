@@ -14,6 +14,9 @@ def simulate(
     scenario: Annotated[str, typer.Argument(help="Scenario name (robconf simulate --list shows them).")] = "",
     output: Annotated[str | None, typer.Option("--output", "-o", help="Output log; '-' writes to stdout.")] = None,
     seed: SeedOpt = 0,
+    seeds: Annotated[str | None, typer.Option(
+        "--seeds", help="Several seeds (1-10, 1,3,5-7): one log each; -o is a template with {seed} "
+                        "(and {operator}, {scenario}), e.g. -o 'logs/{operator}-{seed}.h5'.")] = None,
     duration: Annotated[float | None, typer.Option(help="Length of the recording in seconds.")] = None,
     operator: Annotated[str | None, typer.Option(help="normal or poor (case studies, role-change).")] = None,
     param: Annotated[list[str] | None,
@@ -37,7 +40,7 @@ def simulate(
 
     from robconf.exceptions import UsageError
     from robconf.io import Provenance, check_output_path, write_log
-    from robconf.simulation import SCENARIOS, scenario_options
+    from robconf.simulation import SCENARIOS, parse_seeds, scenario_options, seed_outputs
     from robconf.simulation import simulate as run
 
     if list_:
@@ -53,7 +56,6 @@ def simulate(
         raise UsageError("missing SCENARIO", "robconf simulate", "one of: " + ", ".join(SCENARIOS))
     if output is None:
         raise UsageError("missing output file", "robconf simulate", "give -o FILE")
-    check_output_path(output)
     options = {}
     for key, text in parse_key_values(param or [], "--set").items():
         try:
@@ -65,26 +67,48 @@ def simulate(
         if value is not None:
             options[key] = value
     faults = list(fault or [])
-    log = run(scenario, seed=seed, faults=faults, **options)
-    parameters = {"scenario": scenario, "seed": seed, **options, **({"faults": faults} if faults else {})}
-    write_log(output, log, provenance=Provenance(parameters=parameters), compression="gzip")
-    summary = {
-        "scenario": scenario,
-        "seed": seed,
-        "output": output,
-        "faults": faults,
-        "streams": {
-            name: {"samples": int(len(s.time)), "duration_s": float(s.time[-1] - s.time[0]),
-                   "signals": sorted(s.signals)}
-            for name, s in log.streams.items()
-        },
-    }
+    if seeds is None:
+        check_output_path(output)
+        jobs = [(seed, output)]
+    else:
+        if seed != 0:
+            raise UsageError("--seed and --seeds together", "robconf simulate", "give one of them")
+        if output == "-":
+            raise UsageError("--seeds writes several logs, not one to stdout (-o -)", "robconf simulate",
+                             "e.g. -o 'logs/{operator}-{seed}.h5'")
+        chosen = parse_seeds(seeds)
+        paths = seed_outputs(output, scenario, chosen, options)
+        for path in paths:  # every output checked before the first log is written
+            check_output_path(path)
+        jobs = list(zip(chosen, paths, strict=True))
+    written = []
+    for one_seed, path in jobs:
+        log = run(scenario, seed=one_seed, faults=faults, **options)
+        parameters = {"scenario": scenario, "seed": one_seed, **options, **({"faults": faults} if faults else {})}
+        write_log(path, log, provenance=Provenance(parameters=parameters), compression="gzip")
+        written.append({
+            "seed": one_seed,
+            "output": path,
+            "subject": log.meta.get("subject"),
+            "streams": {
+                name: {"samples": int(len(s.time)), "duration_s": float(s.time[-1] - s.time[0]),
+                       "signals": sorted(s.signals)}
+                for name, s in log.streams.items()
+            },
+        })
+    if seeds is None:
+        summary = {"scenario": scenario, "seed": seed, "output": output, "faults": faults,
+                   "streams": written[0]["streams"]}
+    else:
+        summary = {"scenario": scenario, "seeds": [w["seed"] for w in written], "faults": faults, "logs": written}
 
     def render(console):
-        console.print(f"wrote {output}: scenario {scenario}, seed {seed}")
-        for name, info in summary["streams"].items():
-            console.print(f"  {name}: {info['samples']} samples, {info['duration_s']:.1f} s, "
-                          + ", ".join(info["signals"]))
+        for w in written:
+            console.print(f"wrote {w['output']}: scenario {scenario}, seed {w['seed']}")
+            if seeds is None:
+                for name, info in w["streams"].items():
+                    console.print(f"  {name}: {info['samples']} samples, {info['duration_s']:.1f} s, "
+                                  + ", ".join(info["signals"]))
 
     emit(summary, render, json_out=json_out, quiet=quiet, output=output)
 

@@ -20,7 +20,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..log import Log
     from .faults import Fault
 
-__all__ = ["SCENARIOS", "simulate", "simulate_log", "scenario_options"]
+__all__ = ["SCENARIOS", "simulate", "simulate_log", "scenario_options", "parse_seeds", "seed_outputs"]
+
+#: at most this many seeds in one ``--seeds`` range (a typo like 1-1000000 is refused, not run)
+MAX_SEEDS = 10_000
 
 #: scenario name -> "module:function" (modules relative to this package)
 SCENARIOS: dict[str, str] = {
@@ -170,3 +173,86 @@ def simulate_log(name: str, seed: int = 0, faults: Sequence[Fault | str] = (), *
     from ..log import Log
 
     return Log.from_data(simulate(name, seed, faults, **options), name=f"<simulated {name}, seed {seed}>")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from ``"1-10"``, ``"3,5,7"`` or ``"1-4,9"`` (ranges inclusive), in the order given.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated non-negative integers and ``A-B`` ranges (A ≤ B).
+
+    Returns
+    -------
+    list of int
+        The seeds, each once.
+
+    Raises
+    ------
+    UsageError
+        Text that is not such a list, a range backwards, a seed twice, more than :data:`MAX_SEEDS`.
+    """
+    seeds: list[int] = []
+    where = "robconf simulate --seeds"
+    for part in str(text).split(","):
+        part = part.strip()
+        low, sep, high = part.partition("-")
+        if not low.isdigit() or (sep and not high.isdigit()):
+            raise UsageError(f"seeds {text!r}: {part!r} is not a seed or a range A-B", where, "e.g. 1-10 or 1,3,5-7")
+        a, b = int(low), int(high) if sep else int(low)
+        if b < a:
+            raise UsageError(f"seeds {text!r}: range {part!r} runs backwards", where, f"write {b}-{a}")
+        if len(seeds) + (b - a + 1) > MAX_SEEDS:
+            raise UsageError(f"seeds {text!r}: more than {MAX_SEEDS} seeds", where)
+        seeds.extend(range(a, b + 1))
+    if len(set(seeds)) != len(seeds):
+        raise UsageError(f"seeds {text!r}: a seed is given twice", where)
+    return seeds
+
+
+def seed_outputs(template: str, scenario: str, seeds: Sequence[int], options: dict[str, Any]) -> list[str]:
+    """The output file of each seed: ``template`` with ``{seed}``, ``{scenario}``, ``{operator}`` filled in.
+
+    ``{operator}`` is the ``operator`` option, or the scenario's default operator.
+
+    Parameters
+    ----------
+    template : str
+        E.g. ``"logs/{operator}-{seed}.h5"``; with more than one seed it must contain ``{seed}``.
+    scenario : str
+        A key of :data:`SCENARIOS`.
+    seeds : sequence of int
+        The seeds.
+    options : dict
+        The scenario options given.
+
+    Returns
+    -------
+    list of str
+        One path per seed, all different.
+
+    Raises
+    ------
+    UsageError
+        No ``{seed}`` with several seeds, an unknown placeholder, ``{operator}`` for a scenario
+        without operators, stdout (``-``) for several logs.
+    """
+    import string
+
+    where = "robconf simulate --seeds"
+    try:
+        fields = {f for _, f, _, _ in string.Formatter().parse(template) if f is not None}
+    except ValueError as exc:  # a lone brace
+        raise UsageError(f"output {template!r}: {exc}", where, "write {seed}, {scenario}, {operator}") from None
+    unknown = sorted(fields - {"seed", "scenario", "operator"})
+    if unknown:
+        raise UsageError(f"output {template!r}: unknown placeholder {{{unknown[0]}}}", where,
+                         "placeholders: {seed}, {scenario}, {operator}")
+    if len(seeds) > 1 and "seed" not in fields:
+        raise UsageError(f"output {template!r} has no {{seed}}: every seed would write the same file", where,
+                         "e.g. -o 'logs/{operator}-{seed}.h5'")
+    operator = options.get("operator", scenario_options(scenario).get("operator"))
+    if "operator" in fields and operator is None:
+        raise UsageError(f"scenario {scenario!r} has no operator for {{operator}} in {template!r}", where)
+    return [template.format(seed=seed, scenario=scenario, operator=operator) for seed in seeds]

@@ -38,7 +38,7 @@ from ..exceptions import UsageError
 from ..logdata import LogData, Stream, Table
 
 __all__ = ["simulate_anbot_blasting", "simulate_smart_hoist", "simulate_teleop", "ANBOT_PATH", "lapses",
-           "episode_table"]
+           "episode_table", "subject_name"]
 
 #: The serpentine blasting path on the wall (m), the same polyline as configs/anbot-blasting.yaml.
 ANBOT_PATH = np.array([[0.0, 0.0], [1.2, 0.0], [1.2, 0.25], [0.0, 0.25], [0.0, 0.5], [1.2, 0.5]])
@@ -149,6 +149,12 @@ def episode_table(episodes: list[tuple[float, float, str]]) -> Table:
     })
 
 
+def subject_name(operator: str, seed: int) -> str:
+    """The simulated operator's ``/meta`` subject: kind and seed (``poor-operator-s7``), so a batch
+    summary over many seeds tells the logs apart."""
+    return f"{operator}-operator-s{int(seed)}"
+
+
 def _truth(operator: str, episodes: list[tuple[float, float, str]], slips: list[tuple[float, float, str]],
            **extra) -> dict:
     return {"operator": operator, "misbehaviour": episode_table(episodes), "lapses": episode_table(slips), **extra}
@@ -253,7 +259,8 @@ def simulate_anbot_blasting(
                "blast_button": "1"},
         attrs={"device": "ANBOT controller"},
     )
-    meta = {"scenario": "anbot-blasting", "robot": "ANBOT", "operator": operator, "subject": f"{operator}-operator",
+    meta = {"scenario": "anbot-blasting", "robot": "ANBOT", "operator": operator,
+            "subject": subject_name(operator, seed),
             "notes": "simulated collaborative grit-blasting (thesis ch. 4.3.1)"}
     return LogData({"robot": robot}, meta, _truth(operator, episodes, slips, path=ANBOT_PATH.copy()))
 
@@ -328,7 +335,8 @@ def simulate_smart_hoist(*, seed: int, duration: float = 60.0, operator: str = "
                        {"velocity": "m/s", "acceleration": "m/s^2"}, {"device": "wheel odometry"}),
         "handle": Stream(t_handle, {"force": force}, {"force": "N"}, {"device": "handle force sensor"}),
     }
-    meta = {"scenario": "smart-hoist", "robot": "Smart Hoist", "operator": operator, "subject": f"{operator}-operator",
+    meta = {"scenario": "smart-hoist", "robot": "Smart Hoist", "operator": operator,
+            "subject": subject_name(operator, seed),
             "notes": "simulated patient-lifter manoeuvring (thesis ch. 4.3.2)"}
     return LogData(streams, meta, _truth(operator, episodes, slips))
 
@@ -387,5 +395,5 @@ def simulate_teleop(*, seed: int, duration: float = 60.0, operator: str = "norma
     omni = Stream(t_omni, {"velocity": vel[i_omni] + rng.normal(0, 0.002, (len(t_omni), 3))},
                   {"velocity": "m/s"}, {"device": "Phantom Omni"})
     meta = {"scenario": "teleop", "robot": "remote arm + Phantom Omni", "operator": operator,
-            "subject": f"{operator}-operator", "notes": "simulated teleoperated contact task (thesis ch. 4.3.3)"}
+            "subject": subject_name(operator, seed), "notes": "simulated teleoperated contact task (thesis ch. 4.3.3)"}
     return LogData({"arm": arm, "omni": omni}, meta, _truth(operator, episodes, slips))
