@@ -76,11 +76,14 @@ def roles(
         summary["sweep"] = rows  # last, as before the library step
     p, changes = result.params, result.changes.columns
 
+    dwell = (f"{p.min_dwell:g} s" if p.min_dwell_takeover is None
+             else f"take-over {p.min_dwell_takeover:g} s, hand-back {p.min_dwell_handback:g} s")
+
     def render(console) -> None:
         console.print(
             f"{log}: {summary['steps']} steps, n_C {p.n_c} ({p.t_horizon:g} s), C̄_thresh {p.c_thresh:g}, "
             f"ω_max {','.join(f'{w:g}' for w in p.omega_max)}, λ_Ċ {p.sensitivity_rate:g} /s (β {p.beta:.3f}), "
-            f"λ_C̈ {p.sensitivity_accel:g} /s² (α {p.alpha:.3f}), h {p.hysteresis:g}, dwell {p.min_dwell:g} s"
+            f"λ_C̈ {p.sensitivity_accel:g} /s² (α {p.alpha:.3f}), h {p.hysteresis:g}, dwell {dwell}"
         )
         console.print(f"parameters from {summary['spec']}")
         if len(changes["time"]):

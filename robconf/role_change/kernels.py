@@ -353,7 +353,7 @@ def leader_update(state: LeaderState, omega: float, time: float, params: RolePar
     switched : bool
     """
     if (switch_wanted(state.leader, omega, params.hysteresis)
-            and dwell_elapsed(time, state.last_switch, params.min_dwell)):
+            and dwell_elapsed(time, state.last_switch, params.dwell_before(state.leader == HUMAN))):
         return LeaderState(ROBOT - state.leader, float(time)), True
     return state, False
 
@@ -400,12 +400,13 @@ def decide_leader(time: np.ndarray, omega: np.ndarray, params: RoleParams,
     while start < K:
         cand = cands[leader]
         pos = np.searchsorted(cand, start)
-        if last is not None and params.min_dwell > 0:
+        dwell = params.dwell_before(leader == HUMAN)  # per direction (docs/method.md §5)
+        if last is not None and dwell > 0:
             # First grid index where the dwell has elapsed (dwell_elapsed is monotone in time).
-            ready = last + params.min_dwell
+            ready = last + dwell
             j = np.searchsorted(time, ready - 2 * _DWELL_TOL * max(1.0, abs(ready)), side="left")
             lo = max(start, int(j))
-            while lo < K and not dwell_elapsed(time[lo], last, params.min_dwell):
+            while lo < K and not dwell_elapsed(time[lo], last, dwell):
                 lo += 1  # at most a step or two: j already sits at the tolerance edge
             pos = np.searchsorted(cand, lo)
         if pos >= len(cand):

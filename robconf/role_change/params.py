@@ -40,6 +40,7 @@ __all__ = [
     "DEFAULT_T_STEP",
     "CONSTRAINTS",
     "SensitivitySection",
+    "DwellSection",
     "RolesSection",
     "RoleParams",
     "horizon_steps",
@@ -119,6 +120,21 @@ class SensitivitySection(_Section):
     accel: Annotated[float, _bounds("sensitivity_accel")] = 3.0
 
 
+class DwellSection(_Section):
+    """``min_dwell`` per direction (docs/method.md §5): what a take-over and a hand-back wait, s.
+
+    Parameters
+    ----------
+    takeover : float ≥ 0
+        Seconds after the last switch before the robot may take control.
+    handback : float ≥ 0
+        Seconds after the last switch before the robot may give control back.
+    """
+
+    takeover: Annotated[float, _bounds("min_dwell")] = 0.0
+    handback: Annotated[float, _bounds("min_dwell")] = 0.0
+
+
 class RolesSection(_Section):
     """The ``roles:`` section of a task spec, and the parameters of the ``roles`` step (docs/method.md §5).
 
@@ -141,8 +157,8 @@ class RolesSection(_Section):
         λ_Ċ and λ_C̈.
     hysteresis : float ≥ 0
         h: the robot takes control while Ω < −h, gives it back while Ω > +h.
-    min_dwell : float ≥ 0
-        Seconds between two switches.
+    min_dwell : float ≥ 0 or DwellSection
+        Seconds between two switches, or per direction (``{takeover: 0, handback: 3}``).
 
     Raises
     ------
@@ -160,8 +176,8 @@ class RolesSection(_Section):
     )
     sensitivity: SensitivitySection = Field(default_factory=SensitivitySection)
     hysteresis: Annotated[float, _bounds("hysteresis")] = 0.0
-    # one place for min_dwell's type: a per-direction {takeover:, handback:} form is a union with a model here
-    min_dwell: Annotated[float, _bounds("min_dwell")] = 0.0
+    # one place for min_dwell's type: a number, or the per-direction {takeover:, handback:} form
+    min_dwell: Annotated[float, _bounds("min_dwell")] | DwellSection = 0.0
 
     @model_validator(mode="after")
     def _risk_preset(self) -> RolesSection:
@@ -364,6 +380,9 @@ class RoleParams:
         h ≥ 0: the robot takes control while Ω < −h, gives it back while Ω > +h.
     min_dwell : float
         s ≥ 0: no switch sooner than this after the last switch.
+    min_dwell_takeover, min_dwell_handback : float or None
+        s ≥ 0: the dwell of a take-over / of a hand-back when given per direction (None:
+        ``min_dwell``); see :meth:`dwell_before`.
     """
 
     t_step: float = DEFAULT_T_STEP
@@ -373,7 +392,25 @@ class RoleParams:
     sensitivity_rate: float = _DEFAULTS.sensitivity.rate
     sensitivity_accel: float = _DEFAULTS.sensitivity.accel
     hysteresis: float = _DEFAULTS.hysteresis
-    min_dwell: float = _DEFAULTS.min_dwell
+    min_dwell: float = 0.0
+    min_dwell_takeover: float | None = None
+    min_dwell_handback: float | None = None
+
+    def dwell_before(self, takeover: bool) -> float:
+        """The dwell the next switch waits after the last one: a take-over's or a hand-back's.
+
+        Parameters
+        ----------
+        takeover : bool
+            Whether the next switch gives the robot control (the human leads now).
+
+        Returns
+        -------
+        float
+            Seconds.
+        """
+        own = self.min_dwell_takeover if takeover else self.min_dwell_handback
+        return self.min_dwell if own is None else own
 
     @property
     def n_c(self) -> int:
@@ -419,6 +456,8 @@ class RoleParams:
         RoleParams
         """
         w1, w2, w3 = section.omega_max
+        dwell = section.min_dwell
+        each = (float(dwell.takeover), float(dwell.handback)) if isinstance(dwell, DwellSection) else (None, None)
         return cls(
             t_step=float(t_step),
             t_horizon=float(section.t_horizon),
@@ -427,7 +466,9 @@ class RoleParams:
             sensitivity_rate=float(section.sensitivity.rate),
             sensitivity_accel=float(section.sensitivity.accel),
             hysteresis=float(section.hysteresis),
-            min_dwell=float(section.min_dwell),
+            min_dwell=0.0 if isinstance(dwell, DwellSection) else float(dwell),
+            min_dwell_takeover=each[0],
+            min_dwell_handback=each[1],
         )
 
 

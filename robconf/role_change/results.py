@@ -78,6 +78,7 @@ class ConfidenceData:
     enabled: np.ndarray | None
     task_spec: str | None
     where: str
+    health: dict[str, np.ndarray] | None = None  # the stale spans (for naming a stale signal)
 
     @classmethod
     def from_result(cls, result: ConfidenceResult) -> ConfidenceData:
@@ -92,7 +93,7 @@ class ConfidenceData:
         ConfidenceData
         """
         return cls(result.time, result.C, result.phi, result.loss, list(result.components), result.enabled,
-                   result.task_spec, f"{result.name}:/confidence")
+                   result.task_spec, f"{result.name}:/confidence", result.health)
 
 
 def _numeric(values: Any, where: str) -> np.ndarray:
@@ -168,8 +169,9 @@ def read_confidence(reader: LogReader) -> ConfidenceData:
         if phi is None or enabled.shape != phi.shape:
             enabled = None
     spec_text = attrs.get("task_spec")
+    health = reader.read_table("/confidence/health") if reader.has("/confidence/health") else None
     return ConfidenceData(time, C, phi, loss, components, enabled,
-                          str(spec_text) if spec_text else None, where)
+                          str(spec_text) if spec_text else None, where, health)
 
 
 def grid_step(time: np.ndarray) -> float | None:
@@ -237,15 +239,18 @@ def responsible_components(conf: ConfidenceData, index: np.ndarray) -> np.ndarra
     return np.where(top > 0, names, "").astype(object)
 
 
-def changes_table(result: RoleSeries, conf: ConfidenceData) -> dict[str, np.ndarray]:
+def changes_table(result: RoleSeries, conf: ConfidenceData, spec: TaskSpec | None = None) -> dict[str, np.ndarray]:
     """The ``/roles/changes`` table: the method's ``time``, ``to``, ``omega`` plus ``dominant``
-    (the ω term that pushed hardest) and ``component`` (the largest confidence loss).
+    (the ω term that pushed hardest) and ``component`` (the largest confidence loss; with a
+    health penalty on, ``manipulability (robot/manipulability stale)``, docs/method.md §4.1).
 
     Parameters
     ----------
     result : RoleSeries
     conf : ConfidenceData
         The confidence the series came from (its loss per component).
+    spec : TaskSpec, optional
+        The spec, for naming a stale signal its health watch penalises.
 
     Returns
     -------
@@ -258,8 +263,19 @@ def changes_table(result: RoleSeries, conf: ConfidenceData) -> dict[str, np.ndar
         "to": result.change_to,
         "omega": result.change_omega.astype(np.float64),
         "dominant": dominant_terms(result),
-        "component": responsible_components(conf, idx),
+        "component": _with_stale(responsible_components(conf, idx), result.change_time, conf, spec),
     }
+
+
+def _with_stale(names: np.ndarray, times: np.ndarray, conf: ConfidenceData, spec: TaskSpec | None) -> np.ndarray:
+    """Each responsible component, with the stale signals its health watch penalises then."""
+    if spec is None or conf.health is None:
+        return names
+    out = []
+    for name, t in zip(names, times, strict=True):
+        stale = spec.stale_watch(str(name), float(t), conf.health) if name else []
+        out.append(f"{name} ({', '.join(f'{a} stale' for a in stale)})" if stale else name)
+    return np.array(out, dtype=object)
 
 
 # --------------------------------------------------------------------------- figures

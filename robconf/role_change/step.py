@@ -159,7 +159,7 @@ class Roles(Step):
         series = compute_roles(conf.time, conf.C, params)
         rows = [{"parameter": name, "value": float(v), **row}
                 for name, values, plist in swept for v, row in zip(values, sweep(conf.time, conf.C, plist))]
-        return RolesResult(series, Table(changes_table(series, conf)), conf, spec, source, rows, log)
+        return RolesResult(series, Table(changes_table(series, conf, spec)), conf, spec, source, rows, log)
 
     def _given_spec(self) -> TaskSpec | None:
         if self.task is None or isinstance(self.task, TaskSpec):

@@ -482,6 +482,7 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     """
     from .observations import MAX_GRID_STEPS, compute_observations
 
+    given, spec = spec, spec.scoring_spec()  # with the health penalties (docs/method.md §4.1), if asked
     obs = compute_observations(spec, log, max_steps=max_steps or MAX_GRID_STEPS)
     initial, critical, weights = _spec_vectors(spec)
     K = len(obs.time)
@@ -512,7 +513,7 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     quality = {k: np.array(v, dtype=dtypes.get(k, object)) for k, v in rows.items()}
     health = _health_table(obs.stale)
     _warn_stale(obs.stale, spec.health.stale_after, log.name)
-    return ConfidenceResult(spec=spec, time=obs.time, C=C, phi=phi, loss=loss, components=list(spec.components),
+    return ConfidenceResult(spec=given, time=obs.time, C=C, phi=phi, loss=loss, components=list(spec.components),
                             critical=critical, weights=weights, quality=quality, health=health, observations=obs,
                             enabled=flows.enabled, thresholds=thresholds, drop_below=drop_below, log=log)
 

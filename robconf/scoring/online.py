@@ -203,6 +203,7 @@ class OnlineScorer:
 
         self._conf = _conf
         self.spec = spec
+        spec = spec.scoring_spec()  # with the health penalties (docs/method.md §4.1), if asked: as offline
         self.components = list(spec.components)
         self.initial, self.critical, self.weights = _conf._spec_vectors(spec)
         self.c_min = float(spec.confidence.c_min)

@@ -15,7 +15,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, PrivateAttr, ValidationError, model_validator
 
@@ -102,11 +102,20 @@ class HealthSection(_Model):
     """Sensor health (docs/method.md §4.1): when a signal the spec reads counts as stale.
 
     ``ignore`` lists signals that hold their value by design (buttons, switches, modes):
-    they are left out of ``/confidence/health`` and its warning.
+    they are left out of ``/confidence/health``, its warning and the health penalties.
+    ``penalize`` (``critical`` or ``all``) watches every signal a critical (or any) component
+    reads: while it is stale or NaN for ``stale_after`` seconds or more, the component loses
+    ``penalty`` per step (default τ); None (the default) keeps the thesis's formulas.
     """
 
     stale_after: Annotated[Number, Field(gt=0, allow_inf_nan=False)] = 2.0
     ignore: list[str] = Field(default_factory=list)
+    penalize: Literal["critical", "all"] | None = None
+    penalty: Annotated[Number, Field(gt=0, le=1)] | None = None
+
+
+#: prefix of the observations :meth:`TaskSpec.scoring_spec` adds (one ``age`` per watched signal)
+HEALTH_OBSERVATION = "__health_"
 
 
 class TaskSpec(_Model):
@@ -179,6 +188,97 @@ class TaskSpec(_Model):
                 raise SpecError(f"unknown observation {n!r} in condition {text!r}", where,
                                 _suggest(n, self.observations))
         return cond
+
+    def component_signals(self, name: str) -> list[str]:
+        """The signals component ``name`` reads: through its arcs' observations, their ``when``
+        and its ``enabled_when`` (in that order, each once; a path given as a signal is not
+        counted: a polyline holds its value by design).
+
+        Parameters
+        ----------
+        name : str
+            A component of the spec.
+
+        Returns
+        -------
+        list of str
+        """
+        comp = self.components[name]
+        observed: list[str] = []
+        for _, _, arc in comp.arcs():
+            observed.append(arc.observe)
+            if arc.condition is not None:
+                observed.extend(arc.condition.names)
+        if comp.enabled is not None:
+            observed.extend(comp.enabled.names)
+        return list(dict.fromkeys(self.observations[o].signal for o in observed))
+
+    def health_watches(self) -> list[tuple[str, str]]:
+        """``(component, signal)`` for every signal ``health.penalize`` watches (docs/method.md §4.1).
+
+        Returns
+        -------
+        list of (str, str)
+            Empty without ``health.penalize``; signals in ``health.ignore`` are left out.
+        """
+        mode = self.health.penalize
+        if mode is None:
+            return []
+        return [(cname, addr) for cname, comp in self.components.items() if mode == "all" or comp.critical
+                for addr in self.component_signals(cname) if addr not in self.health.ignore]
+
+    def stale_watch(self, component: str, time: float, health: dict[str, Any]) -> list[str]:
+        """The watched signals of ``component`` whose health penalty is on at ``time``.
+
+        Parameters
+        ----------
+        component : str
+            A component of the spec.
+        time : float
+            Seconds on the update grid.
+        health : dict
+            The ``/confidence/health`` table (``signal``, ``start``, ``end`` of each stale span).
+
+        Returns
+        -------
+        list of str
+            Signals stale for ``stale_after`` or more at ``time`` (empty without ``health.penalize``).
+        """
+        watched = [a for c, a in self.health_watches() if c == component]
+        if not watched or not len(health.get("signal", ())):
+            return []
+        after = float(self.health.stale_after)
+        return [str(a) for a, t0, t1 in zip(health["signal"], health["start"], health["end"], strict=True)
+                if a in watched and t0 + after <= time + 1e-9 and time <= t1 + self.t_step + 1e-9]
+
+    def scoring_spec(self) -> TaskSpec:
+        """The spec the flows are computed from: itself, plus the health penalties if asked.
+
+        With ``health.penalize``, each watched signal gets an observation
+        ``__health_<i>`` (``op: age``, seconds since it last changed, NaN runs included) and its
+        component a penalty ``{shape: step, at: stale_after, max: penalty}`` after its own, so
+        offline and online scoring run the same arcs through the same code.
+
+        Returns
+        -------
+        TaskSpec
+            ``self`` when nothing is watched; else a validated copy (same text and source).
+        """
+        watches = self.health_watches()
+        if not watches:
+            return self
+        data = self.model_dump(exclude_none=True)
+        names: dict[str, str] = {}
+        for addr in dict.fromkeys(a for _, a in watches):
+            names[addr] = f"{HEALTH_OBSERVATION}{len(names)}"
+            data["observations"][names[addr]] = {"signal": addr, "op": "age"}
+        amount = self.tau if self.health.penalty is None else self.health.penalty
+        for cname, addr in watches:
+            data["components"][cname].setdefault("penalties", []).append(
+                {"observe": names[addr], "shape": "step", "at": float(self.health.stale_after), "max": float(amount)})
+        expanded = TaskSpec.model_validate(data)
+        expanded._text, expanded._source = self._text, self._source
+        return expanded
 
     def arc_max(self, arc: ArcSpec) -> float:
         """The arc's maximum amount m (its ``max``, default τ).
