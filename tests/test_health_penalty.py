@@ -81,7 +81,9 @@ def test_without_the_key_nothing_changes():
     spec = _spec(penalize=None)
     assert spec.health_watches() == [] and spec.scoring_spec() is spec
     data = simulate("anbot-blasting", seed=2, duration=20.0, faults=["frozen=robot/manipulability@5:15"])
-    plain = robconf.score(robconf.Log.from_data(data), read_spec("configs/anbot-blasting.yaml"))
+    without = yaml.safe_load(open("configs/anbot-blasting.yaml"))
+    without.pop("health")
+    plain = robconf.score(robconf.Log.from_data(data), read_spec(yaml.safe_dump(without, sort_keys=False)))
     again = robconf.score(robconf.Log.from_data(data), spec)
     np.testing.assert_array_equal(plain.phi, again.phi)
 

@@ -9,6 +9,7 @@ import importlib
 import inspect
 import subprocess
 import sys
+import typing
 from dataclasses import replace
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from roles_helpers import write_scored
 import robconf
 from robconf.exceptions import ParameterError, SpecError
 from robconf.role_change import RoleParams, Roles, RolesSection, compute_roles, role_params
-from robconf.role_change.params import CONSTRAINTS, DEFAULT_T_STEP, RISK_PRESETS, check_overrides
+from robconf.role_change.params import CONSTRAINTS, DEFAULT_T_STEP, RISK_PRESETS, DwellSection, check_overrides
 from robconf.scoring.spec import TaskSpec, read_spec
 
 SPEC = """\
@@ -146,7 +147,10 @@ def test_step_constraints_are_the_model_constraints():
     assert check_overrides({"c_thresh": None, "hysteresis": 1}) == {"hysteresis": 1}
     meta = {type(m).__name__: m for m in RolesSection.model_fields["c_thresh"].metadata}
     assert (meta["Gt"].gt, meta["Lt"].lt) == (0, 1)
-    assert [type(m).__name__ for m in RolesSection.model_fields["min_dwell"].metadata] == ["Ge"]
+    # min_dwell: a number (its bounds from CONSTRAINTS) or the per-direction section, bounded alike
+    number = typing.get_args(RolesSection.model_fields["min_dwell"].annotation)[0]
+    assert [type(m).__name__ for m in typing.get_args(number)[1:]] == ["FieldInfo"]
+    assert [type(m).__name__ for m in DwellSection.model_fields["takeover"].metadata] == ["Ge"]
 
 
 def test_task_spec_object_and_file_agree(tmp_path):

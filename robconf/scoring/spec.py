@@ -267,16 +267,18 @@ class TaskSpec(_Model):
         watches = self.health_watches()
         if not watches:
             return self
-        data = self.model_dump(exclude_none=True)
+        from pydantic import TypeAdapter  # lazy: only specs with a health watch build arcs here
+
+        expanded = self.model_copy(deep=True)  # the parsed conditions come along; nothing re-validated
         names: dict[str, str] = {}
         for addr in dict.fromkeys(a for _, a in watches):
             names[addr] = f"{HEALTH_OBSERVATION}{len(names)}"
-            data["observations"][names[addr]] = {"signal": addr, "op": "age"}
+            expanded.observations[names[addr]] = ObservationSpec.model_validate({"signal": addr, "op": "age"})
         amount = self.tau if self.health.penalty is None else self.health.penalty
+        arc_model: TypeAdapter[Any] = TypeAdapter(ArcSpec)
         for cname, addr in watches:
-            data["components"][cname].setdefault("penalties", []).append(
-                {"observe": names[addr], "shape": "step", "at": float(self.health.stale_after), "max": float(amount)})
-        expanded = TaskSpec.model_validate(data)
+            expanded.components[cname].penalties.append(arc_model.validate_python(
+                {"observe": names[addr], "shape": "step", "at": float(self.health.stale_after), "max": float(amount)}))
         expanded._text, expanded._source = self._text, self._source
         return expanded
 
@@ -420,8 +422,15 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
     """
     errors = exc.errors(include_url=False)
     err = errors[0]
+    dwell = ("constrained-float", "DwellSection")  # roles.min_dwell: a number or {takeover:, handback:}
+    if any(p in dwell for p in err.get("loc", ())):
+        # the error of the form written: inside the mapping when it is one, else the number's
+        mapping = [e for e in errors if "DwellSection" in e.get("loc", ()) and e.get("type") != "model_type"]
+        err = mapping[0] if mapping else next(e for e in errors if "constrained-float" in e.get("loc", ()))
+        errors = [err]
     raw_loc = tuple(err.get("loc", ()))
-    union = ("str", "list[list[float]]")
+    path_union = ("str", "list[list[float]]")
+    union = (*path_union, *dwell)
     loc = tuple(p for p in raw_loc if not (isinstance(p, str) and p in union))
     what = _message(dict(err))
     hint = None
@@ -430,7 +439,7 @@ def spec_error_from_validation(exc: ValidationError, prefix: tuple = (),
         loc, arc_what, hint = in_arc
         what = arc_what or what
     where = _loc_text(prefix + loc) or "spec"
-    if any(isinstance(p, str) and p in union for p in raw_loc):
+    if any(isinstance(p, str) and p in path_union for p in raw_loc):
         # the path union: one message for both alternatives, not pydantic's two
         errors = [e for e in errors if tuple(p for p in e.get("loc", ()) if p not in union) != loc]
         errors.insert(0, err)
