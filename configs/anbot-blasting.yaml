@@ -54,7 +54,7 @@ components:
     weight: 1.0
     penalties:
       # guiding takes 8-18 N; shoving the robot (above 25 N, fully at 45 N) is penalised
-      - {observe: force, shape: linear, zero: 25.0, full: 45.0}
+      - {observe: force, shape: linear, zero: 25.0, full: 45.0, max: 0.05}
     rewards:
       - {observe: force, shape: linear, zero: 25.0, full: 18.0, max: 0.005}
 
@@ -63,7 +63,7 @@ components:
     enabled_when: "blasting > 0.5"   # the angle only matters while grit is flowing
     penalties:
       # a nozzle tilted more than 15° from the wall normal blasts unevenly; fully bad at 30°
-      - {observe: angle, shape: linear, zero: 15.0, full: 30.0}
+      - {observe: angle, shape: linear, zero: 15.0, full: 30.0, max: 0.05}
     rewards:
       - {observe: angle, shape: linear, zero: 15.0, full: 10.0, max: 0.005}
 
@@ -72,7 +72,7 @@ components:
     enabled_when: "blasting > 0.5"
     penalties:
       # more than 3 cm off the path leaves gaps or double-blasts; full penalty at 6 cm
-      - {observe: path_dev, shape: linear, zero: 0.03, full: 0.06}
+      - {observe: path_dev, shape: linear, zero: 0.03, full: 0.06, max: 0.05}
     rewards:
       - {observe: path_dev, shape: linear, zero: 0.03, full: 0.015, max: 0.005}
 
@@ -88,10 +88,16 @@ components:
       - {observe: force_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
 
 confidence:
-  c_min: 0.3        # a perfect critical component with every other one failing leaves C = 0.3
+  # 0 (0.2 had 0.3): with C_min 0.3 one non-critical component at its floor left C at 0.77,
+  # above c_thresh, so shoving, tilting and straying never caused a take-over. Re-tuned in 0.3
+  # on simulated operators (seeds 1-10) with the non-critical penalties at up to 0.05 a step;
+  # validated on seeds 21-40 in docs/validation/anbot-blasting.md.
+  c_min: 0.0
 
 health:
   stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
+  penalize: critical  # a dead sensor of a critical component costs its confidence (docs/method.md §4.1)
+  penalty: 0.1       # per step while stale: the robot takes over within about a second
   ignore: [robot/blast_button]   # a button holds its value by design
 
 roles:

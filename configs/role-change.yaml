@@ -58,6 +58,8 @@ confidence: {c_min: 0.0}              # critical components only: C = φ_accurac
 
 health:
   stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
+  penalize: critical  # a dead sensor of a critical component costs its confidence (docs/method.md §4.1)
+  penalty: 0.1       # per step while stale: the robot takes over within about a second
   ignore: [robot/blast_button]   # a button holds its value by design
 
 roles:

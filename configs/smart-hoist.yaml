@@ -38,7 +38,7 @@ components:
     weight: 1.0
     penalties:
       # walking pace with a patient is 0.3-0.5 m/s; faster than 0.6 m/s is penalised, fully at 0.9
-      - {observe: speed, shape: linear, zero: 0.6, full: 0.9}
+      - {observe: speed, shape: linear, zero: 0.6, full: 0.9, max: 0.06}
     rewards:
       - {observe: speed, shape: linear, zero: 0.6, full: 0.5, max: 0.005}
 
@@ -46,14 +46,14 @@ components:
     weight: 1.0
     penalties:
       # smooth starts and stops stay under 0.5 m/s²; jerks above 0.8 (fully at 1.6) swing the patient
-      - {observe: accel, shape: linear, zero: 0.8, full: 1.6}
+      - {observe: accel, shape: linear, zero: 0.8, full: 1.6, max: 0.06}
     rewards:
       - {observe: accel, shape: linear, zero: 0.8, full: 0.5, max: 0.005}
 
   operator_force:
     weight: 0.5       # force matters, but less than how the hoist moves
     penalties:
-      - {observe: push, shape: linear, zero: 30.0, full: 50.0}
+      - {observe: push, shape: linear, zero: 30.0, full: 50.0, max: 0.06}
     rewards:
       - {observe: push, shape: linear, zero: 30.0, full: 22.0, max: 0.005}
 
@@ -69,10 +69,16 @@ components:
       - {observe: push_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
 
 confidence:
-  c_min: 0.3
+  # 0 (0.2 had 0.3): with C_min 0.3 a non-critical component at its floor could not bring C
+  # below c_thresh, so speeding, jerking and shoving never caused a take-over. Re-tuned in 0.3
+  # on simulated operators (seeds 1-10) with the non-critical penalties at up to 0.06 a step
+  # and c_thresh 0.6; validated on seeds 21-40 in docs/validation/smart-hoist.md.
+  c_min: 0.0
 
 health:
   stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
+  penalize: critical  # a dead sensor of a critical component costs its confidence (docs/method.md §4.1)
+  penalty: 0.1       # per step while stale: the robot takes over within about a second
 
 roles:
-  risk: moderate      # c_thresh 0.4
+  c_thresh: 0.6       # tuned (0.2 had risk: moderate, 0.4): a failing non-critical component must bring C below it

@@ -31,7 +31,7 @@ components:
     enabled_when: "progress > 0.005 and progress < 0.995"
     penalties:
       # the usual pace is ~0.02 /s (50 s for the task); below half of it the operator is stalling
-      - {observe: progress_rate, shape: linear, zero: 0.01, full: 0.0}
+      - {observe: progress_rate, shape: linear, zero: 0.01, full: 0.0, max: 0.05}
     rewards:
       - {observe: progress_rate, shape: linear, zero: 0.01, full: 0.015, max: 0.005}
 
@@ -47,9 +47,9 @@ components:
     weight: 1.0
     penalties:
       # erratic input: stylus faster than 7 cm/s ...
-      - {observe: stylus_speed, shape: linear, zero: 0.07, full: 0.12}
+      - {observe: stylus_speed, shape: linear, zero: 0.07, full: 0.12, max: 0.05}
       # ... or shaking (SD of the vertical velocity above 2 cm/s, fully at 5 cm/s)
-      - {observe: stylus_jitter, shape: linear, zero: 0.02, full: 0.05}
+      - {observe: stylus_jitter, shape: linear, zero: 0.02, full: 0.05, max: 0.05}
     rewards:
       - {observe: stylus_speed, shape: linear, zero: 0.07, full: 0.05, max: 0.005, when: "stylus_jitter < 0.02"}
 
@@ -65,10 +65,16 @@ components:
       - {observe: contact_age, shape: linear, zero: 1.0, full: 0.5, max: 0.01}
 
 confidence:
-  c_min: 0.3
+  # 0 (0.2 had 0.3): with C_min 0.3 a non-critical component at its floor could not bring C
+  # below c_thresh, so stalls and erratic input never caused a take-over. Re-tuned in 0.3 on
+  # simulated operators (seeds 1-10) with the non-critical penalties at up to 0.05 a step;
+  # validated on seeds 21-40 in docs/validation/teleop.md.
+  c_min: 0.0
 
 health:
   stale_after: 2.0  # s: a signal unchanged for longer is reported in /confidence/health
+  penalize: critical  # a dead sensor of a critical component costs its confidence (docs/method.md §4.1)
+  penalty: 0.1       # per step while stale: the robot takes over within about a second
 
 roles:
   risk: moderate

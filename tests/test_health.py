@@ -180,7 +180,7 @@ def test_dead_force_sensor_warns_and_the_robot_takes_over(scenario, caplog):
         assert first["to"] == "robot"
         assert start + stale_after <= first["time"] <= start + stale_after + 2.0
         k = int(np.searchsorted(conf.time, first["time"]))
-        assert conf.C[k] < conf.C[int(np.searchsorted(conf.time, start))] - 0.3  # a real drop
+        assert conf.C[k] < conf.C[int(np.searchsorted(conf.time, start))] - 0.1  # a real drop
 
 
 def test_online_and_stream_equal_offline_on_a_faulted_log():
@@ -296,7 +296,8 @@ def test_normal_operators_lapse_mildly_and_poor_ones_are_worse(scenario):
             conf = robconf.score(robconf.Log.from_data(simulate(scenario, seed=seed, operator=operator)))
             mean[operator] = float(np.mean(conf.C))
             if operator == "normal":
-                assert 0.75 <= conf.C.min() <= 0.98, (seed, conf.C.min())
+                # visible dips, never below the threshold of a take-over (the 0.3 configs, c_min 0)
+                assert conf.spec.roles.c_thresh < conf.C.min() <= 0.98, (seed, conf.C.min())
                 rr = compute_roles(conf.time, conf.C, role_params(conf.spec.roles, conf.spec.t_step))
                 assert len(rr.change_index) == 0, seed
         assert mean["poor"] <= mean["normal"] - 0.1, (seed, mean)

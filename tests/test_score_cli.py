@@ -91,7 +91,8 @@ def test_confidence_group_contents_and_provenance(cli, logs, tmp_path):
     assert json.loads(attrs["parameters"])["task"] == spec.task
     # C recomputed from phi by docs/method.md §4.3, loss by §4.4
     phi = d["phi"]
-    bracket = 0.3 + 0.7 * phi[:, 1:4].mean(axis=1)
+    c_min = float(attrs["c_min"])
+    bracket = c_min + (1 - c_min) * phi[:, 1:4].mean(axis=1)
     np.testing.assert_allclose(d["C"], phi[:, 0] * phi[:, 4] * bracket, atol=1e-12)
     np.testing.assert_allclose(d["loss"][:, 0], phi[:, 4] * bracket - d["C"], atol=1e-12)
     assert set(q) >= {"component", "arc", "dropouts", "stale_s"}
@@ -118,7 +119,7 @@ def test_quality_counts_laser_dropouts(cli, logs, tmp_path):
 def test_spec_from_meta_and_plot(cli, tmp_path):
     from robconf.scoring.spec import bundled_spec_text
 
-    text = bundled_spec_text("teleop").replace("c_min: 0.3", "c_min: 0.5")
+    text = bundled_spec_text("teleop").replace("c_min: 0.0", "c_min: 0.5")
     log = _write(tmp_path / "t.h5", "teleop", "poor", scenario="no-spec-for-this", task_spec=text)
     fig = tmp_path / "conf.png"
     res = cli("score", log, "-o", tmp_path / "s.h5", "--plot", fig, "--json")
@@ -198,7 +199,7 @@ BAD_SPECS = [
      "op norm needs a vector signal"),
     ("scalar op on a vector", "angle: {signal: robot/blast_angle}", "angle: {signal: robot/operator_force}", 3,
      "op value needs a scalar signal"),
-    ("unsorted table x", "{observe: angle, shape: linear, zero: 15.0, full: 30.0}",
+    ("unsorted table x", "{observe: angle, shape: linear, zero: 15.0, full: 30.0, max: 0.05}",
      "{observe: angle, shape: table, x: [15.0, 30.0, 20.0], y: [0, 1, 1]}", 2, "x must be strictly increasing"),
     ("initial outside [0, 1]", "initial: 1.0", "initial: 1.2", 2, "must be <= 1 (components.manipulability.initial"),
     ("unknown shape", "shape: linear, zero: 15.0", "shape: lineal, zero: 15.0", 2, "must be one of"),

@@ -19,8 +19,8 @@
 Operators are human: every operator, normal or poor, has brief, mild lapses (four a minute,
 1.2–2 s each: a push a little too hard, a pose a little too close to a singularity, a pass a
 little off the path ...). Each lapse goes just past the spec's penalty threshold, so
-confidence dips a few hundredths to about a tenth and recovers, without a role change; a poor
-operator's misbehaviour is far larger and longer.
+confidence dips (a few hundredths to about a quarter with the bundled configs) and recovers,
+without a role change; a poor operator's misbehaviour is far larger and longer.
 
 Each log holds the streams at realistic, unrelated rates with small clock jitter and sensor
 noise (and, for the hoist, laser dropouts as NaN). Ground truth in ``/truth``: attr
