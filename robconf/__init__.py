@@ -54,6 +54,9 @@ _LAZY = {
     # the report (docs/method.md §11)
     "build_report": "report",
     "write_report": "report",
+    # the study across logs (docs/method.md §12)
+    "study": "studies",
+    "Study": "studies",
     # logging
     "set_log_level": "_logging",
 }

@@ -40,7 +40,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("analysis domains", ("scoring", "orientation", "reactions", "importers")),
     ("role change", ("role_change",)),
     ("scenarios and live", ("simulation", "live")),
-    ("commands' library layer", ("export", "pipeline", "report", "batch")),
+    ("commands' library layer", ("export", "pipeline", "report", "batch", "studies")),
     ("public API", ("",)),  # robconf/__init__.py
 ]
 
