@@ -15,6 +15,7 @@ COMMANDS = [
     "roles",
     "io_formats",
     "batch",
+    "study",
     "live",
     "replay",
     "report",

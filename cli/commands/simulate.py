@@ -21,6 +21,8 @@ def simulate(
     fault: Annotated[list[str] | None, typer.Option(
         "--fault", help="A sensor fault, repeatable: frozen|stuck|dropout=STREAM/SIGNAL@START:END or "
                         "drift=STREAM:RATE (s per s); recorded in /truth/faults.")] = None,
+    subjects: Annotated[int | None, typer.Option(help="simulate study: subjects per condition.")] = None,
+    conditions: Annotated[str | None, typer.Option(help="simulate study: normal,poor.")] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -53,6 +55,10 @@ def simulate(
         raise UsageError("missing SCENARIO", "robconf simulate", "one of: " + ", ".join(SCENARIOS))
     if output is None:
         raise UsageError("missing output file", "robconf simulate", "give -o FILE")
+    if scenario == "study":  # a folder of logs and design.csv (cli/commands/study.py)
+        from .study import simulate_study_command
+
+        return simulate_study_command(output, seed, duration, subjects, conditions, param, json_out, quiet)
     check_output_path(output)
     options = {}
     for key, text in parse_key_values(param or [], "--set").items():

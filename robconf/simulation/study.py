@@ -18,6 +18,7 @@ import csv
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ..exceptions import UsageError
 
@@ -29,7 +30,7 @@ STUDY_SCENARIOS = ("role-change", "anbot-blasting", "smart-hoist", "teleop")
 
 def simulate_study(folder: str | os.PathLike, *, subjects: int = 10, conditions: Sequence[str] = ("normal", "poor"),
                    scenario: str = "role-change", design: str = "independent", duration: float = 30.0,
-                   seed: int = 0) -> list[Path]:
+                   seed: int = 0, **options: Any) -> list[Path]:
     """Write a simulated study into ``folder`` (created if missing; its parent must exist).
 
     Parameters
@@ -46,6 +47,8 @@ def simulate_study(folder: str | os.PathLike, *, subjects: int = 10, conditions:
         Seconds per log.
     seed : int
         Seed of the first log.
+    **options
+        Further options of the scenario's simulator (``rate`` ...).
 
     Returns
     -------
@@ -84,7 +87,7 @@ def simulate_study(folder: str | os.PathLike, *, subjects: int = 10, conditions:
         for si in range(subjects):
             i = ci * subjects + si
             subject = f"S{(si if design == 'paired' else i) + 1:02d}"
-            data = simulate(scenario, seed=seed + i, operator=condition, duration=float(duration))
+            data = simulate(scenario, seed=seed + i, operator=condition, duration=float(duration), **options)
             data.meta.update(subject=subject, condition=condition, trial=1)
             log = Log.from_data(data, name=f"{subject}-{condition}")
             conf = score(log)
