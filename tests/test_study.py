@@ -245,3 +245,14 @@ def test_metrics_in_the_pool_equal_in_process(small):
     one = robconf.study(ind[:-1], design=ind[-1]).metrics
     two = robconf.study(ind[:-1], design=ind[-1], jobs=2, timeout=120).metrics
     pd.testing.assert_frame_equal(one, two)
+
+
+def test_exact_difference_without_spread_is_p_zero_not_nan():
+    from robconf.studies.stats import _tests
+
+    welch = _tests(np.zeros(5), np.full(5, 2.0), paired=False)[0]
+    assert welch["p"] == 0.0 and welch["statistic"] == -math.inf and "exact" in welch["note"]
+    same = _tests(np.zeros(5), np.zeros(5), paired=False)[0]
+    assert math.isnan(same["p"])
+    paired = _tests(np.zeros(4), np.full(4, 1.0), paired=True)[0]
+    assert paired["p"] == 0.0 and paired["statistic"] == -math.inf

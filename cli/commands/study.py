@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -71,11 +71,11 @@ def simulate_study_command(output: str, seed: int, duration: float | None, subje
     from robconf.exceptions import UsageError
     from robconf.simulation.study import simulate_study
 
-    options = parse_key_values(settings or [], "--set")
+    options: dict[str, Any] = dict(parse_key_values(settings or [], "--set"))
     unknown = sorted(set(options) - {"scenario", "design"})
     if unknown:
         raise UsageError(f"simulate study has no option {unknown[0]!r}", "--set", "scenario=..., design=paired")
-    kwargs: dict = {k: v for k, v in (("subjects", subjects), ("duration", duration)) if v is not None}
+    kwargs: dict[str, Any] = {k: v for k, v in (("subjects", subjects), ("duration", duration)) if v is not None}
     if conditions is not None:
         kwargs["conditions"] = [c.strip() for c in conditions.split(",")]
     written = simulate_study(output, seed=seed, **options, **kwargs)

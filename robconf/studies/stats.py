@@ -110,6 +110,10 @@ def _tests(a: np.ndarray, b: np.ndarray, paired: bool) -> list[dict[str, Any]]:
             t = stats.ttest_rel(a, b)
             out.append({"test": "paired t", "statistic": float(t.statistic), "p": float(t.pvalue),
                         "effect": "hedges g_z", "effect_size": hedges_gz(d)})
+        elif len(d) >= 2 and d[0] != 0:  # every pair differs by the same amount: t's limit, as for Welch
+            out.append({"test": "paired t", "statistic": math.copysign(math.inf, d[0]), "p": 0.0,
+                        "effect": "hedges g_z", "effect_size": math.nan,
+                        "note": "no spread in the differences: the difference is exact"})
         else:
             out.append({"test": "paired t", "statistic": math.nan, "p": math.nan, "effect": "hedges g_z",
                         "effect_size": math.nan, "note": "fewer than 2 pairs or no spread in the differences"})
@@ -125,6 +129,12 @@ def _tests(a: np.ndarray, b: np.ndarray, paired: bool) -> list[dict[str, Any]]:
         t = stats.ttest_ind(a, b, equal_var=False)
         out.append({"test": "welch t", "statistic": float(t.statistic), "p": float(t.pvalue),
                     "effect": "hedges g", "effect_size": hedges_g(a, b)})
+    elif len(a) >= 2 and len(b) >= 2 and a[0] != b[0]:
+        # no spread within either group but different values: t's limit (±inf, p = 0), the
+        # difference is exact (every normal operator 0 role changes, every poor one 2)
+        out.append({"test": "welch t", "statistic": math.copysign(math.inf, a[0] - b[0]), "p": 0.0,
+                    "effect": "hedges g", "effect_size": math.nan,
+                    "note": "no spread within the groups: the difference is exact"})
     else:
         out.append({"test": "welch t", "statistic": math.nan, "p": math.nan, "effect": "hedges g",
                     "effect_size": hedges_g(a, b), "note": "fewer than 2 values in a group or no spread"})
