@@ -256,3 +256,20 @@ def test_exact_difference_without_spread_is_p_zero_not_nan():
     assert math.isnan(same["p"])
     paired = _tests(np.zeros(4), np.full(4, 1.0), paired=True)[0]
     assert paired["p"] == 0.0 and paired["statistic"] == -math.inf
+
+
+def test_report_has_the_study_page_first(small, cli, tmp_path):
+    _, ind, _ = small
+    out = tmp_path / "study"
+    assert cli("study", *ind[:-1], "--design", ind[-1], "-o", out, "-q").exit_code == 0
+    html = tmp_path / "r.html"
+    res = cli("report", ind[0], "--study", out, "-o", html)
+    assert res.exit_code == 0, res.output
+    text = html.read_text()
+    assert text.index('id="study"') < text.index('id="log-')
+    comp = pd.read_csv(out / "comparisons.csv")
+    hits = comp[comp.p_holm < 0.05]
+    assert ("Differences with Holm-corrected p &lt; 0.05" in text) == bool(len(hits))
+    assert text.count("data:image/png;base64") >= 2
+    _one_error(cli("report", ind[0], "--study", tmp_path, "-o", tmp_path / "r2.html"), 3, "study folder")
+    assert not (tmp_path / "r2.html").exists()

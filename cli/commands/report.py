@@ -18,6 +18,7 @@ def report(
     logs: LogsArg,
     output: ReportOutOpt,
     title: TitleOpt = None,
+    study: Annotated[str | None, typer.Option("--study", help="A robconf study folder: its page first.")] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -33,7 +34,7 @@ def report(
 
     from ..output import emit
 
-    result = write_report(logs, output, title=title)
+    result = write_report(logs, output, title=title, study=study)
     summary = {**result.summary(), "output": output}
 
     def render(console) -> None:

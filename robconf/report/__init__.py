@@ -137,7 +137,8 @@ def _log_section(log: Log, ident: str) -> tuple[str, list[tuple[str, str]], dict
     return "".join(parts), children, summary, notes
 
 
-def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None = None) -> Report:
+def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None = None,
+                 study: str | os.PathLike | None = None) -> Report:
     """The report of some logs.
 
     Parameters
@@ -146,6 +147,8 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
         A path that is not a robconf log is skipped with a note (a warning), unless none is one.
     title : str, optional
         The page title (default: "robconf report" and the log name when there is one).
+    study : path-like, optional
+        A folder written by ``robconf study``: its page comes before the per-log sections.
 
     Raises
     ------
@@ -202,6 +205,12 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
         toc.insert(0, ("summary", "Summary across logs", []))
     if report.skipped:
         toc.append(("skipped", "Inputs not read", []))
+    if study is not None:  # the study page first (robconf/report/study.py)
+        from .study import study_section
+
+        html, entry = study_section(study)
+        body.insert(0, html)
+        toc.insert(0, entry)
     if title is None:
         title = "robconf report" + (f": {Path(report.logs[0]).name}" if len(report.logs) == 1 else "")
     created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
@@ -211,7 +220,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
 
 
 def write_report(inputs: Sequence[str | os.PathLike | Log], output: str | os.PathLike, *,
-                 title: str | None = None) -> Report:
+                 title: str | None = None, study: str | os.PathLike | None = None) -> Report:
     """Build the report and write it atomically to ``output`` (checked before anything is read).
 
     Raises
@@ -225,7 +234,7 @@ def write_report(inputs: Sequence[str | os.PathLike | Log], output: str | os.Pat
     if str(output) == "-":
         raise UsageError("a report cannot go to stdout", "-o -", "give a file name such as report.html")
     check_output_path(output, [str(i) for i in inputs if not isinstance(i, Log)])
-    report = build_report(inputs, title=title)
+    report = build_report(inputs, title=title, study=study)
     try:
         write_text_atomic(output, report.html)
     except OSError as exc:
