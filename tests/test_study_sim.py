@@ -12,8 +12,10 @@ import pytest
 
 import robconf
 from robconf.simulation.study import simulate_study
+from robconf.studies import Study
 
 N = 20
+pytestmark = pytest.mark.slow  # 80 simulated, scored, role-changed logs (about 16 s of CPU)
 
 
 @pytest.fixture(scope="module", params=[("role-change", {"rate": 50}), ("anbot-blasting", {"rate": 50})],
@@ -22,7 +24,12 @@ def simulated(request, tmp_path_factory):
     scenario, options = request.param
     folder = tmp_path_factory.mktemp(scenario)
     written = simulate_study(folder, subjects=N, scenario=scenario, duration=20, seed=7, **options)
-    return written[:-1], pd.read_csv(written[-1]), folder
+    # the logs are read once; the other designs regroup the same metrics table
+    return robconf.study(written[:-1], design=written[-1])
+
+
+def _regrouped(s: Study, metrics: pd.DataFrame, by: str) -> Study:
+    return Study(metrics=metrics.reset_index(drop=True), by=[by], curves=s.curves[: len(metrics)])
 
 
 def _p(comp: pd.DataFrame, metric: str, test: str) -> float:
@@ -30,8 +37,7 @@ def _p(comp: pd.DataFrame, metric: str, test: str) -> float:
 
 
 def test_poor_operators_lose_confidence_and_control(simulated):
-    logs, design, _ = simulated
-    s = robconf.study(logs, design=pd.DataFrame(design.assign(file=[str(p) for p in logs])))
+    s = simulated
     comp = s.compare()
     assert set(comp["design"]) == {"independent"}
     assert set(comp[comp.metric == "mean_C"]["n_a"]) == set(comp[comp.metric == "mean_C"]["n_b"]) == {N}
@@ -45,9 +51,9 @@ def test_poor_operators_lose_confidence_and_control(simulated):
 
 def test_paired_design_finds_the_same(simulated):
     """The same logs as a within-subject design: subject i is the i-th normal and the i-th poor log."""
-    logs, design, _ = simulated
-    paired = design.assign(file=[str(p) for p in logs], subject=[f"P{i % N:02d}" for i in range(len(logs))])
-    comp = robconf.study(logs, design=paired).compare()
+    s = simulated
+    paired = s.metrics.assign(subject=[f"P{i % N:02d}" for i in range(len(s.metrics))])
+    comp = _regrouped(s, paired, "condition").compare()
     assert set(comp["design"]) == {"paired"} and set(comp[comp.metric == "mean_C"]["n_a"]) == {N}
     for test in ("paired t", "wilcoxon signed-rank"):
         assert _p(comp, "mean_C", test) < 0.01
@@ -55,11 +61,10 @@ def test_paired_design_finds_the_same(simulated):
 
 
 def test_two_halves_of_one_group_do_not_differ(simulated):
-    logs, design, _ = simulated
-    normal = design.assign(file=[str(p) for p in logs])
-    normal = normal[normal.condition == "normal"].reset_index(drop=True)
-    halves = normal.assign(half=["a" if i < N // 2 else "b" for i in range(len(normal))])
-    s = robconf.study(list(halves.file), design=halves, by="half")
-    comp = s.compare()
+    s = simulated
+    normal = s.metrics[s.metrics.condition == "normal"].reset_index(drop=True)
+    normal.insert(list(normal.columns).index("duration_s"), "half",
+                  ["a" if i < N // 2 else "b" for i in range(len(normal))])  # a design column
+    comp = _regrouped(s, normal, "half").compare()
     assert len(comp) and set(comp[comp.metric == "mean_C"]["n_a"]) == {N // 2}
     assert not (comp["p_holm"] < 0.05).any(), comp[comp["p_holm"] < 0.05][["metric", "test", "p", "p_holm"]]
