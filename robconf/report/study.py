@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from ..exceptions import DataError, UsageError
-from .html import esc, table
+from .html import esc, fmt, table
 
 __all__ = ["study_section"]
 
@@ -79,7 +79,7 @@ def study_section(folder: str | os.PathLike) -> tuple[str, tuple[str, str, list[
                    else "No difference with Holm-corrected p < 0.05; the smallest p")
         parts.append(table(["metric", "groups", "design", "test", "n", "p", "p (Holm)", "effect size"],
                            [[r.metric, f"{r.group_a} vs {r.group_b}", r.design, r.test, f"{r.n_a} / {r.n_b}",
-                             r.p, r.p_holm, f"{r.effect} {r.effect_size:.3g}"] for r in shown.itertuples()],
+                             r.p, r.p_holm, f"{r.effect} {fmt(r.effect_size)}"] for r in shown.itertuples()],
                            caption=caption))
     for name, caption in _FIGURES:
         if (root / "figures" / name).is_file():

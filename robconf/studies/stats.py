@@ -73,6 +73,11 @@ def group_label(key: Any) -> str:
     return " / ".join(str(k) for k in key) if isinstance(key, tuple) else str(key)
 
 
+def _g(v: float) -> str:
+    """A number for a table cell (``–`` for NaN: no value, or one value has no SD)."""
+    return "–" if math.isnan(v) else f"{v:.4g}"
+
+
 def group_table(metrics: pandas.DataFrame, by: list[str], names: list[str]) -> pandas.DataFrame:
     """Per metric and group: n (non-NaN), mean, SD, median, quartiles.
 
@@ -95,8 +100,8 @@ def group_table(metrics: pandas.DataFrame, by: list[str], names: list[str]) -> p
             sd = float(np.std(v, ddof=1)) if n > 1 else math.nan
             med, q1, q3 = (float(x) for x in np.percentile(v, [50, 25, 75])) if n else (math.nan,) * 3
             rows.append({**dict(zip(by, key)), "metric": name, "n": n, "mean": mean, "sd": sd, "median": med,
-                         "q1": q1, "q3": q3, "mean_sd": f"{mean:.4g} ± {sd:.4g}",
-                         "median_iqr": f"{med:.4g} [{q1:.4g}, {q3:.4g}]"})
+                         "q1": q1, "q3": q3, "mean_sd": f"{_g(mean)} ± {_g(sd)}",
+                         "median_iqr": f"{_g(med)} [{_g(q1)}, {_g(q3)}]"})
     return pd.DataFrame(rows)
 
 
