@@ -16,6 +16,7 @@ COMMANDS = [
     "evaluate",
     "io_formats",
     "batch",
+    "study",
     "live",
     "replay",
     "report",

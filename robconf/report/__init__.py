@@ -207,7 +207,8 @@ def _findings_html(sections: list[_Section]) -> str:
                    f"</strong></a>: {esc(' '.join(s.sentences))}</p>" for s in sections)
 
 
-def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None = None) -> Report:
+def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None = None,
+                 study: str | os.PathLike | None = None) -> Report:
     """The report of some logs.
 
     Parameters
@@ -216,6 +217,8 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
         A path that is not a robconf log is skipped with a note (a warning), unless none is one.
     title : str, optional
         The page title (default: "robconf report" and the log name when there is one).
+    study : path-like, optional
+        A folder written by ``robconf study``: its page comes before the per-log sections.
 
     Raises
     ------
@@ -269,6 +272,12 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
         body.append('<section id="skipped"><h2>Inputs not read</h2>' + table(
             ["input", "why"], report.skipped.items()) + "</section>")
         toc.append(("skipped", "Inputs not read", []))
+    if study is not None:  # the study page first (robconf/report/study.py)
+        from .study import study_section
+
+        html, entry = study_section(study)
+        body.insert(0, html)
+        toc.insert(0, entry)
     if title is None:
         title = "robconf report" + (f": {Path(report.logs[0]).name}" if len(report.logs) == 1 else "")
     created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
@@ -278,7 +287,7 @@ def build_report(inputs: Sequence[str | os.PathLike | Log], *, title: str | None
 
 
 def write_report(inputs: Sequence[str | os.PathLike | Log], output: str | os.PathLike, *,
-                 title: str | None = None) -> Report:
+                 title: str | None = None, study: str | os.PathLike | None = None) -> Report:
     """Build the report and write it atomically to ``output`` (checked before anything is read).
 
     Raises
@@ -292,7 +301,7 @@ def write_report(inputs: Sequence[str | os.PathLike | Log], output: str | os.Pat
     if str(output) == "-":
         raise UsageError("a report cannot go to stdout", "-o -", "give a file name such as report.html")
     check_output_path(output, [str(i) for i in inputs if not isinstance(i, Log)])
-    report = build_report(inputs, title=title)
+    report = build_report(inputs, title=title, study=study)
     try:
         write_text_atomic(output, report.html)
     except OSError as exc:
