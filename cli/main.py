@@ -10,6 +10,7 @@ import sys
 import traceback
 
 import typer
+from typer._coercion import RuntimeParam
 from typer.core import TyperGroup
 
 from robconf.exceptions import RobconfError
@@ -39,10 +40,43 @@ _ENVIRONMENT = {errno.ENOENT, errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOT
                 errno.ELOOP, errno.ETXTBSY, errno.EBUSY}
 
 
+class _Plain(RuntimeParam):
+    """A flag's value (``--help``, ``--debug``, a count ``-vv``): a bool or an int by construction."""
+
+    def _coerce_value(self, value, param, ctx):
+        return self.annotation(value)
+
+
+def _plain_flags(params: list) -> list:
+    """Give flags (``--help``, ``--debug``, ``-vv``) a plain coercion instead of typer's pydantic one.
+
+    typer coerces an option's value through a pydantic TypeAdapter built on first use; for a
+    group's own flags that imports pydantic (0.15 s of CPU) before any ``robconf CMD --help`` can
+    print (docs/method.md §8: start fast). A flag's value is a bool or a count by construction.
+    """
+    for param in params:
+        flag = getattr(param, "is_flag", False) or getattr(param, "count", False)
+        annotation = getattr(getattr(param, "type_descriptor", None), "annotation", None)
+        if flag and annotation in (bool, int) and getattr(param, "_runtime_param", ()) is None:
+            param._runtime_param = _Plain(parameter_info=param.type_descriptor.parameter_info, annotation=annotation)
+    return params
+
+
 class RobconfGroup(TyperGroup):
     """Turns every error raised below the top-level group into docs/method.md §8's one-line form."""
 
-    # typer's Context is the subclass of its (vendored, private) click Context that it passes here
+    def get_params(self, ctx: typer.Context) -> list:  # type: ignore[override]
+        return _plain_flags(super().get_params(ctx))
+
+    def resolve_command(self, ctx: typer.Context, args: list[str]):  # type: ignore[override]
+        name, command, rest = super().resolve_command(ctx, args)
+        todo = [command] if command is not None else []
+        while todo:  # a command group's own --help is parsed before its command's: plain too
+            cmd = todo.pop()
+            _plain_flags(cmd.get_params(ctx))
+            todo.extend(getattr(cmd, "commands", {}).values())
+        return name, command, rest
+
     def invoke(self, ctx: typer.Context):  # type: ignore[override]
         from robconf import _inputs
 
