@@ -24,7 +24,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from .._util import parse_address
+from .._util import Index, format_index, index_problem, indexed_shape, parse_address
 from ..exceptions import DataError, UsageError
 from ._guards import (
     H5_ERRORS,
@@ -55,8 +55,8 @@ _TIME_BLOCK = 1 << 20
 class SignalInfo:
     """Where a signal lives and what it looks like.
 
-    ``index`` is the element selected by an address such as ``robot/F_H[2]`` (applied to
-    the axes after time), or ``()`` for the whole signal.
+    ``index`` is the element selected by an address such as ``robot/F_H[2]`` or the range of
+    ``robot/X[7:10]`` (applied to the axes after time), or ``()`` for the whole signal.
 
     Parameters
     ----------
@@ -70,8 +70,8 @@ class SignalInfo:
         The dataset's type.
     unit : str or None
         The ``unit`` attribute.
-    index : tuple of int
-        The selected element.
+    index : tuple of int or slice
+        The selected element or range.
     """
 
     address: str
@@ -80,7 +80,7 @@ class SignalInfo:
     shape: tuple[int, ...]
     dtype: np.dtype
     unit: str | None
-    index: tuple[int, ...] = ()
+    index: Index = ()
 
     @property
     def length(self) -> int:
@@ -90,7 +90,7 @@ class SignalInfo:
     @property
     def element_shape(self) -> tuple[int, ...]:
         """Shape of one sample after the index is applied."""
-        return self.shape[1 + len(self.index):]
+        return indexed_shape(self.index, self.shape[1:])
 
 
 @dataclass
@@ -508,7 +508,7 @@ class LogReader:
             Where it lives and its shape, type and unit.
         """
         literal = address if address.startswith("/") else f"/streams/{address}"
-        index: tuple[int, ...] = ()
+        index: Index = ()
         if "[" in address and self._is_dataset(literal):
             path = address
         else:
@@ -551,13 +551,12 @@ class LogReader:
         if index:
             if len(index) > ds.ndim - 1:
                 raise DataError(
-                    f"index {list(index)} needs a signal with {len(index) + 1} axes, got shape {ds.shape}",
+                    f"index {format_index(index)} needs a signal with {len(index) + 1} axes, got shape {ds.shape}",
                     self._where(data_path),
                 )
-            for axis, (i, size) in enumerate(zip(index, ds.shape[1:])):
-                if i >= size:
-                    raise DataError(f"index {i} out of range for axis {axis + 1} of size {size}",
-                                    self._where(data_path))
+            problem = index_problem(index, tuple(ds.shape[1:]))
+            if problem:
+                raise DataError(problem, self._where(data_path))
         unit = decode(ds.attrs.get("unit", None))
         return SignalInfo(address, time_path, data_path, tuple(ds.shape), ds.dtype, unit, index)
 

@@ -141,8 +141,9 @@ def check_channels(spec: Any, stream: str, signals: Mapping[str, Sequence[int]],
             raise DataError(f"no channel for {address} (read by observation {name!r})", where,
                             "signals found: " + ", ".join(sorted(signals)) + "; map one with STREAM/SIGNAL=CHANNEL")
         n = len(signals[signal])
-        if idx and (n == 1 or idx[0] >= n):
-            raise DataError(f"{obs.signal} needs at least {idx[0] + 1} channels, the stream gives {address} {n}",
+        need = (idx[0].stop if isinstance(idx[0], slice) else idx[0] + 1) if idx else 0
+        if idx and (n == 1 or need > n):
+            raise DataError(f"{obs.signal} needs at least {need} channels, the stream gives {address} {n}",
                             where, "map more channels to it")
         path = getattr(obs, "path", None)
         if obs.op == "distance_to_path" and not isinstance(path, str) and path is not None and not idx:

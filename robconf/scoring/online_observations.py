@@ -15,7 +15,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from .._util import parse_address
+from .._util import Index, format_index, index_problem, indexed_shape, parse_address
 from ..exceptions import DataError, UsageError
 from . import observations as _obs
 
@@ -119,7 +119,7 @@ class OnlineObservations:
         self.spec = spec
         self.t_step = float(spec.t_step)
         self._obs = dict(spec.observations)
-        self._signal_of: dict[str, tuple[str, tuple[int, ...]]] = {}
+        self._signal_of: dict[str, tuple[str, Index]] = {}
         self._params: dict[str, dict[str, Any]] = {}
         given = dict(paths or {})
         for name, obs in self._obs.items():
@@ -292,10 +292,10 @@ class OnlineObservations:
         for name, (sig, idx) in self._signal_of.items():
             if sig != key:
                 continue
-            if len(idx) > len(shape) or any(i >= s for i, s in zip(idx, shape)):
-                raise DataError(f"signal {key!r} samples of shape {shape} have no element {list(idx)}",
+            if index_problem(idx, shape):
+                raise DataError(f"signal {key!r} samples of shape {shape} have no element {format_index(idx)}",
                                 f"observations.{name}.signal")
-            _obs.check_element_shape(name, self._obs[name], shape[len(idx):])
+            _obs.check_element_shape(name, self._obs[name], indexed_shape(idx, shape))
 
     def _lasts(self) -> list[float]:
         """Each signal's last sample time (all are known once t0 is)."""
@@ -330,8 +330,8 @@ class OnlineObservations:
         sig, idx = self._signal_of[name]
         t, v = arrays[sig]
         if idx:
-            if v.ndim < 1 + len(idx) or any(i >= s for i, s in zip(idx, v.shape[1:])):
-                raise DataError(f"index {list(idx)} out of range for samples of shape {v.shape[1:]}",
+            if index_problem(idx, v.shape[1:]):
+                raise DataError(f"index {format_index(idx)} out of range for samples of shape {v.shape[1:]}",
                                 f"observations.{name}.signal = {obs.signal}")
             v = v[(slice(None),) + idx]
         op = obs.op_class

@@ -48,7 +48,9 @@ __all__ = ["Op", "OpParam", "OPS", "SIGNAL_ADDRESS", "op_class"]
 Number = float  # strict mode: int and float accepted, strings and booleans are not
 
 #: a signal address: ``stream/signal``, ``stream/signal[i, j]`` or ``/group/dataset``
-SIGNAL_ADDRESS = re.compile(r"^(?:[^/\[\]\s]+/[^/\[\]\s]+|/[^\[\]\s]+)(?:\[\s*\d+(?:\s*,\s*\d+)*\s*\])?$")
+#: an element ``i`` or a range ``a:b`` (docs/method.md §4.1) per axis after time
+SIGNAL_ADDRESS = re.compile(r"^(?:[^/\[\]\s]+/[^/\[\]\s]+|/[^\[\]\s]+)"
+                            r"(?:\[\s*\d+(?:\s*:\s*\d+)?(?:\s*,\s*\d+(?:\s*:\s*\d+)?)*\s*\])?$")
 
 #: every registered op by name, in definition order (the order of the spec's choices)
 OPS: dict[str, type[Op]] = {}

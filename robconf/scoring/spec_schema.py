@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, create_model
 
-from ..exceptions import SpecError
+from .._util import parse_address
+from ..exceptions import SpecError, UsageError
 from .conditions import Condition
 from .ops import OPS, SIGNAL_ADDRESS, Op
 from .shapes import SHAPES, Shape, bind_shape
@@ -121,7 +122,11 @@ def check_observation(obs: ObservationSpec, base: str) -> None:
     """
     if not SIGNAL_ADDRESS.match(obs.signal.strip()):
         raise SpecError(f"bad signal address {obs.signal!r}", f"{base}.signal",
-                        "use stream/signal, stream/signal[i] or /group/dataset")
+                        "use stream/signal, stream/signal[i], stream/signal[a:b] or /group/dataset")
+    try:
+        parse_address(obs.signal)  # a range a:b with b <= a selects nothing
+    except UsageError as exc:
+        raise SpecError(exc.what, f"{base}.signal", exc.hint) from None
     op = obs.op_class
     takes = [k for k, p in op.params.items() if p.required] + [k for k, p in op.params.items() if not p.required]
     for key in _OP_KEYS:
