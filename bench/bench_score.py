@@ -13,13 +13,19 @@ Scores at t_step = 0.1 s (288,000 steps) and 0.01 s (2.88 M steps) and prints se
 
 and the ratio to a plain per-step Python loop (one pass over the steps doing the sampling,
 ops, shapes, conditions, φ, C and loss of docs/method.md §4 per step; at 2.88 M steps it is timed on
-the first 10 % and scaled). Usage: ``python bench/bench_score.py [--hours 8]``.
+the first 10 % and scaled) (``--detail``).
+
+By default it benches ``robconf score LOG -o OUT`` as a process (start-up included) on three specs
+of different shape, each alternated with the I/O floor of :mod:`bench._floor` in the same run
+(target: at most 1.5x): the bench's own (:data:`SPEC`), a 5-component spec using every op
+(:data:`EVERY_OP`) and a vector-heavy one (:data:`VECTORS`: norms, ranges, paths, ages of
+vector signals). ``--profile NAME`` prints the cProfile of one spec's run instead.
+Usage: ``python bench/bench_score.py [--hours 8] [--rounds 3] [--detail] [--profile every_op]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import math
 import os
 import resource
@@ -28,10 +34,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _floor import floor, io_floor, load, run_measured  # noqa: E402
 
 from robconf.base import run_step  # noqa: E402
 from robconf.io import open_log, write_log  # noqa: E402
@@ -68,6 +76,82 @@ components:
     penalties: [{{observe: path_dev, shape: linear, zero: 0.03, full: 0.06}}]
     rewards: [{{observe: path_dev, shape: linear, zero: 0.03, full: 0.015, max: 0.005, when: "force < 30"}}]
 confidence: {{c_min: 0.3}}
+"""
+
+
+#: five components reading every op (value, abs, norm, delta, rate, accel, deviation,
+#: distance_to_path, moving_mean, moving_std, age), conditions on several of them
+EVERY_OP = """
+task: bench-every-op
+t_step: 0.1
+tau: 0.02
+observations:
+  mu: {signal: robot/manipulability}
+  mu_rate: {signal: robot/manipulability, op: rate}
+  mu_delta: {signal: robot/manipulability, op: delta}
+  mu_accel: {signal: robot/manipulability, op: accel}
+  mu_std: {signal: robot/manipulability, op: moving_std, window: 2.0}
+  force: {signal: robot/operator_force, op: norm}
+  force_age: {signal: robot/operator_force, op: age, tol: 0.01}
+  path_dev: {signal: robot/blast_point, op: distance_to_path, path: [[0, 0], [1.2, 0], [1.2, 0.25], [0, 0.25]]}
+  angle_dev: {signal: robot/blast_angle, op: deviation, expected: 5}
+  angle_abs: {signal: robot/blast_angle, op: abs}
+  angle_mean: {signal: robot/blast_angle, op: moving_mean, window: 1.0}
+  blasting: {signal: robot/blast_button}
+components:
+  manipulability:
+    critical: true
+    penalties: [{observe: mu, shape: linear, zero: 0.06, full: 0.03},
+                {observe: mu_rate, shape: linear, zero: -0.01, full: -0.05, when: "mu < 0.08"}]
+    rewards: [{observe: mu, shape: linear, zero: 0.06, full: 0.08, max: 0.005}]
+  smoothness:
+    penalties: [{observe: mu_std, shape: exponential, zero: 0.002, full: 0.01},
+                {observe: mu_accel, shape: band, low: -1, high: 1, margin: 2}]
+    rewards: [{observe: mu_delta, shape: gaussian, center: 0, sigma: 0.001, max: 0.002}]
+  operator_force:
+    penalties: [{observe: force, shape: sigmoid, mid: 35, width: 5},
+                {observe: force_age, shape: step, at: 1.0}]
+    rewards: [{observe: force, shape: linear, zero: 25, full: 18, max: 0.005}]
+  blasting_angle:
+    enabled_when: "blasting > 0.5"
+    penalties: [{observe: angle_dev, shape: table, x: [0, 5, 10, 20], y: [0, 0.1, 0.5, 1]}]
+    rewards: [{observe: angle_mean, shape: gaussian, center: 5, sigma: 5, max: 0.005},
+              {observe: angle_abs, shape: constant, max: 0.0001, when: "angle_abs < 10"}]
+  path_variation:
+    enabled_when: "blasting > 0.5 and force < 40"
+    penalties: [{observe: path_dev, shape: linear, zero: 0.03, full: 0.06}]
+    rewards: [{observe: path_dev, shape: linear, zero: 0.03, full: 0.015, max: 0.005, when: "force < 30"}]
+confidence: {c_min: 0.3}
+"""
+
+#: vector signals: norms of whole vectors and of ranges, paths of ranges, ages of vectors
+VECTORS = """
+task: bench-vectors
+t_step: 0.1
+tau: 0.02
+observations:
+  force: {signal: robot/operator_force, op: norm}
+  force_xy: {signal: "robot/operator_force[0:2]", op: norm}
+  force_z: {signal: "robot/operator_force[2]"}
+  force_age: {signal: robot/operator_force, op: age, tol: 0.01}
+  point_age: {signal: robot/blast_point, op: age, tol: 0.001}
+  path_dev: {signal: robot/blast_point, op: distance_to_path, path: [[0, 0], [1.2, 0], [1.2, 0.25], [0, 0.25]]}
+  x_dev: {signal: "robot/blast_point[0:1]", op: distance_to_path, path: [[0], [1.2]]}
+  point: {signal: robot/blast_point, op: norm}
+components:
+  force:
+    penalties: [{observe: force, shape: linear, zero: 25, full: 45},
+                {observe: force_xy, shape: linear, zero: 20, full: 40}]
+    rewards: [{observe: force_z, shape: band, low: 2, high: 6, margin: 2, max: 0.005}]
+  sensors:
+    critical: true
+    penalties: [{observe: force_age, shape: step, at: 1.0}, {observe: point_age, shape: step, at: 1.0}]
+    rewards: [{observe: force_age, shape: step, at: 0.5, above: false, max: 0.005}]
+  path:
+    penalties: [{observe: path_dev, shape: linear, zero: 0.03, full: 0.06},
+                {observe: x_dev, shape: linear, zero: 0.05, full: 0.1}]
+    rewards: [{observe: point, shape: linear, zero: 0.5, full: 1.0, max: 0.005}]
+confidence: {c_min: 0.3}
 """
 
 
@@ -214,25 +298,6 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def io_floor(src: Path, dest: Path) -> None:
-    """Read every dataset of ``src`` with h5py, SHA-256 it, copy the file to ``dest`` (fsync, rename)."""
-    digest = hashlib.sha256()
-    tmp = dest.with_name(f".{dest.name}.tmp")
-    with h5py.File(src, "r") as f, h5py.File(tmp, "w") as out:
-        def read_hash(name: str, obj: object) -> None:
-            if isinstance(obj, h5py.Dataset):
-                digest.update(np.ascontiguousarray(obj[()]).data)
-
-        f.visititems(read_hash)
-        for key, value in f.attrs.items():
-            out.attrs[key] = value
-        for name in f:
-            f.copy(f[name], out, name=name)
-    with open(tmp, "rb+") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, dest)
-
-
 def read_signals(path: Path, spec) -> None:
     """What score reads of the log, through the validated, hashing reader."""
     with open_log(path) as reader:
@@ -247,11 +312,85 @@ def timed(fn, *args, **kwargs):
     return time.perf_counter() - t, time.process_time() - c, out
 
 
+def write_bench_log(path: Path, hours: float) -> dict:
+    signals = make_signals(hours)
+    robot = Stream(signals["robot/manipulability"][0], {k.split("/")[1]: v for k, (_, v) in signals.items()})
+    write_log(path, LogData({"robot": robot}, {"scenario": "bench"}))
+    os.sync()  # the log just written is not flushed while the floor and score are timed
+    return signals
+
+
+#: the three specs benched against the floor
+SPECS = {"bench": SPEC.format(t_step=0.1), "every_op": EVERY_OP, "vectors": VECTORS}
+
+
+def score_cmd(path: Path, spec_file: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "robconf_cli.main", "score", str(path), "--task", str(spec_file), "-o", str(out),
+            "--quiet"]
+
+
+def against_floor(hours: float, rounds: int, names: list[str]) -> None:
+    """``robconf score`` as a process on each spec, alternated with the floor, best of ``rounds``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        path, out, copy = folder / "bench.h5", folder / "scored.h5", folder / "copy.h5"
+        t = time.perf_counter()
+        write_bench_log(path, hours)
+        print(f"log: {hours:g} h at 100 Hz, 5 signals, {path.stat().st_size / 1e6:.0f} MB "
+              f"({time.perf_counter() - t:.0f} s to write); {load()}", flush=True)
+        print(f"{'spec':10s} {'score wall':>10s} {'CPU':>7s} {'RSS MB':>7s} | {'floor wall':>10s} {'CPU':>7s} | "
+              f"{'ratio wall':>10s} {'CPU':>6s} | load")
+        for name in names:
+            spec_file = folder / f"{name}.yaml"
+            spec_file.write_text(SPECS[name])
+            floors, scores = [], []
+            for _ in range(rounds):
+                floors.append(floor(path, copy))
+                scores.append(run_measured(score_cmd(path, spec_file, out)))
+                out.unlink(missing_ok=True)
+            fw, fc = min(f["wall"] for f in floors), min(f["cpu"] for f in floors)
+            sw, sc = min(r["wall"] for r in scores), min(r["cpu"] for r in scores)
+            rss = max(r["rss"] for r in scores)
+            print(f"{name:10s} {sw:9.2f}s {sc:6.2f}s {rss:7.0f} | {fw:9.2f}s {fc:6.2f}s | {sw / fw:9.2f}x "
+                  f"{sc / fc:5.2f}x | {os.getloadavg()[0]:.1f}", flush=True)
+        print(f"(best of {rounds} runs each, alternated; target <= 1.5x the floor)")
+
+
+def profile(hours: float, name: str) -> None:
+    """cProfile of score on one spec, in this process (the imports counted once)."""
+    import cProfile
+    import pstats
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path, out = Path(tmp) / "bench.h5", Path(tmp) / "scored.h5"
+        write_bench_log(path, hours)
+        spec = read_spec(SPECS[name])
+        prof = cProfile.Profile()
+        prof.enable()
+        run_step(Score(task=spec), path, out)
+        prof.disable()
+        pstats.Stats(prof).sort_stats("tottime").print_stats(25)
+
+
 def main() -> None:
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (wall times scale with the load)")
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=8.0)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--spec", action="append", choices=list(SPECS), help="bench only these (default: all three)")
+    ap.add_argument("--detail", action="store_true", help="the in-process breakdown on the bench's own spec")
+    ap.add_argument("--profile", choices=list(SPECS), help="print the cProfile of one spec's run")
     args = ap.parse_args()
+    if args.profile:
+        profile(args.hours, args.profile)
+    elif args.detail:
+        detail(args.hours)
+    else:
+        against_floor(args.hours, args.rounds, args.spec or list(SPECS))
+
+
+def detail(hours: float) -> None:
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (wall times scale with the load)")
+    args = argparse.Namespace(hours=hours)
     t = time.perf_counter()
     signals = make_signals(args.hours)
     n = len(signals["robot/manipulability"][0])
