@@ -285,14 +285,67 @@ def change_times(t: np.ndarray, v: np.ndarray, tol: float = 0.0,
         last = np.maximum.accumulate(np.where(changed, np.arange(n), -1))
         times = np.where(last >= 0, t[np.maximum(last, 0)], state.time)
         return times, ChangeState(flat[-1].copy(), float(times[-1]))
-    # a deadband is sequential (each change moves the reference): a loop on Python floats
-    times_list = []
-    ref, t_ref = state.ref.tolist(), state.time
-    for ti, row in zip(t.tolist(), flat.tolist()):
-        if _moved(row, ref, tol):
-            ref, t_ref = row, ti
-        times_list.append(t_ref)
-    return np.array(times_list, dtype=np.float64), ChangeState(np.array(ref, dtype=np.float64), t_ref)
+    changed = _deadband_changes(flat, state.ref, tol)
+    last = np.maximum.accumulate(np.where(changed, np.arange(n), -1))
+    times = np.where(last >= 0, t[np.maximum(last, 0)], state.time)
+    ref = flat[last[-1]].copy() if last[-1] >= 0 else state.ref
+    return times, ChangeState(ref, float(times[-1]))
+
+
+#: after this many samples without a change, the walk searches ahead with numpy instead of
+#: one Python comparison per sample (cheaper only when changes are rare)
+_QUIET = 32
+
+
+def _deadband_changes(flat: np.ndarray, ref0: np.ndarray, tol: float) -> np.ndarray:
+    """Which samples move the signal by more than ``tol`` from the value at the last change.
+
+    A deadband is sequential (each change moves the reference), but most samples are decided
+    without it: after any sample, every element is within ``tol`` of the reference (or it would
+    have been a change) with the same NaN pattern, so a sample that differs from the previous one
+    by more than 2·tol (with a margin far above rounding), or in its NaN pattern, is a change
+    whatever the reference. Only the runs of other samples are walked, each from the change just
+    before it: sample by sample while changes are frequent, in blocks that double through a
+    quiet stretch. The comparisons are those of
+    :func:`_moved`, so the result is the per-sample loop's exactly.
+    """
+    n = len(flat)
+    nan = np.isnan(flat)
+    sure = np.zeros(n, dtype=bool)
+    if n > 1:
+        with np.errstate(invalid="ignore"):
+            step = np.abs(flat[1:] - flat[:-1]) > 2.0 * tol * (1.0 + 1e-7)
+        sure[1:] = (step | (nan[1:] != nan[:-1])).any(axis=1)
+    changed = sure.copy()
+    undecided = ~sure
+    if not undecided.any():
+        return changed
+    edges = np.diff(np.r_[0, undecided.view(np.int8), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    for a, b in zip(starts.tolist(), stops.tolist()):
+        ref = (flat[a - 1] if a > 0 else ref0).tolist()
+        rows = flat[a:b].tolist()
+        j, quiet = a, 0
+        while j < b:
+            if quiet < _QUIET:  # changes are frequent here: one sample at a time
+                if _moved(rows[j - a], ref, tol):
+                    changed[j], ref, quiet = True, rows[j - a], 0
+                else:
+                    quiet += 1
+                j += 1
+                continue
+            # a quiet stretch (a frozen or slow signal): search ahead in blocks that double
+            width, ref_a = _QUIET, np.asarray(ref, dtype=np.float64)
+            while j < b:
+                block = flat[j:min(b, j + width)]
+                with np.errstate(invalid="ignore"):
+                    moved = ((np.isnan(block) != np.isnan(ref_a)) | (np.abs(block - ref_a) > tol)).any(axis=1)
+                if moved.any():
+                    k = j + int(np.argmax(moved))
+                    changed[k], ref, quiet, j = True, rows[k - a], 0, k + 1
+                    break
+                j, width = j + len(block), width * 2
+    return changed
 
 
 def sample_age(t: np.ndarray, changes: np.ndarray, grid: np.ndarray) -> np.ndarray:
