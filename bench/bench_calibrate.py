@@ -3,12 +3,13 @@
 For each length in ``--gigabytes`` (default 0.5 and 2 GB of uint8 32x32 frames) writes a raw
 log chunk by chunk in a temporary folder, then times, each in a subprocess, end to end:
 
-- the **floor**: plain h5py reading the raw counts in chunks with SHA-256, then copying the
+- the **floor** (:mod:`bench._floor`, shared with ``bench_score.py``): plain h5py reading the
+  raw counts in chunks with SHA-256, then copying the
   file with h5py into a temporary file, fsync and rename (what an apply to a new file cannot
   avoid);
 - ``robconf calibrate apply LOG -o OUT`` (features and the calibration; target <= 1.25x the floor);
-- ``robconf calibrate apply COPY --in-place`` on a copy of the log (target <= 1.25x the floor's
-  read + SHA-256 part alone, as in place copies nothing);
+- ``robconf calibrate apply COPY --in-place`` on a copy of the log (an atomic rewrite like
+  ``-o``, docs/method.md §2: target <= 1.25x the same floor);
 
 with the child's CPU time and peak RSS (polled; target < 300 MB), and the load average.
 ``--cube`` adds ``--pressure float32`` and ``float16`` runs; ``--compression-gigabytes`` the
@@ -20,15 +21,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _floor  # noqa: E402
+from _floor import run_measured  # noqa: E402
 
 from robconf.calibration import Calibration, LoadRecording, fit_calibration
 from robconf.io import Provenance, write_log, write_result
@@ -83,70 +87,9 @@ def make_calibration(folder: Path) -> Path:
     return path
 
 
-def _run_measured(cmd: list[str]) -> dict:
-    """Run ``cmd``; wall seconds, CPU seconds, peak RSS in MB (polled every 20 ms).
-
-    The child's ``ru_maxrss`` is not used: after fork it counts the parent's pages too.
-    """
-    import psutil
-
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    ps = psutil.Process(proc.pid)
-    peak = 0
-    while proc.poll() is None:
-        try:
-            peak = max(peak, ps.memory_info().rss)
-        except psutil.Error:
-            break
-        time.sleep(0.02)
-    err = proc.stderr.read() if proc.stderr else ""
-    proc.wait()
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd[:6])} ... failed: {err}")
-    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
-    return {"wall": wall, "cpu": cpu, "rss": peak / 2 ** 20, "stderr": err}
-
-
-#: The floor, in a child of its own (its start-up counted, as the apply's is): read + SHA-256 of
-#: the raw counts with h5py, then an h5py copy of the whole file, fsync, rename. Prints the
-#: seconds of each part on stderr.
-_FLOOR = """
-import hashlib, os, sys, time
-t0 = time.perf_counter()
-import h5py
-src, dest, copy = sys.argv[1], sys.argv[2], sys.argv[3] == "copy"
-with h5py.File(src, "r") as f:
-    ds = f["streams/grip/pressure"]
-    h = hashlib.sha256()
-    step = max(ds.chunks[0], (32 << 20) // (ds.shape[1] * ds.shape[2]) // ds.chunks[0] * ds.chunks[0])
-    for i in range(0, ds.shape[0], step):
-        h.update(ds[i:i + step].data)
-    t1 = time.perf_counter()
-    if copy:
-        tmp = dest + ".tmp"
-        with h5py.File(tmp, "w") as out:
-            for key, value in f.attrs.items():
-                out.attrs[key] = value
-            for key in f:
-                f.copy(f[key], out, name=key)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, dest)
-t2 = time.perf_counter()
-print(f"{t1 - t0:.3f} {t2 - t1:.3f}", file=sys.stderr)
-"""
-
-
 def floor(raw: Path, dest: Path, copy: bool) -> dict:
-    """The I/O floor (read + SHA-256, and with ``copy`` the h5py copy + fsync + rename)."""
-    res = _run_measured([sys.executable, "-c", _FLOOR, str(raw), str(dest), "copy" if copy else "read"])
-    read_s, copy_s = (float(x) for x in res["stderr"].split())
-    dest.unlink(missing_ok=True)
-    return {**res, "read": read_s, "copy": copy_s}
+    """The I/O floor of :mod:`bench._floor` on the raw counts (read + SHA-256, with ``copy`` the copy too)."""
+    return _floor.floor(raw, dest, copy, datasets=["streams/grip/pressure"])
 
 
 def apply(raw: Path, cal: Path, out: Path | None, extra: list[str]) -> dict:
@@ -154,7 +97,7 @@ def apply(raw: Path, cal: Path, out: Path | None, extra: list[str]) -> dict:
     target = ["--in-place"] if out is None else ["-o", str(out)]
     cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
            *target, "--quiet", *extra]
-    res = _run_measured(cmd)
+    res = run_measured(cmd)
     res["size"] = (out or raw).stat().st_size / 1e6
     if out is not None:
         out.unlink()
@@ -189,7 +132,8 @@ def bench_size(folder: Path, cal: Path, gigabytes: float, cube: bool) -> dict:
     with open(copy, "rb+") as fh:  # on the disk before the timing, as the raw log is
         os.fsync(fh.fileno())
     ip = apply(copy, cal, None, [])
-    print(_line("apply --in-place", ip, raw_mb, rh["wall"], "read + SHA-256"), flush=True)
+    # docs/method.md §2: --in-place is an atomic rewrite, so its floor is the copying one too
+    print(_line("apply --in-place", ip, raw_mb, fl["wall"], "the floor"), flush=True)
     copy.unlink()
     figures = {"raw_mb": raw_mb, "floor": fl, "apply": ap, "read_hash": rh, "in_place": ip}
     if cube:
@@ -215,7 +159,7 @@ def compression_table(folder: Path, cal: Path, gigabytes: float) -> None:
         outs[comp] = folder / f"out_{comp}.h5"
         cmd = [sys.executable, "-m", "robconf_cli.main", "calibrate", "apply", str(raw), "--calibration", str(cal),
                "-o", str(outs[comp]), "--quiet", "--pressure", "float32", "--compression", comp]
-        res = _run_measured(cmd)
+        res = run_measured(cmd)
         print(_line(f"apply --compression {comp}", res, raw_mb)
               + f"  output {outs[comp].stat().st_size / 1e6:.0f} MB", flush=True)
     with open_log(outs["none"]) as ref:
@@ -242,10 +186,12 @@ def main() -> int:
         cal = make_calibration(folder)
         print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}", flush=True)
         results = {gb: bench_size(folder, cal, gb, args.cube) for gb in sizes}
-        print("targets: apply <= 1.25x floor, --in-place <= 1.25x read + SHA-256, peak RSS < 300 MB")
+        print("targets: apply and --in-place <= 1.25x the floor (read + SHA-256 + copy), peak RSS < 300 MB")
         for gb, r in results.items():
             print(f"  {gb:g} GB: apply {r['apply']['wall'] / r['floor']['wall']:.2f}x, in place "
-                  f"{r['in_place']['wall'] / r['read_hash']['wall']:.2f}x, peak RSS "
+                  f"{r['in_place']['wall'] / r['floor']['wall']:.2f}x "
+                  f"(CPU {r['apply']['cpu'] / r['floor']['cpu']:.2f}x, "
+                  f"{r['in_place']['cpu'] / r['floor']['cpu']:.2f}x), peak RSS "
                   f"{max(r['apply']['rss'], r['in_place']['rss']):.0f} MB")
         if args.compression_gigabytes > 0:
             compression_table(folder, cal, args.compression_gigabytes)
