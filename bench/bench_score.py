@@ -20,7 +20,8 @@ of different shape, each alternated with the I/O floor of :mod:`bench._floor` in
 (target: at most 1.5x): the bench's own (:data:`SPEC`), a 5-component spec using every op
 (:data:`EVERY_OP`) and a vector-heavy one (:data:`VECTORS`: norms, ranges, paths, ages of
 vector signals). ``--profile NAME`` prints the cProfile of one spec's run instead.
-Usage: ``python bench/bench_score.py [--hours 8] [--rounds 3] [--detail] [--profile every_op]``.
+``--rss 1,8,24`` prints the peak RSS of ``score`` at those lengths instead.
+Usage: ``python bench/bench_score.py [--hours 8] [--rounds 3] [--detail] [--profile every_op] [--rss 1,8,24]``.
 """
 
 from __future__ import annotations
@@ -356,6 +357,24 @@ def against_floor(hours: float, rounds: int, names: list[str]) -> None:
         print(f"(best of {rounds} runs each, alternated; target <= 1.5x the floor)")
 
 
+def rss_table(hours_list: list[float], names: list[str]) -> None:
+    """Peak RSS of ``robconf score`` (a process) on logs of each length (docs/method.md §8: flat)."""
+    print(f"peak RSS of robconf score, 100 Hz, 5 signals; {load()}")
+    print(f"{'hours':>6s} {'log MB':>7s} " + " ".join(f"{n:>10s}" for n in names))
+    for hours in hours_list:
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(tmp)
+            path, out = folder / "bench.h5", folder / "scored.h5"
+            write_bench_log(path, hours)
+            cells = []
+            for name in names:
+                spec_file = folder / f"{name}.yaml"
+                spec_file.write_text(SPECS[name])
+                cells.append(run_measured(score_cmd(path, spec_file, out))["rss"])
+                out.unlink(missing_ok=True)
+            print(f"{hours:6g} {path.stat().st_size / 1e6:7.0f} " + " ".join(f"{c:8.0f}MB" for c in cells), flush=True)
+
+
 def profile(hours: float, name: str) -> None:
     """cProfile of score on one spec, in this process (the imports counted once)."""
     import cProfile
@@ -379,8 +398,11 @@ def main() -> None:
     ap.add_argument("--spec", action="append", choices=list(SPECS), help="bench only these (default: all three)")
     ap.add_argument("--detail", action="store_true", help="the in-process breakdown on the bench's own spec")
     ap.add_argument("--profile", choices=list(SPECS), help="print the cProfile of one spec's run")
+    ap.add_argument("--rss", default=None, help="peak-RSS table at these lengths in hours, e.g. 1,8,24")
     args = ap.parse_args()
-    if args.profile:
+    if args.rss:
+        rss_table([float(h) for h in args.rss.split(",")], args.spec or list(SPECS))
+    elif args.profile:
         profile(args.hours, args.profile)
     elif args.detail:
         detail(args.hours)
