@@ -17,7 +17,8 @@ app = typer.Typer(help="Task specs: validate one (check) or fit its expected val
 TaskArg = Annotated[Path, typer.Argument(help="Task spec (YAML).", metavar="TASK")]
 CheckLogOpt = Annotated[str | None, typer.Option(
     "--log", help="Also check that every signal the spec names exists in this log with a usable shape.")]
-NormalLogArg = Annotated[str, typer.Argument(help="A log of normal behaviour ('-' reads stdin).", metavar="NORMAL_LOG")]
+NormalLogArg = Annotated[list[str], typer.Argument(
+    help="Logs of normal behaviour, pooled ('-' reads one from stdin).", metavar="NORMAL_LOG...")]
 PercentilesOpt = Annotated[str | None, typer.Option(
     "--percentiles", metavar="LOW,HIGH", help="Expected range as LOW,HIGH percentiles (default 1,99).")]
 
@@ -89,7 +90,7 @@ def _percentiles(text: str) -> tuple[float, float]:
 @app.command("fit")
 def fit(
     task: TaskArg,
-    normal_log: NormalLogArg,
+    normal_logs: NormalLogArg,
     output: OutputOpt = None,
     percentiles: PercentilesOpt = None,
     json_out: JsonOpt = False,
@@ -97,28 +98,34 @@ def fit(
 ) -> None:
     """Fit the expected values of the robot's observations (thesis ch. 4.4.3) from normal data.
 
-    Computes each observation on the update grid from NORMAL_LOG, takes its expected range
-    (percentiles, where each arc applies) and places every reward and penalty around it,
-    keeping shapes, directions and maxima. Prints what it chose; -o writes the fitted spec.
+    Computes each observation on the update grid of every NORMAL_LOG, takes its expected range
+    (percentiles of the steps of all logs pooled, where each arc applies) and places every
+    reward and penalty around it, keeping shapes, directions and maxima. Prints what it chose;
+    -o writes the fitted spec (the original's comments kept).
 
-    Example: robconf spec fit configs/smart-hoist.yaml normal.h5 -o smart-hoist-fitted.yaml
+    Example: robconf spec fit configs/smart-hoist.yaml logs/normal-*.h5 -o smart-hoist-fitted.yaml
     """
     from robconf.exceptions import UsageError
     from robconf.io import check_output_path
 
     pct = {} if percentiles is None else {"percentiles": _percentiles(percentiles)}
+    if normal_logs.count("-") > 1:
+        raise UsageError("stdin ('-') can be read once", "NORMAL_LOG", "give the other logs as files")
     if output is not None:
-        check_output_path(output, [normal_log])
+        check_output_path(output, normal_logs)
         if Path(output).exists() and Path(output).resolve() == Path(task).resolve():
             raise UsageError("output is the task spec being fitted", output, "write the fitted spec to another file")
+
+    from contextlib import ExitStack
 
     from robconf.io import open_log
     from robconf.scoring.spec import read_spec
     from robconf.scoring.spec_fit import fit_spec, write_text_atomic
 
     spec = read_spec(task)
-    with open_log(normal_log) as reader:
-        result = fit_spec(spec, reader, **pct)
+    with ExitStack() as stack:
+        readers = [stack.enter_context(open_log(log)) for log in normal_logs]
+        result = fit_spec(spec, readers, **pct)
     if output == "-":
         import sys
 
@@ -126,12 +133,13 @@ def fit(
         sys.stdout.flush()
     elif output is not None:
         write_text_atomic(output, result.text)
-    summary = {"task_spec": str(task), "normal_log": normal_log, "output": output,
+    summary = {"task_spec": str(task), "normal_logs": normal_logs, "output": output,
                "percentiles": list(result.percentiles), "observations": result.observations, "arcs": result.arcs}
 
     def render(console) -> None:
         low, high = result.percentiles
-        console.print(f"expected ranges from {normal_log} (percentiles {low:g}-{high:g}):")
+        logs = normal_logs[0] if len(normal_logs) == 1 else f"{len(normal_logs)} logs pooled"
+        console.print(f"expected ranges from {logs} (percentiles {low:g}-{high:g}):")
         console.print(table("observations", ["observation", "signal", "steps", "low", "median", "high"],
                             [(n, o["signal"], o["n"], o.get("p_low", float("nan")), o.get("median", float("nan")),
                               o.get("p_high", float("nan"))) for n, o in result.observations.items()]))

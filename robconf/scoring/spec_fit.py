@@ -1,10 +1,13 @@
 """``robconf spec fit``: expected values of the robot's observations from normal behaviour.
 
 This is the thesis's step "determining expected values for the robot's observations"
-(ch. 4.4.3) done from data. From a log of normal behaviour the observations are computed
-on the update grid; for each reward and penalty arc, the observation's values at the steps
-where the arc applies (its component enabled and its ``when`` open) give the expected range
-[p_low, p_high] (percentiles, default 1 and 99) and the median. The arc's parameters are then
+(ch. 4.4.3) done from data. From one or more logs of normal behaviour the observations are
+computed on each log's update grid; for each reward and penalty arc, the observation's values
+at the steps where the arc applies (its component enabled and its ``when`` open), pooled over
+every log, give the expected range [p_low, p_high] (percentiles, default 1 and 99) and the
+median. Pooling the steps (rather than averaging per-log thresholds) weights each log by its
+length and gives the percentiles of all normal behaviour seen, which is what a threshold must
+stay outside of (docs/method.md §13). The arc's parameters are then
 placed around that range, keeping the arc's shape, direction and ``max``:
 
 ========================  ==========================================================
@@ -32,6 +35,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,7 +43,7 @@ import numpy as np
 
 from .._params import Interval, Length, validate_params
 from ..exceptions import ParameterError
-from .spec import TaskSpec, parse_yaml, read_spec
+from .spec import TaskSpec, read_spec
 
 __all__ = ["FitResult", "fit_spec", "write_text_atomic"]
 
@@ -59,7 +63,7 @@ class FitResult:
         Per arc: ``where``, ``observe``, ``shape``, ``n`` (steps used), ``p_low``, ``median``,
         ``p_high``, ``old`` and ``new`` parameters, ``note``.
     text : str
-        The fitted spec as YAML.
+        The fitted spec as YAML (the original's comments kept).
     spec : TaskSpec
         The fitted spec, validated.
     """
@@ -69,6 +73,7 @@ class FitResult:
     text: str = ""
     spec: TaskSpec | None = None
     percentiles: tuple[float, float] = (1.0, 99.0)
+    logs: list[str] = field(default_factory=list)
 
 
 def _round(x: float) -> float:
@@ -90,15 +95,45 @@ def _place(penalty: bool, arc: Any, lo: float, med: float, hi: float, z: float) 
     return {k: _round(v) for k, v in new.items()}, ""
 
 
+def _pooled(spec: TaskSpec, sources: Sequence[Any]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Every observation's values, and every arc's values where it applies, over all logs.
+
+    Returns ``(observations, arcs)``: observation name -> its non-NaN values; arc place
+    (``components.c.penalties[0]``) -> the non-NaN values at the steps where the arc applies.
+    """
+    from .observations import compute_observations
+
+    per_obs: dict[str, list[np.ndarray]] = {name: [] for name in spec.observations}
+    per_arc: dict[str, list[np.ndarray]] = {}
+    for source in sources:
+        obs = compute_observations(spec, source)
+        n_steps = len(obs.time)
+        for name, values in obs.values.items():
+            per_obs[name].append(values[~np.isnan(values)])
+        for cname, comp in spec.components.items():
+            enabled = comp.enabled.evaluate(obs.values, n_steps) if comp.enabled is not None else np.ones(n_steps, bool)
+            for kind, i, arc in comp.arcs():
+                x = obs.values[arc.observe]
+                use = enabled & ~np.isnan(x)
+                if arc.condition is not None:
+                    use &= arc.condition.evaluate(obs.values, n_steps)
+                per_arc.setdefault(f"components.{cname}.{kind}[{i}]", []).append(x[use])
+
+    def joined(parts: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate(parts) if parts else np.empty(0)
+
+    return ({k: joined(v) for k, v in per_obs.items()}, {k: joined(v) for k, v in per_arc.items()})
+
+
 def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.0, 99.0)) -> FitResult:
     """Fit the expected range of each observation and place the arcs around it.
 
     Parameters
     ----------
     spec : TaskSpec
-        The spec to fit (its text is re-used, comments are not kept).
-    source : LogReader or mapping
-        A log of normal behaviour.
+        The spec to fit (its text and comments are kept, its fitted numbers replaced).
+    source : LogReader or Log, or a sequence of them
+        One or more logs of normal behaviour; the steps of all of them are pooled.
     percentiles : (float, float)
         The expected range, in percent.
 
@@ -112,37 +147,37 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
         ``percentiles`` is not two numbers in [0, 100], low < high.
     DataError
         Signals missing or mis-shaped.
+    UsageError
+        No log given.
     """
-    from scipy.stats import norm
+    from scipy.stats import norm  # lazy: scipy
 
-    from .observations import compute_observations
+    from ..exceptions import UsageError
+    from .spec_paths import SpecPath, edit_spec_text
 
     validate_params(_FIT_CONSTRAINTS, {"percentiles": percentiles}, "fit_spec")
     p_lo, p_hi = (float(p) for p in percentiles)
     if p_lo >= p_hi:
         raise ParameterError("percentiles", "low < high", (p_lo, p_hi), "fit_spec")
+    sources = list(source) if isinstance(source, (list, tuple)) else [source]
+    if not sources:
+        raise UsageError("no log of normal behaviour given", "fit_spec", "give one or more logs")
     z = float(norm.ppf(p_hi / 100)) if p_hi < 100 else 3.0
     z = z if z > 0 else 1.0
-    obs = compute_observations(spec, source)
-    data = parse_yaml(spec.text, spec.source or "spec") if spec.text else spec.model_dump(exclude_none=True)
-    result = FitResult(observations={}, percentiles=(p_lo, p_hi))
-    for name, values in obs.values.items():
-        v = values[~np.isnan(values)]
-        entry = {"signal": obs.signals[name], "n": int(len(v))}
+    pooled_obs, pooled_arcs = _pooled(spec, sources)
+    names = [getattr(s, "display_name", None) or getattr(s, "name", None) or "arrays" for s in sources]
+    result = FitResult(observations={}, percentiles=(p_lo, p_hi), logs=[str(n) for n in names])
+    for name, v in pooled_obs.items():
+        entry = {"signal": spec.observations[name].signal, "n": int(len(v))}
         if len(v):
             entry.update(p_low=float(np.percentile(v, p_lo)), median=float(np.median(v)),
                          p_high=float(np.percentile(v, p_hi)))
         result.observations[name] = entry
-    n_steps = len(obs.time)
+    changes: dict[SpecPath, float] = {}
     for cname, comp in spec.components.items():
-        enabled = comp.enabled.evaluate(obs.values, n_steps) if comp.enabled is not None else np.ones(n_steps, bool)
         for kind, i, arc in comp.arcs():
             where = f"components.{cname}.{kind}[{i}]"
-            x = obs.values[arc.observe]
-            use = enabled & ~np.isnan(x)
-            if arc.condition is not None:
-                use &= arc.condition.evaluate(obs.values, n_steps)
-            v = x[use]
+            v = pooled_arcs[where]
             old = arc.params()
             row: dict[str, Any] = {"where": where, "observe": arc.observe, "shape": arc.shape, "n": int(len(v)),
                                    "old": {k: val for k, val in old.items() if val is not None}, "new": {}, "note": ""}
@@ -159,21 +194,29 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
             row.update(p_low=lo, median=med, p_high=hi)
             new, note = _place(kind == "penalties", arc, lo, med, hi, z)
             row["new"], row["note"] = new, note
-            if new:
-                data["components"][cname][kind][i].update(new)
+            for key, value in new.items():
+                changes[SpecPath(f"{where}.{key}", ("components", cname, kind, i, key))] = value
             result.arcs.append(row)
-    import yaml
-
-    origin = getattr(source, "display_name", "arrays")
+    origin = names[0] if len(names) == 1 else f"{len(names)} logs: {', '.join(map(str, names[:3]))}" + (
+        ", ..." if len(names) > 3 else "")
     header = (
-        f"# Fitted by `robconf spec fit` from a log of normal behaviour ({origin}):\n"
-        f"# expected range = percentiles {p_lo:g}-{p_hi:g} of each observation where its arc applies.\n"
-        f"# Started from {spec.source}; comments of the original are not kept.\n"
+        f"Fitted by `robconf spec fit` from normal behaviour ({origin}):\n"
+        f"expected range = percentiles {p_lo:g}-{p_hi:g} of each observation where its arc applies, "
+        "over the steps of every log.\n"
+        f"Started from {spec.source};\nits comments are kept, so those describing fitted numbers may be out of date."
     )
-    text = header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True, width=110)
-    result.text = text
-    result.spec = read_spec(text, source="fitted spec")  # the fitted spec must be valid itself
+    text = spec.text if spec.text else _dump(spec)
+    result.text = edit_spec_text(text, changes, header=header)
+    result.spec = read_spec(result.text, source="fitted spec")  # the fitted spec must be valid itself
     return result
+
+
+def _dump(spec: TaskSpec) -> str:
+    """YAML of a spec built in memory (no text to keep)."""
+    import yaml  # lazy: only for a spec without text
+
+    return yaml.safe_dump(spec.model_dump(exclude_none=True), sort_keys=False, default_flow_style=None,
+                          allow_unicode=True, width=110)
 
 
 def write_text_atomic(dest: str | os.PathLike, text: str) -> None:
