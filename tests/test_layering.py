@@ -40,7 +40,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("analysis domains", ("scoring", "orientation", "reactions", "importers")),
     ("role change", ("role_change",)),
     ("scenarios and live", ("simulation", "live")),
-    ("commands' library layer", ("export", "pipeline", "report", "batch", "evaluation")),
+    ("commands' library layer", ("export", "pipeline", "report", "batch", "evaluation", "tuning")),
     ("public API", ("",)),  # robconf/__init__.py
 ]
 

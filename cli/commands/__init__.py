@@ -14,6 +14,7 @@ COMMANDS = [
     "score",
     "roles",
     "evaluate",
+    "tune",
     "io_formats",
     "batch",
     "live",

@@ -463,7 +463,8 @@ class ConfidenceResult(Result):
 
 
 def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | None = None,
-                       drop_below: float | None = None, max_steps: int | None = None) -> ConfidenceResult:
+                       drop_below: float | None = None, max_steps: int | None = None,
+                       observations: Observations | None = None) -> ConfidenceResult:
     """Score a log with a task spec (docs/method.md §4): observations, flows, φ, C and loss.
 
     Parameters
@@ -475,6 +476,9 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
         For the summary (see :class:`ConfidenceResult`).
     max_steps : int, optional
         Refuse an update grid of more steps; None: :data:`robconf.scoring.observations.MAX_GRID_STEPS`.
+    observations : Observations, optional
+        The spec's observations of this log, computed before (``tune`` re-uses them for every
+        candidate that changes neither the observations, ``t_step`` nor ``health``).
 
     Returns
     -------
@@ -482,7 +486,7 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     """
     from .observations import MAX_GRID_STEPS, compute_observations
 
-    obs = compute_observations(spec, log, max_steps=max_steps or MAX_GRID_STEPS)
+    obs = observations or compute_observations(spec, log, max_steps=max_steps or MAX_GRID_STEPS)
     initial, critical, weights = _spec_vectors(spec)
     K = len(obs.time)
     flows = arc_flows(spec, obs.values)

@@ -34,7 +34,7 @@ from ..exceptions import ParameterError, SpecError
 from .spec import TaskSpec, parse_yaml, spec_error_from_validation
 
 __all__ = ["ALIASES", "SpecPath", "parse_path", "check_path", "spec_with_values", "edit_spec_text",
-           "SCORE_FREE_SECTIONS"]
+           "SCORE_FREE_SECTIONS", "value_at", "spec_data"]
 
 #: Short names of spec places (the ``robconf roles`` parameter names, and ``c_min``).
 ALIASES: dict[str, str] = {
@@ -163,7 +163,8 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def check_path(spec: TaskSpec, path: SpecPath, value: float, owner: str = "tune") -> None:
+def check_path(spec: TaskSpec, path: SpecPath, value: float, owner: str = "tune",
+               data: dict[str, Any] | None = None) -> None:
     """Check that ``path`` names a number of ``spec`` and that ``value`` is valid there.
 
     A key the spec does not write (``roles.hysteresis``, ``confidence.c_min``) may be set:
@@ -177,6 +178,8 @@ def check_path(spec: TaskSpec, path: SpecPath, value: float, owner: str = "tune"
         One value the place will take (checked by the spec's own rules).
     owner : str
         The function named by errors.
+    data : dict, optional
+        The spec's parsed document, when the caller holds it.
 
     Raises
     ------
@@ -184,7 +187,7 @@ def check_path(spec: TaskSpec, path: SpecPath, value: float, owner: str = "tune"
         (parameter ``vary``) The place does not exist, holds something other than a number, or
         the value is not allowed there (the spec's message, with its place).
     """
-    data = _data(spec)
+    data = copy.deepcopy(data) if data is not None else spec_data(spec)
     node, last = _walk(data, path, owner, create=True)
     current = node[last] if (isinstance(last, int) or last in node) else None
     if current is not None and not _is_number(current):
@@ -192,18 +195,46 @@ def check_path(spec: TaskSpec, path: SpecPath, value: float, owner: str = "tune"
             f"{current!r}"
         raise _bad(path.text, f"a place holding a number, but {path.name} holds {kind}", owner)
     try:
-        spec_with_values(spec, {path: value})
+        spec_with_values(spec, {path: value}, data, keep_text=False)
     except SpecError as exc:
         detail = f"{exc.what} at {exc.where}" + (f"; {exc.hint}" if exc.hint else "")
         raise _bad(path.text, f"a place the spec accepts {value:g} at: {detail}", owner) from None
 
 
-def _data(spec: TaskSpec) -> dict[str, Any]:
+def value_at(spec: TaskSpec, path: SpecPath) -> float:
+    """The number at a place of a validated spec (its default where the text leaves it out).
+
+    Parameters
+    ----------
+    spec : TaskSpec
+    path : SpecPath
+
+    Returns
+    -------
+    float
+    """
+    node: Any = spec
+    for part in path.parts:
+        node = node[part] if isinstance(part, int) or isinstance(node, dict) else getattr(node, part)
+    return float(node)
+
+
+def spec_data(spec: TaskSpec) -> dict[str, Any]:
+    """The spec's parsed document (from its text; from the model for a spec built in memory).
+
+    Parameters
+    ----------
+    spec : TaskSpec
+
+    Returns
+    -------
+    dict
+    """
     return parse_yaml(spec.text, spec.source or "spec") if spec.text else spec.model_dump(exclude_none=True)
 
 
-def spec_with_values(spec: TaskSpec, values: Mapping[SpecPath, float], data: dict[str, Any] | None = None
-                     ) -> TaskSpec:
+def spec_with_values(spec: TaskSpec, values: Mapping[SpecPath, float], data: dict[str, Any] | None = None,
+                     keep_text: bool = True) -> TaskSpec:
     """The spec with the numbers at some places replaced, validated.
 
     Parameters
@@ -212,11 +243,14 @@ def spec_with_values(spec: TaskSpec, values: Mapping[SpecPath, float], data: dic
     values : mapping of SpecPath to float
     data : dict, optional
         The spec's parsed document, when the caller holds it (saves parsing it per candidate).
+    keep_text : bool
+        Give the edited spec its edited YAML text (comments kept); False leaves it without
+        text (a candidate evaluated in memory, never written).
 
     Returns
     -------
     TaskSpec
-        Its :attr:`~TaskSpec.text` is the edited YAML (comments kept); its source says it was edited.
+        Its source says it was edited.
 
     Raises
     ------
@@ -227,7 +261,7 @@ def spec_with_values(spec: TaskSpec, values: Mapping[SpecPath, float], data: dic
     """
     from pydantic import ValidationError
 
-    doc = copy.deepcopy(data if data is not None else _data(spec))
+    doc = copy.deepcopy(data if data is not None else spec_data(spec))
     for path, value in values.items():
         node, last = _walk(doc, path, "tune", create=True)
         node[last] = float(value)
@@ -235,7 +269,7 @@ def spec_with_values(spec: TaskSpec, values: Mapping[SpecPath, float], data: dic
         edited = TaskSpec.model_validate(doc)
     except ValidationError as exc:
         raise spec_error_from_validation(exc) from None
-    edited._text = edit_spec_text(spec.text, values) if spec.text else None
+    edited._text = edit_spec_text(spec.text, values) if spec.text and keep_text else None
     edited._source = f"{spec.source or 'spec'} (edited)"
     return edited
 
