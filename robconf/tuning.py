@@ -34,7 +34,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -271,6 +271,7 @@ def _evaluate_task(plan: _Plan, task: _Task) -> dict[str, Any]:
     from .evaluation import evaluate, truth_episodes
     from .log import Log, as_log
     from .role_change import Roles
+    from .role_change.results import RolesResult
     from .scoring.confidence import compute_confidence
     from .scoring.observations import compute_observations
 
@@ -298,7 +299,7 @@ def _evaluate_task(plan: _Plan, task: _Task) -> dict[str, Any]:
                         raise DataError("no update step: the streams overlap for less than one t_step", log.name)
                     confidence[score_key] = conf
                 spec = spec_with_values(plan.spec, values, plan.data, keep_text=False)
-                result = Roles(task=spec).compute(confidence[score_key])
+                result = cast(RolesResult, Roles(task=spec).compute(confidence[score_key]))
                 ev = evaluate([result], truth=episodes, within=plan.within)
                 out[i] = (ev.logs[0], ev.episodes)
         return {"rows": out}

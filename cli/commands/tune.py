@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -66,7 +66,7 @@ def tune(
             raise UsageError("output is a file, not a folder", output, "give a folder for the tuning results")
         if not out.resolve().parent.is_dir():
             raise UsageError("the output folder's parent does not exist", output, "create it first")
-    options = {k: v for k, v in {"objective": objective, "within": within}.items() if v is not None}
+    options: dict[str, Any] = {k: v for k, v in {"objective": objective, "within": within}.items() if v is not None}
     with progress("tune", quiet=quiet or json_out) as update:
         result = run(spec, logs, vary=vary, samples=samples, seed=seed, truth=truth, jobs=jobs, progress=update,
                      **options)
