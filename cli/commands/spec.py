@@ -15,8 +15,9 @@ app = typer.Typer(help="Task specs: validate one (check) or fit its expected val
                   no_args_is_help=True)
 
 TaskArg = Annotated[Path, typer.Argument(help="Task spec (YAML).", metavar="TASK")]
-CheckLogOpt = Annotated[str | None, typer.Option(
-    "--log", help="Also check that every signal the spec names exists in this log with a usable shape.")]
+CheckLogOpt = Annotated[list[str] | None, typer.Option(
+    "--log", help="Also check that every signal the spec names exists in this log with a usable shape, and warn "
+                  "about thresholds outside what the logs show (repeatable).")]
 NormalLogArg = Annotated[list[str], typer.Argument(
     help="Logs of normal behaviour, pooled ('-' reads one from stdin).", metavar="NORMAL_LOG...")]
 PercentilesOpt = Annotated[str | None, typer.Option(
@@ -30,14 +31,19 @@ def check(
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
-    """Validate a task spec (exit 2 naming the place of the first problem).
+    """Validate a task spec (exit 2 naming the place of the first problem), and warn where it
+    cannot do what it promises: a component that alone at its floor cannot bring C below
+    c_thresh, a critical signal with no health watch (docs/method.md §13).
 
     With --log, also check that every signal it names exists with a shape its op can use
-    (exit 3 if not).
+    (exit 3 if not), and warn about arcs whose thresholds lie outside what the logs show.
 
-    Example: robconf spec check configs/anbot-blasting.yaml --log run.h5
+    Example: robconf spec check configs/anbot-blasting.yaml --log normal.h5 --log poor.h5
     """
+    from contextlib import ExitStack
+
     from robconf.scoring.spec import read_spec
+    from robconf.scoring.spec_check import check_spec
 
     spec = read_spec(task)
     summary: dict[str, Any] = {
@@ -54,27 +60,37 @@ def check(
         },
         "roles": spec.roles.model_dump(),
     }
-    if log is not None:
-        from robconf.io import open_log
-        from robconf.scoring.observations import check_signals
+    logs = log or []
+    with ExitStack() as stack:
+        readers = []
+        if logs:
+            from robconf.io import open_log
+            from robconf.scoring.observations import check_signals
 
-        with open_log(log) as reader:
-            shapes = check_signals(spec, reader)
-        summary["log"] = log
-        for name, shape in shapes.items():
-            summary["observations"][name]["sample_shape"] = list(shape)
+            for path in logs:
+                readers.append(stack.enter_context(open_log(path)))
+                shapes = check_signals(spec, readers[-1])
+            summary["logs"] = logs
+            for name, shape in shapes.items():
+                summary["observations"][name]["sample_shape"] = list(shape)
+        warnings = check_spec(spec, readers)
+    summary["warnings"] = [{"kind": w.kind, "where": w.where, "message": w.message} for w in warnings]
 
     def render(console) -> None:
         crit = [n for n, c in spec.components.items() if c.critical]
         console.print(f"{task}: valid task spec {spec.task!r}: {len(spec.observations)} observations, "
                       f"{len(spec.components)} components (critical: {', '.join(crit) or 'none'}), "
                       f"t_step {spec.t_step:g} s, τ {spec.tau:g}")
-        if log is not None:
+        if logs:
             shapes = [f"{n} <- {o['signal']} {tuple(o['sample_shape']) or 'scalar'}"
                       for n, o in summary["observations"].items()]
-            console.print(f"every signal exists in {log} with a usable shape: " + ", ".join(shapes))
+            where = logs[0] if len(logs) == 1 else f"each of {len(logs)} logs"
+            console.print(f"every signal exists in {where} with a usable shape: " + ", ".join(shapes))
 
     emit(summary, render, json_out=json_out, quiet=quiet)
+    if not quiet:
+        for w in warnings:  # on stderr, as every warning of the command line
+            typer.echo(f"warning: {w}", err=True)
 
 
 def _percentiles(text: str) -> tuple[float, float]:

@@ -45,7 +45,7 @@ from .._params import Interval, Length, validate_params
 from ..exceptions import ParameterError
 from .spec import TaskSpec, read_spec
 
-__all__ = ["FitResult", "fit_spec", "write_text_atomic"]
+__all__ = ["FitResult", "fit_spec", "pooled_values", "write_text_atomic"]
 
 MIN_SAMPLES = 20
 _FIT_CONSTRAINTS = {"percentiles": [Length(2, Interval(float, 0, 100))]}
@@ -95,7 +95,7 @@ def _place(penalty: bool, arc: Any, lo: float, med: float, hi: float, z: float) 
     return {k: _round(v) for k, v in new.items()}, ""
 
 
-def _pooled(spec: TaskSpec, sources: Sequence[Any]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+def pooled_values(spec: TaskSpec, sources: Sequence[Any]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Every observation's values, and every arc's values where it applies, over all logs.
 
     Returns ``(observations, arcs)``: observation name -> its non-NaN values; arc place
@@ -164,7 +164,7 @@ def fit_spec(spec: TaskSpec, source: Any, percentiles: tuple[float, float] = (1.
         raise UsageError("no log of normal behaviour given", "fit_spec", "give one or more logs")
     z = float(norm.ppf(p_hi / 100)) if p_hi < 100 else 3.0
     z = z if z > 0 else 1.0
-    pooled_obs, pooled_arcs = _pooled(spec, sources)
+    pooled_obs, pooled_arcs = pooled_values(spec, sources)
     names = [getattr(s, "display_name", None) or getattr(s, "name", None) or "arrays" for s in sources]
     result = FitResult(observations={}, percentiles=(p_lo, p_hi), logs=[str(n) for n in names])
     for name, v in pooled_obs.items():
