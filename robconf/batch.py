@@ -77,7 +77,12 @@ SUMMARY_COLUMNS = [
     "log", "result", "subject", "session", "scenario", "status", "error", "seconds",
     "C_mean", "C_min", "role_changes", "robot_time_s", "robot_time_frac",
     "reactions_unexpected", "reactions_human_initiated", "reactions_unknown",
+    # robconf evaluate's counts, for a log with /roles and /truth episodes (simulated operators)
+    "episodes", "caught", "missed", "false_takeovers", "latency_mean", "latency_max",
 ]
+
+#: the columns of robconf evaluate's per-log row copied into a summary row
+_EVALUATION_COLUMNS = ("episodes", "caught", "missed", "false_takeovers", "latency_mean", "latency_max")
 
 
 # --------------------------------------------------------------------------- logs and jobs
@@ -198,8 +203,14 @@ def _work_dir(result: Path, pid: int) -> Path:
 
 def _run_steps(job: LogJob) -> None:
     """Run every step of the pipeline on one log, in this process; the result appears only when
-    all succeed (intermediates and figures live in a work folder beside it until then)."""
-    from .base import run_step
+    all succeed (figures and the result live in a work folder beside it until then).
+
+    The steps chain in memory (:meth:`robconf.Log.with_results`), as the library does, so every
+    result group's provenance and every figure name the real log, not a work file; only an
+    ``import`` first step writes the log it builds to the work folder (its input is lab files,
+    not a log).
+    """
+    from .log import read_log
 
     result = Path(job.result)
     result.parent.mkdir(parents=True, exist_ok=True)
@@ -208,29 +219,45 @@ def _run_steps(job: LogJob) -> None:
     work.mkdir()
     try:
         src = job.log
+        steps = list(job.pipeline.steps)
         plots: list[tuple[Path, Path]] = []
-        for i, step in enumerate(job.pipeline.steps):
-            dest = str(work / f"step{i}.h5")
-            plot = None
-            if step.plot:
-                plot = work / f"step{i}.{step.plot}"
-                plots.append((plot, _plot_path(job, step)))
-            try:
-                if step.name == IMPORT:
-                    from .importers import ImportOptions, import_sources
+        if steps and steps[0].name == IMPORT:
+            from .importers import ImportOptions, import_sources
 
-                    import_sources([src], dest, ImportOptions(**step.options))
-                else:
-                    run_step(build_step(step, job.pipeline.base), src, dest, plot=plot)
+            src = str(work / f"{Path(job.result).stem}.h5")
+            try:
+                import_sources([job.log], src, ImportOptions(**steps[0].options))
             except RobconfError as exc:
-                raise _StepFailed(step.name, str(exc)) from None
-            if i > 0 and src != job.log:
-                os.unlink(src)  # the previous intermediate is no longer needed
-            src = dest
+                raise _StepFailed(IMPORT, str(exc)) from None
+            steps = steps[1:]
+        try:
+            base = read_log(src)
+        except RobconfError as exc:  # the first step is what could not read it
+            raise _StepFailed(steps[0].name if steps else IMPORT, str(exc)) from None
+        try:
+            done: list[Any] = []
+            for i, step in enumerate(steps):
+                try:
+                    lib_step = build_step(step, job.pipeline.base)
+                    computed = lib_step.compute(base.with_results(*done) if done else base)
+                    if step.plot:
+                        plot = work / f"step{i}.{step.plot}"
+                        computed.save_figures(plot)
+                        plots.append((plot, _plot_path(job, step)))
+                except RobconfError as exc:
+                    raise _StepFailed(step.name, str(exc)) from None
+                done = [r for r in done if r.group != computed.group] + [computed]  # a step re-run replaces its group
+            final = work / f"{result.stem}.h5"
+            try:
+                (base.with_results(*done) if done else base).save(final)
+            except RobconfError as exc:
+                raise _StepFailed(steps[-1].name if steps else IMPORT, str(exc)) from None
+        finally:
+            base.close()
         for tmp_plot, final_plot in plots:
             if tmp_plot.is_file():
                 os.replace(tmp_plot, final_plot)
-        os.replace(src, result)
+        os.replace(final, result)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -244,6 +271,7 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
     """The summary figures of one result log (what it has; absent groups give empty cells)."""
     import numpy as np
 
+    from .evaluation import EPISODE_TABLES, evaluate  # lazy: only summaries of role-change results need it
     from .io import open_log
     from .role_change import robot_time
 
@@ -274,6 +302,10 @@ def summarise_result(path: str | os.PathLike) -> dict[str, Any]:
             kinds = [str(k) for k in reader.read_table("/reactions").get("kind", [])]
             for kind in ("unexpected", "human_initiated", "unknown"):
                 row[f"reactions_{kind}"] = sum(k == kind for k in kinds)
+        has_truth = reader.has("/roles/leader") and any(reader.has(f"/truth/{t}") for t in EPISODE_TABLES)
+    if has_truth:
+        evaluation = evaluate([path])
+        row.update({c: evaluation.logs[0][c] for c in _EVALUATION_COLUMNS})
     return row
 
 

@@ -293,6 +293,38 @@ def test_summary_figures_of_a_result(tmp_path):
     assert back["reactions_unexpected"] == "2" and float(back["C_min"]) == pytest.approx(0.2) and back["error"] == ""
 
 
+def test_batch_provenance_names_the_real_log_and_summary_has_evaluate_columns(tmp_path):
+    """Every result group's provenance names the log given (never a work file of the batch), the
+    figures are drawn from it, and a simulated log's summary row carries evaluate's counts."""
+    import json
+
+    from robconf.batch import parse_pipeline, run_batch
+    from robconf.evaluation import evaluate
+    from robconf.io import open_log, write_log
+    from robconf.simulation import simulate
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    write_log(logs / "poor-3.h5", simulate("anbot-blasting", seed=3, operator="poor"))
+    out = tmp_path / "out"
+    out.mkdir()
+    pipe = parse_pipeline({"steps": ["score", {"roles": {"plot": "png", "c_thresh": 0.75}}]}, base=str(tmp_path))
+    result = run_batch(pipe, [str(logs)], out)
+    assert result.counts["ok"] == 1, result.rows
+    with open_log(out / "poor-3.h5") as reader:
+        for group in ("/confidence", "/roles"):
+            attrs = reader.read_group(group).attrs
+            inputs = json.loads(attrs["inputs"])
+            assert [Path(i["file"]).name for i in inputs] == ["poor-3.h5"], group
+            assert ".robconf-batch" not in json.dumps({k: str(v) for k, v in attrs.items()})
+    assert (out / "poor-3.roles.png").is_file()
+    (row,) = read_summary(out / "summary.csv")
+    ref = evaluate([out / "poor-3.h5"]).logs[0]
+    for column in ("episodes", "caught", "missed", "false_takeovers"):
+        assert row[column] == str(ref[column]), column
+    assert int(row["episodes"]) == 4
+
+
 # --------------------------------------------------------------------------- supervision
 def _misbehave(job):
     """Stand-in for the steps of one log (forked workers inherit it): hang, crash, or run."""
