@@ -240,6 +240,11 @@ def _check_step(step: StepSpec, place: str, base: str) -> None:
     for key in step.options:
         if key not in known:
             raise SpecError("unknown option", f"{place}.{key}", "parameters of this step: " + ", ".join(sorted(known)))
+    if step.name == "roles" and step.options.get("sweep"):
+        # a sweep's rows are a summary of one log, which batch's summary.csv has no place for: refused
+        # rather than run and dropped
+        raise SpecError("a sweep is not run inside a batch pipeline", f"{place}.sweep",
+                        "sweep many logs with robconf roles LOG... --sweep, or search with robconf tune")
     paths = _path_params(step.name)
     for key in paths & set(step.options):
         value = step.options[key]

@@ -92,6 +92,8 @@ def test_pipeline_forms_and_steps(tmp_path):
         ({"steps": ["score"], "timeout": -1}, "p.yaml:timeout", "positive"),
         ({"steps": [{"roles": {"c_thresh": 2}}]}, "p.yaml:steps[0].roles.c_thresh", "c_thresh must be a number in (0, 1)"),
         ({"steps": [{"roles": {"risk": "extreme"}}]}, "p.yaml:steps[0].roles.risk", "risk must be one of"),
+        ({"steps": ["score", {"roles": {"sweep": ["c_thresh=0.2:0.8:0.1"]}}]}, "p.yaml:steps[1].roles.sweep",
+         "a sweep is not run inside a batch pipeline"),
         ({"steps": [{"detect-reactions": {"k": -1}}]}, "p.yaml:steps[0].detect-reactions.k", "k must be"),
         ([1, 2], "p.yaml", "mapping"),
     ],
