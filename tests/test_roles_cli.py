@@ -180,8 +180,32 @@ def test_sweep_table_and_json(cli, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ramp.base.h5", "ramp.h5"]
     text = cli("roles", log, "--sweep", "min_dwell=0:2:1", "--sweep", "omega2_max=50:100:50")
     assert text.exit_code == 0, text.output
-    assert "sweep of omega2_max" in text.output and "sweep of min_dwell" in text.output
+    assert "sweep of min_dwell × omega2_max" in text.output  # one grid, not two 1-D tables
     assert "…" not in text.output  # nothing truncated at 80 columns
+    grid = json.loads(cli("roles", log, "--sweep", "min_dwell=0:2:1", "--sweep", "omega2_max=50:100:50",
+                          "--json").stdout)["sweep"]
+    assert [tuple(r["values"].values()) for r in grid] == [(d, w) for d in (0, 1, 2) for w in (50, 100)]
+    for r in grid:
+        ref = compute_roles(np.arange(300) * 0.1, C, RoleParams(min_dwell=r["values"]["min_dwell"],
+                                                                 omega_max=(100.0, r["values"]["omega2_max"], 100.0)))
+        assert r["changes"] == len(ref.change_index)
+
+
+def test_sweep_over_many_logs_sums_each_grid_point(cli, tmp_path):
+    a, b = ramp_log(tmp_path / "a.h5"), ramp_log(tmp_path / "b.h5")
+    res = cli("roles", a, b, "--sweep", "c_thresh=0.3:0.7:0.2", "--sweep", "hysteresis=0:1:1", "--json")
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.stdout)["sweep"]
+    single = json.loads(cli("roles", a, "--sweep", "c_thresh=0.3:0.7:0.2", "--sweep", "hysteresis=0:1:1",
+                            "--json").stdout)["sweep"]
+    assert len(rows) == len(single) == 6
+    for r, s in zip(rows, single):
+        assert r["values"] == s["values"] and r["logs"] == 2
+        assert r["changes"] == 2 * s["changes"] and r["robot_time_s"] == pytest.approx(2 * s["robot_time_s"])
+    res = cli("roles", a, b)
+    assert res.exit_code == 2 and "several logs need --sweep" in res.stderr
+    res = cli("roles", a, b, "--sweep", "c_thresh=0.3:0.7:0.2", "-o", tmp_path / "o.h5")
+    assert res.exit_code == 2 and not (tmp_path / "o.h5").exists()
 
 
 def read_roles_conf(path):

@@ -6,8 +6,12 @@ from typing import Annotated
 
 import typer
 
-from ..options import InPlaceOpt, JsonOpt, LogArg, OutputOpt, PlotOpt, QuietOpt, TaskOpt
+from ..options import InPlaceOpt, JsonOpt, OutputOpt, PlotOpt, QuietOpt, TaskOpt
 from ..output import emit, output_of, table
+
+LogsArg = Annotated[list[str], typer.Argument(
+    help="Input robconf log (HDF5) with /confidence; '-' reads it from stdin. Several logs with --sweep.",
+    metavar="LOG...")]
 
 
 def _omega_max(text: str | None) -> list[float] | None:
@@ -23,7 +27,7 @@ def _omega_max(text: str | None) -> list[float] | None:
 
 
 def roles(
-    log: LogArg,
+    logs: LogsArg,
     output: OutputOpt = None,
     plot: PlotOpt = None,
     task: TaskOpt = None,
@@ -40,7 +44,8 @@ def roles(
         "--hysteresis", help="h ≥ 0: switch when Ω < −h / Ω > +h.")] = None,
     min_dwell: Annotated[float | None, typer.Option("--min-dwell", help="s ≥ 0 between switches.")] = None,
     sweep: Annotated[list[str] | None, typer.Option(
-        "--sweep", help="PARAM=START:STOP:STEP: changes and robot time per value (repeatable).")] = None,
+        "--sweep", help="PARAM=START:STOP:STEP: changes and robot time per value; repeated, a grid of every "
+                        "combination; over several logs, summed.")] = None,
     in_place: InPlaceOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -51,9 +56,11 @@ def roles(
     score recorded (or --task); each parameter can be overridden. Writes /roles (windows,
     ω terms, Ω, leader, table changes) and prints the change points. --plot draws Ω, C̄
     with ω1/ω2/ω3 and φ per component (and, for a 2-D path, FIG-path.EXT). --sweep
-    tabulates how many changes and how much robot time each value gives (-o optional).
+    tabulates how many changes and how much robot time each value gives (-o optional); several
+    --sweep give a grid of every combination, and several logs their sums per grid point.
 
     Example: robconf roles scored.h5 -o roles.h5 --plot roles.png --risk high
+    Example: robconf roles scored/*.h5 --sweep c_thresh=0.5:0.8:0.1 --sweep min_dwell=0:2:1
     """
     from robconf.base import run_step
     from robconf.exceptions import UsageError
@@ -64,6 +71,14 @@ def roles(
                  sensitivity_rate=sensitivity_rate, sensitivity_accel=sensitivity_accel, hysteresis=hysteresis,
                  min_dwell=min_dwell, sweep=sweep or None)
     step.check()  # the options first: a bad value is reported before a missing output
+    if len(logs) > 1:
+        if not sweep:
+            raise UsageError("several logs need --sweep", "LOG...", "run robconf roles once per log, or use batch")
+        if output is not None or plot is not None or in_place:
+            raise UsageError("a sweep over several logs writes no log or figure", "-o/--plot",
+                             "drop -o and --plot, or sweep one log")
+        return _sweep_many(step, logs, json_out, quiet)
+    log = logs[0]
     output = output_of(log, output, in_place, "robconf roles", optional=bool(sweep))
     if plot is not None and str(plot) == "-":
         raise UsageError("--plot cannot go to stdout", "--plot")
@@ -90,18 +105,46 @@ def roles(
         else:
             console.print("no role change: the human leads throughout")
         console.print(f"robot in control {summary['robot_time_s']:.1f} s of {summary['steps'] * p.t_step:.1f} s")
-        cols = ["value", "changes", "to robot", "to human", "robot time (s)", "robot share", "first change (s)"]
-        for name in dict.fromkeys(r["parameter"] for r in rows):  # one table per swept parameter (fits 80 columns)
-            console.print(table(f"sweep of {name}", cols, [
-                (r["value"], r["changes"], r["to_robot"], r["to_human"], r["robot_time_s"],
+        if rows:
+            names = list(rows[0]["values"])
+            cols = [*names, "changes", "to robot", "to human", "robot time (s)", "robot share", "first change (s)"]
+            console.print(table(f"sweep of {rows[0]['parameter']}", cols, [
+                (*r["values"].values(), r["changes"], r["to_robot"], r["to_human"], r["robot_time_s"],
                  f"{100 * r['robot_fraction']:.1f} %", "-" if r["first_change_s"] is None else r["first_change_s"])
-                for r in rows if r["parameter"] == name]))
+                for r in rows]))
         if output is not None:
             console.print(f"wrote {output}: /roles")
         for f in summary["figures"]:
             console.print(f"wrote {f}")
 
     emit(summary, render, json_out=json_out, quiet=quiet, output=output)
+
+
+def _sweep_many(step, logs: list[str], json_out: bool, quiet: bool) -> None:
+    """The sweep of each log, summed per grid point (nothing written)."""
+    from robconf.base import run_step
+    from robconf.exceptions import UsageError
+    from robconf.role_change.sweep import combine_logs
+
+    if "-" in logs:
+        raise UsageError("stdin ('-') cannot be one of several logs", "LOG...", "give the logs as files")
+    per_log, durations = [], []
+    for log in logs:
+        result = run_step(step, log, None)
+        info = result.summary()
+        per_log.append(info["sweep"])
+        durations.append(info["steps"] * result.params.t_step)
+    rows = combine_logs(per_log, durations)
+    summary = {"inputs": logs, "parameter": per_log[0][0]["parameter"], "sweep": rows}
+
+    def render(console) -> None:
+        names = list(rows[0]["values"])
+        cols = [*names, "changes", "to robot", "to human", "robot time (s)", "robot share", "logs with changes"]
+        console.print(table(f"sweep of {summary['parameter']} over {len(logs)} logs (summed)", cols, [
+            (*r["values"].values(), r["changes"], r["to_robot"], r["to_human"], r["robot_time_s"],
+             f"{100 * r['robot_fraction']:.1f} %", r["logs_with_changes"]) for r in rows]))
+
+    emit(summary, render, json_out=json_out, quiet=quiet)
 
 
 def register(app: typer.Typer) -> None:

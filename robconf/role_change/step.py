@@ -25,7 +25,7 @@ from ..scoring.spec import TaskSpec, read_spec
 from .kernels import compute_roles
 from .params import CONSTRAINTS, DEFAULT_T_STEP, RoleParams, RolesSection, check_overrides, role_params
 from .results import ConfidenceData, RolesResult, changes_table, check_grid, grid_step, read_confidence
-from .sweep import check_sweep, parse_sweep, sweep, sweep_overrides
+from .sweep import check_sweep, parse_sweep, sweep, sweep_grid
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..log import Log
@@ -58,7 +58,7 @@ class Roles(Step):
         h, and the seconds between switches.
     sweep : list of str, optional
         ``"PARAM=START:STOP:STEP"`` ranges (:data:`robconf.role_change.sweep.SWEEP_PARAMETERS`): the
-        summary tabulates changes and robot time for each value.
+        summary tabulates changes and robot time for every combination of their values (a grid).
 
     Raises
     ------
@@ -149,16 +149,17 @@ class Roles(Step):
         section = spec.roles if spec is not None else None
         params = self._role_params(section, t_step)
         overrides = self._overrides()
-        swept = []
-        for text in self.sweep or ():
-            name, values = parse_sweep(text)
-            swept.append((name, values, [self._role_params(section, t_step, sweep_overrides(name, v, overrides, params),
-                                                           text) for v in values]))
+        texts = list(self.sweep or ())
+        swept = [parse_sweep(text) for text in texts]
+        grid = sweep_grid(swept, overrides, params, texts) if swept else []
+        plist = [self._role_params(section, t_step, ov, " ".join(texts)) for _, ov in grid]
         if spec is not None:
             check_grid(conf, t_step)
         series = compute_roles(conf.time, conf.C, params)
-        rows = [{"parameter": name, "value": float(v), **row}
-                for name, values, plist in swept for v, row in zip(values, sweep(conf.time, conf.C, plist))]
+        label = " × ".join(name for name, _ in swept)
+        rows = [{"parameter": label, "value": next(iter(values.values())) if len(values) == 1 else None,
+                 "values": values, **row}
+                for (values, _), row in zip(grid, sweep(conf.time, conf.C, plist))]
         return RolesResult(series, Table(changes_table(series, conf)), conf, spec, source, rows, log)
 
     def _given_spec(self) -> TaskSpec | None:

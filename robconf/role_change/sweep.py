@@ -20,7 +20,11 @@ from ..exceptions import ParameterError
 from .kernels import ROBOT, changes_from_leader, decide_leader, omega_terms, robot_time, window_means
 from .params import CONSTRAINTS, RoleParams
 
-__all__ = ["SWEEP_PARAMETERS", "parse_sweep", "check_sweep", "sweep_overrides", "sweep"]
+__all__ = ["SWEEP_PARAMETERS", "MAX_GRID", "parse_sweep", "check_sweep", "sweep_overrides", "sweep_grid", "sweep",
+           "combine_logs"]
+
+#: Most parameter sets one sweep grid may hold (the product of its ranges).
+MAX_GRID = 10_000
 
 #: Parameters a sweep can vary: every number of :data:`~robconf.role_change.params.CONSTRAINTS`
 #: (``omegaN_max`` is one element of ``omega_max``).
@@ -109,6 +113,80 @@ def sweep_overrides(name: str, value: float, base: Mapping[str, Any], params: Ro
         if name == "c_thresh":
             out.pop("risk", None)  # the swept threshold replaces a risk preset
     return out
+
+def sweep_grid(swept: Sequence[tuple[str, np.ndarray]], base: Mapping[str, Any], params: RoleParams,
+               texts: Sequence[str] = ()) -> list[tuple[dict[str, float], dict[str, Any]]]:
+    """Every combination of the swept ranges (a grid), each as its values and its overrides.
+
+    Parameters
+    ----------
+    swept : sequence of (name, values)
+        From :func:`parse_sweep`, one per swept parameter.
+    base : mapping
+        The overrides given besides the sweep.
+    params : RoleParams
+        The parameters in force without the sweep.
+    texts : sequence of str
+        The ranges as given, for the error.
+
+    Returns
+    -------
+    list of (dict, dict)
+        ``({name: value}, overrides)`` per grid point, the last parameter varying fastest.
+
+    Raises
+    ------
+    ParameterError
+        (parameter ``sweep``) The same parameter twice, or more than :data:`MAX_GRID` points.
+    """
+    import itertools
+
+    names = [name for name, _ in swept]
+    if len(set(names)) != len(names):
+        raise ParameterError("sweep", "each parameter once", " ".join(texts) or names, "roles")
+    count = math.prod(len(values) for _, values in swept)
+    if count > MAX_GRID:
+        raise ParameterError("sweep", f"a grid of at most {MAX_GRID} parameter sets (this one has {count})",
+                             " ".join(texts) or names, "roles")
+    out = []
+    for combo in itertools.product(*(values for _, values in swept)):
+        overrides: dict[str, Any] = dict(base)
+        for name, value in zip(names, combo):
+            overrides = sweep_overrides(name, float(value), overrides, params)
+        out.append(({name: float(v) for name, v in zip(names, combo)}, overrides))
+    return out
+
+
+def combine_logs(rows_per_log: Sequence[Sequence[Mapping[str, Any]]],
+                 durations: Sequence[float]) -> list[dict[str, Any]]:
+    """One sweep over many logs: the rows of each grid point summed over the logs.
+
+    Parameters
+    ----------
+    rows_per_log : sequence of sequence of dict
+        Each log's sweep rows (the same grid, in the same order).
+    durations : sequence of float
+        Each log's duration on its update grid, s (for the robot's share).
+
+    Returns
+    -------
+    list of dict
+        Per grid point: its ``values``, ``logs``, ``changes``, ``to_robot``, ``to_human``,
+        ``robot_time_s`` and ``robot_fraction`` summed over the logs, ``logs_with_changes``.
+    """
+    total = float(sum(durations))
+    out = []
+    for j, first in enumerate(rows_per_log[0]):
+        rows = [log_rows[j] for log_rows in rows_per_log]
+        robot = float(sum(r["robot_time_s"] for r in rows))
+        out.append({
+            "values": dict(first["values"]), "logs": len(rows),
+            **{k: int(sum(r[k] for r in rows)) for k in ("changes", "to_robot", "to_human")},
+            "robot_time_s": robot, "robot_fraction": robot / total if total > 0 else math.nan,
+            "logs_with_changes": sum(r["changes"] > 0 for r in rows),
+        })
+    return out
+
 
 def check_sweep(text: str, constraints: Mapping[str, Sequence[Any]], owner: str = "roles") -> tuple[str, np.ndarray]:
     """Parse a range and check every value against the constraints of its parameter.
