@@ -124,6 +124,7 @@ def _sweep_many(step, logs: list[str], json_out: bool, quiet: bool) -> None:
     """The sweep of each log, summed per grid point (nothing written)."""
     from robconf.base import run_step
     from robconf.exceptions import UsageError
+    from robconf.role_change.results import RolesResult
     from robconf.role_change.sweep import combine_logs
 
     if "-" in logs:
@@ -131,6 +132,7 @@ def _sweep_many(step, logs: list[str], json_out: bool, quiet: bool) -> None:
     per_log, durations = [], []
     for log in logs:
         result = run_step(step, log, None)
+        assert isinstance(result, RolesResult)
         info = result.summary()
         per_log.append(info["sweep"])
         durations.append(info["steps"] * result.params.t_step)
