@@ -293,7 +293,7 @@ def _evaluate_task(plan: _Plan, task: _Task) -> dict[str, Any]:
                                             plan.data, keep_text=False)
                     obs_key = _key(values, _changes_observations)
                     if obs_key not in observations:
-                        observations[obs_key] = compute_observations(spec, log)
+                        observations[obs_key] = compute_observations(spec.scoring_spec(), log)
                     conf = compute_confidence(spec, log, observations=observations[obs_key])
                     if len(conf.time) == 0:
                         raise DataError("no update step: the streams overlap for less than one t_step", log.name)

@@ -160,7 +160,7 @@ class Roles(Step):
         rows = [{"parameter": label, "value": next(iter(values.values())) if len(values) == 1 else None,
                  "values": values, **row}
                 for (values, _), row in zip(grid, sweep(conf.time, conf.C, plist))]
-        return RolesResult(series, Table(changes_table(series, conf)), conf, spec, source, rows, log)
+        return RolesResult(series, Table(changes_table(series, conf, spec)), conf, spec, source, rows, log)
 
     def _given_spec(self) -> TaskSpec | None:
         if self.task is None or isinstance(self.task, TaskSpec):

@@ -477,8 +477,9 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     max_steps : int, optional
         Refuse an update grid of more steps; None: :data:`robconf.scoring.observations.MAX_GRID_STEPS`.
     observations : Observations, optional
-        The spec's observations of this log, computed before (``tune`` re-uses them for every
-        candidate that changes neither the observations, ``t_step`` nor ``health``).
+        The observations of this log of ``spec.scoring_spec()``, computed before (``tune``
+        re-uses them for every candidate that changes neither the observations, ``t_step`` nor
+        ``health``).
 
     Returns
     -------
@@ -486,6 +487,7 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     """
     from .observations import MAX_GRID_STEPS, compute_observations
 
+    given, spec = spec, spec.scoring_spec()  # with the health penalties (docs/method.md §4.1), if asked
     obs = observations or compute_observations(spec, log, max_steps=max_steps or MAX_GRID_STEPS)
     initial, critical, weights = _spec_vectors(spec)
     K = len(obs.time)
@@ -516,7 +518,7 @@ def compute_confidence(spec: TaskSpec, log: Log, *, thresholds: list[float] | No
     quality = {k: np.array(v, dtype=dtypes.get(k, object)) for k, v in rows.items()}
     health = _health_table(obs.stale)
     _warn_stale(obs.stale, spec.health.stale_after, log.name)
-    return ConfidenceResult(spec=spec, time=obs.time, C=C, phi=phi, loss=loss, components=list(spec.components),
+    return ConfidenceResult(spec=given, time=obs.time, C=C, phi=phi, loss=loss, components=list(spec.components),
                             critical=critical, weights=weights, quality=quality, health=health, observations=obs,
                             enabled=flows.enabled, thresholds=thresholds, drop_below=drop_below, log=log)
 
