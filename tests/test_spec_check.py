@@ -70,6 +70,9 @@ def test_warns_about_a_critical_signal_with_no_health_watch():
     moved = text.replace("  a: {weight: 1.0, penalties: [",
                          "  a: {weight: 1.0, penalties: [{observe: y_age, shape: linear, zero: 2, full: 3}, ")
     assert any(w.kind == "unwatched" for w in check_spec(read_spec(moved)))
+    # health.penalize: critical watches every signal of a critical component
+    penalized = text + "health: {penalize: critical}\n"
+    assert not any(w.kind == "unwatched" for w in check_spec(read_spec(penalized)))
 
 
 def test_thresholds_outside_the_logs_range():

@@ -69,7 +69,8 @@ def _signals_of(spec: TaskSpec, cname: str) -> list[str]:
     if comp.enabled is not None:
         names += list(comp.enabled.names)
     return list(dict.fromkeys(spec.observations[n].signal for n in names
-                              if spec.observations[n].op_class.not_behaviour is None))
+                              if spec.observations[n].op_class.not_behaviour is None
+                              and spec.observations[n].signal not in spec.health.ignore))  # held by design
 
 
 def _watched(spec: TaskSpec) -> set[str]:
@@ -82,11 +83,7 @@ def _watched(spec: TaskSpec) -> set[str]:
             obs = spec.observations[arc.observe]
             if obs.op == "age":
                 watched.add(obs.signal)
-    penalize = getattr(spec.health, "penalize", None)
-    if penalize in ("critical", "all"):
-        read = {o.signal for o in spec.observations.values()}
-        watched |= read - set(spec.health.ignore)
-    return watched
+    return watched | {addr for _, addr in spec.health_watches()}
 
 
 def check_spec(spec: TaskSpec, logs: Sequence[Any] = ()) -> list[SpecWarning]:
