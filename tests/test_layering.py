@@ -36,15 +36,18 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("HDF5 I/O", ("io", "plotting", "describe")),
     ("log and step contract", ("log", "base")),
     ("figures", ("plotting.",)),
-    ("sensor domains", ("grasp", "calibration")),
+    # role_change.params is the roles: section's model, pure (no scoring import), read by the spec language
+    ("sensor domains", ("grasp", "calibration", "role_change.params")),
     ("analysis domains", ("scoring", "orientation", "reactions", "importers")),
-    ("role change", ("role_change",)),
+    # the online scorer runs scoring and role change together, step by step
+    ("role change", ("role_change", "scoring.online")),
     ("scenarios and live", ("simulation", "live")),
     ("commands' library layer", ("export", "pipeline", "report", "batch", "evaluation", "studies", "tuning")),
     ("public API", ("",)),  # robconf/__init__.py
 ]
 
-XFAIL = pytest.mark.xfail(strict=False, reason="until the issue-24 branches merge")
+XFAIL = pytest.mark.xfail(strict=False, reason="open (issue 24 blocked): 8 modules over 600 lines and 258 "
+                          "function-level imports without a stated reason remain; the test lists them")
 
 
 @dataclass
@@ -204,14 +207,12 @@ def test_every_module_has_a_layer():
         _layer(name)
 
 
-@XFAIL
 def test_no_import_cycles():
     cycles = _cycles(MODULES)
     assert not cycles, "import cycles through module-level imports:\n" + "\n".join(
         "  " + " <-> ".join(c) for c in cycles)
 
 
-@XFAIL
 def test_no_upward_imports():
     bad = []
     for mod in MODULES.values():

@@ -346,9 +346,10 @@ def test_replay_equals_the_groups_score_and_roles_write(cli, tmp_path):
 
 # --------------------------------------------------------------------------- float kernels == array kernels
 # The online step runs the offline formulas on Python floats; each must give the array value bit for bit.
+from registry_cases import draw_shape_params  # noqa: E402
+
 from robconf.scoring.conditions import parse_condition  # noqa: E402
 from robconf.scoring.shapes import SHAPES, bind_shape  # noqa: E402
-from registry_cases import draw_shape_params  # noqa: E402
 
 _EDGE_X = [math.nan, -math.inf, math.inf, -1e300, 1e300, 0.0, -0.0, 1e-300]
 _finite = st.floats(-50, 50, allow_nan=False)

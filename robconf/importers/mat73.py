@@ -104,45 +104,18 @@ def read_mat73(path: str | os.PathLike) -> dict[str, Any]:
     DataError
         The file is not HDF5, cannot be read, or breaks MATLAB's layout.
     """
-    from ..io._guards import H5_ERRORS, open_hdf5_file, raised_in_h5py
+    from ..io import read_hdf5_nodes
+
+    def lazy(name: str, attrs: dict[str, Any], shape: tuple[int, ...], dtype: np.dtype) -> LazyArray | None:
+        cls = attrs.get("MATLAB_class")
+        cls = cls.decode() if isinstance(cls, bytes) else cls
+        big = (dtype.kind in "iufb" and cls in _NUMERIC and not attrs.get("MATLAB_empty", 0) and len(shape) >= 1
+               and int(np.prod(shape, dtype=np.int64)) * dtype.itemsize > LAZY_BYTES)
+        return LazyArray(str(path), name, shape, dtype, cls == "logical") if big else None
 
     path = Path(path)
-    with open_hdf5_file(path, "MATLAB v7.3 file", known_hdf5=True) as h5:
-        try:
-            nodes = _LazyNodeReader(h5, str(path), "#").members(h5, 0)
-        except H5_ERRORS as exc:
-            if not raised_in_h5py(exc):
-                raise
-            raise DataError("MATLAB v7.3 file cannot be read (truncated or corrupt)", str(path)) from exc
+    nodes = read_hdf5_nodes(path, "MATLAB v7.3 file", hidden="#", known_hdf5=True, lazy=lazy)
     return _Interpreter(str(path)).variables(nodes)
-
-
-def _reader_base() -> type:
-    # The io package's node reader (every guard: links, external storage, chunk bombs, cycles);
-    # only its reading of large numeric datasets is replaced here, by a LazyArray.
-    from ..io.trees import _NodeReader
-
-    return _NodeReader
-
-
-class _LazyNodeReader(_reader_base()):  # type: ignore[misc]
-    def node(self, obj: Any, depth: int) -> H5Node:
-        import h5py
-
-        from ..io._guards import attrs_dict, check_dataset
-
-        cls = obj.attrs.get("MATLAB_class") if isinstance(obj, h5py.Dataset) else None
-        cls = cls.decode() if isinstance(cls, bytes) else cls
-        big = (isinstance(obj, h5py.Dataset) and obj.dtype.kind in "iufb" and cls in _NUMERIC
-               and not obj.attrs.get("MATLAB_empty", 0) and obj.ndim >= 1
-               and int(np.prod(obj.shape, dtype=np.int64)) * obj.dtype.itemsize > LAZY_BYTES)
-        if not big:
-            return super().node(obj, depth)
-        if obj.name not in self._done:
-            check_dataset(obj, self._where(obj.name))
-            lazy = LazyArray(self._display, obj.name, tuple(obj.shape), obj.dtype, cls == "logical")
-            self._done[obj.name] = H5Node(obj.name, attrs_dict(obj), value=lazy)
-        return self._done[obj.name]
 
 
 class _Interpreter:

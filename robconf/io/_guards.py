@@ -345,6 +345,8 @@ def probe_hdf5_file(path: str | os.PathLike, what: str = "file") -> None:
             try:
                 os.close(done_r)
                 faulthandler.disable()  # a crash here is reported by the parent, not dumped twice
+                for signum in (signal.SIGSEGV, signal.SIGBUS, signal.SIGFPE, signal.SIGILL):
+                    signal.signal(signum, signal.SIG_DFL)  # nor by a crash handler inherited from the CLI
                 die_with_parent(parent)
                 signal.signal(signal.SIGINT, signal.SIG_DFL)
                 _walk_metadata(Path(path))

@@ -16,6 +16,7 @@ from ._guards import (
     H5_ERRORS,
     NUMERIC_KINDS,
     attrs_dict,
+    check_dataset,
     check_link,
     check_whole_read,
     open_hdf5_file,
@@ -162,8 +163,13 @@ class H5Node:
     references: bool = False
 
 
+#: ``lazy(name, attrs, shape, dtype)``: a value standing for a dataset left in the file, or None to read it
+LazyValue = Callable[[str, dict[str, Any], tuple[int, ...], np.dtype], Any]
+
+
 def read_hdf5_nodes(
-    path: str | os.PathLike, what: str, *, hidden: str | None = None, known_hdf5: bool = False
+    path: str | os.PathLike, what: str, *, hidden: str | None = None, known_hdf5: bool = False,
+    lazy: LazyValue | None = None,
 ) -> dict[str, H5Node]:
     """Read a whole HDF5 file into :class:`H5Node` trees, the root's members by name.
 
@@ -182,6 +188,10 @@ def read_hdf5_nodes(
         reference points to them), e.g. ``"#"`` for MATLAB's ``#refs#``.
     known_hdf5 : bool
         The file says it is HDF5; see :func:`~robconf.io.open_hdf5_file`.
+    lazy : callable, optional
+        Called with each dataset's name, attributes, shape and dtype before it is read; a
+        value other than None becomes the node's value instead of the data (the dataset is
+        still checked by the guards), so a caller can read large arrays later in pieces.
 
     Returns
     -------
@@ -197,7 +207,7 @@ def read_hdf5_nodes(
     """
     with open_hdf5_file(path, what, known_hdf5=known_hdf5) as h5:
         try:
-            return _NodeReader(h5, str(path), hidden).members(h5, 0)
+            return _NodeReader(h5, str(path), hidden, lazy).members(h5, 0)
         except H5_ERRORS as exc:
             if not raised_in_h5py(exc):
                 raise
@@ -205,8 +215,9 @@ def read_hdf5_nodes(
 
 
 class _NodeReader:
-    def __init__(self, h5: h5py.File, display: str, hidden: str | None):
+    def __init__(self, h5: h5py.File, display: str, hidden: str | None, lazy: LazyValue | None = None):
         self._h5 = h5
+        self._lazy = lazy
         self._display = display
         self._hidden = hidden
         self._done: dict[str, H5Node] = {}
@@ -228,6 +239,12 @@ class _NodeReader:
 
     def node(self, obj: h5py.Group | h5py.Dataset, depth: int) -> H5Node:
         name = obj.name
+        if self._lazy is not None and isinstance(obj, h5py.Dataset) and name not in self._done:
+            attrs = attrs_dict(obj)
+            value = self._lazy(name, attrs, tuple(obj.shape), obj.dtype)
+            if value is not None:
+                check_dataset(obj, self._where(name))
+                self._done[name] = H5Node(name, attrs, value=value)
         if name in self._done:
             return self._done[name]
         if name in self._open:

@@ -9,6 +9,7 @@ and :func:`sweep` computes the rows (the windows once per distinct horizon).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -139,7 +140,6 @@ def sweep_grid(swept: Sequence[tuple[str, np.ndarray]], base: Mapping[str, Any],
     ParameterError
         (parameter ``sweep``) The same parameter twice, or more than :data:`MAX_GRID` points.
     """
-    import itertools
 
     names = [name for name, _ in swept]
     if len(set(names)) != len(names):

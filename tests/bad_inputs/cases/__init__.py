@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 #: one module per command (``imports`` is ``robconf import``; ``live`` holds live and replay)
 MODULES = ("validate", "inspect", "simulate", "report", "score", "roles", "spec", "imports", "export",
-           "calibrate", "reactions", "orientation", "batch", "live", "demo", "evaluate")
+           "calibrate", "reactions", "orientation", "batch", "live", "demo", "evaluate", "study", "tune")
 
 
 @dataclass(frozen=True)

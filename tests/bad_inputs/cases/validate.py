@@ -19,7 +19,8 @@ CASES = [
     case("validate-trunc-last-byte.h5", "validate {d}/trunc-last-byte.h5", 3, "DataError",
          names=["{d}/trunc-last-byte.h5"]),
     case("validate-flipped-bytes.h5", "validate {d}/flipped-bytes.h5", 3, "DataError", names=["{d}/flipped-bytes.h5"]),
-    case("validate-hdf5-crash.h5", "validate {d}/hdf5-crash.h5", 3, None, names=["--debug"]),
+    # refused by the forked metadata probe before the main process touches the file
+    case("validate-hdf5-crash.h5", "validate {d}/hdf5-crash.h5", 3, "DataError", names=["{d}/hdf5-crash.h5"]),
     case("validate-foreign.h5", "validate {d}/foreign.h5", 3, "DataError", names=["{d}/foreign.h5"]),
     case("validate-matlab73.h5", "validate {d}/matlab73.h5", 3, "DataError", names=["{d}/matlab73.h5"]),
     case("validate-version-2.h5", "validate {d}/version-2.h5", 3, "DataError", names=["{d}/version-2.h5"]),
