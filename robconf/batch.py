@@ -222,11 +222,9 @@ def _run_steps(job: LogJob) -> None:
         steps = list(job.pipeline.steps)
         plots: list[tuple[Path, Path]] = []
         if steps and steps[0].name == IMPORT:
-            from .importers import ImportOptions, import_sources
-
-            src = str(work / f"{Path(job.result).stem}.h5")
-            try:
-                import_sources([job.log], src, ImportOptions(**steps[0].options))
+            src = str(work / f"{Path(job.result).stem}.imported.h5")  # not the result's own work name
+            try:  # the Import step parses its options (rows, streams, rename) as `robconf import` does
+                build_step(steps[0], job.pipeline.base).run(job.log, src)
             except RobconfError as exc:
                 raise _StepFailed(IMPORT, str(exc)) from None
             steps = steps[1:]

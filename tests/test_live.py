@@ -459,7 +459,7 @@ def test_non_finite_stamps_are_dropped_with_a_warning_and_the_recording_is_writt
     spec = read_spec(SPEC)
     name = f"robot{uuid.uuid4().hex[:6]}"  # its own stream: an outlet of another test may linger
     out = _outlet(name, ROBOT_CHANNELS)
-    session = LiveSession(spec, f"robconf-{uuid.uuid4().hex[:8]}", stale_after=5.0).open({"robot": name}, timeout=5)
+    session = LiveSession(spec, f"robconf-{uuid.uuid4().hex[:8]}", scorer_delay=5.0, inlet_timeout=5.0).open({"robot": name}, timeout=5)
     t0 = pylsl.local_clock()
     _push(out, range(30), lambda k: t0 + 0.01 * k)
     out.push_sample(_on_path(30), bad)
